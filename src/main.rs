@@ -1,0 +1,192 @@
+//! The `sortie` command line: the only place with files, colours and exit codes.
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+use serde_json::json;
+use sortie::obligations::Status;
+use sortie::pipeline::{Checked, check_source};
+use sortie::spec::render::render_with;
+use sortie::spec::{Diagnostic, Severity, print::print, span::line_col};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "sortie", version, about = "Verified UAV mission decision-making")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Parse and validate a mission spec and discharge its obligations.
+    /// Exit 0: all hold; 1: an obligation is refuted; 2: the spec does not parse or validate.
+    Check {
+        /// The `.mission` file.
+        spec: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+    },
+    /// Print a spec in canonical form (to stdout, or in place with --write).
+    Fmt {
+        /// The `.mission` files.
+        #[arg(required = true)]
+        specs: Vec<PathBuf>,
+        /// Exit 1 if a file is not in canonical form; change nothing.
+        #[arg(long)]
+        check: bool,
+        /// Rewrite the files in place.
+        #[arg(long, conflicts_with = "check")]
+        write: bool,
+    },
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum Format {
+    Text,
+    Json,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let res = match cli.command {
+        Command::Check { spec, format } => check(&spec, format),
+        Command::Fmt { specs, check, write } => fmt(&specs, check, write),
+    };
+    match res {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn read(path: &Path) -> Result<String> {
+    let meta = std::fs::metadata(path).with_context(|| format!("cannot read {}", path.display()))?;
+    anyhow::ensure!(meta.len() <= sortie::spec::parse::MAX_FILE as u64, "{} is {} bytes, the limit is {}", path.display(), meta.len(), sortie::spec::parse::MAX_FILE);
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    String::from_utf8(bytes).with_context(|| format!("{} is not UTF-8 text", path.display()))
+}
+
+fn color() -> bool {
+    std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
+}
+
+fn check(path: &Path, format: Format) -> Result<ExitCode> {
+    let src = read(path)?;
+    let name = path.display().to_string();
+    let checked = check_source(&src);
+    let code = if checked.has_errors() {
+        2
+    } else if checked.report.as_ref().is_some_and(|r| r.refuted()) {
+        1
+    } else {
+        0
+    };
+    match format {
+        Format::Text => print_text(&name, &src, &checked),
+        Format::Json => println!("{}", serde_json::to_string_pretty(&check_json(&name, &src, &checked))?),
+    }
+    Ok(ExitCode::from(code))
+}
+
+fn print_text(name: &str, src: &str, checked: &Checked) {
+    let color = color();
+    if !checked.diagnostics.is_empty() {
+        eprint!("{}", render_with(name, src, &checked.diagnostics, color));
+    }
+    let Some(report) = &checked.report else {
+        let n = checked.diagnostics.iter().filter(|d| d.is_error()).count();
+        eprintln!("{name}: {n} error(s); the spec does not parse or validate");
+        return;
+    };
+    if !report.warnings.is_empty() {
+        eprint!("{}", render_with(name, src, &report.warnings, color));
+    }
+    for o in &report.obligations {
+        let (line, col) = line_col(src, o.span.start);
+        println!("{:<8} {:<44} {name}:{line}:{col}  {}", o.status.name(), o.id, o.message);
+    }
+    let refuted: Vec<Diagnostic> = report
+        .obligations
+        .iter()
+        .filter(|o| o.status == Status::Refuted)
+        .map(|o| Diagnostic::error("refuted", format!("{}: {}", o.id, o.message), o.span, o.kind.name()))
+        .collect();
+    if !refuted.is_empty() {
+        eprint!("{}", render_with(name, src, &refuted, color));
+    }
+    let count = |s: Status| report.obligations.iter().filter(|o| o.status == s).count();
+    println!(
+        "{name}: {} obligations, {} proved, {} refuted, {} unknown",
+        report.obligations.len(),
+        count(Status::Proved),
+        count(Status::Refuted),
+        count(Status::Unknown)
+    );
+}
+
+fn check_json(name: &str, src: &str, checked: &Checked) -> serde_json::Value {
+    let pos = |start: u32| {
+        let (line, col) = line_col(src, start);
+        json!({"line": line, "col": col})
+    };
+    let diag = |d: &Diagnostic| {
+        json!({
+            "severity": if d.severity == Severity::Error { "error" } else { "warning" },
+            "code": d.code,
+            "message": d.message,
+            "span": pos(d.primary_span().start),
+            "notes": d.notes,
+        })
+    };
+    let mut warnings: Vec<_> = checked.diagnostics.iter().filter(|d| !d.is_error()).map(diag).collect();
+    let errors: Vec<_> = checked.diagnostics.iter().filter(|d| d.is_error()).map(diag).collect();
+    let obligations: Vec<_> = checked
+        .report
+        .iter()
+        .flat_map(|r| {
+            warnings.extend(r.warnings.iter().map(diag));
+            r.obligations.iter()
+        })
+        .map(|o| {
+            let mut v = json!({"id": o.id, "kind": o.kind.name(), "status": o.status.name(), "message": o.message, "span": pos(o.span.start)});
+            if let Some(c) = &o.counterexample {
+                v["counterexample"] = c.clone();
+            }
+            v
+        })
+        .collect();
+    json!({"spec": name, "obligations": obligations, "errors": errors, "warnings": warnings})
+}
+
+fn fmt(paths: &[PathBuf], check: bool, write: bool) -> Result<ExitCode> {
+    let mut code = 0;
+    for path in paths {
+        let src = read(path)?;
+        let name = path.display().to_string();
+        let parsed = sortie::spec::parse(&src);
+        if !parsed.diagnostics.is_empty() {
+            eprint!("{}", render_with(&name, &src, &parsed.diagnostics, color()));
+            code = 2;
+            continue;
+        }
+        let out = print(&parsed.ast, &src, &parsed.comments);
+        if check {
+            if out != src {
+                eprintln!("{name}: not in canonical form (run `sortie fmt --write {name}`)");
+                code = code.max(1);
+            }
+        } else if write {
+            if out != src {
+                std::fs::write(path, &out).with_context(|| format!("cannot write {name}"))?;
+            }
+        } else {
+            print!("{out}");
+        }
+    }
+    Ok(ExitCode::from(code))
+}

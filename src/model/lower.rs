@@ -1,0 +1,500 @@
+//! Lowering: syntax tree -> `Model`. Resolves names, converts units, checks shapes, and
+//! reports every error it can find in one pass.
+
+use super::num::{Q, parse_decimal, to_u64};
+use super::*;
+use crate::spec::ast::{self, Item};
+use crate::spec::{Diagnostic, Span};
+
+/// The outcome of lowering: a model when there were no errors, and all diagnostics.
+#[derive(Clone, Debug, Default)]
+pub struct Lowered {
+    /// The model, if the spec validated.
+    pub model: Option<Model>,
+    /// Where each model part came from.
+    pub spans: SpanTable,
+    /// Errors and warnings.
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// Lowers a parsed spec.
+pub fn lower(ast: &ast::Ast) -> Lowered {
+    let mut cx = Cx::default();
+    let model = cx.model(ast);
+    let ok = !cx.diags.iter().any(Diagnostic::is_error);
+    Lowered { model: if ok { model } else { None }, spans: cx.spans, diagnostics: cx.diags }
+}
+
+#[derive(Default)]
+pub(super) struct Cx {
+    pub(super) diags: Vec<Diagnostic>,
+    pub(super) spans: SpanTable,
+}
+
+impl Cx {
+    pub(super) fn error(&mut self, code: &'static str, message: impl Into<String>, span: Span, label: impl Into<String>) {
+        self.diags.push(Diagnostic::error(code, message, span, label));
+    }
+
+    pub(super) fn number(&mut self, n: &ast::Number) -> Option<Q> {
+        match parse_decimal(&n.text) {
+            Ok(q) => Some(q),
+            Err(e) => {
+                self.error("E0100", e, n.span, "not a usable number");
+                None
+            }
+        }
+    }
+
+    fn whole(&mut self, n: &ast::Number, what: &str) -> Option<u64> {
+        let q = self.number(n)?;
+        let v = to_u64(&q);
+        if v.is_none() {
+            self.error("E0101", format!("{what} must be a whole number >= 0, found {}", n.text), n.span, "expected a whole number");
+        }
+        v
+    }
+
+    fn model(&mut self, ast: &ast::Ast) -> Option<Model> {
+        let mut mission = None;
+        let mut platform = None;
+        let mut core = None;
+        let mut signals: Vec<(Signal, Span)> = Vec::new();
+        let mut task_items = Vec::new();
+        let mut scenario_items = Vec::new();
+        let mut nets = Vec::new();
+        let mut mcdms = Vec::new();
+        for item in &ast.items {
+            let span = item.span();
+            match item {
+                Item::Mission(b) => self.once(&mut mission, b, span, "mission"),
+                Item::Platform(b) => self.once(&mut platform, b, span, "platform"),
+                Item::DecisionCore(b) => self.once(&mut core, b, span, "decision_core"),
+                Item::Signal(s) => {
+                    if let Some((_, prev)) = signals.iter().find(|(x, _)| x.name == s.name.name) {
+                        let prev = *prev;
+                        self.duplicate("signal", &s.name, prev);
+                    } else {
+                        signals.push((Signal { name: s.name.name.clone(), title: s.title.as_ref().map(|t| t.value.clone()) }, s.name.span));
+                    }
+                }
+                Item::Task(t) => task_items.push(t),
+                Item::Scenario(s) => scenario_items.push(s),
+                Item::Network(n) => nets.push(n),
+                Item::Mcdm(n) => mcdms.push(n),
+            }
+        }
+        let end = Span::new(0, 0);
+        let mission = match mission {
+            Some(b) => self.mission(b),
+            None => {
+                self.error("E0102", "the spec has no `mission` header", end, "expected `mission NAME { slice .. horizon .. }`");
+                None
+            }
+        };
+        let platform = match platform {
+            Some(b) => self.platform(b),
+            None => {
+                self.error("E0102", "the spec has no `platform` block", end, "expected `platform NAME { lut .. }`");
+                None
+            }
+        };
+        let decision_core = match core {
+            Some(b) => {
+                self.spans.0.insert(Site::DecisionCore, b.span);
+                self.implementation(b, true, "decision_core")
+            }
+            None => Implementation::default(),
+        };
+        let tasks = self.tasks(&task_items);
+        let signals_list: Vec<Signal> = signals.into_iter().map(|(s, _)| s).collect();
+        let scenarios = self.scenarios(&scenario_items, &task_items);
+        if nets.len() > 1 {
+            self.duplicate_block("network", nets[1].span, nets[0].span);
+        }
+        if mcdms.len() > 1 {
+            self.duplicate_block("mcdm", mcdms[1].span, mcdms[0].span);
+        }
+        let names = Names { tasks: &tasks, signals: &signals_list, scenarios: &scenarios };
+        let dbn = match nets.first() {
+            Some(n) => self.network(NetId::Dbn, n, &names, None),
+            None => {
+                self.error("E0102", "the spec has no `network` block", end, "expected `network { .. }`");
+                None
+            }
+        };
+        let mcdm = match (mcdms.first(), &dbn) {
+            (Some(n), Some(d)) => self.network(NetId::Mcdm, n, &names, Some(d)),
+            _ => None,
+        };
+        if mcdms.first().is_some() && mcdm.is_none() {
+            return None;
+        }
+        Some(Model { mission: mission?, platform: platform?, decision_core, signals: signals_list, tasks, scenarios, dbn: dbn?, mcdm })
+    }
+
+    fn once<'a>(&mut self, slot: &mut Option<&'a ast::Block>, b: &'a ast::Block, span: Span, what: &str) {
+        match slot {
+            Some(prev) => {
+                let prev = prev.span;
+                self.duplicate_block(what, span, prev);
+            }
+            None => *slot = Some(b),
+        }
+    }
+
+    fn duplicate_block(&mut self, what: &str, span: Span, prev: Span) {
+        self.diags.push(
+            Diagnostic::error("E0103", format!("a second `{what}` block"), Span::new(span.start as usize, span.start as usize + what.len()), "not allowed")
+                .with_label(Span::new(prev.start as usize, prev.start as usize + what.len()), "the first one is here"),
+        );
+    }
+
+    pub(super) fn duplicate(&mut self, what: &str, name: &ast::Ident, prev: Span) {
+        self.diags.push(
+            Diagnostic::error("E0104", format!("{what} `{}` is declared twice", name.name), name.span, "declared again here")
+                .with_label(prev, "first declared here"),
+        );
+    }
+
+    /// Reads the fields of `b`, each allowed key once; unknown keys are errors.
+    fn fields<'a>(&mut self, b: &'a ast::Block, allowed: &[&str], what: &str) -> Vec<(&'a ast::Field, bool)> {
+        let mut seen: Vec<(&str, Span)> = Vec::new();
+        let mut out = Vec::new();
+        for f in &b.fields {
+            if !allowed.contains(&f.key.name.as_str()) {
+                let list = allowed.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
+                self.diags.push(
+                    Diagnostic::error("E0105", format!("unknown field `{}` in {what}", f.key.name), f.key.span, "unknown field")
+                        .with_note(format!("expected one of {list}")),
+                );
+                continue;
+            }
+            if let Some((_, prev)) = seen.iter().find(|(k, _)| *k == f.key.name) {
+                let prev = *prev;
+                self.duplicate("field", &f.key, prev);
+                continue;
+            }
+            seen.push((&f.key.name, f.key.span));
+            out.push((f, true));
+        }
+        out
+    }
+
+    fn require(&mut self, b: &ast::Block, got: &[(&ast::Field, bool)], keys: &[&str], what: &str) -> bool {
+        let mut ok = true;
+        for k in keys {
+            if !got.iter().any(|(f, _)| f.key.name == *k) {
+                let span = b.name.as_ref().map_or(Span::new(b.span.start as usize, b.span.start as usize + 1), |n| n.span);
+                self.error("E0106", format!("{what} lacks the field `{k}`"), span, format!("expected a `{k}` field in this block"));
+                ok = false;
+            }
+        }
+        ok
+    }
+
+    /// Converts a field's value to the canonical unit of its kind.
+    fn quantity(&mut self, f: &ast::Field, kind: UnitKind) -> Option<Q> {
+        let v = self.number(&f.value)?;
+        let unit = f.unit.as_ref().map(|u| u.name.as_str());
+        let scale = match (kind, unit) {
+            (UnitKind::Count, None) => Some(1.0),
+            (UnitKind::Time, Some("ns")) => Some(1e-6),
+            (UnitKind::Time, Some("us")) => Some(1e-3),
+            (UnitKind::Time, Some("ms")) => Some(1.0),
+            (UnitKind::Time, Some("s")) => Some(1e3),
+            (UnitKind::Freq, Some("Hz")) => Some(1.0),
+            (UnitKind::Freq, Some("kHz")) => Some(1e3),
+            (UnitKind::Freq, Some("MHz")) => Some(1e6),
+            (UnitKind::Freq, Some("GHz")) => Some(1e9),
+            (UnitKind::Energy, Some("uJ")) => Some(1e-3),
+            (UnitKind::Energy, Some("mJ")) => Some(1.0),
+            (UnitKind::Energy, Some("J")) => Some(1e3),
+            _ => None,
+        };
+        let Some(scale) = scale else {
+            let span = f.unit.as_ref().map_or(f.value.span, |u| u.span);
+            self.diags.push(
+                Diagnostic::error("E0107", format!("`{}` needs {}", f.key.name, kind.expected()), span, "wrong or missing unit")
+                    .with_note(format!("expected {}", kind.expected())),
+            );
+            return None;
+        };
+        // The scales are powers of ten; build them exactly.
+        let factor = parse_decimal(&format!("{scale:e}")).ok()?;
+        Some(v * factor)
+    }
+
+    fn figure_q(&mut self, f: &ast::Field, kind: UnitKind) -> Option<Figure<Q>> {
+        Some(Figure { value: self.quantity(f, kind)?, assumed: f.assumed })
+    }
+
+    fn no_assumed(&mut self, f: &ast::Field) {
+        if f.assumed {
+            self.error("E0108", format!("`{}` cannot be marked `assumed`", f.key.name), f.span, "only task and decision-core figures can be assumed");
+        }
+    }
+
+    fn mission(&mut self, b: &ast::Block) -> Option<Mission> {
+        self.spans.0.insert(Site::Mission, b.span);
+        let got = self.fields(b, &["slice", "horizon", "tolerance", "interface_limit"], "mission");
+        let ok = self.require(b, &got, &["slice", "horizon"], "mission");
+        let mut m = Mission { name: b.name.as_ref()?.name.clone(), slice_ms: Q::default(), horizon: 0, tolerance: None, interface_limit: None };
+        for (f, _) in got {
+            self.no_assumed(f);
+            match f.key.name.as_str() {
+                "slice" => m.slice_ms = self.quantity(f, UnitKind::Time)?,
+                "horizon" => m.horizon = u32::try_from(self.count_field(f)?).ok()?,
+                "tolerance" => m.tolerance = Some(self.quantity(f, UnitKind::Count)?),
+                _ => m.interface_limit = Some(self.count_field(f)?),
+            }
+        }
+        ok.then_some(m)
+    }
+
+    fn count_field(&mut self, f: &ast::Field) -> Option<u64> {
+        if let Some(u) = &f.unit {
+            self.error("E0107", format!("`{}` is a plain count", f.key.name), u.span, "unexpected unit");
+            return None;
+        }
+        self.whole(&f.value, &format!("`{}`", f.key.name))
+    }
+
+    fn platform(&mut self, b: &ast::Block) -> Option<Platform> {
+        self.spans.0.insert(Site::Platform, b.span);
+        let keys = ["lut", "ff", "dsp", "bram18", "cpu_cores", "clock", "deadline"];
+        let got = self.fields(b, &keys, "platform");
+        let ok = self.require(b, &got, &keys, "platform");
+        let mut p = Platform {
+            name: b.name.as_ref()?.name.clone(),
+            capacity: Resources::default(),
+            cpu_cores: 0,
+            clock_hz: Q::default(),
+            deadline_ms: Q::default(),
+        };
+        let mut good = ok;
+        for (f, _) in got {
+            self.no_assumed(f);
+            let v = match f.key.name.as_str() {
+                "clock" => self.quantity(f, UnitKind::Freq).map(|q| p.clock_hz = q),
+                "deadline" => self.quantity(f, UnitKind::Time).map(|q| p.deadline_ms = q),
+                key => self.count_field(f).map(|n| match key {
+                    "lut" => p.capacity.lut = n,
+                    "ff" => p.capacity.ff = n,
+                    "dsp" => p.capacity.dsp = n,
+                    "bram18" => p.capacity.bram18 = n,
+                    _ => p.cpu_cores = n.min(u32::MAX as u64) as u32,
+                }),
+            };
+            good &= v.is_some();
+        }
+        if good && p.cpu_cores == 0 {
+            self.error("E0109", "the platform needs at least one CPU core", b.span, "`cpu_cores 0`");
+            good = false;
+        }
+        good.then_some(p)
+    }
+
+    /// A task's `sw`/`hw` block or the decision core. `fabric` allows resource fields.
+    fn implementation(&mut self, b: &ast::Block, fabric: bool, what: &str) -> Implementation {
+        let keys: &[&str] = if fabric { &["latency", "energy", "lut", "ff", "dsp", "bram18"] } else { &["latency", "energy"] };
+        let got = self.fields(b, keys, what);
+        let mut imp = Implementation::default();
+        for (f, _) in got {
+            match f.key.name.as_str() {
+                "latency" => imp.latency_ms = self.figure_q(f, UnitKind::Time),
+                "energy" => imp.energy_mj = self.figure_q(f, UnitKind::Energy),
+                key => {
+                    let Some(v) = self.number(&f.value) else { continue };
+                    let amount = match f.unit.as_ref().map(|u| u.name.as_str()) {
+                        Some("%") => Amount::Percent(v),
+                        None => Amount::Count(v),
+                        Some(_) => {
+                            self.error("E0107", format!("`{key}` is a count or a percentage"), f.span, "expected a count or `N%`");
+                            continue;
+                        }
+                    };
+                    let fig = Some(Figure { value: amount, assumed: f.assumed });
+                    match key {
+                        "lut" => imp.fabric.lut = fig,
+                        "ff" => imp.fabric.ff = fig,
+                        "dsp" => imp.fabric.dsp = fig,
+                        _ => imp.fabric.bram18 = fig,
+                    }
+                }
+            }
+        }
+        if imp.latency_ms.is_none() && !b.fields.iter().any(|f| f.key.name == "latency") {
+            let span = b.name.as_ref().map_or(b.span, |n| n.span);
+            self.error("E0106", format!("{what} lacks the field `latency`"), span, "expected a `latency` field in this block");
+        }
+        imp
+    }
+
+    fn tasks(&mut self, items: &[&ast::Task]) -> Vec<Task> {
+        let mut out: Vec<Task> = Vec::new();
+        for (k, t) in items.iter().enumerate() {
+            if let Some(prev) = items[..k].iter().find(|p| p.name.name == t.name.name) {
+                self.duplicate("task", &t.name, prev.name.span);
+                continue;
+            }
+            self.spans.0.insert(Site::Task(out.len()), t.name.span);
+            let sw = t.sw.as_ref().map(|b| self.implementation(b, false, &format!("the sw block of `{}`", t.name.name)));
+            let hw = t.hw.as_ref().map(|b| self.implementation(b, true, &format!("the hw block of `{}`", t.name.name)));
+            if sw.is_none() && hw.is_none() {
+                self.error("E0110", format!("task `{}` has neither a `sw` nor a `hw` block", t.name.name), t.name.span, "it cannot run anywhere");
+            }
+            out.push(Task { name: t.name.name.clone(), title: t.title.as_ref().map(|s| s.value.clone()), sw, hw });
+        }
+        out
+    }
+
+    fn scenarios(&mut self, items: &[&ast::Scenario], tasks: &[&ast::Task]) -> Vec<Scenario> {
+        let mut out: Vec<Scenario> = Vec::new();
+        let mut emergencies: Vec<Span> = Vec::new();
+        for (k, s) in items.iter().enumerate() {
+            if let Some(prev) = items[..k].iter().find(|p| p.id.name == s.id.name) {
+                self.duplicate("scenario", &s.id, prev.id.span);
+                continue;
+            }
+            self.spans.0.insert(Site::Scenario(out.len()), s.id.span);
+            let mut runs = Vec::new();
+            for r in &s.runs {
+                let Some(task) = self.task_ref(&r.task, tasks) else { continue };
+                let camera = r.camera.as_ref().and_then(|c| self.camera(c));
+                if runs.iter().any(|x: &TaskRun| x.task == task) {
+                    self.error("E0111", format!("scenario `{}` runs `{}` twice", s.id.name, r.task.name), r.span, "already listed");
+                }
+                runs.push(TaskRun { task, camera });
+            }
+            if runs.len() > MAX_RUNS {
+                self.error("E0112", format!("scenario `{}` runs {} tasks, the limit is {MAX_RUNS}", s.id.name, runs.len()), s.id.span, "too many tasks");
+            }
+            let priority = match &s.priority {
+                Some(p) => self.whole(p, "a priority").filter(|&n| n >= 1).unwrap_or_else(|| {
+                    self.error("E0113", "a priority is a whole number >= 1 (1 = most urgent)", p.span, "expected 1, 2, ...");
+                    1
+                }),
+                None => {
+                    self.error("E0106", format!("scenario `{}` lacks a `priority`", s.id.name), s.id.span, "expected `priority N` in this block");
+                    1
+                }
+            };
+            if let Some(sp) = s.emergency {
+                emergencies.push(sp);
+            }
+            out.push(Scenario {
+                id: s.id.name.clone(),
+                title: s.title.as_ref().map(|t| t.value.clone()),
+                runs,
+                priority: u32::try_from(priority).unwrap_or(u32::MAX),
+                emergency: s.emergency.is_some(),
+            });
+        }
+        match emergencies.as_slice() {
+            [] if !items.is_empty() => {
+                self.error("E0114", "no scenario is marked `emergency`", items[0].id.span, "one scenario (Su) must be the emergency landing");
+            }
+            [] => self.error("E0114", "the spec declares no scenarios", Span::new(0, 0), "expected `scenario ID \"title\" { .. }`"),
+            [_] => {}
+            [first, rest @ ..] => {
+                for sp in rest {
+                    self.diags.push(
+                        Diagnostic::error("E0114", "more than one scenario is marked `emergency`", *sp, "second emergency")
+                            .with_label(*first, "first emergency"),
+                    );
+                }
+            }
+        }
+        out
+    }
+
+    pub(super) fn task_ref(&mut self, name: &ast::Ident, tasks: &[&ast::Task]) -> Option<usize> {
+        let mut seen = Vec::new();
+        for t in tasks {
+            if !seen.contains(&t.name.name.as_str()) {
+                seen.push(&t.name.name);
+            }
+        }
+        let found = seen.iter().position(|t| *t == name.name);
+        if found.is_none() {
+            self.diags.push(unknown("task", name, &seen));
+        }
+        found
+    }
+
+    pub(super) fn camera(&mut self, c: &ast::Ident) -> Option<Camera> {
+        match c.name.as_str() {
+            "front" => Some(Camera::Front),
+            "bottom" => Some(Camera::Bottom),
+            _ => {
+                self.error("E0115", format!("unknown camera `{}`", c.name), c.span, "expected `front` or `bottom`");
+                None
+            }
+        }
+    }
+}
+
+/// Most tasks one scenario may run (2^n placement alternatives).
+pub const MAX_RUNS: usize = 8;
+
+/// Names the network lowering resolves against.
+pub(super) struct Names<'a> {
+    pub(super) tasks: &'a [Task],
+    pub(super) signals: &'a [Signal],
+    pub(super) scenarios: &'a [Scenario],
+}
+
+/// "unknown X `y`" with the closest candidates.
+pub(super) fn unknown(what: &str, name: &ast::Ident, candidates: &[&str]) -> Diagnostic {
+    let mut d = Diagnostic::error("E0120", format!("unknown {what} `{}`", name.name), name.span, format!("no {what} of this name"));
+    if let Some(best) = closest(&name.name, candidates) {
+        d = d.with_note(format!("did you mean `{best}`?"));
+    } else if !candidates.is_empty() && candidates.len() <= 12 {
+        let list = candidates.iter().map(|c| format!("`{c}`")).collect::<Vec<_>>().join(", ");
+        d = d.with_note(format!("expected one of {list}"));
+    }
+    d
+}
+
+fn closest<'a>(name: &str, candidates: &[&'a str]) -> Option<&'a str> {
+    candidates
+        .iter()
+        .map(|c| (edit_distance(name, c), *c))
+        .filter(|(d, c)| *d <= 2.max(c.len() / 4) && *d > 0)
+        .min()
+        .map(|(_, c)| c)
+}
+
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != *cb);
+            cur.push(sub.min(prev[j + 1] + 1).min(cur[j] + 1));
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+#[derive(Clone, Copy)]
+enum UnitKind {
+    Count,
+    Time,
+    Freq,
+    Energy,
+}
+
+impl UnitKind {
+    fn expected(self) -> &'static str {
+        match self {
+            UnitKind::Count => "a plain number",
+            UnitKind::Time => "a time unit (`ns`, `us`, `ms` or `s`)",
+            UnitKind::Freq => "a frequency unit (`Hz`, `kHz`, `MHz` or `GHz`)",
+            UnitKind::Energy => "an energy unit (`uJ`, `mJ` or `J`)",
+        }
+    }
+}

@@ -1,0 +1,446 @@
+//! Lowering of `network` and `mcdm` blocks: variables, CPT rows, failures, placements.
+
+use super::lower::{Cx, Names, unknown};
+use super::num::Q;
+use super::*;
+use crate::spec::ast::{self, Decl, Dist, Pat, RowKey};
+use crate::spec::{Diagnostic, Span};
+use num_traits::Zero;
+
+/// Most entries one CPT may expand to (parent configurations x child states).
+pub const MAX_CPT_ENTRIES: usize = 1 << 20;
+
+/// Variables allowed per network.
+pub const MAX_VARS: usize = 4096;
+
+impl Cx {
+    pub(super) fn network(&mut self, net: NetId, block: &ast::NetBlock, names: &Names, dbn: Option<&Network>) -> Option<Network> {
+        self.spans.0.insert(Site::Network(net), block.span);
+        let errors_before = self.diags.iter().filter(|d| d.is_error()).count();
+        let mut vars: Vec<Var> = Vec::new();
+        let mut var_spans: Vec<&ast::Ident> = Vec::new();
+        for d in &block.decls {
+            match d {
+                Decl::Var(v) => {
+                    if let Some(var) = self.var(net, v, names) {
+                        if let Some(prev) = var_spans.iter().find(|p| p.name == v.name.name) {
+                            let prev = prev.span;
+                            self.duplicate("variable", &v.name, prev);
+                            continue;
+                        }
+                        self.spans.0.insert(Site::Var(net, vars.len()), v.name.span);
+                        vars.push(var);
+                        var_spans.push(&v.name);
+                    }
+                }
+                Decl::Input(name, span) => {
+                    if net == NetId::Dbn {
+                        self.error("E0130", "`input` belongs in the `mcdm` block", *span, "not allowed in `network`");
+                        continue;
+                    }
+                    let Some(dbn) = dbn else { continue };
+                    let Some(src) = dbn.var_index(&name.name) else {
+                        let cands: Vec<&str> = dbn.vars.iter().map(|v| v.name.as_str()).collect();
+                        self.diags.push(unknown("network variable", name, &cands));
+                        continue;
+                    };
+                    if let Some(prev) = var_spans.iter().find(|p| p.name == name.name) {
+                        let prev = prev.span;
+                        self.duplicate("variable", name, prev);
+                        continue;
+                    }
+                    self.spans.0.insert(Site::Var(net, vars.len()), name.span);
+                    vars.push(Var { kind: VarKind::Input, ..dbn.vars[src].clone() });
+                    var_spans.push(name);
+                }
+                _ => {}
+            }
+        }
+        if vars.len() > MAX_VARS {
+            self.error("E0131", format!("{} variables, the limit is {MAX_VARS}", vars.len()), block.span, "too many variables");
+            return None;
+        }
+        self.check_roles(net, block, &vars, names);
+        let n = vars.len();
+        let mut network = Network { cpt: vec![None; n], initial: vec![None; n], failures: Vec::new(), vars };
+        let mut cpt_spans: Vec<Option<Span>> = vec![None; 2 * n];
+        for d in &block.decls {
+            match d {
+                Decl::Cpt(c) => self.cpt(net, c, &mut network, &mut cpt_spans),
+                Decl::Failure(f) => self.failure(net, f, &mut network),
+                _ => {}
+            }
+        }
+        self.check_cpts_present(net, &network, &var_spans);
+        let errors_after = self.diags.iter().filter(|d| d.is_error()).count();
+        (errors_after == errors_before).then_some(network)
+    }
+
+    fn var(&mut self, net: NetId, v: &ast::VarDecl, names: &Names) -> Option<Var> {
+        let kind = match (net, v.kind.name.as_str()) {
+            (NetId::Dbn, "chance") => VarKind::Chance,
+            (NetId::Dbn, "sensor") => VarKind::Sensor,
+            (NetId::Dbn, "source") => VarKind::Source,
+            (_, "decision") => VarKind::Decision,
+            (NetId::Mcdm, "external") => VarKind::External,
+            (NetId::Mcdm, "subcriterion") => VarKind::Subcriterion,
+            (NetId::Mcdm, "criterion") => VarKind::Criterion,
+            (NetId::Dbn, k) => {
+                self.error("E0132", format!("`{k}` variables belong in the `mcdm` block"), v.kind.span, "expected `chance`, `sensor`, `source` or `decision`");
+                return None;
+            }
+            (NetId::Mcdm, k) => {
+                self.error("E0132", format!("`{k}` variables belong in the `network` block"), v.kind.span, "expected `decision`, `external`, `subcriterion` or `criterion`");
+                return None;
+            }
+        };
+        let mut states: Vec<String> = Vec::new();
+        for (k, s) in v.states.iter().enumerate() {
+            if let Some(prev) = v.states[..k].iter().find(|p| p.name == s.name) {
+                self.duplicate("state", s, prev.span);
+            }
+            states.push(s.name.clone());
+        }
+        let reads = match (&v.reads, kind) {
+            (Some(r), VarKind::Sensor | VarKind::Source | VarKind::External) => self.reads(r, names),
+            (Some(r), _) => {
+                self.error("E0133", format!("a `{}` variable reads nothing", kind.keyword()), r.span, "only sensors, sources and external factors read a task or signal");
+                None
+            }
+            (None, VarKind::Sensor) => {
+                self.error("E0133", format!("sensor `{}` does not say what it reads", v.name.name), v.name.span, "expected `reads TASK[(camera)]` or `reads SIGNAL`");
+                None
+            }
+            (None, _) => None,
+        };
+        let (weight, utility) = if kind == VarKind::Criterion {
+            self.criterion(v)
+        } else {
+            if let Some(w) = &v.weight {
+                self.error("E0134", "only a `criterion` has a weight", w.span, "unexpected `weight`");
+            }
+            if let Some((s, _)) = v.utility.first() {
+                self.error("E0134", "only a `criterion` has utilities", s.span, "unexpected `utility`");
+            }
+            (None, Vec::new())
+        };
+        Some(Var { name: v.name.name.clone(), kind, states, reads, weight, utility })
+    }
+
+    fn reads(&mut self, r: &ast::Run, names: &Names) -> Option<Reads> {
+        if let Some(t) = names.tasks.iter().position(|t| t.name == r.task.name) {
+            let camera = r.camera.as_ref().and_then(|c| self.camera(c));
+            return Some(Reads::Task(t, camera));
+        }
+        if let Some(s) = names.signals.iter().position(|s| s.name == r.task.name) {
+            if let Some(c) = &r.camera {
+                self.error("E0135", "a signal has no camera", c.span, "remove the camera");
+            }
+            return Some(Reads::Signal(s));
+        }
+        let cands: Vec<&str> = names.tasks.iter().map(|t| t.name.as_str()).chain(names.signals.iter().map(|s| s.name.as_str())).collect();
+        self.diags.push(unknown("task or signal", &r.task, &cands));
+        None
+    }
+
+    fn criterion(&mut self, v: &ast::VarDecl) -> (Option<Q>, Vec<Q>) {
+        let weight = match &v.weight {
+            Some(w) => self.number(w),
+            None => {
+                self.error("E0136", format!("criterion `{}` has no weight", v.name.name), v.name.span, "expected `weight W`");
+                None
+            }
+        };
+        if v.utility.is_empty() {
+            self.error("E0136", format!("criterion `{}` has no utilities", v.name.name), v.name.span, "expected `utility { STATE U ... }`");
+            return (weight, Vec::new());
+        }
+        let names: Vec<&str> = v.states.iter().map(|s| s.name.as_str()).collect();
+        let utility = self.named_values(&v.utility, &names, v.name.span, "utility").unwrap_or_default();
+        (weight, utility)
+    }
+
+    /// Values given by state name, every state exactly once, in state order.
+    fn named_values(&mut self, entries: &[(ast::Ident, ast::Number)], states: &[&str], at: Span, what: &str) -> Option<Vec<Q>> {
+        let mut out: Vec<Option<Q>> = vec![None; states.len()];
+        let mut ok = true;
+        for (s, p) in entries {
+            let Some(k) = states.iter().position(|x| *x == s.name) else {
+                self.diags.push(unknown("state", s, states));
+                ok = false;
+                continue;
+            };
+            if out[k].is_some() {
+                self.error("E0137", format!("state `{}` is given twice", s.name), s.span, format!("a second {what} for it"));
+                ok = false;
+            }
+            out[k] = self.number(p);
+            ok &= out[k].is_some();
+        }
+        let missing: Vec<&str> = states.iter().zip(&out).filter(|(_, v)| v.is_none()).map(|(s, _)| *s).collect();
+        if ok && !missing.is_empty() {
+            let list = missing.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(", ");
+            self.diags.push(
+                Diagnostic::error("E0138", format!("no {what} for {list}"), at, format!("expected a {what} for every state"))
+                    .with_note("name every state, or write a sparse row `{state p ...}` in which the others are 0"),
+            );
+            return None;
+        }
+        ok.then(|| out.into_iter().map(Option::unwrap_or_default).collect())
+    }
+
+    /// One decision per network; the DBN's decision states are the scenarios; the MCDM
+    /// has one input and placement patterns for every scenario's task count.
+    fn check_roles(&mut self, net: NetId, block: &ast::NetBlock, vars: &[Var], names: &Names) {
+        let start = Span::new(block.span.start as usize, block.span.start as usize + if net == NetId::Dbn { 7 } else { 4 });
+        let decisions: Vec<usize> = (0..vars.len()).filter(|&k| vars[k].kind == VarKind::Decision).collect();
+        match decisions.as_slice() {
+            [] => {
+                let what = if net == NetId::Dbn { "the scenario node" } else { "the placement decision" };
+                self.error("E0139", format!("no `decision` variable ({what})"), start, "expected one `decision` variable in this block");
+                return;
+            }
+            [_] => {}
+            [_, second, ..] => {
+                let sp = self.spans.get(Site::Var(net, *second));
+                self.error("E0139", "a second `decision` variable", sp, "a network has exactly one");
+                return;
+            }
+        }
+        let d = &vars[decisions[0]];
+        let dspan = self.spans.get(Site::Var(net, decisions[0]));
+        if net == NetId::Dbn {
+            for s in names.scenarios {
+                if !d.states.contains(&s.id) {
+                    self.error("E0140", format!("scenario `{}` is not a state of `{}`", s.id, d.name), dspan, "every scenario must be a state of the decision variable");
+                }
+            }
+            for st in &d.states {
+                if !names.scenarios.iter().any(|s| &s.id == st) {
+                    self.error("E0140", format!("state `{st}` of `{}` is not a declared scenario", d.name), dspan, "every state must be a scenario");
+                }
+            }
+            return;
+        }
+        if vars.iter().filter(|v| v.kind == VarKind::Input).count() != 1 {
+            self.error("E0141", "the mcdm block needs exactly one `input` (the scenario variable)", start, "expected `input scenario`");
+        }
+        for st in &d.states {
+            if parse_pattern(st).is_none() {
+                self.error("E0142", format!("placement `{st}` is not a pattern like `hw_sw`"), dspan, "states are `hw`/`sw` per task, joined by `_`");
+            }
+        }
+        for s in names.scenarios {
+            for pat in patterns(s.runs.len()) {
+                if !d.states.contains(&pat) {
+                    self.error("E0143", format!("placement `{pat}` is missing, scenario `{}` runs {} task(s)", s.id, s.runs.len()), dspan, "every hw/sw assignment needs a state");
+                }
+            }
+        }
+    }
+
+    fn cpt(&mut self, net: NetId, c: &ast::CptDecl, network: &mut Network, seen: &mut [Option<Span>]) {
+        let names: Vec<&str> = network.vars.iter().map(|v| v.name.as_str()).collect();
+        let Some(child) = network.var_index(&c.child.name) else {
+            self.diags.push(unknown("variable", &c.child, &names));
+            return;
+        };
+        let slot = 2 * child + usize::from(c.initial);
+        if let Some(prev) = seen[slot] {
+            let what = if c.initial { "initial CPT" } else { "CPT" };
+            self.duplicate(what, &c.child, prev);
+            return;
+        }
+        seen[slot] = Some(c.child.span);
+        let kind = network.vars[child].kind;
+        if net == NetId::Mcdm && matches!(kind, VarKind::Input | VarKind::Decision) {
+            self.error("E0144", format!("`{}` is a {} and has no CPT", c.child.name, kind.keyword()), c.child.span, "remove this table");
+            return;
+        }
+        let key = CptKey { net, var: child, initial: c.initial };
+        self.spans.0.insert(Site::Cpt(key), c.span);
+        let mut parents = Vec::new();
+        let mut ok = true;
+        for (k, p) in c.parents.iter().enumerate() {
+            let Some(var) = network.var_index(&p.name.name) else {
+                self.diags.push(unknown("variable", &p.name, &names));
+                ok = false;
+                continue;
+            };
+            if net == NetId::Mcdm && p.lag > 0 {
+                self.error("E0145", "the mcdm network is static", p.span, "no `[t-k]` parents here");
+                ok = false;
+            }
+            if c.initial && p.lag > 0 {
+                self.error("E0145", "slice 0 has no previous slice", p.span, "an `initial` CPT has no `[t-k]` parents");
+                ok = false;
+            }
+            let parent = Parent { var, lag: p.lag };
+            if parents.contains(&parent) {
+                self.error("E0146", format!("parent `{}` is listed twice", p.name.name), p.span, "duplicate parent");
+                ok = false;
+            }
+            self.spans.0.insert(Site::Parent(key, k), p.span);
+            parents.push(parent);
+        }
+        if !ok {
+            return;
+        }
+        let child_states = network.vars[child].states.len();
+        let configs = parents.iter().try_fold(1usize, |acc, p| acc.checked_mul(network.vars[p.var].states.len()));
+        if configs.and_then(|n| n.checked_mul(child_states)).is_none_or(|n| n > MAX_CPT_ENTRIES) {
+            self.error("E0147", format!("the CPT of `{}` would have more than {MAX_CPT_ENTRIES} entries", c.child.name), c.child.span, "too large");
+            return;
+        }
+        let mut rows = Vec::new();
+        for (r_idx, row) in c.rows.iter().enumerate() {
+            let matcher = match &row.key {
+                RowKey::Unconditional => RowMatch::Pattern(Vec::new()),
+                RowKey::Otherwise(_) => RowMatch::Otherwise,
+                RowKey::Pattern(pats) => {
+                    if pats.len() != parents.len() {
+                        let sp = pat_span(pats);
+                        self.error("E0148", format!("this row has {} pattern(s) but `{}` has {} parent(s)", pats.len(), c.child.name, parents.len()), sp, format!("expected {} comma-separated states or `*`", parents.len()));
+                        continue;
+                    }
+                    let mut m = Vec::new();
+                    for (p, parent) in pats.iter().zip(&parents) {
+                        match p {
+                            Pat::Any(_) => m.push(None),
+                            Pat::State(s) => {
+                                let pv = &network.vars[parent.var];
+                                match pv.states.iter().position(|x| *x == s.name) {
+                                    Some(k) => m.push(Some(k)),
+                                    None => {
+                                        let cands: Vec<&str> = pv.states.iter().map(String::as_str).collect();
+                                        self.diags.push(unknown(&format!("state of `{}`", pv.name), s, &cands));
+                                        m.push(None);
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    RowMatch::Pattern(m)
+                }
+            };
+            let states: Vec<&str> = network.vars[child].states.iter().map(String::as_str).collect();
+            let Some(probs) = self.dist(&row.dist, &states) else { continue };
+            self.spans.0.insert(Site::Row(key, r_idx), row.span);
+            rows.push(CptRow { key: matcher, probs });
+        }
+        let cpt = Cpt { parents, rows };
+        if c.initial {
+            network.initial[child] = Some(cpt);
+        } else {
+            network.cpt[child] = Some(cpt);
+        }
+    }
+
+    fn dist(&mut self, d: &Dist, states: &[&str]) -> Option<Vec<Q>> {
+        match d {
+            Dist::Named(es, span) => self.named_values(es, states, *span, "probability"),
+            Dist::Sparse(es, _) => {
+                let mut out = vec![Q::zero(); states.len()];
+                let mut seen = vec![false; states.len()];
+                let mut ok = true;
+                for (s, p) in es {
+                    let Some(k) = states.iter().position(|x| *x == s.name) else {
+                        self.diags.push(unknown("state", s, states));
+                        ok = false;
+                        continue;
+                    };
+                    if seen[k] {
+                        self.error("E0137", format!("state `{}` is given twice", s.name), s.span, "a second probability for it");
+                        ok = false;
+                    }
+                    seen[k] = true;
+                    out[k] = self.number(p)?;
+                }
+                ok.then_some(out)
+            }
+            Dist::Positional(ps, span) => {
+                if ps.len() != states.len() {
+                    self.error("E0149", format!("{} probabilities for {} states", ps.len(), states.len()), *span, format!("expected {} numbers, in state order", states.len()));
+                    return None;
+                }
+                ps.iter().map(|p| self.number(p)).collect()
+            }
+        }
+    }
+
+    fn failure(&mut self, net: NetId, f: &ast::FailureDecl, network: &mut Network) {
+        if net == NetId::Mcdm {
+            self.error("E0150", "failures are declared in the `network` block", f.span, "not allowed in `mcdm`");
+            return;
+        }
+        let names: Vec<&str> = network.vars.iter().map(|v| v.name.as_str()).collect();
+        let Some(var) = network.var_index(&f.var.name) else {
+            self.diags.push(unknown("variable", &f.var, &names));
+            return;
+        };
+        let v = &network.vars[var];
+        if !v.kind.is_observable() {
+            self.error("E0151", format!("`{}` is a {} variable and is never observed", v.name, v.kind.keyword()), f.var.span, "a failure is evidence on a sensor or source");
+            return;
+        }
+        let cands: Vec<&str> = v.states.iter().map(String::as_str).collect();
+        let Some(state) = v.states.iter().position(|s| *s == f.state.name) else {
+            self.diags.push(unknown(&format!("state of `{}`", v.name), &f.state, &cands));
+            return;
+        };
+        if network.failures.contains(&(var, state)) {
+            self.error("E0152", "this failure is declared twice", f.span, "duplicate");
+            return;
+        }
+        self.spans.0.insert(Site::Failure(network.failures.len()), f.span);
+        network.failures.push((var, state));
+    }
+
+    fn check_cpts_present(&mut self, net: NetId, network: &Network, idents: &[&ast::Ident]) {
+        for (k, v) in network.vars.iter().enumerate() {
+            let needs = !(net == NetId::Mcdm && matches!(v.kind, VarKind::Input | VarKind::Decision));
+            let span = idents.get(k).map_or(Span::default(), |i| i.span);
+            match &network.cpt[k] {
+                None if needs => {
+                    self.error("E0153", format!("`{}` has no CPT", v.name), span, format!("expected `{} | PARENTS {{ .. }}` or `{} {{ .. }}`", v.name, v.name));
+                }
+                Some(c) if c.parents.iter().any(|p| p.lag > 0) && network.initial[k].is_none() => {
+                    self.error("E0154", format!("`{}` depends on the previous slice but has no `initial` CPT", v.name), span, format!("expected `initial {} {{ .. }}` for slice 0", v.name));
+                }
+                _ => {}
+            }
+        }
+    }
+}
+
+fn pat_span(pats: &[Pat]) -> Span {
+    let sp = |p: &Pat| match p {
+        Pat::Any(s) => *s,
+        Pat::State(i) => i.span,
+    };
+    match (pats.first(), pats.last()) {
+        (Some(a), Some(b)) => sp(a).to(sp(b)),
+        _ => Span::default(),
+    }
+}
+
+/// `hw_sw` -> `[true, false]` (true = hw).
+pub fn parse_pattern(s: &str) -> Option<Vec<bool>> {
+    s.split('_')
+        .map(|p| match p {
+            "hw" => Some(true),
+            "sw" => Some(false),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Every placement pattern for `n` tasks, `hw` first (`hw_hw, hw_sw, sw_hw, sw_sw`).
+pub fn patterns(n: usize) -> Vec<String> {
+    if n == 0 {
+        return Vec::new();
+    }
+    (0..1usize << n)
+        .map(|bits| (0..n).map(|k| if bits >> (n - 1 - k) & 1 == 0 { "hw" } else { "sw" }).collect::<Vec<_>>().join("_"))
+        .collect()
+}

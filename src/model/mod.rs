@@ -1,0 +1,377 @@
+//! The validated model: names resolved, numbers exact, units normalised.
+//!
+//! `lower` builds it from the syntax tree and reports every error it finds. Spans live in
+//! a side table (`SpanTable`), so two specs that mean the same compare equal.
+
+pub mod expand;
+mod lower;
+mod lower_net;
+pub mod num;
+pub mod raise;
+
+pub use lower::{Lowered, lower};
+pub use num::Q;
+
+use crate::spec::Span;
+use std::collections::BTreeMap;
+
+/// A whole mission.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    /// The `mission` header.
+    pub mission: Mission,
+    /// The device.
+    pub platform: Platform,
+    /// The decision core's own fabric use and latency.
+    pub decision_core: Implementation,
+    /// Health-management signals sensors may read.
+    pub signals: Vec<Signal>,
+    /// The vision and flight tasks.
+    pub tasks: Vec<Task>,
+    /// The mission scenarios; exactly one is the emergency.
+    pub scenarios: Vec<Scenario>,
+    /// The DBN.
+    pub dbn: Network,
+    /// The placement network, if the spec has one.
+    pub mcdm: Option<Network>,
+}
+
+/// The `mission` header.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mission {
+    /// Its name.
+    pub name: String,
+    /// Slice length in milliseconds.
+    pub slice_ms: Q,
+    /// Bounded-check horizon in slices.
+    pub horizon: u32,
+    /// Allowed deviation of a CPT row sum from 1 (exact when absent).
+    pub tolerance: Option<Q>,
+    /// Largest interface joint (in states) the engine will carry.
+    pub interface_limit: Option<u64>,
+}
+
+/// The device and its real capacities.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Platform {
+    /// Its name.
+    pub name: String,
+    /// Capacities.
+    pub capacity: Resources<u64>,
+    /// ARM cores available to SW tasks.
+    pub cpu_cores: u32,
+    /// Fabric clock in Hz.
+    pub clock_hz: Q,
+    /// Per-slice deadline in milliseconds.
+    pub deadline_ms: Q,
+}
+
+/// Fabric resources.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Resources<T> {
+    /// Look-up tables.
+    pub lut: T,
+    /// Flip-flops.
+    pub ff: T,
+    /// DSP48E1 slices.
+    pub dsp: T,
+    /// 18 Kb block RAMs.
+    pub bram18: T,
+}
+
+/// A figure as written, with whether it is measured.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Figure<T> {
+    /// The value in the model's unit.
+    pub value: T,
+    /// Marked `assumed` in the spec.
+    pub assumed: bool,
+}
+
+/// A fabric amount: an absolute count or a share of the device.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Amount {
+    /// An absolute count.
+    Count(Q),
+    /// A percentage of the platform's capacity.
+    Percent(Q),
+}
+
+impl Amount {
+    /// The absolute amount against `capacity`.
+    pub fn resolve(&self, capacity: u64) -> Q {
+        match self {
+            Amount::Count(q) => q.clone(),
+            Amount::Percent(p) => p * Q::from_integer(capacity.into()) / Q::from_integer(100.into()),
+        }
+    }
+}
+
+/// An implementation's figures (a task's `sw` or `hw`, or the decision core).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Implementation {
+    /// Latency per slice, in milliseconds.
+    pub latency_ms: Option<Figure<Q>>,
+    /// Fabric use (HW only).
+    pub fabric: Resources<Option<Figure<Amount>>>,
+    /// Energy per run, in millijoules.
+    pub energy_mj: Option<Figure<Q>>,
+}
+
+/// A health-management signal.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Signal {
+    /// Its name.
+    pub name: String,
+    /// Its description.
+    pub title: Option<String>,
+}
+
+/// A task with its SW and HW figures.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Task {
+    /// Its name.
+    pub name: String,
+    /// Its description.
+    pub title: Option<String>,
+    /// On the ARM cores.
+    pub sw: Option<Implementation>,
+    /// In fabric.
+    pub hw: Option<Implementation>,
+}
+
+/// A camera.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Camera {
+    /// Aerial targets.
+    Front,
+    /// Ground targets and pose.
+    Bottom,
+}
+
+impl Camera {
+    /// The spec's word for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Camera::Front => "front",
+            Camera::Bottom => "bottom",
+        }
+    }
+}
+
+/// A task run by a scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TaskRun {
+    /// Index into `Model::tasks`.
+    pub task: usize,
+    /// Its camera.
+    pub camera: Option<Camera>,
+}
+
+/// A mission scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// Its id, also a state of the DBN's decision variable.
+    pub id: String,
+    /// Its description.
+    pub title: Option<String>,
+    /// The tasks run in the next slice.
+    pub runs: Vec<TaskRun>,
+    /// 1 = most urgent; ties in the posterior go to the smaller number.
+    pub priority: u32,
+    /// The emergency landing.
+    pub emergency: bool,
+}
+
+/// Which network a variable belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum NetId {
+    /// The DBN.
+    Dbn,
+    /// The MCDM network.
+    Mcdm,
+}
+
+/// A variable's role.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VarKind {
+    /// Hidden world or health state.
+    Chance,
+    /// Observed output of a task or HM signal.
+    Sensor,
+    /// Observed data source (imaging sensor, HM).
+    Source,
+    /// The DBN's scenario node, or the MCDM's placement decision.
+    Decision,
+    /// The MCDM's input: the DBN's decision variable.
+    Input,
+    /// An observed MCDM external factor.
+    External,
+    /// A hidden MCDM sub-criterion.
+    Subcriterion,
+    /// An MCDM criterion with weight and utilities.
+    Criterion,
+}
+
+impl VarKind {
+    /// The keyword.
+    pub fn keyword(self) -> &'static str {
+        match self {
+            VarKind::Chance => "chance",
+            VarKind::Sensor => "sensor",
+            VarKind::Source => "source",
+            VarKind::Decision => "decision",
+            VarKind::Input => "input",
+            VarKind::External => "external",
+            VarKind::Subcriterion => "subcriterion",
+            VarKind::Criterion => "criterion",
+        }
+    }
+
+    /// Whether evidence can be given for it.
+    pub fn is_observable(self) -> bool {
+        matches!(self, VarKind::Sensor | VarKind::Source | VarKind::External)
+    }
+}
+
+/// What a sensor or external factor reads.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Reads {
+    /// A task's output, with its camera.
+    Task(usize, Option<Camera>),
+    /// An HM signal.
+    Signal(usize),
+}
+
+/// A discrete variable.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Var {
+    /// Its name.
+    pub name: String,
+    /// Its role.
+    pub kind: VarKind,
+    /// Its states in order.
+    pub states: Vec<String>,
+    /// What it reads.
+    pub reads: Option<Reads>,
+    /// A criterion's weight.
+    pub weight: Option<Q>,
+    /// A criterion's utility per state (empty for other kinds).
+    pub utility: Vec<Q>,
+}
+
+/// A parent of a CPT.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Parent {
+    /// Index into the network's variables.
+    pub var: usize,
+    /// Slices back; 0 = same slice.
+    pub lag: u32,
+}
+
+/// Which configurations a row covers.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RowMatch {
+    /// One entry per parent: a state index or `None` for `*`. Empty for a parentless CPT.
+    Pattern(Vec<Option<usize>>),
+    /// Every configuration no earlier row covers.
+    Otherwise,
+}
+
+/// One row as declared.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CptRow {
+    /// What it covers.
+    pub key: RowMatch,
+    /// One probability per child state.
+    pub probs: Vec<Q>,
+}
+
+/// A conditional probability table as declared (first matching row wins).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cpt {
+    /// Its parents in order.
+    pub parents: Vec<Parent>,
+    /// Its rows in order.
+    pub rows: Vec<CptRow>,
+}
+
+/// A (dynamic) Bayesian network.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Network {
+    /// Its variables.
+    pub vars: Vec<Var>,
+    /// The CPT used in every slice after the first (or in every slice when no `initial`).
+    /// `None` only for MCDM `input` and `decision` variables.
+    pub cpt: Vec<Option<Cpt>>,
+    /// The slice-0 CPT, where declared.
+    pub initial: Vec<Option<Cpt>>,
+    /// `(variable, state)` observations that count as a failure.
+    pub failures: Vec<(usize, usize)>,
+}
+
+impl Network {
+    /// The variable named `name`.
+    pub fn var_index(&self, name: &str) -> Option<usize> {
+        self.vars.iter().position(|v| v.name == name)
+    }
+
+    /// The index of the (single) decision variable.
+    pub fn decision(&self) -> Option<usize> {
+        self.vars.iter().position(|v| v.kind == VarKind::Decision)
+    }
+
+    /// The CPT in force at slice 0.
+    pub fn cpt_at_start(&self, var: usize) -> Option<&Cpt> {
+        self.initial[var].as_ref().or(self.cpt[var].as_ref())
+    }
+}
+
+/// Identifies one declared CPT.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct CptKey {
+    /// Which network.
+    pub net: NetId,
+    /// The child.
+    pub var: usize,
+    /// The slice-0 table.
+    pub initial: bool,
+}
+
+/// A place in the model that a span points back to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Site {
+    /// The `mission` header.
+    Mission,
+    /// The `platform` block.
+    Platform,
+    /// The `decision_core` block.
+    DecisionCore,
+    /// A task.
+    Task(usize),
+    /// A scenario.
+    Scenario(usize),
+    /// A network block.
+    Network(NetId),
+    /// A variable declaration.
+    Var(NetId, usize),
+    /// A CPT header.
+    Cpt(CptKey),
+    /// A CPT row.
+    Row(CptKey, usize),
+    /// A parent reference in a CPT header.
+    Parent(CptKey, usize),
+    /// A failure declaration.
+    Failure(usize),
+}
+
+/// Spans of model parts, so obligations can point at spec lines.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SpanTable(pub BTreeMap<Site, Span>);
+
+impl SpanTable {
+    /// The span of `site`, or an empty span at the file start.
+    pub fn get(&self, site: Site) -> Span {
+        self.0.get(&site).copied().unwrap_or_default()
+    }
+}

@@ -1,0 +1,176 @@
+//! Model -> syntax tree, so a model built in memory can be printed as a spec.
+//!
+//! Used by `sortie fmt`'s property test and by generators. Numbers print exactly
+//! (every model number that came from a decimal literal is a terminating decimal).
+
+use super::num::show;
+use super::*;
+use crate::spec::ast::*;
+use crate::spec::Span;
+
+fn id(name: &str) -> Ident {
+    Ident { name: name.to_string(), span: Span::default() }
+}
+
+fn num(q: &Q) -> Number {
+    Number { text: show(q), span: Span::default() }
+}
+
+fn field(key: &str, q: &Q, unit: Option<&str>, assumed: bool) -> Field {
+    Field { key: id(key), value: num(q), unit: unit.map(id), assumed, span: Span::default() }
+}
+
+fn block(name: Option<&str>, fields: Vec<Field>) -> Block {
+    Block { name: name.map(id), fields, span: Span::default() }
+}
+
+fn title(t: &Option<String>) -> Option<Str> {
+    t.as_ref().map(|v| Str { value: v.clone(), span: Span::default() })
+}
+
+fn count(n: u64) -> Q {
+    Q::from_integer(n.into())
+}
+
+/// The syntax tree that prints as `model`.
+pub fn raise(model: &Model) -> Ast {
+    let mut items = Vec::new();
+    let m = &model.mission;
+    let mut fs = vec![field("slice", &m.slice_ms, Some("ms"), false), field("horizon", &count(m.horizon.into()), None, false)];
+    if let Some(t) = &m.tolerance {
+        fs.push(field("tolerance", t, None, false));
+    }
+    if let Some(l) = m.interface_limit {
+        fs.push(field("interface_limit", &count(l), None, false));
+    }
+    items.push(Item::Mission(block(Some(&m.name), fs)));
+    let p = &model.platform;
+    let c = &p.capacity;
+    items.push(Item::Platform(block(
+        Some(&p.name),
+        vec![
+            field("lut", &count(c.lut), None, false),
+            field("ff", &count(c.ff), None, false),
+            field("dsp", &count(c.dsp), None, false),
+            field("bram18", &count(c.bram18), None, false),
+            field("cpu_cores", &count(p.cpu_cores.into()), None, false),
+            field("clock", &p.clock_hz, Some("Hz"), false),
+            field("deadline", &p.deadline_ms, Some("ms"), false),
+        ],
+    )));
+    if model.decision_core != Implementation::default() {
+        items.push(Item::DecisionCore(block(None, implementation(&model.decision_core))));
+    }
+    for s in &model.signals {
+        items.push(Item::Signal(crate::spec::ast::Signal { name: id(&s.name), title: title(&s.title), span: Span::default() }));
+    }
+    for t in &model.tasks {
+        items.push(Item::Task(crate::spec::ast::Task {
+            name: id(&t.name),
+            title: title(&t.title),
+            sw: t.sw.as_ref().map(|i| block(Some("sw"), implementation(i))),
+            hw: t.hw.as_ref().map(|i| block(Some("hw"), implementation(i))),
+            span: Span::default(),
+        }));
+    }
+    for s in &model.scenarios {
+        items.push(Item::Scenario(crate::spec::ast::Scenario {
+            id: id(&s.id),
+            title: title(&s.title),
+            runs: s
+                .runs
+                .iter()
+                .map(|r| Run { task: id(&model.tasks[r.task].name), camera: r.camera.map(|c| id(c.name())), span: Span::default() })
+                .collect(),
+            priority: Some(num(&count(s.priority.into()))),
+            emergency: s.emergency.then_some(Span::default()),
+            span: Span::default(),
+        }));
+    }
+    items.push(Item::Network(network(model, &model.dbn)));
+    if let Some(mcdm) = &model.mcdm {
+        items.push(Item::Mcdm(network(model, mcdm)));
+    }
+    Ast { items }
+}
+
+fn implementation(i: &Implementation) -> Vec<Field> {
+    let mut fs = Vec::new();
+    if let Some(l) = &i.latency_ms {
+        fs.push(field("latency", &l.value, Some("ms"), l.assumed));
+    }
+    let f = &i.fabric;
+    for (key, fig) in [("lut", &f.lut), ("ff", &f.ff), ("dsp", &f.dsp), ("bram18", &f.bram18)] {
+        if let Some(fig) = fig {
+            fs.push(match &fig.value {
+                Amount::Count(q) => field(key, q, None, fig.assumed),
+                Amount::Percent(q) => field(key, q, Some("%"), fig.assumed),
+            });
+        }
+    }
+    if let Some(e) = &i.energy_mj {
+        fs.push(field("energy", &e.value, Some("mJ"), e.assumed));
+    }
+    fs
+}
+
+fn network(model: &Model, net: &Network) -> NetBlock {
+    let mut decls = Vec::new();
+    for v in &net.vars {
+        if v.kind == VarKind::Input {
+            decls.push(Decl::Input(id(&v.name), Span::default()));
+            continue;
+        }
+        let reads = v.reads.as_ref().map(|r| match r {
+            Reads::Task(t, cam) => Run { task: id(&model.tasks[*t].name), camera: cam.map(|c| id(c.name())), span: Span::default() },
+            Reads::Signal(s) => Run { task: id(&model.signals[*s].name), camera: None, span: Span::default() },
+        });
+        decls.push(Decl::Var(VarDecl {
+            kind: id(v.kind.keyword()),
+            name: id(&v.name),
+            states: v.states.iter().map(|s| id(s)).collect(),
+            reads,
+            weight: v.weight.as_ref().map(num),
+            utility: v.states.iter().zip(&v.utility).map(|(s, u)| (id(s), num(u))).collect(),
+            span: Span::default(),
+        }));
+    }
+    for (k, v) in net.vars.iter().enumerate() {
+        for (cpt, initial) in [(&net.initial[k], true), (&net.cpt[k], false)] {
+            if let Some(c) = cpt {
+                decls.push(Decl::Cpt(cpt_decl(net, v, c, initial)));
+            }
+        }
+    }
+    for (var, state) in &net.failures {
+        let v = &net.vars[*var];
+        decls.push(Decl::Failure(FailureDecl { var: id(&v.name), state: id(&v.states[*state]), span: Span::default() }));
+    }
+    NetBlock { decls, span: Span::default() }
+}
+
+fn cpt_decl(net: &Network, child: &Var, c: &Cpt, initial: bool) -> CptDecl {
+    let parents = c.parents.iter().map(|p| ParentRef { name: id(&net.vars[p.var].name), lag: p.lag, span: Span::default() }).collect();
+    let rows = c
+        .rows
+        .iter()
+        .map(|r| {
+            let key = match &r.key {
+                RowMatch::Otherwise => RowKey::Otherwise(Span::default()),
+                RowMatch::Pattern(p) if p.is_empty() && c.parents.is_empty() => RowKey::Unconditional,
+                RowMatch::Pattern(p) => RowKey::Pattern(
+                    p.iter()
+                        .zip(&c.parents)
+                        .map(|(m, par)| match m {
+                            None => Pat::Any(Span::default()),
+                            Some(s) => Pat::State(id(&net.vars[par.var].states[*s])),
+                        })
+                        .collect(),
+                ),
+            };
+            let entries = child.states.iter().zip(&r.probs).map(|(s, p)| (id(s), num(p))).collect();
+            Row { key, dist: Dist::Named(entries, Span::default()), span: Span::default() }
+        })
+        .collect();
+    CptDecl { initial, child: id(&child.name), parents, rows, span: Span::default() }
+}

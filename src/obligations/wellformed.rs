@@ -1,0 +1,332 @@
+//! Well-formedness obligations, decided by exhaustive exact checks over the model.
+
+use super::{Kind, Obligation, Report, Status};
+use crate::model::expand::{describe_config, expand};
+use crate::model::num::{Q, show};
+use crate::model::{Cpt, CptKey, Model, NetId, Network, RowMatch, Site, SpanTable, VarKind};
+use crate::spec::Diagnostic;
+use num_traits::{One, Signed, Zero};
+use serde_json::json;
+
+/// Runs every well-formedness obligation.
+pub fn check_wellformed(model: &Model, spans: &SpanTable) -> Report {
+    let mut report = Report::default();
+    let tol = model.mission.tolerance.clone().unwrap_or_else(Q::zero);
+    let mut nets = vec![(NetId::Dbn, &model.dbn)];
+    if let Some(m) = &model.mcdm {
+        nets.push((NetId::Mcdm, m));
+    }
+    for (net_id, net) in &nets {
+        for (var, _) in net.vars.iter().enumerate() {
+            for initial in [true, false] {
+                let cpt = if initial { &net.initial[var] } else { &net.cpt[var] };
+                if let Some(cpt) = cpt {
+                    let key = CptKey { net: *net_id, var, initial };
+                    let cx = CptCx { net, cpt, key, spans };
+                    report.obligations.push(cx.normalized(&tol));
+                    report.obligations.push(cx.unit_interval());
+                    report.obligations.push(cx.rows_cover(&mut report.warnings));
+                }
+            }
+        }
+        report.obligations.extend(acyclic(*net_id, net, spans));
+        report.obligations.push(temporal_lag(*net_id, net, spans));
+    }
+    if let Some(m) = &model.mcdm {
+        report.obligations.push(utilities_distinguish(m, spans));
+    }
+    report
+}
+
+fn net_name(n: NetId) -> &'static str {
+    match n {
+        NetId::Dbn => "dbn",
+        NetId::Mcdm => "mcdm",
+    }
+}
+
+struct CptCx<'a> {
+    net: &'a Network,
+    cpt: &'a Cpt,
+    key: CptKey,
+    spans: &'a SpanTable,
+}
+
+impl CptCx<'_> {
+    fn id(&self, kind: Kind) -> String {
+        let v = &self.net.vars[self.key.var].name;
+        let suffix = if self.key.initial { "@initial" } else { "" };
+        format!("{}:{}.{v}{suffix}", kind.name(), net_name(self.key.net))
+    }
+
+    /// `health | health[t-1]` or `initial health`.
+    fn title(&self) -> String {
+        let v = &self.net.vars[self.key.var].name;
+        let ps: Vec<String> = self
+            .cpt
+            .parents
+            .iter()
+            .map(|p| {
+                let n = &self.net.vars[p.var].name;
+                if p.lag == 0 { n.clone() } else { format!("{n}[t-{}]", p.lag) }
+            })
+            .collect();
+        let head = if ps.is_empty() { v.clone() } else { format!("{v} | {}", ps.join(", ")) };
+        if self.key.initial { format!("initial {head}") } else { head }
+    }
+
+    fn row_name(&self, r: usize) -> String {
+        match &self.cpt.rows[r].key {
+            RowMatch::Otherwise => "otherwise".into(),
+            RowMatch::Pattern(p) if p.is_empty() => "the distribution".into(),
+            RowMatch::Pattern(p) => {
+                let pats: Vec<String> = p
+                    .iter()
+                    .zip(&self.cpt.parents)
+                    .map(|(m, par)| m.map_or("*".into(), |s| self.net.vars[par.var].states[s].clone()))
+                    .collect();
+                format!("row `{}`", pats.join(", "))
+            }
+        }
+    }
+
+    fn obligation(&self, kind: Kind, status: Status, message: String, site: Site) -> Obligation {
+        Obligation { id: self.id(kind), kind, status, message, span: self.spans.get(site), counterexample: None }
+    }
+
+    fn normalized(&self, tol: &Q) -> Obligation {
+        for (r, row) in self.cpt.rows.iter().enumerate() {
+            let sum: Q = row.probs.iter().sum();
+            if (&sum - Q::one()).abs() > *tol {
+                let msg = format!("{} of `{}` sums to {}, not 1", self.row_name(r), self.title(), show(&sum));
+                let mut o = self.obligation(Kind::Normalized, Status::Refuted, msg, Site::Row(self.key, r));
+                o.counterexample = Some(json!({"row": r, "sum": show(&sum), "sum_f64": crate::model::num::to_f64(&sum)}));
+                return o;
+            }
+        }
+        let how = if tol.is_zero() { "exactly".to_string() } else { format!("within {}", show(tol)) };
+        let msg = format!("every row of `{}` sums to 1 {how}", self.title());
+        self.obligation(Kind::Normalized, Status::Proved, msg, Site::Cpt(self.key))
+    }
+
+    fn unit_interval(&self) -> Obligation {
+        let child = &self.net.vars[self.key.var];
+        for (r, row) in self.cpt.rows.iter().enumerate() {
+            if let Some(k) = row.probs.iter().position(|p| p.is_negative() || *p > Q::one()) {
+                let p = show(&row.probs[k]);
+                let msg = format!("{} of `{}` gives `{}` the probability {p}, outside [0, 1]", self.row_name(r), self.title(), child.states[k]);
+                let mut o = self.obligation(Kind::UnitInterval, Status::Refuted, msg, Site::Row(self.key, r));
+                o.counterexample = Some(json!({"row": r, "state": child.states[k], "p": p}));
+                return o;
+            }
+        }
+        let msg = format!("every entry of `{}` is in [0, 1]", self.title());
+        self.obligation(Kind::UnitInterval, Status::Proved, msg, Site::Cpt(self.key))
+    }
+
+    fn rows_cover(&self, warnings: &mut Vec<Diagnostic>) -> Obligation {
+        let ex = expand(self.net, self.cpt);
+        for &r in &ex.shadowed {
+            let span = self.spans.get(Site::Row(self.key, r));
+            warnings.push(
+                Diagnostic::warning("W0001", format!("{} of `{}` is never used", self.row_name(r), self.title()), span, "earlier rows cover every configuration it matches")
+                    .with_note("rows are tried in order and the first match wins"),
+            );
+        }
+        if let Some(cfg) = ex.first_uncovered() {
+            let config = describe_config(self.net, self.cpt, cfg);
+            let n_missing = ex.row_of.iter().filter(|r| r.is_none()).count();
+            let msg = format!("no row of `{}` covers {config} ({n_missing} configuration(s) uncovered; add a row or `otherwise`)", self.title());
+            let mut o = self.obligation(Kind::RowsCover, Status::Refuted, msg, Site::Cpt(self.key));
+            o.counterexample = Some(json!({"configuration": config, "uncovered": n_missing}));
+            return o;
+        }
+        let msg = format!("each of the {} configuration(s) of `{}` has exactly one row (first match)", ex.row_of.len(), self.title());
+        self.obligation(Kind::RowsCover, Status::Proved, msg, Site::Cpt(self.key))
+    }
+}
+
+/// One obligation per slice kind: the same-slice arcs of slice 0 and of slices t >= 1.
+fn acyclic(net_id: NetId, net: &Network, spans: &SpanTable) -> Vec<Obligation> {
+    let slices: &[(bool, &str)] = if net_id == NetId::Dbn { &[(true, "slice 0"), (false, "slices t >= 1")] } else { &[(false, "the network")] };
+    slices
+        .iter()
+        .map(|&(initial, label)| {
+            let parents: Vec<Vec<usize>> = (0..net.vars.len())
+                .map(|v| {
+                    let cpt = if initial { net.cpt_at_start(v) } else { net.cpt[v].as_ref() };
+                    cpt.map_or(Vec::new(), |c| c.parents.iter().filter(|p| p.lag == 0).map(|p| p.var).collect())
+                })
+                .collect();
+            let suffix = if initial { "@initial" } else { "" };
+            let id = format!("acyclic:{}{suffix}", net_name(net_id));
+            match find_cycle(&parents) {
+                None => Obligation {
+                    id,
+                    kind: Kind::Acyclic,
+                    status: Status::Proved,
+                    message: format!("the same-slice arcs of {label} form a DAG"),
+                    span: spans.get(Site::Network(net_id)),
+                    counterexample: None,
+                },
+                Some(cycle) => {
+                    let names: Vec<&str> = cycle.iter().map(|&v| net.vars[v].name.as_str()).collect();
+                    let path = names.join(" -> ");
+                    let key = CptKey { net: net_id, var: cycle[0], initial: initial && net.initial[cycle[0]].is_some() };
+                    Obligation {
+                        id,
+                        kind: Kind::Acyclic,
+                        status: Status::Refuted,
+                        message: format!("the same-slice arcs of {label} have the cycle {path}"),
+                        span: spans.get(Site::Cpt(key)),
+                        counterexample: Some(json!({"cycle": names})),
+                    }
+                }
+            }
+        })
+        .collect()
+}
+
+/// A cycle as a vertex path whose last element is a parent of... the first repeated; None for a DAG.
+fn find_cycle(parents: &[Vec<usize>]) -> Option<Vec<usize>> {
+    // Iterative DFS over child -> parent edges; colour 1 = on the stack, 2 = done.
+    let n = parents.len();
+    let mut colour = vec![0u8; n];
+    for root in 0..n {
+        if colour[root] != 0 {
+            continue;
+        }
+        let mut stack: Vec<(usize, usize)> = vec![(root, 0)];
+        colour[root] = 1;
+        while let Some(&mut (v, ref mut next)) = stack.last_mut() {
+            if let Some(&p) = parents[v].get(*next) {
+                *next += 1;
+                match colour[p] {
+                    0 => {
+                        colour[p] = 1;
+                        stack.push((p, 0));
+                    }
+                    1 => {
+                        let from = stack.iter().position(|&(x, _)| x == p).unwrap_or(0);
+                        // The stack runs child -> parent; print it parent -> child, the arc direction.
+                        let mut cycle: Vec<usize> = stack[from..].iter().map(|&(x, _)| x).collect();
+                        cycle.reverse();
+                        cycle.push(cycle[0]);
+                        return Some(cycle);
+                    }
+                    _ => {}
+                }
+            } else {
+                colour[v] = 2;
+                stack.pop();
+            }
+        }
+    }
+    None
+}
+
+fn temporal_lag(net_id: NetId, net: &Network, spans: &SpanTable) -> Obligation {
+    let id = format!("temporal_lag:{}", net_name(net_id));
+    for (v, cpt) in net.cpt.iter().enumerate() {
+        let Some(cpt) = cpt else { continue };
+        if let Some(k) = cpt.parents.iter().position(|p| p.lag > 1) {
+            let p = cpt.parents[k];
+            let key = CptKey { net: net_id, var: v, initial: false };
+            let name = &net.vars[p.var].name;
+            return Obligation {
+                id,
+                kind: Kind::TemporalLag,
+                status: Status::Refuted,
+                message: format!("`{}` depends on `{name}[t-{}]`; a 2TBN reaches back one slice only", net.vars[v].name, p.lag),
+                span: spans.get(Site::Parent(key, k)),
+                counterexample: Some(json!({"child": net.vars[v].name, "parent": name, "lag": p.lag})),
+            };
+        }
+    }
+    Obligation {
+        id,
+        kind: Kind::TemporalLag,
+        status: Status::Proved,
+        message: "every temporal arc comes from slice t-1".into(),
+        span: spans.get(Site::Network(net_id)),
+        counterexample: None,
+    }
+}
+
+/// Holds when some weighted criterion with non-constant utilities depends on the placement.
+///
+/// A variable depends on the placement when its CPT's distribution changes with a parent
+/// that is the decision or itself depends on it (checked on the expanded tables). Constant
+/// utilities everywhere is the paper's degenerate formula (MISSION-NOTES 3.1): every
+/// placement then scores the sum of the weights.
+fn utilities_distinguish(m: &Network, spans: &SpanTable) -> Obligation {
+    let id = "utilities_distinguish:mcdm".to_string();
+    let mut sensitive: Vec<bool> = m.vars.iter().map(|v| v.kind == VarKind::Decision).collect();
+    // Propagate to a fixed point; at most one pass per variable.
+    for _ in 0..m.vars.len() {
+        let mut changed = false;
+        for v in 0..m.vars.len() {
+            if sensitive[v] {
+                continue;
+            }
+            if let Some(cpt) = &m.cpt[v] {
+                if cpt.parents.iter().enumerate().any(|(k, p)| sensitive[p.var] && varies_with(m, cpt, k)) {
+                    sensitive[v] = true;
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    let criteria: Vec<usize> = (0..m.vars.len()).filter(|&v| m.vars[v].kind == VarKind::Criterion).collect();
+    let informative = |v: usize| {
+        let var = &m.vars[v];
+        let constant = var.utility.windows(2).all(|w| w[0] == w[1]);
+        let weighted = var.weight.as_ref().is_some_and(|w| !w.is_zero());
+        weighted && !constant
+    };
+    let good: Vec<&str> = criteria.iter().filter(|&&v| informative(v) && sensitive[v]).map(|&v| m.vars[v].name.as_str()).collect();
+    let span = spans.get(Site::Network(NetId::Mcdm));
+    if !good.is_empty() {
+        return Obligation {
+            id,
+            kind: Kind::UtilitiesDistinguish,
+            status: Status::Proved,
+            message: format!("criteria {} have non-constant utilities and depend on the placement", good.join(", ")),
+            span,
+            counterexample: None,
+        };
+    }
+    let reason = if criteria.iter().all(|&v| !informative(v)) {
+        "every criterion's utilities are constant (or its weight is 0): each placement scores the sum of the weights, the paper's degenerate formula"
+    } else {
+        "no criterion with non-constant utilities depends on the placement decision"
+    };
+    Obligation {
+        id,
+        kind: Kind::UtilitiesDistinguish,
+        status: Status::Refuted,
+        message: format!("expected utility cannot distinguish placements: {reason}"),
+        span,
+        counterexample: Some(json!({"criteria": criteria.iter().map(|&v| m.vars[v].name.clone()).collect::<Vec<_>>()})),
+    }
+}
+
+/// True when two configurations differing only in parent `k` get different distributions.
+fn varies_with(net: &Network, cpt: &Cpt, k: usize) -> bool {
+    let ex = expand(net, cpt);
+    let cards = crate::model::expand::parent_cards(net, cpt);
+    let stride: usize = cards[k + 1..].iter().product();
+    (0..ex.row_of.len()).any(|cfg| {
+        let digit = (cfg / stride) % cards[k];
+        digit + 1 < cards[k] && {
+            let other = cfg + stride;
+            match (ex.row_of[cfg], ex.row_of[other]) {
+                (Some(a), Some(b)) => cpt.rows[a].probs != cpt.rows[b].probs,
+                _ => false,
+            }
+        }
+    })
+}

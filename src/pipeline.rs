@@ -1,0 +1,52 @@
+//! The front half in one call: source text -> parse -> lower -> well-formedness report.
+
+use crate::model::{Model, SpanTable, lower};
+use crate::obligations::{Report, check_wellformed};
+use crate::spec::{Diagnostic, Parsed, parse};
+
+/// Everything `sortie check` needs from one spec.
+#[derive(Debug)]
+pub struct Checked {
+    /// The parse result (tree and comments).
+    pub parsed: Parsed,
+    /// Syntax and validation diagnostics, errors and warnings, in source order.
+    pub diagnostics: Vec<Diagnostic>,
+    /// The model, when the spec parsed and validated.
+    pub model: Option<(Model, SpanTable)>,
+    /// The obligations, when there is a model.
+    pub report: Option<Report>,
+}
+
+impl Checked {
+    /// True when the spec failed to parse or validate.
+    pub fn has_errors(&self) -> bool {
+        self.diagnostics.iter().any(Diagnostic::is_error)
+    }
+}
+
+/// Parses, lowers and checks `src`.
+pub fn check_source(src: &str) -> Checked {
+    let parsed = parse(src);
+    let mut diagnostics = parsed.diagnostics.clone();
+    // Lower even after syntax errors: the items that did parse may hold more errors, and
+    // reporting them all in one run saves round trips. Missing items are then expected.
+    let lowered = lower(&parsed.ast);
+    if diagnostics.is_empty() {
+        diagnostics.extend(lowered.diagnostics);
+    } else {
+        diagnostics.extend(lowered.diagnostics.into_iter().filter(|d| d.code != "E0102" && d.code != "E0114"));
+    }
+    diagnostics.sort_by_key(|d| d.primary_span().start);
+    let model = if diagnostics.iter().any(Diagnostic::is_error) { None } else { lowered.model.map(|m| (m, lowered.spans)) };
+    let report = model.as_ref().map(|(m, s)| check_wellformed(m, s));
+    Checked { parsed, diagnostics, model, report }
+}
+
+/// Parses and lowers `src` to a model, or returns the errors.
+pub fn load_model(src: &str) -> Result<(Model, SpanTable), Vec<Diagnostic>> {
+    let c = check_source(src);
+    match c.model {
+        Some(m) => Ok(m),
+        None => Err(c.diagnostics.into_iter().filter(Diagnostic::is_error).collect()),
+    }
+}

@@ -1,0 +1,303 @@
+//! The syntax tree of a `.mission` file: what was written, with a span on every node.
+//!
+//! Nothing here knows probability; names are unresolved and numbers are still literals.
+
+use super::span::Span;
+
+/// A name as written.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Ident {
+    /// The text.
+    pub name: String,
+    /// Where.
+    pub span: Span,
+}
+
+/// A numeric literal, kept as its text so that nothing is rounded before lowering.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Number {
+    /// The literal, e.g. `0.995` or `1e-9`.
+    pub text: String,
+    /// Where.
+    pub span: Span,
+}
+
+/// A string literal (quotes removed, escapes resolved).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Str {
+    /// The value.
+    pub value: String,
+    /// Where, including the quotes.
+    pub span: Span,
+}
+
+/// A whole spec.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Ast {
+    /// The top-level items in source order.
+    pub items: Vec<Item>,
+}
+
+/// A top-level item.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Item {
+    /// `mission NAME { fields }`
+    Mission(Block),
+    /// `platform NAME { fields }`
+    Platform(Block),
+    /// `decision_core { fields }`
+    DecisionCore(Block),
+    /// `signal NAME ["title"]`
+    Signal(Signal),
+    /// `task NAME ["title"] { sw {..} hw {..} }`
+    Task(Task),
+    /// `scenario ID "title" { run .. priority N [emergency] }`
+    Scenario(Scenario),
+    /// `network { decls }`
+    Network(NetBlock),
+    /// `mcdm { decls }`
+    Mcdm(NetBlock),
+}
+
+impl Item {
+    /// The item's whole span.
+    pub fn span(&self) -> Span {
+        match self {
+            Item::Mission(b) | Item::Platform(b) | Item::DecisionCore(b) => b.span,
+            Item::Signal(s) => s.span,
+            Item::Task(t) => t.span,
+            Item::Scenario(s) => s.span,
+            Item::Network(n) | Item::Mcdm(n) => n.span,
+        }
+    }
+}
+
+/// A keyword block of fields: `mission`, `platform`, `decision_core`, and a task's `sw`/`hw`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Block {
+    /// The block's name, if the form has one.
+    pub name: Option<Ident>,
+    /// The fields in order.
+    pub fields: Vec<Field>,
+    /// The whole block.
+    pub span: Span,
+}
+
+/// `key value [unit] [assumed]`, e.g. `latency 42 ms assumed` or `lut 13%`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Field {
+    /// The field name.
+    pub key: Ident,
+    /// The value.
+    pub value: Number,
+    /// The unit word or `%`.
+    pub unit: Option<Ident>,
+    /// Marked `assumed`: not a measured figure.
+    pub assumed: bool,
+    /// The whole field.
+    pub span: Span,
+}
+
+/// `signal NAME ["title"]`: a health-management signal a sensor may read.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Signal {
+    /// Its name.
+    pub name: Ident,
+    /// Optional description.
+    pub title: Option<Str>,
+    /// Where.
+    pub span: Span,
+}
+
+/// `task NAME ["title"] { sw { .. } hw { .. } }`
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Task {
+    /// Its name.
+    pub name: Ident,
+    /// Optional description.
+    pub title: Option<Str>,
+    /// The software implementation's figures.
+    pub sw: Option<Block>,
+    /// The hardware implementation's figures.
+    pub hw: Option<Block>,
+    /// Where.
+    pub span: Span,
+}
+
+/// `scenario ID "title" { run a(front), b  priority 3  emergency }`
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Scenario {
+    /// The id, e.g. `S0`.
+    pub id: Ident,
+    /// The description.
+    pub title: Option<Str>,
+    /// The tasks it runs.
+    pub runs: Vec<Run>,
+    /// `priority N`, 1 = most urgent.
+    pub priority: Option<Number>,
+    /// The `emergency` flag.
+    pub emergency: Option<Span>,
+    /// Where.
+    pub span: Span,
+}
+
+/// One task a scenario runs, with its camera where relevant.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Run {
+    /// The task.
+    pub task: Ident,
+    /// `front` or `bottom`.
+    pub camera: Option<Ident>,
+    /// Where.
+    pub span: Span,
+}
+
+/// `network { .. }` or `mcdm { .. }`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct NetBlock {
+    /// The declarations in order.
+    pub decls: Vec<Decl>,
+    /// Where.
+    pub span: Span,
+}
+
+/// A declaration inside `network` or `mcdm`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Decl {
+    /// A variable with its kind and states.
+    Var(VarDecl),
+    /// A CPT.
+    Cpt(CptDecl),
+    /// `failure VAR = STATE`
+    Failure(FailureDecl),
+    /// `input VAR` (mcdm): the DBN variable the MCDM reads.
+    Input(Ident, Span),
+}
+
+impl Decl {
+    /// The declaration's whole span.
+    pub fn span(&self) -> Span {
+        match self {
+            Decl::Var(v) => v.span,
+            Decl::Cpt(c) => c.span,
+            Decl::Failure(f) => f.span,
+            Decl::Input(_, s) => *s,
+        }
+    }
+}
+
+/// `KIND NAME { s1, s2 } [reads SOURCE[(camera)]] [weight W utility { .. }]`
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct VarDecl {
+    /// The kind keyword as written (`chance`, `sensor`, `criterion`, ...).
+    pub kind: Ident,
+    /// The variable.
+    pub name: Ident,
+    /// Its states in order.
+    pub states: Vec<Ident>,
+    /// What a sensor or external factor reads.
+    pub reads: Option<Run>,
+    /// A criterion's weight.
+    pub weight: Option<Number>,
+    /// A criterion's utility per state.
+    pub utility: Vec<(Ident, Number)>,
+    /// Where.
+    pub span: Span,
+}
+
+/// A parent reference, `x` or `x[t-1]`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParentRef {
+    /// The parent.
+    pub name: Ident,
+    /// Slices back: 0 = same slice.
+    pub lag: u32,
+    /// Where.
+    pub span: Span,
+}
+
+/// `[initial] CHILD [| parents] { body }`
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CptDecl {
+    /// Slice-0 table rather than the transition table.
+    pub initial: bool,
+    /// The child variable.
+    pub child: Ident,
+    /// Its parents in order.
+    pub parents: Vec<ParentRef>,
+    /// The rows; a parentless CPT has one row with an empty key.
+    pub rows: Vec<Row>,
+    /// Where.
+    pub span: Span,
+}
+
+/// One CPT row: `key: distribution`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Row {
+    /// Parent states or wildcards, or `otherwise`.
+    pub key: RowKey,
+    /// The distribution over the child's states.
+    pub dist: Dist,
+    /// Where.
+    pub span: Span,
+}
+
+/// Which parent configurations a row covers.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RowKey {
+    /// One pattern per parent.
+    Pattern(Vec<Pat>),
+    /// Every configuration no earlier row covers.
+    Otherwise(Span),
+    /// The single row of a parentless CPT.
+    Unconditional,
+}
+
+/// A parent-state pattern.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Pat {
+    /// `*`
+    Any(Span),
+    /// A state name.
+    State(Ident),
+}
+
+/// A distribution over the child's states.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Dist {
+    /// `a 0.9 b 0.1`: every state named.
+    Named(Vec<(Ident, Number)>, Span),
+    /// `{a 1}`: the named states, all others 0.
+    Sparse(Vec<(Ident, Number)>, Span),
+    /// `[0.9 0.1]`: in declaration order.
+    Positional(Vec<Number>, Span),
+}
+
+impl Dist {
+    /// Where.
+    pub fn span(&self) -> Span {
+        match self {
+            Dist::Named(_, s) | Dist::Sparse(_, s) | Dist::Positional(_, s) => *s,
+        }
+    }
+}
+
+/// `failure VAR = STATE`
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FailureDecl {
+    /// The observed variable.
+    pub var: Ident,
+    /// The state that counts as a failure.
+    pub state: Ident,
+    /// Where.
+    pub span: Span,
+}
+
+/// A comment, kept for the formatter.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Comment {
+    /// The text including `//` or `/* */`.
+    pub text: String,
+    /// Where.
+    pub span: Span,
+}

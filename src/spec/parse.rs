@@ -1,0 +1,544 @@
+//! The `.mission` grammar (see spec/LANGUAGE.md), built from nom parsers over `lex`.
+//!
+//! `parse` never panics and never fails: a top-level item that does not parse is
+//! reported and skipped to the next line that starts with an item keyword.
+
+use super::ast::*;
+use super::diag::Diagnostic;
+use super::lex::*;
+use super::span::Span;
+use nom::Input;
+
+/// Largest spec file accepted, in bytes.
+pub const MAX_FILE: usize = 4 << 20;
+
+/// Keywords that start a top-level item; recovery resynchronises on them.
+pub const ITEM_KEYWORDS: &[&str] =
+    &["mission", "platform", "decision_core", "signal", "task", "scenario", "network", "mcdm"];
+
+/// Keywords that start a variable declaration inside `network` or `mcdm`.
+pub const VAR_KINDS: &[&str] = &["chance", "sensor", "source", "decision", "external", "subcriterion", "criterion"];
+
+/// The result of parsing: the tree, its comments, and every diagnostic found.
+#[derive(Clone, Debug, Default)]
+pub struct Parsed {
+    /// The items that parsed.
+    pub ast: Ast,
+    /// All comments, for the formatter.
+    pub comments: Vec<Comment>,
+    /// Syntax errors (one per item that failed, at most).
+    pub diagnostics: Vec<Diagnostic>,
+}
+
+/// Parses a whole spec.
+pub fn parse(src: &str) -> Parsed {
+    let mut out = Parsed::default();
+    if src.len() > MAX_FILE {
+        out.diagnostics.push(Diagnostic::error(
+            "E0002",
+            format!("spec is {} bytes, the limit is {MAX_FILE}", src.len()),
+            Span::new(0, 0),
+            "file too large",
+        ));
+        return out;
+    }
+    let (comments, unterminated) = scan_comments(src);
+    out.comments = comments;
+    if let Some(sp) = unterminated {
+        out.diagnostics.push(Diagnostic::error("E0001", "unterminated block comment", sp, "expected `*/` after this"));
+        return out;
+    }
+    let mut i = In::new(src);
+    loop {
+        i = skip(i);
+        if i.fragment().is_empty() {
+            break;
+        }
+        match item(i) {
+            Ok((rest, it)) => {
+                out.ast.items.push(it);
+                i = rest;
+            }
+            Err(nom::Err::Error(e) | nom::Err::Failure(e)) => {
+                out.diagnostics.push(syntax_error(src, &e));
+                match resync(src, e.offset.max(i.location_offset() + 1)) {
+                    Some(at) => i = In::new(src).take_from(at),
+                    None => break,
+                }
+            }
+            Err(nom::Err::Incomplete(_)) => break,
+        }
+    }
+    out
+}
+
+/// Builds the "expected ..., found ..." diagnostic.
+fn syntax_error(src: &str, e: &PErr) -> Diagnostic {
+    let (found, len) = describe_at(src, e.offset);
+    let expected = join_alternatives(&e.expected);
+    let message = e.message.clone().unwrap_or_else(|| format!("expected {expected}, found {found}"));
+    Diagnostic::error("E0001", message, Span::new(e.offset, e.offset + len.max(1)), format!("expected {expected}"))
+}
+
+fn join_alternatives(xs: &[&str]) -> String {
+    match xs {
+        [] => "something else".into(),
+        [x] => (*x).into(),
+        [init @ .., last] => format!("{} or {last}", init.join(", ")),
+    }
+}
+
+/// The offset of the next line at or after `from` that starts with an item keyword.
+fn resync(src: &str, from: usize) -> Option<usize> {
+    let mut pos = src[..from.min(src.len())].rfind('\n').map_or(0, |k| k + 1);
+    while pos < src.len() {
+        let line_end = src[pos..].find('\n').map_or(src.len(), |k| pos + k);
+        let line = &src[pos..line_end];
+        let start = pos + (line.len() - line.trim_start().len());
+        if start >= from && ITEM_KEYWORDS.iter().any(|k| peek_kw(In::new(src).take_from(start), k)) {
+            return Some(start);
+        }
+        pos = line_end + 1;
+    }
+    None
+}
+
+fn item(i: In<'_>) -> PResult<'_, Item> {
+    let i = skip(i);
+    let start = i.location_offset();
+    if peek_kw(i, "mission") || peek_kw(i, "platform") {
+        let is_mission = peek_kw(i, "mission");
+        let (i, _) = ident(i)?;
+        let (i, name) = cut(ident(i))?;
+        let (i, mut block) = cut(fields_block(i))?;
+        block.name = Some(name);
+        block.span = Span::new(start, block.span.end as usize);
+        return Ok((i, if is_mission { Item::Mission(block) } else { Item::Platform(block) }));
+    }
+    if peek_kw(i, "decision_core") {
+        let (i, _) = ident(i)?;
+        let (i, mut block) = cut(fields_block(i))?;
+        block.span = Span::new(start, block.span.end as usize);
+        return Ok((i, Item::DecisionCore(block)));
+    }
+    if peek_kw(i, "signal") {
+        let (i, _) = ident(i)?;
+        let (i, name) = cut(ident(i))?;
+        let (i, title) = opt_string(i)?;
+        let span = Span::new(start, end_of(i));
+        return Ok((i, Item::Signal(Signal { name, title, span })));
+    }
+    if peek_kw(i, "task") {
+        return task(i);
+    }
+    if peek_kw(i, "scenario") {
+        return scenario(i);
+    }
+    if peek_kw(i, "network") || peek_kw(i, "mcdm") {
+        let is_net = peek_kw(i, "network");
+        let (i, _) = ident(i)?;
+        let (i, block) = cut(net_block(i, start))?;
+        return Ok((i, if is_net { Item::Network(block) } else { Item::Mcdm(block) }));
+    }
+    Err(nom::Err::Error(PErr { offset: start, expected: ITEM_EXPECTED.to_vec(), message: None }))
+}
+
+const ITEM_EXPECTED: &[&str] = &[
+    "`mission`",
+    "`platform`",
+    "`decision_core`",
+    "`signal`",
+    "`task`",
+    "`scenario`",
+    "`network`",
+    "`mcdm`",
+];
+
+/// End offset of everything consumed so far (trailing trivia excluded).
+fn end_of(i: In<'_>) -> usize {
+    i.location_offset()
+}
+
+fn opt_string(i: In<'_>) -> PResult<'_, Option<Str>> {
+    if peek_sym(i, '"') {
+        let (i, s) = cut(string(i))?;
+        Ok((i, Some(s)))
+    } else {
+        Ok((i, None))
+    }
+}
+
+/// `{ field* }`
+fn fields_block(i: In<'_>) -> PResult<'_, Block> {
+    let (mut i, open) = sym('{', "`{`")(i)?;
+    let mut fields = Vec::new();
+    loop {
+        if peek_sym(i, '}') {
+            let (rest, close) = sym('}', "`}`")(i)?;
+            return Ok((rest, Block { name: None, fields, span: open.to(close) }));
+        }
+        let (rest, key) = ident(i).map_err(|_| expect_err(i, &["a field name", "`}`"]))?;
+        let (rest, value) = cut(number(rest))?;
+        let (rest, unit) = unit(rest)?;
+        let (rest, assumed) = match kw("assumed", "`assumed`")(rest) {
+            Ok((r, _)) => (r, true),
+            Err(_) => (rest, false),
+        };
+        let span = Span::new(key.span.start as usize, end_of(rest));
+        fields.push(Field { key, value, unit, assumed, span });
+        i = rest;
+    }
+}
+
+fn expect_err(i: In<'_>, what: &[&'static str]) -> nom::Err<PErr> {
+    nom::Err::Failure(PErr { offset: skip(i).location_offset(), expected: what.to_vec(), message: None })
+}
+
+fn task(i: In<'_>) -> PResult<'_, Item> {
+    let start = skip(i).location_offset();
+    let (i, _) = ident(i)?;
+    let (i, name) = cut(ident(i))?;
+    let (i, title) = opt_string(i)?;
+    let (mut i, _) = cut(sym('{', "`{`")(i))?;
+    let (mut sw, mut hw) = (None, None);
+    loop {
+        if peek_sym(i, '}') {
+            let (rest, _) = sym('}', "`}`")(i)?;
+            let span = Span::new(start, end_of(rest));
+            return Ok((rest, Item::Task(Task { name, title, sw, hw, span })));
+        }
+        let is_sw = peek_kw(i, "sw");
+        if !is_sw && !peek_kw(i, "hw") {
+            return Err(expect_err(i, &["`sw`", "`hw`", "`}`"]));
+        }
+        let (rest, key) = ident(i)?;
+        let (rest, mut block) = cut(fields_block(rest))?;
+        block.span = key.span.to(block.span);
+        block.name = Some(key);
+        // A repeated `sw`/`hw` block is kept so that lowering can report it.
+        let slot = if is_sw { &mut sw } else { &mut hw };
+        if slot.is_some() {
+            return Err(nom::Err::Failure(PErr {
+                offset: block.span.start as usize,
+                expected: vec!["`}`"],
+                message: Some(format!("task `{}` has two `{}` blocks", name.name, if is_sw { "sw" } else { "hw" })),
+            }));
+        }
+        *slot = Some(block);
+        i = rest;
+    }
+}
+
+fn scenario(i: In<'_>) -> PResult<'_, Item> {
+    let start = skip(i).location_offset();
+    let (i, _) = ident(i)?;
+    let (i, id) = cut(ident(i))?;
+    let (i, title) = opt_string(i)?;
+    let (mut i, _) = cut(sym('{', "`{`")(i))?;
+    let mut sc = Scenario { id, title, runs: Vec::new(), priority: None, emergency: None, span: Span::default() };
+    loop {
+        if peek_sym(i, '}') {
+            let (rest, _) = sym('}', "`}`")(i)?;
+            sc.span = Span::new(start, end_of(rest));
+            return Ok((rest, Item::Scenario(sc)));
+        }
+        if peek_kw(i, "run") {
+            let (mut rest, _) = ident(i)?;
+            loop {
+                let (r, run) = cut(run_ref(rest))?;
+                sc.runs.push(run);
+                rest = r;
+                match sym(',', "`,`")(rest) {
+                    Ok((r, _)) => rest = r,
+                    Err(_) => break,
+                }
+            }
+            i = rest;
+        } else if peek_kw(i, "priority") {
+            let (rest, _) = ident(i)?;
+            let (rest, n) = cut(number(rest))?;
+            sc.priority = Some(n);
+            i = rest;
+        } else if peek_kw(i, "emergency") {
+            let (rest, id) = ident(i)?;
+            sc.emergency = Some(id.span);
+            i = rest;
+        } else {
+            return Err(expect_err(i, &["`run`", "`priority`", "`emergency`", "`}`"]));
+        }
+    }
+}
+
+/// `task` or `task(camera)`
+fn run_ref(i: In<'_>) -> PResult<'_, Run> {
+    let (i, task) = ident(i)?;
+    if peek_sym(i, '(') {
+        let (i, _) = sym('(', "`(`")(i)?;
+        let (i, cam) = cut(ident(i))?;
+        let (i, _) = cut(sym(')', "`)`")(i))?;
+        let span = Span::new(task.span.start as usize, end_of(i));
+        Ok((i, Run { task, camera: Some(cam), span }))
+    } else {
+        let span = task.span;
+        Ok((i, Run { task, camera: None, span }))
+    }
+}
+
+fn net_block(i: In<'_>, start: usize) -> PResult<'_, NetBlock> {
+    let (mut i, _) = sym('{', "`{`")(i)?;
+    let mut decls = Vec::new();
+    loop {
+        if peek_sym(i, '}') {
+            let (rest, _) = sym('}', "`}`")(i)?;
+            return Ok((rest, NetBlock { decls, span: Span::new(start, end_of(rest)) }));
+        }
+        let (rest, d) = decl(i)?;
+        decls.push(d);
+        i = rest;
+    }
+}
+
+fn decl(i: In<'_>) -> PResult<'_, Decl> {
+    let i = skip(i);
+    let start = i.location_offset();
+    if VAR_KINDS.iter().any(|k| peek_kw(i, k)) {
+        return var_decl(i).map(|(r, v)| (r, Decl::Var(v)));
+    }
+    if peek_kw(i, "failure") {
+        let (i, _) = ident(i)?;
+        let (i, var) = cut(ident(i))?;
+        let (i, _) = cut(sym('=', "`=`")(i))?;
+        let (i, state) = cut(ident(i))?;
+        return Ok((i, Decl::Failure(FailureDecl { var, state, span: Span::new(start, end_of(i)) })));
+    }
+    if peek_kw(i, "input") {
+        let (i, _) = ident(i)?;
+        let (i, var) = cut(ident(i))?;
+        return Ok((i, Decl::Input(var, Span::new(start, end_of(i)))));
+    }
+    let initial = peek_kw(i, "initial");
+    let i = if initial { ident(i)?.0 } else { i };
+    let (i, child) = ident(i).map_err(|_| {
+        let mut what: Vec<&'static str> = VAR_KINDS.iter().map(|k| kw_label(k)).collect();
+        what.extend(["`initial`", "`failure`", "`input`", "a CPT (`VAR | PARENTS { .. }`)", "`}`"]);
+        expect_err(i, &what)
+    })?;
+    cpt_rest(i, start, initial, child).map(|(r, c)| (r, Decl::Cpt(c)))
+}
+
+fn kw_label(k: &str) -> &'static str {
+    match k {
+        "chance" => "`chance`",
+        "sensor" => "`sensor`",
+        "source" => "`source`",
+        "decision" => "`decision`",
+        "external" => "`external`",
+        "subcriterion" => "`subcriterion`",
+        _ => "`criterion`",
+    }
+}
+
+/// Maximum number of states in one `{..}` list, enforced while parsing so a huge list fails fast.
+pub const MAX_STATES: usize = 256;
+
+fn var_decl(i: In<'_>) -> PResult<'_, VarDecl> {
+    let (i, kind) = ident(i)?;
+    let (i, name) = cut(ident(i))?;
+    let (mut i, _) = cut(sym('{', "`{`")(i))?;
+    let mut states = Vec::new();
+    loop {
+        let (r, s) = cut(ident(i))?;
+        states.push(s);
+        if states.len() > MAX_STATES {
+            return Err(nom::Err::Failure(PErr {
+                offset: name.span.start as usize,
+                expected: vec![],
+                message: Some(format!("variable `{}` has more than {MAX_STATES} states", name.name)),
+            }));
+        }
+        if let Ok((r, _)) = sym(',', "`,`")(r) {
+            i = r;
+            continue;
+        }
+        let (r, _) = sym('}', "`}`")(r).map_err(|_| expect_err(r, &["`,`", "`}`"]))?;
+        i = r;
+        break;
+    }
+    let mut v = VarDecl { kind, name, states, reads: None, weight: None, utility: Vec::new(), span: Span::default() };
+    if peek_kw(i, "reads") {
+        let (r, _) = ident(i)?;
+        let (r, run) = cut(run_ref(r))?;
+        v.reads = Some(run);
+        i = r;
+    }
+    if peek_kw(i, "weight") {
+        let (r, _) = ident(i)?;
+        let (r, w) = cut(number(r))?;
+        v.weight = Some(w);
+        i = r;
+    }
+    if peek_kw(i, "utility") {
+        let (r, _) = ident(i)?;
+        let (r, (entries, _)) = cut(braced_entries(r))?;
+        v.utility = entries;
+        i = r;
+    }
+    v.span = Span::new(v.kind.span.start as usize, end_of(i));
+    Ok((i, v))
+}
+
+/// `{ name number ... }`
+fn braced_entries(i: In<'_>) -> PResult<'_, (Vec<(Ident, Number)>, Span)> {
+    let (mut i, open) = sym('{', "`{`")(i)?;
+    let mut entries = Vec::new();
+    loop {
+        if peek_sym(i, '}') {
+            let (r, close) = sym('}', "`}`")(i)?;
+            return Ok((r, (entries, open.to(close))));
+        }
+        let (r, name) = ident(i).map_err(|_| expect_err(i, &["a state name", "`}`"]))?;
+        let (r, p) = cut(number(r))?;
+        entries.push((name, p));
+        i = r;
+    }
+}
+
+/// Most parents one CPT may have.
+pub const MAX_PARENTS: usize = 16;
+
+fn cpt_rest(i: In<'_>, start: usize, initial: bool, child: Ident) -> PResult<'_, CptDecl> {
+    let mut parents = Vec::new();
+    let mut i = i;
+    if peek_sym(i, '|') {
+        let (mut r, _) = sym('|', "`|`")(i)?;
+        loop {
+            let (r2, p) = cut(parent_ref(r))?;
+            parents.push(p);
+            if parents.len() > MAX_PARENTS {
+                return Err(nom::Err::Failure(PErr {
+                    offset: child.span.start as usize,
+                    expected: vec![],
+                    message: Some(format!("`{}` has more than {MAX_PARENTS} parents", child.name)),
+                }));
+            }
+            match sym(',', "`,`")(r2) {
+                Ok((r3, _)) => r = r3,
+                Err(_) => {
+                    r = r2;
+                    break;
+                }
+            }
+        }
+        i = r;
+    }
+    let (mut i, _) = sym('{', "`{`")(i).map_err(|_| {
+        expect_err(i, if parents.is_empty() { &["`|`", "`{`"] } else { &["`,`", "`{`"] })
+    })?;
+    let mut rows = Vec::new();
+    if parents.is_empty() {
+        let (r, d) = cut(dist(i))?;
+        let span = d.span();
+        rows.push(Row { key: RowKey::Unconditional, dist: d, span });
+        i = r;
+    } else {
+        while !peek_sym(i, '}') {
+            let (r, row) = cut(row(i))?;
+            rows.push(row);
+            i = r;
+        }
+    }
+    let (i, _) = cut(sym('}', "`}`")(i))?;
+    Ok((i, CptDecl { initial, child, parents, rows, span: Span::new(start, end_of(i)) }))
+}
+
+fn parent_ref(i: In<'_>) -> PResult<'_, ParentRef> {
+    let (i, name) = ident(i)?;
+    if !peek_sym(i, '[') {
+        let span = name.span;
+        return Ok((i, ParentRef { name, lag: 0, span }));
+    }
+    let (i, _) = sym('[', "`[`")(i)?;
+    let (i, _) = cut(kw("t", "`t`")(i))?;
+    let (i, _) = cut(sym('-', "`-`")(i))?;
+    let (i, n) = cut(number(i))?;
+    let lag = match n.text.parse::<u32>() {
+        Ok(k) if k >= 1 => k,
+        _ => return Err(lag_err(&n)),
+    };
+    let (i, _) = cut(sym(']', "`]`")(i))?;
+    let span = Span::new(name.span.start as usize, end_of(i));
+    Ok((i, ParentRef { name, lag, span }))
+}
+
+fn lag_err(n: &Number) -> nom::Err<PErr> {
+    nom::Err::Failure(PErr { offset: n.span.start as usize, expected: vec!["a whole number of slices (>= 1)"], message: None })
+}
+
+fn row(i: In<'_>) -> PResult<'_, Row> {
+    let i = skip(i);
+    let start = i.location_offset();
+    let (i, key) = if peek_kw(i, "otherwise") {
+        let (r, id) = ident(i)?;
+        (r, RowKey::Otherwise(id.span))
+    } else {
+        let mut pats = Vec::new();
+        let mut r = i;
+        loop {
+            let (r2, p) = if peek_sym(r, '*') {
+                let (r2, sp) = sym('*', "`*`")(r)?;
+                (r2, Pat::Any(sp))
+            } else {
+                let (r2, id) = ident(r).map_err(|_| expect_err(r, &["a parent state", "`*`", "`otherwise`", "`}`"]))?;
+                (r2, Pat::State(id))
+            };
+            pats.push(p);
+            match sym(',', "`,`")(r2) {
+                Ok((r3, _)) => r = r3,
+                Err(_) => {
+                    r = r2;
+                    break;
+                }
+            }
+        }
+        (r, RowKey::Pattern(pats))
+    };
+    let (i, _) = sym(':', "`:`")(i).map_err(|_| expect_err(i, &["`,`", "`:`"]))?;
+    let (i, d) = cut(dist(i))?;
+    Ok((i, Row { key, dist: d, span: Span::new(start, end_of(i)) }))
+}
+
+/// `a 0.9 b 0.1` | `{a 1}` | `[0.9 0.1]`
+fn dist(i: In<'_>) -> PResult<'_, Dist> {
+    let i = skip(i);
+    if peek_sym(i, '{') {
+        let (r, (entries, span)) = braced_entries(i)?;
+        return Ok((r, Dist::Sparse(entries, span)));
+    }
+    if peek_sym(i, '[') {
+        let (mut r, open) = sym('[', "`[`")(i)?;
+        let mut ps = Vec::new();
+        loop {
+            if peek_sym(r, ']') {
+                let (r2, close) = sym(']', "`]`")(r)?;
+                return Ok((r2, Dist::Positional(ps, open.to(close))));
+            }
+            let (r2, p) = number(r).map_err(|_| expect_err(r, &["a probability", "`]`"]))?;
+            ps.push(p);
+            r = sym(',', "`,`")(r2).map_or(r2, |(r3, _)| r3);
+        }
+    }
+    let mut entries = Vec::new();
+    let mut r = i;
+    loop {
+        // An entry is a state followed by a number; anything else ends the distribution.
+        let Ok((r2, name)) = ident(r) else { break };
+        let Ok((r3, p)) = number(r2) else { break };
+        entries.push((name, p));
+        r = r3;
+    }
+    if entries.is_empty() {
+        return fail(i, "a distribution (`state p ...`, `{state p}` or `[p ...]`)");
+    }
+    let span = entries[0].0.span.to(entries[entries.len() - 1].1.span);
+    Ok((r, Dist::Named(entries, span)))
+}
