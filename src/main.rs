@@ -4,7 +4,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
 use sortie::obligations::Status;
-use sortie::pipeline::{Checked, check_source};
+use sortie::pipeline::{Checked, check_source, refutations};
 use sortie::spec::render::render_with;
 use sortie::spec::{Diagnostic, Severity, print::print, span::line_col};
 use std::io::IsTerminal;
@@ -110,12 +110,7 @@ fn print_text(name: &str, src: &str, checked: &Checked) {
         let (line, col) = line_col(src, o.span.start);
         println!("{:<8} {:<44} {name}:{line}:{col}  {}", o.status.name(), o.id, o.message);
     }
-    let refuted: Vec<Diagnostic> = report
-        .obligations
-        .iter()
-        .filter(|o| o.status == Status::Refuted)
-        .map(|o| Diagnostic::error("refuted", format!("{}: {}", o.id, o.message), o.span, o.kind.name()))
-        .collect();
+    let refuted = refutations(report);
     if !refuted.is_empty() {
         eprint!("{}", render_with(name, src, &refuted, color));
     }

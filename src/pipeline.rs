@@ -4,6 +4,10 @@ use crate::model::{Model, SpanTable, lower};
 use crate::obligations::{Report, check_wellformed};
 use crate::spec::{Diagnostic, Parsed, parse};
 
+/// Lowering errors about something absent or unknown. After a syntax error they are
+/// usually caused by the item that failed to parse, so they are not reported then.
+const CASCADE_CODES: &[&str] = &["E0102", "E0106", "E0114", "E0120", "E0139", "E0140", "E0143", "E0153", "E0154"];
+
 /// Everything `sortie check` needs from one spec.
 #[derive(Debug)]
 pub struct Checked {
@@ -34,7 +38,7 @@ pub fn check_source(src: &str) -> Checked {
     if diagnostics.is_empty() {
         diagnostics.extend(lowered.diagnostics);
     } else {
-        diagnostics.extend(lowered.diagnostics.into_iter().filter(|d| d.code != "E0102" && d.code != "E0114"));
+        diagnostics.extend(lowered.diagnostics.into_iter().filter(|d| !CASCADE_CODES.contains(&d.code)));
     }
     diagnostics.sort_by_key(|d| d.primary_span().start);
     let model = if diagnostics.iter().any(Diagnostic::is_error) { None } else { lowered.model.map(|m| (m, lowered.spans)) };
@@ -49,4 +53,14 @@ pub fn load_model(src: &str) -> Result<(Model, SpanTable), Vec<Diagnostic>> {
         Some(m) => Ok(m),
         None => Err(c.diagnostics.into_iter().filter(Diagnostic::is_error).collect()),
     }
+}
+
+/// One error diagnostic per refuted obligation, pointing at its span.
+pub fn refutations(report: &Report) -> Vec<Diagnostic> {
+    report
+        .obligations
+        .iter()
+        .filter(|o| o.status == crate::obligations::Status::Refuted)
+        .map(|o| Diagnostic::error("refuted", format!("{}: {}", o.id, o.message), o.span, o.kind.name()))
+        .collect()
 }

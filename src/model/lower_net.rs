@@ -97,7 +97,9 @@ impl Cx {
         let mut states: Vec<String> = Vec::new();
         for (k, s) in v.states.iter().enumerate() {
             if let Some(prev) = v.states[..k].iter().find(|p| p.name == s.name) {
+                // Reported once; the first occurrence stands so later rows still resolve.
                 self.duplicate("state", s, prev.span);
+                continue;
             }
             states.push(s.name.clone());
         }

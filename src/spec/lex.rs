@@ -258,8 +258,8 @@ pub fn describe_at(src: &str, offset: usize) -> (String, usize) {
     if is_ident_char(c) || c == '-' || c == '.' {
         let n = rest[1..].find(|c: char| !(is_ident_char(c) || c == '.')).map_or(rest.len(), |k| k + 1);
         (format!("`{}`", &rest[..n]), n)
-    } else if c == '\n' {
-        ("end of line".into(), 1)
+    } else if c == '\n' || c == '\r' {
+        ("end of line".into(), 0)
     } else {
         (format!("`{c}`"), c.len_utf8())
     }

@@ -54,7 +54,10 @@ pub fn parse(src: &str) -> Parsed {
         if i.fragment().is_empty() {
             break;
         }
-        match item(i) {
+        let mut inner = Vec::new();
+        let res = item(i, &mut inner);
+        out.diagnostics.extend(inner.iter().map(|e| syntax_error(src, e)));
+        match res {
             Ok((rest, it)) => {
                 out.ast.items.push(it);
                 i = rest;
@@ -76,8 +79,11 @@ pub fn parse(src: &str) -> Parsed {
 fn syntax_error(src: &str, e: &PErr) -> Diagnostic {
     let (found, len) = describe_at(src, e.offset);
     let expected = join_alternatives(&e.expected);
-    let message = e.message.clone().unwrap_or_else(|| format!("expected {expected}, found {found}"));
-    Diagnostic::error("E0001", message, Span::new(e.offset, e.offset + len.max(1)), format!("expected {expected}"))
+    let (message, label) = match &e.message {
+        Some(m) => (m.clone(), "limit exceeded here".to_string()),
+        None => (format!("expected {expected}, found {found}"), format!("expected {expected}")),
+    };
+    Diagnostic::error("E0001", message, Span::new(e.offset, e.offset + len), label)
 }
 
 fn join_alternatives(xs: &[&str]) -> String {
@@ -94,8 +100,9 @@ fn resync(src: &str, from: usize) -> Option<usize> {
     while pos < src.len() {
         let line_end = src[pos..].find('\n').map_or(src.len(), |k| pos + k);
         let line = &src[pos..line_end];
-        let start = pos + (line.len() - line.trim_start().len());
-        if start >= from && ITEM_KEYWORDS.iter().any(|k| peek_kw(In::new(src).take_from(start), k)) {
+        // Items start at column 1; indented lines belong to a block.
+        let start = pos;
+        if start >= from && !line.starts_with(char::is_whitespace) && ITEM_KEYWORDS.iter().any(|k| peek_kw(In::new(src).take_from(start), k)) {
             return Some(start);
         }
         pos = line_end + 1;
@@ -103,7 +110,7 @@ fn resync(src: &str, from: usize) -> Option<usize> {
     None
 }
 
-fn item(i: In<'_>) -> PResult<'_, Item> {
+fn item<'a>(i: In<'a>, errors: &mut Vec<PErr>) -> PResult<'a, Item> {
     let i = skip(i);
     let start = i.location_offset();
     if peek_kw(i, "mission") || peek_kw(i, "platform") {
@@ -137,7 +144,7 @@ fn item(i: In<'_>) -> PResult<'_, Item> {
     if peek_kw(i, "network") || peek_kw(i, "mcdm") {
         let is_net = peek_kw(i, "network");
         let (i, _) = ident(i)?;
-        let (i, block) = cut(net_block(i, start))?;
+        let (i, block) = cut(net_block(i, start, errors))?;
         return Ok((i, if is_net { Item::Network(block) } else { Item::Mcdm(block) }));
     }
     Err(nom::Err::Error(PErr { offset: start, expected: ITEM_EXPECTED.to_vec(), message: None }))
@@ -284,7 +291,9 @@ fn run_ref(i: In<'_>) -> PResult<'_, Run> {
     }
 }
 
-fn net_block(i: In<'_>, start: usize) -> PResult<'_, NetBlock> {
+/// A `network`/`mcdm` body. A declaration that fails to parse is recorded in `errors` and
+/// skipped up to the next line indented no deeper than it, so one run reports them all.
+fn net_block<'a>(i: In<'a>, start: usize, errors: &mut Vec<PErr>) -> PResult<'a, NetBlock> {
     let (mut i, _) = sym('{', "`{`")(i)?;
     let mut decls = Vec::new();
     loop {
@@ -292,10 +301,45 @@ fn net_block(i: In<'_>, start: usize) -> PResult<'_, NetBlock> {
             let (rest, _) = sym('}', "`}`")(i)?;
             return Ok((rest, NetBlock { decls, span: Span::new(start, end_of(rest)) }));
         }
-        let (rest, d) = decl(i)?;
-        decls.push(d);
-        i = rest;
+        if skip(i).fragment().is_empty() {
+            return fail(skip(i), "`}`");
+        }
+        match decl(i) {
+            Ok((rest, d)) => {
+                decls.push(d);
+                i = rest;
+            }
+            Err(nom::Err::Error(e) | nom::Err::Failure(e)) if errors.len() < MAX_ERRORS => {
+                errors.push(e);
+                i = skip_decl(skip(i));
+            }
+            Err(e) => return Err(e),
+        }
     }
+}
+
+/// Errors recorded inside one block before giving up on it.
+const MAX_ERRORS: usize = 64;
+
+/// Skips to the next declaration indented no deeper than the failed one, or to the end of
+/// the enclosing block.
+fn skip_decl(i: In<'_>) -> In<'_> {
+    let full = *i.fragment();
+    let col = i.get_column() - 1;
+    let mut pos = full.find('\n').map_or(full.len(), |k| k + 1);
+    while pos < full.len() {
+        let line_end = full[pos..].find('\n').map_or(full.len(), |k| pos + k);
+        let line = &full[pos..line_end];
+        let indent = line.len() - line.trim_start().len();
+        let t = line.trim_start();
+        // A declaration starts with a name; a `}` indented less closes the enclosing block.
+        let starts_decl = t.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_');
+        if (starts_decl && indent <= col) || (t.starts_with('}') && indent < col) {
+            return i.take_from(pos);
+        }
+        pos = line_end + 1;
+    }
+    i.take_from(full.len())
 }
 
 fn decl(i: In<'_>) -> PResult<'_, Decl> {
@@ -532,7 +576,13 @@ fn dist(i: In<'_>) -> PResult<'_, Dist> {
     loop {
         // An entry is a state followed by a number; anything else ends the distribution.
         let Ok((r2, name)) = ident(r) else { break };
-        let Ok((r3, p)) = number(r2) else { break };
+        let Ok((r3, p)) = number(r2) else {
+            // `state` followed by neither a number nor a row-key separator is a missing number.
+            if !entries.is_empty() && !peek_sym(r2, ',') && !peek_sym(r2, ':') {
+                return Err(expect_err(r2, &["a probability"]));
+            }
+            break;
+        };
         entries.push((name, p));
         r = r3;
     }
