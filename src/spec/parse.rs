@@ -95,7 +95,10 @@ fn join_alternatives(xs: &[&str]) -> String {
 }
 
 /// The offset of the next line at or after `from` that starts with an item keyword.
-fn resync(src: &str, from: usize) -> Option<usize> {
+fn resync(src: &str, mut from: usize) -> Option<usize> {
+    while from < src.len() && !src.is_char_boundary(from) {
+        from += 1;
+    }
     let mut pos = src[..from.min(src.len())].rfind('\n').map_or(0, |k| k + 1);
     while pos < src.len() {
         let line_end = src[pos..].find('\n').map_or(src.len(), |k| pos + k);
