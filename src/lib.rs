@@ -2,10 +2,10 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 
 #[cfg(feature = "std")]
-pub mod spec;
-#[cfg(feature = "std")]
 pub mod model;
 #[cfg(feature = "std")]
 pub mod obligations;
 #[cfg(feature = "std")]
 pub mod pipeline;
+#[cfg(feature = "std")]
+pub mod spec;

@@ -66,7 +66,13 @@ fn main() -> ExitCode {
 
 fn read(path: &Path) -> Result<String> {
     let meta = std::fs::metadata(path).with_context(|| format!("cannot read {}", path.display()))?;
-    anyhow::ensure!(meta.len() <= sortie::spec::parse::MAX_FILE as u64, "{} is {} bytes, the limit is {}", path.display(), meta.len(), sortie::spec::parse::MAX_FILE);
+    anyhow::ensure!(
+        meta.len() <= sortie::spec::parse::MAX_FILE as u64,
+        "{} is {} bytes, the limit is {}",
+        path.display(),
+        meta.len(),
+        sortie::spec::parse::MAX_FILE
+    );
     let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
     String::from_utf8(bytes).with_context(|| format!("{} is not UTF-8 text", path.display()))
 }

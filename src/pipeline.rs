@@ -41,7 +41,8 @@ pub fn check_source(src: &str) -> Checked {
         diagnostics.extend(lowered.diagnostics.into_iter().filter(|d| !CASCADE_CODES.contains(&d.code)));
     }
     diagnostics.sort_by_key(|d| d.primary_span().start);
-    let model = if diagnostics.iter().any(Diagnostic::is_error) { None } else { lowered.model.map(|m| (m, lowered.spans)) };
+    let model =
+        if diagnostics.iter().any(Diagnostic::is_error) { None } else { lowered.model.map(|m| (m, lowered.spans)) };
     let report = model.as_ref().map(|(m, s)| check_wellformed(m, s));
     Checked { parsed, diagnostics, model, report }
 }

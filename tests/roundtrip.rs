@@ -45,7 +45,12 @@ fn shipped_specs_are_in_canonical_form() {
     for p in all_specs() {
         let src = std::fs::read_to_string(&p).unwrap();
         let c = check_source(&src);
-        assert_eq!(print(&c.parsed.ast, &src, &c.parsed.comments), src, "{} is not canonical; run `sortie fmt --write`", p.display());
+        assert_eq!(
+            print(&c.parsed.ast, &src, &c.parsed.comments),
+            src,
+            "{} is not canonical; run `sortie fmt --write`",
+            p.display()
+        );
     }
 }
 
@@ -100,7 +105,10 @@ fn random_model(seed: u64) -> Model {
                     lut: Some(Figure { value: Amount::Percent(q(g.below(30))), assumed: false }),
                     ff: Some(Figure { value: Amount::Count(q(g.below(5000))), assumed: true }),
                     dsp: None,
-                    bram18: g.chance(50).then(|| Figure { value: Amount::Percent(Q::new((g.below(300)).into(), 10.into())), assumed: false }),
+                    bram18: g.chance(50).then(|| Figure {
+                        value: Amount::Percent(Q::new((g.below(300)).into(), 10.into())),
+                        assumed: false,
+                    }),
                 },
                 energy_mj: g.chance(50).then(|| fig(q(g.below(50)), true)),
             });
@@ -138,29 +146,59 @@ fn random_model(seed: u64) -> Model {
                 VarKind::Source if g.chance(50) => Some(Reads::Signal(0)),
                 _ => None,
             };
-            Var { name: format!("v{k}"), kind, states: (0..n_states).map(|s| format!("s{s}")).collect(), reads, weight: None, utility: vec![] }
+            Var {
+                name: format!("v{k}"),
+                kind,
+                states: (0..n_states).map(|s| format!("s{s}")).collect(),
+                reads,
+                weight: None,
+                utility: vec![],
+            }
         })
         .collect();
-    vars.push(Var { name: "scenario".into(), kind: VarKind::Decision, states: scenarios.iter().map(|s| s.id.clone()).collect(), reads: None, weight: None, utility: vec![] });
+    vars.push(Var {
+        name: "scenario".into(),
+        kind: VarKind::Decision,
+        states: scenarios.iter().map(|s| s.id.clone()).collect(),
+        reads: None,
+        weight: None,
+        utility: vec![],
+    });
     let n = vars.len();
     let mut cpt = Vec::new();
     let mut initial = Vec::new();
     for k in 0..n {
-        let mut parents: Vec<Parent> = (0..k).filter(|_| g.chance(30)).take(2).map(|p| Parent { var: p, lag: 0 }).collect();
+        let mut parents: Vec<Parent> =
+            (0..k).filter(|_| g.chance(30)).take(2).map(|p| Parent { var: p, lag: 0 }).collect();
         let temporal = g.chance(40);
         if temporal {
             parents.push(Parent { var: k, lag: 1 });
         }
         let cards: Vec<usize> = parents.iter().map(|p| vars[p.var].states.len()).collect();
         let rows = random_rows(&mut g, &cards, vars[k].states.len());
-        initial.push(temporal.then(|| Cpt { parents: vec![], rows: vec![CptRow { key: RowMatch::Pattern(vec![]), probs: g.dist(vars[k].states.len()) }] }));
+        initial.push(temporal.then(|| Cpt {
+            parents: vec![],
+            rows: vec![CptRow { key: RowMatch::Pattern(vec![]), probs: g.dist(vars[k].states.len()) }],
+        }));
         cpt.push(Some(Cpt { parents, rows }));
     }
     let failures = (0..n).filter(|&v| vars[v].kind.is_observable()).take(1).map(|v| (v, 0)).collect();
     let dbn = Network { vars, cpt, initial, failures };
     Model {
-        mission: Mission { name: "random".into(), slice_ms: q(1 + g.below(2000)), horizon: g.below(50) as u32, tolerance: g.chance(30).then(|| Q::new(1.into(), 1_000_000.into())), interface_limit: g.chance(30).then(|| 1 << 16) },
-        platform: Platform { name: "xc7z020".into(), capacity: Resources { lut: 53200, ff: 106400, dsp: 220, bram18: 280 }, cpu_cores: 2, clock_hz: q(100_000_000), deadline_ms: q(1000) },
+        mission: Mission {
+            name: "random".into(),
+            slice_ms: q(1 + g.below(2000)),
+            horizon: g.below(50) as u32,
+            tolerance: g.chance(30).then(|| Q::new(1.into(), 1_000_000.into())),
+            interface_limit: g.chance(30).then_some(1 << 16),
+        },
+        platform: Platform {
+            name: "xc7z020".into(),
+            capacity: Resources { lut: 53200, ff: 106400, dsp: 220, bram18: 280 },
+            cpu_cores: 2,
+            clock_hz: q(100_000_000),
+            deadline_ms: q(1000),
+        },
         decision_core: Implementation { latency_ms: Some(fig(q(42), false)), ..Default::default() },
         signals,
         tasks,

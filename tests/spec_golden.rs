@@ -107,7 +107,11 @@ fn warning_specs_pass_with_their_expected_warnings() {
 /// Specs meant to pass: the case study and the examples other than `refuted_*`.
 pub fn passing_specs() -> Vec<PathBuf> {
     let mut v = specs("spec");
-    v.extend(specs("spec/examples").into_iter().filter(|p| !p.file_name().unwrap().to_string_lossy().starts_with("refuted_")));
+    v.extend(
+        specs("spec/examples")
+            .into_iter()
+            .filter(|p| !p.file_name().unwrap().to_string_lossy().starts_with("refuted_")),
+    );
     v
 }
 

@@ -32,7 +32,13 @@ pub(super) struct Cx {
 }
 
 impl Cx {
-    pub(super) fn error(&mut self, code: &'static str, message: impl Into<String>, span: Span, label: impl Into<String>) {
+    pub(super) fn error(
+        &mut self,
+        code: &'static str,
+        message: impl Into<String>,
+        span: Span,
+        label: impl Into<String>,
+    ) {
         self.diags.push(Diagnostic::error(code, message, span, label));
     }
 
@@ -50,7 +56,12 @@ impl Cx {
         let q = self.number(n)?;
         let v = to_u64(&q);
         if v.is_none() {
-            self.error("E0101", format!("{what} must be a whole number >= 0, found {}", n.text), n.span, "expected a whole number");
+            self.error(
+                "E0101",
+                format!("{what} must be a whole number >= 0, found {}", n.text),
+                n.span,
+                "expected a whole number",
+            );
         }
         v
     }
@@ -75,7 +86,10 @@ impl Cx {
                         let prev = *prev;
                         self.duplicate("signal", &s.name, prev);
                     } else {
-                        signals.push((Signal { name: s.name.name.clone(), title: s.title.as_ref().map(|t| t.value.clone()) }, s.name.span));
+                        signals.push((
+                            Signal { name: s.name.name.clone(), title: s.title.as_ref().map(|t| t.value.clone()) },
+                            s.name.span,
+                        ));
                     }
                 }
                 Item::Task(t) => task_items.push(t),
@@ -88,7 +102,12 @@ impl Cx {
         let mission = match mission {
             Some(b) => self.mission(b),
             None => {
-                self.error("E0102", "the spec has no `mission` header", end, "expected `mission NAME { slice .. horizon .. }`");
+                self.error(
+                    "E0102",
+                    "the spec has no `mission` header",
+                    end,
+                    "expected `mission NAME { slice .. horizon .. }`",
+                );
                 None
             }
         };
@@ -127,10 +146,19 @@ impl Cx {
             (Some(n), Some(d)) => self.network(NetId::Mcdm, n, &names, Some(d)),
             _ => None,
         };
-        if mcdms.first().is_some() && mcdm.is_none() {
+        if !mcdms.is_empty() && mcdm.is_none() {
             return None;
         }
-        Some(Model { mission: mission?, platform: platform?, decision_core, signals: signals_list, tasks, scenarios, dbn: dbn?, mcdm })
+        Some(Model {
+            mission: mission?,
+            platform: platform?,
+            decision_core,
+            signals: signals_list,
+            tasks,
+            scenarios,
+            dbn: dbn?,
+            mcdm,
+        })
     }
 
     fn once<'a>(&mut self, slot: &mut Option<&'a ast::Block>, b: &'a ast::Block, span: Span, what: &str) {
@@ -145,15 +173,25 @@ impl Cx {
 
     fn duplicate_block(&mut self, what: &str, span: Span, prev: Span) {
         self.diags.push(
-            Diagnostic::error("E0103", format!("a second `{what}` block"), Span::new(span.start as usize, span.start as usize + what.len()), "not allowed")
-                .with_label(Span::new(prev.start as usize, prev.start as usize + what.len()), "the first one is here"),
+            Diagnostic::error(
+                "E0103",
+                format!("a second `{what}` block"),
+                Span::new(span.start as usize, span.start as usize + what.len()),
+                "not allowed",
+            )
+            .with_label(Span::new(prev.start as usize, prev.start as usize + what.len()), "the first one is here"),
         );
     }
 
     pub(super) fn duplicate(&mut self, what: &str, name: &ast::Ident, prev: Span) {
         self.diags.push(
-            Diagnostic::error("E0104", format!("{what} `{}` is declared twice", name.name), name.span, "declared again here")
-                .with_label(prev, "first declared here"),
+            Diagnostic::error(
+                "E0104",
+                format!("{what} `{}` is declared twice", name.name),
+                name.span,
+                "declared again here",
+            )
+            .with_label(prev, "first declared here"),
         );
     }
 
@@ -165,8 +203,13 @@ impl Cx {
             if !allowed.contains(&f.key.name.as_str()) {
                 let list = allowed.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
                 self.diags.push(
-                    Diagnostic::error("E0105", format!("unknown field `{}` in {what}", f.key.name), f.key.span, "unknown field")
-                        .with_note(format!("expected one of {list}")),
+                    Diagnostic::error(
+                        "E0105",
+                        format!("unknown field `{}` in {what}", f.key.name),
+                        f.key.span,
+                        "unknown field",
+                    )
+                    .with_note(format!("expected one of {list}")),
                 );
                 continue;
             }
@@ -185,8 +228,14 @@ impl Cx {
         let mut ok = true;
         for k in keys {
             if !got.iter().any(|(f, _)| f.key.name == *k) {
-                let span = b.name.as_ref().map_or(Span::new(b.span.start as usize, b.span.start as usize + 1), |n| n.span);
-                self.error("E0106", format!("{what} lacks the field `{k}`"), span, format!("expected a `{k}` field in this block"));
+                let span =
+                    b.name.as_ref().map_or(Span::new(b.span.start as usize, b.span.start as usize + 1), |n| n.span);
+                self.error(
+                    "E0106",
+                    format!("{what} lacks the field `{k}`"),
+                    span,
+                    format!("expected a `{k}` field in this block"),
+                );
                 ok = false;
             }
         }
@@ -215,8 +264,13 @@ impl Cx {
         let Some(scale) = scale else {
             let span = f.unit.as_ref().map_or(f.value.span, |u| u.span);
             self.diags.push(
-                Diagnostic::error("E0107", format!("`{}` needs {}", f.key.name, kind.expected()), span, "wrong or missing unit")
-                    .with_note(format!("expected {}", kind.expected())),
+                Diagnostic::error(
+                    "E0107",
+                    format!("`{}` needs {}", f.key.name, kind.expected()),
+                    span,
+                    "wrong or missing unit",
+                )
+                .with_note(format!("expected {}", kind.expected())),
             );
             return None;
         };
@@ -231,7 +285,12 @@ impl Cx {
 
     fn no_assumed(&mut self, f: &ast::Field) {
         if f.assumed {
-            self.error("E0108", format!("`{}` cannot be marked `assumed`", f.key.name), f.span, "only task and decision-core figures can be assumed");
+            self.error(
+                "E0108",
+                format!("`{}` cannot be marked `assumed`", f.key.name),
+                f.span,
+                "only task and decision-core figures can be assumed",
+            );
         }
     }
 
@@ -239,7 +298,13 @@ impl Cx {
         self.spans.0.insert(Site::Mission, b.span);
         let got = self.fields(b, &["slice", "horizon", "tolerance", "interface_limit"], "mission");
         let ok = self.require(b, &got, &["slice", "horizon"], "mission");
-        let mut m = Mission { name: b.name.as_ref()?.name.clone(), slice_ms: Q::default(), horizon: 0, tolerance: None, interface_limit: None };
+        let mut m = Mission {
+            name: b.name.as_ref()?.name.clone(),
+            slice_ms: Q::default(),
+            horizon: 0,
+            tolerance: None,
+            interface_limit: None,
+        };
         for (f, _) in got {
             self.no_assumed(f);
             match f.key.name.as_str() {
@@ -297,7 +362,8 @@ impl Cx {
 
     /// A task's `sw`/`hw` block or the decision core. `fabric` allows resource fields.
     fn implementation(&mut self, b: &ast::Block, fabric: bool, what: &str) -> Implementation {
-        let keys: &[&str] = if fabric { &["latency", "energy", "lut", "ff", "dsp", "bram18"] } else { &["latency", "energy"] };
+        let keys: &[&str] =
+            if fabric { &["latency", "energy", "lut", "ff", "dsp", "bram18"] } else { &["latency", "energy"] };
         let got = self.fields(b, keys, what);
         let mut imp = Implementation::default();
         for (f, _) in got {
@@ -310,7 +376,12 @@ impl Cx {
                         Some("%") => Amount::Percent(v),
                         None => Amount::Count(v),
                         Some(_) => {
-                            self.error("E0107", format!("`{key}` is a count or a percentage"), f.span, "expected a count or `N%`");
+                            self.error(
+                                "E0107",
+                                format!("`{key}` is a count or a percentage"),
+                                f.span,
+                                "expected a count or `N%`",
+                            );
                             continue;
                         }
                     };
@@ -326,7 +397,12 @@ impl Cx {
         }
         if imp.latency_ms.is_none() && !b.fields.iter().any(|f| f.key.name == "latency") {
             let span = b.name.as_ref().map_or(b.span, |n| n.span);
-            self.error("E0106", format!("{what} lacks the field `latency`"), span, "expected a `latency` field in this block");
+            self.error(
+                "E0106",
+                format!("{what} lacks the field `latency`"),
+                span,
+                "expected a `latency` field in this block",
+            );
         }
         imp
     }
@@ -339,10 +415,16 @@ impl Cx {
                 continue;
             }
             self.spans.0.insert(Site::Task(out.len()), t.name.span);
-            let sw = t.sw.as_ref().map(|b| self.implementation(b, false, &format!("the sw block of `{}`", t.name.name)));
+            let sw =
+                t.sw.as_ref().map(|b| self.implementation(b, false, &format!("the sw block of `{}`", t.name.name)));
             let hw = t.hw.as_ref().map(|b| self.implementation(b, true, &format!("the hw block of `{}`", t.name.name)));
             if sw.is_none() && hw.is_none() {
-                self.error("E0110", format!("task `{}` has neither a `sw` nor a `hw` block", t.name.name), t.name.span, "it cannot run anywhere");
+                self.error(
+                    "E0110",
+                    format!("task `{}` has neither a `sw` nor a `hw` block", t.name.name),
+                    t.name.span,
+                    "it cannot run anywhere",
+                );
             }
             out.push(Task { name: t.name.name.clone(), title: t.title.as_ref().map(|s| s.value.clone()), sw, hw });
         }
@@ -363,20 +445,40 @@ impl Cx {
                 let Some(task) = self.task_ref(&r.task, tasks) else { continue };
                 let camera = r.camera.as_ref().and_then(|c| self.camera(c));
                 if runs.iter().any(|x: &TaskRun| x.task == task) {
-                    self.error("E0111", format!("scenario `{}` runs `{}` twice", s.id.name, r.task.name), r.span, "already listed");
+                    self.error(
+                        "E0111",
+                        format!("scenario `{}` runs `{}` twice", s.id.name, r.task.name),
+                        r.span,
+                        "already listed",
+                    );
                 }
                 runs.push(TaskRun { task, camera });
             }
             if runs.len() > MAX_RUNS {
-                self.error("E0112", format!("scenario `{}` runs {} tasks, the limit is {MAX_RUNS}", s.id.name, runs.len()), s.id.span, "too many tasks");
+                self.error(
+                    "E0112",
+                    format!("scenario `{}` runs {} tasks, the limit is {MAX_RUNS}", s.id.name, runs.len()),
+                    s.id.span,
+                    "too many tasks",
+                );
             }
             let priority = match &s.priority {
                 Some(p) => self.whole(p, "a priority").filter(|&n| n >= 1).unwrap_or_else(|| {
-                    self.error("E0113", "a priority is a whole number >= 1 (1 = most urgent)", p.span, "expected 1, 2, ...");
+                    self.error(
+                        "E0113",
+                        "a priority is a whole number >= 1 (1 = most urgent)",
+                        p.span,
+                        "expected 1, 2, ...",
+                    );
                     1
                 }),
                 None => {
-                    self.error("E0106", format!("scenario `{}` lacks a `priority`", s.id.name), s.id.span, "expected `priority N` in this block");
+                    self.error(
+                        "E0106",
+                        format!("scenario `{}` lacks a `priority`", s.id.name),
+                        s.id.span,
+                        "expected `priority N` in this block",
+                    );
                     1
                 }
             };
@@ -393,15 +495,30 @@ impl Cx {
         }
         match emergencies.as_slice() {
             [] if !items.is_empty() => {
-                self.error("E0114", "no scenario is marked `emergency`", items[0].id.span, "one scenario (Su) must be the emergency landing");
+                self.error(
+                    "E0114",
+                    "no scenario is marked `emergency`",
+                    items[0].id.span,
+                    "one scenario (Su) must be the emergency landing",
+                );
             }
-            [] => self.error("E0114", "the spec declares no scenarios", Span::new(0, 0), "expected `scenario ID \"title\" { .. }`"),
+            [] => self.error(
+                "E0114",
+                "the spec declares no scenarios",
+                Span::new(0, 0),
+                "expected `scenario ID \"title\" { .. }`",
+            ),
             [_] => {}
             [first, rest @ ..] => {
                 for sp in rest {
                     self.diags.push(
-                        Diagnostic::error("E0114", "more than one scenario is marked `emergency`", *sp, "second emergency")
-                            .with_label(*first, "first emergency"),
+                        Diagnostic::error(
+                            "E0114",
+                            "more than one scenario is marked `emergency`",
+                            *sp,
+                            "second emergency",
+                        )
+                        .with_label(*first, "first emergency"),
                     );
                 }
             }
@@ -447,7 +564,12 @@ pub(super) struct Names<'a> {
 
 /// "unknown X `y`" with the closest candidates.
 pub(super) fn unknown(what: &str, name: &ast::Ident, candidates: &[&str]) -> Diagnostic {
-    let mut d = Diagnostic::error("E0120", format!("unknown {what} `{}`", name.name), name.span, format!("no {what} of this name"));
+    let mut d = Diagnostic::error(
+        "E0120",
+        format!("unknown {what} `{}`", name.name),
+        name.span,
+        format!("no {what} of this name"),
+    );
     if let Some(best) = closest(&name.name, candidates) {
         d = d.with_note(format!("did you mean `{best}`?"));
     } else if !candidates.is_empty() && candidates.len() <= 12 {

@@ -14,7 +14,13 @@ pub const MAX_CPT_ENTRIES: usize = 1 << 20;
 pub const MAX_VARS: usize = 4096;
 
 impl Cx {
-    pub(super) fn network(&mut self, net: NetId, block: &ast::NetBlock, names: &Names, dbn: Option<&Network>) -> Option<Network> {
+    pub(super) fn network(
+        &mut self,
+        net: NetId,
+        block: &ast::NetBlock,
+        names: &Names,
+        dbn: Option<&Network>,
+    ) -> Option<Network> {
         self.spans.0.insert(Site::Network(net), block.span);
         let errors_before = self.diags.iter().filter(|d| d.is_error()).count();
         let mut vars: Vec<Var> = Vec::new();
@@ -57,7 +63,12 @@ impl Cx {
             }
         }
         if vars.len() > MAX_VARS {
-            self.error("E0131", format!("{} variables, the limit is {MAX_VARS}", vars.len()), block.span, "too many variables");
+            self.error(
+                "E0131",
+                format!("{} variables, the limit is {MAX_VARS}", vars.len()),
+                block.span,
+                "too many variables",
+            );
             return None;
         }
         self.check_roles(net, block, &vars, names);
@@ -71,7 +82,7 @@ impl Cx {
                 _ => {}
             }
         }
-        self.check_cpts_present(net, &network, &var_spans);
+        self.check_cpts_present(net, &network, &var_spans, &cpt_spans);
         let errors_after = self.diags.iter().filter(|d| d.is_error()).count();
         (errors_after == errors_before).then_some(network)
     }
@@ -86,11 +97,21 @@ impl Cx {
             (NetId::Mcdm, "subcriterion") => VarKind::Subcriterion,
             (NetId::Mcdm, "criterion") => VarKind::Criterion,
             (NetId::Dbn, k) => {
-                self.error("E0132", format!("`{k}` variables belong in the `mcdm` block"), v.kind.span, "expected `chance`, `sensor`, `source` or `decision`");
+                self.error(
+                    "E0132",
+                    format!("`{k}` variables belong in the `mcdm` block"),
+                    v.kind.span,
+                    "expected `chance`, `sensor`, `source` or `decision`",
+                );
                 return None;
             }
             (NetId::Mcdm, k) => {
-                self.error("E0132", format!("`{k}` variables belong in the `network` block"), v.kind.span, "expected `decision`, `external`, `subcriterion` or `criterion`");
+                self.error(
+                    "E0132",
+                    format!("`{k}` variables belong in the `network` block"),
+                    v.kind.span,
+                    "expected `decision`, `external`, `subcriterion` or `criterion`",
+                );
                 return None;
             }
         };
@@ -106,11 +127,21 @@ impl Cx {
         let reads = match (&v.reads, kind) {
             (Some(r), VarKind::Sensor | VarKind::Source | VarKind::External) => self.reads(r, names),
             (Some(r), _) => {
-                self.error("E0133", format!("a `{}` variable reads nothing", kind.keyword()), r.span, "only sensors, sources and external factors read a task or signal");
+                self.error(
+                    "E0133",
+                    format!("a `{}` variable reads nothing", kind.keyword()),
+                    r.span,
+                    "only sensors, sources and external factors read a task or signal",
+                );
                 None
             }
             (None, VarKind::Sensor) => {
-                self.error("E0133", format!("sensor `{}` does not say what it reads", v.name.name), v.name.span, "expected `reads TASK[(camera)]` or `reads SIGNAL`");
+                self.error(
+                    "E0133",
+                    format!("sensor `{}` does not say what it reads", v.name.name),
+                    v.name.span,
+                    "expected `reads TASK[(camera)]` or `reads SIGNAL`",
+                );
                 None
             }
             (None, _) => None,
@@ -140,7 +171,8 @@ impl Cx {
             }
             return Some(Reads::Signal(s));
         }
-        let cands: Vec<&str> = names.tasks.iter().map(|t| t.name.as_str()).chain(names.signals.iter().map(|s| s.name.as_str())).collect();
+        let cands: Vec<&str> =
+            names.tasks.iter().map(|t| t.name.as_str()).chain(names.signals.iter().map(|s| s.name.as_str())).collect();
         self.diags.push(unknown("task or signal", &r.task, &cands));
         None
     }
@@ -149,12 +181,22 @@ impl Cx {
         let weight = match &v.weight {
             Some(w) => self.number(w),
             None => {
-                self.error("E0136", format!("criterion `{}` has no weight", v.name.name), v.name.span, "expected `weight W`");
+                self.error(
+                    "E0136",
+                    format!("criterion `{}` has no weight", v.name.name),
+                    v.name.span,
+                    "expected `weight W`",
+                );
                 None
             }
         };
         if v.utility.is_empty() {
-            self.error("E0136", format!("criterion `{}` has no utilities", v.name.name), v.name.span, "expected `utility { STATE U ... }`");
+            self.error(
+                "E0136",
+                format!("criterion `{}` has no utilities", v.name.name),
+                v.name.span,
+                "expected `utility { STATE U ... }`",
+            );
             return (weight, Vec::new());
         }
         let names: Vec<&str> = v.states.iter().map(|s| s.name.as_str()).collect();
@@ -163,7 +205,13 @@ impl Cx {
     }
 
     /// Values given by state name, every state exactly once, in state order.
-    fn named_values(&mut self, entries: &[(ast::Ident, ast::Number)], states: &[&str], at: Span, what: &str) -> Option<Vec<Q>> {
+    fn named_values(
+        &mut self,
+        entries: &[(ast::Ident, ast::Number)],
+        states: &[&str],
+        at: Span,
+        what: &str,
+    ) -> Option<Vec<Q>> {
         let mut out: Vec<Option<Q>> = vec![None; states.len()];
         let mut ok = true;
         for (s, p) in entries {
@@ -173,7 +221,12 @@ impl Cx {
                 continue;
             };
             if out[k].is_some() {
-                self.error("E0137", format!("state `{}` is given twice", s.name), s.span, format!("a second {what} for it"));
+                self.error(
+                    "E0137",
+                    format!("state `{}` is given twice", s.name),
+                    s.span,
+                    format!("a second {what} for it"),
+                );
                 ok = false;
             }
             out[k] = self.number(p);
@@ -183,8 +236,13 @@ impl Cx {
         if ok && !missing.is_empty() {
             let list = missing.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(", ");
             self.diags.push(
-                Diagnostic::error("E0138", format!("no {what} for {list}"), at, format!("expected a {what} for every state"))
-                    .with_note("name every state, or write a sparse row `{state p ...}` in which the others are 0"),
+                Diagnostic::error(
+                    "E0138",
+                    format!("no {what} for {list}"),
+                    at,
+                    format!("expected a {what} for every state"),
+                )
+                .with_note("name every state, or write a sparse row `{state p ...}` in which the others are 0"),
             );
             return None;
         }
@@ -194,12 +252,18 @@ impl Cx {
     /// One decision per network; the DBN's decision states are the scenarios; the MCDM
     /// has one input and placement patterns for every scenario's task count.
     fn check_roles(&mut self, net: NetId, block: &ast::NetBlock, vars: &[Var], names: &Names) {
-        let start = Span::new(block.span.start as usize, block.span.start as usize + if net == NetId::Dbn { 7 } else { 4 });
+        let start =
+            Span::new(block.span.start as usize, block.span.start as usize + if net == NetId::Dbn { 7 } else { 4 });
         let decisions: Vec<usize> = (0..vars.len()).filter(|&k| vars[k].kind == VarKind::Decision).collect();
         match decisions.as_slice() {
             [] => {
                 let what = if net == NetId::Dbn { "the scenario node" } else { "the placement decision" };
-                self.error("E0139", format!("no `decision` variable ({what})"), start, "expected one `decision` variable in this block");
+                self.error(
+                    "E0139",
+                    format!("no `decision` variable ({what})"),
+                    start,
+                    "expected one `decision` variable in this block",
+                );
                 return;
             }
             [_] => {}
@@ -214,28 +278,53 @@ impl Cx {
         if net == NetId::Dbn {
             for s in names.scenarios {
                 if !d.states.contains(&s.id) {
-                    self.error("E0140", format!("scenario `{}` is not a state of `{}`", s.id, d.name), dspan, "every scenario must be a state of the decision variable");
+                    self.error(
+                        "E0140",
+                        format!("scenario `{}` is not a state of `{}`", s.id, d.name),
+                        dspan,
+                        "every scenario must be a state of the decision variable",
+                    );
                 }
             }
             for st in &d.states {
                 if !names.scenarios.iter().any(|s| &s.id == st) {
-                    self.error("E0140", format!("state `{st}` of `{}` is not a declared scenario", d.name), dspan, "every state must be a scenario");
+                    self.error(
+                        "E0140",
+                        format!("state `{st}` of `{}` is not a declared scenario", d.name),
+                        dspan,
+                        "every state must be a scenario",
+                    );
                 }
             }
             return;
         }
         if vars.iter().filter(|v| v.kind == VarKind::Input).count() != 1 {
-            self.error("E0141", "the mcdm block needs exactly one `input` (the scenario variable)", start, "expected `input scenario`");
+            self.error(
+                "E0141",
+                "the mcdm block needs exactly one `input` (the scenario variable)",
+                start,
+                "expected `input scenario`",
+            );
         }
         for st in &d.states {
             if parse_pattern(st).is_none() {
-                self.error("E0142", format!("placement `{st}` is not a pattern like `hw_sw`"), dspan, "states are `hw`/`sw` per task, joined by `_`");
+                self.error(
+                    "E0142",
+                    format!("placement `{st}` is not a pattern like `hw_sw`"),
+                    dspan,
+                    "states are `hw`/`sw` per task, joined by `_`",
+                );
             }
         }
         for s in names.scenarios {
             for pat in patterns(s.runs.len()) {
                 if !d.states.contains(&pat) {
-                    self.error("E0143", format!("placement `{pat}` is missing, scenario `{}` runs {} task(s)", s.id, s.runs.len()), dspan, "every hw/sw assignment needs a state");
+                    self.error(
+                        "E0143",
+                        format!("placement `{pat}` is missing, scenario `{}` runs {} task(s)", s.id, s.runs.len()),
+                        dspan,
+                        "every hw/sw assignment needs a state",
+                    );
                 }
             }
         }
@@ -256,7 +345,12 @@ impl Cx {
         seen[slot] = Some(c.child.span);
         let kind = network.vars[child].kind;
         if net == NetId::Mcdm && matches!(kind, VarKind::Input | VarKind::Decision) {
-            self.error("E0144", format!("`{}` is a {} and has no CPT", c.child.name, kind.keyword()), c.child.span, "remove this table");
+            self.error(
+                "E0144",
+                format!("`{}` is a {} and has no CPT", c.child.name, kind.keyword()),
+                c.child.span,
+                "remove this table",
+            );
             return;
         }
         let key = CptKey { net, var: child, initial: c.initial };
@@ -291,7 +385,12 @@ impl Cx {
         let child_states = network.vars[child].states.len();
         let configs = parents.iter().try_fold(1usize, |acc, p| acc.checked_mul(network.vars[p.var].states.len()));
         if configs.and_then(|n| n.checked_mul(child_states)).is_none_or(|n| n > MAX_CPT_ENTRIES) {
-            self.error("E0147", format!("the CPT of `{}` would have more than {MAX_CPT_ENTRIES} entries", c.child.name), c.child.span, "too large");
+            self.error(
+                "E0147",
+                format!("the CPT of `{}` would have more than {MAX_CPT_ENTRIES} entries", c.child.name),
+                c.child.span,
+                "too large",
+            );
             return;
         }
         let mut rows = Vec::new();
@@ -302,7 +401,17 @@ impl Cx {
                 RowKey::Pattern(pats) => {
                     if pats.len() != parents.len() {
                         let sp = pat_span(pats);
-                        self.error("E0148", format!("this row has {} pattern(s) but `{}` has {} parent(s)", pats.len(), c.child.name, parents.len()), sp, format!("expected {} comma-separated states or `*`", parents.len()));
+                        self.error(
+                            "E0148",
+                            format!(
+                                "this row has {} pattern(s) but `{}` has {} parent(s)",
+                                pats.len(),
+                                c.child.name,
+                                parents.len()
+                            ),
+                            sp,
+                            format!("expected {} comma-separated states or `*`", parents.len()),
+                        );
                         continue;
                     }
                     let mut m = Vec::new();
@@ -352,7 +461,12 @@ impl Cx {
                         continue;
                     };
                     if seen[k] {
-                        self.error("E0137", format!("state `{}` is given twice", s.name), s.span, "a second probability for it");
+                        self.error(
+                            "E0137",
+                            format!("state `{}` is given twice", s.name),
+                            s.span,
+                            "a second probability for it",
+                        );
                         ok = false;
                     }
                     seen[k] = true;
@@ -362,7 +476,12 @@ impl Cx {
             }
             Dist::Positional(ps, span) => {
                 if ps.len() != states.len() {
-                    self.error("E0149", format!("{} probabilities for {} states", ps.len(), states.len()), *span, format!("expected {} numbers, in state order", states.len()));
+                    self.error(
+                        "E0149",
+                        format!("{} probabilities for {} states", ps.len(), states.len()),
+                        *span,
+                        format!("expected {} numbers, in state order", states.len()),
+                    );
                     return None;
                 }
                 ps.iter().map(|p| self.number(p)).collect()
@@ -382,7 +501,12 @@ impl Cx {
         };
         let v = &network.vars[var];
         if !v.kind.is_observable() {
-            self.error("E0151", format!("`{}` is a {} variable and is never observed", v.name, v.kind.keyword()), f.var.span, "a failure is evidence on a sensor or source");
+            self.error(
+                "E0151",
+                format!("`{}` is a {} variable and is never observed", v.name, v.kind.keyword()),
+                f.var.span,
+                "a failure is evidence on a sensor or source",
+            );
             return;
         }
         let cands: Vec<&str> = v.states.iter().map(String::as_str).collect();
@@ -398,16 +522,28 @@ impl Cx {
         network.failures.push((var, state));
     }
 
-    fn check_cpts_present(&mut self, net: NetId, network: &Network, idents: &[&ast::Ident]) {
+    /// `declared` marks tables that were written, even if they failed to lower (their own
+    /// errors are reported already).
+    fn check_cpts_present(&mut self, net: NetId, network: &Network, idents: &[&ast::Ident], declared: &[Option<Span>]) {
         for (k, v) in network.vars.iter().enumerate() {
             let needs = !(net == NetId::Mcdm && matches!(v.kind, VarKind::Input | VarKind::Decision));
             let span = idents.get(k).map_or(Span::default(), |i| i.span);
             match &network.cpt[k] {
-                None if needs => {
-                    self.error("E0153", format!("`{}` has no CPT", v.name), span, format!("expected `{} | PARENTS {{ .. }}` or `{} {{ .. }}`", v.name, v.name));
+                None if needs && declared[2 * k].is_none() => {
+                    self.error(
+                        "E0153",
+                        format!("`{}` has no CPT", v.name),
+                        span,
+                        format!("expected `{} | PARENTS {{ .. }}` or `{} {{ .. }}`", v.name, v.name),
+                    );
                 }
                 Some(c) if c.parents.iter().any(|p| p.lag > 0) && network.initial[k].is_none() => {
-                    self.error("E0154", format!("`{}` depends on the previous slice but has no `initial` CPT", v.name), span, format!("expected `initial {} {{ .. }}` for slice 0", v.name));
+                    self.error(
+                        "E0154",
+                        format!("`{}` depends on the previous slice but has no `initial` CPT", v.name),
+                        span,
+                        format!("expected `initial {} {{ .. }}` for slice 0", v.name),
+                    );
                 }
                 _ => {}
             }
@@ -443,6 +579,8 @@ pub fn patterns(n: usize) -> Vec<String> {
         return Vec::new();
     }
     (0..1usize << n)
-        .map(|bits| (0..n).map(|k| if bits >> (n - 1 - k) & 1 == 0 { "hw" } else { "sw" }).collect::<Vec<_>>().join("_"))
+        .map(|bits| {
+            (0..n).map(|k| if bits >> (n - 1 - k) & 1 == 0 { "hw" } else { "sw" }).collect::<Vec<_>>().join("_")
+        })
         .collect()
 }

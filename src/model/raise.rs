@@ -5,8 +5,8 @@
 
 use super::num::show;
 use super::*;
-use crate::spec::ast::*;
 use crate::spec::Span;
+use crate::spec::ast::*;
 
 fn id(name: &str) -> Ident {
     Ident { name: name.to_string(), span: Span::default() }
@@ -36,7 +36,8 @@ fn count(n: u64) -> Q {
 pub fn raise(model: &Model) -> Ast {
     let mut items = Vec::new();
     let m = &model.mission;
-    let mut fs = vec![field("slice", &m.slice_ms, Some("ms"), false), field("horizon", &count(m.horizon.into()), None, false)];
+    let mut fs =
+        vec![field("slice", &m.slice_ms, Some("ms"), false), field("horizon", &count(m.horizon.into()), None, false)];
     if let Some(t) = &m.tolerance {
         fs.push(field("tolerance", t, None, false));
     }
@@ -62,7 +63,11 @@ pub fn raise(model: &Model) -> Ast {
         items.push(Item::DecisionCore(block(None, implementation(&model.decision_core))));
     }
     for s in &model.signals {
-        items.push(Item::Signal(crate::spec::ast::Signal { name: id(&s.name), title: title(&s.title), span: Span::default() }));
+        items.push(Item::Signal(crate::spec::ast::Signal {
+            name: id(&s.name),
+            title: title(&s.title),
+            span: Span::default(),
+        }));
     }
     for t in &model.tasks {
         items.push(Item::Task(crate::spec::ast::Task {
@@ -80,7 +85,11 @@ pub fn raise(model: &Model) -> Ast {
             runs: s
                 .runs
                 .iter()
-                .map(|r| Run { task: id(&model.tasks[r.task].name), camera: r.camera.map(|c| id(c.name())), span: Span::default() })
+                .map(|r| Run {
+                    task: id(&model.tasks[r.task].name),
+                    camera: r.camera.map(|c| id(c.name())),
+                    span: Span::default(),
+                })
                 .collect(),
             priority: Some(num(&count(s.priority.into()))),
             emergency: s.emergency.then_some(Span::default()),
@@ -122,7 +131,9 @@ fn network(model: &Model, net: &Network) -> NetBlock {
             continue;
         }
         let reads = v.reads.as_ref().map(|r| match r {
-            Reads::Task(t, cam) => Run { task: id(&model.tasks[*t].name), camera: cam.map(|c| id(c.name())), span: Span::default() },
+            Reads::Task(t, cam) => {
+                Run { task: id(&model.tasks[*t].name), camera: cam.map(|c| id(c.name())), span: Span::default() }
+            }
             Reads::Signal(s) => Run { task: id(&model.signals[*s].name), camera: None, span: Span::default() },
         });
         decls.push(Decl::Var(VarDecl {
@@ -144,13 +155,21 @@ fn network(model: &Model, net: &Network) -> NetBlock {
     }
     for (var, state) in &net.failures {
         let v = &net.vars[*var];
-        decls.push(Decl::Failure(FailureDecl { var: id(&v.name), state: id(&v.states[*state]), span: Span::default() }));
+        decls.push(Decl::Failure(FailureDecl {
+            var: id(&v.name),
+            state: id(&v.states[*state]),
+            span: Span::default(),
+        }));
     }
     NetBlock { decls, span: Span::default() }
 }
 
 fn cpt_decl(net: &Network, child: &Var, c: &Cpt, initial: bool) -> CptDecl {
-    let parents = c.parents.iter().map(|p| ParentRef { name: id(&net.vars[p.var].name), lag: p.lag, span: Span::default() }).collect();
+    let parents = c
+        .parents
+        .iter()
+        .map(|p| ParentRef { name: id(&net.vars[p.var].name), lag: p.lag, span: Span::default() })
+        .collect();
     let rows = c
         .rows
         .iter()

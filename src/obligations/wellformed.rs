@@ -100,7 +100,8 @@ impl CptCx<'_> {
             if (&sum - Q::one()).abs() > *tol {
                 let msg = format!("{} of `{}` sums to {}, not 1", self.row_name(r), self.title(), show(&sum));
                 let mut o = self.obligation(Kind::Normalized, Status::Refuted, msg, Site::Row(self.key, r));
-                o.counterexample = Some(json!({"row": r, "sum": show(&sum), "sum_f64": crate::model::num::to_f64(&sum)}));
+                o.counterexample =
+                    Some(json!({"row": r, "sum": show(&sum), "sum_f64": crate::model::num::to_f64(&sum)}));
                 return o;
             }
         }
@@ -114,7 +115,12 @@ impl CptCx<'_> {
         for (r, row) in self.cpt.rows.iter().enumerate() {
             if let Some(k) = row.probs.iter().position(|p| p.is_negative() || *p > Q::one()) {
                 let p = show(&row.probs[k]);
-                let msg = format!("{} of `{}` gives `{}` the probability {p}, outside [0, 1]", self.row_name(r), self.title(), child.states[k]);
+                let msg = format!(
+                    "{} of `{}` gives `{}` the probability {p}, outside [0, 1]",
+                    self.row_name(r),
+                    self.title(),
+                    child.states[k]
+                );
                 let mut o = self.obligation(Kind::UnitInterval, Status::Refuted, msg, Site::Row(self.key, r));
                 o.counterexample = Some(json!({"row": r, "state": child.states[k], "p": p}));
                 return o;
@@ -129,26 +135,39 @@ impl CptCx<'_> {
         for &r in &ex.shadowed {
             let span = self.spans.get(Site::Row(self.key, r));
             warnings.push(
-                Diagnostic::warning("W0001", format!("{} of `{}` is never used", self.row_name(r), self.title()), span, "earlier rows cover every configuration it matches")
-                    .with_note("rows are tried in order and the first match wins"),
+                Diagnostic::warning(
+                    "W0001",
+                    format!("{} of `{}` is never used", self.row_name(r), self.title()),
+                    span,
+                    "earlier rows cover every configuration it matches",
+                )
+                .with_note("rows are tried in order and the first match wins"),
             );
         }
         if let Some(cfg) = ex.first_uncovered() {
             let config = describe_config(self.net, self.cpt, cfg);
             let n_missing = ex.row_of.iter().filter(|r| r.is_none()).count();
-            let msg = format!("no row of `{}` covers {config} ({n_missing} configuration(s) uncovered; add a row or `otherwise`)", self.title());
+            let msg = format!(
+                "no row of `{}` covers {config} ({n_missing} configuration(s) uncovered; add a row or `otherwise`)",
+                self.title()
+            );
             let mut o = self.obligation(Kind::RowsCover, Status::Refuted, msg, Site::Cpt(self.key));
             o.counterexample = Some(json!({"configuration": config, "uncovered": n_missing}));
             return o;
         }
-        let msg = format!("each of the {} configuration(s) of `{}` has exactly one row (first match)", ex.row_of.len(), self.title());
+        let msg = format!(
+            "each of the {} configuration(s) of `{}` has exactly one row (first match)",
+            ex.row_of.len(),
+            self.title()
+        );
         self.obligation(Kind::RowsCover, Status::Proved, msg, Site::Cpt(self.key))
     }
 }
 
 /// One obligation per slice kind: the same-slice arcs of slice 0 and of slices t >= 1.
 fn acyclic(net_id: NetId, net: &Network, spans: &SpanTable) -> Vec<Obligation> {
-    let slices: &[(bool, &str)] = if net_id == NetId::Dbn { &[(true, "slice 0"), (false, "slices t >= 1")] } else { &[(false, "the network")] };
+    let slices: &[(bool, &str)] =
+        if net_id == NetId::Dbn { &[(true, "slice 0"), (false, "slices t >= 1")] } else { &[(false, "the network")] };
     slices
         .iter()
         .map(|&(initial, label)| {
@@ -172,7 +191,8 @@ fn acyclic(net_id: NetId, net: &Network, spans: &SpanTable) -> Vec<Obligation> {
                 Some(cycle) => {
                     let names: Vec<&str> = cycle.iter().map(|&v| net.vars[v].name.as_str()).collect();
                     let path = names.join(" -> ");
-                    let key = CptKey { net: net_id, var: cycle[0], initial: initial && net.initial[cycle[0]].is_some() };
+                    let key =
+                        CptKey { net: net_id, var: cycle[0], initial: initial && net.initial[cycle[0]].is_some() };
                     Obligation {
                         id,
                         kind: Kind::Acyclic,
@@ -237,7 +257,10 @@ fn temporal_lag(net_id: NetId, net: &Network, spans: &SpanTable) -> Obligation {
                 id,
                 kind: Kind::TemporalLag,
                 status: Status::Refuted,
-                message: format!("`{}` depends on `{name}[t-{}]`; a 2TBN reaches back one slice only", net.vars[v].name, p.lag),
+                message: format!(
+                    "`{}` depends on `{name}[t-{}]`; a 2TBN reaches back one slice only",
+                    net.vars[v].name, p.lag
+                ),
                 span: spans.get(Site::Parent(key, k)),
                 counterexample: Some(json!({"child": net.vars[v].name, "parent": name, "lag": p.lag})),
             };
@@ -269,11 +292,11 @@ fn utilities_distinguish(m: &Network, spans: &SpanTable) -> Obligation {
             if sensitive[v] {
                 continue;
             }
-            if let Some(cpt) = &m.cpt[v] {
-                if cpt.parents.iter().enumerate().any(|(k, p)| sensitive[p.var] && varies_with(m, cpt, k)) {
-                    sensitive[v] = true;
-                    changed = true;
-                }
+            if let Some(cpt) = &m.cpt[v]
+                && cpt.parents.iter().enumerate().any(|(k, p)| sensitive[p.var] && varies_with(m, cpt, k))
+            {
+                sensitive[v] = true;
+                changed = true;
             }
         }
         if !changed {
@@ -287,7 +310,8 @@ fn utilities_distinguish(m: &Network, spans: &SpanTable) -> Obligation {
         let weighted = var.weight.as_ref().is_some_and(|w| !w.is_zero());
         weighted && !constant
     };
-    let good: Vec<&str> = criteria.iter().filter(|&&v| informative(v) && sensitive[v]).map(|&v| m.vars[v].name.as_str()).collect();
+    let good: Vec<&str> =
+        criteria.iter().filter(|&&v| informative(v) && sensitive[v]).map(|&v| m.vars[v].name.as_str()).collect();
     let span = spans.get(Site::Network(NetId::Mcdm));
     if !good.is_empty() {
         return Obligation {

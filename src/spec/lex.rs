@@ -87,8 +87,8 @@ pub fn skip(mut i: In<'_>) -> In<'_> {
         if s.starts_with("//") {
             let n = s.find('\n').unwrap_or(s.len());
             i = advance(i, n);
-        } else if s.starts_with("/*") {
-            let n = s[2..].find("*/").map_or(s.len(), |k| k + 4);
+        } else if let Some(body) = s.strip_prefix("/*") {
+            let n = body.find("*/").map_or(s.len(), |k| k + 4);
             i = advance(i, n);
         } else {
             return i;

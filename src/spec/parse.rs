@@ -105,7 +105,10 @@ fn resync(src: &str, mut from: usize) -> Option<usize> {
         let line = &src[pos..line_end];
         // Items start at column 1; indented lines belong to a block.
         let start = pos;
-        if start >= from && !line.starts_with(char::is_whitespace) && ITEM_KEYWORDS.iter().any(|k| peek_kw(In::new(src).take_from(start), k)) {
+        if start >= from
+            && !line.starts_with(char::is_whitespace)
+            && ITEM_KEYWORDS.iter().any(|k| peek_kw(In::new(src).take_from(start), k))
+        {
             return Some(start);
         }
         pos = line_end + 1;
@@ -153,16 +156,8 @@ fn item<'a>(i: In<'a>, errors: &mut Vec<PErr>) -> PResult<'a, Item> {
     Err(nom::Err::Error(PErr { offset: start, expected: ITEM_EXPECTED.to_vec(), message: None }))
 }
 
-const ITEM_EXPECTED: &[&str] = &[
-    "`mission`",
-    "`platform`",
-    "`decision_core`",
-    "`signal`",
-    "`task`",
-    "`scenario`",
-    "`network`",
-    "`mcdm`",
-];
+const ITEM_EXPECTED: &[&str] =
+    &["`mission`", "`platform`", "`decision_core`", "`signal`", "`task`", "`scenario`", "`network`", "`mcdm`"];
 
 /// End offset of everything consumed so far (trailing trivia excluded).
 fn end_of(i: In<'_>) -> usize {
@@ -478,9 +473,8 @@ fn cpt_rest(i: In<'_>, start: usize, initial: bool, child: Ident) -> PResult<'_,
         }
         i = r;
     }
-    let (mut i, _) = sym('{', "`{`")(i).map_err(|_| {
-        expect_err(i, if parents.is_empty() { &["`|`", "`{`"] } else { &["`,`", "`{`"] })
-    })?;
+    let (mut i, _) = sym('{', "`{`")(i)
+        .map_err(|_| expect_err(i, if parents.is_empty() { &["`|`", "`{`"] } else { &["`,`", "`{`"] }))?;
     let mut rows = Vec::new();
     if parents.is_empty() {
         let (r, d) = cut(dist(i))?;
@@ -518,7 +512,11 @@ fn parent_ref(i: In<'_>) -> PResult<'_, ParentRef> {
 }
 
 fn lag_err(n: &Number) -> nom::Err<PErr> {
-    nom::Err::Failure(PErr { offset: n.span.start as usize, expected: vec!["a whole number of slices (>= 1)"], message: None })
+    nom::Err::Failure(PErr {
+        offset: n.span.start as usize,
+        expected: vec!["a whole number of slices (>= 1)"],
+        message: None,
+    })
 }
 
 fn row(i: In<'_>) -> PResult<'_, Row> {
@@ -576,9 +574,8 @@ fn dist(i: In<'_>) -> PResult<'_, Dist> {
     }
     let mut entries = Vec::new();
     let mut r = i;
-    loop {
-        // An entry is a state followed by a number; anything else ends the distribution.
-        let Ok((r2, name)) = ident(r) else { break };
+    // An entry is a state followed by a number; anything else ends the distribution.
+    while let Ok((r2, name)) = ident(r) {
         let Ok((r3, p)) = number(r2) else {
             // `state` followed by neither a number nor a row-key separator is a missing number.
             if !entries.is_empty() && !peek_sym(r2, ',') && !peek_sym(r2, ':') {

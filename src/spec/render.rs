@@ -45,5 +45,9 @@ fn to_codespan(d: &Diagnostic, len: usize) -> cs::Diagnostic<()> {
             cs::Label::new(style, (), start..end).with_message(l.message.clone())
         })
         .collect();
-    cs::Diagnostic::new(sev).with_code(d.code).with_message(d.message.clone()).with_labels(labels).with_notes(d.notes.clone())
+    cs::Diagnostic::new(sev)
+        .with_code(d.code)
+        .with_message(d.message.clone())
+        .with_labels(labels)
+        .with_notes(d.notes.clone())
 }
