@@ -2,6 +2,13 @@
 #![cfg_attr(not(feature = "std"), no_std)]
 
 #[cfg(feature = "std")]
+pub mod bif;
+#[cfg(feature = "std")]
+pub mod compile;
+pub mod compiled;
+#[cfg(feature = "std")]
+pub mod infer;
+#[cfg(feature = "std")]
 pub mod model;
 #[cfg(feature = "std")]
 pub mod obligations;

@@ -1,5 +1,8 @@
 //! The `sortie` command line: the only place with files, colours and exit codes.
 
+#[path = "cli/infer.rs"]
+mod infer;
+
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use serde_json::json;
@@ -29,6 +32,20 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
     },
+    /// Exact marginals and P(evidence) of a network (`.mission` slice 0, or `.bif`).
+    Infer {
+        /// A `.mission` or `.bif` file.
+        net: PathBuf,
+        /// Hard evidence, `VAR=STATE,...`.
+        #[arg(long, default_value = "")]
+        evidence: String,
+        /// Many queries, one JSON object `{"VAR": "STATE", ...}` per line; one JSON result per line out.
+        #[arg(long, conflicts_with = "evidence")]
+        evidence_file: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+    },
     /// Print a spec in canonical form (to stdout, or in place with --write).
     Fmt {
         /// The `.mission` files.
@@ -54,6 +71,9 @@ fn main() -> ExitCode {
     let res = match cli.command {
         Command::Check { spec, format } => check(&spec, format),
         Command::Fmt { specs, check, write } => fmt(&specs, check, write),
+        Command::Infer { net, evidence, evidence_file, format } => {
+            infer::run(&net, &evidence, evidence_file.as_deref(), format == Format::Json)
+        }
     };
     match res {
         Ok(code) => code,
@@ -64,7 +84,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn read(path: &Path) -> Result<String> {
+pub(crate) fn read(path: &Path) -> Result<String> {
     let meta = std::fs::metadata(path).with_context(|| format!("cannot read {}", path.display()))?;
     anyhow::ensure!(
         meta.len() <= sortie::spec::parse::MAX_FILE as u64,
@@ -77,7 +97,7 @@ fn read(path: &Path) -> Result<String> {
     String::from_utf8(bytes).with_context(|| format!("{} is not UTF-8 text", path.display()))
 }
 
-fn color() -> bool {
+pub(crate) fn color() -> bool {
     std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
 }
 

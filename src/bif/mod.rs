@@ -1,0 +1,346 @@
+//! Reads BIF files (the bnlearn dialect written by pgmpy and pyAgrum) into a static
+//! `Network`. Numbers are kept exactly as written; rows that do not sum to 1 are reported
+//! as warnings by the caller's obligations, never renormalised.
+
+use crate::model::num::parse_decimal;
+use crate::model::{Cpt, CptRow, Network, Parent, RowMatch, Var, VarKind};
+use crate::spec::{Diagnostic, Span};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Tok<'a> {
+    Word(&'a str),
+    Punct(char),
+}
+
+struct Lexer<'a> {
+    toks: Vec<(Tok<'a>, Span)>,
+    pos: usize,
+    end: usize,
+}
+
+const PUNCT: &str = "{}()[],;|";
+
+fn lex(src: &str) -> Lexer<'_> {
+    let mut toks = Vec::new();
+    let b = src.as_bytes();
+    let mut k = 0;
+    while k < b.len() {
+        let c = b[k] as char;
+        if c.is_ascii_whitespace() {
+            k += 1;
+        } else if src[k..].starts_with("//") {
+            k = src[k..].find('\n').map_or(b.len(), |n| k + n);
+        } else if src[k..].starts_with("/*") {
+            k = src[k + 2..].find("*/").map_or(b.len(), |n| k + 2 + n + 2);
+        } else if PUNCT.contains(c) {
+            toks.push((Tok::Punct(c), Span::new(k, k + 1)));
+            k += 1;
+        } else {
+            let start = k;
+            while k < b.len() && !(b[k] as char).is_ascii_whitespace() && !PUNCT.contains(b[k] as char) {
+                k += 1;
+            }
+            // Words are split on ASCII bytes only, so `start..k` lies on char boundaries.
+            toks.push((Tok::Word(&src[start..k]), Span::new(start, k)));
+        }
+    }
+    Lexer { toks, pos: 0, end: src.len() }
+}
+
+type R<T> = Result<T, Diagnostic>;
+
+impl<'a> Lexer<'a> {
+    fn peek(&self) -> Option<Tok<'a>> {
+        self.toks.get(self.pos).map(|t| t.0)
+    }
+
+    fn span(&self) -> Span {
+        self.toks.get(self.pos).map_or(Span::new(self.end, self.end), |t| t.1)
+    }
+
+    fn err<T>(&self, expected: &str) -> R<T> {
+        let found = match self.peek() {
+            None => "end of file".to_string(),
+            Some(Tok::Word(w)) => format!("`{w}`"),
+            Some(Tok::Punct(c)) => format!("`{c}`"),
+        };
+        Err(Diagnostic::error(
+            "B0001",
+            format!("expected {expected}, found {found}"),
+            self.span(),
+            format!("expected {expected}"),
+        ))
+    }
+
+    fn punct(&mut self, c: char) -> R<()> {
+        if self.peek() == Some(Tok::Punct(c)) {
+            self.pos += 1;
+            Ok(())
+        } else {
+            self.err(&format!("`{c}`"))
+        }
+    }
+
+    fn eat(&mut self, c: char) -> bool {
+        let hit = self.peek() == Some(Tok::Punct(c));
+        self.pos += usize::from(hit);
+        hit
+    }
+
+    fn word(&mut self, what: &str) -> R<(&'a str, Span)> {
+        match self.peek() {
+            Some(Tok::Word(w)) => {
+                let sp = self.span();
+                self.pos += 1;
+                Ok((w, sp))
+            }
+            _ => self.err(what),
+        }
+    }
+
+    fn keyword(&mut self, kw: &str) -> R<()> {
+        match self.peek() {
+            Some(Tok::Word(w)) if w == kw => {
+                self.pos += 1;
+                Ok(())
+            }
+            _ => self.err(&format!("`{kw}`")),
+        }
+    }
+
+    /// Skips a `property ... ;` clause.
+    fn skip_to_semicolon(&mut self) -> R<()> {
+        while let Some(t) = self.peek() {
+            self.pos += 1;
+            if t == Tok::Punct(';') {
+                return Ok(());
+            }
+        }
+        self.err("`;`")
+    }
+
+    /// `{ ... }` with nested braces skipped.
+    fn skip_block(&mut self) -> R<()> {
+        self.punct('{')?;
+        let mut depth = 1;
+        while depth > 0 {
+            match self.peek() {
+                None => return self.err("`}`"),
+                Some(Tok::Punct('{')) => depth += 1,
+                Some(Tok::Punct('}')) => depth -= 1,
+                _ => {}
+            }
+            self.pos += 1;
+        }
+        Ok(())
+    }
+}
+
+/// A BIF network: its name and the network.
+#[derive(Clone, Debug)]
+pub struct Bif {
+    /// The `network` name.
+    pub name: String,
+    /// The variables (kind `chance`) and CPTs.
+    pub network: Network,
+}
+
+/// Parses a BIF file. Errors carry the span of the offending token.
+pub fn parse_bif(src: &str) -> R<Bif> {
+    let mut lx = lex(src);
+    let mut name = String::new();
+    let mut vars: Vec<Var> = Vec::new();
+    let mut tables: Vec<(usize, Cpt, Span)> = Vec::new();
+    while let Some(t) = lx.peek() {
+        match t {
+            Tok::Word("network") => {
+                lx.pos += 1;
+                name = lx.word("a network name")?.0.to_string();
+                lx.skip_block()?;
+            }
+            Tok::Word("variable") => {
+                lx.pos += 1;
+                let (vname, vspan) = lx.word("a variable name")?;
+                if vars.iter().any(|v| v.name == vname) {
+                    return Err(Diagnostic::error(
+                        "B0002",
+                        format!("variable `{vname}` is declared twice"),
+                        vspan,
+                        "again",
+                    ));
+                }
+                lx.punct('{')?;
+                let mut states = None;
+                while !lx.eat('}') {
+                    match lx.peek() {
+                        Some(Tok::Word("type")) => {
+                            lx.pos += 1;
+                            lx.keyword("discrete")?;
+                            lx.punct('[')?;
+                            let (n, nspan) = lx.word("the number of states")?;
+                            lx.punct(']')?;
+                            lx.punct('{')?;
+                            let mut st = Vec::new();
+                            loop {
+                                st.push(lx.word("a state name")?.0.to_string());
+                                if lx.eat('}') {
+                                    break;
+                                }
+                                lx.punct(',')?;
+                            }
+                            lx.punct(';')?;
+                            if n.parse::<usize>().ok() != Some(st.len()) {
+                                return Err(Diagnostic::error(
+                                    "B0003",
+                                    format!("`[{n}]` but {} states are listed", st.len()),
+                                    nspan,
+                                    "state count mismatch",
+                                ));
+                            }
+                            states = Some(st);
+                        }
+                        Some(Tok::Word("property")) => lx.skip_to_semicolon()?,
+                        _ => return lx.err("`type`, `property` or `}`"),
+                    }
+                }
+                let Some(states) = states else {
+                    return Err(Diagnostic::error(
+                        "B0004",
+                        format!("variable `{vname}` has no `type discrete` clause"),
+                        vspan,
+                        "no states",
+                    ));
+                };
+                vars.push(Var {
+                    name: vname.to_string(),
+                    kind: VarKind::Chance,
+                    states,
+                    reads: None,
+                    weight: None,
+                    utility: vec![],
+                });
+            }
+            Tok::Word("probability") => {
+                let start = lx.span();
+                lx.pos += 1;
+                lx.punct('(')?;
+                let var_of = |lx: &Lexer, vars: &[Var], w: &str, sp: Span| {
+                    vars.iter().position(|v| v.name == w).ok_or_else(|| {
+                        let _ = lx;
+                        Diagnostic::error(
+                            "B0005",
+                            format!("unknown variable `{w}`"),
+                            sp,
+                            "not declared before this table",
+                        )
+                    })
+                };
+                let (cname, cspan) = lx.word("a variable name")?;
+                let child = var_of(&lx, &vars, cname, cspan)?;
+                let mut parents = Vec::new();
+                if lx.eat('|') {
+                    loop {
+                        let (p, ps) = lx.word("a parent name")?;
+                        parents.push(Parent { var: var_of(&lx, &vars, p, ps)?, lag: 0 });
+                        if !lx.eat(',') {
+                            break;
+                        }
+                    }
+                }
+                lx.punct(')')?;
+                lx.punct('{')?;
+                let n_states = vars[child].states.len();
+                let mut rows = Vec::new();
+                while !lx.eat('}') {
+                    let key = match lx.peek() {
+                        Some(Tok::Word("table")) if parents.is_empty() => {
+                            lx.pos += 1;
+                            RowMatch::Pattern(vec![])
+                        }
+                        Some(Tok::Word("default")) => {
+                            lx.pos += 1;
+                            RowMatch::Otherwise
+                        }
+                        Some(Tok::Word("property")) => {
+                            lx.skip_to_semicolon()?;
+                            continue;
+                        }
+                        Some(Tok::Punct('(')) if !parents.is_empty() => {
+                            lx.pos += 1;
+                            let mut pat = Vec::new();
+                            for (k, p) in parents.iter().enumerate() {
+                                if k > 0 {
+                                    lx.punct(',')?;
+                                }
+                                let (s, sp) = lx.word("a parent state")?;
+                                let pv = &vars[p.var];
+                                let idx = pv.states.iter().position(|x| x == s).ok_or_else(|| {
+                                    Diagnostic::error(
+                                        "B0006",
+                                        format!("`{s}` is not a state of `{}`", pv.name),
+                                        sp,
+                                        "unknown state",
+                                    )
+                                })?;
+                                pat.push(Some(idx));
+                            }
+                            lx.punct(')')?;
+                            RowMatch::Pattern(pat)
+                        }
+                        _ => {
+                            return lx.err(if parents.is_empty() {
+                                "`table` or `}`"
+                            } else {
+                                "`(` parent states `)`, `default` or `}`"
+                            });
+                        }
+                    };
+                    let mut probs = Vec::with_capacity(n_states);
+                    loop {
+                        let (w, sp) = lx.word("a probability")?;
+                        probs.push(parse_decimal(w).map_err(|e| Diagnostic::error("B0007", e, sp, "not a number"))?);
+                        if lx.eat(';') {
+                            break;
+                        }
+                        lx.punct(',')?;
+                    }
+                    if probs.len() != n_states {
+                        return Err(Diagnostic::error(
+                            "B0008",
+                            format!("{} probabilities for the {n_states} states of `{cname}`", probs.len()),
+                            start,
+                            "wrong row length",
+                        ));
+                    }
+                    rows.push(CptRow { key, probs });
+                }
+                // `default` rows apply to whatever the explicit rows leave; move them last.
+                rows.sort_by_key(|r| r.key == RowMatch::Otherwise);
+                tables.push((child, Cpt { parents, rows }, start));
+            }
+            _ => return lx.err("`network`, `variable` or `probability`"),
+        }
+    }
+    let n = vars.len();
+    let mut cpt: Vec<Option<Cpt>> = vec![None; n];
+    for (child, table, span) in tables {
+        if cpt[child].is_some() {
+            return Err(Diagnostic::error(
+                "B0009",
+                format!("a second table for `{}`", vars[child].name),
+                span,
+                "duplicate",
+            ));
+        }
+        cpt[child] = Some(table);
+    }
+    if let Some(v) = cpt.iter().position(Option::is_none) {
+        return Err(Diagnostic::error(
+            "B0010",
+            format!("variable `{}` has no probability table", vars[v].name),
+            Span::new(0, 0),
+            "missing table",
+        ));
+    }
+    Ok(Bif { name, network: Network { vars, cpt, initial: vec![None; n], failures: vec![] } })
+}

@@ -1,0 +1,117 @@
+//! `sortie infer`: loads a `.mission` or `.bif` network, parses evidence, prints posteriors.
+
+use anyhow::{Context, Result, anyhow, bail};
+use serde_json::{Map, Value, json};
+use sortie::infer::{Posterior, StaticEngine};
+use sortie::model::Network;
+use sortie::model::num::to_f64;
+use sortie::spec::render::render_with;
+use std::io::{BufRead, Write};
+use std::path::Path;
+use std::process::ExitCode;
+
+fn load(path: &Path) -> Result<Network> {
+    let src = crate::read(path)?;
+    let name = path.display().to_string();
+    if path.extension().is_some_and(|x| x == "bif") {
+        let bif = sortie::bif::parse_bif(&src)
+            .map_err(|d| anyhow!("{}", render_with(&name, &src, &[d], false).trim_end()))?;
+        warn_unnormalised(&name, &bif.network);
+        return Ok(bif.network);
+    }
+    let (model, _) = sortie::pipeline::load_model(&src)
+        .map_err(|d| anyhow!("{}", render_with(&name, &src, &d, crate::color()).trim_end()))?;
+    Ok(model.dbn)
+}
+
+/// Rows are used as written; say which do not sum to exactly 1.
+fn warn_unnormalised(name: &str, net: &Network) {
+    let mut worst = 0.0f64;
+    let mut n = 0;
+    for cpt in net.cpt.iter().flatten() {
+        for row in &cpt.rows {
+            let sum: sortie::model::Q = row.probs.iter().sum();
+            let dev = (to_f64(&sum) - 1.0).abs();
+            if sum != sortie::model::Q::from_integer(1.into()) {
+                n += 1;
+                worst = worst.max(dev);
+            }
+        }
+    }
+    if n > 0 {
+        eprintln!(
+            "warning: {name}: {n} CPT row(s) do not sum to exactly 1 (largest deviation {worst:.3e}); used as written"
+        );
+    }
+}
+
+fn parse_pairs<'a>(net: &Network, pairs: impl Iterator<Item = (&'a str, &'a str)>) -> Result<Vec<Option<usize>>> {
+    let mut ev = vec![None; net.vars.len()];
+    for (var, state) in pairs {
+        let v = net.var_index(var).ok_or_else(|| anyhow!("unknown variable `{var}`"))?;
+        let s = net.vars[v].states.iter().position(|x| x == state).ok_or_else(|| {
+            anyhow!("`{state}` is not a state of `{var}` (states: {})", net.vars[v].states.join(", "))
+        })?;
+        if ev[v].is_some_and(|old| old != s) {
+            bail!("`{var}` is given two different states");
+        }
+        ev[v] = Some(s);
+    }
+    Ok(ev)
+}
+
+fn to_json(net: &Network, post: &Posterior) -> Value {
+    let mut marg = Map::new();
+    for (v, ps) in net.vars.iter().zip(&post.marginals) {
+        let m: Map<String, Value> = v.states.iter().zip(ps).map(|(s, p)| (s.clone(), json!(p))).collect();
+        marg.insert(v.name.clone(), Value::Object(m));
+    }
+    json!({"p_evidence": post.p_evidence, "marginals": marg})
+}
+
+pub fn run(path: &Path, evidence: &str, file: Option<&Path>, json_out: bool) -> Result<ExitCode> {
+    let net = load(path)?;
+    let mut engine = StaticEngine::new(&net);
+    if let Some(file) = file {
+        let f = std::fs::File::open(file).with_context(|| format!("cannot read {}", file.display()))?;
+        let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+        for (k, line) in std::io::BufReader::new(f).lines().enumerate() {
+            let line = line?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            let at = format!("{}:{}", file.display(), k + 1);
+            let obj: Map<String, Value> =
+                serde_json::from_str(&line).with_context(|| format!("{at}: not a JSON object"))?;
+            let mut pairs = Vec::new();
+            for (var, st) in &obj {
+                let st = st.as_str().ok_or_else(|| anyhow!("{at}: the state of `{var}` must be a string"))?;
+                pairs.push((var.as_str(), st));
+            }
+            let ev = parse_pairs(&net, pairs.into_iter()).with_context(|| at.clone())?;
+            let res = match engine.query(&ev) {
+                Ok(post) => to_json(&net, &post),
+                Err(e) => json!({"error": e.to_string()}),
+            };
+            writeln!(out, "{res}")?;
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let mut pairs = Vec::new();
+    for item in evidence.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+        let (v, s) = item.split_once('=').ok_or_else(|| anyhow!("evidence `{item}` is not VAR=STATE"))?;
+        pairs.push((v.trim(), s.trim()));
+    }
+    let ev = parse_pairs(&net, pairs.into_iter())?;
+    let post = engine.query(&ev).map_err(|e| anyhow!("{e}"))?;
+    if json_out {
+        println!("{}", serde_json::to_string_pretty(&to_json(&net, &post))?);
+    } else {
+        println!("P(e) = {:.12e}", post.p_evidence);
+        for (v, ps) in net.vars.iter().zip(&post.marginals) {
+            let cells: Vec<String> = v.states.iter().zip(ps).map(|(s, p)| format!("{s} {p:.9}")).collect();
+            println!("{:<24} {}", v.name, cells.join("  "));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

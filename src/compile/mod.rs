@@ -1,0 +1,202 @@
+//! Compiles a model's network into a `Plan`: the one artifact every backend reads.
+//!
+//! A plan answers one slice: given evidence indicators (and, after slice 0, the belief
+//! over the previous slice's interface) it computes the unnormalised joint over the
+//! current interface (`outputs`) and its sum (`root`). For a static network the interface
+//! is empty and `root` is P(e). Parameters keep the exact decimal beside their f64.
+
+mod builder;
+mod ve;
+
+use crate::compiled::{self, EvalError, Inputs, Node};
+use crate::model::expand::expand;
+use crate::model::num::{show, to_f64};
+use crate::model::{Cpt, Network, Q};
+use builder::Builder;
+use num_traits::{One, Zero};
+use std::collections::HashMap;
+use ve::Factor;
+
+/// A CPT parameter: its exact value (as the spec wrote it) and nearest f64.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Param {
+    /// Nearest double.
+    pub value: f64,
+    /// Exact decimal or `num/den`.
+    pub exact: String,
+}
+
+/// Which slice a plan computes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SliceKind {
+    /// A static network (or slice 0 of a DBN with no interface kept): P(e) and marginals.
+    Static,
+    /// Slice 0 of a DBN: initial CPTs where declared.
+    Initial,
+    /// Slices t >= 1: transition CPTs, with the belief over the previous interface as input.
+    Transition,
+}
+
+/// A compiled slice.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plan {
+    /// The circuit, in topological order.
+    pub nodes: Vec<Node>,
+    /// The parameter table (distinct values other than 0 and 1).
+    pub params: Vec<Param>,
+    /// Per variable, the index of its first indicator; indicator (v, s) is `offset[v] + s`.
+    pub indicator_offset: Vec<u32>,
+    /// Per indicator, its node (absent when the state has probability 0 everywhere).
+    pub indicator_node: Vec<Option<u32>>,
+    /// Number of belief inputs (the previous interface's joint size; 0 at slice 0).
+    pub n_belief: u32,
+    /// The interface variables, in output order (last fastest).
+    pub interface: Vec<usize>,
+    /// One node per interface joint state: the unnormalised joint with the evidence.
+    pub outputs: Vec<u32>,
+    /// The sum of the outputs: P(e) (times the incoming belief's mass).
+    pub root: u32,
+}
+
+/// Variables with an arc into the next slice, in variable order.
+pub fn interface_vars(net: &Network) -> Vec<usize> {
+    let mut out: Vec<usize> =
+        net.cpt.iter().flatten().flat_map(|c| c.parents.iter().filter(|p| p.lag == 1).map(|p| p.var)).collect();
+    out.sort_unstable();
+    out.dedup();
+    out
+}
+
+/// Joint size of the interface (saturating).
+pub fn interface_size(net: &Network) -> u128 {
+    interface_vars(net).iter().map(|&v| net.vars[v].states.len() as u128).fold(1u128, |a, b| a.saturating_mul(b))
+}
+
+struct Params {
+    table: Vec<Param>,
+    index: HashMap<String, u32>,
+}
+
+impl Params {
+    fn node(&mut self, b: &mut Builder, q: &Q) -> u32 {
+        if q.is_zero() {
+            return b.zero();
+        }
+        if q.is_one() {
+            return b.one();
+        }
+        let exact = show(q);
+        let next = self.table.len() as u32;
+        let k = *self.index.entry(exact.clone()).or_insert(next);
+        if k == next {
+            self.table.push(Param { value: to_f64(q), exact });
+        }
+        b.node(Node::Param(k))
+    }
+}
+
+/// Compiles one slice of `net`. The model is valid (every configuration covered).
+pub fn compile(net: &Network, kind: SliceKind) -> Plan {
+    let n = net.vars.len();
+    let interface = if kind == SliceKind::Static { Vec::new() } else { interface_vars(net) };
+    // Symbolic variables: the current slice 0..n, then previous copies of the interface.
+    let mut cards: Vec<usize> = net.vars.iter().map(|v| v.states.len()).collect();
+    let prev_cards: Vec<usize> = interface.iter().map(|&v| cards[v]).collect();
+    cards.extend(prev_cards);
+    let prev_copy = |v: usize| n + interface.iter().position(|&i| i == v).unwrap_or(0);
+    let mut b = Builder::default();
+    let mut params = Params { table: Vec::new(), index: HashMap::new() };
+    let mut indicator_offset = Vec::with_capacity(n);
+    let mut n_ind = 0u32;
+    for v in &net.vars {
+        indicator_offset.push(n_ind);
+        n_ind += v.states.len() as u32;
+    }
+    let mut factors = Vec::new();
+    for v in 0..n {
+        // A static query reads slice 0, so a DBN answered statically never sees `[t-1]`.
+        let cpt: &Cpt = match kind {
+            SliceKind::Initial | SliceKind::Static => net.cpt_at_start(v),
+            SliceKind::Transition => net.cpt[v].as_ref(),
+        }
+        .expect("a validated network has a CPT for every variable");
+        let mut scope: Vec<usize> =
+            cpt.parents.iter().map(|p| if p.lag == 0 { p.var } else { prev_copy(p.var) }).collect();
+        scope.push(v);
+        let ex = expand(net, cpt);
+        let n_states = cards[v];
+        let mut entries = Vec::with_capacity(ex.row_of.len() * n_states);
+        for row in &ex.row_of {
+            let row = &cpt.rows[row.expect("covered")];
+            for (s, q) in row.probs.iter().enumerate() {
+                let p = params.node(&mut b, q);
+                let ind = b.node(Node::Indicator(indicator_offset[v] + s as u32));
+                entries.push(b.mul(p, ind));
+            }
+        }
+        factors.push(Factor { scope, entries });
+    }
+    let n_belief = if kind == SliceKind::Transition && !interface.is_empty() {
+        let scope: Vec<usize> = (0..interface.len()).map(|k| n + k).collect();
+        let size: usize = scope.iter().map(|&v| cards[v]).product();
+        let entries = (0..size as u32).map(|k| b.node(Node::Belief(k))).collect();
+        factors.push(Factor { scope, entries });
+        size as u32
+    } else {
+        0
+    };
+    let out = ve::eliminate(&mut b, factors, &cards, &interface);
+    let root = b.sum(&out.entries);
+    let mut indicator_node = vec![None; n_ind as usize];
+    for (k, node) in b.nodes.iter().enumerate() {
+        if let Node::Indicator(i) = node {
+            indicator_node[*i as usize] = Some(k as u32);
+        }
+    }
+    Plan {
+        nodes: b.nodes,
+        params: params.table,
+        indicator_offset,
+        indicator_node,
+        n_belief,
+        interface,
+        outputs: out.entries,
+        root,
+    }
+}
+
+impl Plan {
+    /// Number of add and multiply nodes.
+    pub fn n_ops(&self) -> usize {
+        self.nodes.iter().filter(|n| matches!(n, Node::Add(..) | Node::Mul(..))).count()
+    }
+
+    /// Longest path from the inputs, per node (inputs are level 0).
+    pub fn levels(&self) -> Vec<u32> {
+        let mut lv = vec![0u32; self.nodes.len()];
+        for (k, n) in self.nodes.iter().enumerate() {
+            if let Node::Add(a, b) | Node::Mul(a, b) = *n {
+                lv[k] = 1 + lv[a as usize].max(lv[b as usize]);
+            }
+        }
+        lv
+    }
+
+    /// The parameter values as f64.
+    pub fn param_values(&self) -> Vec<f64> {
+        self.params.iter().map(|p| p.value).collect()
+    }
+
+    /// Forward and backward passes in f64 with caller storage.
+    pub fn eval_f64(
+        &self,
+        params: &[f64],
+        indicators: &[f64],
+        belief: &[f64],
+        values: &mut [f64],
+        adjoint: &mut [f64],
+    ) -> Result<(), EvalError> {
+        compiled::forward(&self.nodes, Inputs { params, indicators, belief }, values)?;
+        compiled::backward(&self.nodes, self.root, values, adjoint)
+    }
+}

@@ -1,0 +1,141 @@
+//! The compiled plan as the engine sees it: a straight-line arithmetic circuit, and its
+//! evaluator, generic over the number type. `core` only: no allocation, no IO, no panics.
+//!
+//! A plan is a list of nodes in topological order. Leaves are inputs of three kinds:
+//! CPT parameters, evidence indicators (one per variable state, 1 or 0) and the incoming
+//! belief (one per interface state). Inner nodes add or multiply two earlier nodes. The
+//! circuit is the network polynomial: with indicators in {0, 1} and a belief in the
+//! simplex, every node's value lies in [0, 1] (it is a sum of probabilities of disjoint
+//! events), which is what justifies a Q1.n fixed-point format. Normalisation stays outside
+//! the circuit: one division per output, after it.
+//!
+//! Marginals come from the backward (adjoint) pass: the partial derivative of the root
+//! with respect to indicator (x, s), times that indicator, is P(x = s, e).
+
+#![deny(missing_docs)]
+
+/// One node of the circuit. Operands always refer to earlier nodes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Node {
+    /// The constant 0.
+    Zero,
+    /// The constant 1.
+    One,
+    /// CPT parameter `k` (an index into the parameter table).
+    Param(u32),
+    /// Evidence indicator `k` (an index into the indicator table).
+    Indicator(u32),
+    /// Incoming belief entry `k` (an index into the interface states).
+    Belief(u32),
+    /// Sum of two earlier nodes.
+    Add(u32, u32),
+    /// Product of two earlier nodes.
+    Mul(u32, u32),
+}
+
+/// The arithmetic a backend evaluates in: f64 on the host, fixed point on the FPGA.
+pub trait Num: Copy {
+    /// Additive identity.
+    fn zero() -> Self;
+    /// Multiplicative identity.
+    fn one() -> Self;
+    /// Sum.
+    fn add(self, other: Self) -> Self;
+    /// Product.
+    fn mul(self, other: Self) -> Self;
+}
+
+impl Num for f64 {
+    fn zero() -> Self {
+        0.0
+    }
+    fn one() -> Self {
+        1.0
+    }
+    fn add(self, other: Self) -> Self {
+        self + other
+    }
+    fn mul(self, other: Self) -> Self {
+        self * other
+    }
+}
+
+/// Why an evaluation could not run. Small and `Copy`: it crosses the no-alloc boundary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EvalError {
+    /// A storage slice is shorter than the plan needs.
+    StorageTooSmall,
+    /// An input slice is shorter than the plan needs.
+    InputTooShort,
+    /// A node refers to a later node or an input out of range (a corrupt plan).
+    MalformedPlan,
+}
+
+/// The inputs of one evaluation.
+#[derive(Clone, Copy, Debug)]
+pub struct Inputs<'a, T> {
+    /// One value per parameter.
+    pub params: &'a [T],
+    /// One value per indicator.
+    pub indicators: &'a [T],
+    /// One value per interface state (empty for a static network or slice 0).
+    pub belief: &'a [T],
+}
+
+fn get<T: Copy>(xs: &[T], k: u32) -> Result<T, EvalError> {
+    xs.get(k as usize).copied().ok_or(EvalError::InputTooShort)
+}
+
+/// Evaluates every node into `values` (which must hold at least `nodes.len()` entries).
+pub fn forward<T: Num>(nodes: &[Node], inputs: Inputs<'_, T>, values: &mut [T]) -> Result<(), EvalError> {
+    if values.len() < nodes.len() {
+        return Err(EvalError::StorageTooSmall);
+    }
+    for (k, node) in nodes.iter().enumerate() {
+        let operand = |i: u32, values: &[T]| {
+            if (i as usize) < k { Ok(values[i as usize]) } else { Err(EvalError::MalformedPlan) }
+        };
+        values[k] = match *node {
+            Node::Zero => T::zero(),
+            Node::One => T::one(),
+            Node::Param(i) => get(inputs.params, i)?,
+            Node::Indicator(i) => get(inputs.indicators, i)?,
+            Node::Belief(i) => get(inputs.belief, i)?,
+            Node::Add(a, b) => operand(a, values)?.add(operand(b, values)?),
+            Node::Mul(a, b) => operand(a, values)?.mul(operand(b, values)?),
+        };
+    }
+    Ok(())
+}
+
+/// The adjoint pass: `adjoint[k]` = d root / d node k, given forward `values`.
+/// Operands were validated by `forward`, which must have run on the same plan.
+pub fn backward<T: Num>(nodes: &[Node], root: u32, values: &[T], adjoint: &mut [T]) -> Result<(), EvalError> {
+    let n = nodes.len();
+    if adjoint.len() < n || values.len() < n {
+        return Err(EvalError::StorageTooSmall);
+    }
+    if root as usize >= n {
+        return Err(EvalError::MalformedPlan);
+    }
+    for a in adjoint[..n].iter_mut() {
+        *a = T::zero();
+    }
+    adjoint[root as usize] = T::one();
+    for k in (0..=root as usize).rev() {
+        let d = adjoint[k];
+        match nodes[k] {
+            Node::Add(a, b) if (a as usize) < k && (b as usize) < k => {
+                adjoint[a as usize] = adjoint[a as usize].add(d);
+                adjoint[b as usize] = adjoint[b as usize].add(d);
+            }
+            Node::Mul(a, b) if (a as usize) < k && (b as usize) < k => {
+                adjoint[a as usize] = adjoint[a as usize].add(d.mul(values[b as usize]));
+                adjoint[b as usize] = adjoint[b as usize].add(d.mul(values[a as usize]));
+            }
+            Node::Add(..) | Node::Mul(..) => return Err(EvalError::MalformedPlan),
+            _ => {}
+        }
+    }
+    Ok(())
+}
