@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn reference_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/reference")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/reference/bnlearn")
 }
 
 fn infer(args: &[&str]) -> Vec<u8> {

@@ -224,9 +224,8 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                 let start = lx.span();
                 lx.pos += 1;
                 lx.punct('(')?;
-                let var_of = |lx: &Lexer, vars: &[Var], w: &str, sp: Span| {
+                let var_of = |vars: &[Var], w: &str, sp: Span| {
                     vars.iter().position(|v| v.name == w).ok_or_else(|| {
-                        let _ = lx;
                         Diagnostic::error(
                             "B0005",
                             format!("unknown variable `{w}`"),
@@ -236,12 +235,12 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                     })
                 };
                 let (cname, cspan) = lx.word("a variable name")?;
-                let child = var_of(&lx, &vars, cname, cspan)?;
+                let child = var_of(&vars, cname, cspan)?;
                 let mut parents = Vec::new();
                 if lx.eat('|') {
                     loop {
                         let (p, ps) = lx.word("a parent name")?;
-                        parents.push(Parent { var: var_of(&lx, &vars, p, ps)?, lag: 0 });
+                        parents.push(Parent { var: var_of(&vars, p, ps)?, lag: 0 });
                         if !lx.eat(',') {
                             break;
                         }
@@ -302,7 +301,9 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                         if lx.eat(';') {
                             break;
                         }
-                        lx.punct(',')?;
+                        if !lx.eat(',') {
+                            return lx.err("`,` or `;`");
+                        }
                     }
                     if probs.len() != n_states {
                         return Err(Diagnostic::error(
@@ -330,6 +331,17 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                 format!("a second table for `{}`", vars[child].name),
                 span,
                 "duplicate",
+            ));
+        }
+        // Every parent configuration needs a row: the engine relies on complete tables.
+        let probe = Network { vars: vars.clone(), cpt: vec![], initial: vec![], failures: vec![] };
+        if let Some(cfg) = crate::model::expand::expand(&probe, &table).first_uncovered() {
+            let config = crate::model::expand::describe_config(&probe, &table, cfg);
+            return Err(Diagnostic::error(
+                "B0011",
+                format!("the table of `{}` has no row for {config}", vars[child].name),
+                span,
+                "incomplete table",
             ));
         }
         cpt[child] = Some(table);

@@ -1,0 +1,142 @@
+//! Differential tests of the compiled engine against brute-force enumeration of the joint,
+//! on random DAGs (up to 8 variables, up to 4 states), random CPTs and random evidence.
+
+use proptest::prelude::*;
+use sortie::infer::StaticEngine;
+use sortie::model::num::to_f64;
+use sortie::model::{Cpt, CptRow, Network, Parent, Q, RowMatch, Var, VarKind};
+
+/// A random network description: per variable its cardinality, its parents (earlier
+/// variables) and one weight vector per parent configuration.
+#[derive(Debug, Clone)]
+struct Spec {
+    cards: Vec<usize>,
+    parents: Vec<Vec<usize>>,
+    weights: Vec<Vec<Vec<u32>>>,
+    evidence: Vec<Option<usize>>,
+}
+
+fn spec() -> impl Strategy<Value = Spec> {
+    (1usize..=8).prop_flat_map(|n| {
+        (prop::collection::vec(2usize..=4, n), prop::collection::vec(prop::collection::vec(any::<bool>(), n), n))
+            .prop_flat_map(move |(cards, adj)| {
+                // Parents: earlier variables, at most 3.
+                let parents: Vec<Vec<usize>> =
+                    (0..n).map(|v| (0..v).filter(|&u| adj[v][u]).take(3).collect()).collect();
+                let shapes: Vec<(usize, usize)> =
+                    (0..n).map(|v| (parents[v].iter().map(|&p| cards[p]).product::<usize>(), cards[v])).collect();
+                let weights = shapes
+                    .iter()
+                    .map(|&(rows, k)| prop::collection::vec(prop::collection::vec(0u32..100, k), rows))
+                    .collect::<Vec<_>>();
+                let evidence = cards.iter().map(|&c| prop::option::weighted(0.4, 0..c)).collect::<Vec<_>>();
+                (Just(cards), Just(parents), weights, evidence).prop_map(|(cards, parents, weights, evidence)| Spec {
+                    cards,
+                    parents,
+                    weights,
+                    evidence,
+                })
+            })
+    })
+}
+
+/// Exact rows: weights normalised as rationals (an all-zero row becomes uniform).
+fn network(s: &Spec) -> Network {
+    let n = s.cards.len();
+    let vars = (0..n)
+        .map(|v| Var {
+            name: format!("x{v}"),
+            kind: VarKind::Chance,
+            states: (0..s.cards[v]).map(|k| format!("s{k}")).collect(),
+            reads: None,
+            weight: None,
+            utility: vec![],
+        })
+        .collect();
+    let cpt = (0..n)
+        .map(|v| {
+            let pcards: Vec<usize> = s.parents[v].iter().map(|&p| s.cards[p]).collect();
+            let rows = s.weights[v]
+                .iter()
+                .enumerate()
+                .map(|(cfg, w)| {
+                    let total: u32 = w.iter().sum();
+                    let probs = w
+                        .iter()
+                        .map(|&x| {
+                            if total == 0 {
+                                Q::new(1.into(), (w.len() as i64).into())
+                            } else {
+                                Q::new(x.into(), total.into())
+                            }
+                        })
+                        .collect();
+                    CptRow {
+                        key: RowMatch::Pattern(
+                            sortie::model::expand::decode(cfg, &pcards).into_iter().map(Some).collect(),
+                        ),
+                        probs,
+                    }
+                })
+                .collect();
+            Some(Cpt { parents: s.parents[v].iter().map(|&p| Parent { var: p, lag: 0 }).collect(), rows })
+        })
+        .collect();
+    Network { vars, cpt, initial: vec![None; n], failures: vec![] }
+}
+
+/// The oracle: sum the joint over every assignment, written for clarity.
+fn enumerate(net: &Network, evidence: &[Option<usize>]) -> (f64, Vec<Vec<f64>>) {
+    let cards: Vec<usize> = net.vars.iter().map(|v| v.states.len()).collect();
+    let total: usize = cards.iter().product();
+    let mut p_e = 0.0;
+    let mut joint: Vec<Vec<f64>> = cards.iter().map(|&c| vec![0.0; c]).collect();
+    for idx in 0..total {
+        let x = sortie::model::expand::decode(idx, &cards);
+        if evidence.iter().zip(&x).any(|(e, &xv)| e.is_some_and(|e| e != xv)) {
+            continue;
+        }
+        let mut p = 1.0;
+        for (v, cpt) in net.cpt.iter().enumerate() {
+            let cpt = cpt.as_ref().unwrap();
+            let row = cpt
+                .rows
+                .iter()
+                .find(|r| match &r.key {
+                    RowMatch::Pattern(pat) => {
+                        pat.iter().zip(&cpt.parents).all(|(m, par)| m.is_none_or(|m| m == x[par.var]))
+                    }
+                    RowMatch::Otherwise => true,
+                })
+                .unwrap();
+            p *= to_f64(&row.probs[x[v]]);
+        }
+        p_e += p;
+        for (v, &xv) in x.iter().enumerate() {
+            joint[v][xv] += p;
+        }
+    }
+    (p_e, joint.into_iter().map(|m| m.into_iter().map(|j| j / p_e).collect()).collect())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    #[test]
+    fn compiled_engine_equals_enumeration(s in spec()) {
+        let net = network(&s);
+        let (p_e, marg) = enumerate(&net, &s.evidence);
+        let mut engine = StaticEngine::new(&net);
+        match engine.query(&s.evidence) {
+            Ok(post) => {
+                prop_assert!((post.p_evidence - p_e).abs() <= 1e-12, "P(e) {} vs {}", post.p_evidence, p_e);
+                for (v, (got, want)) in post.marginals.iter().zip(&marg).enumerate() {
+                    for (g, w) in got.iter().zip(want) {
+                        prop_assert!((g - w).abs() <= 1e-12, "x{}: {:?} vs {:?}", v, got, want);
+                    }
+                }
+            }
+            Err(_) => prop_assert!(p_e == 0.0, "engine refused evidence with P(e) = {}", p_e),
+        }
+    }
+}
