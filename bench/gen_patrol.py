@@ -1,6 +1,6 @@
 """Writes spec/examples/patrol_30.mission: a seeded mid-sized DBN (30 variables) for scaling.
 
-Run: python3 bench/gen_patrol.py > spec/examples/patrol_30.mission
+Run: python3 bench/gen_patrol.py > spec/examples/patrol_30.mission && cargo run -- fmt --write spec/examples/patrol_30.mission
 """
 import itertools
 import random
