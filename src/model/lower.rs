@@ -196,7 +196,7 @@ impl Cx {
     }
 
     /// Reads the fields of `b`, each allowed key once; unknown keys are errors.
-    fn fields<'a>(&mut self, b: &'a ast::Block, allowed: &[&str], what: &str) -> Vec<(&'a ast::Field, bool)> {
+    fn fields<'a>(&mut self, b: &'a ast::Block, allowed: &[&str], what: &str) -> Vec<&'a ast::Field> {
         let mut seen: Vec<(&str, Span)> = Vec::new();
         let mut out = Vec::new();
         for f in &b.fields {
@@ -219,15 +219,15 @@ impl Cx {
                 continue;
             }
             seen.push((&f.key.name, f.key.span));
-            out.push((f, true));
+            out.push(f);
         }
         out
     }
 
-    fn require(&mut self, b: &ast::Block, got: &[(&ast::Field, bool)], keys: &[&str], what: &str) -> bool {
+    fn require(&mut self, b: &ast::Block, got: &[&ast::Field], keys: &[&str], what: &str) -> bool {
         let mut ok = true;
         for k in keys {
-            if !got.iter().any(|(f, _)| f.key.name == *k) {
+            if !got.iter().any(|f| f.key.name == *k) {
                 let span =
                     b.name.as_ref().map_or(Span::new(b.span.start as usize, b.span.start as usize + 1), |n| n.span);
                 self.error(
@@ -305,7 +305,7 @@ impl Cx {
             tolerance: None,
             interface_limit: None,
         };
-        for (f, _) in got {
+        for f in got {
             self.no_assumed(f);
             match f.key.name.as_str() {
                 "slice" => m.slice_ms = self.quantity(f, UnitKind::Time)?,
@@ -338,7 +338,7 @@ impl Cx {
             deadline_ms: Q::default(),
         };
         let mut good = ok;
-        for (f, _) in got {
+        for f in got {
             self.no_assumed(f);
             let v = match f.key.name.as_str() {
                 "clock" => self.quantity(f, UnitKind::Freq).map(|q| p.clock_hz = q),
@@ -366,7 +366,7 @@ impl Cx {
             if fabric { &["latency", "energy", "lut", "ff", "dsp", "bram18"] } else { &["latency", "energy"] };
         let got = self.fields(b, keys, what);
         let mut imp = Implementation::default();
-        for (f, _) in got {
+        for f in got {
             match f.key.name.as_str() {
                 "latency" => imp.latency_ms = self.figure_q(f, UnitKind::Time),
                 "energy" => imp.energy_mj = self.figure_q(f, UnitKind::Energy),
