@@ -71,26 +71,30 @@ impl Builder {
 
     /// The sum of `xs` as a balanced tree (shallow circuits schedule better in hardware).
     pub fn sum(&mut self, xs: &[u32]) -> u32 {
-        match xs {
-            [] => self.zero(),
-            [x] => *x,
-            _ => {
-                let (l, r) = xs.split_at(xs.len() / 2);
-                let (l, r) = (self.sum(l), self.sum(r));
-                self.add(l, r)
-            }
+        match self.balanced(xs, Builder::add) {
+            Some(k) => k,
+            None => self.zero(),
         }
     }
 
     /// The product of `xs` as a balanced tree.
     pub fn product(&mut self, xs: &[u32]) -> u32 {
+        match self.balanced(xs, Builder::mul) {
+            Some(k) => k,
+            None => self.one(),
+        }
+    }
+
+    /// Folds `xs` with `op` as a balanced binary tree; `None` for no operands.
+    fn balanced(&mut self, xs: &[u32], op: fn(&mut Builder, u32, u32) -> u32) -> Option<u32> {
         match xs {
-            [] => self.one(),
-            [x] => *x,
+            [] => None,
+            [x] => Some(*x),
             _ => {
                 let (l, r) = xs.split_at(xs.len() / 2);
-                let (l, r) = (self.product(l), self.product(r));
-                self.mul(l, r)
+                let l = self.balanced(l, op)?;
+                let r = self.balanced(r, op)?;
+                Some(op(self, l, r))
             }
         }
     }

@@ -17,7 +17,7 @@ pub fn check_wellformed(model: &Model, spans: &SpanTable) -> Report {
         nets.push((NetId::Mcdm, m));
     }
     for (net_id, net) in &nets {
-        for (var, _) in net.vars.iter().enumerate() {
+        for var in 0..net.vars.len() {
             for initial in [true, false] {
                 let cpt = if initial { &net.initial[var] } else { &net.cpt[var] };
                 if let Some(cpt) = cpt {
