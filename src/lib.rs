@@ -7,6 +7,8 @@ pub mod bif;
 pub mod compile;
 pub mod compiled;
 #[cfg(feature = "std")]
+pub mod engine;
+#[cfg(feature = "std")]
 pub mod infer;
 #[cfg(feature = "std")]
 pub mod model;

@@ -2,6 +2,8 @@
 
 #[path = "cli/infer.rs"]
 mod infer;
+#[path = "cli/run.rs"]
+mod run;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -46,6 +48,45 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
     },
+    /// Filter an evidence trace slice by slice: posterior, prediction, ranking and decision.
+    Run {
+        /// The `.mission` file (it must check clean).
+        spec: PathBuf,
+        /// CSV with a header `t,<observed variable>...`; an empty cell is unobserved.
+        #[arg(long)]
+        trace: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = run::RunFormat::Text)]
+        format: run::RunFormat,
+        /// With --format json: add every variable's filtered marginal per slice.
+        #[arg(long)]
+        marginals: bool,
+    },
+    /// Sample a seeded evidence trace from the spec's own DBN (CSV on stdout).
+    Trace {
+        /// The `.mission` file.
+        spec: PathBuf,
+        /// Number of slices.
+        #[arg(long)]
+        slices: u64,
+        /// Random seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Probability that a cell is left unobserved.
+        #[arg(long, default_value_t = 0.0)]
+        missing: f64,
+    },
+    /// Print a compiled plan: the text dump, or the binary form with `--output FILE.bin`.
+    Plan {
+        /// A `.mission` or `.bif` file.
+        net: PathBuf,
+        /// Which plan (default: transition for a mission, static for a BIF).
+        #[arg(long, value_enum)]
+        slice: Option<run::PlanSlice>,
+        /// Write here instead of stdout; a `.bin` name gets the binary form.
+        #[arg(long, short)]
+        output: Option<PathBuf>,
+    },
     /// Print a spec in canonical form (to stdout, or in place with --write).
     Fmt {
         /// The `.mission` files.
@@ -71,6 +112,9 @@ fn main() -> ExitCode {
     let res = match cli.command {
         Command::Check { spec, format } => check(&spec, format),
         Command::Fmt { specs, check, write } => fmt(&specs, check, write),
+        Command::Run { spec, trace, format, marginals } => run::run(&spec, &trace, format, marginals),
+        Command::Trace { spec, slices, seed, missing } => run::trace(&spec, slices, seed, missing),
+        Command::Plan { net, slice, output } => run::plan(&net, slice, output.as_deref()),
         Command::Infer { net, evidence, evidence_file, format } => {
             infer::run(&net, &evidence, evidence_file.as_deref(), format == Format::Json)
         }

@@ -10,7 +10,7 @@ use std::io::{BufRead, Write};
 use std::path::Path;
 use std::process::ExitCode;
 
-fn load(path: &Path) -> Result<Network> {
+pub fn load(path: &Path) -> Result<Network> {
     let src = crate::read(path)?;
     let name = path.display().to_string();
     if path.extension().is_some_and(|x| x == "bif") {

@@ -3,9 +3,12 @@
 //! A plan answers one slice: given evidence indicators (and, after slice 0, the belief
 //! over the previous slice's interface) it computes the unnormalised joint over the
 //! current interface (`outputs`) and its sum (`root`). For a static network the interface
-//! is empty and `root` is P(e). Parameters keep the exact decimal beside their f64.
+//! is empty and `root` is P(e). A prediction plan takes the belief alone and outputs the
+//! next slice's distribution of one variable. Parameters keep the exact decimal beside
+//! their f64.
 
 mod builder;
+mod dump;
 mod ve;
 
 use crate::compiled::{self, EvalError, Inputs, Node};
@@ -29,6 +32,8 @@ pub struct Param {
 /// Which slice a plan computes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SliceKind {
+    /// The one-step prediction of one variable from the belief (no evidence).
+    Prediction,
     /// A static network (or slice 0 of a DBN with no interface kept): P(e) and marginals.
     Static,
     /// Slice 0 of a DBN: initial CPTs where declared.
@@ -40,6 +45,8 @@ pub enum SliceKind {
 /// A compiled slice.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plan {
+    /// What the plan computes.
+    pub kind: SliceKind,
     /// The circuit, in topological order.
     pub nodes: Vec<Node>,
     /// The parameter table (distinct values other than 0 and 1).
@@ -50,9 +57,10 @@ pub struct Plan {
     pub indicator_node: Vec<Option<u32>>,
     /// Number of belief inputs (the previous interface's joint size; 0 at slice 0).
     pub n_belief: u32,
-    /// The interface variables, in output order (last fastest).
-    pub interface: Vec<usize>,
-    /// One node per interface joint state: the unnormalised joint with the evidence.
+    /// The variables of the outputs, last fastest: the interface for a slice plan, the
+    /// predicted variable for a prediction plan, none for a static plan.
+    pub output_vars: Vec<usize>,
+    /// One node per joint state of `output_vars`: the unnormalised joint with the evidence.
     pub outputs: Vec<u32>,
     /// The sum of the outputs: P(e) (times the incoming belief's mass).
     pub root: u32,
@@ -60,16 +68,12 @@ pub struct Plan {
 
 /// Variables with an arc into the next slice, in variable order.
 pub fn interface_vars(net: &Network) -> Vec<usize> {
-    let mut out: Vec<usize> =
-        net.cpt.iter().flatten().flat_map(|c| c.parents.iter().filter(|p| p.lag == 1).map(|p| p.var)).collect();
-    out.sort_unstable();
-    out.dedup();
-    out
+    net.interface()
 }
 
 /// Joint size of the interface (saturating).
 pub fn interface_size(net: &Network) -> u128 {
-    interface_vars(net).iter().map(|&v| net.vars[v].states.len() as u128).fold(1u128, |a, b| a.saturating_mul(b))
+    net.interface_size()
 }
 
 struct Params {
@@ -95,10 +99,35 @@ impl Params {
     }
 }
 
-/// Compiles one slice of `net`. The model is valid (every configuration covered).
+/// Compiles one slice of `net`. The model is valid (every configuration covered, temporal
+/// arcs of lag 1 only). `kind` must not be `Prediction` (see `compile_prediction`).
 pub fn compile(net: &Network, kind: SliceKind) -> Plan {
-    let n = net.vars.len();
     let interface = if kind == SliceKind::Static { Vec::new() } else { interface_vars(net) };
+    let all = vec![true; net.vars.len()];
+    build(net, kind, &all, true, &interface)
+}
+
+/// Compiles the one-step prediction P(var_t+1 | e_0..t) from the belief over slice t's
+/// interface. Only `var` and its in-slice ancestors enter: every other variable of slice
+/// t+1 is unobserved and sums out to 1 (barren), so it would only add work.
+pub fn compile_prediction(net: &Network, var: usize) -> Plan {
+    let mut relevant = vec![false; net.vars.len()];
+    let mut stack = vec![var];
+    while let Some(v) = stack.pop() {
+        if std::mem::replace(&mut relevant[v], true) {
+            continue;
+        }
+        if let Some(cpt) = &net.cpt[v] {
+            stack.extend(cpt.parents.iter().filter(|p| p.lag == 0).map(|p| p.var));
+        }
+    }
+    build(net, SliceKind::Prediction, &relevant, false, &[var])
+}
+
+fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, keep: &[usize]) -> Plan {
+    let n = net.vars.len();
+    let temporal = matches!(kind, SliceKind::Transition | SliceKind::Prediction);
+    let interface = if temporal { interface_vars(net) } else { Vec::new() };
     // Symbolic variables: the current slice 0..n, then previous copies of the interface.
     let mut cards: Vec<usize> = net.vars.iter().map(|v| v.states.len()).collect();
     let prev_cards: Vec<usize> = interface.iter().map(|&v| cards[v]).collect();
@@ -113,13 +142,10 @@ pub fn compile(net: &Network, kind: SliceKind) -> Plan {
         n_ind += v.states.len() as u32;
     }
     let mut factors = Vec::new();
-    for v in 0..n {
+    for v in (0..n).filter(|&v| relevant[v]) {
         // A static query reads slice 0, so a DBN answered statically never sees `[t-1]`.
-        let cpt: &Cpt = match kind {
-            SliceKind::Initial | SliceKind::Static => net.cpt_at_start(v),
-            SliceKind::Transition => net.cpt[v].as_ref(),
-        }
-        .expect("a validated network has a CPT for every variable");
+        let cpt: &Cpt = if temporal { net.cpt[v].as_ref() } else { net.cpt_at_start(v) }
+            .expect("a validated network has a CPT for every variable");
         let mut scope: Vec<usize> =
             cpt.parents.iter().map(|p| if p.lag == 0 { p.var } else { prev_copy(p.var) }).collect();
         scope.push(v);
@@ -130,13 +156,18 @@ pub fn compile(net: &Network, kind: SliceKind) -> Plan {
             let row = &cpt.rows[row.expect("covered")];
             for (s, q) in row.probs.iter().enumerate() {
                 let p = params.node(&mut b, q);
-                let ind = b.node(Node::Indicator(indicator_offset[v] + s as u32));
-                entries.push(b.mul(p, ind));
+                let entry = if indicators {
+                    let ind = b.node(Node::Indicator(indicator_offset[v] + s as u32));
+                    b.mul(p, ind)
+                } else {
+                    p
+                };
+                entries.push(entry);
             }
         }
         factors.push(Factor { scope, entries });
     }
-    let n_belief = if kind == SliceKind::Transition && !interface.is_empty() {
+    let n_belief = if temporal && !interface.is_empty() {
         let scope: Vec<usize> = (0..interface.len()).map(|k| n + k).collect();
         let size: usize = scope.iter().map(|&v| cards[v]).product();
         let entries = (0..size as u32).map(|k| b.node(Node::Belief(k))).collect();
@@ -145,7 +176,7 @@ pub fn compile(net: &Network, kind: SliceKind) -> Plan {
     } else {
         0
     };
-    let out = ve::eliminate(&mut b, factors, &cards, &interface);
+    let out = ve::eliminate(&mut b, factors, &cards, keep);
     let root = b.sum(&out.entries);
     let mut indicator_node = vec![None; n_ind as usize];
     for (k, node) in b.nodes.iter().enumerate() {
@@ -154,12 +185,13 @@ pub fn compile(net: &Network, kind: SliceKind) -> Plan {
         }
     }
     Plan {
+        kind,
         nodes: b.nodes,
         params: params.table,
         indicator_offset,
         indicator_node,
         n_belief,
-        interface,
+        output_vars: keep.to_vec(),
         outputs: out.entries,
         root,
     }

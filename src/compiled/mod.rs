@@ -14,6 +14,9 @@
 
 #![deny(missing_docs)]
 
+pub mod decide;
+pub mod filter;
+
 /// One node of the circuit. Operands always refer to earlier nodes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Node {

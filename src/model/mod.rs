@@ -51,6 +51,17 @@ pub struct Mission {
     pub interface_limit: Option<u64>,
 }
 
+impl Mission {
+    /// The interface limit when the mission does not set `interface_limit`: 2^16 joint
+    /// states (a 512 KiB belief, and slice circuits that stay in the low millions of nodes).
+    pub const DEFAULT_INTERFACE_LIMIT: u64 = 1 << 16;
+
+    /// The interface limit in force.
+    pub fn interface_limit(&self) -> u64 {
+        self.interface_limit.unwrap_or(Mission::DEFAULT_INTERFACE_LIMIT)
+    }
+}
+
 /// The device and its real capacities.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Platform {
@@ -319,6 +330,20 @@ impl Network {
     /// The index of the (single) decision variable.
     pub fn decision(&self) -> Option<usize> {
         self.vars.iter().position(|v| v.kind == VarKind::Decision)
+    }
+
+    /// Variables with an arc into the next slice (the interface), in variable order.
+    pub fn interface(&self) -> Vec<usize> {
+        let mut out: Vec<usize> =
+            self.cpt.iter().flatten().flat_map(|c| c.parents.iter().filter(|p| p.lag == 1).map(|p| p.var)).collect();
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    /// Joint size of the interface in states (saturating).
+    pub fn interface_size(&self) -> u128 {
+        self.interface().iter().map(|&v| self.vars[v].states.len() as u128).fold(1u128, |a, b| a.saturating_mul(b))
     }
 
     /// The CPT in force at slice 0.

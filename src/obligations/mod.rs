@@ -25,6 +25,8 @@ pub enum Kind {
     TemporalLag,
     /// The MCDM utilities can tell placements apart.
     UtilitiesDistinguish,
+    /// The DBN's interface joint fits the mission's `interface_limit`.
+    InterfaceBounded,
 }
 
 impl Kind {
@@ -37,6 +39,7 @@ impl Kind {
             Kind::Acyclic => "acyclic",
             Kind::TemporalLag => "temporal_lag",
             Kind::UtilitiesDistinguish => "utilities_distinguish",
+            Kind::InterfaceBounded => "interface_bounded",
         }
     }
 }

@@ -32,10 +32,37 @@ pub fn check_wellformed(model: &Model, spans: &SpanTable) -> Report {
         report.obligations.extend(acyclic(*net_id, net, spans));
         report.obligations.push(temporal_lag(*net_id, net, spans));
     }
+    report.obligations.push(interface_bounded(model, spans));
     if let Some(m) = &model.mcdm {
         report.obligations.push(utilities_distinguish(m, spans));
     }
     report
+}
+
+/// The engine carries the interface joint; say how large it is, and refuse above the limit.
+fn interface_bounded(model: &Model, spans: &SpanTable) -> Obligation {
+    let net = &model.dbn;
+    let size = net.interface_size();
+    let limit = model.mission.interface_limit();
+    let vars: Vec<String> =
+        net.interface().iter().map(|&v| format!("{} {}", net.vars[v].name, net.vars[v].states.len())).collect();
+    let shape = if vars.is_empty() { "no temporal arcs".to_string() } else { vars.join(" x ") };
+    let fits = size <= limit as u128;
+    Obligation {
+        id: "interface_bounded:dbn".into(),
+        kind: Kind::InterfaceBounded,
+        status: if fits { Status::Proved } else { Status::Refuted },
+        message: if fits {
+            format!("interface joint {size} states ({shape}), limit {limit}")
+        } else {
+            format!(
+                "interface joint {size} states ({shape}) exceeds the limit {limit}; \
+                 set `interface_limit` in the mission block or cut temporal arcs"
+            )
+        },
+        span: spans.get(Site::Network(NetId::Dbn)),
+        counterexample: (!fits).then(|| serde_json::json!({"states": size.to_string(), "limit": limit})),
+    }
 }
 
 fn net_name(n: NetId) -> &'static str {

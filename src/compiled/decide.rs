@@ -1,0 +1,51 @@
+//! The scenario decision: the argmax of the filtered posterior, ties to the more urgent
+//! priority (smaller number first), with the full ranking. Allocation-free.
+
+/// Orders the states: higher posterior first; equal posteriors by priority (1 = most
+/// urgent), then by state index so the order is total. Writes `ranking[..n]` where
+/// `n = posterior.len()`; returns the decision (`ranking[0]`), or `None` when the slices
+/// have different lengths or there is no state.
+///
+/// Ties are exact f64 equality: the decision is a function of the computed posterior,
+/// the same function the verifier encodes.
+pub fn rank(posterior: &[f64], priority: &[u32], ranking: &mut [u16]) -> Option<u16> {
+    let n = posterior.len();
+    if n == 0 || priority.len() != n || ranking.len() < n || n > u16::MAX as usize {
+        return None;
+    }
+    for (k, r) in ranking[..n].iter_mut().enumerate() {
+        *r = k as u16;
+    }
+    let before = |a: u16, b: u16| {
+        let (pa, pb) = (posterior[a as usize], posterior[b as usize]);
+        if pa != pb {
+            return pa > pb;
+        }
+        (priority[a as usize], a) < (priority[b as usize], b)
+    };
+    // Insertion sort: n is the number of scenarios (8 in the case study), and it needs no
+    // allocation.
+    for i in 1..n {
+        let mut j = i;
+        while j > 0 && before(ranking[j], ranking[j - 1]) {
+            ranking.swap(j, j - 1);
+            j -= 1;
+        }
+    }
+    Some(ranking[0])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::rank;
+
+    #[test]
+    fn argmax_wins_and_ties_go_to_the_more_urgent() {
+        let mut r = [0u16; 3];
+        assert_eq!(rank(&[0.2, 0.5, 0.3], &[1, 2, 3], &mut r), Some(1));
+        assert_eq!(r, [1, 2, 0]);
+        assert_eq!(rank(&[0.4, 0.2, 0.4], &[3, 2, 1], &mut r), Some(2));
+        assert_eq!(r, [2, 0, 1]);
+        assert_eq!(rank(&[0.5, 0.5], &[1, 2, 3], &mut r), None);
+    }
+}

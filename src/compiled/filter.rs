@@ -1,0 +1,274 @@
+//! Exact forward filtering, one slice at a time, over caller-provided storage.
+//!
+//! The belief is the joint distribution over the interface (the variables with arcs into
+//! the next slice), carried as a normalised vector. A slice runs the plan forward with the
+//! belief and the evidence indicators as inputs, divides the interface outputs by the root
+//! (P(e_t | e_0..t-1)) to get the next belief, and runs the adjoint pass for the filtered
+//! marginals of every variable. Normalising every slice keeps the numbers in [0, 1]; the
+//! likelihood is accumulated as a sum of logarithms, so nothing drifts or underflows over
+//! a long mission.
+//!
+//! Nothing here allocates or panics: every size is checked once by `Filter::new`, and
+//! evidence is checked per slice.
+
+use super::{EvalError, Inputs, Node, backward, forward};
+
+/// A plan as the core reads it: borrowed tables, owned elsewhere (a host `Plan`, or data
+/// decoded into static storage onboard).
+#[derive(Clone, Copy, Debug)]
+pub struct PlanRef<'a> {
+    /// The circuit, in topological order.
+    pub nodes: &'a [Node],
+    /// One f64 per parameter.
+    pub params: &'a [f64],
+    /// Per variable, the index of its first indicator.
+    pub indicator_offset: &'a [u32],
+    /// Per indicator, its node, if the indicator occurs in the circuit.
+    pub indicator_node: &'a [Option<u32>],
+    /// Number of belief inputs.
+    pub n_belief: u32,
+    /// One node per output state.
+    pub outputs: &'a [u32],
+    /// The sum of the outputs.
+    pub root: u32,
+}
+
+impl PlanRef<'_> {
+    fn n_indicators(&self) -> usize {
+        self.indicator_node.len()
+    }
+
+    /// Number of states of variable `v`.
+    fn card(&self, v: usize) -> usize {
+        let end = self.indicator_offset.get(v + 1).map_or(self.n_indicators(), |&o| o as usize);
+        end - self.indicator_offset[v] as usize
+    }
+}
+
+/// Why a slice could not be filtered.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StepError {
+    /// The plan or the storage is inconsistent (reported by `Filter::new` or evaluation).
+    Eval(EvalError),
+    /// The evidence vector does not have one entry per variable.
+    EvidenceLength,
+    /// Variable `var` was given a state it does not have.
+    NoSuchState {
+        /// The variable's index.
+        var: u32,
+    },
+    /// The evidence has probability 0 given the history: the model rules it out.
+    ImpossibleEvidence,
+    /// A value became NaN or infinite (a corrupt parameter table).
+    NotFinite,
+}
+
+impl From<EvalError> for StepError {
+    fn from(e: EvalError) -> StepError {
+        StepError::Eval(e)
+    }
+}
+
+/// The storage a filter works in, all caller-provided.
+#[derive(Debug)]
+pub struct Memory<'a> {
+    /// Node values; at least the largest plan's node count.
+    pub values: &'a mut [f64],
+    /// Node adjoints; same size as `values`.
+    pub adjoint: &'a mut [f64],
+    /// One entry per indicator.
+    pub indicators: &'a mut [f64],
+    /// The belief over the interface; its length is the transition plan's `n_belief`.
+    pub belief: &'a mut [f64],
+    /// Filtered marginals, one entry per indicator (variable `v`, state `s` at
+    /// `indicator_offset[v] + s`).
+    pub marginals: &'a mut [f64],
+    /// The one-step prediction, one entry per state of the predicted variable.
+    pub prediction: &'a mut [f64],
+}
+
+/// What a slice produced besides the storage it updated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SliceSummary {
+    /// The slice index (0 for the first slice).
+    pub t: u64,
+    /// P(e_t | e_0..t-1).
+    pub p_evidence: f64,
+    /// ln P(e_0..t).
+    pub log_likelihood: f64,
+}
+
+/// A forward filter over borrowed plans and storage.
+#[derive(Debug)]
+pub struct Filter<'a> {
+    initial: PlanRef<'a>,
+    transition: PlanRef<'a>,
+    prediction: Option<PlanRef<'a>>,
+    mem: Memory<'a>,
+    t: u64,
+    log_likelihood: f64,
+}
+
+/// The checks that make `step` panic-free. They are O(outputs + indicators), not O(nodes):
+/// operands and input indices are checked by `forward` and `backward` as they run.
+fn check_plan(p: &PlanRef<'_>, mem: &Memory<'_>) -> Result<(), EvalError> {
+    let n = p.nodes.len();
+    if mem.values.len() < n || mem.adjoint.len() < n {
+        return Err(EvalError::StorageTooSmall);
+    }
+    if p.root as usize >= n || p.outputs.iter().any(|&o| o as usize >= n) {
+        return Err(EvalError::MalformedPlan);
+    }
+    if p.indicator_node.iter().flatten().any(|&k| k as usize >= n) {
+        return Err(EvalError::MalformedPlan);
+    }
+    if p.indicator_offset.iter().any(|&o| o as usize > p.n_indicators())
+        || p.indicator_offset.windows(2).any(|w| w[0] > w[1])
+    {
+        return Err(EvalError::MalformedPlan);
+    }
+    Ok(())
+}
+
+impl<'a> Filter<'a> {
+    /// A filter at slice 0. Checks every plan against the storage once, so that `step`
+    /// can only fail on its evidence.
+    pub fn new(
+        initial: PlanRef<'a>,
+        transition: PlanRef<'a>,
+        prediction: Option<PlanRef<'a>>,
+        mem: Memory<'a>,
+    ) -> Result<Filter<'a>, StepError> {
+        for p in [Some(&initial), Some(&transition), prediction.as_ref()].into_iter().flatten() {
+            check_plan(p, &mem)?;
+        }
+        let n_interface = initial.outputs.len();
+        let n_ind = transition.n_indicators();
+        let consistent = transition.outputs.len() == n_interface
+            && (transition.n_belief as usize == n_interface || (transition.n_belief == 0 && n_interface == 1))
+            && initial.n_belief == 0
+            && initial.indicator_offset == transition.indicator_offset
+            && initial.n_indicators() == n_ind
+            && prediction.is_none_or(|p| p.n_belief == transition.n_belief);
+        if !consistent {
+            return Err(StepError::Eval(EvalError::MalformedPlan));
+        }
+        let n_pred = prediction.map_or(0, |p| p.outputs.len());
+        if mem.belief.len() < n_interface
+            || mem.indicators.len() < n_ind
+            || mem.marginals.len() < n_ind
+            || mem.prediction.len() < n_pred
+        {
+            return Err(StepError::Eval(EvalError::StorageTooSmall));
+        }
+        Ok(Filter { initial, transition, prediction, mem, t: 0, log_likelihood: 0.0 })
+    }
+
+    /// A filter that continues at slice `t` with the belief already in `mem` and the
+    /// log-likelihood so far (a host engine keeps these between slices). Same checks as `new`.
+    pub fn resume(
+        initial: PlanRef<'a>,
+        transition: PlanRef<'a>,
+        prediction: Option<PlanRef<'a>>,
+        mem: Memory<'a>,
+        t: u64,
+        log_likelihood: f64,
+    ) -> Result<Filter<'a>, StepError> {
+        let mut f = Filter::new(initial, transition, prediction, mem)?;
+        f.t = t;
+        f.log_likelihood = log_likelihood;
+        Ok(f)
+    }
+
+    /// Back to slice 0 (the storage is kept).
+    pub fn reset(&mut self) {
+        self.t = 0;
+        self.log_likelihood = 0.0;
+    }
+
+    /// The next slice's index.
+    pub fn t(&self) -> u64 {
+        self.t
+    }
+
+    /// ln P(e_0..t) so far.
+    pub fn log_likelihood(&self) -> f64 {
+        self.log_likelihood
+    }
+
+    /// The current belief over the interface.
+    pub fn belief(&self) -> &[f64] {
+        &self.mem.belief[..self.initial.outputs.len()]
+    }
+
+    /// The filtered marginals after the last slice, indexed like the indicators.
+    pub fn marginals(&self) -> &[f64] {
+        &self.mem.marginals[..self.transition.n_indicators()]
+    }
+
+    /// Marginal of variable `v` after the last slice (empty if `v` is out of range).
+    pub fn marginal(&self, v: usize) -> &[f64] {
+        if v >= self.transition.indicator_offset.len() {
+            return &[];
+        }
+        let off = self.transition.indicator_offset[v] as usize;
+        &self.mem.marginals[off..off + self.transition.card(v)]
+    }
+
+    /// P(var_t+1 | e_0..t) after the last slice (empty without a prediction plan).
+    pub fn prediction(&self) -> &[f64] {
+        &self.mem.prediction[..self.prediction.map_or(0, |p| p.outputs.len())]
+    }
+
+    /// Filters one slice. `evidence[v]` is the observed state of variable `v`, if any.
+    /// On error the filter is unchanged (same slice, same belief), so the caller can
+    /// decide what to do (the host engine fails safe and retries without the evidence).
+    pub fn step(&mut self, evidence: &[Option<u16>]) -> Result<SliceSummary, StepError> {
+        let plan = if self.t == 0 { self.initial } else { self.transition };
+        let n_vars = plan.indicator_offset.len();
+        if evidence.len() != n_vars {
+            return Err(StepError::EvidenceLength);
+        }
+        for (v, obs) in evidence.iter().enumerate() {
+            let card = plan.card(v);
+            if obs.is_some_and(|s| s as usize >= card) {
+                return Err(StepError::NoSuchState { var: v as u32 });
+            }
+            let off = plan.indicator_offset[v] as usize;
+            for s in 0..card {
+                self.mem.indicators[off + s] = if obs.is_none_or(|o| o as usize == s) { 1.0 } else { 0.0 };
+            }
+        }
+        let belief: &[f64] = if self.t == 0 { &[] } else { &self.mem.belief[..plan.n_belief as usize] };
+        let inputs = Inputs { params: plan.params, indicators: &self.mem.indicators[..], belief };
+        forward(plan.nodes, inputs, self.mem.values)?;
+        let p_e = self.mem.values[plan.root as usize];
+        if !p_e.is_finite() {
+            return Err(StepError::NotFinite);
+        }
+        if p_e <= 0.0 {
+            return Err(StepError::ImpossibleEvidence);
+        }
+        backward(plan.nodes, plan.root, self.mem.values, self.mem.adjoint)?;
+        for (k, node) in plan.indicator_node.iter().enumerate() {
+            let joint = node.map_or(0.0, |n| self.mem.adjoint[n as usize] * self.mem.indicators[k]);
+            self.mem.marginals[k] = joint / p_e;
+        }
+        // The belief is written last: the forward pass above read the old one.
+        for (b, &o) in self.mem.belief.iter_mut().zip(plan.outputs) {
+            *b = self.mem.values[o as usize] / p_e;
+        }
+        if let Some(pred) = self.prediction {
+            let inputs = Inputs { params: pred.params, indicators: &[], belief: &self.mem.belief[..pred.n_belief as usize] };
+            forward(pred.nodes, inputs, self.mem.values)?;
+            let mass = self.mem.values[pred.root as usize];
+            for (x, &o) in self.mem.prediction.iter_mut().zip(pred.outputs) {
+                *x = self.mem.values[o as usize] / mass;
+            }
+        }
+        self.log_likelihood += libm::log(p_e);
+        let t = self.t;
+        self.t += 1;
+        Ok(SliceSummary { t, p_evidence: p_e, log_likelihood: self.log_likelihood })
+    }
+}

@@ -1,0 +1,314 @@
+//! The runtime decision engine on the host: a model's DBN compiled once into its slice
+//! plans, the storage allocated once, then one `step` per slice that filters, predicts,
+//! ranks and decides without allocating.
+//!
+//! Failure semantics: evidence the model rules out (P(e_t | history) = 0) is not an
+//! abort. The slice fails safe: the decision is the emergency scenario, the reason is
+//! reported, and the belief moves on as if nothing had been observed in that slice.
+
+#![deny(missing_docs)]
+
+pub mod sample;
+pub mod trace;
+
+use crate::compile::{Plan, SliceKind, compile, compile_prediction, interface_size, interface_vars};
+use crate::compiled::decide::rank;
+use crate::compiled::filter::{Filter, Memory, PlanRef, StepError};
+use crate::model::{Model, Network};
+
+/// Why an engine could not be built.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EngineError {
+    /// The interface joint is larger than the limit.
+    InterfaceTooLarge {
+        /// Its size in states (saturated at u128::MAX).
+        size: u128,
+        /// The limit in force.
+        limit: u64,
+        /// The interface variables with their state counts, e.g. `health (2)`.
+        vars: Vec<String>,
+    },
+    /// A temporal arc reaches back more than one slice.
+    LagTooLong {
+        /// The child variable.
+        var: String,
+    },
+    /// The decision variable has more states than the ranking can hold.
+    TooManyStates,
+}
+
+impl std::fmt::Display for EngineError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EngineError::InterfaceTooLarge { size, limit, vars } => write!(
+                f,
+                "the interface joint has {size} states ({}), above the limit of {limit}; \
+                 raise `interface_limit` in the mission block or cut temporal arcs",
+                vars.join(" x ")
+            ),
+            EngineError::LagTooLong { var } => write!(f, "`{var}` depends on a slice before t-1"),
+            EngineError::TooManyStates => write!(f, "the decision variable has more than 65535 states"),
+        }
+    }
+}
+
+/// Why a slice failed safe instead of following the evidence.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FailSafe {
+    /// The evidence has probability 0 given the history.
+    ImpossibleEvidence,
+}
+
+impl std::fmt::Display for FailSafe {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FailSafe::ImpossibleEvidence => {
+                write!(f, "the evidence has probability 0 given the history; evidence dropped for this slice")
+            }
+        }
+    }
+}
+
+/// One slice's outcome, borrowed from the engine's storage.
+#[derive(Clone, Copy, Debug)]
+pub struct Step<'e> {
+    /// Slice index.
+    pub t: u64,
+    /// P(e_t | e_0..t-1); 0 when the slice failed safe.
+    pub p_evidence: f64,
+    /// ln P(e_0..t); -inf from a failed-safe slice on.
+    pub log_likelihood: f64,
+    /// Filtered posterior of the decision variable (empty without one).
+    pub posterior: &'e [f64],
+    /// P(decision_t+1 | e_0..t).
+    pub prediction: &'e [f64],
+    /// Decision states, best first.
+    pub ranking: &'e [u16],
+    /// The chosen state of the decision variable.
+    pub decision: Option<u16>,
+    /// Set when the slice did not follow its evidence.
+    pub fail_safe: Option<FailSafe>,
+}
+
+/// The three plans of a DBN.
+#[derive(Clone, Debug)]
+pub struct Plans {
+    /// Slice 0.
+    pub initial: Plan,
+    /// Slices t >= 1.
+    pub transition: Plan,
+    /// The decision variable's one-step prediction, if there is a decision variable.
+    pub prediction: Option<Plan>,
+}
+
+fn plan_ref<'a>(p: &'a Plan, params: &'a [f64]) -> PlanRef<'a> {
+    PlanRef {
+        nodes: &p.nodes,
+        params,
+        indicator_offset: &p.indicator_offset,
+        indicator_node: &p.indicator_node,
+        n_belief: p.n_belief,
+        outputs: &p.outputs,
+        root: p.root,
+    }
+}
+
+/// A compiled DBN with its storage.
+pub struct Engine {
+    plans: Plans,
+    params: [Vec<f64>; 3],
+    values: Vec<f64>,
+    adjoint: Vec<f64>,
+    indicators: Vec<f64>,
+    belief: Vec<f64>,
+    marginals: Vec<f64>,
+    prediction: Vec<f64>,
+    ranking: Vec<u16>,
+    no_evidence: Vec<Option<u16>>,
+    decision_var: Option<usize>,
+    priority: Vec<u32>,
+    emergency: Option<u16>,
+    t: u64,
+    log_likelihood: f64,
+}
+
+
+/// Checks the interface against `limit` and returns its size.
+pub fn check_interface(net: &Network, limit: u64) -> Result<u128, EngineError> {
+    let size = interface_size(net);
+    if size > limit as u128 {
+        let vars =
+            interface_vars(net).iter().map(|&v| format!("{} ({})", net.vars[v].name, net.vars[v].states.len())).collect();
+        return Err(EngineError::InterfaceTooLarge { size, limit, vars });
+    }
+    Ok(size)
+}
+
+impl Engine {
+    /// Compiles the model's DBN. Scenario priorities and the emergency scenario come from
+    /// the model's scenarios (matched to the decision variable's states by name).
+    pub fn new(model: &Model) -> Result<Engine, EngineError> {
+        let net = &model.dbn;
+        let limit = model.mission.interface_limit();
+        let by_name = |s: &str| model.scenarios.iter().find(|sc| sc.id == s);
+        let mut engine = Engine::for_network(net, limit)?;
+        if let Some(d) = engine.decision_var {
+            let states = &net.vars[d].states;
+            engine.priority = states.iter().map(|s| by_name(s).map_or(u32::MAX, |sc| sc.priority)).collect();
+            engine.emergency = states.iter().position(|s| by_name(s).is_some_and(|sc| sc.emergency)).map(|k| k as u16);
+        }
+        Ok(engine)
+    }
+
+    /// Compiles a bare network; all decision states share one priority (index order breaks
+    /// ties) and there is no emergency state.
+    pub fn for_network(net: &Network, interface_limit: u64) -> Result<Engine, EngineError> {
+        check_interface(net, interface_limit)?;
+        for (v, cpt) in net.cpt.iter().enumerate() {
+            if cpt.iter().flat_map(|c| &c.parents).any(|p| p.lag > 1) {
+                return Err(EngineError::LagTooLong { var: net.vars[v].name.clone() });
+            }
+        }
+        let decision_var = net.decision();
+        let n_states = decision_var.map_or(0, |d| net.vars[d].states.len());
+        if n_states > u16::MAX as usize {
+            return Err(EngineError::TooManyStates);
+        }
+        let plans = Plans {
+            initial: compile(net, SliceKind::Initial),
+            transition: compile(net, SliceKind::Transition),
+            prediction: decision_var.map(|d| compile_prediction(net, d)),
+        };
+        let n_nodes = [Some(&plans.initial), Some(&plans.transition), plans.prediction.as_ref()]
+            .into_iter()
+            .flatten()
+            .map(|p| p.nodes.len())
+            .max()
+            .unwrap_or(0);
+        let n_ind = plans.transition.indicator_node.len();
+        let params = [
+            plans.initial.param_values(),
+            plans.transition.param_values(),
+            plans.prediction.as_ref().map_or_else(Vec::new, |p| p.param_values()),
+        ];
+        Ok(Engine {
+            params,
+            values: vec![0.0; n_nodes],
+            adjoint: vec![0.0; n_nodes],
+            indicators: vec![1.0; n_ind],
+            belief: vec![0.0; plans.initial.outputs.len()],
+            marginals: vec![0.0; n_ind],
+            prediction: vec![0.0; n_states],
+            ranking: vec![0; n_states],
+            no_evidence: vec![None; net.vars.len()],
+            decision_var,
+            priority: vec![0; n_states],
+            emergency: None,
+            t: 0,
+            log_likelihood: 0.0,
+            plans,
+        })
+    }
+
+    /// The compiled plans.
+    pub fn plans(&self) -> &Plans {
+        &self.plans
+    }
+
+    /// The decision variable's index.
+    pub fn decision_var(&self) -> Option<usize> {
+        self.decision_var
+    }
+
+    /// Back to slice 0.
+    pub fn reset(&mut self) {
+        self.t = 0;
+        self.log_likelihood = 0.0;
+    }
+
+    /// Filtered marginals of every variable after the last step, indexed per variable as
+    /// the plan's `indicator_offset` says.
+    pub fn marginals(&self) -> &[f64] {
+        &self.marginals
+    }
+
+    /// Filtered marginal of variable `v` after the last step.
+    pub fn marginal(&self, v: usize) -> &[f64] {
+        let off = &self.plans.transition.indicator_offset;
+        let start = off[v] as usize;
+        let end = off.get(v + 1).map_or(self.marginals.len(), |&o| o as usize);
+        &self.marginals[start..end]
+    }
+
+    /// The belief over the interface after the last step.
+    pub fn belief(&self) -> &[f64] {
+        &self.belief
+    }
+
+    fn filter(&mut self) -> Filter<'_> {
+        let pred = self.plans.prediction.as_ref().map(|p| plan_ref(p, &self.params[2]));
+        let mem = Memory {
+            values: &mut self.values,
+            adjoint: &mut self.adjoint,
+            indicators: &mut self.indicators,
+            belief: &mut self.belief,
+            marginals: &mut self.marginals,
+            prediction: &mut self.prediction,
+        };
+        Filter::resume(
+            plan_ref(&self.plans.initial, &self.params[0]),
+            plan_ref(&self.plans.transition, &self.params[1]),
+            pred,
+            mem,
+            self.t,
+            self.log_likelihood,
+        )
+        .expect("the engine's own plans fit its storage")
+    }
+
+    /// Filters one slice and decides. `evidence[v]` is variable `v`'s observed state.
+    /// Errors only on evidence of the wrong shape (length, state out of range); evidence
+    /// the model rules out fails safe (see the module docs).
+    pub fn step(&mut self, evidence: &[Option<u16>]) -> Result<Step<'_>, StepError> {
+        let mut fail_safe = None;
+        let mut filter = self.filter();
+        let summary = match filter.step(evidence) {
+            Ok(s) => s,
+            Err(StepError::ImpossibleEvidence) => {
+                fail_safe = Some(FailSafe::ImpossibleEvidence);
+                let none = std::mem::take(&mut self.no_evidence);
+                let mut filter = self.filter();
+                let res = filter.step(&none);
+                self.no_evidence = none;
+                let mut s = res?;
+                s.p_evidence = 0.0;
+                s
+            }
+            Err(e) => return Err(e),
+        };
+        self.t = summary.t + 1;
+        self.log_likelihood = if fail_safe.is_some() { f64::NEG_INFINITY } else { summary.log_likelihood };
+        let (posterior, mut decision) = match self.decision_var {
+            Some(d) => {
+                let off = &self.plans.transition.indicator_offset;
+                let start = off[d] as usize;
+                let post = &self.marginals[start..start + self.priority.len()];
+                (post, rank(post, &self.priority, &mut self.ranking))
+            }
+            None => (&[][..], None),
+        };
+        if fail_safe.is_some() {
+            decision = self.emergency;
+        }
+        Ok(Step {
+            t: summary.t,
+            p_evidence: summary.p_evidence,
+            log_likelihood: self.log_likelihood,
+            posterior,
+            prediction: &self.prediction,
+            ranking: &self.ranking,
+            decision,
+            fail_safe,
+        })
+    }
+}

@@ -1,0 +1,120 @@
+//! Seeded ancestral sampling of a DBN: a mission the model itself would produce, slice by
+//! slice, for long-run tests, benchmarks and `sortie trace`. The same seed gives the same
+//! trajectory on every machine (`rand`'s `StdRng` is a portable ChaCha).
+
+use crate::model::expand::{expand, parent_cards};
+use crate::model::num::to_f64;
+use crate::model::{Cpt, Network};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+
+/// One CPT ready for sampling: per parent configuration, the cumulative row.
+struct Table {
+    parents: Vec<(usize, u32)>,
+    cards: Vec<usize>,
+    cumulative: Vec<Vec<f64>>,
+}
+
+impl Table {
+    fn new(net: &Network, cpt: &Cpt) -> Table {
+        let ex = expand(net, cpt);
+        let cumulative = ex
+            .row_of
+            .iter()
+            .map(|r| {
+                let row = &cpt.rows[r.expect("a validated CPT covers every configuration")];
+                let mut acc = 0.0;
+                row.probs.iter().map(|q| {
+                    acc += to_f64(q);
+                    acc
+                })
+                .collect()
+            })
+            .collect();
+        Table { parents: cpt.parents.iter().map(|p| (p.var, p.lag)).collect(), cards: parent_cards(net, cpt), cumulative }
+    }
+
+    fn draw(&self, now: &[usize], before: &[usize], rng: &mut StdRng) -> usize {
+        let mut config = 0;
+        for (&(v, lag), &card) in self.parents.iter().zip(&self.cards) {
+            config = config * card + if lag == 0 { now[v] } else { before[v] };
+        }
+        let row = &self.cumulative[config];
+        // Scale by the row's own sum: rows are used as written, within the spec's tolerance.
+        let u = rng.random::<f64>() * row.last().copied().unwrap_or(1.0);
+        row.iter().position(|&c| u < c).unwrap_or(row.len() - 1)
+    }
+}
+
+/// Samples slices of a DBN.
+pub struct Sampler {
+    initial: Vec<Table>,
+    transition: Vec<Table>,
+    order_initial: Vec<usize>,
+    order_transition: Vec<usize>,
+    now: Vec<usize>,
+    before: Vec<usize>,
+    t: u64,
+    rng: StdRng,
+}
+
+/// Variables in an order where in-slice parents come first.
+fn topological(tables: &[Table]) -> Vec<usize> {
+    let n = tables.len();
+    let mut done = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    while order.len() < n {
+        let before = order.len();
+        for v in 0..n {
+            if !done[v] && tables[v].parents.iter().all(|&(p, lag)| lag > 0 || done[p]) {
+                done[v] = true;
+                order.push(v);
+            }
+        }
+        assert!(order.len() > before, "a validated network is acyclic within a slice");
+    }
+    order
+}
+
+impl Sampler {
+    /// A sampler for `net` (validated, so acyclic and covered) with `seed`.
+    pub fn new(net: &Network, seed: u64) -> Sampler {
+        let n = net.vars.len();
+        let initial: Vec<Table> = (0..n).map(|v| Table::new(net, net.cpt_at_start(v).expect("CPT"))).collect();
+        let transition: Vec<Table> = (0..n).map(|v| Table::new(net, net.cpt[v].as_ref().expect("CPT"))).collect();
+        Sampler {
+            order_initial: topological(&initial),
+            order_transition: topological(&transition),
+            initial,
+            transition,
+            now: vec![0; n],
+            before: vec![0; n],
+            t: 0,
+            rng: StdRng::seed_from_u64(seed),
+        }
+    }
+
+    /// Samples the next slice; returns every variable's state.
+    pub fn next_slice(&mut self) -> &[usize] {
+        std::mem::swap(&mut self.now, &mut self.before);
+        let (tables, order) =
+            if self.t == 0 { (&self.initial, &self.order_initial) } else { (&self.transition, &self.order_transition) };
+        for &v in order {
+            let s = tables[v].draw(&self.now, &self.before, &mut self.rng);
+            self.now[v] = s;
+        }
+        self.t += 1;
+        &self.now
+    }
+
+    /// Samples the next slice and writes the evidence for `observed` (each cell left
+    /// unobserved with probability `p_missing`).
+    pub fn next_evidence(&mut self, observed: &[usize], p_missing: f64, evidence: &mut [Option<u16>]) {
+        self.next_slice();
+        evidence.iter_mut().for_each(|e| *e = None);
+        for &v in observed {
+            let missing = p_missing > 0.0 && self.rng.random::<f64>() < p_missing;
+            evidence[v] = (!missing).then_some(self.now[v] as u16);
+        }
+    }
+}
