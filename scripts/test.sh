@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The whole test suite on a fresh machine: installs what is missing, then checks
-# formatting, lints, the tests, the no-default-features build, and canonical specs.
+# formatting, lints, the tests, the no_std core, and canonical specs.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -19,4 +19,9 @@ cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace
 cargo build --lib --no-default-features
+# The core links into a no_std staticlib with no allocator, and a C program runs it.
+cargo build --quiet --release --manifest-path tests/no_std_smoke/Cargo.toml
+cc -o tests/no_std_smoke/target/smoke tests/no_std_smoke/smoke.c \
+  tests/no_std_smoke/target/release/libno_std_smoke.a -lm -Wl,--gc-sections
+tests/no_std_smoke/target/smoke
 cargo run --quiet -- fmt --check spec/*.mission spec/examples/*.mission spec/refuted/*.mission spec/warn/*.mission

@@ -122,10 +122,47 @@ fn main() -> ExitCode {
     match res {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            match e.downcast_ref::<Rendered>() {
+                Some(r) => eprintln!("{}", r.0),
+                None => eprintln!("error: {e:#}"),
+            }
             ExitCode::from(2)
         }
     }
+}
+
+/// Diagnostics already rendered with file, line, column and caret: printed as they are.
+#[derive(Debug)]
+pub(crate) struct Rendered(pub String);
+
+impl std::fmt::Display for Rendered {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Rendered {}
+
+/// An error made of rendered diagnostics.
+pub(crate) fn rendered(text: String) -> anyhow::Error {
+    anyhow::Error::new(Rendered(text.trim_end().to_string()))
+}
+
+/// Loads a spec that checks clean: the engine runs only what `check` accepts.
+pub(crate) fn load_checked(path: &Path) -> Result<sortie::model::Model> {
+    let src = crate::read(path)?;
+    let name = path.display().to_string();
+    let checked = check_source(&src);
+    if checked.has_errors() {
+        return Err(crate::rendered(render_with(&name, &src, &checked.diagnostics, crate::color())));
+    }
+    let report = checked.report.as_ref().expect("no errors, so a report");
+    if report.refuted() {
+        let shown = render_with(&name, &src, &refutations(report), crate::color());
+        let why = format!("{name}: refuted obligations; the engine runs only specs that check clean");
+        return Err(crate::rendered(format!("{shown}{why}")));
+    }
+    Ok(checked.model.expect("checked clean").0)
 }
 
 pub(crate) fn read(path: &Path) -> Result<String> {

@@ -1,16 +1,10 @@
 //! Drives the `sortie` binary: exit codes, output formats, fmt --check.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn sortie(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sortie"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("run sortie")
-}
+use common::sortie;
+use std::path::PathBuf;
+use std::process::Output;
 
 fn code(o: &Output) -> i32 {
     o.status.code().expect("exit code")

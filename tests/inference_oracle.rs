@@ -1,10 +1,12 @@
 //! Differential tests of the compiled engine against brute-force enumeration of the joint,
 //! on random DAGs (up to 8 variables, up to 4 states), random CPTs and random evidence.
 
+mod common;
+
 use proptest::prelude::*;
 use sortie::infer::StaticEngine;
 use sortie::model::num::to_f64;
-use sortie::model::{Cpt, CptRow, Network, Parent, Q, RowMatch, Var, VarKind};
+use sortie::model::{Network, Parent, RowMatch, Var, VarKind};
 
 /// A random network description: per variable its cardinality, its parents (earlier
 /// variables) and one weight vector per parent configuration.
@@ -56,30 +58,8 @@ fn network(s: &Spec) -> Network {
     let cpt = (0..n)
         .map(|v| {
             let pcards: Vec<usize> = s.parents[v].iter().map(|&p| s.cards[p]).collect();
-            let rows = s.weights[v]
-                .iter()
-                .enumerate()
-                .map(|(cfg, w)| {
-                    let total: u32 = w.iter().sum();
-                    let probs = w
-                        .iter()
-                        .map(|&x| {
-                            if total == 0 {
-                                Q::new(1.into(), (w.len() as i64).into())
-                            } else {
-                                Q::new(x.into(), total.into())
-                            }
-                        })
-                        .collect();
-                    CptRow {
-                        key: RowMatch::Pattern(
-                            sortie::model::expand::decode(cfg, &pcards).into_iter().map(Some).collect(),
-                        ),
-                        probs,
-                    }
-                })
-                .collect();
-            Some(Cpt { parents: s.parents[v].iter().map(|&p| Parent { var: p, lag: 0 }).collect(), rows })
+            let parents = s.parents[v].iter().map(|&p| Parent { var: p, lag: 0 }).collect();
+            Some(common::weighted_cpt(parents, &pcards, &s.weights[v]))
         })
         .collect();
     Network { vars, cpt, initial: vec![None; n], failures: vec![] }

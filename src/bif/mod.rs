@@ -2,6 +2,7 @@
 //! `Network`. Numbers are kept exactly as written; rows that do not sum to 1 are reported
 //! as warnings by the caller's obligations, never renormalised.
 
+use crate::model::MAX_CPT_ENTRIES;
 use crate::model::num::parse_decimal;
 use crate::model::{Cpt, CptRow, Network, Parent, RowMatch, Var, VarKind};
 use crate::spec::{Diagnostic, Span};
@@ -247,8 +248,20 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                     }
                 }
                 lx.punct(')')?;
-                lx.punct('{')?;
                 let n_states = vars[child].states.len();
+                let entries = parents
+                    .iter()
+                    .try_fold(n_states, |acc, p| acc.checked_mul(vars[p.var].states.len()))
+                    .filter(|&n| n <= MAX_CPT_ENTRIES);
+                if entries.is_none() {
+                    return Err(Diagnostic::error(
+                        "B0012",
+                        format!("the table of `{cname}` would have more than {MAX_CPT_ENTRIES} entries"),
+                        start,
+                        "too many parent configurations",
+                    ));
+                }
+                lx.punct('{')?;
                 let mut rows = Vec::new();
                 while !lx.eat('}') {
                     let key = match lx.peek() {
@@ -324,7 +337,9 @@ pub fn parse_bif(src: &str) -> R<Bif> {
     }
     let n = vars.len();
     let mut cpt: Vec<Option<Cpt>> = vec![None; n];
+    let mut spans = vec![Span::new(0, 0); n];
     for (child, table, span) in tables {
+        spans[child] = span;
         if cpt[child].is_some() {
             return Err(Diagnostic::error(
                 "B0009",
@@ -353,6 +368,19 @@ pub fn parse_bif(src: &str) -> R<Bif> {
             Span::new(0, 0),
             "missing table",
         ));
+    }
+    let parents: Vec<Vec<usize>> =
+        cpt.iter().map(|c| c.as_ref().map_or(Vec::new(), |c| c.parents.iter().map(|p| p.var).collect())).collect();
+    if let Some(cycle) = crate::obligations::find_cycle(&parents) {
+        let names: Vec<&str> = cycle.iter().map(|&v| vars[v].name.as_str()).collect();
+        let span = spans[cycle[0]];
+        return Err(Diagnostic::error(
+            "B0013",
+            format!("the network has the cycle {}", names.join(" -> ")),
+            span,
+            "in this table",
+        )
+        .with_note("a Bayesian network is a DAG; this table's parents lead back to its child"));
     }
     Ok(Bif { name, network: Network { vars, cpt, initial: vec![None; n], failures: vec![] } })
 }

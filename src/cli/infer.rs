@@ -11,17 +11,14 @@ use std::path::Path;
 use std::process::ExitCode;
 
 pub fn load(path: &Path) -> Result<Network> {
-    let src = crate::read(path)?;
-    let name = path.display().to_string();
     if path.extension().is_some_and(|x| x == "bif") {
-        let bif = sortie::bif::parse_bif(&src)
-            .map_err(|d| anyhow!("{}", render_with(&name, &src, &[d], false).trim_end()))?;
+        let src = crate::read(path)?;
+        let name = path.display().to_string();
+        let bif = sortie::bif::parse_bif(&src).map_err(|d| crate::rendered(render_with(&name, &src, &[d], false)))?;
         warn_unnormalised(&name, &bif.network);
         return Ok(bif.network);
     }
-    let (model, _) = sortie::pipeline::load_model(&src)
-        .map_err(|d| anyhow!("{}", render_with(&name, &src, &d, crate::color()).trim_end()))?;
-    Ok(model.dbn)
+    Ok(crate::load_checked(path)?.dbn)
 }
 
 /// Rows are used as written; say which do not sum to exactly 1.

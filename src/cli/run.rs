@@ -1,14 +1,13 @@
 //! `sortie run` (filter a trace and decide per slice), `sortie trace` (sample a seeded
 //! trace from the spec's own DBN) and `sortie plan` (dump a compiled plan).
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow};
 use serde_json::{Map, Value, json};
 use sortie::compile::{SliceKind, compile, compile_prediction};
 use sortie::engine::sample::Sampler;
 use sortie::engine::trace::{TraceReader, header};
 use sortie::engine::{Engine, Step};
-use sortie::model::{Model, Network, VarKind};
-use sortie::pipeline::{check_source, refutations};
+use sortie::model::{Network, VarKind};
 use sortie::spec::render::render_with;
 use std::io::Write;
 use std::path::Path;
@@ -22,22 +21,6 @@ pub enum RunFormat {
     Csv,
 }
 
-/// Loads a spec that checks clean: the engine runs only what `check` accepts.
-fn load_checked(path: &Path) -> Result<Model> {
-    let src = crate::read(path)?;
-    let name = path.display().to_string();
-    let checked = check_source(&src);
-    if checked.has_errors() {
-        bail!("{}", render_with(&name, &src, &checked.diagnostics, crate::color()).trim_end());
-    }
-    let report = checked.report.as_ref().expect("no errors, so a report");
-    if report.refuted() {
-        let shown = render_with(&name, &src, &refutations(report), crate::color());
-        bail!("{}\n{name}: refuted obligations; the engine runs only specs that check clean", shown.trim_end());
-    }
-    Ok(checked.model.expect("checked clean").0)
-}
-
 /// Traces may be long; they are read whole (and validated before any output) up to this size.
 const MAX_TRACE: u64 = 1 << 30;
 
@@ -49,13 +32,8 @@ fn read_trace(path: &Path) -> Result<String> {
 }
 
 /// Runs every row of the trace through `f`; the first bad row is an error.
-fn for_each_row(
-    net: &Network,
-    name: &str,
-    src: &str,
-    mut f: impl FnMut(&[Option<u16>]) -> Result<()>,
-) -> Result<()> {
-    let render = |d| anyhow!("{}", render_with(name, src, &[d], crate::color()).trim_end());
+fn for_each_row(net: &Network, name: &str, src: &str, mut f: impl FnMut(&[Option<u16>]) -> Result<()>) -> Result<()> {
+    let render = |d| crate::rendered(render_with(name, src, &[d], crate::color()));
     let mut reader = TraceReader::new(net, src).map_err(render)?;
     let mut ev = vec![None; net.vars.len()];
     while let Some(row) = reader.next_row(net, &mut ev) {
@@ -70,8 +48,12 @@ fn states_obj(names: &[String], ps: &[f64]) -> Value {
 }
 
 fn marginals_json(net: &Network, engine: &Engine) -> Value {
-    let m: Map<String, Value> =
-        net.vars.iter().enumerate().map(|(v, var)| (var.name.clone(), states_obj(&var.states, engine.marginal(v)))).collect();
+    let m: Map<String, Value> = net
+        .vars
+        .iter()
+        .enumerate()
+        .map(|(v, var)| (var.name.clone(), states_obj(&var.states, engine.marginal(v))))
+        .collect();
     Value::Object(m)
 }
 
@@ -95,10 +77,23 @@ fn step_json(net: &Network, d: usize, step: &Step<'_>) -> Value {
 fn write_text(out: &mut impl Write, net: &Network, d: usize, step: &Step<'_>) -> Result<()> {
     let names = &net.vars[d].states;
     let decision = step.decision.map_or("-", |k| names[k as usize].as_str());
-    let top: Vec<String> =
-        step.ranking.iter().take(3).map(|&k| format!("{} {:.4}", names[k as usize], step.posterior[k as usize])).collect();
-    let best_next = step.prediction.iter().enumerate().fold((0, f64::MIN), |a, (k, &p)| if p > a.1 { (k, p) } else { a });
-    write!(out, "t={:<4} {decision:<4} [{}]  next {} {:.4}  loglik {:.6}", step.t, top.join(", "), names[best_next.0], best_next.1, step.log_likelihood)?;
+    let top: Vec<String> = step
+        .ranking
+        .iter()
+        .take(3)
+        .map(|&k| format!("{} {:.4}", names[k as usize], step.posterior[k as usize]))
+        .collect();
+    let best_next =
+        step.prediction.iter().enumerate().fold((0, f64::MIN), |a, (k, &p)| if p > a.1 { (k, p) } else { a });
+    write!(
+        out,
+        "t={:<4} {decision:<4} [{}]  next {} {:.4}  loglik {:.6}",
+        step.t,
+        top.join(", "),
+        names[best_next.0],
+        best_next.1,
+        step.log_likelihood
+    )?;
     if let Some(reason) = step.fail_safe {
         write!(out, "  FAIL-SAFE: {reason}")?;
     }
@@ -108,7 +103,7 @@ fn write_text(out: &mut impl Write, net: &Network, d: usize, step: &Step<'_>) ->
 
 /// `sortie run SPEC --trace TRACE`.
 pub fn run(spec: &Path, trace: &Path, format: RunFormat, marginals: bool) -> Result<ExitCode> {
-    let model = load_checked(spec)?;
+    let model = crate::load_checked(spec)?;
     let net = &model.dbn;
     let mut engine = Engine::new(&model).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
     let d = engine.decision_var().ok_or_else(|| anyhow!("{}: the network has no decision variable", spec.display()))?;
@@ -159,7 +154,7 @@ pub fn run(spec: &Path, trace: &Path, format: RunFormat, marginals: bool) -> Res
 /// `sortie trace SPEC --slices N --seed S`: a trace sampled from the spec's DBN.
 pub fn trace(spec: &Path, slices: u64, seed: u64, missing: f64) -> Result<ExitCode> {
     anyhow::ensure!((0.0..=1.0).contains(&missing), "--missing must be a probability, got {missing}");
-    let model = load_checked(spec)?;
+    let model = crate::load_checked(spec)?;
     let net = &model.dbn;
     let observed: Vec<usize> =
         (0..net.vars.len()).filter(|&v| matches!(net.vars[v].kind, VarKind::Sensor | VarKind::Source)).collect();

@@ -182,10 +182,8 @@ impl Plan {
             let value = f64::from_le_bytes(r.take(8)?.try_into().expect("8 bytes"));
             let len = r.u32()? as usize;
             let at = r.at;
-            let exact = std::str::from_utf8(r.take(len)?).map_err(|_| DecodeError {
-                offset: at,
-                message: "parameter text is not UTF-8".into(),
-            })?;
+            let exact = std::str::from_utf8(r.take(len)?)
+                .map_err(|_| DecodeError { offset: at, message: "parameter text is not UTF-8".into() })?;
             params.push(Param { value, exact: exact.to_string() });
         }
         let indicator_offset = r.u32s(n_vars)?;

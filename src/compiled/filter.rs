@@ -259,7 +259,8 @@ impl<'a> Filter<'a> {
             *b = self.mem.values[o as usize] / p_e;
         }
         if let Some(pred) = self.prediction {
-            let inputs = Inputs { params: pred.params, indicators: &[], belief: &self.mem.belief[..pred.n_belief as usize] };
+            let inputs =
+                Inputs { params: pred.params, indicators: &[], belief: &self.mem.belief[..pred.n_belief as usize] };
             forward(pred.nodes, inputs, self.mem.values)?;
             let mass = self.mem.values[pred.root as usize];
             for (x, &o) in self.mem.prediction.iter_mut().zip(pred.outputs) {

@@ -132,13 +132,14 @@ pub struct Engine {
     log_likelihood: f64,
 }
 
-
 /// Checks the interface against `limit` and returns its size.
 pub fn check_interface(net: &Network, limit: u64) -> Result<u128, EngineError> {
     let size = interface_size(net);
     if size > limit as u128 {
-        let vars =
-            interface_vars(net).iter().map(|&v| format!("{} ({})", net.vars[v].name, net.vars[v].states.len())).collect();
+        let vars = interface_vars(net)
+            .iter()
+            .map(|&v| format!("{} ({})", net.vars[v].name, net.vars[v].states.len()))
+            .collect();
         return Err(EngineError::InterfaceTooLarge { size, limit, vars });
     }
     Ok(size)

@@ -24,14 +24,20 @@ impl Table {
             .map(|r| {
                 let row = &cpt.rows[r.expect("a validated CPT covers every configuration")];
                 let mut acc = 0.0;
-                row.probs.iter().map(|q| {
-                    acc += to_f64(q);
-                    acc
-                })
-                .collect()
+                row.probs
+                    .iter()
+                    .map(|q| {
+                        acc += to_f64(q);
+                        acc
+                    })
+                    .collect()
             })
             .collect();
-        Table { parents: cpt.parents.iter().map(|p| (p.var, p.lag)).collect(), cards: parent_cards(net, cpt), cumulative }
+        Table {
+            parents: cpt.parents.iter().map(|p| (p.var, p.lag)).collect(),
+            cards: parent_cards(net, cpt),
+            cumulative,
+        }
     }
 
     fn draw(&self, now: &[usize], before: &[usize], rng: &mut StdRng) -> usize {

@@ -90,7 +90,10 @@ impl<'s> TraceReader<'s> {
                 return Err(err(
                     s,
                     e,
-                    format!("`{name}` is not observed (a {} variable); a trace holds sensors and sources", net.vars[v].kind.keyword()),
+                    format!(
+                        "`{name}` is not observed (a {} variable); a trace holds sensors and sources",
+                        net.vars[v].kind.keyword()
+                    ),
                     "hidden variable",
                 ));
             }
@@ -110,7 +113,13 @@ impl<'s> TraceReader<'s> {
     /// Reads the next row into `evidence` (one entry per network variable; columns not in
     /// the trace are left unobserved). Returns its `t`, or `None` at the end.
     pub fn next_row(&mut self, net: &Network, evidence: &mut [Option<u16>]) -> Option<Result<u64, TraceError>> {
-        let (at, line) = self.lines.next()?;
+        let Some((at, line)) = self.lines.next() else {
+            if self.next_t == 0 {
+                let end = self.header_end;
+                return Some(Err(err(end, end, "the trace has a header but no slices".into(), "after this")));
+            }
+            return None;
+        };
         if line.trim().is_empty() {
             // Only trailing blank lines end the trace; a blank line in the middle is an error.
             if self.lines.clone().all(|(_, l)| l.trim().is_empty()) {
@@ -127,7 +136,12 @@ impl<'s> TraceReader<'s> {
 
     fn parse_row(&mut self, net: &Network, at: usize, line: &str, ev: &mut [Option<u16>]) -> Result<u64, TraceError> {
         if let Some(q) = line.find('"') {
-            return Err(err(at + q, at + q + 1, "quoted cells are not supported: names are identifiers".into(), "quote"));
+            return Err(err(
+                at + q,
+                at + q + 1,
+                "quoted cells are not supported: names are identifiers".into(),
+                "quote",
+            ));
         }
         let cols = cells(line, at);
         if cols.len() != self.columns.len() + 1 {

@@ -6,6 +6,7 @@
 pub mod expand;
 mod lower;
 mod lower_net;
+pub use lower_net::MAX_CPT_ENTRIES;
 pub mod num;
 pub mod raise;
 

@@ -5,7 +5,7 @@
 
 mod wellformed;
 
-pub use wellformed::check_wellformed;
+pub use wellformed::{check_wellformed, find_cycle};
 
 use crate::spec::{Diagnostic, Span};
 use serde_json::Value;

@@ -235,7 +235,7 @@ fn acyclic(net_id: NetId, net: &Network, spans: &SpanTable) -> Vec<Obligation> {
 }
 
 /// A cycle as a vertex path whose last element is a parent of... the first repeated; None for a DAG.
-fn find_cycle(parents: &[Vec<usize>]) -> Option<Vec<usize>> {
+pub fn find_cycle(parents: &[Vec<usize>]) -> Option<Vec<usize>> {
     // Iterative DFS over child -> parent edges; colour 1 = on the stack, 2 = done.
     let n = parents.len();
     let mut colour = vec![0u8; n];
