@@ -1,9 +1,57 @@
-//! Criterion benchmarks of the compiled engine: static queries on bnlearn networks.
+//! Criterion benchmarks of the compiled engine: static queries on bnlearn networks and
+//! DBN slice updates (filter, marginals, prediction, decision).
 //! Run: `cargo bench --bench inference`; figures are recorded in BENCHMARKS.md.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use sortie::engine::Engine;
+use sortie::engine::sample::Sampler;
 use sortie::infer::StaticEngine;
+use sortie::model::VarKind;
 use std::hint::black_box;
+
+/// One slice update per iteration over a seeded trace the model itself produces, so the
+/// evidence varies the way a real mission's does.
+fn slice_update(c: &mut Criterion, name: &str, src: &str) {
+    let (model, _) = sortie::pipeline::load_model(src).expect("spec loads");
+    let net = &model.dbn;
+    let observed: Vec<usize> =
+        (0..net.vars.len()).filter(|&v| matches!(net.vars[v].kind, VarKind::Sensor | VarKind::Source)).collect();
+    let mut sampler = Sampler::new(net, 5);
+    let trace: Vec<Vec<Option<u16>>> = (0..1024)
+        .map(|_| {
+            let mut ev = vec![None; net.vars.len()];
+            sampler.next_evidence(&observed, 0.1, &mut ev);
+            ev
+        })
+        .collect();
+    let mut engine = Engine::new(&model).expect("engine");
+    let p = engine.plans();
+    eprintln!(
+        "{name}: {} variables, interface {} states; ops initial {} transition {} prediction {}",
+        net.vars.len(),
+        p.transition.n_belief,
+        p.initial.n_ops(),
+        p.transition.n_ops(),
+        p.prediction.as_ref().map_or(0, |p| p.n_ops())
+    );
+    engine.step(&trace[0]).expect("slice 0");
+    let mut k = 1;
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            let step = engine.step(black_box(&trace[k])).expect("slice");
+            k = if k + 1 == trace.len() { 1 } else { k + 1 };
+            black_box(step.decision)
+        })
+    });
+}
+
+fn case_study_slice(c: &mut Criterion) {
+    slice_update(c, "case_study_slice_update", include_str!("../spec/uav_case_study.mission"));
+}
+
+fn patrol_30_slice(c: &mut Criterion) {
+    slice_update(c, "patrol_30_slice_update", include_str!("../spec/examples/patrol_30.mission"));
+}
 
 fn alarm_five_evidence(c: &mut Criterion) {
     let src = include_str!("../tests/reference/bnlearn/alarm.bif");
@@ -23,5 +71,5 @@ fn alarm_five_evidence(c: &mut Criterion) {
     c.bench_function("alarm_all_marginals_5_evidence", |b| b.iter(|| black_box(engine.query(black_box(&ev)).unwrap())));
 }
 
-criterion_group!(benches, alarm_five_evidence);
+criterion_group!(benches, alarm_five_evidence, case_study_slice, patrol_30_slice);
 criterion_main!(benches);

@@ -178,23 +178,58 @@ fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, ke
     };
     let out = ve::eliminate(&mut b, factors, &cards, keep);
     let root = b.sum(&out.entries);
+    let (nodes, new_index) = by_level(&b.nodes);
+    let outputs: Vec<u32> = out.entries.iter().map(|&k| new_index[k as usize]).collect();
+    let root = new_index[root as usize];
     let mut indicator_node = vec![None; n_ind as usize];
-    for (k, node) in b.nodes.iter().enumerate() {
+    for (k, node) in nodes.iter().enumerate() {
         if let Node::Indicator(i) = node {
             indicator_node[*i as usize] = Some(k as u32);
         }
     }
     Plan {
         kind,
-        nodes: b.nodes,
+        nodes,
         params: params.table,
         indicator_offset,
         indicator_node,
         n_belief,
         output_vars: keep.to_vec(),
-        outputs: out.entries,
+        outputs,
         root,
     }
+}
+
+/// Reorders a circuit by level (longest path from the inputs): inputs first, then every node
+/// whose operands are all on earlier levels.
+/// Consecutive nodes are then independent of each other, which lets a CPU overlap them
+/// (the depth-first build order chains each node to the one before) and is the schedule a
+/// hardware core shares multipliers by. Returns the nodes and old index -> new index.
+fn by_level(nodes: &[Node]) -> (Vec<Node>, Vec<u32>) {
+    let mut level = vec![0u32; nodes.len()];
+    for (k, n) in nodes.iter().enumerate() {
+        if let Node::Add(a, b) | Node::Mul(a, b) = *n {
+            level[k] = 1 + level[a as usize].max(level[b as usize]);
+        }
+    }
+    let mut order: Vec<usize> = (0..nodes.len()).collect();
+    // Within a level, products before sums: long runs of one kind keep the evaluator's
+    // branch on the node kind predictable.
+    order.sort_by_key(|&k| (level[k], matches!(nodes[k], Node::Add(..)), k));
+    let mut new_index = vec![0u32; nodes.len()];
+    for (new, &old) in order.iter().enumerate() {
+        new_index[old] = new as u32;
+    }
+    let remap = |k: u32| new_index[k as usize];
+    let nodes = order
+        .iter()
+        .map(|&old| match nodes[old] {
+            Node::Add(a, b) => Node::Add(remap(a).min(remap(b)), remap(a).max(remap(b))),
+            Node::Mul(a, b) => Node::Mul(remap(a).min(remap(b)), remap(a).max(remap(b))),
+            leaf => leaf,
+        })
+        .collect();
+    (nodes, new_index)
 }
 
 impl Plan {

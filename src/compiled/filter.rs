@@ -38,11 +38,24 @@ impl PlanRef<'_> {
         self.indicator_node.len()
     }
 
-    /// Number of states of variable `v`.
-    fn card(&self, v: usize) -> usize {
+    /// The indicators of variable `v`: first index and count.
+    fn indicators_of(&self, v: usize) -> Option<(usize, usize)> {
+        let start = *self.indicator_offset.get(v)? as usize;
         let end = self.indicator_offset.get(v + 1).map_or(self.n_indicators(), |&o| o as usize);
-        end - self.indicator_offset[v] as usize
+        Some((start, end.checked_sub(start)?))
     }
+}
+
+/// The one-step prediction as the linear map it is: with no evidence in slice t+1,
+/// P(var_t+1 = d | e_0..t) = sum_i matrix[d][i] * belief_t[i]. The host tabulates it once
+/// from the prediction plan (one evaluation per interface state), which turns a circuit
+/// walk per slice into a small dense product.
+#[derive(Clone, Copy, Debug)]
+pub struct Prediction<'a> {
+    /// Row-major, `n_states` rows of `belief.len()` columns.
+    pub matrix: &'a [f64],
+    /// States of the predicted variable.
+    pub n_states: usize,
 }
 
 /// Why a slice could not be filtered.
@@ -103,32 +116,23 @@ pub struct SliceSummary {
 pub struct Filter<'a> {
     initial: PlanRef<'a>,
     transition: PlanRef<'a>,
-    prediction: Option<PlanRef<'a>>,
+    prediction: Option<Prediction<'a>>,
     mem: Memory<'a>,
     t: u64,
     log_likelihood: f64,
 }
 
-/// The checks that make `step` panic-free. They are O(outputs + indicators), not O(nodes):
-/// operands and input indices are checked by `forward` and `backward` as they run.
+/// Storage sizes, checked once. Everything else `step` reads through checked accesses
+/// that report `MalformedPlan`, so constructing a filter per slice costs nothing.
 fn check_plan(p: &PlanRef<'_>, mem: &Memory<'_>) -> Result<(), EvalError> {
     let n = p.nodes.len();
     if mem.values.len() < n || mem.adjoint.len() < n {
         return Err(EvalError::StorageTooSmall);
     }
-    if p.root as usize >= n || p.outputs.iter().any(|&o| o as usize >= n) {
-        return Err(EvalError::MalformedPlan);
-    }
-    if p.indicator_node.iter().flatten().any(|&k| k as usize >= n) {
-        return Err(EvalError::MalformedPlan);
-    }
-    if p.indicator_offset.iter().any(|&o| o as usize > p.n_indicators())
-        || p.indicator_offset.windows(2).any(|w| w[0] > w[1])
-    {
-        return Err(EvalError::MalformedPlan);
-    }
     Ok(())
 }
+
+const MALFORMED: StepError = StepError::Eval(EvalError::MalformedPlan);
 
 impl<'a> Filter<'a> {
     /// A filter at slice 0. Checks every plan against the storage once, so that `step`
@@ -136,10 +140,10 @@ impl<'a> Filter<'a> {
     pub fn new(
         initial: PlanRef<'a>,
         transition: PlanRef<'a>,
-        prediction: Option<PlanRef<'a>>,
+        prediction: Option<Prediction<'a>>,
         mem: Memory<'a>,
     ) -> Result<Filter<'a>, StepError> {
-        for p in [Some(&initial), Some(&transition), prediction.as_ref()].into_iter().flatten() {
+        for p in [&initial, &transition] {
             check_plan(p, &mem)?;
         }
         let n_interface = initial.outputs.len();
@@ -149,11 +153,11 @@ impl<'a> Filter<'a> {
             && initial.n_belief == 0
             && initial.indicator_offset == transition.indicator_offset
             && initial.n_indicators() == n_ind
-            && prediction.is_none_or(|p| p.n_belief == transition.n_belief);
+            && prediction.is_none_or(|p| p.matrix.len() == p.n_states * n_interface);
         if !consistent {
             return Err(StepError::Eval(EvalError::MalformedPlan));
         }
-        let n_pred = prediction.map_or(0, |p| p.outputs.len());
+        let n_pred = prediction.map_or(0, |p| p.n_states);
         if mem.belief.len() < n_interface
             || mem.indicators.len() < n_ind
             || mem.marginals.len() < n_ind
@@ -169,7 +173,7 @@ impl<'a> Filter<'a> {
     pub fn resume(
         initial: PlanRef<'a>,
         transition: PlanRef<'a>,
-        prediction: Option<PlanRef<'a>>,
+        prediction: Option<Prediction<'a>>,
         mem: Memory<'a>,
         t: u64,
         log_likelihood: f64,
@@ -208,21 +212,19 @@ impl<'a> Filter<'a> {
 
     /// Marginal of variable `v` after the last slice (empty if `v` is out of range).
     pub fn marginal(&self, v: usize) -> &[f64] {
-        if v >= self.transition.indicator_offset.len() {
-            return &[];
-        }
-        let off = self.transition.indicator_offset[v] as usize;
-        &self.mem.marginals[off..off + self.transition.card(v)]
+        self.transition.indicators_of(v).and_then(|(off, card)| self.mem.marginals.get(off..off + card)).unwrap_or(&[])
     }
 
     /// P(var_t+1 | e_0..t) after the last slice (empty without a prediction plan).
     pub fn prediction(&self) -> &[f64] {
-        &self.mem.prediction[..self.prediction.map_or(0, |p| p.outputs.len())]
+        &self.mem.prediction[..self.prediction.map_or(0, |p| p.n_states)]
     }
 
     /// Filters one slice. `evidence[v]` is the observed state of variable `v`, if any.
-    /// On error the filter is unchanged (same slice, same belief), so the caller can
-    /// decide what to do (the host engine fails safe and retries without the evidence).
+    /// On an evidence error (`EvidenceLength`, `NoSuchState`, `ImpossibleEvidence`) the
+    /// filter is unchanged (same slice, same belief), so the caller can decide what to do
+    /// (the host engine fails safe and retries without the evidence). A corrupt plan is
+    /// reported as `MalformedPlan`, never a panic, but may leave the belief half written.
     pub fn step(&mut self, evidence: &[Option<u16>]) -> Result<SliceSummary, StepError> {
         let plan = if self.t == 0 { self.initial } else { self.transition };
         let n_vars = plan.indicator_offset.len();
@@ -230,19 +232,20 @@ impl<'a> Filter<'a> {
             return Err(StepError::EvidenceLength);
         }
         for (v, obs) in evidence.iter().enumerate() {
-            let card = plan.card(v);
+            let (off, card) = plan.indicators_of(v).ok_or(MALFORMED)?;
             if obs.is_some_and(|s| s as usize >= card) {
                 return Err(StepError::NoSuchState { var: v as u32 });
             }
-            let off = plan.indicator_offset[v] as usize;
-            for s in 0..card {
-                self.mem.indicators[off + s] = if obs.is_none_or(|o| o as usize == s) { 1.0 } else { 0.0 };
+            let slots = self.mem.indicators.get_mut(off..off + card).ok_or(MALFORMED)?;
+            for (s, x) in slots.iter_mut().enumerate() {
+                *x = if obs.is_none_or(|o| o as usize == s) { 1.0 } else { 0.0 };
             }
         }
-        let belief: &[f64] = if self.t == 0 { &[] } else { &self.mem.belief[..plan.n_belief as usize] };
+        let belief: &[f64] =
+            if self.t == 0 { &[] } else { self.mem.belief.get(..plan.n_belief as usize).ok_or(MALFORMED)? };
         let inputs = Inputs { params: plan.params, indicators: &self.mem.indicators[..], belief };
         forward(plan.nodes, inputs, self.mem.values)?;
-        let p_e = self.mem.values[plan.root as usize];
+        let p_e = *self.mem.values.get(plan.root as usize).ok_or(MALFORMED)?;
         if !p_e.is_finite() {
             return Err(StepError::NotFinite);
         }
@@ -250,21 +253,35 @@ impl<'a> Filter<'a> {
             return Err(StepError::ImpossibleEvidence);
         }
         backward(plan.nodes, plan.root, self.mem.values, self.mem.adjoint)?;
+        let n_ind = plan.n_indicators();
+        if self.mem.marginals.len() < n_ind || self.mem.indicators.len() < n_ind {
+            return Err(MALFORMED);
+        }
         for (k, node) in plan.indicator_node.iter().enumerate() {
-            let joint = node.map_or(0.0, |n| self.mem.adjoint[n as usize] * self.mem.indicators[k]);
-            self.mem.marginals[k] = joint / p_e;
+            let adjoint = match node {
+                Some(n) => *self.mem.adjoint.get(*n as usize).ok_or(MALFORMED)?,
+                None => 0.0,
+            };
+            self.mem.marginals[k] = adjoint * self.mem.indicators[k] / p_e;
         }
         // The belief is written last: the forward pass above read the old one.
+        if self.mem.belief.len() < plan.outputs.len() {
+            return Err(MALFORMED);
+        }
         for (b, &o) in self.mem.belief.iter_mut().zip(plan.outputs) {
-            *b = self.mem.values[o as usize] / p_e;
+            *b = *self.mem.values.get(o as usize).ok_or(MALFORMED)? / p_e;
         }
         if let Some(pred) = self.prediction {
-            let inputs =
-                Inputs { params: pred.params, indicators: &[], belief: &self.mem.belief[..pred.n_belief as usize] };
-            forward(pred.nodes, inputs, self.mem.values)?;
-            let mass = self.mem.values[pred.root as usize];
-            for (x, &o) in self.mem.prediction.iter_mut().zip(pred.outputs) {
-                *x = self.mem.values[o as usize] / mass;
+            let n = plan.outputs.len();
+            let belief = &self.mem.belief[..n];
+            let mut mass = 0.0;
+            for (x, row) in self.mem.prediction.iter_mut().zip(pred.matrix.chunks_exact(n)) {
+                *x = row.iter().zip(belief).map(|(m, b)| m * b).sum();
+                mass += *x;
+            }
+            // The rows of the map sum to 1 per interface state; dividing removes rounding.
+            for x in &mut self.mem.prediction[..pred.n_states] {
+                *x /= mass;
             }
         }
         self.log_likelihood += libm::log(p_e);

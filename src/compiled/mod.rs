@@ -89,24 +89,56 @@ fn get<T: Copy>(xs: &[T], k: u32) -> Result<T, EvalError> {
     xs.get(k as usize).copied().ok_or(EvalError::InputTooShort)
 }
 
+/// Operands `a` and `b` of node `k` must both precede it.
+#[inline(always)]
+fn check_operands(k: usize, a: u32, b: u32) -> Result<(), EvalError> {
+    if a as usize >= k || b as usize >= k { Err(EvalError::MalformedPlan) } else { Ok(()) }
+}
+
+/// The values of operands `a` and `b` of node `k`.
+#[inline(always)]
+fn operands<T: Copy>(values: &[T], k: usize, a: u32, b: u32) -> Result<(T, T), EvalError> {
+    check_operands(k, a, b)?;
+    Ok((values[a as usize], values[b as usize]))
+}
+
 /// Evaluates every node into `values` (which must hold at least `nodes.len()` entries).
 pub fn forward<T: Num>(nodes: &[Node], inputs: Inputs<'_, T>, values: &mut [T]) -> Result<(), EvalError> {
     if values.len() < nodes.len() {
         return Err(EvalError::StorageTooSmall);
     }
-    for (k, node) in nodes.iter().enumerate() {
-        let operand = |i: u32, values: &[T]| {
-            if (i as usize) < k { Ok(values[i as usize]) } else { Err(EvalError::MalformedPlan) }
-        };
-        values[k] = match *node {
-            Node::Zero => T::zero(),
-            Node::One => T::one(),
-            Node::Param(i) => get(inputs.params, i)?,
-            Node::Indicator(i) => get(inputs.indicators, i)?,
-            Node::Belief(i) => get(inputs.belief, i)?,
-            Node::Add(a, b) => operand(a, values)?.add(operand(b, values)?),
-            Node::Mul(a, b) => operand(a, values)?.mul(operand(b, values)?),
-        };
+    // Compiled plans put products and sums in runs (see `compile::by_level`); an inner loop
+    // per run keeps the dispatch on the node kind out of the hot path.
+    let n = nodes.len();
+    let mut k = 0;
+    while k < n {
+        match nodes[k] {
+            Node::Add(..) => {
+                while let Some(&Node::Add(a, b)) = nodes.get(k) {
+                    let (x, y) = operands(values, k, a, b)?;
+                    values[k] = x.add(y);
+                    k += 1;
+                }
+            }
+            Node::Mul(..) => {
+                while let Some(&Node::Mul(a, b)) = nodes.get(k) {
+                    let (x, y) = operands(values, k, a, b)?;
+                    values[k] = x.mul(y);
+                    k += 1;
+                }
+            }
+            leaf => {
+                values[k] = match leaf {
+                    Node::Zero => T::zero(),
+                    Node::One => T::one(),
+                    Node::Param(i) => get(inputs.params, i)?,
+                    Node::Indicator(i) => get(inputs.indicators, i)?,
+                    Node::Belief(i) => get(inputs.belief, i)?,
+                    Node::Add(..) | Node::Mul(..) => return Err(EvalError::MalformedPlan),
+                };
+                k += 1;
+            }
+        }
     }
     Ok(())
 }
@@ -125,19 +157,29 @@ pub fn backward<T: Num>(nodes: &[Node], root: u32, values: &[T], adjoint: &mut [
         *a = T::zero();
     }
     adjoint[root as usize] = T::one();
-    for k in (0..=root as usize).rev() {
-        let d = adjoint[k];
-        match nodes[k] {
-            Node::Add(a, b) if (a as usize) < k && (b as usize) < k => {
-                adjoint[a as usize] = adjoint[a as usize].add(d);
-                adjoint[b as usize] = adjoint[b as usize].add(d);
+    // Runs of one kind, as in `forward`, walked from the root down.
+    let mut k = root as usize + 1;
+    while k > 0 {
+        match nodes[k - 1] {
+            Node::Add(..) => {
+                while let Some(&Node::Add(a, b)) = k.checked_sub(1).and_then(|j| nodes.get(j)) {
+                    k -= 1;
+                    check_operands(k, a, b)?;
+                    let d = adjoint[k];
+                    adjoint[a as usize] = adjoint[a as usize].add(d);
+                    adjoint[b as usize] = adjoint[b as usize].add(d);
+                }
             }
-            Node::Mul(a, b) if (a as usize) < k && (b as usize) < k => {
-                adjoint[a as usize] = adjoint[a as usize].add(d.mul(values[b as usize]));
-                adjoint[b as usize] = adjoint[b as usize].add(d.mul(values[a as usize]));
+            Node::Mul(..) => {
+                while let Some(&Node::Mul(a, b)) = k.checked_sub(1).and_then(|j| nodes.get(j)) {
+                    k -= 1;
+                    check_operands(k, a, b)?;
+                    let d = adjoint[k];
+                    adjoint[a as usize] = adjoint[a as usize].add(d.mul(values[b as usize]));
+                    adjoint[b as usize] = adjoint[b as usize].add(d.mul(values[a as usize]));
+                }
             }
-            Node::Add(..) | Node::Mul(..) => return Err(EvalError::MalformedPlan),
-            _ => {}
+            _ => k -= 1,
         }
     }
     Ok(())

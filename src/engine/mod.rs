@@ -13,7 +13,8 @@ pub mod trace;
 
 use crate::compile::{Plan, SliceKind, compile, compile_prediction, interface_size, interface_vars};
 use crate::compiled::decide::rank;
-use crate::compiled::filter::{Filter, Memory, PlanRef, StepError};
+use crate::compiled::filter::{Filter, Memory, PlanRef, Prediction, StepError};
+use crate::compiled::{Inputs, forward};
 use crate::model::{Model, Network};
 
 /// Why an engine could not be built.
@@ -113,10 +114,31 @@ fn plan_ref<'a>(p: &'a Plan, params: &'a [f64]) -> PlanRef<'a> {
     }
 }
 
+/// The prediction plan as a matrix: column i is the plan's output for the belief that puts
+/// all mass on interface state i (the plan is linear in the belief, so this is exact).
+fn tabulate(plan: &Plan) -> Vec<f64> {
+    let n = (plan.n_belief as usize).max(1);
+    let n_states = plan.outputs.len();
+    let params = plan.param_values();
+    let mut values = vec![0.0; plan.nodes.len()];
+    let mut belief = vec![0.0; plan.n_belief as usize];
+    let mut matrix = vec![0.0; n_states * n];
+    for i in 0..n {
+        belief.iter_mut().enumerate().for_each(|(k, b)| *b = if k == i { 1.0 } else { 0.0 });
+        let inputs = Inputs { params: &params, indicators: &[], belief: &belief };
+        forward(&plan.nodes, inputs, &mut values).expect("a compiled plan evaluates");
+        for d in 0..n_states {
+            matrix[d * n + i] = values[plan.outputs[d] as usize];
+        }
+    }
+    matrix
+}
+
 /// A compiled DBN with its storage.
 pub struct Engine {
     plans: Plans,
-    params: [Vec<f64>; 3],
+    params: [Vec<f64>; 2],
+    prediction_map: Vec<f64>,
     values: Vec<f64>,
     adjoint: Vec<f64>,
     indicators: Vec<f64>,
@@ -187,13 +209,11 @@ impl Engine {
             .max()
             .unwrap_or(0);
         let n_ind = plans.transition.indicator_node.len();
-        let params = [
-            plans.initial.param_values(),
-            plans.transition.param_values(),
-            plans.prediction.as_ref().map_or_else(Vec::new, |p| p.param_values()),
-        ];
+        let params = [plans.initial.param_values(), plans.transition.param_values()];
+        let prediction_map = plans.prediction.as_ref().map_or_else(Vec::new, tabulate);
         Ok(Engine {
             params,
+            prediction_map,
             values: vec![0.0; n_nodes],
             adjoint: vec![0.0; n_nodes],
             indicators: vec![1.0; n_ind],
@@ -247,7 +267,8 @@ impl Engine {
     }
 
     fn filter(&mut self) -> Filter<'_> {
-        let pred = self.plans.prediction.as_ref().map(|p| plan_ref(p, &self.params[2]));
+        let pred = (!self.prediction_map.is_empty())
+            .then(|| Prediction { matrix: &self.prediction_map, n_states: self.prediction.len() });
         let mem = Memory {
             values: &mut self.values,
             adjoint: &mut self.adjoint,
