@@ -1,5 +1,5 @@
 //! Differential tests of the compiled engine against brute-force enumeration of the joint,
-//! on random DAGs (up to 8 variables, up to 4 states), random CPTs and random evidence.
+//! on random DAGs (up to 10 variables, up to 4 states, joints up to 2^16 states), random CPTs and random evidence.
 
 mod common;
 
@@ -18,9 +18,19 @@ struct Spec {
     evidence: Vec<Option<usize>>,
 }
 
+/// Lowers cardinalities (largest first) until the joint has at most 2^16 states, so the
+/// enumeration oracle stays fast with 10 variables.
+fn bounded(mut cards: Vec<usize>) -> Vec<usize> {
+    while cards.iter().product::<usize>() > 1 << 16 {
+        let k = (0..cards.len()).max_by_key(|&k| (cards[k], k)).unwrap();
+        cards[k] -= 1;
+    }
+    cards
+}
+
 fn spec() -> impl Strategy<Value = Spec> {
-    (1usize..=8).prop_flat_map(|n| {
-        (prop::collection::vec(2usize..=4, n), prop::collection::vec(prop::collection::vec(any::<bool>(), n), n))
+    (1usize..=10).prop_flat_map(|n| {
+        (prop::collection::vec(2usize..=4, n).prop_map(bounded), prop::collection::vec(prop::collection::vec(any::<bool>(), n), n))
             .prop_flat_map(move |(cards, adj)| {
                 // Parents: earlier variables, at most 3.
                 let parents: Vec<Vec<usize>> =
