@@ -30,7 +30,10 @@ fn bounded(mut cards: Vec<usize>) -> Vec<usize> {
 
 fn spec() -> impl Strategy<Value = Spec> {
     (1usize..=10).prop_flat_map(|n| {
-        (prop::collection::vec(2usize..=4, n).prop_map(bounded), prop::collection::vec(prop::collection::vec(any::<bool>(), n), n))
+        (
+            prop::collection::vec(2usize..=4, n).prop_map(bounded),
+            prop::collection::vec(prop::collection::vec(any::<bool>(), n), n),
+        )
             .prop_flat_map(move |(cards, adj)| {
                 // Parents: earlier variables, at most 3.
                 let parents: Vec<Vec<usize>> =
