@@ -40,7 +40,7 @@ fn slice_update(c: &mut Criterion, name: &str, src: &str) {
         b.iter(|| {
             let step = engine.step(black_box(&trace[k])).expect("slice");
             k = if k + 1 == trace.len() { 1 } else { k + 1 };
-            black_box(step.decision)
+            black_box(step.decision())
         })
     });
 }

@@ -35,7 +35,7 @@ fn main() {
         assert!(normalised(step.posterior) && normalised(step.prediction), "slice {t}: not normalised");
         assert!(step.log_likelihood.is_finite() && step.log_likelihood <= ll, "slice {t}: log-likelihood");
         ll = step.log_likelihood;
-        decisions[step.decision.unwrap() as usize] += 1;
+        decisions[step.decision().unwrap() as usize] += 1;
     }
     assert!(normalised(engine.belief()), "final belief");
     println!("long_run: {slices} slices, all posteriors finite and normalised within 1e-12");

@@ -38,6 +38,7 @@ pub struct StaticEngine {
     indicators: Vec<f64>,
     values: Vec<f64>,
     adjoint: Vec<f64>,
+    marginals: Vec<f64>,
     cards: Vec<usize>,
 }
 
@@ -51,6 +52,7 @@ impl StaticEngine {
             indicators: vec![1.0; plan.indicator_node.len()],
             values: vec![0.0; n],
             adjoint: vec![0.0; n],
+            marginals: vec![0.0; plan.indicator_node.len()],
             cards: net.vars.iter().map(|v| v.states.len()).collect(),
             plan,
         }
@@ -63,6 +65,14 @@ impl StaticEngine {
 
     /// Answers one query; `evidence[v]` is the observed state of variable `v`, if any.
     pub fn query(&mut self, evidence: &[Option<usize>]) -> Result<Posterior, QueryError> {
+        let p_e = self.evaluate(evidence)?;
+        let marginals = (0..self.cards.len()).map(|v| self.marginal(v).to_vec()).collect();
+        Ok(Posterior { p_evidence: p_e, marginals })
+    }
+
+    /// Answers one query into the engine's own storage, allocating nothing: returns P(e);
+    /// `marginal(v)` then holds P(v | e).
+    pub fn evaluate(&mut self, evidence: &[Option<usize>]) -> Result<f64, QueryError> {
         for (v, &card) in self.cards.iter().enumerate() {
             let off = self.plan.indicator_offset[v] as usize;
             let obs = evidence.get(v).copied().flatten();
@@ -77,21 +87,16 @@ impl StaticEngine {
         if p_e <= 0.0 || !p_e.is_finite() {
             return Err(QueryError::ImpossibleEvidence);
         }
-        let marginals = self
-            .cards
-            .iter()
-            .enumerate()
-            .map(|(v, &card)| {
-                let off = self.plan.indicator_offset[v] as usize;
-                (0..card)
-                    .map(|s| {
-                        let joint = self.plan.indicator_node[off + s]
-                            .map_or(0.0, |k| self.adjoint[k as usize] * self.indicators[off + s]);
-                        joint / p_e
-                    })
-                    .collect()
-            })
-            .collect();
-        Ok(Posterior { p_evidence: p_e, marginals })
+        for (k, node) in self.plan.indicator_node.iter().enumerate() {
+            let joint = node.map_or(0.0, |n| self.adjoint[n as usize] * self.indicators[k]);
+            self.marginals[k] = joint / p_e;
+        }
+        Ok(p_e)
+    }
+
+    /// P(v = s | e) per state after the last `evaluate`.
+    pub fn marginal(&self, v: usize) -> &[f64] {
+        let off = self.plan.indicator_offset[v] as usize;
+        &self.marginals[off..off + self.cards[v]]
     }
 }

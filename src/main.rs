@@ -2,6 +2,10 @@
 
 #[path = "cli/infer.rs"]
 mod infer;
+#[path = "cli/plot.rs"]
+mod plot;
+#[path = "cli/report.rs"]
+mod report;
 #[path = "cli/run.rs"]
 mod run;
 
@@ -61,6 +65,13 @@ enum Command {
         /// With --format json: add every variable's filtered marginal per slice.
         #[arg(long)]
         marginals: bool,
+        /// Text: per slice, the ranking, every placement alternative with its expected
+        /// utility, resources and latency, and why each rejected one was rejected.
+        #[arg(long)]
+        explain: bool,
+        /// Draw the scenario posterior over time with the placement per slice (`.svg` or `.png`).
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
     /// Sample a seeded evidence trace from the spec's own DBN (CSV on stdout).
     Trace {
@@ -112,7 +123,9 @@ fn main() -> ExitCode {
     let res = match cli.command {
         Command::Check { spec, format } => check(&spec, format),
         Command::Fmt { specs, check, write } => fmt(&specs, check, write),
-        Command::Run { spec, trace, format, marginals } => run::run(&spec, &trace, format, marginals),
+        Command::Run { spec, trace, format, marginals, explain, plot } => {
+            run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot })
+        }
         Command::Trace { spec, slices, seed, missing } => run::trace(&spec, slices, seed, missing),
         Command::Plan { net, slice, output } => run::plan(&net, slice, output.as_deref()),
         Command::Infer { net, evidence, evidence_file, format } => {

@@ -91,7 +91,7 @@ fn network(d: &Dbn) -> Network {
             Some(cpt(ps, &d.cards, &d.transition_w[v]))
         })
         .collect();
-    Network { vars, cpt: transition, initial, failures: vec![] }
+    Network { vars, cpt: transition, initial, ..Network::default() }
 }
 
 /// P(x_t = s | x_t's parents) straight from the rows, by pattern.
@@ -212,7 +212,7 @@ fn umbrella_world_matches_the_textbook() {
         vars: vec![var("rain", VarKind::Decision, &["yes", "no"]), var("umbrella", VarKind::Sensor, &["yes", "no"])],
         cpt: vec![Some(rain_t), Some(umbrella.clone())],
         initial: vec![Some(rain_0), Some(umbrella)],
-        failures: vec![],
+        ..Network::default()
     };
     let mut engine = Engine::for_network(&net, 16).unwrap();
     let seen = [None, Some(0)];

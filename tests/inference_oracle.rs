@@ -75,7 +75,7 @@ fn network(s: &Spec) -> Network {
             Some(common::weighted_cpt(parents, &pcards, &s.weights[v]))
         })
         .collect();
-    Network { vars, cpt, initial: vec![None; n], failures: vec![] }
+    Network { vars, cpt, initial: vec![None; n], ..Network::default() }
 }
 
 /// The oracle: sum the joint over every assignment, written for clarity.

@@ -47,7 +47,7 @@ fn ten_thousand_slices_allocate_nothing() {
     let before = ALLOCATIONS.load(Ordering::Relaxed);
     for ev in &trace {
         let step = engine.step(ev).unwrap();
-        decisions[step.decision.unwrap() as usize] += 1;
+        decisions[step.decision().unwrap() as usize] += 1;
     }
     let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
     assert_eq!(during, 0, "{during} allocations in {slices} slices");

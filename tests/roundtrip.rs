@@ -183,7 +183,7 @@ fn random_model(seed: u64) -> Model {
         cpt.push(Some(Cpt { parents, rows }));
     }
     let failures = (0..n).filter(|&v| vars[v].kind.is_observable()).take(1).map(|v| (v, 0)).collect();
-    let dbn = Network { vars, cpt, initial, failures };
+    let dbn = Network { vars, cpt, initial, failures, ..Network::default() };
     Model {
         mission: Mission {
             name: "random".into(),

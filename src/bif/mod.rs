@@ -349,7 +349,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
             ));
         }
         // Every parent configuration needs a row: the engine relies on complete tables.
-        let probe = Network { vars: vars.clone(), cpt: vec![], initial: vec![], failures: vec![] };
+        let probe = Network { vars: vars.clone(), ..Network::default() };
         if let Some(cfg) = crate::model::expand::expand(&probe, &table).first_uncovered() {
             let config = crate::model::expand::describe_config(&probe, &table, cfg);
             return Err(Diagnostic::error(
@@ -382,5 +382,5 @@ pub fn parse_bif(src: &str) -> R<Bif> {
         )
         .with_note("a Bayesian network is a DAG; this table's parents lead back to its child"));
     }
-    Ok(Bif { name, network: Network { vars, cpt, initial: vec![None; n], failures: vec![] } })
+    Ok(Bif { name, network: Network { vars, cpt, initial: vec![None; n], ..Network::default() } })
 }

@@ -1,13 +1,14 @@
 //! `sortie run` (filter a trace and decide per slice), `sortie trace` (sample a seeded
 //! trace from the spec's own DBN) and `sortie plan` (dump a compiled plan).
 
+use crate::report::{Report, states_obj};
 use anyhow::{Context, Result, anyhow};
-use serde_json::{Map, Value, json};
+use serde_json::{Map, Value};
 use sortie::compile::{SliceKind, compile, compile_prediction};
+use sortie::engine::Engine;
 use sortie::engine::sample::Sampler;
 use sortie::engine::trace::{TraceReader, header};
-use sortie::engine::{Engine, Step};
-use sortie::model::{Network, VarKind};
+use sortie::model::{Model, Network, VarKind};
 use sortie::spec::render::render_with;
 use std::io::Write;
 use std::path::Path;
@@ -31,20 +32,84 @@ fn read_trace(path: &Path) -> Result<String> {
     String::from_utf8(bytes).with_context(|| format!("{} is not UTF-8 text", path.display()))
 }
 
-/// Runs every row of the trace through `f`; the first bad row is an error.
-fn for_each_row(net: &Network, name: &str, src: &str, mut f: impl FnMut(&[Option<u16>]) -> Result<()>) -> Result<()> {
+/// Runs every row of the trace through `f` (DBN evidence, MCDM evidence); the first bad
+/// row is an error.
+fn for_each_row(
+    model: &Model,
+    name: &str,
+    src: &str,
+    mut f: impl FnMut(&[Option<u16>], &[Option<u16>]) -> Result<()>,
+) -> Result<()> {
     let render = |d| crate::rendered(render_with(name, src, &[d], crate::color()));
-    let mut reader = TraceReader::new(net, src).map_err(render)?;
+    let (net, mcdm) = (&model.dbn, model.mcdm.as_ref());
+    let mut reader = TraceReader::new(net, mcdm, src).map_err(render)?;
     let mut ev = vec![None; net.vars.len()];
-    while let Some(row) = reader.next_row(net, &mut ev) {
+    let mut mcdm_ev = vec![None; mcdm.map_or(0, |m| m.vars.len())];
+    while let Some(row) = reader.next_row(net, mcdm, &mut ev, &mut mcdm_ev) {
         row.map_err(render)?;
-        f(&ev)?;
+        f(&ev, &mcdm_ev)?;
     }
     Ok(())
 }
 
-fn states_obj(names: &[String], ps: &[f64]) -> Value {
-    Value::Object(names.iter().zip(ps).map(|(s, p)| (s.clone(), json!(p))).collect::<Map<_, _>>())
+/// What `run` prints and draws.
+pub struct RunOptions {
+    /// Output format.
+    pub format: RunFormat,
+    /// Add every variable's marginal to JSON.
+    pub marginals: bool,
+    /// Print the ranking, every placement alternative and every rejection.
+    pub explain: bool,
+    /// Draw the posterior over time (SVG or PNG by extension).
+    pub plot: Option<std::path::PathBuf>,
+}
+
+/// `sortie run SPEC --trace TRACE`.
+pub fn run(spec: &Path, trace: &Path, opts: &RunOptions) -> Result<ExitCode> {
+    let model = crate::load_checked(spec)?;
+    let net = &model.dbn;
+    let mut engine = Engine::new(&model).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
+    let d = engine.decision_var().ok_or_else(|| anyhow!("{}: the network has no decision variable", spec.display()))?;
+    let src = read_trace(trace)?;
+    let name = trace.display().to_string();
+    if let Some(plot) = &opts.plot {
+        crate::plot::check_extension(plot)?;
+    }
+    // Validate the whole trace first, so that a bad row never leaves half an output behind.
+    for_each_row(&model, &name, &src, |_, _| Ok(()))?;
+    let report = Report::new(&model, d);
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    report.begin(&mut out, opts.format)?;
+    let mut history = Vec::new();
+    for_each_row(&model, &name, &src, |ev, mcdm_ev| {
+        engine.advance(ev, mcdm_ev).map_err(|e| anyhow!("slice rejected: {e:?}"))?;
+        let step = engine.last();
+        let reason = engine.decider().and_then(|dec| dec.fallback_reason(&step.choice));
+        let fallback = reason.as_deref();
+        if opts.plot.is_some() {
+            history.push(report.record(&step));
+        }
+        match opts.format {
+            RunFormat::Text if opts.explain => report.explain(&mut out, &step, fallback)?,
+            RunFormat::Text => report.line(&mut out, &step, fallback)?,
+            RunFormat::Json => {
+                let step_t = step.t;
+                let mut js = report.json(&step, fallback);
+                if opts.marginals {
+                    js["marginals"] = marginals_json(net, &engine);
+                }
+                write!(out, "{}\n  {js}", if step_t == 0 { "" } else { "," })?;
+            }
+            RunFormat::Csv => report.csv(&mut out, &step)?,
+        }
+        Ok(())
+    })?;
+    report.end(&mut out, opts.format)?;
+    out.flush()?;
+    if let Some(plot) = &opts.plot {
+        crate::plot::draw(plot, &net.vars[d].states, &history)?;
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 fn marginals_json(net: &Network, engine: &Engine) -> Value {
@@ -55,100 +120,6 @@ fn marginals_json(net: &Network, engine: &Engine) -> Value {
         .map(|(v, var)| (var.name.clone(), states_obj(&var.states, engine.marginal(v))))
         .collect();
     Value::Object(m)
-}
-
-fn step_json(net: &Network, d: usize, step: &Step<'_>) -> Value {
-    let names = &net.vars[d].states;
-    let mut o = json!({
-        "t": step.t,
-        "posterior": states_obj(names, step.posterior),
-        "prediction": states_obj(names, step.prediction),
-        "ranking": step.ranking.iter().map(|&k| names[k as usize].clone()).collect::<Vec<_>>(),
-        "decision": step.decision.map(|k| names[k as usize].clone()),
-        "p_evidence": step.p_evidence,
-        "log_likelihood": if step.log_likelihood.is_finite() { json!(step.log_likelihood) } else { Value::Null },
-    });
-    if let Some(reason) = step.fail_safe {
-        o["fail_safe"] = json!(reason.to_string());
-    }
-    o
-}
-
-fn write_text(out: &mut impl Write, net: &Network, d: usize, step: &Step<'_>) -> Result<()> {
-    let names = &net.vars[d].states;
-    let decision = step.decision.map_or("-", |k| names[k as usize].as_str());
-    let top: Vec<String> = step
-        .ranking
-        .iter()
-        .take(3)
-        .map(|&k| format!("{} {:.4}", names[k as usize], step.posterior[k as usize]))
-        .collect();
-    let best_next =
-        step.prediction.iter().enumerate().fold((0, f64::MIN), |a, (k, &p)| if p > a.1 { (k, p) } else { a });
-    write!(
-        out,
-        "t={:<4} {decision:<4} [{}]  next {} {:.4}  loglik {:.6}",
-        step.t,
-        top.join(", "),
-        names[best_next.0],
-        best_next.1,
-        step.log_likelihood
-    )?;
-    if let Some(reason) = step.fail_safe {
-        write!(out, "  FAIL-SAFE: {reason}")?;
-    }
-    writeln!(out)?;
-    Ok(())
-}
-
-/// `sortie run SPEC --trace TRACE`.
-pub fn run(spec: &Path, trace: &Path, format: RunFormat, marginals: bool) -> Result<ExitCode> {
-    let model = crate::load_checked(spec)?;
-    let net = &model.dbn;
-    let mut engine = Engine::new(&model).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
-    let d = engine.decision_var().ok_or_else(|| anyhow!("{}: the network has no decision variable", spec.display()))?;
-    let src = read_trace(trace)?;
-    let name = trace.display().to_string();
-    // Validate the whole trace first, so that a bad row never leaves half an output behind.
-    for_each_row(net, &name, &src, |_| Ok(()))?;
-    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-    let states = &net.vars[d].states;
-    match format {
-        RunFormat::Json => write!(out, "{{\"steps\": [")?,
-        RunFormat::Csv => {
-            let p: Vec<String> = states.iter().map(|s| format!("p_{s}")).collect();
-            let n: Vec<String> = states.iter().map(|s| format!("next_{s}")).collect();
-            writeln!(out, "t,decision,log_likelihood,{},{},fail_safe", p.join(","), n.join(","))?;
-        }
-        RunFormat::Text => {}
-    }
-    let mut first = true;
-    for_each_row(net, &name, &src, |ev| {
-        let step = engine.step(ev).map_err(|e| anyhow!("slice rejected: {e:?}"))?;
-        match format {
-            RunFormat::Text => write_text(&mut out, net, d, &step)?,
-            RunFormat::Json => {
-                let mut js = step_json(net, d, &step);
-                if marginals {
-                    js["marginals"] = marginals_json(net, &engine);
-                }
-                write!(out, "{}\n  {js}", if first { "" } else { "," })?;
-            }
-            RunFormat::Csv => {
-                let dec = step.decision.map_or("", |k| states[k as usize].as_str());
-                let nums: Vec<String> = step.posterior.iter().chain(step.prediction).map(|p| p.to_string()).collect();
-                let reason = step.fail_safe.map_or(String::new(), |r| format!("{r:?}"));
-                writeln!(out, "{},{dec},{},{},{reason}", step.t, step.log_likelihood, nums.join(","))?;
-            }
-        }
-        first = false;
-        Ok(())
-    })?;
-    if format == RunFormat::Json {
-        writeln!(out, "\n]}}")?;
-    }
-    out.flush()?;
-    Ok(ExitCode::SUCCESS)
 }
 
 /// `sortie trace SPEC --slices N --seed S`: a trace sampled from the spec's DBN.

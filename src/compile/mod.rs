@@ -144,8 +144,14 @@ fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, ke
     let mut factors = Vec::new();
     for v in (0..n).filter(|&v| relevant[v]) {
         // A static query reads slice 0, so a DBN answered statically never sees `[t-1]`.
-        let cpt: &Cpt = if temporal { net.cpt[v].as_ref() } else { net.cpt_at_start(v) }
-            .expect("a validated network has a CPT for every variable");
+        let cpt = if temporal { net.cpt[v].as_ref() } else { net.cpt_at_start(v) };
+        let Some(cpt): Option<&Cpt> = cpt else {
+            // No CPT: an MCDM input or decision, set by evidence (a do(), not an
+            // observation), so it contributes its indicators alone.
+            let entries = (0..cards[v] as u32).map(|s| b.node(Node::Indicator(indicator_offset[v] + s))).collect();
+            factors.push(Factor { scope: vec![v], entries });
+            continue;
+        };
         let mut scope: Vec<usize> =
             cpt.parents.iter().map(|p| if p.lag == 0 { p.var } else { prev_copy(p.var) }).collect();
         scope.push(v);

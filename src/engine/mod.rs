@@ -8,6 +8,9 @@
 
 #![deny(missing_docs)]
 
+pub mod decision;
+pub mod mcdm;
+pub mod placement;
 pub mod sample;
 pub mod trace;
 
@@ -16,6 +19,7 @@ use crate::compiled::decide::rank;
 use crate::compiled::filter::{Filter, Memory, PlanRef, Prediction, StepError};
 use crate::compiled::{Inputs, forward};
 use crate::model::{Model, Network};
+use decision::{Alternative, Choice, Decider};
 
 /// Why an engine could not be built.
 #[derive(Clone, Debug, PartialEq)]
@@ -85,10 +89,27 @@ pub struct Step<'e> {
     pub prediction: &'e [f64],
     /// Decision states, best first.
     pub ranking: &'e [u16],
-    /// The chosen state of the decision variable.
-    pub decision: Option<u16>,
+    /// The argmax of the posterior (ties to the more urgent priority); the ranking's head.
+    pub argmax: Option<u16>,
+    /// The scenario flown next and its placement (thresholds, fail-safe and fallback
+    /// applied): `choice.scenario` is the decision.
+    pub choice: Choice,
+    /// The flown scenario's placement alternatives, scored for this slice.
+    pub alternatives: &'e [Alternative],
     /// Set when the slice did not follow its evidence.
     pub fail_safe: Option<FailSafe>,
+}
+
+impl Step<'_> {
+    /// The decision: the scenario flown next.
+    pub fn decision(&self) -> Option<u16> {
+        self.choice.scenario
+    }
+
+    /// The chosen placement alternative, if any.
+    pub fn placement(&self) -> Option<&Alternative> {
+        self.choice.placement.and_then(|k| self.alternatives.get(k))
+    }
 }
 
 /// The three plans of a DBN.
@@ -134,6 +155,15 @@ fn tabulate(plan: &Plan) -> Vec<f64> {
     matrix
 }
 
+/// What `last` reports besides the storage.
+#[derive(Clone, Copy, Debug, Default)]
+struct Last {
+    p_evidence: f64,
+    argmax: Option<u16>,
+    choice: Choice,
+    fail_safe: Option<FailSafe>,
+}
+
 /// A compiled DBN with its storage.
 pub struct Engine {
     plans: Plans,
@@ -149,7 +179,8 @@ pub struct Engine {
     no_evidence: Vec<Option<u16>>,
     decision_var: Option<usize>,
     priority: Vec<u32>,
-    emergency: Option<u16>,
+    decider: Option<Decider>,
+    last: Last,
     t: u64,
     log_likelihood: f64,
 }
@@ -178,8 +209,8 @@ impl Engine {
         if let Some(d) = engine.decision_var {
             let states = &net.vars[d].states;
             engine.priority = states.iter().map(|s| by_name(s).map_or(u32::MAX, |sc| sc.priority)).collect();
-            engine.emergency = states.iter().position(|s| by_name(s).is_some_and(|sc| sc.emergency)).map(|k| k as u16);
         }
+        engine.decider = Some(Decider::new(model));
         Ok(engine)
     }
 
@@ -224,7 +255,8 @@ impl Engine {
             no_evidence: vec![None; net.vars.len()],
             decision_var,
             priority: vec![0; n_states],
-            emergency: None,
+            decider: None,
+            last: Last::default(),
             t: 0,
             log_likelihood: 0.0,
             plans,
@@ -288,10 +320,32 @@ impl Engine {
         .expect("the engine's own plans fit its storage")
     }
 
+    /// The decision function (absent for a bare network).
+    pub fn decider(&self) -> Option<&Decider> {
+        self.decider.as_ref()
+    }
+
     /// Filters one slice and decides. `evidence[v]` is variable `v`'s observed state.
     /// Errors only on evidence of the wrong shape (length, state out of range); evidence
     /// the model rules out fails safe (see the module docs).
     pub fn step(&mut self, evidence: &[Option<u16>]) -> Result<Step<'_>, StepError> {
+        self.step_observed(evidence, &[])
+    }
+
+    /// As `step`, with the MCDM's observed external factors (`mcdm_evidence[v]` for MCDM
+    /// variable `v`; unobserved externals use their prior).
+    pub fn step_observed(
+        &mut self,
+        evidence: &[Option<u16>],
+        mcdm_evidence: &[Option<u16>],
+    ) -> Result<Step<'_>, StepError> {
+        self.advance(evidence, mcdm_evidence)?;
+        Ok(self.last())
+    }
+
+    /// Filters and decides one slice without returning it; `last` shows it. (A `Step` from
+    /// `step` borrows the engine mutably; this pair lets a caller keep using `&self`.)
+    pub fn advance(&mut self, evidence: &[Option<u16>], mcdm_evidence: &[Option<u16>]) -> Result<(), StepError> {
         let mut fail_safe = None;
         let mut filter = self.filter();
         let summary = match filter.step(evidence) {
@@ -310,27 +364,50 @@ impl Engine {
         };
         self.t = summary.t + 1;
         self.log_likelihood = if fail_safe.is_some() { f64::NEG_INFINITY } else { summary.log_likelihood };
-        let (posterior, mut decision) = match self.decision_var {
+        let argmax = match self.decision_var {
             Some(d) => {
-                let off = &self.plans.transition.indicator_offset;
-                let start = off[d] as usize;
+                let start = self.plans.transition.indicator_offset[d] as usize;
                 let post = &self.marginals[start..start + self.priority.len()];
-                (post, rank(post, &self.priority, &mut self.ranking))
+                rank(post, &self.priority, &mut self.ranking)
             }
-            None => (&[][..], None),
+            None => None,
         };
-        if fail_safe.is_some() {
-            decision = self.emergency;
-        }
-        Ok(Step {
-            t: summary.t,
-            p_evidence: summary.p_evidence,
+        let choice = match &mut self.decider {
+            Some(dec) => {
+                let start = self.decision_var.map_or(0, |d| self.plans.transition.indicator_offset[d] as usize);
+                let post = &self.marginals[start..start + self.priority.len()];
+                dec.decide(post, argmax, fail_safe.is_some(), mcdm_evidence)
+            }
+            None => Choice { scenario: argmax, rule: None, fallback_from: None, placement: None },
+        };
+        self.last = Last { p_evidence: summary.p_evidence, argmax, choice, fail_safe };
+        Ok(())
+    }
+
+    /// The last slice's outcome (slice 0 before any slice ran is all zeros).
+    pub fn last(&self) -> Step<'_> {
+        let posterior = match self.decision_var {
+            Some(d) => {
+                let start = self.plans.transition.indicator_offset[d] as usize;
+                &self.marginals[start..start + self.priority.len()]
+            }
+            None => &[][..],
+        };
+        let alternatives = match (&self.decider, self.last.choice.scenario) {
+            (Some(dec), Some(s)) => dec.alternatives(s),
+            _ => &[][..],
+        };
+        Step {
+            t: self.t.saturating_sub(1),
+            p_evidence: self.last.p_evidence,
             log_likelihood: self.log_likelihood,
             posterior,
             prediction: &self.prediction,
             ranking: &self.ranking,
-            decision,
-            fail_safe,
-        })
+            argmax: self.last.argmax,
+            choice: self.last.choice,
+            alternatives,
+            fail_safe: self.last.fail_safe,
+        }
     }
 }

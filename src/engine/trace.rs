@@ -5,7 +5,8 @@
 //! Strict by design, since a skipped or misread cell would silently change the flight's
 //! decisions: the first column is `t` and counts slices from 0 without gaps, every row has
 //! one cell per header column, names are exact (no quoting: variable and state names are
-//! identifiers), and only observed variables (sensors and sources) may appear.
+//! identifiers), and only observed variables (the DBN's sensors and sources, the MCDM's
+//! external factors) may appear.
 
 use crate::model::{Network, VarKind};
 use crate::spec::diag::Diagnostic;
@@ -32,11 +33,20 @@ fn cells(line: &str, at: usize) -> Vec<(&str, usize, usize)> {
     out
 }
 
+/// A trace column: a DBN variable or an MCDM variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Column {
+    /// Index into the DBN's variables.
+    Dbn(usize),
+    /// Index into the MCDM's variables.
+    Mcdm(usize),
+}
+
 /// A trace being read, row by row.
 pub struct TraceReader<'s> {
     src: &'s str,
     lines: std::iter::Peekable<LineIter<'s>>,
-    columns: Vec<usize>,
+    columns: Vec<Column>,
     header_end: usize,
     next_t: u64,
 }
@@ -64,8 +74,9 @@ impl<'s> Iterator for LineIter<'s> {
 }
 
 impl<'s> TraceReader<'s> {
-    /// Reads and checks the header against `net`.
-    pub fn new(net: &Network, src: &'s str) -> Result<TraceReader<'s>, TraceError> {
+    /// Reads and checks the header against `net` (and the MCDM, whose external factors a
+    /// trace may observe too).
+    pub fn new(net: &Network, mcdm: Option<&Network>, src: &'s str) -> Result<TraceReader<'s>, TraceError> {
         let mut lines = LineIter { src, at: 0 }.peekable();
         let Some((at, header)) = lines.next() else {
             return Err(err(0, 0, "the trace is empty; expected a header `t,<observed variable>,...`".into(), "here"));
@@ -81,38 +92,50 @@ impl<'s> TraceReader<'s> {
         }
         let mut columns = Vec::new();
         for &(name, s, e) in &cols[1..] {
-            let Some(v) = net.var_index(name) else {
-                let observed: Vec<&str> = observed(net).map(|v| net.vars[v].name.as_str()).collect();
-                return Err(err(s, e, format!("unknown variable `{name}`"), "not in the network")
-                    .with_note(format!("observed variables: {}", observed.join(", "))));
+            let external = mcdm.and_then(|m| m.var_index(name).filter(|&v| m.vars[v].kind == VarKind::External));
+            let column = match (net.var_index(name), external) {
+                (Some(v), _) => {
+                    if !matches!(net.vars[v].kind, VarKind::Sensor | VarKind::Source) {
+                        let kind = net.vars[v].kind.keyword();
+                        let message =
+                            format!("`{name}` is not observed (a {kind} variable); a trace holds sensors and sources");
+                        return Err(err(s, e, message, "hidden variable"));
+                    }
+                    Column::Dbn(v)
+                }
+                (None, Some(v)) => Column::Mcdm(v),
+                (None, None) => {
+                    let mut observed: Vec<&str> = observed(net).map(|v| net.vars[v].name.as_str()).collect();
+                    if let Some(m) = mcdm {
+                        observed.extend(m.vars.iter().filter(|v| v.kind == VarKind::External).map(|v| v.name.as_str()));
+                    }
+                    return Err(err(s, e, format!("unknown variable `{name}`"), "not in the network")
+                        .with_note(format!("observed variables: {}", observed.join(", "))));
+                }
             };
-            if !matches!(net.vars[v].kind, VarKind::Sensor | VarKind::Source) {
-                return Err(err(
-                    s,
-                    e,
-                    format!(
-                        "`{name}` is not observed (a {} variable); a trace holds sensors and sources",
-                        net.vars[v].kind.keyword()
-                    ),
-                    "hidden variable",
-                ));
-            }
-            if columns.contains(&v) {
+            if columns.contains(&column) {
                 return Err(err(s, e, format!("`{name}` has two columns"), "repeated"));
             }
-            columns.push(v);
+            columns.push(column);
         }
         Ok(TraceReader { src, lines, columns, header_end: at + header.len(), next_t: 0 })
     }
 
     /// The observed variables, in column order.
-    pub fn columns(&self) -> &[usize] {
+    pub fn columns(&self) -> &[Column] {
         &self.columns
     }
 
-    /// Reads the next row into `evidence` (one entry per network variable; columns not in
-    /// the trace are left unobserved). Returns its `t`, or `None` at the end.
-    pub fn next_row(&mut self, net: &Network, evidence: &mut [Option<u16>]) -> Option<Result<u64, TraceError>> {
+    /// Reads the next row into `evidence` (one entry per DBN variable) and `mcdm_evidence`
+    /// (one per MCDM variable); variables without a column are left unobserved. Returns
+    /// the row's `t`, or `None` at the end.
+    pub fn next_row(
+        &mut self,
+        net: &Network,
+        mcdm: Option<&Network>,
+        evidence: &mut [Option<u16>],
+        mcdm_evidence: &mut [Option<u16>],
+    ) -> Option<Result<u64, TraceError>> {
         let Some((at, line)) = self.lines.next() else {
             if self.next_t == 0 {
                 let end = self.header_end;
@@ -131,10 +154,18 @@ impl<'s> TraceReader<'s> {
             }
             return Some(Err(err(at, at, "blank line inside the trace".into(), "here")));
         }
-        Some(self.parse_row(net, at, line, evidence))
+        Some(self.parse_row(net, mcdm, at, line, evidence, mcdm_evidence))
     }
 
-    fn parse_row(&mut self, net: &Network, at: usize, line: &str, ev: &mut [Option<u16>]) -> Result<u64, TraceError> {
+    fn parse_row(
+        &mut self,
+        net: &Network,
+        mcdm: Option<&Network>,
+        at: usize,
+        line: &str,
+        ev: &mut [Option<u16>],
+        mcdm_ev: &mut [Option<u16>],
+    ) -> Result<u64, TraceError> {
         if let Some(q) = line.find('"') {
             return Err(err(
                 at + q,
@@ -157,17 +188,23 @@ impl<'s> TraceReader<'s> {
         if t.parse::<u64>().ok() != Some(self.next_t) {
             return Err(err(s, e, format!("expected t = {}, found `{t}`", self.next_t), "slices count from 0 by 1"));
         }
-        ev.iter_mut().for_each(|x| *x = None);
-        for (&v, &(cell, s, e)) in self.columns.iter().zip(&cols[1..]) {
+        ev.iter_mut().chain(mcdm_ev.iter_mut()).for_each(|x| *x = None);
+        for (&col, &(cell, s, e)) in self.columns.iter().zip(&cols[1..]) {
             if cell.is_empty() {
                 continue;
             }
-            let var = &net.vars[v];
+            let (var, slot) = match (col, mcdm) {
+                (Column::Dbn(v), _) => (&net.vars[v], ev.get_mut(v)),
+                (Column::Mcdm(v), Some(m)) => (&m.vars[v], mcdm_ev.get_mut(v)),
+                (Column::Mcdm(_), None) => continue,
+            };
             let Some(k) = var.states.iter().position(|x| x == cell) else {
                 return Err(err(s, e, format!("`{cell}` is not a state of `{}`", var.name), "unknown state")
                     .with_note(format!("states of `{}`: {}", var.name, var.states.join(", "))));
             };
-            ev[v] = Some(k as u16);
+            if let Some(slot) = slot {
+                *slot = Some(k as u16);
+            }
         }
         self.next_t += 1;
         Ok(self.next_t - 1)

@@ -5,7 +5,7 @@ use super::num::Q;
 use super::*;
 use crate::spec::ast::{self, Decl, Dist, Pat, RowKey};
 use crate::spec::{Diagnostic, Span};
-use num_traits::Zero;
+use num_traits::{One, Zero};
 
 /// Most entries one CPT may expand to (parent configurations x child states).
 pub const MAX_CPT_ENTRIES: usize = 1 << 20;
@@ -73,12 +73,14 @@ impl Cx {
         }
         self.check_roles(net, block, &vars, names);
         let n = vars.len();
-        let mut network = Network { cpt: vec![None; n], initial: vec![None; n], failures: Vec::new(), vars };
+        let mut network = Network { cpt: vec![None; n], initial: vec![None; n], vars, ..Network::default() };
         let mut cpt_spans: Vec<Option<Span>> = vec![None; 2 * n];
         for d in &block.decls {
             match d {
                 Decl::Cpt(c) => self.cpt(net, c, &mut network, &mut cpt_spans),
                 Decl::Failure(f) => self.failure(net, f, &mut network),
+                Decl::Threshold(t) => self.threshold(net, t, &mut network),
+                Decl::Fallback(s, span) => self.fallback(net, s, *span, &mut network),
                 _ => {}
             }
         }
@@ -520,6 +522,69 @@ impl Cx {
         }
         self.spans.0.insert(Site::Failure(network.failures.len()), f.span);
         network.failures.push((var, state));
+    }
+
+    /// The decision variable's state named `state`, or an error (rules live in `network`).
+    fn decision_state(
+        &mut self,
+        net: NetId,
+        what: &str,
+        state: &ast::Ident,
+        span: Span,
+        network: &Network,
+    ) -> Option<usize> {
+        if net == NetId::Mcdm {
+            self.error(
+                "E0153",
+                format!("{what} rules are declared in the `network` block"),
+                span,
+                "not allowed in `mcdm`",
+            );
+            return None;
+        }
+        let Some(d) = network.decision() else {
+            self.error(
+                "E0154",
+                format!("a {what} rule needs the network's `decision` variable"),
+                span,
+                "no decision variable",
+            );
+            return None;
+        };
+        let states = &network.vars[d].states;
+        let found = states.iter().position(|s| *s == state.name);
+        if found.is_none() {
+            let cands: Vec<&str> = states.iter().map(String::as_str).collect();
+            self.diags.push(unknown(&format!("state of `{}`", network.vars[d].name), state, &cands));
+        }
+        found
+    }
+
+    fn threshold(&mut self, net: NetId, t: &ast::ThresholdDecl, network: &mut Network) {
+        let Some(state) = self.decision_state(net, "threshold", &t.state, t.span, network) else {
+            return;
+        };
+        let Some(at_least) = self.number(&t.at_least) else {
+            return;
+        };
+        if at_least < Q::zero() || at_least > Q::one() {
+            self.error("E0155", "a threshold is a probability, in [0, 1]", t.at_least.span, "out of range");
+            return;
+        }
+        self.spans.0.insert(Site::Threshold(network.thresholds.len()), t.span);
+        network.thresholds.push(Threshold { state, at_least });
+    }
+
+    fn fallback(&mut self, net: NetId, state: &ast::Ident, span: Span, network: &mut Network) {
+        let Some(s) = self.decision_state(net, "fallback", state, span, network) else {
+            return;
+        };
+        if network.fallback.is_some() {
+            self.error("E0156", "a second `fallback`", span, "duplicate");
+            return;
+        }
+        self.spans.0.insert(Site::Fallback, span);
+        network.fallback = Some(s);
     }
 
     /// `declared` marks tables that were written, even if they failed to lower (their own

@@ -6,7 +6,7 @@
 pub mod expand;
 mod lower;
 mod lower_net;
-pub use lower_net::MAX_CPT_ENTRIES;
+pub use lower_net::{MAX_CPT_ENTRIES, patterns};
 pub mod num;
 pub mod raise;
 
@@ -309,7 +309,7 @@ pub struct Cpt {
 }
 
 /// A (dynamic) Bayesian network.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Network {
     /// Its variables.
     pub vars: Vec<Var>,
@@ -320,6 +320,21 @@ pub struct Network {
     pub initial: Vec<Option<Cpt>>,
     /// `(variable, state)` observations that count as a failure.
     pub failures: Vec<(usize, usize)>,
+    /// Decision rules, in declared order: decide the state (of the decision variable) whenever
+    /// its filtered posterior is at least the threshold; the first rule that fires wins.
+    pub thresholds: Vec<Threshold>,
+    /// The decision variable's state flown when no placement of the chosen scenario is
+    /// feasible (`None`: the emergency scenario).
+    pub fallback: Option<usize>,
+}
+
+/// `threshold STATE >= P`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Threshold {
+    /// A state of the decision variable.
+    pub state: usize,
+    /// The posterior at which it is decided, in [0, 1].
+    pub at_least: Q,
 }
 
 impl Network {
@@ -389,6 +404,10 @@ pub enum Site {
     Parent(CptKey, usize),
     /// A failure declaration.
     Failure(usize),
+    /// A threshold rule.
+    Threshold(usize),
+    /// The fallback declaration.
+    Fallback,
 }
 
 /// Spans of model parts, so obligations can point at spec lines.

@@ -161,6 +161,18 @@ fn network(model: &Model, net: &Network) -> NetBlock {
             span: Span::default(),
         }));
     }
+    let decision = net.decision();
+    let state_name = |s: usize| id(&net.vars[decision.expect("rules imply a decision variable")].states[s]);
+    for t in &net.thresholds {
+        decls.push(Decl::Threshold(ThresholdDecl {
+            state: state_name(t.state),
+            at_least: Number { text: show(&t.at_least), span: Span::default() },
+            span: Span::default(),
+        }));
+    }
+    if let Some(s) = net.fallback {
+        decls.push(Decl::Fallback(state_name(s), Span::default()));
+    }
     NetBlock { decls, span: Span::default() }
 }
 

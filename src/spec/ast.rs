@@ -172,6 +172,10 @@ pub enum Decl {
     Failure(FailureDecl),
     /// `input VAR` (mcdm): the DBN variable the MCDM reads.
     Input(Ident, Span),
+    /// `threshold STATE >= P`: decide STATE whenever its posterior reaches P.
+    Threshold(ThresholdDecl),
+    /// `fallback STATE`: the scenario flown when no placement is feasible.
+    Fallback(Ident, Span),
 }
 
 impl Decl {
@@ -181,7 +185,8 @@ impl Decl {
             Decl::Var(v) => v.span,
             Decl::Cpt(c) => c.span,
             Decl::Failure(f) => f.span,
-            Decl::Input(_, s) => *s,
+            Decl::Input(_, s) | Decl::Fallback(_, s) => *s,
+            Decl::Threshold(t) => t.span,
         }
     }
 }
@@ -289,6 +294,17 @@ pub struct FailureDecl {
     pub var: Ident,
     /// The state that counts as a failure.
     pub state: Ident,
+    /// Where.
+    pub span: Span,
+}
+
+/// `threshold STATE >= P`
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ThresholdDecl {
+    /// A state of the decision variable.
+    pub state: Ident,
+    /// The posterior at which it is chosen.
+    pub at_least: Number,
     /// Where.
     pub span: Span,
 }

@@ -353,6 +353,19 @@ fn decl(i: In<'_>) -> PResult<'_, Decl> {
         let (i, state) = cut(ident(i))?;
         return Ok((i, Decl::Failure(FailureDecl { var, state, span: Span::new(start, end_of(i)) })));
     }
+    if peek_kw(i, "threshold") {
+        let (i, _) = ident(i)?;
+        let (i, state) = cut(ident(i))?;
+        let (i, _) = cut(sym('>', "`>=`")(i))?;
+        let (i, _) = cut(sym('=', "`>=`")(i))?;
+        let (i, at_least) = cut(number(i))?;
+        return Ok((i, Decl::Threshold(ThresholdDecl { state, at_least, span: Span::new(start, end_of(i)) })));
+    }
+    if peek_kw(i, "fallback") {
+        let (i, _) = ident(i)?;
+        let (i, state) = cut(ident(i))?;
+        return Ok((i, Decl::Fallback(state, Span::new(start, end_of(i)))));
+    }
     if peek_kw(i, "input") {
         let (i, _) = ident(i)?;
         let (i, var) = cut(ident(i))?;
@@ -362,7 +375,15 @@ fn decl(i: In<'_>) -> PResult<'_, Decl> {
     let i = if initial { ident(i)?.0 } else { i };
     let (i, child) = ident(i).map_err(|_| {
         let mut what: Vec<&'static str> = VAR_KINDS.iter().map(|k| kw_label(k)).collect();
-        what.extend(["`initial`", "`failure`", "`input`", "a CPT (`VAR | PARENTS { .. }`)", "`}`"]);
+        what.extend([
+            "`initial`",
+            "`failure`",
+            "`threshold`",
+            "`fallback`",
+            "`input`",
+            "a CPT (`VAR | PARENTS { .. }`)",
+            "`}`",
+        ]);
         expect_err(i, &what)
     })?;
     cpt_rest(i, start, initial, child).map(|(r, c)| (r, Decl::Cpt(c)))

@@ -178,6 +178,8 @@ impl Printer<'_> {
                 Decl::Var(v) => self.line(v.span, &var_text(v)),
                 Decl::Failure(f) => self.line(f.span, &format!("failure {} = {}", f.var.name, f.state.name)),
                 Decl::Input(v, span) => self.line(*span, &format!("input {}", v.name)),
+                Decl::Threshold(t) => self.line(t.span, &format!("threshold {} >= {}", t.state.name, t.at_least.text)),
+                Decl::Fallback(v, span) => self.line(*span, &format!("fallback {}", v.name)),
                 Decl::Cpt(c) => self.cpt(c),
             }
         }

@@ -1,0 +1,108 @@
+//! `sortie run --plot FILE.svg|FILE.png`: the scenario posterior over time, one line per
+//! scenario with the flown one marked, and the placement per slice underneath (the shape
+//! of the paper's Fig. 18). The font is embedded, so PNGs render the same on any machine.
+
+use crate::report::Record;
+use anyhow::{Context, Result, anyhow, bail};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use std::path::Path;
+
+const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+const WIDTH: u32 = 1100;
+const CHART_HEIGHT: u32 = 460;
+const ROW: u32 = 16;
+
+/// `.svg` or `.png`, or an error before any work is done.
+pub fn check_extension(path: &Path) -> Result<()> {
+    match path.extension().and_then(|x| x.to_str()) {
+        Some("svg" | "png") => Ok(()),
+        _ => bail!("--plot {}: the file must end in .svg or .png", path.display()),
+    }
+}
+
+/// Short names for the placement strip: `motion_detection` -> `MD`.
+fn abbreviation(task: &str) -> String {
+    task.split('_').filter_map(|w| w.chars().next()).collect::<String>().to_uppercase()
+}
+
+/// Draws `history` (one record per slice) into `path`.
+pub fn draw(path: &Path, states: &[String], history: &[Record]) -> Result<()> {
+    // Registering twice is harmless; the bundled font is valid by construction.
+    plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).map_err(|_| anyhow!("bundled font"))?;
+    let lines = history.iter().map(|r| r.placement.split(", ").count()).max().unwrap_or(1) as u32;
+    let height = CHART_HEIGHT + 40 + (lines + 1) * ROW + 30;
+    let res = if path.extension().is_some_and(|x| x == "png") {
+        let root = BitMapBackend::new(path, (WIDTH, height)).into_drawing_area();
+        render(&root, states, history).map_err(|e| anyhow!("{e}"))
+    } else {
+        let root = SVGBackend::new(path, (WIDTH, height)).into_drawing_area();
+        render(&root, states, history).map_err(|e| anyhow!("{e}"))
+    };
+    res.with_context(|| format!("cannot draw {}", path.display()))
+}
+
+fn render<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    states: &[String],
+    history: &[Record],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    root.fill(&WHITE)?;
+    let (upper, _) = root.split_vertically(CHART_HEIGHT);
+    let n = history.len().max(1) as f64;
+    let mut chart = ChartBuilder::on(&upper)
+        .caption(
+            "Scenario posterior P(S | evidence) per slice; filled dots: the scenario flown next",
+            ("sans-serif", 18),
+        )
+        .margin(12)
+        .x_label_area_size(36)
+        .y_label_area_size(56)
+        .build_cartesian_2d(-0.5f64..n - 0.5, 0f64..1.02f64)?;
+    chart
+        .configure_mesh()
+        .x_desc("t (slice)")
+        .y_desc("posterior")
+        .x_labels(history.len().clamp(2, 30))
+        .x_label_formatter(&|x| format!("{x:.0}"))
+        .draw()?;
+    for (k, name) in states.iter().enumerate() {
+        let color = Palette99::pick(k).to_rgba();
+        let points: Vec<(f64, f64)> =
+            history.iter().map(|r| (r.t as f64, r.posterior.get(k).copied().unwrap_or(0.0))).collect();
+        chart
+            .draw_series(LineSeries::new(points.clone(), color.stroke_width(2)))?
+            .label(name.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+        let chosen = history.iter().zip(&points).filter(|(r, _)| r.decision == Some(k as u16));
+        chart.draw_series(chosen.map(|(_, &p)| Circle::new(p, 5, color.filled())))?;
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).draw()?;
+    // The placement strip: under each slice, the flown scenario and its tasks' sites.
+    let label = TextStyle::from(("sans-serif", 12).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
+    let top = CHART_HEIGHT as i32 + 8;
+    root.draw(&Text::new("flown / placement:", (8, top), ("sans-serif", 12)))?;
+    for r in history {
+        let (x, _) = chart.backend_coord(&(r.t as f64, 0.0));
+        let scenario = r.decision.and_then(|k| states.get(k as usize)).map_or("-", String::as_str);
+        root.draw(&Text::new(scenario.to_string(), (x, top + ROW as i32), label.clone()))?;
+        for (j, pair) in r.placement.split(", ").enumerate() {
+            let short = match pair.split_once('=') {
+                Some((task, site)) => format!("{}={site}", abbreviation(task)),
+                None => pair.to_string(),
+            };
+            root.draw(&Text::new(short, (x, top + ROW as i32 * (j as i32 + 2)), label.clone()))?;
+        }
+    }
+    let mut tasks: Vec<String> = history
+        .iter()
+        .flat_map(|r| r.placement.split(", ").filter_map(|p| p.split_once('=').map(|(t, _)| t.to_string())))
+        .collect();
+    tasks.sort();
+    tasks.dedup();
+    let legend: Vec<String> = tasks.iter().map(|t| format!("{} = {t}", abbreviation(t))).collect();
+    let bottom = root.dim_in_pixel().1 as i32 - 22;
+    root.draw(&Text::new(legend.join("   "), (8, bottom), ("sans-serif", 12)))?;
+    root.present()
+}

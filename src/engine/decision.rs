@@ -1,0 +1,233 @@
+//! The decision function: from the filtered scenario posterior to the scenario flown in
+//! the next slice and the placement of its tasks.
+//!
+//! 1. Scenario: the first declared `threshold` rule whose state's posterior reaches its
+//!    threshold; otherwise the argmax of the posterior (ties to the more urgent priority).
+//!    A slice that failed safe flies the emergency scenario.
+//! 2. Placement: every assignment of `hw`/`sw` to the scenario's tasks is an alternative;
+//!    the eligible ones (those that fit, see `placement`) are ranked by expected utility
+//!    from the MCDM (ties to the declared order); the best is chosen. Feasibility does not
+//!    depend on evidence, so it is decided once, at construction.
+//! 3. Fallback: when no alternative is eligible, the spec's `fallback` scenario (default:
+//!    the emergency scenario) is flown instead, with its own best placement, and the
+//!    decision says why.
+
+use super::mcdm::Mcdm;
+use super::placement::{Fit, Site, fit, parse_pattern, show_amount};
+use crate::model::num::to_f64;
+use crate::model::{Model, VarKind};
+
+/// One placement alternative of a scenario.
+#[derive(Clone, Debug)]
+pub struct Alternative {
+    /// The pattern, e.g. `hw_sw`.
+    pub name: String,
+    /// Per task (in `run` order), where it runs.
+    pub sites: Vec<Site>,
+    /// Its state in the MCDM decision variable, if there is an MCDM.
+    pub mcdm_state: Option<usize>,
+    /// Resources and latency, exact.
+    pub fit: Fit,
+    /// LUT, FF, DSP, BRAM18 and latency as f64, for reports.
+    pub usage: [f64; 5],
+    /// Expected utility in the current slice (0 without an MCDM; NaN when the MCDM ruled
+    /// the slice's external evidence out).
+    pub eu: f64,
+}
+
+impl Alternative {
+    /// Eligible: it fits the platform.
+    pub fn feasible(&self) -> bool {
+        self.fit.infeasible.is_none()
+    }
+}
+
+/// One slice's decision. Plain data, so deciding allocates nothing; `Decider::fallback_reason`
+/// words a fallback.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Choice {
+    /// The scenario flown next (a state of the DBN's decision variable).
+    pub scenario: Option<u16>,
+    /// The threshold rule that chose it, if one fired (index into the network's rules).
+    pub rule: Option<usize>,
+    /// The scenario the posterior (or a rule) chose, when it had no eligible placement and
+    /// `scenario` is the fallback instead.
+    pub fallback_from: Option<u16>,
+    /// The chosen alternative of the flown scenario (index into its alternatives).
+    pub placement: Option<usize>,
+}
+
+/// The decision function of a model.
+pub struct Decider {
+    alternatives: Vec<Vec<Alternative>>,
+    mcdm: Option<Mcdm>,
+    input_state: Vec<Option<usize>>,
+    thresholds: Vec<(u16, f64)>,
+    fallback: Option<u16>,
+    emergency: Option<u16>,
+}
+
+impl Decider {
+    /// Builds the alternatives of every scenario (one per DBN decision state).
+    pub fn new(model: &Model) -> Decider {
+        let dbn = &model.dbn;
+        let states: Vec<String> = dbn.decision().map_or_else(Vec::new, |d| dbn.vars[d].states.clone());
+        let mcdm_net = model.mcdm.as_ref();
+        let mcdm = mcdm_net.and_then(Mcdm::new);
+        let (input_vals, decision_vals) = match (&mcdm, mcdm_net) {
+            (Some(m), Some(net)) => {
+                let (i, d) = m.input_and_decision();
+                (net.vars[i].states.clone(), net.vars[d].states.clone())
+            }
+            _ => (Vec::new(), Vec::new()),
+        };
+        let alternatives = states
+            .iter()
+            .map(|id| {
+                let Some(scenario) = model.scenarios.iter().find(|s| s.id == *id) else {
+                    return Vec::new();
+                };
+                let n = scenario.runs.len();
+                let patterns: Vec<String> = if mcdm.is_some() {
+                    decision_vals.iter().filter(|p| parse_pattern(p).is_some_and(|s| s.len() == n)).cloned().collect()
+                } else {
+                    crate::model::patterns(n)
+                };
+                patterns
+                    .into_iter()
+                    .map(|name| {
+                        let sites = parse_pattern(&name).unwrap_or_default();
+                        let fit = fit(model, scenario, &sites);
+                        let f = &fit.fabric;
+                        let usage = [&f.lut, &f.ff, &f.dsp, &f.bram18, &fit.latency_ms].map(to_f64);
+                        let mcdm_state = decision_vals.iter().position(|p| *p == name);
+                        Alternative { name, sites, mcdm_state, fit, usage, eu: 0.0 }
+                    })
+                    .collect()
+            })
+            .collect();
+        let input_state = states.iter().map(|s| input_vals.iter().position(|x| x == s)).collect();
+        let emergency =
+            states.iter().position(|s| model.scenarios.iter().any(|sc| sc.id == *s && sc.emergency)).map(|k| k as u16);
+        Decider {
+            alternatives,
+            mcdm,
+            input_state,
+            thresholds: dbn.thresholds.iter().map(|t| (t.state as u16, to_f64(&t.at_least))).collect(),
+            fallback: dbn.fallback.map(|s| s as u16).or(emergency),
+            emergency,
+        }
+    }
+
+    /// The alternatives of `scenario`, with the EUs of the last `decide`.
+    pub fn alternatives(&self, scenario: u16) -> &[Alternative] {
+        self.alternatives.get(scenario as usize).map_or(&[], Vec::as_slice)
+    }
+
+    /// Scores `scenario`'s alternatives and returns the best eligible one.
+    fn place(&mut self, scenario: u16, observed: &[Option<u16>]) -> Option<usize> {
+        let input = self.input_state.get(scenario as usize).copied().flatten();
+        let alts = self.alternatives.get_mut(scenario as usize)?;
+        let mut best: Option<(usize, f64)> = None;
+        for (k, alt) in alts.iter_mut().enumerate() {
+            alt.eu = match (&mut self.mcdm, input, alt.mcdm_state) {
+                (Some(m), Some(i), Some(d)) => m.expected_utility(i, observed, d).unwrap_or(f64::NAN),
+                _ => 0.0,
+            };
+            if alt.feasible() && !alt.eu.is_nan() && best.is_none_or(|(_, eu)| alt.eu > eu) {
+                best = Some((k, alt.eu));
+            }
+        }
+        best.map(|(k, _)| k)
+    }
+
+    /// Why `choice` fell back, if it did.
+    pub fn fallback_reason(&self, choice: &Choice) -> Option<String> {
+        let from = choice.fallback_from?;
+        let reason = self.why_none(from);
+        Some(match (choice.scenario.filter(|&s| s != from), choice.placement) {
+            (Some(_), Some(_)) => reason,
+            (Some(to), None) => format!("{reason}; the fallback has none either: {}", self.why_none(to)),
+            (None, _) => format!("{reason}; no other fallback is declared"),
+        })
+    }
+
+    /// Why `scenario` has no eligible placement.
+    fn why_none(&self, scenario: u16) -> String {
+        let alts = self.alternatives(scenario);
+        if alts.is_empty() {
+            return "the scenario has no placement alternatives".into();
+        }
+        let each: Vec<String> = alts
+            .iter()
+            .map(|a| {
+                format!("{}: {}", a.name, a.fit.infeasible.as_deref().unwrap_or("the MCDM ruled the evidence out"))
+            })
+            .collect();
+        format!("no placement fits ({})", each.join("; "))
+    }
+
+    /// Decides one slice. `argmax` is the ranking's first state; `fail_safe` forces the
+    /// emergency scenario; `observed` holds the MCDM's external evidence.
+    pub fn decide(
+        &mut self,
+        posterior: &[f64],
+        argmax: Option<u16>,
+        fail_safe: bool,
+        observed: &[Option<u16>],
+    ) -> Choice {
+        let mut rule = None;
+        let chosen = if fail_safe {
+            self.emergency
+        } else {
+            let fired = self.thresholds.iter().position(|&(s, p)| posterior.get(s as usize).is_some_and(|&x| x >= p));
+            rule = fired;
+            fired.map(|k| self.thresholds[k].0).or(argmax)
+        };
+        let Some(s) = chosen else {
+            return Choice { scenario: None, rule, fallback_from: None, placement: None };
+        };
+        if let Some(k) = self.place(s, observed) {
+            return Choice { scenario: Some(s), rule, fallback_from: None, placement: Some(k) };
+        }
+        let to = self.fallback.filter(|&f| f != s);
+        let placement = to.and_then(|f| self.place(f, observed));
+        Choice { scenario: to.or(Some(s)), rule, fallback_from: Some(s), placement }
+    }
+}
+
+/// The usage columns of `Alternative::usage`, for reports.
+pub const USAGE_COLUMNS: [&str; 5] = ["lut", "ff", "dsp", "bram18", "latency_ms"];
+
+/// A one-line account of an alternative (for `--explain`).
+pub fn describe(a: &Alternative, chosen: bool) -> String {
+    let f = &a.fit.fabric;
+    let mark = if chosen { "*" } else { " " };
+    let verdict = match &a.fit.infeasible {
+        None => "fits".to_string(),
+        Some(r) => format!("rejected: {r}"),
+    };
+    format!(
+        "{mark} {:<8} EU {:>8.5}  LUT {:>8} FF {:>8} DSP {:>5} BRAM18 {:>6}  {:>6} ms  {verdict}",
+        a.name,
+        a.eu,
+        show_amount(&f.lut),
+        show_amount(&f.ff),
+        show_amount(&f.dsp),
+        show_amount(&f.bram18),
+        show_amount(&a.fit.latency_ms),
+    )
+}
+
+/// `task = site` pairs of an alternative of `scenario`.
+pub fn assignment<'m>(model: &'m Model, scenario: &str, a: &Alternative) -> Vec<(&'m str, Site)> {
+    let Some(sc) = model.scenarios.iter().find(|s| s.id == scenario) else {
+        return Vec::new();
+    };
+    sc.runs.iter().zip(&a.sites).map(|(r, &s)| (model.tasks[r.task].name.as_str(), s)).collect()
+}
+
+/// Whether `kind` is an MCDM variable a trace may observe.
+pub fn is_mcdm_observable(kind: VarKind) -> bool {
+    kind == VarKind::External
+}
