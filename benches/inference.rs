@@ -1,5 +1,6 @@
 //! Criterion benchmarks of the compiled engine: static queries on bnlearn networks and
-//! DBN slice updates (filter, marginals, prediction, decision).
+//! DBN slice updates: filtering alone (marginals, prediction, ranking), and the whole
+//! slice (plus thresholds, MCDM expected utilities and placement).
 //! Run: `cargo bench --bench inference`; figures are recorded in BENCHMARKS.md.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -11,7 +12,7 @@ use std::hint::black_box;
 
 /// One slice update per iteration over a seeded trace the model itself produces, so the
 /// evidence varies the way a real mission's does.
-fn slice_update(c: &mut Criterion, name: &str, src: &str) {
+fn slice_update(c: &mut Criterion, name: &str, src: &str, decide: bool) {
     let (model, _) = sortie::pipeline::load_model(src).expect("spec loads");
     let net = &model.dbn;
     let observed: Vec<usize> =
@@ -24,7 +25,8 @@ fn slice_update(c: &mut Criterion, name: &str, src: &str) {
             ev
         })
         .collect();
-    let mut engine = Engine::new(&model).expect("engine");
+    // Without the decision function: filtering, marginals, prediction and the ranking only.
+    let mut engine = if decide { Engine::new(&model) } else { Engine::for_network(net, 1 << 16) }.expect("engine");
     let p = engine.plans();
     eprintln!(
         "{name}: {} variables, interface {} states; ops initial {} transition {} prediction {}",
@@ -46,11 +48,13 @@ fn slice_update(c: &mut Criterion, name: &str, src: &str) {
 }
 
 fn case_study_slice(c: &mut Criterion) {
-    slice_update(c, "case_study_slice_update", include_str!("../spec/uav_case_study.mission"));
+    let src = include_str!("../spec/uav_case_study.mission");
+    slice_update(c, "case_study_filter_only", src, false);
+    slice_update(c, "case_study_slice_update", src, true);
 }
 
 fn patrol_30_slice(c: &mut Criterion) {
-    slice_update(c, "patrol_30_slice_update", include_str!("../spec/examples/patrol_30.mission"));
+    slice_update(c, "patrol_30_slice_update", include_str!("../spec/examples/patrol_30.mission"), true);
 }
 
 fn alarm_five_evidence(c: &mut Criterion) {

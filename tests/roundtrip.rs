@@ -183,7 +183,15 @@ fn random_model(seed: u64) -> Model {
         cpt.push(Some(Cpt { parents, rows }));
     }
     let failures = (0..n).filter(|&v| vars[v].kind.is_observable()).take(1).map(|v| (v, 0)).collect();
-    let dbn = Network { vars, cpt, initial, failures, ..Network::default() };
+    let n_scenarios = vars[n - 1].states.len();
+    let thresholds = (0..g.below(3))
+        .map(|_| Threshold {
+            state: g.below(n_scenarios as u64) as usize,
+            at_least: Q::new(g.below(101).into(), 100.into()),
+        })
+        .collect();
+    let fallback = g.chance(50).then(|| g.below(n_scenarios as u64) as usize);
+    let dbn = Network { vars, cpt, initial, failures, thresholds, fallback };
     Model {
         mission: Mission {
             name: "random".into(),

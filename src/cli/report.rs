@@ -159,7 +159,7 @@ impl<'m> Report<'m> {
     fn alternative_json(&self, a: &Alternative) -> Value {
         let mut o = json!({
             "placement": a.name,
-            "eu": if a.eu.is_finite() { json!(a.eu) } else { Value::Null },
+            "eu": a.eu.filter(|eu| eu.is_finite()),
             "feasible": a.feasible(),
             "lut": a.usage[0],
             "ff": a.usage[1],

@@ -30,9 +30,10 @@ pub struct Alternative {
     pub fit: Fit,
     /// LUT, FF, DSP, BRAM18 and latency as f64, for reports.
     pub usage: [f64; 5],
-    /// Expected utility in the current slice (0 without an MCDM; NaN when the MCDM ruled
-    /// the slice's external evidence out).
-    pub eu: f64,
+    /// Expected utility in the current slice; `None` without an MCDM (the first eligible
+    /// alternative in declared order is chosen) or when the MCDM ruled the slice's external
+    /// evidence out (then the alternative is not eligible).
+    pub eu: Option<f64>,
 }
 
 impl Alternative {
@@ -101,7 +102,7 @@ impl Decider {
                         let f = &fit.fabric;
                         let usage = [&f.lut, &f.ff, &f.dsp, &f.bram18, &fit.latency_ms].map(to_f64);
                         let mcdm_state = decision_vals.iter().position(|p| *p == name);
-                        Alternative { name, sites, mcdm_state, fit, usage, eu: 0.0 }
+                        Alternative { name, sites, mcdm_state, fit, usage, eu: None }
                     })
                     .collect()
             })
@@ -128,14 +129,17 @@ impl Decider {
     fn place(&mut self, scenario: u16, observed: &[Option<u16>]) -> Option<usize> {
         let input = self.input_state.get(scenario as usize).copied().flatten();
         let alts = self.alternatives.get_mut(scenario as usize)?;
+        let scored = self.mcdm.is_some();
         let mut best: Option<(usize, f64)> = None;
         for (k, alt) in alts.iter_mut().enumerate() {
             alt.eu = match (&mut self.mcdm, input, alt.mcdm_state) {
-                (Some(m), Some(i), Some(d)) => m.expected_utility(i, observed, d).unwrap_or(f64::NAN),
-                _ => 0.0,
+                (Some(m), Some(i), Some(d)) => m.expected_utility(i, observed, d).ok(),
+                _ => None,
             };
-            if alt.feasible() && !alt.eu.is_nan() && best.is_none_or(|(_, eu)| alt.eu > eu) {
-                best = Some((k, alt.eu));
+            // Without an MCDM every eligible alternative scores the same: declared order decides.
+            let score = if scored { alt.eu } else { Some(0.0) };
+            if let Some(eu) = score.filter(|&eu| alt.feasible() && best.is_none_or(|(_, b)| eu > b)) {
+                best = Some((k, eu));
             }
         }
         best.map(|(k, _)| k)
@@ -207,10 +211,10 @@ pub fn describe(a: &Alternative, chosen: bool) -> String {
         None => "fits".to_string(),
         Some(r) => format!("rejected: {r}"),
     };
+    let eu = a.eu.map_or("-".to_string(), |eu| format!("{eu:.5}"));
     format!(
-        "{mark} {:<8} EU {:>8.5}  LUT {:>8} FF {:>8} DSP {:>5} BRAM18 {:>6}  {:>6} ms  {verdict}",
+        "{mark} {:<8} EU {eu:>8}  LUT {:>8} FF {:>8} DSP {:>5} BRAM18 {:>6}  {:>6} ms  {verdict}",
         a.name,
-        a.eu,
         show_amount(&f.lut),
         show_amount(&f.ff),
         show_amount(&f.dsp),

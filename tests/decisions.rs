@@ -1,0 +1,73 @@
+//! The decision function through `sortie run`: declared threshold rules, the fallback when
+//! no placement of the chosen scenario is feasible, and its explanation.
+
+mod common;
+
+use common::{scratch, sortie};
+use serde_json::Value;
+
+fn run_json(spec: &str, trace: &str) -> Vec<Value> {
+    let o = sortie(&["run", spec, "--trace", trace, "--format", "json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    v["steps"].as_array().unwrap().clone()
+}
+
+fn quiet_trace() -> String {
+    scratch("quiet.csv", "t,hm_alarm\n0,off\n1,off\n2,off\n").to_str().unwrap().to_string()
+}
+
+#[test]
+fn no_feasible_placement_falls_back_to_the_declared_scenario_and_says_why() {
+    let steps = run_json("spec/examples/no_feasible_placement.mission", &quiet_trace());
+    for s in &steps {
+        assert_eq!(s["argmax"], "S0", "the posterior still prefers S0: {}", s["posterior"]);
+        assert_eq!(s["decision"], "Su");
+        assert_eq!(s["fallback"]["from"], "S0");
+        let reason = s["fallback"]["reason"].as_str().unwrap();
+        assert!(reason.starts_with("no placement fits"), "{reason}");
+        assert!(reason.contains("hw: latency 35 ms exceeds the 30 ms deadline"), "{reason}");
+        assert!(reason.contains("sw: latency 78 ms exceeds the 30 ms deadline"), "{reason}");
+        assert_eq!(s["placement"]["emergency_landing"], "sw");
+    }
+    let o = sortie(&["run", "spec/examples/no_feasible_placement.mission", "--trace", &quiet_trace(), "--explain"]);
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("decision Su (fallback)"), "{text}");
+    assert!(text.contains("FALLBACK from S0: no placement fits"), "{text}");
+}
+
+#[test]
+fn a_fallback_without_a_feasible_placement_is_reported_too() {
+    let src = std::fs::read_to_string("spec/examples/no_feasible_placement.mission").unwrap();
+    let src = src.replace("latency 10 ms", "latency 40 ms");
+    let spec = scratch("nothing_fits.mission", &src);
+    let steps = run_json(spec.to_str().unwrap(), &quiet_trace());
+    let reason = steps[0]["fallback"]["reason"].as_str().unwrap();
+    assert!(reason.contains("the fallback has none either"), "{reason}");
+    assert_eq!(steps[0]["decision"], "Su");
+    assert!(steps[0]["placement"].as_object().unwrap().is_empty());
+}
+
+#[test]
+fn a_threshold_rule_overrides_the_argmax() {
+    let src = std::fs::read_to_string("spec/examples/minimal.mission").unwrap();
+    // P(Su | no alarm) is about 0.05 in the minimal mission: a 0.04 threshold fires, 0.5 does not.
+    for (at, fires) in [("0.04", true), ("0.5", false)] {
+        let with_rule =
+            src.replace("  failure hm_alarm = on\n", &format!("  failure hm_alarm = on\n  threshold Su >= {at}\n"));
+        let spec = scratch(&format!("threshold_{at}.mission"), &with_rule);
+        let steps = run_json(spec.to_str().unwrap(), &quiet_trace());
+        for s in &steps {
+            assert_eq!(s["argmax"], "S0");
+            let su = s["posterior"]["Su"].as_f64().unwrap();
+            assert!(su > 0.04 && su < 0.5, "{su}");
+            if fires {
+                assert_eq!(s["decision"], "Su");
+                assert_eq!(s["rule"], format!("threshold Su >= {at}"));
+            } else {
+                assert_eq!(s["decision"], "S0");
+                assert!(s.get("rule").is_none());
+            }
+        }
+    }
+}
