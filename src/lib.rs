@@ -18,3 +18,5 @@ pub mod obligations;
 pub mod pipeline;
 #[cfg(feature = "std")]
 pub mod spec;
+#[cfg(feature = "std")]
+pub mod vision;

@@ -1,0 +1,84 @@
+//! Reading frames a person gives us: PNG, PGM or JPEG files (colour converted to gray),
+//! single images or a directory of frames in name order, all the same size.
+
+use super::GrayImage;
+use std::path::{Path, PathBuf};
+
+/// Why frames could not be read.
+#[derive(Debug)]
+pub enum FrameError {
+    /// The file could not be read or decoded.
+    Decode {
+        /// The file.
+        path: PathBuf,
+        /// What the decoder said.
+        reason: String,
+    },
+    /// A frame's size differs from the first frame's.
+    WrongSize {
+        /// The file.
+        path: PathBuf,
+        /// Its size.
+        got: (u32, u32),
+        /// The sequence's size.
+        want: (u32, u32),
+    },
+    /// The directory has no image files.
+    Empty(PathBuf),
+    /// The directory could not be listed.
+    Io(PathBuf, std::io::Error),
+}
+
+impl std::fmt::Display for FrameError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            FrameError::Decode { path, reason } => write!(f, "{}: cannot read the image: {reason}", path.display()),
+            FrameError::WrongSize { path, got, want } => {
+                write!(f, "{}: the frame is {}x{}, the sequence is {}x{}", path.display(), got.0, got.1, want.0, want.1)
+            }
+            FrameError::Empty(dir) => write!(f, "{}: no .png, .pgm, .jpg or .jpeg frames", dir.display()),
+            FrameError::Io(dir, e) => write!(f, "{}: {e}", dir.display()),
+        }
+    }
+}
+
+impl std::error::Error for FrameError {}
+
+const EXTENSIONS: [&str; 5] = ["png", "pgm", "jpg", "jpeg", "ppm"];
+
+/// Reads one image as 8-bit gray.
+pub fn read_gray(path: &Path) -> Result<GrayImage, FrameError> {
+    let img = image::open(path).map_err(|e| FrameError::Decode { path: path.to_path_buf(), reason: e.to_string() })?;
+    Ok(img.to_luma8())
+}
+
+/// The image files of `dir`, in name order.
+pub fn list(dir: &Path) -> Result<Vec<PathBuf>, FrameError> {
+    let entries = std::fs::read_dir(dir).map_err(|e| FrameError::Io(dir.to_path_buf(), e))?;
+    let mut files: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.extension()
+                .and_then(|x| x.to_str())
+                .is_some_and(|x| EXTENSIONS.contains(&x.to_ascii_lowercase().as_str()))
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(FrameError::Empty(dir.to_path_buf()));
+    }
+    Ok(files)
+}
+
+/// Reads every frame of `dir`; all must have the first frame's size.
+pub fn read_sequence(dir: &Path) -> Result<Vec<(PathBuf, GrayImage)>, FrameError> {
+    let mut out: Vec<(PathBuf, GrayImage)> = Vec::new();
+    for path in list(dir)? {
+        let img = read_gray(&path)?;
+        if let Some((_, first)) = out.first().filter(|(_, f)| f.dimensions() != img.dimensions()) {
+            return Err(FrameError::WrongSize { path, got: img.dimensions(), want: first.dimensions() });
+        }
+        out.push((path, img));
+    }
+    Ok(out)
+}

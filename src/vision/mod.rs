@@ -1,0 +1,107 @@
+//! The vision pipeline: the paper's tasks on 8-bit grayscale frames (720x480 on the UAV),
+//! each returning a typed result and the measure its sensor variable reads.
+//!
+//! Frames are `image::GrayImage`; float maps (gradients, responses, fields) are `Map`.
+//! Every algorithm is deterministic; those that sample (RANSAC) take a seed.
+
+pub mod distance;
+pub mod dnf;
+pub mod features;
+pub mod frames;
+pub mod geometry;
+pub mod harris;
+pub mod labeling;
+pub mod motion;
+pub mod path;
+pub mod saliency;
+pub mod stabilize;
+pub mod synth;
+
+pub use image::GrayImage;
+
+/// A float image, row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Map {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// `width * height` values.
+    pub data: Vec<f32>,
+}
+
+impl Map {
+    /// A map of zeros.
+    pub fn new(width: usize, height: usize) -> Map {
+        Map { width, height, data: vec![0.0; width * height] }
+    }
+
+    /// The frame's pixels as floats.
+    pub fn from_gray(img: &GrayImage) -> Map {
+        Map {
+            width: img.width() as usize,
+            height: img.height() as usize,
+            data: img.as_raw().iter().map(|&p| p as f32).collect(),
+        }
+    }
+
+    /// The value at (x, y).
+    pub fn at(&self, x: usize, y: usize) -> f32 {
+        self.data[y * self.width + x]
+    }
+
+    /// Bilinear sample at a real position (clamped to the border).
+    pub fn sample(&self, x: f32, y: f32) -> f32 {
+        let x = x.clamp(0.0, (self.width - 1) as f32);
+        let y = y.clamp(0.0, (self.height - 1) as f32);
+        let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+        let (x1, y1) = ((x0 + 1).min(self.width - 1), (y0 + 1).min(self.height - 1));
+        let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+        let top = self.at(x0, y0) * (1.0 - fx) + self.at(x1, y0) * fx;
+        let bottom = self.at(x0, y1) * (1.0 - fx) + self.at(x1, y1) * fx;
+        top * (1.0 - fy) + bottom * fy
+    }
+
+    /// Rounds and clamps into a frame.
+    pub fn to_gray(&self) -> GrayImage {
+        let px = self.data.iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect();
+        GrayImage::from_raw(self.width as u32, self.height as u32, px).expect("sizes match")
+    }
+
+    /// Index and value of the maximum.
+    pub fn argmax(&self) -> (usize, usize, f32) {
+        let (k, v) = self.data.iter().enumerate().fold((0, f32::MIN), |a, (k, &v)| if v > a.1 { (k, v) } else { a });
+        (k % self.width, k / self.width, v)
+    }
+}
+
+/// Separable blur with the binomial kernel [1 4 6 4 1] / 16 (a Gaussian of sigma 1),
+/// borders replicated.
+pub fn blur5(m: &Map) -> Map {
+    const K: [f32; 5] = [1.0 / 16.0, 4.0 / 16.0, 6.0 / 16.0, 4.0 / 16.0, 1.0 / 16.0];
+    let (w, h) = (m.width, m.height);
+    let mut tmp = Map::new(w, h);
+    for y in 0..h {
+        let row = &m.data[y * w..(y + 1) * w];
+        for x in 0..w {
+            let mut s = 0.0;
+            for (k, c) in K.iter().enumerate() {
+                let xx = (x + k).saturating_sub(2).min(w - 1);
+                s += c * row[xx];
+            }
+            tmp.data[y * w + x] = s;
+        }
+    }
+    let mut out = Map::new(w, h);
+    for y in 0..h {
+        for (k, c) in K.iter().enumerate() {
+            let yy = (y + k).saturating_sub(2).min(h - 1);
+            let src = &tmp.data[yy * w..(yy + 1) * w];
+            let dst = &mut out.data[y * w..(y + 1) * w];
+            for (d, s) in dst.iter_mut().zip(src) {
+                *d += c * s;
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,327 @@
+//! The vision tasks against ground truth: generated sequences with known targets, jitter
+//! and occlusions, brute-force oracles (flood fill, Dijkstra), and constructed geometry.
+
+use proptest::prelude::*;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use sortie::vision::distance::{DistanceError, distance};
+use sortie::vision::dnf::{Params as DnfParams, Tracker};
+use sortie::vision::geometry::{Point, Ransac, apply, ransac_homography, ransac_motion, reprojection_error};
+use sortie::vision::labeling::label;
+use sortie::vision::motion::{Mog, Params, f_measure};
+use sortie::vision::path::{Grid, bfs};
+use sortie::vision::synth::{Config, generate};
+use sortie::vision::{GrayImage, saliency, stabilize};
+use std::collections::{BinaryHeap, VecDeque};
+
+#[test]
+fn motion_detection_f_measure_is_at_least_0_9_after_learning() {
+    let cfg = Config { frames: 80, seed: 3, illumination: Some((40, 30, 25.0)), ..Config::default() };
+    let frames = generate(&cfg);
+    let mut mog = Mog::new(720, 480, Params::default());
+    let mut scores = Vec::new();
+    for (k, f) in frames.iter().enumerate() {
+        let d = mog.apply(&f.image, 50).unwrap();
+        if k >= 30 {
+            scores.push(f_measure(&d.mask, &f.mask).2);
+        }
+    }
+    // Every frame after the 30-frame learning period, through the illumination ramp.
+    let worst = scores.iter().copied().fold(1.0, f64::min);
+    assert!(worst >= 0.9, "worst F {worst:.3} in {scores:?}");
+}
+
+#[test]
+fn motion_detection_reports_the_targets_as_the_largest_blobs() {
+    let frames = generate(&Config { frames: 40, seed: 5, ..Config::default() });
+    let mut mog = Mog::new(720, 480, Params::default());
+    let mut last = None;
+    for f in &frames {
+        last = Some(mog.apply(&f.image, 200).unwrap());
+    }
+    let d = last.unwrap();
+    let truth = &frames.last().unwrap().targets;
+    assert_eq!(d.blobs.len(), truth.len(), "{:?}", d.blobs);
+    for (tx, ty) in truth {
+        let near =
+            d.blobs.iter().any(|b| (b.centroid.0 - *tx as f64).abs() < 4.0 && (b.centroid.1 - *ty as f64).abs() < 4.0);
+        assert!(near, "no blob at ({tx}, {ty}): {:?}", d.blobs);
+    }
+}
+
+/// The oracle: flood fill from each unlabelled foreground pixel in raster order.
+fn flood_fill(img: &GrayImage) -> Vec<u32> {
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let mut labels = vec![0u32; (w * h) as usize];
+    let mut next = 0;
+    for start in 0..(w * h) {
+        if img.as_raw()[start as usize] == 0 || labels[start as usize] != 0 {
+            continue;
+        }
+        next += 1;
+        labels[start as usize] = next;
+        let mut queue = VecDeque::from([start]);
+        while let Some(k) = queue.pop_front() {
+            let (x, y) = (k % w, k / w);
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx >= 0 && ny >= 0 && nx < w && ny < h {
+                        let n = (ny * w + nx) as usize;
+                        if img.as_raw()[n] != 0 && labels[n] == 0 {
+                            labels[n] = next;
+                            queue.push_back(n as i64);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    labels
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+
+    #[test]
+    fn labeling_equals_flood_fill(w in 1u32..40, h in 1u32..40, density in 0.0f64..1.0, seed in any::<u64>()) {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let px = (0..w * h).map(|_| if rng.random::<f64>() < density { 255 } else { 0 }).collect();
+        let img = GrayImage::from_raw(w, h, px).unwrap();
+        let got = label(&img);
+        let want = flood_fill(&img);
+        prop_assert_eq!(&got.labels, &want);
+        let n = want.iter().copied().max().unwrap_or(0);
+        prop_assert_eq!(got.regions.len() as u32, n);
+        for r in &got.regions {
+            let area = want.iter().filter(|&&l| l == r.label).count() as u32;
+            prop_assert_eq!(r.area, area);
+        }
+    }
+
+    #[test]
+    fn bfs_path_length_equals_dijkstra(w in 1usize..30, h in 1usize..30, density in 0.0f64..0.5, seed in any::<u64>()) {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let occupied: Vec<bool> = (0..w * h).map(|_| rng.random::<f64>() < density).collect();
+        let grid = Grid { width: w, height: h, occupied };
+        let from = (rng.random_range(0..w), rng.random_range(0..h));
+        let to = (rng.random_range(0..w), rng.random_range(0..h));
+        let path = bfs(&grid, from, to);
+        let want = dijkstra(&grid, from, to);
+        prop_assert_eq!(path.as_ref().map(|p| p.len() - 1), want);
+        if let Some(p) = path {
+            prop_assert_eq!(p[0], from);
+            prop_assert_eq!(*p.last().unwrap(), to);
+            for s in p.windows(2) {
+                let d = s[0].0.abs_diff(s[1].0) + s[0].1.abs_diff(s[1].1);
+                prop_assert_eq!(d, 1);
+                prop_assert!(!grid.occupied[s[1].1 * w + s[1].0]);
+            }
+        }
+    }
+}
+
+/// Reference shortest path cost on a unit-cost 4-connected grid.
+fn dijkstra(g: &Grid, from: (usize, usize), to: (usize, usize)) -> Option<usize> {
+    let free = |x: usize, y: usize| !g.occupied[y * g.width + x];
+    if !free(from.0, from.1) || !free(to.0, to.1) {
+        return None;
+    }
+    let mut dist = vec![usize::MAX; g.width * g.height];
+    let mut heap = BinaryHeap::new();
+    dist[from.1 * g.width + from.0] = 0;
+    heap.push(std::cmp::Reverse((0usize, from)));
+    while let Some(std::cmp::Reverse((d, (x, y)))) = heap.pop() {
+        if (x, y) == to {
+            return Some(d);
+        }
+        if d > dist[y * g.width + x] {
+            continue;
+        }
+        let mut next = Vec::new();
+        if x > 0 {
+            next.push((x - 1, y));
+        }
+        if y > 0 {
+            next.push((x, y - 1));
+        }
+        if x + 1 < g.width {
+            next.push((x + 1, y));
+        }
+        if y + 1 < g.height {
+            next.push((x, y + 1));
+        }
+        for (nx, ny) in next {
+            if free(nx, ny) && d + 1 < dist[ny * g.width + nx] {
+                dist[ny * g.width + nx] = d + 1;
+                heap.push(std::cmp::Reverse((d + 1, (nx, ny))));
+            }
+        }
+    }
+    None
+}
+
+#[test]
+fn ransac_recovers_a_known_homography_with_40_percent_outliers() {
+    let h = nalgebra::Matrix3::new(1.05, 0.04, 12.0, -0.03, 0.97, -7.0, 2e-5, -1e-5, 1.0);
+    let mut rng = StdRng::seed_from_u64(11);
+    let (mut src, mut dst): (Vec<Point>, Vec<Point>) = (Vec::new(), Vec::new());
+    for k in 0..200 {
+        let p = (rng.random_range(0.0..720.0), rng.random_range(0.0..480.0));
+        let q = if k % 5 < 2 {
+            // 40% outliers: anywhere in the frame.
+            (rng.random_range(0.0..720.0), rng.random_range(0.0..480.0))
+        } else {
+            let q = apply(&h, p);
+            // Half-pixel measurement noise on the inliers.
+            (q.0 + rng.random_range(-0.5..0.5), q.1 + rng.random_range(-0.5..0.5))
+        };
+        src.push(p);
+        dst.push(q);
+    }
+    let fit = ransac_homography(&src, &dst, &Ransac { iterations: 500, threshold: 2.0, seed: 1 }).unwrap();
+    assert!((115..=125).contains(&fit.inliers.len()), "{} inliers", fit.inliers.len());
+    // Mean reprojection error of the true correspondences under the estimate.
+    let mut err = 0.0;
+    for p in &src {
+        err += reprojection_error(&fit.model, *p, apply(&h, *p));
+    }
+    let mean = err / src.len() as f64;
+    assert!(mean < 0.5, "mean reprojection error {mean} px");
+}
+
+#[test]
+fn pose_estimation_recovers_rotation_and_translation_direction() {
+    let (f, c) = (700.0, (360.0, 240.0));
+    let angle: f64 = 0.05;
+    let r = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::y_axis(), angle).into_inner();
+    let t = nalgebra::Vector3::new(0.3, -0.05, 0.1).normalize();
+    let mut rng = StdRng::seed_from_u64(2);
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for k in 0..150 {
+        let x = nalgebra::Vector3::new(
+            rng.random_range(-3.0..3.0),
+            rng.random_range(-2.0..2.0),
+            rng.random_range(4.0..10.0),
+        );
+        let y = r * x + t;
+        let pa = (f * x.x / x.z + c.0, f * x.y / x.z + c.1);
+        let mut pb = (f * y.x / y.z + c.0, f * y.y / y.z + c.1);
+        if k % 4 == 0 {
+            pb = (rng.random_range(0.0..720.0), rng.random_range(0.0..480.0));
+        }
+        a.push(pa);
+        b.push(pb);
+    }
+    let (motion, inliers) = ransac_motion(&a, &b, f, c, &Ransac { iterations: 300, threshold: 1e-6, seed: 4 }).unwrap();
+    assert!(inliers.len() >= 100, "{} inliers", inliers.len());
+    let dr = (motion.rotation.transpose() * r).trace();
+    let rot_err = ((dr - 1.0) / 2.0).clamp(-1.0, 1.0).acos();
+    assert!(rot_err < 1e-3, "rotation error {rot_err} rad");
+    assert!(motion.translation.dot(&t) > 0.999, "translation {:?} vs {:?}", motion.translation, t);
+}
+
+#[test]
+fn stabilization_removes_at_least_80_percent_of_the_jitter() {
+    let frames = generate(&Config { frames: 12, seed: 9, jitter: 6.0, targets: 2, ..Config::default() });
+    let reference = &frames[0];
+    let (mut before, mut after) = (0.0, 0.0);
+    let mut residual_prev = (0.0, 0.0);
+    for k in 1..frames.len() {
+        let (h, _) = stabilize::estimate(&reference.image, &frames[k].image, k as u64).expect("a motion");
+        // The true motion maps reference pixel p to p + j0 - jk in frame k.
+        let (j0, jk) = (reference.jitter, frames[k].jitter);
+        let est = apply(&h, (360.0, 240.0));
+        let truth = (360.0 + (j0.0 - jk.0) as f64, 240.0 + (j0.1 - jk.1) as f64);
+        // What is left after compensation: the error of the estimated motion.
+        let residual = (est.0 - truth.0, est.1 - truth.1);
+        let jprev = frames[k - 1].jitter;
+        before += (((jk.0 - jprev.0) as f64).powi(2) + ((jk.1 - jprev.1) as f64).powi(2)).sqrt();
+        after += ((residual.0 - residual_prev.0).powi(2) + (residual.1 - residual_prev.1).powi(2)).sqrt();
+        residual_prev = residual;
+    }
+    let reduction = 1.0 - after / before;
+    assert!(reduction >= 0.8, "jitter {before:.2} px -> {after:.2} px, reduction {reduction:.3}");
+}
+
+#[test]
+fn compensation_lines_a_shifted_frame_up_with_the_reference() {
+    let frames = generate(&Config { frames: 2, seed: 1, jitter: 5.0, targets: 0, noise: 0.0, ..Config::default() });
+    let (h, _) = stabilize::estimate(&frames[0].image, &frames[1].image, 0).unwrap();
+    let out = stabilize::compensate(&frames[1].image, &h);
+    let diff = |a: &GrayImage, b: &GrayImage| {
+        let mut s = 0.0;
+        let mut n = 0.0;
+        for y in 40..440 {
+            for x in 40..680 {
+                s += (a.get_pixel(x, y)[0] as f64 - b.get_pixel(x, y)[0] as f64).abs();
+                n += 1.0;
+            }
+        }
+        s / n
+    };
+    let (raw, fixed) = (diff(&frames[0].image, &frames[1].image), diff(&frames[0].image, &out));
+    assert!(fixed < raw * 0.25, "mean abs difference {raw:.2} -> {fixed:.2}");
+}
+
+#[test]
+fn dnf_tracker_keeps_the_target_through_a_10_frame_occlusion() {
+    let cfg = Config {
+        frames: 60,
+        seed: 4,
+        targets: 1,
+        speed: 2.0,
+        occlusion: Some((25, 10)),
+        noise: 2.0,
+        ..Config::default()
+    };
+    let frames = generate(&cfg);
+    let mut tracker = Tracker::new(720, 480, DnfParams::default());
+    for (k, f) in frames.iter().enumerate() {
+        // The input is the truth mask: this test is about the field, not the detector.
+        let t = tracker.step(&f.mask);
+        let (tx, ty) = f.targets[0];
+        let err = ((t.peak.0 - tx).powi(2) + (t.peak.1 - ty).powi(2)).sqrt();
+        if k >= 5 {
+            assert!(t.holds, "frame {k}: track lost (activation {})", t.activation);
+        }
+        if k >= 5 && !f.occluded && !(35..40).contains(&k) {
+            assert!(err < 16.0, "frame {k}: peak {:?} vs target ({tx}, {ty})", t.peak);
+        }
+        if f.occluded {
+            // Held in memory near where it was last seen (the target moves 2 px a frame).
+            assert!(err < 16.0 + 2.0 * 10.0, "frame {k}: peak {:?} drifted from ({tx}, {ty})", t.peak);
+        }
+    }
+}
+
+#[test]
+fn saliency_finds_the_odd_object_and_the_template_matches_it() {
+    // A flat, faintly textured field with one bright textured square.
+    let mut rng = StdRng::seed_from_u64(6);
+    let mut img = GrayImage::from_fn(720, 480, |_, _| image::Luma([100 + rng.random_range(0..6u8)]));
+    for y in 300..340 {
+        for x in 500..540 {
+            // An aperiodic pattern, so the template has one best position.
+            let v = if (x * 7 + y * 13 + (x * y) % 11) % 3 == 0 { 250 } else { 170 };
+            img.put_pixel(x, y, image::Luma([v]));
+        }
+    }
+    let s = saliency::most_salient(&img);
+    assert!((480..=560).contains(&s.peak.0) && (280..=360).contains(&s.peak.1), "{s:?}");
+    let template = image::imageops::crop_imm(&img, 505, 305, 30, 30).to_image();
+    let (score, at) = saliency::match_template(&img, &template, s.peak, 40);
+    assert!(score > 0.99, "{score}");
+    assert_eq!(at, (520, 320));
+}
+
+#[test]
+fn distance_formula_on_constructed_cases() {
+    // An object of extent x1 = 50 px seen as x2 = 100 px after moving m = 10 m closer:
+    // it was at 20 m, so it is now d = 10 / (1 - 0.5) = 20 m from the first position.
+    assert_eq!(distance(10.0, 50.0, 100.0), Ok(20.0));
+    assert_eq!(distance(3.0, 90.0, 100.0).map(|d| (d * 1e9).round() / 1e9), Ok(30.0));
+    assert_eq!(distance(10.0, 80.0, 80.0), Err(DistanceError::NoParallax));
+    assert_eq!(distance(10.0, 80.0, 0.0), Err(DistanceError::ZeroExtent));
+    assert_eq!(distance(f64::NAN, 1.0, 2.0), Err(DistanceError::NotFinite));
+}
