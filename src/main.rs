@@ -8,6 +8,8 @@ mod plot;
 mod report;
 #[path = "cli/run.rs"]
 mod run;
+#[path = "cli/vision.rs"]
+mod vision;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -98,6 +100,11 @@ enum Command {
         #[arg(long, short)]
         output: Option<PathBuf>,
     },
+    /// The vision tasks on your own images.
+    Vision {
+        #[command(subcommand)]
+        command: vision::VisionCommand,
+    },
     /// Print a spec in canonical form (to stdout, or in place with --write).
     Fmt {
         /// The `.mission` files.
@@ -113,7 +120,7 @@ enum Command {
 }
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
-enum Format {
+pub(crate) enum Format {
     Text,
     Json,
 }
@@ -128,6 +135,7 @@ fn main() -> ExitCode {
         }
         Command::Trace { spec, slices, seed, missing } => run::trace(&spec, slices, seed, missing),
         Command::Plan { net, slice, output } => run::plan(&net, slice, output.as_deref()),
+        Command::Vision { command } => vision::run(command),
         Command::Infer { net, evidence, evidence_file, format } => {
             infer::run(&net, &evidence, evidence_file.as_deref(), format == Format::Json)
         }

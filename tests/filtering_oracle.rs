@@ -80,6 +80,7 @@ fn network(d: &Dbn) -> Network {
             reads: None,
             weight: None,
             utility: vec![],
+            above: None,
         })
         .collect();
     let now = |v: usize| d.now[v].iter().map(|&p| Parent { var: p, lag: 0 }).collect::<Vec<_>>();
@@ -197,6 +198,7 @@ fn umbrella_world_matches_the_textbook() {
         reads: None,
         weight: None,
         utility: vec![],
+        above: None,
     };
     let rain_t = Cpt {
         parents: vec![Parent { var: 0, lag: 1 }],

@@ -66,6 +66,7 @@ fn network(s: &Spec) -> Network {
             reads: None,
             weight: None,
             utility: vec![],
+            above: None,
         })
         .collect();
     let cpt = (0..n)

@@ -153,6 +153,7 @@ fn random_model(seed: u64) -> Model {
                 reads,
                 weight: None,
                 utility: vec![],
+                above: (kind == VarKind::Sensor && g.chance(50)).then(|| Q::new(g.below(10_000).into(), 100.into())),
             }
         })
         .collect();
@@ -163,6 +164,7 @@ fn random_model(seed: u64) -> Model {
         reads: None,
         weight: None,
         utility: vec![],
+        above: None,
     });
     let n = vars.len();
     let mut cpt = Vec::new();

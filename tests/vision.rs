@@ -325,3 +325,53 @@ fn distance_formula_on_constructed_cases() {
     assert_eq!(distance(10.0, 80.0, 0.0), Err(DistanceError::ZeroExtent));
     assert_eq!(distance(f64::NAN, 1.0, 2.0), Err(DistanceError::NotFinite));
 }
+
+#[test]
+fn task_results_become_sensor_evidence_through_the_specs_thresholds() {
+    use sortie::model::Camera;
+    use sortie::vision::evidence::{Measure, evidence};
+    let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/spec/uav_case_study.mission")).unwrap();
+    let model = sortie::pipeline::load_model(&src).unwrap().0;
+    let var = |name: &str| model.dbn.var_index(name).unwrap();
+    let mut mog = Mog::new(720, 480, Params::default());
+    let (with_targets, empty) = (
+        generate(&Config { frames: 30, seed: 2, ..Config::default() }),
+        generate(&Config { frames: 30, seed: 2, targets: 0, ..Config::default() }),
+    );
+    let mut last = None;
+    for f in &with_targets {
+        last = Some(mog.apply(&f.image, 100).unwrap());
+    }
+    // A disc of radius 18 is about 1000 px, above the spec's `above 400`.
+    let seen = evidence(&model, "motion_detection", Some(Camera::Front), Measure::of_detection(last.as_ref().unwrap()));
+    assert_eq!(seen, vec![(var("front_motion"), 1)]);
+    let mut mog = Mog::new(720, 480, Params::default());
+    for f in &empty {
+        last = Some(mog.apply(&f.image, 100).unwrap());
+    }
+    let quiet =
+        evidence(&model, "motion_detection", Some(Camera::Front), Measure::of_detection(last.as_ref().unwrap()));
+    assert_eq!(quiet, vec![(var("front_motion"), 0)]);
+    // The bottom camera's motion detection feeds ground_motion instead.
+    let bottom = evidence(&model, "motion_detection", Some(Camera::Bottom), Measure::Motion(5000.0));
+    assert_eq!(bottom, vec![(var("ground_motion"), 1)]);
+    assert_eq!(evidence(&model, "distance_measurement", None, Measure::Distance(12.0)), vec![(var("far_object"), 0)]);
+}
+
+#[test]
+fn bad_frames_are_clear_errors() {
+    use sortie::vision::frames::{read_gray, read_sequence};
+    let dir = std::env::temp_dir().join(format!("sortie-frames-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let empty = read_sequence(&dir).unwrap_err().to_string();
+    assert!(empty.contains("no .png, .pgm, .jpg or .jpeg frames"), "{empty}");
+    GrayImage::new(8, 6).save(dir.join("a.png")).unwrap();
+    GrayImage::new(8, 7).save(dir.join("b.png")).unwrap();
+    let size = read_sequence(&dir).unwrap_err().to_string();
+    assert!(size.contains("b.png: the frame is 8x7, the sequence is 8x6"), "{size}");
+    let bytes = std::fs::read(dir.join("a.png")).unwrap();
+    std::fs::write(dir.join("cut.png"), &bytes[..bytes.len() / 2]).unwrap();
+    let cut = read_gray(&dir.join("cut.png")).unwrap_err().to_string();
+    assert!(cut.contains("cut.png: cannot read the image"), "{cut}");
+}

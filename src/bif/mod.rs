@@ -219,6 +219,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                     reads: None,
                     weight: None,
                     utility: vec![],
+                    above: None,
                 });
             }
             Tok::Word("probability") => {

@@ -159,7 +159,20 @@ impl Cx {
             }
             (None, Vec::new())
         };
-        Some(Var { name: v.name.name.clone(), kind, states, reads, weight, utility })
+        let above = match (&v.above, &reads) {
+            (None, _) => None,
+            (Some(x), Some(Reads::Task(..))) if kind == VarKind::Sensor => Some(self.number(x)?),
+            (Some(x), _) => {
+                self.error(
+                    "E0157",
+                    "`above` gives the measure at which a sensor on a task reads its last state",
+                    x.span,
+                    "only for `sensor ... reads TASK`",
+                );
+                return None;
+            }
+        };
+        Some(Var { name: v.name.name.clone(), kind, states, reads, weight, utility, above })
     }
 
     fn reads(&mut self, r: &ast::Run, names: &Names) -> Option<Reads> {

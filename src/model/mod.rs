@@ -270,6 +270,9 @@ pub struct Var {
     pub weight: Option<Q>,
     /// A criterion's utility per state (empty for other kinds).
     pub utility: Vec<Q>,
+    /// A sensor on a task: it reads its last state when the task's measure is above this
+    /// value, its first state otherwise (`reads TASK(camera) above X`).
+    pub above: Option<Q>,
 }
 
 /// A parent of a CPT.

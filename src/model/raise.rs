@@ -141,6 +141,7 @@ fn network(model: &Model, net: &Network) -> NetBlock {
             name: id(&v.name),
             states: v.states.iter().map(|s| id(s)).collect(),
             reads,
+            above: v.above.as_ref().map(num),
             weight: v.weight.as_ref().map(num),
             utility: v.states.iter().zip(&v.utility).map(|(s, u)| (id(s), num(u))).collect(),
             span: Span::default(),

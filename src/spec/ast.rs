@@ -202,6 +202,8 @@ pub struct VarDecl {
     pub states: Vec<Ident>,
     /// What a sensor or external factor reads.
     pub reads: Option<Run>,
+    /// `above X`: the measure at which a task sensor reads its last state.
+    pub above: Option<Number>,
     /// A criterion's weight.
     pub weight: Option<Number>,
     /// A criterion's utility per state.

@@ -427,12 +427,27 @@ fn var_decl(i: In<'_>) -> PResult<'_, VarDecl> {
         i = r;
         break;
     }
-    let mut v = VarDecl { kind, name, states, reads: None, weight: None, utility: Vec::new(), span: Span::default() };
+    let mut v = VarDecl {
+        kind,
+        name,
+        states,
+        reads: None,
+        above: None,
+        weight: None,
+        utility: Vec::new(),
+        span: Span::default(),
+    };
     if peek_kw(i, "reads") {
         let (r, _) = ident(i)?;
         let (r, run) = cut(run_ref(r))?;
         v.reads = Some(run);
         i = r;
+        if peek_kw(i, "above") {
+            let (r, _) = ident(i)?;
+            let (r, x) = cut(number(r))?;
+            v.above = Some(x);
+            i = r;
+        }
     }
     if peek_kw(i, "weight") {
         let (r, _) = ident(i)?;

@@ -263,6 +263,10 @@ fn var_text(v: &VarDecl) -> String {
         text.push_str(" reads ");
         text.push_str(&run_text(r));
     }
+    if let Some(x) = &v.above {
+        text.push_str(" above ");
+        text.push_str(&x.text);
+    }
     if let Some(w) = &v.weight {
         text.push_str(" weight ");
         text.push_str(&w.text);

@@ -56,6 +56,7 @@ pub struct Tracker {
     scratch: Map,
     act: Map,
     input: Map,
+    last: Option<(usize, usize)>,
 }
 
 fn sigmoid(u: f32) -> f32 {
@@ -72,7 +73,7 @@ impl Tracker {
         kernel.iter_mut().for_each(|k| *k /= total);
         let mut u = Map::new(w, h);
         u.data.iter_mut().for_each(|v| *v = p.rest);
-        Tracker { p, u, kernel, scratch: Map::new(w, h), act: Map::new(w, h), input: Map::new(w, h) }
+        Tracker { p, u, kernel, scratch: Map::new(w, h), act: Map::new(w, h), input: Map::new(w, h), last: None }
     }
 
     /// The field activation (for pictures).
@@ -110,6 +111,21 @@ impl Tracker {
         }
     }
 
+    /// The strongest cell within `r` cells of `at`.
+    fn local_max(&self, at: (usize, usize), r: usize) -> Option<(usize, usize, f32)> {
+        let (w, h) = (self.u.width, self.u.height);
+        let mut best: Option<(usize, usize, f32)> = None;
+        for y in at.1.saturating_sub(r)..(at.1 + r + 1).min(h) {
+            for x in at.0.saturating_sub(r)..(at.0 + r + 1).min(w) {
+                let v = self.u.at(x, y);
+                if best.is_none_or(|b| v > b.2) {
+                    best = Some((x, y, v));
+                }
+            }
+        }
+        best
+    }
+
     /// Feeds one input frame (any 8-bit map: 255 = strongest) and reports the track.
     pub fn step(&mut self, input: &GrayImage) -> Track {
         let (w, h) = (self.u.width, self.u.height);
@@ -143,7 +159,14 @@ impl Tracker {
                 *u += p.rate * du;
             }
         }
-        let (x, y, a) = self.u.argmax();
-        Track { peak: ((x as f32 + 0.5) * c as f32, (y as f32 + 0.5) * c as f32), activation: a, holds: a > 0.0 }
+        // Continuity: while a track holds, follow the strongest activation near its last
+        // peak, so a second target elsewhere in the field does not steal the track.
+        let (x, y, a) = match self.last.and_then(|l| self.local_max(l, 6)) {
+            Some(m) if m.2 > 0.0 => m,
+            _ => self.u.argmax(),
+        };
+        let holds = a > 0.0;
+        self.last = holds.then_some((x, y));
+        Track { peak: ((x as f32 + 0.5) * c as f32, (y as f32 + 0.5) * c as f32), activation: a, holds }
     }
 }

@@ -6,6 +6,7 @@
 
 pub mod distance;
 pub mod dnf;
+pub mod evidence;
 pub mod features;
 pub mod frames;
 pub mod geometry;

@@ -1,0 +1,328 @@
+//! `sortie vision ...`: the vision tasks on a person's own images (PNG, PGM or JPEG;
+//! colour is converted to gray), each with text or `--format json` output.
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::Subcommand;
+use image::{Rgb, RgbImage};
+use serde_json::{Value, json};
+use sortie::vision::dnf::{Params as DnfParams, Tracker};
+use sortie::vision::features::{describe, match_ratio};
+use sortie::vision::frames::{read_gray, read_sequence};
+use sortie::vision::geometry::{Point, Ransac, ransac_homography};
+use sortie::vision::harris::{Params as HarrisParams, corners};
+use sortie::vision::labeling::{Region, label, threshold};
+use sortie::vision::motion::{Mog, Params as MogParams};
+use sortie::vision::path::{Grid, bfs};
+use sortie::vision::synth::{Config, generate};
+use sortie::vision::{GrayImage, saliency};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// The vision subcommands.
+#[derive(Subcommand)]
+pub enum VisionCommand {
+    /// Mixture-of-Gaussians motion detection over a directory of frames: one PNG mask per
+    /// frame in OUT (same stem; 0 = background, 255 = foreground) and overlays in OUT/overlay.
+    Motion {
+        /// The frames, in name order.
+        #[arg(long)]
+        frames: PathBuf,
+        /// Where masks and overlays go.
+        #[arg(long)]
+        out: PathBuf,
+        /// Smallest blob reported, in pixels.
+        #[arg(long, default_value_t = 100)]
+        min_area: u32,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = crate::Format::Text)]
+        format: crate::Format,
+    },
+    /// Thresholding and 8-connected region labeling: every region's area, box and centroid.
+    Labels {
+        /// The image.
+        image: PathBuf,
+        /// Pixels at or above this gray level are foreground.
+        #[arg(long)]
+        threshold: u8,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = crate::Format::Text)]
+        format: crate::Format,
+    },
+    /// The homography mapping image A to image B (Harris, descriptors, ratio test, RANSAC).
+    Homography {
+        /// The first image.
+        a: PathBuf,
+        /// The second image.
+        b: PathBuf,
+        /// RANSAC seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = crate::Format::Text)]
+        format: crate::Format,
+    },
+    /// Motion detection feeding a dynamic neural field tracker, frame by frame.
+    Track {
+        /// The frames, in name order.
+        #[arg(long)]
+        frames: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = crate::Format::Text)]
+        format: crate::Format,
+    },
+    /// Itti-Koch saliency: the most salient region, optionally matched against a template.
+    Saliency {
+        /// The image.
+        image: PathBuf,
+        /// A template image to match at the salient region.
+        #[arg(long)]
+        template: Option<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = crate::Format::Text)]
+        format: crate::Format,
+    },
+    /// Breadth-first shortest path on the occupancy grid of a ground image (dark = occupied).
+    Path {
+        /// The ground image.
+        grid: PathBuf,
+        /// Start cell `x,y`.
+        #[arg(long)]
+        from: String,
+        /// Goal cell `x,y`.
+        #[arg(long)]
+        to: String,
+        /// Cell size in pixels.
+        #[arg(long, default_value_t = 1)]
+        cell: u32,
+        /// Cells darker than this are occupied.
+        #[arg(long, default_value_t = 128)]
+        threshold: u8,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = crate::Format::Text)]
+        format: crate::Format,
+    },
+    /// Writes a seeded synthetic sequence with ground truth (frames and masks).
+    Synth {
+        /// The directory to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Number of frames.
+        #[arg(long, default_value_t = 60)]
+        frames: usize,
+        /// Random seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Camera jitter in pixels.
+        #[arg(long, default_value_t = 0.0)]
+        jitter: f32,
+        /// `pgm` or `png`.
+        #[arg(long, default_value = "png")]
+        ext: String,
+    },
+}
+
+fn region_json(r: &Region) -> Value {
+    json!({"label": r.label, "area": r.area, "bbox": r.bbox, "centroid": [r.centroid.0, r.centroid.1]})
+}
+
+fn print_json(v: &Value) -> Result<()> {
+    println!("{}", serde_json::to_string_pretty(v)?);
+    Ok(())
+}
+
+fn cell(text: &str) -> Result<(usize, usize)> {
+    let (x, y) = text.split_once(',').ok_or_else(|| anyhow!("`{text}` is not a cell `x,y`"))?;
+    Ok((
+        x.trim().parse().with_context(|| format!("`{x}` in `{text}`"))?,
+        y.trim().parse().with_context(|| format!("`{y}` in `{text}`"))?,
+    ))
+}
+
+/// The frame in gray with foreground tinted red and blob boxes in green.
+fn overlay(frame: &GrayImage, mask: &GrayImage, blobs: &[Region]) -> RgbImage {
+    let mut out = RgbImage::from_fn(frame.width(), frame.height(), |x, y| {
+        let g = frame.get_pixel(x, y)[0];
+        if mask.get_pixel(x, y)[0] > 0 { Rgb([g / 2 + 127, g / 3, g / 3]) } else { Rgb([g, g, g]) }
+    });
+    for b in blobs {
+        let [x0, y0, x1, y1] = b.bbox;
+        for x in x0..=x1 {
+            out.put_pixel(x, y0, Rgb([0, 255, 0]));
+            out.put_pixel(x, y1, Rgb([0, 255, 0]));
+        }
+        for y in y0..=y1 {
+            out.put_pixel(x0, y, Rgb([0, 255, 0]));
+            out.put_pixel(x1, y, Rgb([0, 255, 0]));
+        }
+    }
+    out
+}
+
+fn stem(path: &Path) -> String {
+    path.file_stem().map_or_else(|| "frame".into(), |s| s.to_string_lossy().into_owned())
+}
+
+/// Runs a vision subcommand.
+pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
+    match cmd {
+        VisionCommand::Motion { frames, out, min_area, format } => {
+            let seq = read_sequence(&frames)?;
+            let (w, h) = seq[0].1.dimensions();
+            std::fs::create_dir_all(out.join("overlay")).with_context(|| format!("cannot create {}", out.display()))?;
+            let mut mog = Mog::new(w, h, MogParams::default());
+            let mut report = Vec::new();
+            for (path, img) in &seq {
+                let d = mog.apply(img, min_area).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+                let name = format!("{}.png", stem(path));
+                d.mask.save(out.join(&name)).with_context(|| format!("cannot write {}", out.join(&name).display()))?;
+                overlay(img, &d.mask, &d.blobs).save(out.join("overlay").join(&name))?;
+                let fg = d.mask.as_raw().iter().filter(|&&p| p > 0).count();
+                if format == crate::Format::Text {
+                    let largest =
+                        d.blobs.first().map_or("none".to_string(), |b| format!("{} px at {:?}", b.area, b.bbox));
+                    println!("{}: {fg} foreground px, {} blob(s), largest {largest}", path.display(), d.blobs.len());
+                }
+                report.push(json!({"frame": path.display().to_string(), "mask": out.join(&name).display().to_string(),
+                    "foreground": fg, "blobs": d.blobs.iter().map(region_json).collect::<Vec<_>>()}));
+            }
+            if format == crate::Format::Json {
+                print_json(&json!({"frames": report}))?;
+            }
+        }
+        VisionCommand::Labels { image, threshold: t, format } => {
+            let img = read_gray(&image)?;
+            let labels = label(&threshold(&img, t));
+            let largest = labels.largest().map(|r| r.label);
+            match format {
+                crate::Format::Json => print_json(&json!({
+                    "regions": labels.regions.iter().map(region_json).collect::<Vec<_>>(), "largest": largest}))?,
+                crate::Format::Text => {
+                    println!(
+                        "{} region(s) at threshold {t}; largest: {}",
+                        labels.regions.len(),
+                        largest.map_or("-".into(), |l| l.to_string())
+                    );
+                    for r in &labels.regions {
+                        println!(
+                            "  {:>5}  area {:>7}  bbox {:?}  centroid ({:.1}, {:.1})",
+                            r.label, r.area, r.bbox, r.centroid.0, r.centroid.1
+                        );
+                    }
+                }
+            }
+        }
+        VisionCommand::Homography { a, b, seed, format } => {
+            let (ia, ib) = (read_gray(&a)?, read_gray(&b)?);
+            let p = HarrisParams::default();
+            let (da, db) = (describe(&ia, &corners(&ia, &p)), describe(&ib, &corners(&ib, &p)));
+            let m = match_ratio(&da, &db, 0.8);
+            let src: Vec<Point> = m.iter().map(|&(i, _)| (da[i].0.x as f64, da[i].0.y as f64)).collect();
+            let dst: Vec<Point> = m.iter().map(|&(_, j)| (db[j].0.x as f64, db[j].0.y as f64)).collect();
+            let fit =
+                ransac_homography(&src, &dst, &Ransac { iterations: 1000, threshold: 2.0, seed }).ok_or_else(|| {
+                    anyhow!("no homography: {} matches between {} and {}", m.len(), a.display(), b.display())
+                })?;
+            let h: Vec<f64> = fit.model.transpose().iter().copied().collect();
+            match format {
+                crate::Format::Json => print_json(&json!({"h": h, "inliers": fit.inliers.len(), "matches": m.len()}))?,
+                crate::Format::Text => {
+                    println!("{} matches, {} inliers; H (maps A to B):", m.len(), fit.inliers.len());
+                    for r in h.chunks(3) {
+                        println!("  {:>12.6} {:>12.6} {:>12.6}", r[0], r[1], r[2]);
+                    }
+                }
+            }
+        }
+        VisionCommand::Track { frames, format } => {
+            let seq = read_sequence(&frames)?;
+            let (w, h) = seq[0].1.dimensions();
+            let mut mog = Mog::new(w, h, MogParams::default());
+            let mut tracker = Tracker::new(w, h, DnfParams::default());
+            let mut report = Vec::new();
+            for (path, img) in &seq {
+                let d = mog.apply(img, 0).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+                let t = tracker.step(&d.mask);
+                if format == crate::Format::Text {
+                    println!(
+                        "{}: peak ({:.0}, {:.0}) activation {:.3} {}",
+                        path.display(),
+                        t.peak.0,
+                        t.peak.1,
+                        t.activation,
+                        if t.holds { "holds" } else { "lost" }
+                    );
+                }
+                report.push(json!({"frame": path.display().to_string(), "peak": [t.peak.0, t.peak.1], "activation": t.activation, "holds": t.holds}));
+            }
+            if format == crate::Format::Json {
+                print_json(&json!({"frames": report}))?;
+            }
+        }
+        VisionCommand::Saliency { image, template, format } => {
+            let img = read_gray(&image)?;
+            let s = saliency::most_salient(&img);
+            let matched = match &template {
+                Some(t) => {
+                    let t = read_gray(t)?;
+                    let radius = (s.bbox[2] - s.bbox[0]).max(s.bbox[3] - s.bbox[1]).max(16);
+                    Some(saliency::match_template(&img, &t, s.peak, radius))
+                }
+                None => None,
+            };
+            let mut v = json!({"peak": [s.peak.0, s.peak.1], "bbox": s.bbox, "value": s.value});
+            if let Some((score, at)) = matched {
+                v["match"] = json!({"score": score, "at": [at.0, at.1]});
+            }
+            match format {
+                crate::Format::Json => print_json(&v)?,
+                crate::Format::Text => {
+                    println!(
+                        "most salient at ({}, {}), region {:?}, saliency {:.3}",
+                        s.peak.0, s.peak.1, s.bbox, s.value
+                    );
+                    if let Some((score, at)) = matched {
+                        println!("template: NCC {score:.3} at ({}, {})", at.0, at.1);
+                    }
+                }
+            }
+        }
+        VisionCommand::Path { grid, from, to, cell: size, threshold: t, format } => {
+            let img = read_gray(&grid)?;
+            let g = Grid::from_image(&img, size, t);
+            let (f, goal) = (cell(&from)?, cell(&to)?);
+            for (name, c) in [("--from", f), ("--to", goal)] {
+                if c.0 >= g.width || c.1 >= g.height {
+                    bail!("{name} {},{} is outside the {}x{} grid", c.0, c.1, g.width, g.height);
+                }
+            }
+            let path = bfs(&g, f, goal);
+            match (format, &path) {
+                (crate::Format::Json, p) => print_json(&json!({
+                    "length": p.as_ref().map(|p| p.len() - 1),
+                    "path": p.as_ref().map(|p| p.iter().map(|c| [c.0, c.1]).collect::<Vec<_>>()),
+                }))?,
+                (crate::Format::Text, Some(p)) => {
+                    let cells: Vec<String> = p.iter().map(|c| format!("({},{})", c.0, c.1)).collect();
+                    println!("path of {} steps: {}", p.len() - 1, cells.join(" "));
+                }
+                (crate::Format::Text, None) => println!("no path from {from} to {to}"),
+            }
+            if path.is_none() {
+                return Ok(ExitCode::from(1));
+            }
+        }
+        VisionCommand::Synth { out, frames, seed, jitter, ext } => {
+            if ext != "png" && ext != "pgm" {
+                bail!("--ext must be png or pgm, got `{ext}`");
+            }
+            std::fs::create_dir_all(out.join("truth")).with_context(|| format!("cannot create {}", out.display()))?;
+            let seq = generate(&Config { frames, seed, jitter, ..Config::default() });
+            for (k, f) in seq.iter().enumerate() {
+                f.image.save(out.join(format!("frame{k:04}.{ext}")))?;
+                f.mask.save(out.join("truth").join(format!("frame{k:04}.png")))?;
+            }
+            println!("{} frames and truth masks in {}", seq.len(), out.display());
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

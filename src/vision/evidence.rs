@@ -1,0 +1,88 @@
+//! From a task's result to the evidence the spec's sensors read. Each task reports one
+//! measure; a sensor declared `reads TASK(camera) above X` reads its last state (e.g.
+//! `yes`) when the measure is above X and its first state otherwise. The thresholds live
+//! in the spec, so retuning a detector never means editing code.
+//!
+//! The measures: motion detection, the largest blob's area (pixels); region labeling, the
+//! largest region's area (pixels); object recognition, the template's normalised
+//! cross-correlation at the salient region; video tracking, the field's peak activation;
+//! distance measurement, the distance (metres); pose estimation, the RANSAC inlier count;
+//! path planning, the path length (cells, 0 when there is none).
+
+use super::dnf::Track;
+use super::labeling::Labels;
+use super::motion::Detection;
+use crate::model::num::to_f64;
+use crate::model::{Camera, Model, Reads, VarKind};
+
+/// A task's result, reduced to what its sensors read.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Measure {
+    /// Largest blob area, pixels.
+    Motion(f64),
+    /// Largest region area, pixels.
+    Regions(f64),
+    /// Template score in [-1, 1].
+    Recognition(f64),
+    /// Peak activation.
+    Tracking(f64),
+    /// Distance, metres.
+    Distance(f64),
+    /// Inlier count.
+    Pose(f64),
+    /// Path length, cells.
+    Path(f64),
+}
+
+impl Measure {
+    /// The number compared with `above`.
+    pub fn value(self) -> f64 {
+        match self {
+            Measure::Motion(v)
+            | Measure::Regions(v)
+            | Measure::Recognition(v)
+            | Measure::Tracking(v)
+            | Measure::Distance(v)
+            | Measure::Pose(v)
+            | Measure::Path(v) => v,
+        }
+    }
+
+    /// Motion detection's measure.
+    pub fn of_detection(d: &Detection) -> Measure {
+        Measure::Motion(d.blobs.first().map_or(0.0, |b| b.area as f64))
+    }
+
+    /// Region labeling's measure.
+    pub fn of_labels(l: &Labels) -> Measure {
+        Measure::Regions(l.largest().map_or(0.0, |r| r.area as f64))
+    }
+
+    /// Video tracking's measure.
+    pub fn of_track(t: &Track) -> Measure {
+        Measure::Tracking(t.activation as f64)
+    }
+}
+
+/// The evidence `measure` of task `task` (run on `camera`) gives the DBN: `(variable,
+/// state)` for every sensor on that task with an `above` threshold.
+pub fn evidence(model: &Model, task: &str, camera: Option<Camera>, measure: Measure) -> Vec<(usize, u16)> {
+    let Some(t) = model.tasks.iter().position(|x| x.name == task) else {
+        return Vec::new();
+    };
+    model
+        .dbn
+        .vars
+        .iter()
+        .enumerate()
+        .filter_map(|(v, var)| {
+            let Some(Reads::Task(rt, rcam)) = var.reads else { return None };
+            let above = var.above.as_ref()?;
+            let same_camera = rcam.is_none() || camera.is_none() || rcam == camera;
+            (var.kind == VarKind::Sensor && rt == t && same_camera).then(|| {
+                let state = if measure.value() > to_f64(above) { var.states.len() - 1 } else { 0 };
+                (v, state as u16)
+            })
+        })
+        .collect()
+}

@@ -1,0 +1,111 @@
+//! `sortie vision ...` through the binary: the commands a person runs on their own frames,
+//! their JSON, and clear errors for bad input.
+
+mod common;
+
+use common::sortie;
+use serde_json::Value;
+use std::path::PathBuf;
+
+fn synth(name: &str, frames: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sortie-vcli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let o = sortie(&["vision", "synth", "--out", dir.to_str().unwrap(), "--frames", frames, "--seed", "7"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    dir
+}
+
+fn json(o: &std::process::Output) -> Value {
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn motion_writes_one_mask_per_frame_with_the_same_stem_and_overlays() {
+    let seq = synth("motion", "25");
+    let out = seq.join("out");
+    let v = json(&sortie(&[
+        "vision",
+        "motion",
+        "--frames",
+        seq.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--format",
+        "json",
+    ]));
+    let frames = v["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 25);
+    for k in 0..25 {
+        let mask = image::open(out.join(format!("frame{k:04}.png"))).unwrap().to_luma8();
+        assert_eq!(mask.dimensions(), (720, 480));
+        assert!(mask.as_raw().iter().all(|&p| p == 0 || p == 255));
+        assert!(out.join("overlay").join(format!("frame{k:04}.png")).exists());
+    }
+    // After learning, both synthetic targets are blobs.
+    assert_eq!(frames[24]["blobs"].as_array().unwrap().len(), 2, "{}", frames[24]);
+}
+
+#[test]
+fn labels_homography_track_saliency_and_path_answer_in_json() {
+    let seq = synth("all", "12");
+    let f0 = seq.join("frame0000.png");
+    let f3 = seq.join("frame0003.png");
+    let truth = seq.join("truth").join("frame0000.png");
+    let labels =
+        json(&sortie(&["vision", "labels", truth.to_str().unwrap(), "--threshold", "128", "--format", "json"]));
+    let regions = labels["regions"].as_array().unwrap();
+    assert_eq!(regions.len(), 2);
+    assert!(regions.iter().all(|r| r["area"].as_u64().unwrap() > 900));
+    let h = json(&sortie(&["vision", "homography", f0.to_str().unwrap(), f3.to_str().unwrap(), "--format", "json"]));
+    let m: Vec<f64> = h["h"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert_eq!(m.len(), 9);
+    // A still camera: the identity, up to the estimate's noise.
+    for (k, want) in [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0].iter().enumerate() {
+        let tol = if k == 2 || k == 5 { 0.5 } else { 1e-3 };
+        assert!((m[k] - want).abs() < tol, "h[{k}] = {}", m[k]);
+    }
+    assert!(h["inliers"].as_u64().unwrap() > 50 && h["inliers"].as_u64() <= h["matches"].as_u64());
+    let track = json(&sortie(&["vision", "track", "--frames", seq.to_str().unwrap(), "--format", "json"]));
+    assert_eq!(track["frames"].as_array().unwrap().len(), 12);
+    let sal = json(&sortie(&["vision", "saliency", f0.to_str().unwrap(), "--format", "json"]));
+    assert_eq!(sal["peak"].as_array().unwrap().len(), 2);
+    let path = json(&sortie(&[
+        "vision",
+        "path",
+        f0.to_str().unwrap(),
+        "--from",
+        "0,0",
+        "--to",
+        "5,0",
+        "--cell",
+        "80",
+        "--threshold",
+        "0",
+        "--format",
+        "json",
+    ]));
+    assert_eq!(path["length"], 5);
+}
+
+#[test]
+fn bad_input_is_a_clear_error_with_exit_2() {
+    let dir = std::env::temp_dir().join(format!("sortie-vcli-bad-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |args: &[&str]| {
+        let o = sortie(args);
+        (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let out = dir.join("out");
+    let (code, err) = run(&["vision", "motion", "--frames", dir.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("no .png, .pgm, .jpg or .jpeg frames"), "{err}");
+    std::fs::write(dir.join("broken.png"), b"\x89PNG\r\n\x1a\n not really").unwrap();
+    let (code, err) = run(&["vision", "labels", dir.join("broken.png").to_str().unwrap(), "--threshold", "9"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("broken.png: cannot read the image"), "{err}");
+    let (code, err) = run(&["vision", "path", dir.join("broken.png").to_str().unwrap(), "--from", "a", "--to", "1,1"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("cannot read the image") || err.contains("is not a cell"), "{err}");
+}
