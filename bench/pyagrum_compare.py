@@ -18,22 +18,12 @@ import statistics
 import subprocess
 import sys
 import time
-import venv
+import venv_setup
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-VENV = os.path.join(ROOT, "bench", ".venv")
 ALARM = os.path.join(ROOT, "tests", "reference", "bnlearn", "alarm.bif")
 EVIDENCE = {"HISTORY": "TRUE", "CVP": "LOW", "PCWP": "NORMAL", "BP": "LOW", "HRBP": "HIGH"}
 N = 2000
-
-
-def ensure_pyagrum():
-    py = os.path.join(VENV, "bin", "python")
-    if os.path.realpath(sys.prefix) != os.path.realpath(VENV):
-        if not os.path.exists(py):
-            venv.create(VENV, with_pip=True)
-        subprocess.run([py, "-m", "pip", "install", "--quiet", "pyagrum"], check=True)
-        os.execv(py, [py, os.path.abspath(__file__)] + sys.argv[1:])
 
 
 def pyagrum_per_query():
@@ -77,7 +67,7 @@ def sortie_batch(path, n):
 
 
 def main():
-    ensure_pyagrum()
+    venv_setup.ensure(__file__, ["pyagrum"])
     subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
     t_agrum, post, p_e, bn = pyagrum_per_query()
     t_sortie = sortie_in_process()

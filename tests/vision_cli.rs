@@ -7,10 +7,10 @@ use common::sortie;
 use serde_json::Value;
 use std::path::PathBuf;
 
-fn synth(name: &str, frames: &str) -> PathBuf {
+fn synth(name: &str, frames: &str, seed: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("sortie-vcli-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    let o = sortie(&["vision", "synth", "--out", dir.to_str().unwrap(), "--frames", frames, "--seed", "7"]);
+    let o = sortie(&["vision", "synth", "--out", dir.to_str().unwrap(), "--frames", frames, "--seed", seed]);
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     dir
 }
@@ -20,9 +20,11 @@ fn json(o: &std::process::Output) -> Value {
     serde_json::from_slice(&o.stdout).unwrap()
 }
 
+/// Also keeps `docs/motion_overlay.png` (shown in the README) fresh: it is this run's last
+/// overlay; `UPDATE_EXPECT=1 cargo test --test vision_cli` rewrites it.
 #[test]
 fn motion_writes_one_mask_per_frame_with_the_same_stem_and_overlays() {
-    let seq = synth("motion", "25");
+    let seq = synth("motion", "40", "1");
     let out = seq.join("out");
     let v = json(&sortie(&[
         "vision",
@@ -35,20 +37,29 @@ fn motion_writes_one_mask_per_frame_with_the_same_stem_and_overlays() {
         "json",
     ]));
     let frames = v["frames"].as_array().unwrap();
-    assert_eq!(frames.len(), 25);
-    for k in 0..25 {
+    assert_eq!(frames.len(), 40);
+    for k in 0..40 {
         let mask = image::open(out.join(format!("frame{k:04}.png"))).unwrap().to_luma8();
         assert_eq!(mask.dimensions(), (720, 480));
         assert!(mask.as_raw().iter().all(|&p| p == 0 || p == 255));
         assert!(out.join("overlay").join(format!("frame{k:04}.png")).exists());
     }
     // After learning, both synthetic targets are blobs.
-    assert_eq!(frames[24]["blobs"].as_array().unwrap().len(), 2, "{}", frames[24]);
+    assert_eq!(frames[39]["blobs"].as_array().unwrap().len(), 2, "{}", frames[39]);
+    let overlay = std::fs::read(out.join("overlay").join("frame0039.png")).unwrap();
+    let docs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/motion_overlay.png");
+    if std::env::var_os("UPDATE_EXPECT").is_some() {
+        std::fs::write(&docs, &overlay).unwrap();
+    }
+    assert!(
+        std::fs::read(&docs).unwrap_or_default() == overlay,
+        "docs/motion_overlay.png is stale: UPDATE_EXPECT=1 cargo test --test vision_cli"
+    );
 }
 
 #[test]
 fn labels_homography_track_saliency_and_path_answer_in_json() {
-    let seq = synth("all", "12");
+    let seq = synth("all", "12", "7");
     let f0 = seq.join("frame0000.png");
     let f3 = seq.join("frame0003.png");
     let truth = seq.join("truth").join("frame0000.png");

@@ -18,7 +18,9 @@ pub type Point = (f64, f64);
 /// RANSAC settings.
 #[derive(Clone, Copy, Debug)]
 pub struct Ransac {
-    /// Iterations.
+    /// Most iterations. Fewer run once the best model so far has, with 99.9% confidence,
+    /// been found (the standard adaptive bound N = log(0.001) / log(1 - w^s) for inlier
+    /// ratio w and sample size s).
     pub iterations: usize,
     /// Inlier threshold (pixels for 2D models; Sampson distance in normalised units for E).
     pub threshold: f64,
@@ -118,6 +120,19 @@ pub fn reprojection_error(h: &Matrix3<f64>, s: Point, d: Point) -> f64 {
     ((p.0 - d.0).powi(2) + (p.1 - d.1).powi(2)).sqrt()
 }
 
+/// Iterations needed for 99.9% confidence of one all-inlier sample.
+fn needed(inliers: usize, n: usize, sample: usize) -> usize {
+    let w = inliers as f64 / n.max(1) as f64;
+    let all_in = w.powi(sample as i32);
+    if all_in >= 1.0 {
+        return 1;
+    }
+    if all_in <= 0.0 {
+        return usize::MAX;
+    }
+    ((0.001f64).ln() / (1.0 - all_in).ln()).ceil().max(1.0) as usize
+}
+
 fn ransac_2d(
     src: &[Point],
     dst: &[Point],
@@ -131,7 +146,10 @@ fn ransac_2d(
     }
     let mut rng = StdRng::seed_from_u64(cfg.seed);
     let mut best: Vec<usize> = Vec::new();
-    for _ in 0..cfg.iterations {
+    let mut limit = cfg.iterations;
+    let mut it = 0;
+    while it < limit {
+        it += 1;
         let idx = sample(&mut rng, n, minimal);
         let s: Vec<Point> = idx.iter().map(|i| src[i]).collect();
         let d: Vec<Point> = idx.iter().map(|i| dst[i]).collect();
@@ -139,6 +157,7 @@ fn ransac_2d(
         let inliers: Vec<usize> = (0..n).filter(|&i| reprojection_error(&h, src[i], dst[i]) < cfg.threshold).collect();
         if inliers.len() > best.len() {
             best = inliers;
+            limit = limit.min(needed(best.len(), n, minimal));
         }
     }
     if best.len() < minimal {
@@ -263,7 +282,10 @@ pub fn ransac_motion(
     }
     let mut rng = StdRng::seed_from_u64(cfg.seed);
     let mut best: Vec<usize> = Vec::new();
-    for _ in 0..cfg.iterations {
+    let mut limit = cfg.iterations;
+    let mut it = 0;
+    while it < limit {
+        it += 1;
         let idx = sample(&mut rng, n, 8);
         let sa: Vec<Point> = idx.iter().map(|i| na[i]).collect();
         let sb: Vec<Point> = idx.iter().map(|i| nb[i]).collect();
@@ -271,6 +293,7 @@ pub fn ransac_motion(
         let inliers: Vec<usize> = (0..n).filter(|&i| sampson(&e, na[i], nb[i]) < cfg.threshold).collect();
         if inliers.len() > best.len() {
             best = inliers;
+            limit = limit.min(needed(best.len(), n, 8));
         }
     }
     let sa: Vec<Point> = best.iter().map(|&i| na[i]).collect();

@@ -2,7 +2,7 @@
 //! response R = det(M) - k trace(M)^2, non-maximum suppression in a square window, and the
 //! strongest N.
 
-use super::{GrayImage, Map, blur5};
+use super::{GrayImage, Map, blur5_into};
 
 /// Detector parameters.
 #[derive(Clone, Copy, Debug)]
@@ -21,7 +21,7 @@ pub struct Params {
 
 impl Default for Params {
     fn default() -> Params {
-        Params { k: 0.04, radius: 4, max_corners: 500, min_fraction: 0.01, border: 16 }
+        Params { k: 0.04, radius: 4, max_corners: 500, min_fraction: 0.001, border: 16 }
     }
 }
 
@@ -36,36 +36,77 @@ pub struct Corner {
     pub response: f32,
 }
 
+/// A detector with its buffers, for frames of one size: `corners` allocates nothing but
+/// its result.
+pub struct Detector {
+    p: Params,
+    products: [Map; 3],
+    smooth: [Map; 3],
+    tmp: Map,
+    r: Map,
+}
+
+impl Detector {
+    /// A detector for `width` x `height` frames.
+    pub fn new(width: usize, height: usize, p: Params) -> Detector {
+        let m = || Map::new(width, height);
+        Detector { p, products: [m(), m(), m()], smooth: [m(), m(), m()], tmp: m(), r: m() }
+    }
+
+    /// The Harris response of every pixel of `img` (which must have the detector's size).
+    pub fn response(&mut self, img: &GrayImage) -> &Map {
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let px = img.as_raw();
+        let [ixx, iyy, ixy] = &mut self.products;
+        for y in 1..h.saturating_sub(1) {
+            let (up, mid, down) = (&px[(y - 1) * w..y * w], &px[y * w..(y + 1) * w], &px[(y + 1) * w..(y + 2) * w]);
+            let (rxx, ryy, rxy) = (
+                &mut ixx.data[y * w..(y + 1) * w],
+                &mut iyy.data[y * w..(y + 1) * w],
+                &mut ixy.data[y * w..(y + 1) * w],
+            );
+            for x in 1..w - 1 {
+                let f = |r: &[u8], k: usize| r[k] as f32;
+                let gx = (f(up, x + 1) + 2.0 * f(mid, x + 1) + f(down, x + 1))
+                    - (f(up, x - 1) + 2.0 * f(mid, x - 1) + f(down, x - 1));
+                let gy = (f(down, x - 1) + 2.0 * f(down, x) + f(down, x + 1))
+                    - (f(up, x - 1) + 2.0 * f(up, x) + f(up, x + 1));
+                rxx[x] = gx * gx;
+                ryy[x] = gy * gy;
+                rxy[x] = gx * gy;
+            }
+        }
+        for (src, dst) in self.products.iter().zip(self.smooth.iter_mut()) {
+            blur5_into(src, &mut self.tmp, dst);
+        }
+        let k = self.p.k;
+        let [sxx, syy, sxy] = &self.smooth;
+        for (((r, a), b), c) in self.r.data.iter_mut().zip(&sxx.data).zip(&syy.data).zip(&sxy.data) {
+            *r = a * b - c * c - k * (a + b) * (a + b);
+        }
+        &self.r
+    }
+
+    /// The strongest corners of `img` after non-maximum suppression.
+    pub fn corners(&mut self, img: &GrayImage) -> Vec<Corner> {
+        let p = self.p;
+        let r = self.response(img);
+        strongest(r, &p)
+    }
+}
+
 /// The Harris response of every pixel.
 pub fn response(img: &GrayImage, k: f32) -> Map {
-    let (w, h) = (img.width() as usize, img.height() as usize);
-    let px = img.as_raw();
-    let mut ixx = Map::new(w, h);
-    let mut iyy = Map::new(w, h);
-    let mut ixy = Map::new(w, h);
-    for y in 1..h.saturating_sub(1) {
-        for x in 1..w.saturating_sub(1) {
-            let p = |dx: usize, dy: usize| px[(y + dy - 1) * w + x + dx - 1] as f32;
-            let gx = (p(2, 0) + 2.0 * p(2, 1) + p(2, 2)) - (p(0, 0) + 2.0 * p(0, 1) + p(0, 2));
-            let gy = (p(0, 2) + 2.0 * p(1, 2) + p(2, 2)) - (p(0, 0) + 2.0 * p(1, 0) + p(2, 0));
-            let i = y * w + x;
-            ixx.data[i] = gx * gx;
-            iyy.data[i] = gy * gy;
-            ixy.data[i] = gx * gy;
-        }
-    }
-    let (sxx, syy, sxy) = (blur5(&ixx), blur5(&iyy), blur5(&ixy));
-    let mut r = Map::new(w, h);
-    for i in 0..w * h {
-        let (a, b, c) = (sxx.data[i], syy.data[i], sxy.data[i]);
-        r.data[i] = a * b - c * c - k * (a + b) * (a + b);
-    }
-    r
+    let mut d = Detector::new(img.width() as usize, img.height() as usize, Params { k, ..Params::default() });
+    d.response(img).clone()
 }
 
 /// The strongest corners after non-maximum suppression.
 pub fn corners(img: &GrayImage, p: &Params) -> Vec<Corner> {
-    let r = response(img, p.k);
+    Detector::new(img.width() as usize, img.height() as usize, *p).corners(img)
+}
+
+fn strongest(r: &Map, p: &Params) -> Vec<Corner> {
     let (w, h) = (r.width, r.height);
     let max = r.data.iter().copied().fold(0.0f32, f32::max);
     let floor = max * p.min_fraction;
@@ -75,6 +116,10 @@ pub fn corners(img: &GrayImage, p: &Params) -> Vec<Corner> {
         for x in b..w.saturating_sub(b) {
             let v = r.at(x, y);
             if v <= floor || v <= 0.0 {
+                continue;
+            }
+            // Cheap rejection first: most candidates lose to a direct neighbour.
+            if r.at(x + 1, y) > v || r.at(x - 1, y) > v || r.at(x, y + 1) > v || r.at(x, y - 1) > v {
                 continue;
             }
             // A strict maximum against earlier pixels and a weak one against later pixels,

@@ -79,30 +79,49 @@ impl Map {
 /// Separable blur with the binomial kernel [1 4 6 4 1] / 16 (a Gaussian of sigma 1),
 /// borders replicated.
 pub fn blur5(m: &Map) -> Map {
-    const K: [f32; 5] = [1.0 / 16.0, 4.0 / 16.0, 6.0 / 16.0, 4.0 / 16.0, 1.0 / 16.0];
-    let (w, h) = (m.width, m.height);
-    let mut tmp = Map::new(w, h);
-    for y in 0..h {
-        let row = &m.data[y * w..(y + 1) * w];
-        for x in 0..w {
-            let mut s = 0.0;
-            for (k, c) in K.iter().enumerate() {
-                let xx = (x + k).saturating_sub(2).min(w - 1);
-                s += c * row[xx];
-            }
-            tmp.data[y * w + x] = s;
-        }
-    }
-    let mut out = Map::new(w, h);
-    for y in 0..h {
-        for (k, c) in K.iter().enumerate() {
-            let yy = (y + k).saturating_sub(2).min(h - 1);
-            let src = &tmp.data[yy * w..(yy + 1) * w];
-            let dst = &mut out.data[y * w..(y + 1) * w];
-            for (d, s) in dst.iter_mut().zip(src) {
-                *d += c * s;
-            }
-        }
-    }
+    let (mut tmp, mut out) = (Map::new(m.width, m.height), Map::new(m.width, m.height));
+    blur5_into(m, &mut tmp, &mut out);
     out
+}
+
+/// `blur5` into caller storage (`tmp` and `out` of `m`'s size), for loops that must not
+/// allocate per frame.
+pub fn blur5_into(m: &Map, tmp: &mut Map, out: &mut Map) {
+    let (w, h) = (m.width, m.height);
+    for (src, dst) in m.data.chunks_exact(w).zip(tmp.data.chunks_exact_mut(w)) {
+        blur_row(src, dst);
+    }
+    let row = |y: isize| {
+        let y = y.clamp(0, h as isize - 1) as usize;
+        &tmp.data[y * w..(y + 1) * w]
+    };
+    for (y, dst) in out.data.chunks_exact_mut(w).enumerate() {
+        let y = y as isize;
+        let (a, b, c, d, e) = (row(y - 2), row(y - 1), row(y), row(y + 1), row(y + 2));
+        for x in 0..w {
+            dst[x] = (a[x] + e[x] + 4.0 * (b[x] + d[x]) + 6.0 * c[x]) * (1.0 / 16.0);
+        }
+    }
+}
+
+/// One row of `blur5`: the interior without index clamping, the borders with it.
+fn blur_row(src: &[f32], dst: &mut [f32]) {
+    let w = src.len();
+    let at = |x: isize| src[x.clamp(0, w as isize - 1) as usize];
+    let edge = |x: usize| {
+        let x = x as isize;
+        (at(x - 2) + at(x + 2) + 4.0 * (at(x - 1) + at(x + 1)) + 6.0 * at(x)) * (1.0 / 16.0)
+    };
+    if w < 5 {
+        for (x, d) in dst.iter_mut().enumerate() {
+            *d = edge(x);
+        }
+        return;
+    }
+    for x in [0, 1, w - 2, w - 1] {
+        dst[x] = edge(x);
+    }
+    for (d, win) in dst[2..w - 2].iter_mut().zip(src.windows(5)) {
+        *d = (win[0] + win[4] + 4.0 * (win[1] + win[3]) + 6.0 * win[2]) * (1.0 / 16.0);
+    }
 }

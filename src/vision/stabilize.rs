@@ -2,34 +2,68 @@
 //! reference, an affine camera motion by RANSAC (moving objects are its outliers), and the
 //! frame warped back onto the reference (motion compensation, bilinear).
 
-use super::features::{describe, match_ratio};
-use super::geometry::{Point, Ransac, apply, ransac_affine};
-use super::harris::{Params, corners};
-use super::{GrayImage, Map};
+use super::GrayImage;
+use super::features::{Descriptor, describe, match_ratio};
+use super::geometry::{Point, Ransac, ransac_affine};
+use super::harris::{Corner, Detector, Params};
 use nalgebra::Matrix3;
 
 /// The motion of `frame` relative to `reference`: maps reference pixels to frame pixels.
 pub fn estimate(reference: &GrayImage, frame: &GrayImage, seed: u64) -> Option<(Matrix3<f64>, usize)> {
-    let p = Params::default();
-    let (a, b) = (describe(reference, &corners(reference, &p)), describe(frame, &corners(frame, &p)));
-    let m = match_ratio(&a, &b, 0.8);
-    let src: Vec<Point> = m.iter().map(|&(i, _)| (a[i].0.x as f64, a[i].0.y as f64)).collect();
-    let dst: Vec<Point> = m.iter().map(|&(_, j)| (b[j].0.x as f64, b[j].0.y as f64)).collect();
-    let fit = ransac_affine(&src, &dst, &Ransac { iterations: 500, threshold: 1.5, seed })?;
-    Some((fit.model, fit.inliers.len()))
+    Stabilizer::new(reference).estimate(frame, seed)
+}
+
+/// A reference frame's features and a detector, kept across the frames of a sequence.
+pub struct Stabilizer {
+    detector: Detector,
+    reference: Vec<(Corner, Descriptor)>,
+}
+
+impl Stabilizer {
+    /// Describes the reference frame once.
+    pub fn new(reference: &GrayImage) -> Stabilizer {
+        let mut detector = Detector::new(reference.width() as usize, reference.height() as usize, Params::default());
+        let reference = describe(reference, &detector.corners(reference));
+        Stabilizer { detector, reference }
+    }
+
+    /// The motion of `frame` (of the reference's size) relative to the reference, with its
+    /// inlier count; `None` when too few features match.
+    pub fn estimate(&mut self, frame: &GrayImage, seed: u64) -> Option<(Matrix3<f64>, usize)> {
+        let (a, b) = (&self.reference, describe(frame, &self.detector.corners(frame)));
+        let m = match_ratio(a, &b, 0.8);
+        let src: Vec<Point> = m.iter().map(|&(i, _)| (a[i].0.x as f64, a[i].0.y as f64)).collect();
+        let dst: Vec<Point> = m.iter().map(|&(_, j)| (b[j].0.x as f64, b[j].0.y as f64)).collect();
+        let fit = ransac_affine(&src, &dst, &Ransac { iterations: 500, threshold: 1.5, seed })?;
+        Some((fit.model, fit.inliers.len()))
+    }
 }
 
 /// Warps `frame` so that it lines up with the reference: output(x) = frame(H x), where
-/// `h` maps reference pixels to frame pixels.
+/// `h` maps reference pixels to frame pixels; bilinear, borders replicated.
 pub fn compensate(frame: &GrayImage, h: &Matrix3<f64>) -> GrayImage {
-    let src = Map::from_gray(frame);
-    let (w, hgt) = (frame.width(), frame.height());
-    let mut out = Map::new(w as usize, hgt as usize);
-    for y in 0..hgt as usize {
-        for x in 0..w as usize {
-            let (u, v) = apply(h, (x as f64, y as f64));
-            out.data[y * w as usize + x] = src.sample(u as f32, v as f32);
+    let (w, hgt) = (frame.width() as usize, frame.height() as usize);
+    let src = frame.as_raw();
+    let mut out = vec![0u8; w * hgt];
+    let px = |x: usize, y: usize| src[y * w + x] as f32;
+    for (y, row) in out.chunks_exact_mut(w).enumerate() {
+        // Walk the row incrementally: H (x + 1, y, 1) = H (x, y, 1) + H's first column.
+        let (mut u, mut v, mut z) =
+            (h[(0, 1)] * y as f64 + h[(0, 2)], h[(1, 1)] * y as f64 + h[(1, 2)], h[(2, 1)] * y as f64 + h[(2, 2)]);
+        for o in row.iter_mut() {
+            let (fu, fv) = ((u / z) as f32, (v / z) as f32);
+            let fu = fu.clamp(0.0, (w - 1) as f32);
+            let fv = fv.clamp(0.0, (hgt - 1) as f32);
+            let (x0, y0) = (fu as usize, fv as usize);
+            let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(hgt - 1));
+            let (ax, ay) = (fu - x0 as f32, fv - y0 as f32);
+            let top = px(x0, y0) + ax * (px(x1, y0) - px(x0, y0));
+            let bottom = px(x0, y1) + ax * (px(x1, y1) - px(x0, y1));
+            *o = (top + ay * (bottom - top) + 0.5) as u8;
+            u += h[(0, 0)];
+            v += h[(1, 0)];
+            z += h[(2, 0)];
         }
     }
-    out.to_gray()
+    GrayImage::from_raw(w as u32, hgt as u32, out).expect("sizes")
 }

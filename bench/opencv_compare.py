@@ -1,0 +1,136 @@
+#!/usr/bin/env python3
+"""Per-frame time of sortie's vision tasks beside the same operations in OpenCV, on the
+same 720x480 frames, one thread each, in one run.
+
+    python3 bench/opencv_compare.py       # creates bench/.venv, installs opencv-python-headless
+
+The frames come from `sortie vision synth` (seed 1, jitter 3 px: the sequence that
+`benches/vision.rs` generates in process). sortie's figures are the criterion medians of
+`cargo bench --bench vision`; OpenCV's are medians over the same frames with
+cv2.setNumThreads(1). Ratio = OpenCV time / sortie time (above 1: sortie is faster).
+"""
+
+import os
+import re
+import statistics
+import subprocess
+import sys
+import time
+import venv_setup
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+FRAMES = os.path.join(ROOT, "target", "opencv_frames")
+REPS = 30
+
+
+def median_time(fn, reps=REPS):
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def opencv_times():
+    import cv2
+    import numpy as np
+
+    cv2.setNumThreads(1)
+    names = sorted(f for f in os.listdir(FRAMES) if f.endswith(".png"))
+    frames = [cv2.imread(os.path.join(FRAMES, n), cv2.IMREAD_GRAYSCALE) for n in names]
+    truth = cv2.imread(os.path.join(FRAMES, "truth", names[35]), cv2.IMREAD_GRAYSCALE)
+    img, prev = frames[35], frames[34]
+    out = {}
+
+    mog = cv2.createBackgroundSubtractorMOG2(history=100, varThreshold=16, detectShadows=False)
+    for f in frames[:30]:
+        mog.apply(f)
+    k = [30]
+
+    def mog_step():
+        mog.apply(frames[k[0]])
+        k[0] = 30 if k[0] + 1 == len(frames) else k[0] + 1
+
+    out["motion_detection_mog"] = median_time(mog_step, 100)
+    out["region_labeling"] = median_time(lambda: cv2.connectedComponentsWithStats(truth, connectivity=8))
+
+    def harris():
+        r = cv2.cornerHarris(np.float32(img), 5, 3, 0.04)
+        # Non-maximum suppression in a 9x9 window, as sortie does.
+        peaks = (r == cv2.dilate(r, np.ones((9, 9), np.uint8))) & (r > 0.001 * r.max())
+        return np.argwhere(peaks)
+
+    out["harris_corners"] = median_time(harris)
+    orb = cv2.ORB_create(nfeatures=500)
+    kp = orb.detect(img, None)
+    out["brief_descriptors"] = median_time(lambda: orb.compute(img, kp))
+    kpa, da = orb.detectAndCompute(prev, None)
+    kpb, db = orb.detectAndCompute(img, None)
+    bf = cv2.BFMatcher(cv2.NORM_HAMMING)
+
+    def ratio():
+        return [m for m, n in bf.knnMatch(da, db, k=2) if m.distance < 0.8 * n.distance]
+
+    out["match_ratio_test"] = median_time(ratio)
+    good = ratio()
+    src = np.float32([kpa[m.queryIdx].pt for m in good])
+    dst = np.float32([kpb[m.trainIdx].pt for m in good])
+    out["ransac_homography"] = median_time(lambda: cv2.findHomography(src, dst, cv2.RANSAC, 2.0))
+    ref = frames[0]
+    kpr, dr = orb.detectAndCompute(ref, None)
+
+    def stabilize():
+        kp2, d2 = orb.detectAndCompute(img, None)
+        ms = [m for m, n in bf.knnMatch(dr, d2, k=2) if m.distance < 0.8 * n.distance]
+        s = np.float32([kpr[m.queryIdx].pt for m in ms])
+        d = np.float32([kp2[m.trainIdx].pt for m in ms])
+        a, _ = cv2.estimateAffine2D(d, s, method=cv2.RANSAC, ransacReprojThreshold=1.5)
+        return cv2.warpAffine(img, a, (img.shape[1], img.shape[0]))
+
+    out["stabilize"] = median_time(stabilize)
+    cam = np.array([[700.0, 0, 360.0], [0, 700.0, 240.0], [0, 0, 1]])
+
+    def pose():
+        kp2, d2 = orb.detectAndCompute(img, None)
+        ms = [m for m, n in bf.knnMatch(da, d2, k=2) if m.distance < 0.8 * n.distance]
+        a = np.float32([kpa[m.queryIdx].pt for m in ms])
+        b = np.float32([kp2[m.trainIdx].pt for m in ms])
+        e, mask = cv2.findEssentialMat(a, b, cam, cv2.RANSAC, 0.999, 1.0)
+        return cv2.recoverPose(e, a, b, cam, mask=mask)
+
+    out["pose_estimation"] = median_time(pose)
+    return out
+
+
+def sortie_times():
+    text = subprocess.run(
+        ["cargo", "bench", "--bench", "vision", "--", "--warm-up-time", "1", "--measurement-time", "3"],
+        cwd=ROOT, capture_output=True, text=True, check=True,
+    ).stdout
+    unit = {"ns": 1e-9, "µs": 1e-6, "us": 1e-6, "ms": 1e-3, "s": 1.0}
+    out = {}
+    for name, value, u in re.findall(r"^(\w+)\s*\n?\s*time:\s+\[\S+ \S+ (\S+) (\S+)", text, re.M):
+        out[name] = float(value) * unit[u]
+    return out
+
+
+def main():
+    venv_setup.ensure(__file__, ["opencv-python-headless", "numpy"])
+    subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
+    exe = os.path.join(ROOT, "target", "release", "sortie")
+    subprocess.run([exe, "vision", "synth", "--out", FRAMES, "--frames", "40", "--seed", "1", "--jitter", "3"],
+                   check=True, capture_output=True)
+    cv = opencv_times()
+    ours = sortie_times()
+    print(f"{'task':<24} {'sortie':>10} {'OpenCV':>10} {'ratio':>7}   (per 720x480 frame, one thread)")
+    for name in ours:
+        s = ours[name]
+        c = cv.get(name)
+        row = f"{name:<24} {s * 1e3:>8.3f}ms"
+        row += f" {c * 1e3:>8.3f}ms {c / s:>6.2f}x" if c else f" {'-':>10} {'-':>7}"
+        print(row)
+
+
+if __name__ == "__main__":
+    main()

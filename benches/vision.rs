@@ -1,0 +1,84 @@
+//! Per-frame cost of each vision task at 720x480 on one thread, on a seeded synthetic
+//! sequence (two moving targets, textured background, sensor noise).
+//! Run: `cargo bench --bench vision`; figures are recorded in BENCHMARKS.md, beside
+//! OpenCV's from `bench/opencv_compare.py`.
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use sortie::vision::dnf::{Params as DnfParams, Tracker};
+use sortie::vision::features::{describe, match_ratio};
+use sortie::vision::geometry::{Point, Ransac, ransac_homography, ransac_motion};
+use sortie::vision::harris::{Detector, Params as HarrisParams, corners};
+use sortie::vision::labeling::label;
+use sortie::vision::motion::{Mog, Params};
+use sortie::vision::path::{Grid, bfs};
+use sortie::vision::synth::{Config, generate};
+use sortie::vision::{GrayImage, saliency, stabilize};
+use std::hint::black_box;
+
+fn frames() -> Vec<sortie::vision::synth::Frame> {
+    generate(&Config { frames: 40, seed: 1, jitter: 3.0, ..Config::default() })
+}
+
+fn tasks(c: &mut Criterion) {
+    let seq = frames();
+    let mut mog = Mog::new(720, 480, Params::default());
+    let mut mask = GrayImage::new(720, 480);
+    for f in &seq[..30] {
+        mog.apply_into(&f.image, &mut mask).unwrap();
+    }
+    let mut k = 30;
+    c.bench_function("motion_detection_mog", |b| {
+        b.iter(|| {
+            mog.apply_into(black_box(&seq[k].image), &mut mask).unwrap();
+            k = if k + 1 == seq.len() { 30 } else { k + 1 };
+        })
+    });
+    let truth = &seq[35].mask;
+    c.bench_function("region_labeling", |b| b.iter(|| black_box(label(black_box(truth)))));
+    let img = &seq[35].image;
+    let p = HarrisParams::default();
+    let mut detector = Detector::new(720, 480, p);
+    c.bench_function("harris_corners", |b| b.iter(|| black_box(detector.corners(black_box(img)))));
+    let cs = corners(img, &p);
+    c.bench_function("brief_descriptors", |b| b.iter(|| black_box(describe(black_box(img), &cs))));
+    let (da, db) = (describe(&seq[34].image, &corners(&seq[34].image, &p)), describe(img, &cs));
+    c.bench_function("match_ratio_test", |b| b.iter(|| black_box(match_ratio(&da, &db, 0.8))));
+    let m = match_ratio(&da, &db, 0.8);
+    let src: Vec<Point> = m.iter().map(|&(i, _)| (da[i].0.x as f64, da[i].0.y as f64)).collect();
+    let dst: Vec<Point> = m.iter().map(|&(_, j)| (db[j].0.x as f64, db[j].0.y as f64)).collect();
+    let cfg = Ransac { iterations: 500, threshold: 2.0, seed: 0 };
+    c.bench_function("ransac_homography", |b| b.iter(|| black_box(ransac_homography(&src, &dst, &cfg))));
+    let mut stab = stabilize::Stabilizer::new(&seq[0].image);
+    c.bench_function("stabilize", |b| {
+        b.iter(|| {
+            let (h, _) = stab.estimate(img, 0).unwrap();
+            black_box(stabilize::compensate(img, &h))
+        })
+    });
+    // Pose estimation on the bottom camera: corners, descriptors and matches between two
+    // frames, then the essential matrix by RANSAC and the motion (focal 700 px).
+    // The previous frame's features are computed once per frame in a sequence.
+    let a = describe(&seq[34].image, &detector.corners(&seq[34].image));
+    c.bench_function("pose_estimation", |b| {
+        b.iter(|| {
+            let bb = describe(img, &detector.corners(img));
+            let m = match_ratio(&a, &bb, 0.8);
+            let pa: Vec<Point> = m.iter().map(|&(i, _)| (a[i].0.x as f64, a[i].0.y as f64)).collect();
+            let pb: Vec<Point> = m.iter().map(|&(_, j)| (bb[j].0.x as f64, bb[j].0.y as f64)).collect();
+            let cfg = Ransac { iterations: 500, threshold: 1e-5, seed: 0 };
+            black_box(ransac_motion(&pa, &pb, 700.0, (360.0, 240.0), &cfg))
+        })
+    });
+    c.bench_function("saliency_most_salient", |b| b.iter(|| black_box(saliency::most_salient(black_box(img)))));
+    let mut tracker = Tracker::new(720, 480, DnfParams::default());
+    c.bench_function("dnf_tracker_step", |b| b.iter(|| black_box(tracker.step(black_box(truth)))));
+    let grid = Grid::from_image(img, 1, 70);
+    c.bench_function("bfs_path_720x480_cells", |b| b.iter(|| black_box(bfs(&grid, (0, 0), (719, 479)))));
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(30);
+    targets = tasks
+}
+criterion_main!(benches);
