@@ -375,3 +375,29 @@ fn bad_frames_are_clear_errors() {
     let cut = read_gray(&dir.join("cut.png")).unwrap_err().to_string();
     assert!(cut.contains("cut.png: cannot read the image"), "{cut}");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// Every task accepts any image, however small or odd, without panicking.
+    #[test]
+    fn vision_tasks_never_panic_on_small_or_odd_images(w in 0u32..24, h in 0u32..24, seed in any::<u64>()) {
+        let mut rng = StdRng::seed_from_u64(seed);
+        let img = GrayImage::from_fn(w, h, |_, _| image::Luma([rng.random::<u8>()]));
+        let _ = label(&sortie::vision::labeling::threshold(&img, 128));
+        let cs = sortie::vision::harris::corners(&img, &sortie::vision::harris::Params::default());
+        let _ = sortie::vision::features::describe(&img, &cs);
+        let _ = saliency::most_salient(&img);
+        let _ = saliency::match_template(&img, &img, (w / 2, h / 2), 3);
+        let mut mog = Mog::new(w, h, Params::default());
+        let _ = mog.apply(&img, 1);
+        let _ = mog.apply(&img, 1);
+        let mut tracker = Tracker::new(w, h, DnfParams::default());
+        let _ = tracker.step(&img);
+        let grid = Grid::from_image(&img, 1 + (seed % 4) as u32, 128);
+        let _ = bfs(&grid, (0, 0), (grid.width.saturating_sub(1), grid.height.saturating_sub(1)));
+        let hmat = nalgebra::Matrix3::new(rng.random(), rng.random(), 3.0, rng.random(), rng.random(), -2.0, 0.0, 0.0, rng.random());
+        let _ = stabilize::compensate(&img, &hmat);
+        let _ = stabilize::estimate(&img, &img, seed);
+    }
+}

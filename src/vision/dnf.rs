@@ -129,6 +129,9 @@ impl Tracker {
     /// Feeds one input frame (any 8-bit map: 255 = strongest) and reports the track.
     pub fn step(&mut self, input: &GrayImage) -> Track {
         let (w, h) = (self.u.width, self.u.height);
+        if w == 0 || h == 0 || input.width() == 0 {
+            return Track { peak: (0.0, 0.0), activation: self.p.rest, holds: false };
+        }
         let c = self.p.cell;
         // Mean-pool the input into cells, scaled to [0, 1].
         self.input.data.iter_mut().for_each(|v| *v = 0.0);

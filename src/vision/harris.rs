@@ -53,9 +53,18 @@ impl Detector {
         Detector { p, products: [m(), m(), m()], smooth: [m(), m(), m()], tmp: m(), r: m() }
     }
 
-    /// The Harris response of every pixel of `img` (which must have the detector's size).
+    /// The Harris response of every pixel of `img`.
     pub fn response(&mut self, img: &GrayImage) -> &Map {
         let (w, h) = (img.width() as usize, img.height() as usize);
+        if w < 3 || h < 3 {
+            // Too small for a 3x3 gradient: no response.
+            self.r = Map::new(w, h);
+            return &self.r;
+        }
+        if (w, h) != (self.r.width, self.r.height) {
+            // A frame of another size: new buffers (this allocates, once per size change).
+            *self = Detector::new(w, h, self.p);
+        }
         let px = img.as_raw();
         let [ixx, iyy, ixy] = &mut self.products;
         for y in 1..h.saturating_sub(1) {

@@ -53,6 +53,9 @@ impl Map {
 
     /// Bilinear sample at a real position (clamped to the border).
     pub fn sample(&self, x: f32, y: f32) -> f32 {
+        if self.data.is_empty() {
+            return 0.0;
+        }
         let x = x.clamp(0.0, (self.width - 1) as f32);
         let y = y.clamp(0.0, (self.height - 1) as f32);
         let (x0, y0) = (x.floor() as usize, y.floor() as usize);
@@ -69,8 +72,11 @@ impl Map {
         GrayImage::from_raw(self.width as u32, self.height as u32, px).expect("sizes match")
     }
 
-    /// Index and value of the maximum.
+    /// Position and value of the maximum; (0, 0, 0) for an empty map.
     pub fn argmax(&self) -> (usize, usize, f32) {
+        if self.data.is_empty() {
+            return (0, 0, 0.0);
+        }
         let (k, v) = self.data.iter().enumerate().fold((0, f32::MIN), |a, (k, &v)| if v > a.1 { (k, v) } else { a });
         (k % self.width, k / self.width, v)
     }
@@ -88,6 +94,9 @@ pub fn blur5(m: &Map) -> Map {
 /// allocate per frame.
 pub fn blur5_into(m: &Map, tmp: &mut Map, out: &mut Map) {
     let (w, h) = (m.width, m.height);
+    if w == 0 || h == 0 {
+        return;
+    }
     for (src, dst) in m.data.chunks_exact(w).zip(tmp.data.chunks_exact_mut(w)) {
         blur_row(src, dst);
     }

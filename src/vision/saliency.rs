@@ -109,6 +109,9 @@ fn conspicuity(levels: &[Map]) -> Map {
 
 /// The saliency map of a frame, at pyramid level `MAP_LEVEL`.
 pub fn saliency(img: &GrayImage) -> Map {
+    if img.width() == 0 || img.height() == 0 {
+        return Map::new(1, 1);
+    }
     let intensity = pyramid(&Map::from_gray(img), 9);
     let i_bar = normalise(&conspicuity(&intensity));
     let mut o_bar = Map::new(i_bar.width, i_bar.height);

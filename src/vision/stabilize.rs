@@ -43,6 +43,9 @@ impl Stabilizer {
 /// `h` maps reference pixels to frame pixels; bilinear, borders replicated.
 pub fn compensate(frame: &GrayImage, h: &Matrix3<f64>) -> GrayImage {
     let (w, hgt) = (frame.width() as usize, frame.height() as usize);
+    if w == 0 || hgt == 0 {
+        return frame.clone();
+    }
     let src = frame.as_raw();
     let mut out = vec![0u8; w * hgt];
     let px = |x: usize, y: usize| src[y * w + x] as f32;
