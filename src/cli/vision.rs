@@ -115,6 +115,18 @@ pub enum VisionCommand {
         /// Camera jitter in pixels.
         #[arg(long, default_value_t = 0.0)]
         jitter: f32,
+        /// Moving targets.
+        #[arg(long, default_value_t = 2)]
+        targets: usize,
+        /// Sensor noise (standard deviation, gray levels).
+        #[arg(long, default_value_t = 3.0)]
+        noise: f32,
+        /// A gradual illumination change `FIRST,FRAMES,LEVELS`.
+        #[arg(long)]
+        illumination: Option<String>,
+        /// An occlusion of the first target `FIRST,FRAMES`.
+        #[arg(long)]
+        occlusion: Option<String>,
         /// `pgm` or `png`.
         #[arg(long, default_value = "png")]
         ext: String,
@@ -311,17 +323,56 @@ pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
                 return Ok(ExitCode::from(1));
             }
         }
-        VisionCommand::Synth { out, frames, seed, jitter, ext } => {
+        VisionCommand::Synth { out, frames, seed, jitter, targets, noise, illumination, occlusion, ext } => {
             if ext != "png" && ext != "pgm" {
                 bail!("--ext must be png or pgm, got `{ext}`");
             }
+            let numbers = |flag: &str, text: &str, n: usize| -> Result<Vec<f64>> {
+                let xs: Vec<f64> = text
+                    .split(',')
+                    .map(|x| x.trim().parse::<f64>())
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| anyhow!("{flag} {text}: expected {n} comma-separated numbers"))?;
+                anyhow::ensure!(
+                    xs.len() == n && xs.iter().all(|x| x.is_finite() && *x >= 0.0),
+                    "{flag} {text}: expected {n} comma-separated numbers >= 0"
+                );
+                Ok(xs)
+            };
+            let illumination = match illumination.as_deref() {
+                Some(t) => {
+                    let v = numbers("--illumination", t, 3)?;
+                    Some((v[0] as usize, v[1] as usize, v[2] as f32))
+                }
+                None => None,
+            };
+            let occlusion = match occlusion.as_deref() {
+                Some(t) => {
+                    let v = numbers("--occlusion", t, 2)?;
+                    Some((v[0] as usize, v[1] as usize))
+                }
+                None => None,
+            };
             std::fs::create_dir_all(out.join("truth")).with_context(|| format!("cannot create {}", out.display()))?;
-            let seq = generate(&Config { frames, seed, jitter, ..Config::default() });
+            let cfg = Config { frames, seed, jitter, targets, noise, illumination, occlusion, ..Config::default() };
+            let seq = generate(&cfg);
+            let mut truth = Vec::new();
             for (k, f) in seq.iter().enumerate() {
                 f.image.save(out.join(format!("frame{k:04}.{ext}")))?;
                 f.mask.save(out.join("truth").join(format!("frame{k:04}.png")))?;
+                truth.push(json!({"frame": format!("frame{k:04}.{ext}"), "targets": f.targets.iter().map(|t| [t.0, t.1]).collect::<Vec<_>>(),
+                    "jitter": [f.jitter.0, f.jitter.1], "occluded": f.occluded}));
             }
-            println!("{} frames and truth masks in {}", seq.len(), out.display());
+            std::fs::write(
+                out.join("truth").join("truth.json"),
+                serde_json::to_string_pretty(&json!({"frames": truth}))?,
+            )?;
+            println!(
+                "{} frames in {}; truth masks and truth.json in {}",
+                seq.len(),
+                out.display(),
+                out.join("truth").display()
+            );
         }
     }
     Ok(ExitCode::SUCCESS)
