@@ -54,7 +54,7 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
     },
-    /// Filter an evidence trace slice by slice: posterior, prediction, ranking and decision.
+    /// Filter an evidence trace slice by slice and decide: posterior, prediction, ranking, scenario and placement.
     Run {
         /// The `.mission` file (it must check clean).
         spec: PathBuf,

@@ -49,14 +49,37 @@ pub fn compensate(frame: &GrayImage, h: &Matrix3<f64>) -> GrayImage {
     let src = frame.as_raw();
     let mut out = vec![0u8; w * hgt];
     let px = |x: usize, y: usize| src[y * w + x] as f32;
+    let affine = h[(2, 0)] == 0.0 && h[(2, 1)] == 0.0 && h[(2, 2)] == 1.0;
+    let (maxx, maxy) = ((w - 1) as f32, (hgt - 1) as f32);
+    if affine {
+        // No perspective division: step the source position in f32 along each row.
+        let (a, b, c, d) = (h[(0, 0)] as f32, h[(0, 1)] as f32, h[(1, 0)] as f32, h[(1, 1)] as f32);
+        let (tx, ty) = (h[(0, 2)] as f32, h[(1, 2)] as f32);
+        for (y, row) in out.chunks_exact_mut(w).enumerate() {
+            let (mut u, mut v) = (b * y as f32 + tx, d * y as f32 + ty);
+            for o in row.iter_mut() {
+                let (fu, fv) = (u.clamp(0.0, maxx), v.clamp(0.0, maxy));
+                let (x0, y0) = (fu as usize, fv as usize);
+                let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(hgt - 1));
+                let (ax, ay) = (fu - x0 as f32, fv - y0 as f32);
+                let (r0, r1) = (&src[y0 * w..], &src[y1 * w..]);
+                let top = r0[x0] as f32 + ax * (r0[x1] as f32 - r0[x0] as f32);
+                let bottom = r1[x0] as f32 + ax * (r1[x1] as f32 - r1[x0] as f32);
+                *o = (top + ay * (bottom - top) + 0.5) as u8;
+                u += a;
+                v += c;
+            }
+        }
+        return GrayImage::from_raw(w as u32, hgt as u32, out).expect("sizes");
+    }
     for (y, row) in out.chunks_exact_mut(w).enumerate() {
         // Walk the row incrementally: H (x + 1, y, 1) = H (x, y, 1) + H's first column.
         let (mut u, mut v, mut z) =
             (h[(0, 1)] * y as f64 + h[(0, 2)], h[(1, 1)] * y as f64 + h[(1, 2)], h[(2, 1)] * y as f64 + h[(2, 2)]);
         for o in row.iter_mut() {
             let (fu, fv) = ((u / z) as f32, (v / z) as f32);
-            let fu = fu.clamp(0.0, (w - 1) as f32);
-            let fv = fv.clamp(0.0, (hgt - 1) as f32);
+            let fu = fu.clamp(0.0, maxx);
+            let fv = fv.clamp(0.0, maxy);
             let (x0, y0) = (fu as usize, fv as usize);
             let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(hgt - 1));
             let (ax, ay) = (fu - x0 as f32, fv - y0 as f32);
