@@ -1,1 +1,9 @@
-//! Kani-compatible harnesses for the obligations; each body also runs under cargo test.
+//! Kani-compatible harnesses for the engine core's guarantees; each body also runs under
+//! `cargo test` through a proptest driver (Kani cannot be installed on this machine).
+//!
+//! A harness is a plain function with the assertions; a `#[cfg(kani)]` driver feeds it
+//! `kani::any()` values, and a proptest driver feeds it random ones. Harnesses are only as
+//! strong as their assumptions, which each one states.
+
+pub mod core_filter;
+pub mod core_rank;
