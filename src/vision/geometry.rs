@@ -133,28 +133,32 @@ fn needed(inliers: usize, n: usize, sample: usize) -> usize {
     ((0.001f64).ln() / (1.0 - all_in).ln()).ceil().max(1.0) as usize
 }
 
-fn ransac_2d(
-    src: &[Point],
-    dst: &[Point],
+/// RANSAC over correspondences `a[i] <-> b[i]`: fit on random minimal samples, keep the
+/// model with most matches whose `error` is under the threshold, stop early by the adaptive
+/// bound, then refit on those inliers. Returns the refitted model and the best sample's
+/// inliers (as refitted-on).
+fn ransac<M>(
+    a: &[Point],
+    b: &[Point],
     cfg: &Ransac,
     minimal: usize,
-    fit: fn(&[Point], &[Point]) -> Option<Matrix3<f64>>,
-) -> Option<Fit<Matrix3<f64>>> {
-    let n = src.len();
-    if n < minimal || n != dst.len() {
+    fit: impl Fn(&[Point], &[Point]) -> Option<M>,
+    error: impl Fn(&M, Point, Point) -> f64,
+) -> Option<(M, Vec<usize>)> {
+    let n = a.len();
+    if n < minimal || n != b.len() {
         return None;
     }
+    let pick = |idx: &mut dyn Iterator<Item = usize>| -> (Vec<Point>, Vec<Point>) { idx.map(|i| (a[i], b[i])).unzip() };
     let mut rng = StdRng::seed_from_u64(cfg.seed);
     let mut best: Vec<usize> = Vec::new();
     let mut limit = cfg.iterations;
     let mut it = 0;
     while it < limit {
         it += 1;
-        let idx = sample(&mut rng, n, minimal);
-        let s: Vec<Point> = idx.iter().map(|i| src[i]).collect();
-        let d: Vec<Point> = idx.iter().map(|i| dst[i]).collect();
-        let Some(h) = fit(&s, &d) else { continue };
-        let inliers: Vec<usize> = (0..n).filter(|&i| reprojection_error(&h, src[i], dst[i]) < cfg.threshold).collect();
+        let (sa, sb) = pick(&mut sample(&mut rng, n, minimal).into_iter());
+        let Some(m) = fit(&sa, &sb) else { continue };
+        let inliers: Vec<usize> = (0..n).filter(|&i| error(&m, a[i], b[i]) < cfg.threshold).collect();
         if inliers.len() > best.len() {
             best = inliers;
             limit = limit.min(needed(best.len(), n, minimal));
@@ -163,11 +167,20 @@ fn ransac_2d(
     if best.len() < minimal {
         return None;
     }
-    // Refit on the inliers, then take the inliers of the refitted model (once).
-    let s: Vec<Point> = best.iter().map(|&i| src[i]).collect();
-    let d: Vec<Point> = best.iter().map(|&i| dst[i]).collect();
-    let model = fit(&s, &d)?;
-    let inliers: Vec<usize> = (0..n).filter(|&i| reprojection_error(&model, src[i], dst[i]) < cfg.threshold).collect();
+    let (sa, sb) = pick(&mut best.iter().copied());
+    Some((fit(&sa, &sb)?, best))
+}
+
+fn ransac_2d(
+    src: &[Point],
+    dst: &[Point],
+    cfg: &Ransac,
+    minimal: usize,
+    fit: fn(&[Point], &[Point]) -> Option<Matrix3<f64>>,
+) -> Option<Fit<Matrix3<f64>>> {
+    let (model, _) = ransac(src, dst, cfg, minimal, fit, reprojection_error)?;
+    // The inliers of the refitted model.
+    let inliers = (0..src.len()).filter(|&i| reprojection_error(&model, src[i], dst[i]) < cfg.threshold).collect();
     Some(Fit { model, inliers })
 }
 
@@ -276,29 +289,8 @@ pub fn ransac_motion(
 ) -> Option<(Motion, Vec<usize>)> {
     let norm = |p: &Point| ((p.0 - centre.0) / focal, (p.1 - centre.1) / focal);
     let (na, nb): (Vec<Point>, Vec<Point>) = (a.iter().map(norm).collect(), b.iter().map(norm).collect());
-    let n = na.len();
-    if n < 8 || n != nb.len() {
-        return None;
-    }
-    let mut rng = StdRng::seed_from_u64(cfg.seed);
-    let mut best: Vec<usize> = Vec::new();
-    let mut limit = cfg.iterations;
-    let mut it = 0;
-    while it < limit {
-        it += 1;
-        let idx = sample(&mut rng, n, 8);
-        let sa: Vec<Point> = idx.iter().map(|i| na[i]).collect();
-        let sb: Vec<Point> = idx.iter().map(|i| nb[i]).collect();
-        let Some(e) = essential(&sa, &sb) else { continue };
-        let inliers: Vec<usize> = (0..n).filter(|&i| sampson(&e, na[i], nb[i]) < cfg.threshold).collect();
-        if inliers.len() > best.len() {
-            best = inliers;
-            limit = limit.min(needed(best.len(), n, 8));
-        }
-    }
-    let sa: Vec<Point> = best.iter().map(|&i| na[i]).collect();
-    let sb: Vec<Point> = best.iter().map(|&i| nb[i]).collect();
-    let e = essential(&sa, &sb)?;
+    let (e, best) = ransac(&na, &nb, cfg, 8, essential, |e: &Matrix3<f64>, p, q| sampson(e, p, q))?;
+    let (sa, sb): (Vec<Point>, Vec<Point>) = best.iter().map(|&i| (na[i], nb[i])).unzip();
     let motion = motion_from_essential(&e, &sa, &sb)?;
     Some((motion, best))
 }
