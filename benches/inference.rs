@@ -7,7 +7,6 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use sortie::engine::Engine;
 use sortie::engine::sample::Sampler;
 use sortie::infer::StaticEngine;
-use sortie::model::VarKind;
 use std::hint::black_box;
 
 /// One slice update per iteration over a seeded trace the model itself produces, so the
@@ -15,8 +14,7 @@ use std::hint::black_box;
 fn slice_update(c: &mut Criterion, name: &str, src: &str, decide: bool) {
     let (model, _) = sortie::pipeline::load_model(src).expect("spec loads");
     let net = &model.dbn;
-    let observed: Vec<usize> =
-        (0..net.vars.len()).filter(|&v| matches!(net.vars[v].kind, VarKind::Sensor | VarKind::Source)).collect();
+    let observed: Vec<usize> = net.observed();
     let mut sampler = Sampler::new(net, 5);
     let trace: Vec<Vec<Option<u16>>> = (0..1024)
         .map(|_| {

@@ -4,7 +4,6 @@
 
 use sortie::engine::Engine;
 use sortie::engine::sample::Sampler;
-use sortie::model::VarKind;
 use std::time::Instant;
 
 fn normalised(xs: &[f64]) -> bool {
@@ -16,8 +15,7 @@ fn main() {
     let src = include_str!("../spec/uav_case_study.mission");
     let (model, _) = sortie::pipeline::load_model(src).expect("spec loads");
     let net = &model.dbn;
-    let observed: Vec<usize> =
-        (0..net.vars.len()).filter(|&v| matches!(net.vars[v].kind, VarKind::Sensor | VarKind::Source)).collect();
+    let observed: Vec<usize> = net.observed();
     let mut sampler = Sampler::new(net, 2026);
     let mut engine = Engine::new(&model).expect("engine");
     let mut ev = vec![None; net.vars.len()];

@@ -6,7 +6,6 @@ mod common;
 
 use sortie::engine::Engine;
 use sortie::engine::sample::Sampler;
-use sortie::model::VarKind;
 
 fn normalised(xs: &[f64]) -> bool {
     xs.iter().all(|x| x.is_finite() && (0.0..=1.0 + 1e-12).contains(x)) && (xs.iter().sum::<f64>() - 1.0).abs() <= 1e-12
@@ -16,8 +15,7 @@ fn normalised(xs: &[f64]) -> bool {
 fn a_long_sampled_mission_keeps_normalised_finite_beliefs() {
     let model = common::case_study();
     let net = &model.dbn;
-    let observed: Vec<usize> =
-        (0..net.vars.len()).filter(|&v| matches!(net.vars[v].kind, VarKind::Sensor | VarKind::Source)).collect();
+    let observed: Vec<usize> = net.observed();
     let mut sampler = Sampler::new(net, 42);
     let mut engine = Engine::new(&model).unwrap();
     let mut ev = vec![None; net.vars.len()];

@@ -5,7 +5,6 @@ mod common;
 
 use sortie::engine::Engine;
 use sortie::engine::sample::Sampler;
-use sortie::model::VarKind;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -34,8 +33,7 @@ static GLOBAL: Counting = Counting;
 fn ten_thousand_slices_allocate_nothing() {
     let model = common::case_study();
     let net = &model.dbn;
-    let observed: Vec<usize> =
-        (0..net.vars.len()).filter(|&v| matches!(net.vars[v].kind, VarKind::Sensor | VarKind::Source)).collect();
+    let observed: Vec<usize> = net.observed();
     let mut sampler = Sampler::new(net, 1);
     let slices = 10_000;
     let mut trace = vec![vec![None; net.vars.len()]; slices];

@@ -8,7 +8,7 @@ use sortie::compile::{SliceKind, compile, compile_prediction};
 use sortie::engine::Engine;
 use sortie::engine::sample::Sampler;
 use sortie::engine::trace::{TraceReader, header};
-use sortie::model::{Model, Network, VarKind};
+use sortie::model::{Model, Network};
 use sortie::spec::render::render_with;
 use std::io::Write;
 use std::path::Path;
@@ -127,8 +127,7 @@ pub fn trace(spec: &Path, slices: u64, seed: u64, missing: f64) -> Result<ExitCo
     anyhow::ensure!((0.0..=1.0).contains(&missing), "--missing must be a probability, got {missing}");
     let model = crate::load_checked(spec)?;
     let net = &model.dbn;
-    let observed: Vec<usize> =
-        (0..net.vars.len()).filter(|&v| matches!(net.vars[v].kind, VarKind::Sensor | VarKind::Source)).collect();
+    let observed: Vec<usize> = net.observed();
     let mut sampler = Sampler::new(net, seed);
     let mut ev = vec![None; net.vars.len()];
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());

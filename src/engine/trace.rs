@@ -105,7 +105,7 @@ impl<'s> TraceReader<'s> {
                 }
                 (None, Some(v)) => Column::Mcdm(v),
                 (None, None) => {
-                    let mut observed: Vec<&str> = observed(net).map(|v| net.vars[v].name.as_str()).collect();
+                    let mut observed: Vec<&str> = net.observed().iter().map(|&v| net.vars[v].name.as_str()).collect();
                     if let Some(m) = mcdm {
                         observed.extend(m.vars.iter().filter(|v| v.kind == VarKind::External).map(|v| v.name.as_str()));
                     }
@@ -214,10 +214,6 @@ impl<'s> TraceReader<'s> {
     pub fn source(&self) -> &'s str {
         self.src
     }
-}
-
-fn observed(net: &Network) -> impl Iterator<Item = usize> + '_ {
-    (0..net.vars.len()).filter(|&v| matches!(net.vars[v].kind, VarKind::Sensor | VarKind::Source))
 }
 
 /// Writes a trace header for `columns`.

@@ -346,6 +346,12 @@ impl Network {
         self.vars.iter().position(|v| v.name == name)
     }
 
+    /// The DBN's observed variables (sensors and sources), in variable order: what a trace
+    /// may hold a column for.
+    pub fn observed(&self) -> Vec<usize> {
+        (0..self.vars.len()).filter(|&v| matches!(self.vars[v].kind, VarKind::Sensor | VarKind::Source)).collect()
+    }
+
     /// The index of the (single) decision variable.
     pub fn decision(&self) -> Option<usize> {
         self.vars.iter().position(|v| v.kind == VarKind::Decision)
