@@ -63,6 +63,23 @@ fn sigmoid(u: f32) -> f32 {
     1.0 / (1.0 + (-8.0 * u).exp())
 }
 
+/// One pass of a separable convolution of a `w` x `h` field: along rows or along columns.
+fn convolve_axis(src: &[f32], dst: &mut [f32], w: usize, h: usize, kernel: &[f32], rows: bool) {
+    let r = (kernel.len() / 2) as isize;
+    let (along, len) = if rows { (1, w) } else { (w, h) };
+    for (k, d) in dst.iter_mut().enumerate() {
+        let pos = if rows { k % w } else { k / w } as isize;
+        let mut s = 0.0;
+        for (j, c) in kernel.iter().enumerate() {
+            let p = pos + j as isize - r;
+            if p >= 0 && (p as usize) < len {
+                s += c * src[(k as isize + (j as isize - r) * along as isize) as usize];
+            }
+        }
+        *d = s;
+    }
+}
+
 impl Tracker {
     /// A resting field.
     pub fn new(width: u32, height: u32, p: Params) -> Tracker {
@@ -81,34 +98,11 @@ impl Tracker {
         &self.u
     }
 
-    /// Separable Gaussian of `act` into `act` (through `scratch`).
+    /// Separable Gaussian of `act` into `act` (through `scratch`), zero outside the field.
     fn convolve(&mut self) {
         let (w, h) = (self.u.width, self.u.height);
-        let r = (self.kernel.len() / 2) as isize;
-        for y in 0..h {
-            for x in 0..w {
-                let mut s = 0.0;
-                for (k, c) in self.kernel.iter().enumerate() {
-                    let xx = x as isize + k as isize - r;
-                    if xx >= 0 && (xx as usize) < w {
-                        s += c * self.act.data[y * w + xx as usize];
-                    }
-                }
-                self.scratch.data[y * w + x] = s;
-            }
-        }
-        for y in 0..h {
-            for x in 0..w {
-                let mut s = 0.0;
-                for (k, c) in self.kernel.iter().enumerate() {
-                    let yy = y as isize + k as isize - r;
-                    if yy >= 0 && (yy as usize) < h {
-                        s += c * self.scratch.data[yy as usize * w + x];
-                    }
-                }
-                self.act.data[y * w + x] = s;
-            }
-        }
+        convolve_axis(&self.act.data, &mut self.scratch.data, w, h, &self.kernel, true);
+        convolve_axis(&self.scratch.data, &mut self.act.data, w, h, &self.kernel, false);
     }
 
     /// The strongest cell within `r` cells of `at`.
