@@ -39,6 +39,9 @@ enum Command {
         /// Output format.
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
+        /// Text: only diagnostics, refutations and the summary line, not every proved obligation.
+        #[arg(long, short)]
+        quiet: bool,
     },
     /// Exact marginals and P(evidence) of a network (`.mission` slice 0, or `.bif`).
     Infer {
@@ -128,7 +131,7 @@ pub(crate) enum Format {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let res = match cli.command {
-        Command::Check { spec, format } => check(&spec, format),
+        Command::Check { spec, format, quiet } => check(&spec, format, quiet),
         Command::Fmt { specs, check, write } => fmt(&specs, check, write),
         Command::Run { spec, trace, format, marginals, explain, plot } => {
             run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot })
@@ -203,7 +206,7 @@ pub(crate) fn color() -> bool {
     std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
 }
 
-fn check(path: &Path, format: Format) -> Result<ExitCode> {
+fn check(path: &Path, format: Format, quiet: bool) -> Result<ExitCode> {
     let src = read(path)?;
     let name = path.display().to_string();
     let checked = check_source(&src);
@@ -215,13 +218,13 @@ fn check(path: &Path, format: Format) -> Result<ExitCode> {
         0
     };
     match format {
-        Format::Text => print_text(&name, &src, &checked),
+        Format::Text => print_text(&name, &src, &checked, quiet),
         Format::Json => println!("{}", serde_json::to_string_pretty(&check_json(&name, &src, &checked))?),
     }
     Ok(ExitCode::from(code))
 }
 
-fn print_text(name: &str, src: &str, checked: &Checked) {
+fn print_text(name: &str, src: &str, checked: &Checked, quiet: bool) {
     let color = color();
     if !checked.diagnostics.is_empty() {
         eprint!("{}", render_with(name, src, &checked.diagnostics, color));
@@ -234,7 +237,7 @@ fn print_text(name: &str, src: &str, checked: &Checked) {
     if !report.warnings.is_empty() {
         eprint!("{}", render_with(name, src, &report.warnings, color));
     }
-    for o in &report.obligations {
+    for o in report.obligations.iter().filter(|o| !quiet || o.status != Status::Proved) {
         let (line, col) = line_col(src, o.span.start);
         println!("{:<8} {:<44} {name}:{line}:{col}  {}", o.status.name(), o.id, o.message);
     }

@@ -89,3 +89,17 @@ fn fmt_check_accepts_canonical_and_rejects_other_text() {
     assert_eq!(code(&sortie(&["fmt", "--write", p])), 0);
     assert_eq!(std::fs::read_to_string(&messy).unwrap(), src);
 }
+
+#[test]
+fn check_quiet_prints_only_what_needs_attention_and_the_summary() {
+    let o = sortie(&["check", "--quiet", "spec/uav_case_study.mission"]);
+    assert_eq!(code(&o), 0);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(out.lines().count(), 1, "{out}");
+    assert!(out.contains("100 obligations, 100 proved"), "{out}");
+    let o = sortie(&["check", "-q", "spec/examples/refuted_normalized.mission"]);
+    assert_eq!(code(&o), 1);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.lines().any(|l| l.starts_with("refuted")), "{out}");
+    assert!(!out.lines().any(|l| l.starts_with("proved")), "{out}");
+}
