@@ -70,6 +70,19 @@ fn tasks(c: &mut Criterion) {
         })
     });
     c.bench_function("saliency_most_salient", |b| b.iter(|| black_box(saliency::most_salient(black_box(img)))));
+    // Object recognition: the salient region, then the target template (a 36x36 crop of
+    // the first target) matched by NCC within 24 px of the peak.
+    let (tx, ty) = seq[35].targets[0];
+    let template = image::imageops::crop_imm(img, tx as u32 - 18, ty as u32 - 18, 36, 36).to_image();
+    c.bench_function("object_recognition", |b| {
+        b.iter(|| {
+            let s = saliency::most_salient(black_box(img));
+            black_box(saliency::match_template(img, &template, s.peak, 24))
+        })
+    });
+    c.bench_function("distance_measurement", |b| {
+        b.iter(|| black_box(sortie::vision::distance::distance(black_box(10.0), black_box(50.0), black_box(100.0))))
+    });
     let mut tracker = Tracker::new(720, 480, DnfParams::default());
     c.bench_function("dnf_tracker_step", |b| b.iter(|| black_box(tracker.step(black_box(truth)))));
     let grid = Grid::from_image(img, 1, 70);

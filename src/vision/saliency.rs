@@ -175,32 +175,43 @@ pub fn most_salient(img: &GrayImage) -> Salient {
 /// Best normalised cross-correlation of `template` placed with its centre within
 /// `radius` pixels of `around`; returns (score in [-1, 1], centre).
 pub fn match_template(img: &GrayImage, template: &GrayImage, around: (u32, u32), radius: u32) -> (f32, (u32, u32)) {
-    let (tw, th) = (template.width() as i64, template.height() as i64);
-    let t: Vec<f32> = template.as_raw().iter().map(|&p| p as f32).collect();
-    let tm = t.iter().sum::<f32>() / t.len().max(1) as f32;
-    let tn = t.iter().map(|v| (v - tm).powi(2)).sum::<f32>().sqrt();
+    let (tw, th) = (template.width() as usize, template.height() as usize);
+    let n = (tw * th) as f64;
+    let t = template.as_raw();
+    let t_sum: f64 = t.iter().map(|&v| v as f64).sum();
+    let t_mean = t_sum / n.max(1.0);
+    // The template, centred: then sum(p * tc) = sum((p - mean_p) * tc) for any patch p.
+    let tc: Vec<f64> = t.iter().map(|&v| v as f64 - t_mean).collect();
+    let t_norm = tc.iter().map(|v| v * v).sum::<f64>().sqrt();
     let mut best = (-1.0f32, around);
+    if t_norm == 0.0 {
+        return best;
+    }
     let (w, h) = (img.width() as i64, img.height() as i64);
+    let px = img.as_raw();
     let r = radius as i64;
     for cy in around.1 as i64 - r..=around.1 as i64 + r {
         for cx in around.0 as i64 - r..=around.0 as i64 + r {
-            let (x0, y0) = (cx - tw / 2, cy - th / 2);
-            if x0 < 0 || y0 < 0 || x0 + tw > w || y0 + th > h {
+            let (x0, y0) = (cx - tw as i64 / 2, cy - th as i64 / 2);
+            if x0 < 0 || y0 < 0 || x0 + tw as i64 > w || y0 + th as i64 > h {
                 continue;
             }
-            let mut patch = Vec::with_capacity(t.len());
-            for y in y0..y0 + th {
-                for x in x0..x0 + tw {
-                    patch.push(img.get_pixel(x as u32, y as u32)[0] as f32);
+            // One pass: sum p, sum p^2 and sum p * tc.
+            let (mut s, mut s2, mut st) = (0.0f64, 0.0f64, 0.0f64);
+            for (ty, trow) in tc.chunks_exact(tw).enumerate() {
+                let start = (y0 as usize + ty) * w as usize + x0 as usize;
+                for (&p, &q) in px[start..start + tw].iter().zip(trow) {
+                    let p = p as f64;
+                    s += p;
+                    s2 += p * p;
+                    st += p * q;
                 }
             }
-            let pm = patch.iter().sum::<f32>() / patch.len() as f32;
-            let pn = patch.iter().map(|v| (v - pm).powi(2)).sum::<f32>().sqrt();
-            if pn == 0.0 || tn == 0.0 {
+            let var = s2 - s * s / n;
+            if var <= 0.0 {
                 continue;
             }
-            let dot: f32 = patch.iter().zip(&t).map(|(p, q)| (p - pm) * (q - tm)).sum();
-            let score = dot / (pn * tn);
+            let score = (st / (var.sqrt() * t_norm)) as f32;
             if score > best.0 {
                 best = (score, (cx as u32, cy as u32));
             }
