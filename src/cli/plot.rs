@@ -13,6 +13,9 @@ const FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 const WIDTH: u32 = 1100;
 const CHART_HEIGHT: u32 = 460;
 const ROW: u32 = 16;
+/// Above this many slices the per-slice placement strip would be unreadable; the plot says
+/// so and the placements stay in the text, JSON and CSV output.
+const STRIP_MAX: usize = 40;
 
 /// `.svg` or `.png`, or an error before any work is done.
 pub fn check_extension(path: &Path) -> Result<()> {
@@ -31,7 +34,11 @@ fn abbreviation(task: &str) -> String {
 pub fn draw(path: &Path, states: &[String], history: &[Record]) -> Result<()> {
     // Registering twice is harmless; the bundled font is valid by construction.
     plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).map_err(|_| anyhow!("bundled font"))?;
-    let lines = history.iter().map(|r| r.placement.split(", ").count()).max().unwrap_or(1) as u32;
+    let lines = if history.len() > STRIP_MAX {
+        1
+    } else {
+        history.iter().map(|r| r.placement.split(", ").count()).max().unwrap_or(1) as u32
+    };
     let height = CHART_HEIGHT + 40 + (lines + 1) * ROW + 30;
     let res = if path.extension().is_some_and(|x| x == "png") {
         let root = BitMapBackend::new(path, (WIDTH, height)).into_drawing_area();
@@ -82,6 +89,11 @@ fn render<DB: DrawingBackend>(
     // The placement strip: under each slice, the flown scenario and its tasks' sites.
     let label = TextStyle::from(("sans-serif", 12).into_font()).pos(Pos::new(HPos::Center, VPos::Top));
     let top = CHART_HEIGHT as i32 + 8;
+    if history.len() > STRIP_MAX {
+        let note = format!("{} slices: the placement per slice is in the text, JSON and CSV output", history.len());
+        root.draw(&Text::new(note, (8, top), ("sans-serif", 12)))?;
+        return root.present();
+    }
     root.draw(&Text::new("flown / placement:", (8, top), ("sans-serif", 12)))?;
     for r in history {
         let (x, _) = chart.backend_coord(&(r.t as f64, 0.0));

@@ -7,7 +7,7 @@ use image::{Rgb, RgbImage};
 use serde_json::{Value, json};
 use sortie::vision::dnf::{Params as DnfParams, Tracker};
 use sortie::vision::features::{describe, match_ratio};
-use sortie::vision::frames::{read_gray, read_sequence};
+use sortie::vision::frames::{for_each_frame, read_gray};
 use sortie::vision::geometry::{Point, Ransac, ransac_homography};
 use sortie::vision::harris::{Params as HarrisParams, corners};
 use sortie::vision::labeling::{Region, label, threshold};
@@ -178,16 +178,15 @@ fn stem(path: &Path) -> String {
 pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
     match cmd {
         VisionCommand::Motion { frames, out, min_area, format } => {
-            let seq = read_sequence(&frames)?;
-            let (w, h) = seq[0].1.dimensions();
             std::fs::create_dir_all(out.join("overlay")).with_context(|| format!("cannot create {}", out.display()))?;
-            let mut mog = Mog::new(w, h, MogParams::default());
+            let mut mog: Option<Mog> = None;
             let mut report = Vec::new();
-            for (path, img) in &seq {
-                let d = mog.apply(img, min_area).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+            for_each_frame(&frames, |path, img| -> Result<()> {
+                let mog = mog.get_or_insert_with(|| Mog::new(img.width(), img.height(), MogParams::default()));
+                let d = mog.apply(&img, min_area).map_err(|e| anyhow!("{}: {e}", path.display()))?;
                 let name = format!("{}.png", stem(path));
                 d.mask.save(out.join(&name)).with_context(|| format!("cannot write {}", out.join(&name).display()))?;
-                overlay(img, &d.mask, &d.blobs).save(out.join("overlay").join(&name))?;
+                overlay(&img, &d.mask, &d.blobs).save(out.join("overlay").join(&name))?;
                 let fg = d.mask.as_raw().iter().filter(|&&p| p > 0).count();
                 if format == crate::Format::Text {
                     let largest =
@@ -196,7 +195,8 @@ pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
                 }
                 report.push(json!({"frame": path.display().to_string(), "mask": out.join(&name).display().to_string(),
                     "foreground": fg, "blobs": d.blobs.iter().map(region_json).collect::<Vec<_>>()}));
-            }
+                Ok(())
+            })?;
             if format == crate::Format::Json {
                 print_json(&json!({"frames": report}))?;
             }
@@ -246,13 +246,14 @@ pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
             }
         }
         VisionCommand::Track { frames, format } => {
-            let seq = read_sequence(&frames)?;
-            let (w, h) = seq[0].1.dimensions();
-            let mut mog = Mog::new(w, h, MogParams::default());
-            let mut tracker = Tracker::new(w, h, DnfParams::default());
+            let mut state: Option<(Mog, Tracker)> = None;
             let mut report = Vec::new();
-            for (path, img) in &seq {
-                let d = mog.apply(img, 0).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+            for_each_frame(&frames, |path, img| -> Result<()> {
+                let (mog, tracker) = state.get_or_insert_with(|| {
+                    let (w, h) = img.dimensions();
+                    (Mog::new(w, h, MogParams::default()), Tracker::new(w, h, DnfParams::default()))
+                });
+                let d = mog.apply(&img, 0).map_err(|e| anyhow!("{}: {e}", path.display()))?;
                 let t = tracker.step(&d.mask);
                 if format == crate::Format::Text {
                     println!(
@@ -265,7 +266,8 @@ pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
                     );
                 }
                 report.push(json!({"frame": path.display().to_string(), "peak": [t.peak.0, t.peak.1], "activation": t.activation, "holds": t.holds}));
-            }
+                Ok(())
+            })?;
             if format == crate::Format::Json {
                 print_json(&json!({"frames": report}))?;
             }

@@ -72,13 +72,28 @@ pub fn list(dir: &Path) -> Result<Vec<PathBuf>, FrameError> {
 
 /// Reads every frame of `dir`; all must have the first frame's size.
 pub fn read_sequence(dir: &Path) -> Result<Vec<(PathBuf, GrayImage)>, FrameError> {
-    let mut out: Vec<(PathBuf, GrayImage)> = Vec::new();
+    let mut out = Vec::new();
+    for_each_frame(dir, |path, img| {
+        out.push((path.to_path_buf(), img));
+        Ok(())
+    })?;
+    Ok(out)
+}
+
+/// Calls `f` on each frame of `dir` in name order, one frame in memory at a time; every
+/// frame must have the first frame's size. `f`'s own errors stop the walk.
+pub fn for_each_frame<E: From<FrameError>>(
+    dir: &Path,
+    mut f: impl FnMut(&Path, GrayImage) -> Result<(), E>,
+) -> Result<(), E> {
+    let mut size = None;
     for path in list(dir)? {
         let img = read_gray(&path)?;
-        if let Some((_, first)) = out.first().filter(|(_, f)| f.dimensions() != img.dimensions()) {
-            return Err(FrameError::WrongSize { path, got: img.dimensions(), want: first.dimensions() });
+        let want = *size.get_or_insert(img.dimensions());
+        if img.dimensions() != want {
+            return Err(FrameError::WrongSize { path, got: img.dimensions(), want }.into());
         }
-        out.push((path, img));
+        f(&path, img)?;
     }
-    Ok(out)
+    Ok(())
 }
