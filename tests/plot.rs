@@ -57,3 +57,24 @@ fn a_plot_needs_svg_or_png() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("must end in .svg or .png"));
     assert!(o.stdout.is_empty());
 }
+
+#[test]
+fn a_long_run_plot_says_where_the_placements_are() {
+    let dir = std::env::temp_dir().join(format!("sortie-plot-long-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let trace = common::sortie(&["trace", "spec/uav_case_study.mission", "--slices", "60", "--seed", "3"]);
+    let csv = common::scratch("long_plot.csv", std::str::from_utf8(&trace.stdout).unwrap());
+    let svg = dir.join("long.svg");
+    let o = common::sortie(&[
+        "run",
+        "spec/uav_case_study.mission",
+        "--trace",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("60 slices: the placement per slice is in the text, JSON and CSV output"));
+    assert!(!text.contains("flown / placement"));
+}
