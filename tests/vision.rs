@@ -398,6 +398,8 @@ proptest! {
         let _ = bfs(&grid, (0, 0), (grid.width.saturating_sub(1), grid.height.saturating_sub(1)));
         let hmat = nalgebra::Matrix3::new(rng.random(), rng.random(), 3.0, rng.random(), rng.random(), -2.0, 0.0, 0.0, rng.random());
         let _ = stabilize::compensate(&img, &hmat);
+        let wild = nalgebra::Matrix3::new(1e30, -1e30, f64::NAN, f64::INFINITY, 1.0, -1e300, 0.0, 0.0, 1.0);
+        let _ = stabilize::compensate(&img, &wild);
         let _ = stabilize::estimate(&img, &img, seed);
     }
 }

@@ -55,9 +55,28 @@ pub fn compensate(frame: &GrayImage, h: &Matrix3<f64>) -> GrayImage {
         // No perspective division: step the source position in f32 along each row.
         let (a, b, c, d) = (h[(0, 0)] as f32, h[(0, 1)] as f32, h[(1, 0)] as f32, h[(1, 1)] as f32);
         let (tx, ty) = (h[(0, 2)] as f32, h[(1, 2)] as f32);
+        // Interior pixels in 16.16 fixed point with 8-bit weights (no float-to-int
+        // conversion per pixel); the border, where a neighbour is missing, in f32.
+        let fixed = |x: f32| (x as f64 * 65536.0).round() as i64;
+        let (da, dc) = (fixed(a), fixed(c));
         for (y, row) in out.chunks_exact_mut(w).enumerate() {
             let (mut u, mut v) = (b * y as f32 + tx, d * y as f32 + ty);
+            let (mut fu_fixed, mut fv_fixed) = (fixed(u), fixed(v));
             for o in row.iter_mut() {
+                let (x0, y0) = (fu_fixed >> 16, fv_fixed >> 16);
+                if x0 >= 0 && y0 >= 0 && (x0 as usize) + 1 < w && (y0 as usize) + 1 < hgt {
+                    let (x0, y0) = (x0 as usize, y0 as usize);
+                    let (ax, ay) = (((fu_fixed >> 8) & 0xff) as u32, ((fv_fixed >> 8) & 0xff) as u32);
+                    let (r0, r1) = (&src[y0 * w + x0..y0 * w + x0 + 2], &src[(y0 + 1) * w + x0..(y0 + 1) * w + x0 + 2]);
+                    let top = r0[0] as u32 * (256 - ax) + r0[1] as u32 * ax;
+                    let bottom = r1[0] as u32 * (256 - ax) + r1[1] as u32 * ax;
+                    *o = ((top * (256 - ay) + bottom * ay + (1 << 15)) >> 16) as u8;
+                    u += a;
+                    v += c;
+                    fu_fixed = fu_fixed.saturating_add(da);
+                    fv_fixed = fv_fixed.saturating_add(dc);
+                    continue;
+                }
                 let (fu, fv) = (u.clamp(0.0, maxx), v.clamp(0.0, maxy));
                 let (x0, y0) = (fu as usize, fv as usize);
                 let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(hgt - 1));
@@ -68,6 +87,8 @@ pub fn compensate(frame: &GrayImage, h: &Matrix3<f64>) -> GrayImage {
                 *o = (top + ay * (bottom - top) + 0.5) as u8;
                 u += a;
                 v += c;
+                fu_fixed = fu_fixed.saturating_add(da);
+                fv_fixed = fv_fixed.saturating_add(dc);
             }
         }
         return GrayImage::from_raw(w as u32, hgt as u32, out).expect("sizes");
