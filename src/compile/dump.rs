@@ -53,7 +53,7 @@ impl Plan {
             format!("{}={}", net.vars[v].name, net.vars[v].states[s])
         };
         let prev: Vec<&str> = if self.n_belief > 0 {
-            super::interface_vars(net).iter().map(|&v| net.vars[v].name.as_str()).collect()
+            net.interface().iter().map(|&v| net.vars[v].name.as_str()).collect()
         } else {
             Vec::new()
         };

@@ -66,16 +66,6 @@ pub struct Plan {
     pub root: u32,
 }
 
-/// Variables with an arc into the next slice, in variable order.
-pub fn interface_vars(net: &Network) -> Vec<usize> {
-    net.interface()
-}
-
-/// Joint size of the interface (saturating).
-pub fn interface_size(net: &Network) -> u128 {
-    net.interface_size()
-}
-
 struct Params {
     table: Vec<Param>,
     index: HashMap<String, u32>,
@@ -102,7 +92,7 @@ impl Params {
 /// Compiles one slice of `net`. The model is valid (every configuration covered, temporal
 /// arcs of lag 1 only). `kind` must not be `Prediction` (see `compile_prediction`).
 pub fn compile(net: &Network, kind: SliceKind) -> Plan {
-    let interface = if kind == SliceKind::Static { Vec::new() } else { interface_vars(net) };
+    let interface = if kind == SliceKind::Static { Vec::new() } else { net.interface() };
     let all = vec![true; net.vars.len()];
     build(net, kind, &all, true, &interface)
 }
@@ -127,7 +117,7 @@ pub fn compile_prediction(net: &Network, var: usize) -> Plan {
 fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, keep: &[usize]) -> Plan {
     let n = net.vars.len();
     let temporal = matches!(kind, SliceKind::Transition | SliceKind::Prediction);
-    let interface = if temporal { interface_vars(net) } else { Vec::new() };
+    let interface = if temporal { net.interface() } else { Vec::new() };
     // Symbolic variables: the current slice 0..n, then previous copies of the interface.
     let mut cards: Vec<usize> = net.vars.iter().map(|v| v.states.len()).collect();
     let prev_cards: Vec<usize> = interface.iter().map(|&v| cards[v]).collect();

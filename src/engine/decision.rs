@@ -14,8 +14,8 @@
 
 use super::mcdm::Mcdm;
 use super::placement::{Fit, Site, fit, parse_pattern, show_amount};
+use crate::model::Model;
 use crate::model::num::to_f64;
-use crate::model::{Model, VarKind};
 
 /// One placement alternative of a scenario.
 #[derive(Clone, Debug)]
@@ -200,9 +200,6 @@ impl Decider {
     }
 }
 
-/// The usage columns of `Alternative::usage`, for reports.
-pub const USAGE_COLUMNS: [&str; 5] = ["lut", "ff", "dsp", "bram18", "latency_ms"];
-
 /// A one-line account of an alternative (for `--explain`).
 pub fn describe(a: &Alternative, chosen: bool) -> String {
     let f = &a.fit.fabric;
@@ -229,9 +226,4 @@ pub fn assignment<'m>(model: &'m Model, scenario: &str, a: &Alternative) -> Vec<
         return Vec::new();
     };
     sc.runs.iter().zip(&a.sites).map(|(r, &s)| (model.tasks[r.task].name.as_str(), s)).collect()
-}
-
-/// Whether `kind` is an MCDM variable a trace may observe.
-pub fn is_mcdm_observable(kind: VarKind) -> bool {
-    kind == VarKind::External
 }

@@ -14,7 +14,7 @@ pub mod placement;
 pub mod sample;
 pub mod trace;
 
-use crate::compile::{Plan, SliceKind, compile, compile_prediction, interface_size, interface_vars};
+use crate::compile::{Plan, SliceKind, compile, compile_prediction};
 use crate::compiled::decide::rank;
 use crate::compiled::filter::{Filter, Memory, PlanRef, Prediction, StepError};
 use crate::compiled::{Inputs, forward};
@@ -187,12 +187,10 @@ pub struct Engine {
 
 /// Checks the interface against `limit` and returns its size.
 pub fn check_interface(net: &Network, limit: u64) -> Result<u128, EngineError> {
-    let size = interface_size(net);
+    let size = net.interface_size();
     if size > limit as u128 {
-        let vars = interface_vars(net)
-            .iter()
-            .map(|&v| format!("{} ({})", net.vars[v].name, net.vars[v].states.len()))
-            .collect();
+        let vars =
+            net.interface().iter().map(|&v| format!("{} ({})", net.vars[v].name, net.vars[v].states.len())).collect();
         return Err(EngineError::InterfaceTooLarge { size, limit, vars });
     }
     Ok(size)

@@ -53,11 +53,6 @@ pub fn parse_pattern(name: &str) -> Option<Vec<Site>> {
         .collect()
 }
 
-/// The pattern name of `sites`.
-pub fn pattern_name(sites: &[Site]) -> String {
-    sites.iter().map(|s| s.name()).collect::<Vec<_>>().join("_")
-}
-
 /// Makespan of `latencies` on `cores` identical cores, longest processing time first.
 pub fn lpt_makespan(latencies: &[Q], cores: u32) -> Q {
     let mut jobs = latencies.to_vec();
