@@ -3,7 +3,7 @@
 //! deadline, each exactly at and just past its limit.
 
 use num_traits::ToPrimitive;
-use sortie::engine::placement::{Site, fit, lpt_makespan};
+use sortie::model::placement::{Site, fit, lpt_makespan};
 use sortie::model::{Model, Q};
 
 /// A mission whose scenario S0 runs `tasks` (declared by `task_items`) on `platform`.
@@ -70,7 +70,7 @@ fn percentages_resolve_against_53200_luts() {
     assert_eq!(f.fabric.ff, q(7446 + 7448));
     assert_eq!(f.fabric.bram18, q(36) + Q::new(784.into(), 10.into()));
     assert_eq!(f.latency_ms, q(35 + 42));
-    assert!(f.infeasible.is_none(), "{:?}", f.infeasible);
+    assert!(f.fits(), "{:?}", f.reasons);
 }
 
 #[test]
@@ -80,7 +80,7 @@ fn a_placement_that_exceeds_bram_only() {
     let tasks = "task a {\n  hw {\n    latency 10 ms\n    lut 1%\n    bram18 50%\n  }\n}\ntask b {\n  hw {\n    latency 10 ms\n    lut 1%\n    bram18 40%\n  }\n}";
     let m = model(ZYNQ, PAPER_CORE, tasks, "a, b");
     let f = fit(&m, &m.scenarios[0], &[Site::Hw, Site::Hw]);
-    let reason = f.infeasible.expect("BRAM is exceeded");
+    let reason = f.infeasible().expect("BRAM is exceeded");
     assert_eq!(reason, "BRAM18 288 exceeds the device's 280");
     assert_eq!(f.fabric.bram18, q(288));
 }
@@ -94,14 +94,14 @@ fn a_placement_that_misses_the_deadline_only_because_both_sw_tasks_share_one_cor
     let m = model(&one_core, PAPER_CORE, tasks, "a, b");
     let f = fit(&m, &m.scenarios[0], &[Site::Sw, Site::Sw]);
     assert_eq!(f.latency_ms, q(152));
-    let reason = f.infeasible.expect("the deadline is missed");
+    let reason = f.infeasible().expect("the deadline is missed");
     assert!(reason.starts_with("latency 152 ms exceeds the 150 ms deadline (SW 110 ms on 1 core(s)"), "{reason}");
     assert!(!reason.contains("exceeds the device"), "resources are fine: {reason}");
     // Two cores: the tasks run side by side, max(60, 50) + 42 = 102 ms.
     let m = model(&two_cores, PAPER_CORE, tasks, "a, b");
     let f = fit(&m, &m.scenarios[0], &[Site::Sw, Site::Sw]);
     assert_eq!(f.latency_ms, q(102));
-    assert!(f.infeasible.is_none());
+    assert!(f.fits());
 }
 
 #[test]
@@ -114,11 +114,11 @@ fn a_placement_exactly_at_every_limit_fits() {
     assert_eq!((f.fabric.lut.to_i64(), f.fabric.ff.to_i64()), (Some(53200), Some(106400)));
     assert_eq!((f.fabric.dsp.to_i64(), f.fabric.bram18.to_i64()), (Some(220), Some(280)));
     assert_eq!(f.latency_ms, q(1000));
-    assert!(f.infeasible.is_none(), "{:?}", f.infeasible);
+    assert!(f.fits(), "{:?}", f.reasons);
     // One LUT more is one too many.
     let m = model(ZYNQ, PAPER_CORE, &tasks.replace("lut 21028", "lut 21029"), "a, b");
     let f = fit(&m, &m.scenarios[0], &[Site::Hw, Site::Sw]);
-    assert_eq!(f.infeasible.as_deref(), Some("LUT 53201 exceeds the device's 53200"));
+    assert_eq!(f.infeasible().as_deref(), Some("LUT 53201 exceeds the device's 53200"));
 }
 
 #[test]
@@ -126,7 +126,7 @@ fn a_task_without_the_chosen_implementation_is_ineligible() {
     let tasks = "task a {\n  sw {\n    latency 10 ms\n  }\n}";
     let m = model(ZYNQ, PAPER_CORE, tasks, "a");
     let f = fit(&m, &m.scenarios[0], &[Site::Hw]);
-    assert_eq!(f.infeasible.as_deref(), Some("`a` has no HW implementation"));
+    assert_eq!(f.infeasible().as_deref(), Some("`a` has no HW implementation"));
 }
 
 #[test]

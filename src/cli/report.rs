@@ -64,13 +64,8 @@ impl<'m> Report<'m> {
 
     fn notes(&self, step: &Step<'_>, fallback: Option<&str>) -> Vec<String> {
         let mut notes = Vec::new();
-        if let Some(k) = step.choice.rule {
-            let t = &self.model.dbn.thresholds[k];
-            notes.push(format!(
-                "rule: threshold {} >= {}",
-                self.states[t.state],
-                sortie::model::num::show(&t.at_least)
-            ));
+        if let Some(rule) = step.choice.rule {
+            notes.push(format!("rule: {}", sortie::engine::decision::describe_rule(&self.model.dbn, rule)));
         }
         if let Some(reason) = step.fail_safe {
             notes.push(format!("FAIL-SAFE: {reason}"));
@@ -167,7 +162,7 @@ impl<'m> Report<'m> {
             "bram18": a.usage[3],
             "latency_ms": a.usage[4],
         });
-        if let Some(r) = &a.fit.infeasible {
+        if let Some(r) = a.fit.infeasible() {
             o["reason"] = json!(r);
         }
         o
@@ -194,10 +189,8 @@ impl<'m> Report<'m> {
             "p_evidence": step.p_evidence,
             "log_likelihood": if step.log_likelihood.is_finite() { json!(step.log_likelihood) } else { Value::Null },
         });
-        if let Some(k) = step.choice.rule {
-            let t = &self.model.dbn.thresholds[k];
-            o["rule"] =
-                json!(format!("threshold {} >= {}", self.states[t.state], sortie::model::num::show(&t.at_least)));
+        if let Some(rule) = step.choice.rule {
+            o["rule"] = json!(sortie::engine::decision::describe_rule(&self.model.dbn, rule));
         }
         if let Some(reason) = step.fail_safe {
             o["fail_safe"] = json!(reason.to_string());

@@ -8,7 +8,7 @@
 ///
 /// Ties are exact f64 equality: the decision is a function of the computed posterior,
 /// the same function the verifier encodes.
-pub fn rank(posterior: &[f64], priority: &[u32], ranking: &mut [u16]) -> Option<u16> {
+pub fn rank<T: PartialOrd>(posterior: &[T], priority: &[u32], ranking: &mut [u16]) -> Option<u16> {
     let n = posterior.len();
     if n == 0 || priority.len() != n || ranking.len() < n || n > u16::MAX as usize {
         return None;
@@ -17,7 +17,7 @@ pub fn rank(posterior: &[f64], priority: &[u32], ranking: &mut [u16]) -> Option<
         *r = k as u16;
     }
     let before = |a: u16, b: u16| {
-        let (pa, pb) = (posterior[a as usize], posterior[b as usize]);
+        let (pa, pb) = (&posterior[a as usize], &posterior[b as usize]);
         if pa != pb {
             return pa > pb;
         }
@@ -33,6 +33,29 @@ pub fn rank(posterior: &[f64], priority: &[u32], ranking: &mut [u16]) -> Option<
         }
     }
     Some(ranking[0])
+}
+
+/// The first threshold rule that fires: `thresholds[k] = (state, at_least)` fires when the
+/// state's posterior is at least `at_least`. Rules are tried in declared order.
+pub fn first_rule<T: PartialOrd>(posterior: &[T], thresholds: &[(u16, T)]) -> Option<usize> {
+    thresholds.iter().position(|(s, p)| posterior.get(*s as usize).is_some_and(|x| x >= p))
+}
+
+/// The network's own decision (no failure rule, no fail-safe): the first threshold rule
+/// that fires, else the argmax with ties to the more urgent priority. Returns the state and
+/// the rule that chose it. The engine's decision and the obligations' exact procedure both
+/// call this, in f64 and in exact rationals.
+pub fn network_decision<T: PartialOrd>(
+    posterior: &[T],
+    priority: &[u32],
+    thresholds: &[(u16, T)],
+    ranking: &mut [u16],
+) -> Option<(u16, Option<usize>)> {
+    let argmax = rank(posterior, priority, ranking)?;
+    Some(match first_rule(posterior, thresholds) {
+        Some(k) => (thresholds[k].0, Some(k)),
+        None => (argmax, None),
+    })
 }
 
 #[cfg(test)]

@@ -1,9 +1,11 @@
 //! The decision function: from the filtered scenario posterior to the scenario flown in
 //! the next slice and the placement of its tasks.
 //!
-//! 1. Scenario: the first declared `threshold` rule whose state's posterior reaches its
-//!    threshold; otherwise the argmax of the posterior (ties to the more urgent priority).
-//!    A slice that failed safe flies the emergency scenario.
+//! 1. Scenario: an observed declared failure (`failure VAR = STATE`) decides the emergency
+//!    scenario whatever the posterior (the failure rule, always first); then the first
+//!    declared `threshold` rule whose state's posterior reaches its threshold; otherwise
+//!    the argmax of the posterior (ties to the more urgent priority). A slice that failed
+//!    safe flies the emergency scenario.
 //! 2. Placement: every assignment of `hw`/`sw` to the scenario's tasks is an alternative;
 //!    the eligible ones (those that fit, see `placement`) are ranked by expected utility
 //!    from the MCDM (ties to the declared order); the best is chosen. Feasibility does not
@@ -13,9 +15,10 @@
 //!    decision says why.
 
 use super::mcdm::Mcdm;
-use super::placement::{Fit, Site, fit, parse_pattern, show_amount};
-use crate::model::Model;
+use crate::compiled::decide::first_rule;
 use crate::model::num::to_f64;
+use crate::model::placement::{Fit, Site, fit, parse_pattern, show_amount};
+use crate::model::{Model, Network};
 
 /// One placement alternative of a scenario.
 #[derive(Clone, Debug)]
@@ -39,7 +42,7 @@ pub struct Alternative {
 impl Alternative {
     /// Eligible: it fits the platform.
     pub fn feasible(&self) -> bool {
-        self.fit.infeasible.is_none()
+        self.fit.fits()
     }
 }
 
@@ -49,8 +52,8 @@ impl Alternative {
 pub struct Choice {
     /// The scenario flown next (a state of the DBN's decision variable).
     pub scenario: Option<u16>,
-    /// The threshold rule that chose it, if one fired (index into the network's rules).
-    pub rule: Option<usize>,
+    /// The rule that chose it, if one fired.
+    pub rule: Option<Rule>,
     /// The scenario the posterior (or a rule) chose, when it had no eligible placement and
     /// `scenario` is the fallback instead.
     pub fallback_from: Option<u16>,
@@ -58,8 +61,18 @@ pub struct Choice {
     pub placement: Option<usize>,
 }
 
+/// A declared rule that decided a slice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rule {
+    /// The failure rule: declared failure `k` (index into the network's `failures`) was observed.
+    Failure(usize),
+    /// Threshold rule `k` (index into the network's `thresholds`) fired.
+    Threshold(usize),
+}
+
 /// The decision function of a model.
 pub struct Decider {
+    failures: Vec<(usize, u16)>,
     alternatives: Vec<Vec<Alternative>>,
     mcdm: Option<Mcdm>,
     input_state: Vec<Option<usize>>,
@@ -111,6 +124,7 @@ impl Decider {
         let emergency =
             states.iter().position(|s| model.scenarios.iter().any(|sc| sc.id == *s && sc.emergency)).map(|k| k as u16);
         Decider {
+            failures: dbn.failures.iter().map(|&(v, st)| (v, st as u16)).collect(),
             alternatives,
             mcdm,
             input_state,
@@ -165,27 +179,41 @@ impl Decider {
         let each: Vec<String> = alts
             .iter()
             .map(|a| {
-                format!("{}: {}", a.name, a.fit.infeasible.as_deref().unwrap_or("the MCDM ruled the evidence out"))
+                format!(
+                    "{}: {}",
+                    a.name,
+                    a.fit.infeasible().unwrap_or_else(|| "the MCDM ruled the evidence out".into())
+                )
             })
             .collect();
         format!("no placement fits ({})", each.join("; "))
     }
 
-    /// Decides one slice. `argmax` is the ranking's first state; `fail_safe` forces the
-    /// emergency scenario; `observed` holds the MCDM's external evidence.
+    /// The first declared failure observed in `evidence` (DBN evidence, per variable).
+    pub fn observed_failure(&self, evidence: &[Option<u16>]) -> Option<usize> {
+        self.failures.iter().position(|&(v, s)| evidence.get(v).copied().flatten() == Some(s))
+    }
+
+    /// Decides one slice. `evidence` is the slice's DBN evidence (for the failure rule);
+    /// `argmax` is the ranking's first state; `fail_safe` forces the emergency scenario;
+    /// `observed` holds the MCDM's external evidence.
     pub fn decide(
         &mut self,
+        evidence: &[Option<u16>],
         posterior: &[f64],
         argmax: Option<u16>,
         fail_safe: bool,
         observed: &[Option<u16>],
     ) -> Choice {
         let mut rule = None;
-        let chosen = if fail_safe {
+        let chosen = if let Some(k) = self.observed_failure(evidence).filter(|_| self.emergency.is_some()) {
+            rule = Some(Rule::Failure(k));
+            self.emergency
+        } else if fail_safe {
             self.emergency
         } else {
-            let fired = self.thresholds.iter().position(|&(s, p)| posterior.get(s as usize).is_some_and(|&x| x >= p));
-            rule = fired;
+            let fired = first_rule(posterior, &self.thresholds);
+            rule = fired.map(Rule::Threshold);
             fired.map(|k| self.thresholds[k].0).or(argmax)
         };
         let Some(s) = chosen else {
@@ -200,11 +228,26 @@ impl Decider {
     }
 }
 
+/// A rule as the spec writes it: `failure hm_alarm=on`, `threshold Su >= 0.3`.
+pub fn describe_rule(dbn: &Network, rule: Rule) -> String {
+    match rule {
+        Rule::Failure(k) => {
+            let (v, s) = dbn.failures[k];
+            format!("failure {}={}", dbn.vars[v].name, dbn.vars[v].states[s])
+        }
+        Rule::Threshold(k) => {
+            let t = &dbn.thresholds[k];
+            let d = dbn.decision().map_or("?", |d| dbn.vars[d].states[t.state].as_str());
+            format!("threshold {d} >= {}", crate::model::num::show(&t.at_least))
+        }
+    }
+}
+
 /// A one-line account of an alternative (for `--explain`).
 pub fn describe(a: &Alternative, chosen: bool) -> String {
     let f = &a.fit.fabric;
     let mark = if chosen { "*" } else { " " };
-    let verdict = match &a.fit.infeasible {
+    let verdict = match a.fit.infeasible() {
         None => "fits".to_string(),
         Some(r) => format!("rejected: {r}"),
     };

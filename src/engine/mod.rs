@@ -10,7 +10,6 @@
 
 pub mod decision;
 pub mod mcdm;
-pub mod placement;
 pub mod sample;
 pub mod trace;
 
@@ -374,7 +373,7 @@ impl Engine {
             Some(dec) => {
                 let start = self.decision_var.map_or(0, |d| self.plans.transition.indicator_offset[d] as usize);
                 let post = &self.marginals[start..start + self.priority.len()];
-                dec.decide(post, argmax, fail_safe.is_some(), mcdm_evidence)
+                dec.decide(evidence, post, argmax, fail_safe.is_some(), mcdm_evidence)
             }
             None => Choice { scenario: argmax, rule: None, fallback_from: None, placement: None },
         };

@@ -8,6 +8,7 @@ mod lower;
 mod lower_net;
 pub use lower_net::{MAX_CPT_ENTRIES, patterns};
 pub mod num;
+pub mod placement;
 pub mod raise;
 
 pub use lower::{Lowered, lower};

@@ -1,0 +1,327 @@
+//! Feasibility of a HW/SW placement: fabric resources and the slice deadline, in exact
+//! rational arithmetic (percentages resolve against the device's real capacities).
+//!
+//! A placement assigns each of a scenario's tasks to fabric (HW) or the ARM cores (SW).
+//! It fits when the HW tasks' fabric use plus the decision core's reservation is within
+//! every resource of the platform (LUT, FF, DSP, BRAM18), and the slice latency is within
+//! the deadline. The latency model: SW tasks share the platform's CPU cores; HW tasks run
+//! side by side in fabric; the slice takes the longer of the two, plus the decision core's
+//! latency.
+//!
+//! The SW schedule is decided exactly. Longest-processing-time first (each task to the
+//! least-loaded core) is the fast path; it is a heuristic, so when it misses the deadline
+//! the optimal makespan is computed by exhaustive search (few tasks per scenario), and the
+//! fit says when the two differ. This is the one feasibility check: the engine's decision
+//! and the `placement_fits` obligation both call `fit`.
+
+use super::num::{Q, show};
+use super::{Amount, Figure, Implementation, Model, Resources, Scenario};
+use num_traits::Zero;
+use std::fmt;
+
+/// Where a task runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Site {
+    /// In fabric.
+    Hw,
+    /// On the ARM cores.
+    Sw,
+}
+
+impl Site {
+    /// `hw` or `sw`, as in the spec's placement patterns.
+    pub fn name(self) -> &'static str {
+        match self {
+            Site::Hw => "hw",
+            Site::Sw => "sw",
+        }
+    }
+}
+
+/// A fabric resource.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Resource {
+    /// Look-up tables.
+    Lut,
+    /// Flip-flops.
+    Ff,
+    /// DSP48E1 slices.
+    Dsp,
+    /// 18 Kb block RAMs.
+    Bram18,
+}
+
+impl Resource {
+    /// Every resource, in report order.
+    pub const ALL: [Resource; 4] = [Resource::Lut, Resource::Ff, Resource::Dsp, Resource::Bram18];
+
+    /// The name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Resource::Lut => "LUT",
+            Resource::Ff => "FF",
+            Resource::Dsp => "DSP",
+            Resource::Bram18 => "BRAM18",
+        }
+    }
+
+    /// This resource of `r`.
+    pub fn of<T>(self, r: &Resources<T>) -> &T {
+        match self {
+            Resource::Lut => &r.lut,
+            Resource::Ff => &r.ff,
+            Resource::Dsp => &r.dsp,
+            Resource::Bram18 => &r.bram18,
+        }
+    }
+}
+
+/// Why a placement is not eligible.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Infeasible {
+    /// The pattern has a different number of sites than the scenario has tasks.
+    Arity {
+        /// Sites in the pattern.
+        sites: usize,
+        /// Tasks of the scenario.
+        tasks: usize,
+    },
+    /// The task has no implementation on that side.
+    NoImplementation {
+        /// The task.
+        task: String,
+        /// The side asked for.
+        site: Site,
+    },
+    /// The implementation declares no latency.
+    NoLatency {
+        /// The task.
+        task: String,
+        /// The side asked for.
+        site: Site,
+    },
+    /// The HW tasks and the decision core need more of a resource than the device has.
+    Overrun {
+        /// The resource.
+        resource: Resource,
+        /// What the placement uses.
+        used: Q,
+        /// What the device has.
+        capacity: u64,
+    },
+    /// The slice latency is above the deadline.
+    Deadline {
+        /// Slice latency (ms).
+        latency_ms: Q,
+        /// The platform's deadline (ms).
+        deadline_ms: Q,
+        /// The SW makespan (ms).
+        sw_ms: Q,
+        /// The CPU cores.
+        cores: u32,
+        /// The longest HW task (ms).
+        hw_ms: Q,
+        /// The decision core's latency (ms).
+        core_ms: Q,
+    },
+}
+
+impl fmt::Display for Infeasible {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Infeasible::Arity { sites, tasks } => write!(f, "{sites} sites for {tasks} tasks"),
+            Infeasible::NoImplementation { task, site } => {
+                write!(f, "`{task}` has no {} implementation", site.name().to_uppercase())
+            }
+            Infeasible::NoLatency { task, site } => write!(f, "`{task}` has no {} latency", site.name().to_uppercase()),
+            Infeasible::Overrun { resource, used, capacity } => {
+                write!(f, "{} {} exceeds the device's {capacity}", resource.name(), show_amount(used))
+            }
+            Infeasible::Deadline { latency_ms, deadline_ms, sw_ms, cores, hw_ms, core_ms } => write!(
+                f,
+                "latency {} ms exceeds the {} ms deadline (SW {} ms on {cores} core(s), HW {} ms, decision core {} ms)",
+                show(latency_ms),
+                show(deadline_ms),
+                show(sw_ms),
+                show(hw_ms),
+                show(core_ms)
+            ),
+        }
+    }
+}
+
+/// A placement's cost and verdict.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fit {
+    /// Fabric use including the decision core's reservation.
+    pub fabric: Resources<Q>,
+    /// Slice latency in milliseconds.
+    pub latency_ms: Q,
+    /// The LPT makespan, when the exact schedule is shorter and was used instead.
+    pub lpt_ms: Option<Q>,
+    /// Why the placement is not eligible (empty when it fits).
+    pub reasons: Vec<Infeasible>,
+}
+
+impl Fit {
+    /// True when the placement is eligible.
+    pub fn fits(&self) -> bool {
+        self.reasons.is_empty()
+    }
+
+    /// Every reason, joined by `; `, or `None` when it fits.
+    pub fn infeasible(&self) -> Option<String> {
+        (!self.reasons.is_empty()).then(|| self.reasons.iter().map(ToString::to_string).collect::<Vec<_>>().join("; "))
+    }
+}
+
+/// The sites of pattern `name` (`hw_sw` = first task in fabric, second on the cores).
+pub fn parse_pattern(name: &str) -> Option<Vec<Site>> {
+    name.split('_')
+        .map(|p| match p {
+            "hw" => Some(Site::Hw),
+            "sw" => Some(Site::Sw),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Makespan of `latencies` on `cores` identical cores, longest processing time first.
+pub fn lpt_makespan(latencies: &[Q], cores: u32) -> Q {
+    let mut jobs = latencies.to_vec();
+    jobs.sort_by(|a, b| b.cmp(a));
+    let mut load = vec![Q::zero(); cores.max(1) as usize];
+    for job in jobs {
+        let least = (0..load.len()).min_by(|&a, &b| load[a].cmp(&load[b]).then(a.cmp(&b))).unwrap_or(0);
+        load[least] += job;
+    }
+    load.into_iter().max().unwrap_or_else(Q::zero)
+}
+
+/// The most tasks `optimal_makespan` searches exhaustively.
+pub const MAX_EXACT_TASKS: usize = 16;
+
+/// The optimal makespan of `latencies` on `cores` identical cores, by branch and bound over
+/// assignments (longest first; a task never goes to a second empty core, which removes the
+/// cores' symmetry). `None` above `MAX_EXACT_TASKS` tasks.
+pub fn optimal_makespan(latencies: &[Q], cores: u32) -> Option<Q> {
+    if latencies.len() > MAX_EXACT_TASKS {
+        return None;
+    }
+    let mut jobs = latencies.to_vec();
+    jobs.sort_by(|a, b| b.cmp(a));
+    let n_cores = (cores.max(1) as usize).min(jobs.len().max(1));
+    let mut best = lpt_makespan(&jobs, n_cores as u32);
+    let mut load = vec![Q::zero(); n_cores];
+    fn search(jobs: &[Q], load: &mut [Q], current: &Q, best: &mut Q) {
+        let Some((job, rest)) = jobs.split_first() else {
+            if current < best {
+                *best = current.clone();
+            }
+            return;
+        };
+        for c in 0..load.len() {
+            if load[..c].iter().any(|l| l.is_zero()) && load[c].is_zero() {
+                break;
+            }
+            let next = &load[c] + job;
+            if next >= *best {
+                continue;
+            }
+            let prev = std::mem::replace(&mut load[c], next);
+            let cur = current.clone().max(load[c].clone());
+            search(rest, load, &cur, best);
+            load[c] = prev;
+        }
+    }
+    search(&jobs, &mut load, &Q::zero(), &mut best);
+    Some(best)
+}
+
+fn amount(f: &Option<Figure<Amount>>, capacity: u64) -> Q {
+    f.as_ref().map_or_else(Q::zero, |f| f.value.resolve(capacity))
+}
+
+fn fabric_of(imp: &Implementation, cap: &Resources<u64>) -> Resources<Q> {
+    Resources {
+        lut: amount(&imp.fabric.lut, cap.lut),
+        ff: amount(&imp.fabric.ff, cap.ff),
+        dsp: amount(&imp.fabric.dsp, cap.dsp),
+        bram18: amount(&imp.fabric.bram18, cap.bram18),
+    }
+}
+
+/// Shows a rational count as a decimal with at most two places (e.g. `201.2`).
+pub fn show_amount(q: &Q) -> String {
+    let f = super::num::to_f64(q);
+    let s = format!("{f:.2}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+/// Evaluates `sites` (one per task of `scenario`, in `run` order) on the model's platform.
+pub fn fit(model: &Model, scenario: &Scenario, sites: &[Site]) -> Fit {
+    let cap = &model.platform.capacity;
+    let core = &model.decision_core;
+    let mut reasons = Vec::new();
+    let mut fabric = fabric_of(core, cap);
+    let mut sw = Vec::new();
+    let mut hw = Q::zero();
+    if sites.len() != scenario.runs.len() {
+        reasons.push(Infeasible::Arity { sites: sites.len(), tasks: scenario.runs.len() });
+    }
+    for (run, &site) in scenario.runs.iter().zip(sites) {
+        let task = &model.tasks[run.task];
+        let imp = match site {
+            Site::Hw => task.hw.as_ref(),
+            Site::Sw => task.sw.as_ref(),
+        };
+        let Some(imp) = imp else {
+            reasons.push(Infeasible::NoImplementation { task: task.name.clone(), site });
+            continue;
+        };
+        let Some(latency) = imp.latency_ms.as_ref().map(|f| f.value.clone()) else {
+            reasons.push(Infeasible::NoLatency { task: task.name.clone(), site });
+            continue;
+        };
+        match site {
+            Site::Hw => {
+                let f = fabric_of(imp, cap);
+                fabric.lut += f.lut;
+                fabric.ff += f.ff;
+                fabric.dsp += f.dsp;
+                fabric.bram18 += f.bram18;
+                hw = hw.max(latency);
+            }
+            Site::Sw => sw.push(latency),
+        }
+    }
+    for resource in Resource::ALL {
+        let (used, have) = (resource.of(&fabric), *resource.of(cap));
+        if *used > Q::from_integer(have.into()) {
+            reasons.push(Infeasible::Overrun { resource, used: used.clone(), capacity: have });
+        }
+    }
+    let cores = model.platform.cpu_cores;
+    let core_ms = core.latency_ms.as_ref().map_or_else(Q::zero, |f| f.value.clone());
+    let deadline = &model.platform.deadline_ms;
+    let slice = |sw_ms: &Q| sw_ms.clone().max(hw.clone()) + core_ms.clone();
+    let mut sw_ms = lpt_makespan(&sw, cores);
+    let mut lpt_ms = None;
+    if slice(&sw_ms) > *deadline
+        && let Some(opt) = optimal_makespan(&sw, cores).filter(|opt| *opt < sw_ms)
+    {
+        lpt_ms = Some(std::mem::replace(&mut sw_ms, opt));
+    }
+    let latency_ms = slice(&sw_ms);
+    if latency_ms > *deadline {
+        reasons.push(Infeasible::Deadline {
+            latency_ms: latency_ms.clone(),
+            deadline_ms: deadline.clone(),
+            sw_ms,
+            cores,
+            hw_ms: hw,
+            core_ms,
+        });
+    }
+    Fit { fabric, latency_ms, lpt_ms, reasons }
+}
