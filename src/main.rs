@@ -1,5 +1,7 @@
 //! The `sortie` command line: the only place with files, colours and exit codes.
 
+#[path = "cli/check.rs"]
+mod check;
 #[path = "cli/infer.rs"]
 mod infer;
 #[path = "cli/plot.rs"]
@@ -13,11 +15,10 @@ mod vision;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
-use serde_json::json;
-use sortie::obligations::Status;
-use sortie::pipeline::{Checked, check_source, refutations};
+use sortie::obligations::{Choice, Options};
+use sortie::pipeline::{check_source, refutations};
 use sortie::spec::render::render_with;
-use sortie::spec::{Diagnostic, Severity, print::print, span::line_col};
+use sortie::spec::print::print;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -37,11 +38,24 @@ enum Command {
         /// The `.mission` file.
         spec: PathBuf,
         /// Output format.
-        #[arg(long, value_enum, default_value_t = Format::Text)]
-        format: Format,
+        #[arg(long, value_enum, default_value_t = CheckFormat::Text)]
+        format: CheckFormat,
         /// Text: only diagnostics, refutations and the summary line, not every proved obligation.
         #[arg(long, short)]
         quiet: bool,
+        /// Backend for the decision obligations (auto: structural where it applies, exact
+        /// enumeration where it is complete, z3 otherwise).
+        #[arg(long, value_enum, default_value_t = EngineArg::Auto)]
+        engine: EngineArg,
+        /// Write witness traces (a refuted su_on_failure, one per reachable scenario) as trace CSVs here.
+        #[arg(long)]
+        witness: Option<PathBuf>,
+        /// Write every z3 query as SMT-LIB2 here, with the expected answer in a comment.
+        #[arg(long)]
+        emit_smt: Option<PathBuf>,
+        /// Skip the robustness figures.
+        #[arg(long)]
+        no_robustness: bool,
     },
     /// Exact marginals and P(evidence) of a network (`.mission` slice 0, or `.bif`).
     Infer {
@@ -128,10 +142,33 @@ pub(crate) enum Format {
     Json,
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum CheckFormat {
+    Text,
+    Json,
+    /// JUnit XML: one testcase per obligation.
+    Junit,
+}
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum EngineArg {
+    Auto,
+    Exact,
+    Z3,
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let res = match cli.command {
-        Command::Check { spec, format, quiet } => check(&spec, format, quiet),
+        Command::Check { spec, format, quiet, engine, witness, emit_smt, no_robustness } => {
+            let backend = match engine {
+                EngineArg::Auto => Choice::Auto,
+                EngineArg::Exact => Choice::Exact,
+                EngineArg::Z3 => Choice::Z3,
+            };
+            let opts = Options { backend, robustness: !no_robustness, emit_smt: emit_smt.is_some() };
+            check::check(&spec, format, quiet, &opts, witness.as_deref(), emit_smt.as_deref())
+        }
         Command::Fmt { specs, check, write } => fmt(&specs, check, write),
         Command::Run { spec, trace, format, marginals, explain, plot } => {
             run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot })
@@ -204,89 +241,6 @@ pub(crate) fn read(path: &Path) -> Result<String> {
 
 pub(crate) fn color() -> bool {
     std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none()
-}
-
-fn check(path: &Path, format: Format, quiet: bool) -> Result<ExitCode> {
-    let src = read(path)?;
-    let name = path.display().to_string();
-    let checked = check_source(&src);
-    let code = if checked.has_errors() {
-        2
-    } else if checked.report.as_ref().is_some_and(|r| r.refuted()) {
-        1
-    } else {
-        0
-    };
-    match format {
-        Format::Text => print_text(&name, &src, &checked, quiet),
-        Format::Json => println!("{}", serde_json::to_string_pretty(&check_json(&name, &src, &checked))?),
-    }
-    Ok(ExitCode::from(code))
-}
-
-fn print_text(name: &str, src: &str, checked: &Checked, quiet: bool) {
-    let color = color();
-    if !checked.diagnostics.is_empty() {
-        eprint!("{}", render_with(name, src, &checked.diagnostics, color));
-    }
-    let Some(report) = &checked.report else {
-        let n = checked.diagnostics.iter().filter(|d| d.is_error()).count();
-        eprintln!("{name}: {n} error(s); the spec does not parse or validate");
-        return;
-    };
-    if !report.warnings.is_empty() {
-        eprint!("{}", render_with(name, src, &report.warnings, color));
-    }
-    for o in report.obligations.iter().filter(|o| !quiet || o.status != Status::Proved) {
-        let (line, col) = line_col(src, o.span.start);
-        println!("{:<8} {:<44} {name}:{line}:{col}  {}", o.status.name(), o.id, o.message);
-    }
-    let refuted = refutations(report);
-    if !refuted.is_empty() {
-        eprint!("{}", render_with(name, src, &refuted, color));
-    }
-    let count = |s: Status| report.obligations.iter().filter(|o| o.status == s).count();
-    println!(
-        "{name}: {} obligations, {} proved, {} refuted, {} unknown",
-        report.obligations.len(),
-        count(Status::Proved),
-        count(Status::Refuted),
-        count(Status::Unknown)
-    );
-}
-
-fn check_json(name: &str, src: &str, checked: &Checked) -> serde_json::Value {
-    let pos = |start: u32| {
-        let (line, col) = line_col(src, start);
-        json!({"line": line, "col": col})
-    };
-    let diag = |d: &Diagnostic| {
-        json!({
-            "severity": if d.severity == Severity::Error { "error" } else { "warning" },
-            "code": d.code,
-            "message": d.message,
-            "span": pos(d.primary_span().start),
-            "notes": d.notes,
-        })
-    };
-    let mut warnings: Vec<_> = checked.diagnostics.iter().filter(|d| !d.is_error()).map(diag).collect();
-    let errors: Vec<_> = checked.diagnostics.iter().filter(|d| d.is_error()).map(diag).collect();
-    let obligations: Vec<_> = checked
-        .report
-        .iter()
-        .flat_map(|r| {
-            warnings.extend(r.warnings.iter().map(diag));
-            r.obligations.iter()
-        })
-        .map(|o| {
-            let mut v = json!({"id": o.id, "kind": o.kind.name(), "status": o.status.name(), "message": o.message, "span": pos(o.span.start)});
-            if let Some(c) = &o.counterexample {
-                v["counterexample"] = c.clone();
-            }
-            v
-        })
-        .collect();
-    json!({"spec": name, "obligations": obligations, "errors": errors, "warnings": warnings})
 }
 
 fn fmt(paths: &[PathBuf], check: bool, write: bool) -> Result<ExitCode> {

@@ -1,7 +1,7 @@
 //! The front half in one call: source text -> parse -> lower -> well-formedness report.
 
 use crate::model::{Model, SpanTable, lower};
-use crate::obligations::{Report, check_wellformed};
+use crate::obligations::{Options, Report, check_all};
 use crate::spec::{Diagnostic, Parsed, parse};
 
 /// Lowering errors about something absent or unknown. After a syntax error they are
@@ -28,8 +28,13 @@ impl Checked {
     }
 }
 
-/// Parses, lowers and checks `src`.
+/// Parses, lowers and checks `src` with the default options.
 pub fn check_source(src: &str) -> Checked {
+    check_source_with(src, &Options::default())
+}
+
+/// Parses, lowers and checks `src`.
+pub fn check_source_with(src: &str, opts: &Options) -> Checked {
     let parsed = parse(src);
     let mut diagnostics = parsed.diagnostics.clone();
     // Lower even after syntax errors: the items that did parse may hold more errors, and
@@ -43,7 +48,7 @@ pub fn check_source(src: &str) -> Checked {
     diagnostics.sort_by_key(|d| d.primary_span().start);
     let model =
         if diagnostics.iter().any(Diagnostic::is_error) { None } else { lowered.model.map(|m| (m, lowered.spans)) };
-    let report = model.as_ref().map(|(m, s)| check_wellformed(m, s));
+    let report = model.as_ref().map(|(m, s)| check_all(m, s, opts));
     Checked { parsed, diagnostics, model, report }
 }
 

@@ -66,17 +66,32 @@ pub struct Plan {
     pub root: u32,
 }
 
+impl Param {
+    /// The exact value.
+    pub fn exact_value(&self) -> Q {
+        match self.exact.split_once('/') {
+            Some((n, d)) => match (n.parse(), d.parse()) {
+                (Ok(n), Ok(d)) => Q::new(n, d),
+                _ => Q::zero(),
+            },
+            None => crate::model::num::parse_decimal(&self.exact).unwrap_or_else(|_| Q::zero()),
+        }
+    }
+}
+
 struct Params {
     table: Vec<Param>,
     index: HashMap<String, u32>,
+    /// Fold 0 and 1 into constants (the default); off, every CPT entry is a parameter.
+    fold: bool,
 }
 
 impl Params {
     fn node(&mut self, b: &mut Builder, q: &Q) -> u32 {
-        if q.is_zero() {
+        if self.fold && q.is_zero() {
             return b.zero();
         }
-        if q.is_one() {
+        if self.fold && q.is_one() {
             return b.one();
         }
         let exact = show(q);
@@ -94,7 +109,15 @@ impl Params {
 pub fn compile(net: &Network, kind: SliceKind) -> Plan {
     let interface = if kind == SliceKind::Static { Vec::new() } else { net.interface() };
     let all = vec![true; net.vars.len()];
-    build(net, kind, &all, true, &interface)
+    build(net, kind, &all, true, &interface, true)
+}
+
+/// As `compile`, but every CPT entry, 0 and 1 included, is a parameter of its own value:
+/// the plan a perturbation analysis moves every entry in (`obligations::robust`).
+pub fn compile_unfolded(net: &Network, kind: SliceKind) -> Plan {
+    let interface = if kind == SliceKind::Static { Vec::new() } else { net.interface() };
+    let all = vec![true; net.vars.len()];
+    build(net, kind, &all, true, &interface, false)
 }
 
 /// Compiles the one-step prediction P(var_t+1 | e_0..t) from the belief over slice t's
@@ -111,10 +134,10 @@ pub fn compile_prediction(net: &Network, var: usize) -> Plan {
             stack.extend(cpt.parents.iter().filter(|p| p.lag == 0).map(|p| p.var));
         }
     }
-    build(net, SliceKind::Prediction, &relevant, false, &[var])
+    build(net, SliceKind::Prediction, &relevant, false, &[var], true)
 }
 
-fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, keep: &[usize]) -> Plan {
+fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, keep: &[usize], fold: bool) -> Plan {
     let n = net.vars.len();
     let temporal = matches!(kind, SliceKind::Transition | SliceKind::Prediction);
     let interface = if temporal { net.interface() } else { Vec::new() };
@@ -124,7 +147,7 @@ fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, ke
     cards.extend(prev_cards);
     let prev_copy = |v: usize| n + interface.iter().position(|&i| i == v).unwrap_or(0);
     let mut b = Builder::default();
-    let mut params = Params { table: Vec::new(), index: HashMap::new() };
+    let mut params = Params { table: Vec::new(), index: HashMap::new(), fold };
     let mut indicator_offset = Vec::with_capacity(n);
     let mut n_ind = 0u32;
     for v in &net.vars {

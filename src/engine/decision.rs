@@ -140,7 +140,7 @@ impl Decider {
     }
 
     /// Scores `scenario`'s alternatives and returns the best eligible one.
-    fn place(&mut self, scenario: u16, observed: &[Option<u16>]) -> Option<usize> {
+    pub fn place(&mut self, scenario: u16, observed: &[Option<u16>]) -> Option<usize> {
         let input = self.input_state.get(scenario as usize).copied().flatten();
         let alts = self.alternatives.get_mut(scenario as usize)?;
         let scored = self.mcdm.is_some();

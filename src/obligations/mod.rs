@@ -2,10 +2,26 @@
 //!
 //! Each obligation names the model part it is about (a span back into the spec), its
 //! status, and on refutation a concrete counterexample.
+//!
+//! A claim (the `Kind`: what is asserted, over which model parts) is separate from how it
+//! is discharged (the `Backend`): well-formedness by exhaustive exact checks; the decision
+//! claims structurally, by exact enumeration over belief vertices, or by z3; placement by
+//! the exact feasibility the engine uses. `Discharge` records which backend answered, how
+//! long it took, how large the query was, the robustness figure and witness traces.
 
+pub mod context;
+pub mod decisions;
+pub mod explore;
+mod fits;
+mod reach;
+pub mod robust;
+pub mod smt;
 mod wellformed;
 
 pub use wellformed::{check_wellformed, find_cycle};
+
+use crate::model::{Model, SpanTable};
+use std::time::Instant;
 
 use crate::spec::{Diagnostic, Span};
 use serde_json::Value;
@@ -27,6 +43,14 @@ pub enum Kind {
     UtilitiesDistinguish,
     /// The DBN's interface joint fits the mission's `interface_limit`.
     InterfaceBounded,
+    /// An observed declared failure makes the network decide the emergency scenario.
+    SuOnFailure,
+    /// From every reachable belief some evidence leads to the emergency scenario.
+    SuReachable,
+    /// A scenario is the decision at some slice of some trace within the horizon.
+    ScenarioReachable,
+    /// Every decidable scenario has a feasible placement, and it is the one chosen.
+    PlacementFits,
 }
 
 impl Kind {
@@ -40,6 +64,10 @@ impl Kind {
             Kind::TemporalLag => "temporal_lag",
             Kind::UtilitiesDistinguish => "utilities_distinguish",
             Kind::InterfaceBounded => "interface_bounded",
+            Kind::SuOnFailure => "su_on_failure",
+            Kind::SuReachable => "su_reachable",
+            Kind::ScenarioReachable => "scenario_reachable",
+            Kind::PlacementFits => "placement_fits",
         }
     }
 }
@@ -81,6 +109,123 @@ pub struct Obligation {
     pub span: Span,
     /// On refutation, the data that shows it.
     pub counterexample: Option<Value>,
+    /// How it was discharged.
+    pub discharge: Discharge,
+}
+
+/// What discharges a claim.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Backend {
+    /// An argument from the model's structure (zeros in the tables).
+    Structural,
+    /// Exact enumeration (rationals, or f64 with exact re-evaluation near ties).
+    Exact,
+    /// The z3 SMT solver.
+    Z3,
+}
+
+impl Backend {
+    /// The JSON `engine`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Structural => "structural",
+            Backend::Exact => "exact",
+            Backend::Z3 => "z3",
+        }
+    }
+}
+
+/// Which backend the decision claims use.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Choice {
+    /// Structural where it applies, else exact where it is complete (no threshold rules),
+    /// else z3.
+    #[default]
+    Auto,
+    /// Exact enumeration (z3 where threshold rules make it incomplete).
+    Exact,
+    /// z3.
+    Z3,
+}
+
+impl Choice {
+    /// The backend for a claim: `structural` says whether the structural argument
+    /// applies; `rules` whether threshold rules make enumeration incomplete.
+    pub fn resolve(self, structural: impl FnOnce() -> bool, rules: bool) -> Backend {
+        match self {
+            Choice::Auto if structural() => Backend::Structural,
+            Choice::Auto | Choice::Exact if !rules => Backend::Exact,
+            _ => Backend::Z3,
+        }
+    }
+}
+
+/// Options of a check run.
+#[derive(Clone, Debug)]
+pub struct Options {
+    /// Backend choice for the decision claims.
+    pub backend: Choice,
+    /// Compute robustness figures.
+    pub robustness: bool,
+    /// Keep every z3 query as SMT-LIB2.
+    pub emit_smt: bool,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options { backend: Choice::Auto, robustness: true, emit_smt: false }
+    }
+}
+
+/// A witness trace: per slice, evidence per DBN variable.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Witness {
+    /// A file stem, e.g. `scenario_reachable.S1`.
+    pub name: String,
+    /// The trace.
+    pub trace: Vec<Vec<Option<u16>>>,
+}
+
+/// The largest CPT perturbation a proved claim survives (a sound lower bound).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Robustness {
+    /// Every CPT entry may move by up to this much.
+    pub epsilon: f64,
+    /// What the figure means beyond the number, if anything.
+    pub note: Option<String>,
+}
+
+/// How an obligation was discharged.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Discharge {
+    /// The backend that answered (`None`: the well-formedness checks).
+    pub backend: Option<Backend>,
+    /// Wall time in milliseconds.
+    pub elapsed_ms: f64,
+    /// Size of the query: evaluations, solver terms or search steps.
+    pub query_size: u64,
+    /// The robustness figure of a proved decision claim.
+    pub robustness: Option<Robustness>,
+    /// Witness traces (a refuted su_on_failure, each reachable scenario).
+    pub witnesses: Vec<Witness>,
+}
+
+impl Discharge {
+    /// A discharge that started at `start`.
+    pub fn timed(start: Instant) -> Discharge {
+        Discharge { elapsed_ms: start.elapsed().as_secs_f64() * 1e3, ..Discharge::default() }
+    }
+}
+
+/// One z3 query as SMT-LIB2, with the answer it got.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SmtQuery {
+    /// A file stem.
+    pub name: String,
+    /// The query, ending in `(check-sat)`.
+    pub text: String,
+    /// z3's answer.
+    pub sat: bool,
 }
 
 /// The result of a check run.
@@ -90,6 +235,33 @@ pub struct Report {
     pub obligations: Vec<Obligation>,
     /// Warnings that do not refute anything (e.g. shadowed rows).
     pub warnings: Vec<Diagnostic>,
+    /// The z3 queries, when asked for.
+    pub smt: Vec<SmtQuery>,
+}
+
+/// Every obligation: well-formedness, and when that holds, the decision and placement
+/// claims (which need a well-formed network to compile).
+pub fn check_all(model: &Model, spans: &SpanTable, opts: &Options) -> Report {
+    let mut report = check_wellformed(model, spans);
+    if report.refuted() {
+        return report;
+    }
+    let Ok(cx) = context::Cx::new(model) else {
+        return report;
+    };
+    let mut smt = Vec::new();
+    let decisions = decisions::check_decisions(&cx, spans, opts, &mut smt);
+    let decidable: Vec<u16> = decisions
+        .iter()
+        .filter(|o| o.kind == Kind::ScenarioReachable && o.status != Status::Refuted)
+        .filter_map(|o| o.id.strip_prefix("scenario_reachable:"))
+        .filter_map(|name| cx.net.vars[cx.decision].states.iter().position(|s| s == name))
+        .map(|s| s as u16)
+        .collect();
+    report.obligations.extend(decisions);
+    report.obligations.push(fits::placement_fits(model, spans, &decidable));
+    report.smt = smt;
+    report
 }
 
 impl Report {

@@ -62,6 +62,7 @@ fn interface_bounded(model: &Model, spans: &SpanTable) -> Obligation {
         },
         span: spans.get(Site::Network(NetId::Dbn)),
         counterexample: (!fits).then(|| serde_json::json!({"states": size.to_string(), "limit": limit})),
+        discharge: Default::default(),
     }
 }
 
@@ -118,7 +119,15 @@ impl CptCx<'_> {
     }
 
     fn obligation(&self, kind: Kind, status: Status, message: String, site: Site) -> Obligation {
-        Obligation { id: self.id(kind), kind, status, message, span: self.spans.get(site), counterexample: None }
+        Obligation {
+            id: self.id(kind),
+            kind,
+            status,
+            message,
+            span: self.spans.get(site),
+            counterexample: None,
+            discharge: Default::default(),
+        }
     }
 
     fn normalized(&self, tol: &Q) -> Obligation {
@@ -214,6 +223,7 @@ fn acyclic(net_id: NetId, net: &Network, spans: &SpanTable) -> Vec<Obligation> {
                     message: format!("the same-slice arcs of {label} form a DAG"),
                     span: spans.get(Site::Network(net_id)),
                     counterexample: None,
+                    discharge: Default::default(),
                 },
                 Some(cycle) => {
                     let names: Vec<&str> = cycle.iter().map(|&v| net.vars[v].name.as_str()).collect();
@@ -227,6 +237,7 @@ fn acyclic(net_id: NetId, net: &Network, spans: &SpanTable) -> Vec<Obligation> {
                         message: format!("the same-slice arcs of {label} have the cycle {path}"),
                         span: spans.get(Site::Cpt(key)),
                         counterexample: Some(json!({"cycle": names})),
+                        discharge: Default::default(),
                     }
                 }
             }
@@ -290,6 +301,7 @@ fn temporal_lag(net_id: NetId, net: &Network, spans: &SpanTable) -> Obligation {
                 ),
                 span: spans.get(Site::Parent(key, k)),
                 counterexample: Some(json!({"child": net.vars[v].name, "parent": name, "lag": p.lag})),
+                discharge: Default::default(),
             };
         }
     }
@@ -300,6 +312,7 @@ fn temporal_lag(net_id: NetId, net: &Network, spans: &SpanTable) -> Obligation {
         message: "every temporal arc comes from slice t-1".into(),
         span: spans.get(Site::Network(net_id)),
         counterexample: None,
+        discharge: Default::default(),
     }
 }
 
@@ -348,6 +361,7 @@ fn utilities_distinguish(m: &Network, spans: &SpanTable) -> Obligation {
             message: format!("criteria {} have non-constant utilities and depend on the placement", good.join(", ")),
             span,
             counterexample: None,
+            discharge: Default::default(),
         };
     }
     let reason = if criteria.iter().all(|&v| !informative(v)) {
@@ -362,6 +376,7 @@ fn utilities_distinguish(m: &Network, spans: &SpanTable) -> Obligation {
         message: format!("expected utility cannot distinguish placements: {reason}"),
         span,
         counterexample: Some(json!({"criteria": criteria.iter().map(|&v| m.vars[v].name.clone()).collect::<Vec<_>>()})),
+        discharge: Default::default(),
     }
 }
 

@@ -1,0 +1,322 @@
+//! The decision claims: su_on_failure, su_reachable, scenario_reachable.
+//!
+//! su_on_failure: at every belief over the reachable support and every slice evidence in
+//! which a declared failure is observed (P(e) > 0), the network's own decision is the
+//! emergency scenario. Three backends discharge it:
+//! - structural: with only the failure observed, no non-emergency state has probability
+//!   above 0 at any vertex (exact, in the boolean semiring); more evidence only removes
+//!   mass, so the emergency state is the only one left;
+//! - exact: every vertex times every completion of the evidence (every other observed
+//!   variable in one of its states). Complete without threshold rules: the emergency's
+//!   region is then an intersection of half-spaces, so a counterexample belief exists iff
+//!   one exists at a vertex, and an unobserved variable's joint is the sum of its
+//!   completions' joints, so a decision held by every completion holds for their sum;
+//! - z3: one QF_LRA query per evidence (completions without rules, every partial evidence
+//!   with rules) over a symbolic belief.
+//!
+//! Counterexamples are re-checked in exact rationals, then searched for a concrete trace
+//! from slice 0 (`explore`).
+
+use super::context::{Cx, Evidence, Joint, Vertex};
+use super::explore::{Explorer, Trace};
+use super::smt;
+use super::{Backend, Discharge, Kind, Obligation, Options, SmtQuery, Status, Witness};
+use crate::model::num::show;
+use crate::model::{Site, SpanTable};
+use serde_json::{Value, json};
+use std::time::Instant;
+
+/// The most evidence vectors a claim enumerates before it answers `unknown`.
+pub const MAX_EVIDENCE: usize = 1 << 16;
+
+/// Every assignment of the observed variables, each in one of its states (`partial`:
+/// or unobserved), as full evidence vectors; `None` above `MAX_EVIDENCE`.
+pub fn evidence_space(cx: &Cx<'_>, partial: bool) -> Option<Vec<Evidence>> {
+    let extra = usize::from(partial);
+    let cards: Vec<usize> = cx.observed.iter().map(|&v| cx.net.vars[v].states.len() + extra).collect();
+    let total = cards.iter().try_fold(1usize, |a, &c| a.checked_mul(c).filter(|&n| n <= MAX_EVIDENCE))?;
+    let mut out = Vec::with_capacity(total);
+    for mut code in 0..total {
+        let mut ev = vec![None; cx.net.vars.len()];
+        for (k, &v) in cx.observed.iter().enumerate().rev() {
+            let digit = code % cards[k];
+            code /= cards[k];
+            ev[v] = if partial { digit.checked_sub(1).map(|s| s as u16) } else { Some(digit as u16) };
+        }
+        out.push(ev);
+    }
+    Some(out)
+}
+
+/// The evidence vectors that observe some declared failure.
+fn failure_evidence(cx: &Cx<'_>, partial: bool) -> Option<Vec<Evidence>> {
+    let all = evidence_space(cx, partial)?;
+    Some(all.into_iter().filter(|ev| observed_failure(cx, ev).is_some()).collect())
+}
+
+/// The first declared failure that `ev` observes.
+pub fn observed_failure(cx: &Cx<'_>, ev: &[Option<u16>]) -> Option<usize> {
+    cx.net.failures.iter().position(|&(v, s)| ev.get(v).copied().flatten() == Some(s as u16))
+}
+
+fn state_name<'a>(cx: &'a Cx<'_>, s: u16) -> &'a str {
+    &cx.net.vars[cx.decision].states[s as usize]
+}
+
+fn posterior_json(cx: &Cx<'_>, joint: &Joint<crate::model::Q>) -> Value {
+    let post = joint.posterior();
+    let m: serde_json::Map<String, Value> = post
+        .iter()
+        .enumerate()
+        .map(|(s, p)| (state_name(cx, s as u16).to_string(), json!({"exact": show(p), "f64": crate::model::num::to_f64(p)})))
+        .collect();
+    Value::Object(m)
+}
+
+/// A re-checked counterexample to su_on_failure: the belief, the evidence, the decision.
+struct Counter {
+    vertex: Vertex,
+    belief: Option<Vec<crate::model::Q>>,
+    evidence: Evidence,
+    decision: u16,
+}
+
+fn counter_json(cx: &Cx<'_>, c: &Counter) -> Value {
+    let joint = cx.joint_exact(c.belief.as_deref(), &c.evidence);
+    let belief = match &c.belief {
+        None => json!("slice 0 (no incoming belief)"),
+        Some(b) => {
+            let m: serde_json::Map<String, Value> = b
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| !num_traits::Zero::is_zero(*p))
+                .map(|(i, p)| (cx.describe_state(i as u32), json!(show(p))))
+                .collect();
+            Value::Object(m)
+        }
+    };
+    json!({
+        "slice": if c.vertex == Vertex::Initial { "initial" } else { "transition" },
+        "belief": belief,
+        "evidence": cx.describe_evidence(&c.evidence),
+        "decision": state_name(cx, c.decision),
+        "posterior": posterior_json(cx, &joint),
+        "emergency": state_name(cx, cx.emergency),
+    })
+}
+
+/// Structural: with only failure `f` observed, no non-emergency state has mass anywhere.
+fn structural(cx: &Cx<'_>) -> bool {
+    // A zero threshold would fire for a state with posterior 0.
+    let zero_rule = cx.thresholds_q.iter().any(|(s, p)| *s != cx.emergency && num_traits::Zero::is_zero(p));
+    !zero_rule
+        && cx.net.failures.iter().all(|&(v, s)| {
+            let mut ev = vec![None; cx.net.vars.len()];
+            ev[v] = Some(s as u16);
+            cx.vertices().into_iter().all(|vx| {
+                let j = cx.joint_bool(vx, &ev);
+                j.by_state.iter().enumerate().all(|(k, &nz)| !nz || k == cx.emergency as usize)
+            })
+        })
+}
+
+/// Exact: vertices times completions. Returns the first counterexample and the count.
+fn exact(cx: &Cx<'_>, evidence: &[Evidence]) -> (Option<Counter>, u64) {
+    let mut n = 0u64;
+    for vertex in cx.vertices() {
+        for ev in evidence {
+            n += 1;
+            if let Some(d) = cx.decide_at(vertex, ev).filter(|&d| d != cx.emergency) {
+                let c = Counter { vertex, belief: cx.point_mass_exact(vertex), evidence: ev.clone(), decision: d };
+                return (Some(c), n);
+            }
+        }
+    }
+    (None, n)
+}
+
+/// z3: one query per slice kind and evidence.
+fn z3(cx: &Cx<'_>, evidence: &[Evidence], smt: &mut Vec<SmtQuery>, id: &str, emit: bool) -> (Option<Counter>, u64) {
+    let mut n = 0u64;
+    let kinds: Vec<Vertex> = if cx.support.is_empty() { vec![Vertex::Initial] } else { vec![Vertex::Initial, Vertex::State(0)] };
+    for at in kinds {
+        for ev in evidence {
+            let answer = smt::query(cx, at, ev, cx.emergency, false);
+            n += answer.size as u64;
+            if emit {
+                smt.push(SmtQuery { name: format!("{id}.{}", smt.len()), text: answer.smt2.clone(), sat: answer.sat });
+            }
+            if answer.sat {
+                // Re-check the solver's belief exactly before calling it a counterexample.
+                let belief = answer.belief.clone();
+                let joint = cx.joint_exact(belief.as_deref(), ev);
+                let d = cx.decide_exact(&joint).expect("z3 asserted P(e) > 0");
+                assert_ne!(d, cx.emergency, "z3's counterexample re-checks exactly");
+                return (Some(Counter { vertex: at, belief, evidence: ev.clone(), decision: d }), n);
+            }
+        }
+    }
+    (None, n)
+}
+
+/// Discharges every decision claim of the model.
+pub fn check_decisions(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt: &mut Vec<SmtQuery>) -> Vec<Obligation> {
+    let mut out = Vec::new();
+    let su = su_on_failure(cx, spans, opts, smt);
+    let su_proved = su.status == Status::Proved;
+    let su_eps = su.discharge.robustness.clone();
+    out.push(su);
+    let mut explorer = Explorer::new(cx);
+    out.push(su_reachable(cx, spans, su_proved, su_eps));
+    out.extend(super::reach::scenario_reachable(cx, spans, opts, &mut explorer));
+    out
+}
+
+fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt: &mut Vec<SmtQuery>) -> Obligation {
+    let start = Instant::now();
+    let id = "su_on_failure:dbn".to_string();
+    let span = cx.net.failures.first().map_or(spans.get(Site::Network(crate::model::NetId::Dbn)), |_| spans.get(Site::Failure(0)));
+    let su = state_name(cx, cx.emergency).to_string();
+    let mk = |status, message: String, counterexample, discharge| Obligation {
+        id: id.clone(),
+        kind: Kind::SuOnFailure,
+        status,
+        message,
+        span,
+        counterexample,
+        discharge,
+    };
+    if cx.net.failures.is_empty() {
+        let d = Discharge { backend: Some(Backend::Structural), ..Discharge::timed(start) };
+        return mk(Status::Proved, "no `failure` is declared (vacuous)".into(), None, d);
+    }
+    let rules = !cx.thresholds.is_empty();
+    let backend = opts.backend.resolve(|| structural(cx), rules);
+    let evidence = match backend {
+        Backend::Structural => Some(Vec::new()),
+        Backend::Exact => failure_evidence(cx, false),
+        Backend::Z3 => failure_evidence(cx, rules),
+    };
+    let Some(evidence) = evidence else {
+        let d = Discharge { backend: Some(backend), ..Discharge::timed(start) };
+        return mk(Status::Unknown, format!("more than {MAX_EVIDENCE} evidence combinations"), None, d);
+    };
+    let (counter, size) = match backend {
+        Backend::Structural => {
+            if structural(cx) {
+                (None, (cx.vertices().len() * cx.net.failures.len()) as u64)
+            } else {
+                let d = Discharge { backend: Some(backend), ..Discharge::timed(start) };
+                return mk(Status::Unknown, "the structural argument does not apply".into(), None, d);
+            }
+        }
+        Backend::Exact => exact(cx, &evidence),
+        Backend::Z3 => z3(cx, &evidence, smt, &id, opts.emit_smt),
+    };
+    let Some(counter) = counter else {
+        let robustness = opts.robustness.then(|| super::robust::su_on_failure(cx));
+        let what = match backend {
+            Backend::Structural => "with a failure observed only the emergency state has probability above 0".to_string(),
+            _ => format!("{} belief vertices x {} evidence combinations", cx.vertices().len(), evidence.len()),
+        };
+        let d = Discharge { backend: Some(backend), query_size: size, robustness, ..Discharge::timed(start) };
+        return mk(Status::Proved, format!("an observed failure makes the network decide {su} ({what})"), None, d);
+    };
+    // A counterexample belief; is it reachable? Search a trace from slice 0.
+    let mut cex = counter_json(cx, &counter);
+    let failure_sets = failure_evidence(cx, rules).or_else(|| failure_evidence(cx, false)).unwrap_or_default();
+    let mut explorer = Explorer::new(cx);
+    let found = explorer.find(cx.model.mission.horizon, &failure_sets, |d| d != cx.emergency);
+    let decided = state_name(cx, counter.decision).to_string();
+    match found {
+        Some(trace) => {
+            cex["trace"] = trace_json(cx, &trace);
+            let d = Discharge {
+                backend: Some(backend),
+                query_size: size,
+                witnesses: vec![Witness { name: id.clone(), trace: trace.evidence.clone() }],
+                ..Discharge::timed(start)
+            };
+            let msg = format!(
+                "with {} the network decides {} at slice {}, not {su} (witness trace of {} slice(s))",
+                describe(cx, trace.evidence.last().map_or(&[][..], |e| e.as_slice())),
+                state_name(cx, trace.decision),
+                trace.evidence.len() - 1,
+                trace.evidence.len()
+            );
+            mk(Status::Refuted, msg, Some(cex), d)
+        }
+        None => {
+            let d = Discharge { backend: Some(backend), query_size: size, ..Discharge::timed(start) };
+            let msg = format!(
+                "a belief over the reachable support decides {decided} on a failure, but no trace within the horizon \
+                 of {} slice(s) reaches it ({}); over-approximation: every belief over the interface states that can \
+                 carry mass",
+                cx.model.mission.horizon,
+                explorer.summary()
+            );
+            mk(Status::Unknown, msg, Some(cex), d)
+        }
+    }
+}
+
+/// `a=x, b=y` of the observed part of `ev`.
+pub fn describe(cx: &Cx<'_>, ev: &[Option<u16>]) -> String {
+    let m = cx.describe_evidence(ev);
+    let parts: Vec<String> = m.iter().map(|(k, v)| format!("{k}={}", v.as_str().unwrap_or("?"))).collect();
+    if parts.is_empty() { "no evidence".into() } else { parts.join(", ") }
+}
+
+/// A trace as JSON: one object of observations per slice.
+pub fn trace_json(cx: &Cx<'_>, trace: &Trace) -> Value {
+    Value::Array(trace.evidence.iter().map(|ev| Value::Object(cx.describe_evidence(ev))).collect())
+}
+
+/// su_reachable: from every reachable belief some evidence leads to the emergency. Holds
+/// when su_on_failure does and, from every vertex, some declared failure can be observed
+/// (P > 0, exactly): any belief puts mass on a vertex, so that failure is possible there too.
+fn su_reachable(cx: &Cx<'_>, spans: &SpanTable, su_proved: bool, eps: Option<super::Robustness>) -> Obligation {
+    let start = Instant::now();
+    let su = state_name(cx, cx.emergency).to_string();
+    let span = spans.get(Site::Scenario(
+        cx.model.scenarios.iter().position(|s| s.emergency).unwrap_or(0),
+    ));
+    let mk = |status, message, counterexample, discharge| Obligation {
+        id: "su_reachable:dbn".into(),
+        kind: Kind::SuReachable,
+        status,
+        message,
+        span,
+        counterexample,
+        discharge,
+    };
+    if !su_proved {
+        let d = Discharge { backend: Some(Backend::Exact), ..Discharge::timed(start) };
+        return mk(Status::Unknown, "follows from su_on_failure, which does not hold".into(), None, d);
+    }
+    let vertices = cx.vertices();
+    for &vx in &vertices {
+        let possible = cx.net.failures.iter().any(|&(v, s)| {
+            let mut ev = vec![None; cx.net.vars.len()];
+            ev[v] = Some(s as u16);
+            cx.joint_bool(vx, &ev).total
+        });
+        if !possible {
+            let at = match vx {
+                Vertex::Initial => "slice 0".to_string(),
+                Vertex::State(i) => format!("the interface state {}", cx.describe_state(i)),
+            };
+            let d = Discharge { backend: Some(Backend::Exact), ..Discharge::timed(start) };
+            let msg = format!("from {at} no declared failure can be observed, so nothing is known to lead to {su}");
+            return mk(Status::Unknown, msg, Some(json!({"from": at})), d);
+        }
+    }
+    let d = Discharge {
+        backend: Some(Backend::Exact),
+        query_size: (vertices.len() * cx.net.failures.len()) as u64,
+        robustness: eps,
+        ..Discharge::timed(start)
+    };
+    let msg = format!("from each of the {} belief vertices a declared failure is possible and decides {su}", vertices.len());
+    mk(Status::Proved, msg, None, d)
+}

@@ -1,0 +1,226 @@
+//! Belief exploration from slice 0: concrete evidence traces that witness a decision.
+//!
+//! Level by level up to the mission's horizon, every belief of the frontier is stepped
+//! with every evidence of an alphabet (f64 filter; equal beliefs merged). When a level
+//! holds more than `MAX_FRONTIER` beliefs, the search keeps, for each decision state not
+//! yet witnessed, the beliefs that predict it most (a beam), and is no longer exhaustive:
+//! it can still find witnesses, but not finding one proves nothing. Every witness is
+//! replayed in exact rationals before it is returned.
+
+use super::context::{Cx, Evidence, Joint, Verdict};
+use crate::model::Q;
+use std::collections::HashSet;
+
+/// Beliefs per level before the search becomes a beam.
+pub const MAX_FRONTIER: usize = 4096;
+/// Beliefs kept per sought state once it is a beam.
+const BEAM: usize = 3;
+
+/// A concrete trace from slice 0 and the decision at its last slice.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trace {
+    /// Per slice, the evidence.
+    pub evidence: Vec<Evidence>,
+    /// The decision at the last slice.
+    pub decision: u16,
+}
+
+#[derive(Clone)]
+struct Node {
+    belief: Option<Vec<f64>>,
+    trace: Vec<Evidence>,
+}
+
+/// The search's state, for its report.
+pub struct Explorer<'c, 'm> {
+    cx: &'c Cx<'m>,
+    /// Beliefs stepped so far.
+    pub steps: u64,
+    /// Whether some level was cut to a beam.
+    pub beam: bool,
+    /// The deepest level searched.
+    pub depth: u32,
+}
+
+impl<'c, 'm> Explorer<'c, 'm> {
+    /// A search over `cx`'s slices.
+    pub fn new(cx: &'c Cx<'m>) -> Explorer<'c, 'm> {
+        Explorer { cx, steps: 0, beam: false, depth: 0 }
+    }
+
+    /// One line on what was searched.
+    pub fn summary(&self) -> String {
+        let how = if self.beam { format!("a beam of {BEAM} beliefs per state past {MAX_FRONTIER}") } else { "exhaustive".into() };
+        format!("{} steps to depth {}, {how}", self.steps, self.depth)
+    }
+
+    /// The joint at a belief (`None`: slice 0) and the next belief (`None` if impossible).
+    fn step(&mut self, belief: Option<&[f64]>, ev: &[Option<u16>]) -> (Joint<f64>, Option<Vec<f64>>) {
+        self.steps += 1;
+        let cx = self.cx;
+        let sp = if belief.is_some() { &cx.transition } else { &cx.initial };
+        let (joint, values) = cx.joint_and_values(&sp.plan, &sp.f, ev, belief.unwrap_or(&[]));
+        if joint.total <= 0.0 {
+            return (joint, None);
+        }
+        let next = sp.plan.outputs.iter().map(|&k| values[k as usize] / joint.total).collect();
+        (joint, Some(next))
+    }
+
+    /// The decision at a joint: the failure rule first when `failure_rule`, then the
+    /// network's (exact when f64 is too close to call; `None` if impossible).
+    fn decide(&self, trace: &[Evidence], joint: &Joint<f64>, failure_rule: bool) -> Option<u16> {
+        let cx = self.cx;
+        if joint.total <= 0.0 {
+            return None;
+        }
+        if failure_rule && trace.last().is_some_and(|ev| super::decisions::observed_failure(cx, ev).is_some()) {
+            return Some(cx.emergency);
+        }
+        match cx.decide_f64(joint) {
+            Verdict::Decided(d) => Some(d),
+            Verdict::Impossible => None,
+            verdict => {
+                let (last, prefix) = trace.split_last()?;
+                let belief = replay_belief(cx, prefix)?;
+                cx.settle(verdict, belief.as_deref(), last)
+            }
+        }
+    }
+
+    /// A trace within `horizon` slices whose last slice has evidence from `last` and a
+    /// network decision satisfying `pred`; transitions use the completions of the evidence
+    /// and the empty evidence.
+    pub fn find(&mut self, horizon: u32, last: &[Evidence], pred: impl Fn(u16) -> bool) -> Option<Trace> {
+        let alphabet = transitions(self.cx);
+        let mut frontier = vec![Node { belief: None, trace: Vec::new() }];
+        for depth in 0..horizon.max(1) {
+            self.depth = depth;
+            for node in &frontier {
+                for ev in last {
+                    let (joint, _) = self.step(node.belief.as_deref(), ev);
+                    let mut trace = node.trace.clone();
+                    trace.push(ev.clone());
+                    if let Some(d) = self.decide(&trace, &joint, false).filter(|&d| pred(d))
+                        && replay_exact(self.cx, &trace, false) == Some(d)
+                    {
+                        return Some(Trace { evidence: trace, decision: d });
+                    }
+                }
+            }
+            if depth + 1 >= horizon {
+                break;
+            }
+            frontier = self.expand(&frontier, &alphabet, &[]);
+        }
+        None
+    }
+
+    /// For every decision state, a trace within `horizon` that decides it (failure rule
+    /// included), over `alphabet`; whether the search stayed exhaustive.
+    pub fn reach(&mut self, horizon: u32, alphabet: &[Evidence]) -> Vec<Option<Trace>> {
+        let n = self.cx.n_states();
+        let mut found: Vec<Option<Trace>> = vec![None; n];
+        let mut frontier = vec![Node { belief: None, trace: Vec::new() }];
+        for depth in 0..horizon.max(1) {
+            self.depth = depth;
+            let mut next = Vec::new();
+            let mut seen = HashSet::new();
+            for node in &frontier {
+                for ev in alphabet {
+                    let (joint, nb) = self.step(node.belief.as_deref(), ev);
+                    let mut trace = node.trace.clone();
+                    trace.push(ev.clone());
+                    if let Some(d) = self.decide(&trace, &joint, true)
+                        && found[d as usize].is_none()
+                        && replay_exact(self.cx, &trace, true) == Some(d)
+                    {
+                        found[d as usize] = Some(Trace { evidence: trace.clone(), decision: d });
+                    }
+                    if let Some(nb) = nb
+                        && seen.insert(nb.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                    {
+                        next.push(Node { belief: Some(nb), trace });
+                    }
+                }
+            }
+            let wanted: Vec<u16> = (0..n as u16).filter(|&s| found[s as usize].is_none()).collect();
+            if wanted.is_empty() || depth + 1 >= horizon || next.is_empty() {
+                break;
+            }
+            frontier = self.cut(next, &wanted);
+        }
+        found
+    }
+
+    fn expand(&mut self, frontier: &[Node], alphabet: &[Evidence], wanted: &[u16]) -> Vec<Node> {
+        let mut next = Vec::new();
+        let mut seen = HashSet::new();
+        for node in frontier {
+            for ev in alphabet {
+                let (_, nb) = self.step(node.belief.as_deref(), ev);
+                if let Some(nb) = nb
+                    && seen.insert(nb.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
+                {
+                    let mut trace = node.trace.clone();
+                    trace.push(ev.clone());
+                    next.push(Node { belief: Some(nb), trace });
+                }
+            }
+        }
+        let all: Vec<u16> = (0..self.cx.n_states() as u16).collect();
+        self.cut(next, if wanted.is_empty() { &all } else { wanted })
+    }
+
+    /// Keeps every belief, or past `MAX_FRONTIER` the `BEAM` that predict each wanted
+    /// state most (P(S_t+1 = s | belief) with no evidence).
+    fn cut(&mut self, next: Vec<Node>, wanted: &[u16]) -> Vec<Node> {
+        if next.len() <= MAX_FRONTIER {
+            return next;
+        }
+        self.beam = true;
+        let none = vec![None; self.cx.net.vars.len()];
+        let predicted: Vec<Vec<f64>> =
+            next.iter().map(|node| self.step(node.belief.as_deref(), &none).0.posterior()).collect();
+        let mut keep = vec![false; next.len()];
+        for &s in wanted {
+            let mut order: Vec<usize> = (0..next.len()).collect();
+            order.sort_by(|&a, &b| predicted[b][s as usize].total_cmp(&predicted[a][s as usize]).then(a.cmp(&b)));
+            for &k in order.iter().take(BEAM) {
+                keep[k] = true;
+            }
+        }
+        next.into_iter().zip(keep).filter(|(_, k)| *k).map(|(n, _)| n).collect()
+    }
+}
+
+/// The transition alphabet of `find`: every completion of the observed variables and the
+/// empty evidence.
+fn transitions(cx: &Cx<'_>) -> Vec<Evidence> {
+    let mut a = super::decisions::evidence_space(cx, false).unwrap_or_default();
+    a.push(vec![None; cx.net.vars.len()]);
+    a
+}
+
+/// The exact belief after `prefix` (`Some(None)` for the empty prefix: slice 0 comes
+/// next); `None` when some slice's evidence is impossible.
+fn replay_belief(cx: &Cx<'_>, prefix: &[Evidence]) -> Option<Option<Vec<Q>>> {
+    let mut belief: Option<Vec<Q>> = None;
+    for ev in prefix {
+        belief = Some(cx.next_belief_exact(belief.as_deref(), ev)?);
+    }
+    Some(belief)
+}
+
+/// Replays `trace` in exact rationals; the decision at its last slice (failure rule first
+/// when `failure_rule`), `None` when some slice's evidence is impossible.
+pub fn replay_exact(cx: &Cx<'_>, trace: &[Evidence], failure_rule: bool) -> Option<u16> {
+    let (last, prefix) = trace.split_last()?;
+    let belief = replay_belief(cx, prefix)?;
+    let joint = cx.joint_exact(belief.as_deref(), last);
+    let d = cx.decide_exact(&joint)?;
+    if failure_rule && super::decisions::observed_failure(cx, last).is_some() {
+        return Some(cx.emergency);
+    }
+    Some(d)
+}
