@@ -7,6 +7,8 @@ cd "$(dirname "$0")/.."
 # System packages the tests need (z3 for the verifier, HDL simulators for the FPGA work).
 need=()
 dpkg -s libz3-dev >/dev/null 2>&1 || need+=(libz3-dev)
+# The z3 binary re-solves the SMT-LIB files `check --emit-smt` writes.
+command -v z3 >/dev/null 2>&1 || need+=(z3)
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ]; then
     apt-get update && apt-get install -y "${need[@]}"

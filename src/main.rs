@@ -16,9 +16,9 @@ mod vision;
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use sortie::obligations::{Choice, Options};
-use sortie::pipeline::{check_source, refutations};
-use sortie::spec::render::render_with;
+use sortie::pipeline::refutations;
 use sortie::spec::print::print;
+use sortie::spec::render::render_with;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -91,6 +91,10 @@ enum Command {
         /// Draw the scenario posterior over time with the placement per slice (`.svg` or `.png`).
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// Run a spec whose obligations are refuted (it must still parse and validate): to
+        /// see the runtime rules (failure rule, fallback) act where the proofs fail.
+        #[arg(long)]
+        allow_refuted: bool,
     },
     /// Sample a seeded evidence trace from the spec's own DBN (CSV on stdout).
     Trace {
@@ -170,8 +174,8 @@ fn main() -> ExitCode {
             check::check(&spec, format, quiet, &opts, witness.as_deref(), emit_smt.as_deref())
         }
         Command::Fmt { specs, check, write } => fmt(&specs, check, write),
-        Command::Run { spec, trace, format, marginals, explain, plot } => {
-            run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot })
+        Command::Run { spec, trace, format, marginals, explain, plot, allow_refuted } => {
+            run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot, allow_refuted })
         }
         Command::Trace { spec, slices, seed, missing } => run::trace(&spec, slices, seed, missing),
         Command::Plan { net, slice, output } => run::plan(&net, slice, output.as_deref()),
@@ -211,14 +215,24 @@ pub(crate) fn rendered(text: String) -> anyhow::Error {
 
 /// Loads a spec that checks clean: the engine runs only what `check` accepts.
 pub(crate) fn load_checked(path: &Path) -> Result<sortie::model::Model> {
+    load(path, false)
+}
+
+/// Loads a spec that validates; refuted obligations are an error unless `allow_refuted`
+/// (then they are printed as warnings on stderr).
+pub(crate) fn load(path: &Path, allow_refuted: bool) -> Result<sortie::model::Model> {
     let src = crate::read(path)?;
     let name = path.display().to_string();
-    let checked = check_source(&src);
+    let opts = Options { robustness: false, ..Options::default() };
+    let checked = sortie::pipeline::check_source_with(&src, &opts);
     if checked.has_errors() {
         return Err(crate::rendered(render_with(&name, &src, &checked.diagnostics, crate::color())));
     }
     let report = checked.report.as_ref().expect("no errors, so a report");
-    if report.refuted() {
+    if report.refuted() && allow_refuted {
+        eprint!("{}", render_with(&name, &src, &refutations(report), crate::color()));
+        eprintln!("{name}: refuted obligations, running anyway (--allow-refuted)");
+    } else if report.refuted() {
         let shown = render_with(&name, &src, &refutations(report), crate::color());
         let why = format!("{name}: refuted obligations; the engine runs only specs that check clean");
         return Err(crate::rendered(format!("{shown}{why}")));

@@ -67,6 +67,12 @@ pub fn refutations(report: &Report) -> Vec<Diagnostic> {
         .obligations
         .iter()
         .filter(|o| o.status == crate::obligations::Status::Refuted)
-        .map(|o| Diagnostic::error("refuted", format!("{}: {}", o.id, o.message), o.span, o.kind.name()))
+        .map(|o| {
+            let d = Diagnostic::error("refuted", format!("{}: {}", o.id, o.message), o.span, o.kind.name());
+            match (&o.counterexample, o.discharge.backend) {
+                (Some(c), Some(_)) => d.with_note(format!("counterexample: {c}")),
+                _ => d,
+            }
+        })
         .collect()
 }

@@ -7,7 +7,7 @@ use common::{scratch, sortie};
 use serde_json::Value;
 
 fn run_json(spec: &str, trace: &str) -> Vec<Value> {
-    let o = sortie(&["run", spec, "--trace", trace, "--format", "json"]);
+    let o = sortie(&["run", spec, "--trace", trace, "--format", "json", "--allow-refuted"]);
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     v["steps"].as_array().unwrap().clone()
@@ -19,7 +19,7 @@ fn quiet_trace() -> String {
 
 #[test]
 fn no_feasible_placement_falls_back_to_the_declared_scenario_and_says_why() {
-    let steps = run_json("spec/examples/no_feasible_placement.mission", &quiet_trace());
+    let steps = run_json("spec/refuted/deadline_too_short.mission", &quiet_trace());
     for s in &steps {
         assert_eq!(s["argmax"], "S0", "the posterior still prefers S0: {}", s["posterior"]);
         assert_eq!(s["decision"], "Su");
@@ -30,7 +30,14 @@ fn no_feasible_placement_falls_back_to_the_declared_scenario_and_says_why() {
         assert!(reason.contains("sw: latency 78 ms exceeds the 30 ms deadline"), "{reason}");
         assert_eq!(s["placement"]["emergency_landing"], "sw");
     }
-    let o = sortie(&["run", "spec/examples/no_feasible_placement.mission", "--trace", &quiet_trace(), "--explain"]);
+    let o = sortie(&[
+        "run",
+        "spec/refuted/deadline_too_short.mission",
+        "--trace",
+        &quiet_trace(),
+        "--explain",
+        "--allow-refuted",
+    ]);
     let text = String::from_utf8(o.stdout).unwrap();
     assert!(text.contains("decision Su (fallback)"), "{text}");
     assert!(text.contains("FALLBACK from S0: no placement fits"), "{text}");
@@ -38,7 +45,7 @@ fn no_feasible_placement_falls_back_to_the_declared_scenario_and_says_why() {
 
 #[test]
 fn a_fallback_without_a_feasible_placement_is_reported_too() {
-    let src = std::fs::read_to_string("spec/examples/no_feasible_placement.mission").unwrap();
+    let src = std::fs::read_to_string("spec/refuted/deadline_too_short.mission").unwrap();
     let src = src.replace("latency 10 ms", "latency 40 ms");
     let spec = scratch("nothing_fits.mission", &src);
     let steps = run_json(spec.to_str().unwrap(), &quiet_trace());

@@ -79,7 +79,11 @@ fn write_atomic(path: &Path, text: &str) -> Result<()> {
 }
 
 /// One trace CSV per witness, readable by `sortie run --trace`.
-fn write_witnesses<'a>(dir: &Path, model: &sortie::model::Model, witnesses: impl Iterator<Item = &'a Witness>) -> Result<()> {
+fn write_witnesses<'a>(
+    dir: &Path,
+    model: &sortie::model::Model,
+    witnesses: impl Iterator<Item = &'a Witness>,
+) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let net = &model.dbn;
     let observed = net.observed();
@@ -188,8 +192,13 @@ pub(crate) fn print_text(name: &str, src: &str, checked: &Checked, quiet: bool) 
     for o in report.obligations.iter().filter(|o| !quiet || o.status != Status::Proved) {
         let (line, col) = line_col(src, o.span.start);
         let how = match o.discharge.backend {
-            Some(b) => format!("  [{} {:.1} ms, size {}{}]", b.name(), o.discharge.elapsed_ms, o.discharge.query_size,
-                o.discharge.robustness.as_ref().map_or(String::new(), |r| format!(", robust to {:.3e}", r.epsilon))),
+            Some(b) => format!(
+                "  [{} {:.1} ms, size {}{}]",
+                b.name(),
+                o.discharge.elapsed_ms,
+                o.discharge.query_size,
+                o.discharge.robustness.as_ref().map_or(String::new(), |r| format!(", robust to {:.3e}", r.epsilon))
+            ),
             None => String::new(),
         };
         println!("{:<8} {:<44} {name}:{line}:{col}  {}{how}", o.status.name(), o.id, o.message);
@@ -249,4 +258,3 @@ fn check_json(name: &str, src: &str, checked: &Checked) -> serde_json::Value {
         .collect();
     json!({"spec": name, "obligations": obligations, "errors": errors, "warnings": warnings})
 }
-

@@ -62,11 +62,13 @@ pub struct RunOptions {
     pub explain: bool,
     /// Draw the posterior over time (SVG or PNG by extension).
     pub plot: Option<std::path::PathBuf>,
+    /// Run even when obligations are refuted.
+    pub allow_refuted: bool,
 }
 
 /// `sortie run SPEC --trace TRACE`.
 pub fn run(spec: &Path, trace: &Path, opts: &RunOptions) -> Result<ExitCode> {
-    let model = crate::load_checked(spec)?;
+    let model = crate::load(spec, opts.allow_refuted)?;
     let net = &model.dbn;
     let mut engine = Engine::new(&model).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
     let d = engine.decision_var().ok_or_else(|| anyhow!("{}: the network has no decision variable", spec.display()))?;

@@ -60,6 +60,10 @@ impl SlicePlan {
     }
 }
 
+/// The most node evaluations one claim may spend (about a second of work); a claim that
+/// would need more answers `unknown` and says so.
+pub const MAX_WORK: u64 = 400_000_000;
+
 /// Evidence: per DBN variable, the observed state or `None`.
 pub type Evidence = Vec<Option<u16>>;
 
@@ -151,7 +155,8 @@ impl<'m> Cx<'m> {
         let decision = net.decision().ok_or(CxError::NoDecision)?;
         let states = &net.vars[decision].states;
         let scenario = |s: &str| model.scenarios.iter().find(|sc| sc.id == s);
-        let emergency = states.iter().position(|s| scenario(s).is_some_and(|sc| sc.emergency)).ok_or(CxError::NoEmergency)?;
+        let emergency =
+            states.iter().position(|s| scenario(s).is_some_and(|sc| sc.emergency)).ok_or(CxError::NoEmergency)?;
         let priority = states.iter().map(|s| scenario(s).map_or(u32::MAX, |sc| sc.priority)).collect();
         let mut cx = Cx {
             model,
@@ -168,6 +173,12 @@ impl<'m> Cx<'m> {
         };
         cx.support = cx.reachable_support();
         Ok(cx)
+    }
+
+    /// Whether `evaluations` passes over the transition plan fit `MAX_WORK`.
+    pub fn affordable(&self, evaluations: u64) -> bool {
+        evaluations.saturating_mul(self.transition.plan.nodes.len().max(self.initial.plan.nodes.len()) as u64)
+            <= MAX_WORK
     }
 
     /// Number of decision states.
@@ -221,16 +232,17 @@ impl<'m> Cx<'m> {
     pub fn point_mass_exact(&self, v: Vertex) -> Option<Vec<Q>> {
         match v {
             Vertex::Initial => None,
-            Vertex::State(i) => Some(
-                (0..self.transition.plan.n_belief).map(|k| if k == i { Q::one() } else { Q::zero() }).collect(),
-            ),
+            Vertex::State(i) => {
+                Some((0..self.transition.plan.n_belief).map(|k| if k == i { Q::one() } else { Q::zero() }).collect())
+            }
         }
     }
 
     /// Forward values of `plan` in any `Num` (bool, f64, intervals).
     pub fn values<T: Num>(&self, plan: &Plan, params: &[T], ind: &[T], belief: &[T]) -> Vec<T> {
         let mut values = vec![T::zero(); plan.nodes.len()];
-        forward(&plan.nodes, Inputs { params, indicators: ind, belief }, &mut values).expect("a compiled plan evaluates");
+        forward(&plan.nodes, Inputs { params, indicators: ind, belief }, &mut values)
+            .expect("a compiled plan evaluates");
         values
     }
 
@@ -266,20 +278,12 @@ impl<'m> Cx<'m> {
         self.joint_num(&sp.plan, &sp.f, ev, &self.point_mass(v))
     }
 
-    /// Whether P(s, e) > 0 per decision state, and P(e) > 0, exactly, at a vertex.
+    /// Whether P(s, e) > 0 per decision state, and P(e) > 0, exactly, at a vertex (the
+    /// adjoint pass in the boolean semiring: the derivative of a polynomial with
+    /// non-negative coefficients is non-zero exactly when it is positive).
     pub fn joint_bool(&self, v: Vertex, ev: &[Option<u16>]) -> Joint<bool> {
         let sp = self.slice(v);
-        let params: Vec<bool> = sp.q.iter().map(|q| !q.is_zero()).collect();
-        let plan = &sp.plan;
-        let belief = self.point_mass::<bool>(v);
-        let by_state = (0..self.n_states() as u16)
-            .map(|s| {
-                let ind = self.indicators(plan, ev, Some(s));
-                self.values(plan, &params, &ind, &belief)[plan.root as usize]
-            })
-            .collect();
-        let ind = self.indicators(plan, ev, None);
-        Joint { by_state, total: self.values(plan, &params, &ind, &belief)[plan.root as usize] }
+        self.joint_num(&sp.plan, &bool_params(&sp.q), ev, &self.point_mass(v))
     }
 
     /// P(s, e) and P(e) exactly, for a belief over the previous interface (`None`: slice 0).
@@ -384,6 +388,11 @@ impl<'m> Cx<'m> {
     /// Interface states that can carry mass: those with mass after slice 0 with no
     /// evidence, closed under the transition (a finite fixpoint, in the boolean semiring).
     fn reachable_support(&self) -> Vec<u32> {
+        let n_iface = self.initial.plan.outputs.len() as u32;
+        if !self.affordable(n_iface as u64) {
+            // Too many states to close over: every interface state, a sound over-approximation.
+            return (0..n_iface).collect();
+        }
         let none = vec![None; self.net.vars.len()];
         let mut seen = vec![false; self.initial.plan.outputs.len()];
         let mut stack = Vec::new();

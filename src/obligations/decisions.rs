@@ -68,7 +68,9 @@ fn posterior_json(cx: &Cx<'_>, joint: &Joint<crate::model::Q>) -> Value {
     let m: serde_json::Map<String, Value> = post
         .iter()
         .enumerate()
-        .map(|(s, p)| (state_name(cx, s as u16).to_string(), json!({"exact": show(p), "f64": crate::model::num::to_f64(p)})))
+        .map(|(s, p)| {
+            (state_name(cx, s as u16).to_string(), json!({"exact": show(p), "f64": crate::model::num::to_f64(p)}))
+        })
         .collect();
     Value::Object(m)
 }
@@ -107,6 +109,9 @@ fn counter_json(cx: &Cx<'_>, c: &Counter) -> Value {
 
 /// Structural: with only failure `f` observed, no non-emergency state has mass anywhere.
 fn structural(cx: &Cx<'_>) -> bool {
+    if !cx.affordable(2 * (cx.vertices().len() * cx.net.failures.len()) as u64) {
+        return false;
+    }
     // A zero threshold would fire for a state with posterior 0.
     let zero_rule = cx.thresholds_q.iter().any(|(s, p)| *s != cx.emergency && num_traits::Zero::is_zero(p));
     !zero_rule
@@ -138,7 +143,8 @@ fn exact(cx: &Cx<'_>, evidence: &[Evidence]) -> (Option<Counter>, u64) {
 /// z3: one query per slice kind and evidence.
 fn z3(cx: &Cx<'_>, evidence: &[Evidence], smt: &mut Vec<SmtQuery>, id: &str, emit: bool) -> (Option<Counter>, u64) {
     let mut n = 0u64;
-    let kinds: Vec<Vertex> = if cx.support.is_empty() { vec![Vertex::Initial] } else { vec![Vertex::Initial, Vertex::State(0)] };
+    let kinds: Vec<Vertex> =
+        if cx.support.is_empty() { vec![Vertex::Initial] } else { vec![Vertex::Initial, Vertex::State(0)] };
     for at in kinds {
         for ev in evidence {
             let answer = smt::query(cx, at, ev, cx.emergency, false);
@@ -175,7 +181,11 @@ pub fn check_decisions(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt: &mut
 fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt: &mut Vec<SmtQuery>) -> Obligation {
     let start = Instant::now();
     let id = "su_on_failure:dbn".to_string();
-    let span = cx.net.failures.first().map_or(spans.get(Site::Network(crate::model::NetId::Dbn)), |_| spans.get(Site::Failure(0)));
+    let span = cx
+        .net
+        .failures
+        .first()
+        .map_or(spans.get(Site::Network(crate::model::NetId::Dbn)), |_| spans.get(Site::Failure(0)));
     let su = state_name(cx, cx.emergency).to_string();
     let mk = |status, message: String, counterexample, discharge| Obligation {
         id: id.clone(),
@@ -201,6 +211,22 @@ fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt: &mut Vec<S
         let d = Discharge { backend: Some(backend), ..Discharge::timed(start) };
         return mk(Status::Unknown, format!("more than {MAX_EVIDENCE} evidence combinations"), None, d);
     };
+    let passes = match backend {
+        Backend::Structural => cx.net.failures.len() as u64,
+        Backend::Exact => evidence.len() as u64,
+        Backend::Z3 => evidence.len() as u64 * cx.n_states() as u64 / cx.vertices().len().max(1) as u64,
+    };
+    if !cx.affordable(passes.saturating_mul(2 * cx.vertices().len() as u64)) {
+        let d = Discharge { backend: Some(backend), ..Discharge::timed(start) };
+        let msg = format!(
+            "too large to decide here: {} belief vertices x {} evidence combination(s) over a plan of {} nodes exceeds the budget of {} node evaluations",
+            cx.vertices().len(),
+            evidence.len().max(cx.net.failures.len()),
+            cx.transition.plan.nodes.len(),
+            super::context::MAX_WORK
+        );
+        return mk(Status::Unknown, msg, None, d);
+    }
     let (counter, size) = match backend {
         Backend::Structural => {
             if structural(cx) {
@@ -216,7 +242,9 @@ fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt: &mut Vec<S
     let Some(counter) = counter else {
         let robustness = opts.robustness.then(|| super::robust::su_on_failure(cx));
         let what = match backend {
-            Backend::Structural => "with a failure observed only the emergency state has probability above 0".to_string(),
+            Backend::Structural => {
+                "with a failure observed only the emergency state has probability above 0".to_string()
+            }
             _ => format!("{} belief vertices x {} evidence combinations", cx.vertices().len(), evidence.len()),
         };
         let d = Discharge { backend: Some(backend), query_size: size, robustness, ..Discharge::timed(start) };
@@ -278,9 +306,7 @@ pub fn trace_json(cx: &Cx<'_>, trace: &Trace) -> Value {
 fn su_reachable(cx: &Cx<'_>, spans: &SpanTable, su_proved: bool, eps: Option<super::Robustness>) -> Obligation {
     let start = Instant::now();
     let su = state_name(cx, cx.emergency).to_string();
-    let span = spans.get(Site::Scenario(
-        cx.model.scenarios.iter().position(|s| s.emergency).unwrap_or(0),
-    ));
+    let span = spans.get(Site::Scenario(cx.model.scenarios.iter().position(|s| s.emergency).unwrap_or(0)));
     let mk = |status, message, counterexample, discharge| Obligation {
         id: "su_reachable:dbn".into(),
         kind: Kind::SuReachable,
@@ -295,6 +321,10 @@ fn su_reachable(cx: &Cx<'_>, spans: &SpanTable, su_proved: bool, eps: Option<sup
         return mk(Status::Unknown, "follows from su_on_failure, which does not hold".into(), None, d);
     }
     let vertices = cx.vertices();
+    if !cx.affordable(2 * (vertices.len() * cx.net.failures.len()) as u64) {
+        let d = Discharge { backend: Some(Backend::Exact), ..Discharge::timed(start) };
+        return mk(Status::Unknown, "too many belief vertices to check here".into(), None, d);
+    }
     for &vx in &vertices {
         let possible = cx.net.failures.iter().any(|&(v, s)| {
             let mut ev = vec![None; cx.net.vars.len()];
@@ -317,6 +347,7 @@ fn su_reachable(cx: &Cx<'_>, spans: &SpanTable, su_proved: bool, eps: Option<sup
         robustness: eps,
         ..Discharge::timed(start)
     };
-    let msg = format!("from each of the {} belief vertices a declared failure is possible and decides {su}", vertices.len());
+    let msg =
+        format!("from each of the {} belief vertices a declared failure is possible and decides {su}", vertices.len());
     mk(Status::Proved, msg, None, d)
 }

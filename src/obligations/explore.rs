@@ -50,11 +50,22 @@ impl<'c, 'm> Explorer<'c, 'm> {
 
     /// One line on what was searched.
     pub fn summary(&self) -> String {
-        let how = if self.beam { format!("a beam of {BEAM} beliefs per state past {MAX_FRONTIER}") } else { "exhaustive".into() };
+        let how = if self.beam {
+            format!("a beam of {BEAM} beliefs per state past {MAX_FRONTIER}")
+        } else {
+            "exhaustive".into()
+        };
         format!("{} steps to depth {}, {how}", self.steps, self.depth)
     }
 
     /// The joint at a belief (`None`: slice 0) and the next belief (`None` if impossible).
+    /// Whether the search has spent its work budget (it then stops, not exhaustive).
+    fn spent(&mut self) -> bool {
+        let spent = !self.cx.affordable(2 * self.steps);
+        self.beam |= spent;
+        spent
+    }
+
     fn step(&mut self, belief: Option<&[f64]>, ev: &[Option<u16>]) -> (Joint<f64>, Option<Vec<f64>>) {
         self.steps += 1;
         let cx = self.cx;
@@ -97,6 +108,9 @@ impl<'c, 'm> Explorer<'c, 'm> {
         for depth in 0..horizon.max(1) {
             self.depth = depth;
             for node in &frontier {
+                if self.spent() {
+                    return None;
+                }
                 for ev in last {
                     let (joint, _) = self.step(node.belief.as_deref(), ev);
                     let mut trace = node.trace.clone();
@@ -127,6 +141,9 @@ impl<'c, 'm> Explorer<'c, 'm> {
             let mut next = Vec::new();
             let mut seen = HashSet::new();
             for node in &frontier {
+                if self.spent() {
+                    return found;
+                }
                 for ev in alphabet {
                     let (joint, nb) = self.step(node.belief.as_deref(), ev);
                     let mut trace = node.trace.clone();
@@ -157,6 +174,9 @@ impl<'c, 'm> Explorer<'c, 'm> {
         let mut next = Vec::new();
         let mut seen = HashSet::new();
         for node in frontier {
+            if self.spent() {
+                break;
+            }
             for ev in alphabet {
                 let (_, nb) = self.step(node.belief.as_deref(), ev);
                 if let Some(nb) = nb
@@ -179,6 +199,9 @@ impl<'c, 'm> Explorer<'c, 'm> {
             return next;
         }
         self.beam = true;
+        if !self.cx.affordable(2 * (self.steps + next.len() as u64)) {
+            return next.into_iter().take(BEAM).collect();
+        }
         let none = vec![None; self.cx.net.vars.len()];
         let predicted: Vec<Vec<f64>> =
             next.iter().map(|node| self.step(node.belief.as_deref(), &none).0.posterior()).collect();

@@ -7,8 +7,8 @@
 
 use super::{Backend, Discharge, Kind, Obligation, Status};
 use crate::engine::decision::Decider;
-use crate::model::placement::Infeasible;
 use crate::model::num::show;
+use crate::model::placement::Infeasible;
 use crate::model::{Model, Site, SpanTable, VarKind};
 use serde_json::{Value, json};
 use std::time::Instant;
@@ -71,16 +71,38 @@ pub fn placement_fits(model: &Model, spans: &SpanTable, decidable: &[u16]) -> Ob
                 continue;
             }
             let name = &states[s as usize];
-            let factors: serde_json::Map<String, Value> = model.mcdm.iter().flat_map(|m| {
-                ev.iter().enumerate().filter_map(|(v, o)| o.map(|o| (m.vars[v].name.clone(), json!(m.vars[v].states[o as usize]))))
-            }).collect();
+            let factors: serde_json::Map<String, Value> = model
+                .mcdm
+                .iter()
+                .flat_map(|m| {
+                    ev.iter()
+                        .enumerate()
+                        .filter_map(|(v, o)| o.map(|o| (m.vars[v].name.clone(), json!(m.vars[v].states[o as usize]))))
+                })
+                .collect();
             let alternatives: Vec<Value> = dec
                 .alternatives(s)
                 .iter()
                 .map(|a| json!({"placement": a.name, "reasons": a.fit.reasons.iter().map(reason_json).collect::<Vec<_>>(), "eu": a.eu}))
                 .collect();
-            let why = dec.alternatives(s).iter().map(|a| format!("{}: {}", a.name, a.fit.infeasible().unwrap_or_else(|| "the MCDM rules the factors out".into()))).collect::<Vec<_>>();
-            let role = if Some(s as usize) == emergency { " (the emergency scenario)" } else if dbn.fallback == Some(s as usize) { " (the fallback)" } else { "" };
+            let why = dec
+                .alternatives(s)
+                .iter()
+                .map(|a| {
+                    format!(
+                        "{}: {}",
+                        a.name,
+                        a.fit.infeasible().unwrap_or_else(|| "the MCDM rules the factors out".into())
+                    )
+                })
+                .collect::<Vec<_>>();
+            let role = if Some(s as usize) == emergency {
+                " (the emergency scenario)"
+            } else if dbn.fallback == Some(s as usize) {
+                " (the fallback)"
+            } else {
+                ""
+            };
             let site = model.scenarios.iter().position(|sc| sc.id == *name).map_or(Site::Platform, Site::Scenario);
             return Obligation {
                 id: "placement_fits:mission".into(),

@@ -6,8 +6,8 @@
 //! structurally: the scenario has probability 0 at every belief vertex with no evidence
 //! (so with any evidence), and no zero threshold can pick it. Otherwise unknown.
 
-use super::context::{Cx, Vertex};
-use super::decisions::{evidence_space, trace_json};
+use super::context::Cx;
+use super::decisions::evidence_space;
 use super::explore::Explorer;
 use super::{Backend, Discharge, Kind, Obligation, Options, Status, Witness};
 use crate::model::{Site, SpanTable};
@@ -37,53 +37,97 @@ fn alphabet(cx: &Cx<'_>) -> Vec<super::context::Evidence> {
     a
 }
 
-/// True when `s` has probability 0 at every vertex with no evidence and no zero
-/// threshold names it: it is never decided.
-fn structurally_dead(cx: &Cx<'_>, s: u16) -> bool {
+/// Per decision state, true when it has probability 0 at every vertex with no evidence
+/// and no zero threshold names it: it is never decided. All false when too large to check.
+fn structurally_dead(cx: &Cx<'_>) -> Vec<bool> {
+    let n = cx.n_states();
+    let vertices = cx.vertices();
+    if !cx.affordable(2 * vertices.len() as u64) {
+        return vec![false; n];
+    }
     let none = vec![None; cx.net.vars.len()];
-    let zero_rule = cx.thresholds_q.iter().any(|(t, p)| *t == s && num_traits::Zero::is_zero(p));
-    let failure_su = s == cx.emergency && !cx.net.failures.is_empty();
-    !zero_rule && !failure_su && cx.vertices().into_iter().all(|v: Vertex| !cx.joint_bool(v, &none).by_state[s as usize])
+    let mut alive = vec![false; n];
+    for v in vertices {
+        let j = cx.joint_bool(v, &none);
+        alive.iter_mut().zip(&j.by_state).for_each(|(a, &b)| *a |= b);
+    }
+    (0..n as u16)
+        .map(|s| {
+            let zero_rule = cx.thresholds_q.iter().any(|(t, p)| *t == s && num_traits::Zero::is_zero(p));
+            let failure_su = s == cx.emergency && !cx.net.failures.is_empty();
+            !zero_rule && !failure_su && !alive[s as usize]
+        })
+        .collect()
 }
 
 /// One obligation per decision state.
-pub fn scenario_reachable(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, explorer: &mut Explorer<'_, '_>) -> Vec<Obligation> {
+pub fn scenario_reachable(
+    cx: &Cx<'_>,
+    spans: &SpanTable,
+    opts: &Options,
+    explorer: &mut Explorer<'_, '_>,
+) -> Vec<Obligation> {
     let start = Instant::now();
     let horizon = cx.model.mission.horizon;
     let alphabet = alphabet(cx);
     let found = explorer.reach(horizon, &alphabet);
+    let dead = structurally_dead(cx);
     let elapsed = start.elapsed().as_secs_f64() * 1e3 / cx.n_states().max(1) as f64;
     let states = &cx.net.vars[cx.decision].states;
     (0..cx.n_states() as u16)
         .map(|s| {
             let name = &states[s as usize];
-            let site = cx.model.scenarios.iter().position(|sc| sc.id == *name).map_or(Site::Var(crate::model::NetId::Dbn, cx.decision), Site::Scenario);
-            let mut discharge = Discharge { backend: Some(Backend::Exact), query_size: explorer.steps, elapsed_ms: elapsed, ..Discharge::default() };
+            let site = cx
+                .model
+                .scenarios
+                .iter()
+                .position(|sc| sc.id == *name)
+                .map_or(Site::Var(crate::model::NetId::Dbn, cx.decision), Site::Scenario);
+            let mut discharge = Discharge {
+                backend: Some(Backend::Exact),
+                query_size: explorer.steps,
+                elapsed_ms: elapsed,
+                ..Discharge::default()
+            };
             let (status, message, counterexample) = match &found[s as usize] {
                 Some(trace) => {
                     if opts.robustness {
                         discharge.robustness = Some(super::robust::trace_decision(cx, &trace.evidence, s));
                     }
-                    discharge.witnesses.push(Witness { name: format!("scenario_reachable.{name}"), trace: trace.evidence.clone() });
+                    discharge
+                        .witnesses
+                        .push(Witness { name: format!("scenario_reachable.{name}"), trace: trace.evidence.clone() });
                     let msg = format!(
                         "decided at slice {} of a witness trace ({})",
                         trace.evidence.len() - 1,
                         super::decisions::describe(cx, trace.evidence.last().map_or(&[][..], |e| e.as_slice()))
                     );
-                    let _ = trace_json;
                     (Status::Proved, msg, None)
                 }
-                None if structurally_dead(cx, s) => {
+                None if dead[s as usize] => {
                     discharge.backend = Some(Backend::Structural);
-                    let msg = format!("`{name}` has probability 0 at every belief, so no evidence makes it the decision");
-                    (Status::Refuted, msg, Some(json!({"scenario": name, "reason": "probability 0 at every reachable belief"})))
+                    let msg =
+                        format!("`{name}` has probability 0 at every belief, so no evidence makes it the decision");
+                    (
+                        Status::Refuted,
+                        msg,
+                        Some(json!({"scenario": name, "reason": "probability 0 at every reachable belief"})),
+                    )
                 }
                 None if !explorer.beam => {
-                    let msg = format!("no trace within the horizon of {horizon} slice(s) decides `{name}` ({})", explorer.summary());
-                    (Status::Refuted, msg, Some(json!({"scenario": name, "horizon": horizon, "search": explorer.summary()})))
+                    let msg = format!(
+                        "no trace within the horizon of {horizon} slice(s) decides `{name}` ({})",
+                        explorer.summary()
+                    );
+                    (
+                        Status::Refuted,
+                        msg,
+                        Some(json!({"scenario": name, "horizon": horizon, "search": explorer.summary()})),
+                    )
                 }
                 None => {
-                    let msg = format!("no witness found for `{name}` ({}); the search is not exhaustive", explorer.summary());
+                    let msg =
+                        format!("no witness found for `{name}` ({}); the search is not exhaustive", explorer.summary());
                     (Status::Unknown, msg, None)
                 }
             };

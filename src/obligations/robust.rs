@@ -61,7 +61,10 @@ impl Unfolded {
     }
 
     fn params(values: &[f64], eps: f64) -> Vec<Iv> {
-        values.iter().map(|&p| Iv { lo: (p - eps).max(0.0).next_down().max(0.0), hi: (p + eps).min(1.0).next_up() }).collect()
+        values
+            .iter()
+            .map(|&p| Iv { lo: (p - eps).max(0.0).next_down().max(0.0), hi: (p + eps).min(1.0).next_up() })
+            .collect()
     }
 }
 
@@ -111,6 +114,9 @@ fn search(mut holds: impl FnMut(f64) -> bool) -> Robustness {
 /// su_on_failure under perturbation: at every vertex (a point mass on every interface
 /// state) and every failure evidence (completions without rules, partial with rules).
 pub fn su_on_failure(cx: &Cx<'_>) -> Robustness {
+    if !cx.affordable(cx.transition.plan.n_belief as u64) {
+        return Robustness { epsilon: 0.0, note: Some("not computed: too large for the work budget".into()) };
+    }
     let u = Unfolded::new(cx);
     let partial = !cx.thresholds.is_empty();
     let evidence: Vec<Evidence> = match super::decisions::evidence_space(cx, partial) {
@@ -118,11 +124,18 @@ pub fn su_on_failure(cx: &Cx<'_>) -> Robustness {
         None => return Robustness { epsilon: 0.0, note: Some("too many evidence combinations".into()) },
     };
     let n_iface = u.transition.0.n_belief;
+    let work = (n_iface as u64 + 1)
+        .saturating_mul(evidence.len() as u64)
+        .saturating_mul(2 * u.transition.0.nodes.len() as u64);
+    if work > super::context::MAX_WORK {
+        return Robustness { epsilon: 0.0, note: Some("not computed: too large for the work budget".into()) };
+    }
     let vertices: Vec<Vertex> = std::iter::once(Vertex::Initial).chain((0..n_iface).map(Vertex::State)).collect();
     // The claim's figure is the smallest over (vertex, evidence) pairs; each pair is first
     // tried at the figure so far (one evaluation) and searched only when it fails there.
     let holds = |eps: f64, v: Vertex, ev: &Evidence| {
-        let (plan, values) = if v == Vertex::Initial { (&u.initial.0, &u.initial.1) } else { (&u.transition.0, &u.transition.1) };
+        let (plan, values) =
+            if v == Vertex::Initial { (&u.initial.0, &u.initial.1) } else { (&u.transition.0, &u.transition.1) };
         let params = Unfolded::params(values, eps);
         let j = cx.joint_num(plan, &params, ev, &cx.point_mass::<Iv>(v));
         j.total.hi == 0.0 || robustly_decides(cx, &j, cx.emergency)
@@ -145,7 +158,8 @@ pub fn su_on_failure(cx: &Cx<'_>) -> Robustness {
 /// A witness trace's last decision under perturbation (interval filtering along it).
 pub fn trace_decision(cx: &Cx<'_>, trace: &[Evidence], s: u16) -> Robustness {
     let u = Unfolded::new(cx);
-    let failure_rule = s == cx.emergency && trace.last().is_some_and(|ev| super::decisions::observed_failure(cx, ev).is_some());
+    let failure_rule =
+        s == cx.emergency && trace.last().is_some_and(|ev| super::decisions::observed_failure(cx, ev).is_some());
     if failure_rule {
         return Robustness { epsilon: 1.0, note: Some("decided by the failure rule".into()) };
     }

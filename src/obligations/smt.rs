@@ -50,6 +50,16 @@ impl Term {
     }
 }
 
+/// The conjunction of `xs` (`true` when empty: z3 prints an empty `and` as a bare word).
+fn all(xs: &[Bool]) -> Bool {
+    if xs.is_empty() { Bool::from_bool(true) } else { Bool::and(xs) }
+}
+
+/// The disjunction of `xs` (`false` when empty).
+fn any(xs: &[Bool]) -> Bool {
+    if xs.is_empty() { Bool::from_bool(false) } else { Bool::or(xs) }
+}
+
 /// The answer to one query.
 pub struct Answer {
     /// Sat: a belief exists (the claim's counterexample, or the witness asked for).
@@ -102,8 +112,8 @@ pub fn query(cx: &Cx<'_>, at: Vertex, ev: &[Option<u16>], target: u16, wanted: b
     solver.assert(pe.gt(real(&Q::zero())));
     let fires: Vec<Bool> = cx.thresholds_q.iter().map(|(s, at)| p[*s as usize].ge(real(at) * pe.clone())).collect();
     // Decided by rule k: it fires and no earlier rule does.
-    let by_rule = |k: usize| Bool::and(&fires[..k].iter().map(|f| f.not()).chain([fires[k].clone()]).collect::<Vec<_>>());
-    let no_rule = Bool::and(&fires.iter().map(|f| f.not()).collect::<Vec<_>>());
+    let by_rule = |k: usize| all(&fires[..k].iter().map(|f| f.not()).chain([fires[k].clone()]).collect::<Vec<_>>());
+    let no_rule = all(&fires.iter().map(|f| f.not()).collect::<Vec<_>>());
     let precedes = |a: u16, b: u16| (cx.priority[a as usize], a) < (cx.priority[b as usize], b);
     let argmax = |s: u16| {
         let beats: Vec<Bool> = (0..cx.n_states() as u16)
@@ -113,11 +123,10 @@ pub fn query(cx: &Cx<'_>, at: Vertex, ev: &[Option<u16>], target: u16, wanted: b
                 if precedes(s, o) { x.ge(y) } else { x.gt(y) }
             })
             .collect();
-        Bool::and(&beats)
+        all(&beats)
     };
-    let rule_cases: Vec<Bool> =
-        (0..fires.len()).filter(|&k| cx.thresholds_q[k].0 == target).map(by_rule).collect();
-    let decides = Bool::or(&rule_cases.into_iter().chain([Bool::and(&[no_rule, argmax(target)])]).collect::<Vec<_>>());
+    let rule_cases: Vec<Bool> = (0..fires.len()).filter(|&k| cx.thresholds_q[k].0 == target).map(by_rule).collect();
+    let decides = any(&rule_cases.into_iter().chain([all(&[no_rule, argmax(target)])]).collect::<Vec<_>>());
     solver.assert(if wanted { decides } else { decides.not() });
     let smt2 = solver.to_smt2();
     let size = smt2.len();
