@@ -19,7 +19,7 @@ use std::time::Instant;
 const MAX_ALPHABET: usize = 8192;
 
 /// The alphabet: every partial evidence when small enough, else every completion plus
-/// the empty evidence and each single observation.
+/// the empty evidence and each single observation (then the search is not exhaustive).
 fn alphabet(cx: &Cx<'_>) -> Vec<super::context::Evidence> {
     if let Some(a) = evidence_space(cx, true).filter(|a| a.len() <= MAX_ALPHABET) {
         return a;
@@ -71,6 +71,9 @@ pub fn scenario_reachable(
     let horizon = cx.model.mission.horizon;
     let alphabet = alphabet(cx);
     let found = explorer.reach(horizon, &alphabet);
+    // A reduced alphabet leaves evidence unexplored: not finding a witness proves nothing.
+    let full = evidence_space(cx, true).is_some_and(|a| a.len() <= MAX_ALPHABET);
+    explorer.beam |= !full;
     let dead = structurally_dead(cx);
     let elapsed = start.elapsed().as_secs_f64() * 1e3 / cx.n_states().max(1) as f64;
     let states = &cx.net.vars[cx.decision].states;
