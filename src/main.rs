@@ -170,7 +170,7 @@ fn main() -> ExitCode {
                 EngineArg::Exact => Choice::Exact,
                 EngineArg::Z3 => Choice::Z3,
             };
-            let opts = Options { backend, robustness: !no_robustness, emit_smt: emit_smt.is_some() };
+            let opts = Options { backend, robustness: !no_robustness, emit_smt: emit_smt.is_some(), decisions: true };
             check::check(&spec, format, quiet, &opts, witness.as_deref(), emit_smt.as_deref())
         }
         Command::Fmt { specs, check, write } => fmt(&specs, check, write),

@@ -52,9 +52,10 @@ pub fn check_source_with(src: &str, opts: &Options) -> Checked {
     Checked { parsed, diagnostics, model, report }
 }
 
-/// Parses and lowers `src` to a model, or returns the errors.
+/// Parses and lowers `src` to a model, or returns the errors (well-formedness is not
+/// checked; `check_source` does that).
 pub fn load_model(src: &str) -> Result<(Model, SpanTable), Vec<Diagnostic>> {
-    let c = check_source(src);
+    let c = check_source_with(src, &Options::wellformed_only());
     match c.model {
         Some(m) => Ok(m),
         None => Err(c.diagnostics.into_iter().filter(Diagnostic::is_error).collect()),

@@ -1,21 +1,25 @@
 //! The parser never panics and never hangs: arbitrary text, token soup and mutated specs.
 
 use proptest::prelude::*;
-use sortie::pipeline::check_source;
+use sortie::pipeline::check_source_with;
 use sortie::spec::print::print;
+
+/// Parsing and well-formedness only: these tests are about the front half.
+static WF: std::sync::LazyLock<sortie::obligations::Options> =
+    std::sync::LazyLock::new(sortie::obligations::Options::wellformed_only);
 
 const CASE_STUDY: &str = include_str!("../spec/uav_case_study.mission");
 
 /// Runs the whole front half; a valid result must also format and reparse.
 fn exercise(src: &str) {
-    let c = check_source(src);
+    let c = check_source_with(src, &WF);
     for d in &c.diagnostics {
         let sp = d.primary_span();
         assert!(sp.start <= sp.end && sp.end as usize <= src.len(), "span out of range: {d:?}");
     }
     if c.parsed.diagnostics.is_empty() {
         let out = print(&c.parsed.ast, src, &c.parsed.comments);
-        let again = check_source(&out);
+        let again = check_source_with(&out, &WF);
         assert!(again.parsed.diagnostics.is_empty(), "formatted output does not parse:\n{out}");
     }
 }
@@ -109,15 +113,15 @@ proptest! {
 #[test]
 fn size_limits_give_clear_errors() {
     let huge = "// x\n".repeat((4 << 20) / 5 + 1);
-    let c = check_source(&huge);
+    let c = check_source_with(&huge, &WF);
     assert!(c.diagnostics[0].message.contains("the limit is"), "{:?}", c.diagnostics[0]);
     let long_ident = format!("mission {} {{ slice 1 s horizon 1 }}", "a".repeat(200));
-    let c = check_source(&long_ident);
+    let c = check_source_with(&long_ident, &WF);
     assert!(c.diagnostics.iter().any(|d| d.message.contains("identifier is 200 bytes long")), "{:?}", c.diagnostics);
     let long_number = format!("mission m {{ slice {} s horizon 1 }}", "9".repeat(100));
-    assert!(check_source(&long_number).diagnostics.iter().any(|d| d.message.contains("numeric literal")));
+    assert!(check_source_with(&long_number, &WF).diagnostics.iter().any(|d| d.message.contains("numeric literal")));
     let big_exp = "mission m { slice 1e999 s horizon 1 }";
-    assert!(check_source(big_exp).diagnostics.iter().any(|d| d.message.contains("exponent")));
+    assert!(check_source_with(big_exp, &WF).diagnostics.iter().any(|d| d.message.contains("exponent")));
 }
 
 #[test]

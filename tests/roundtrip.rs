@@ -3,9 +3,13 @@
 
 use proptest::prelude::*;
 use sortie::model::{self, Model, Q};
-use sortie::pipeline::{check_source, load_model};
+use sortie::pipeline::{check_source_with, load_model};
 use sortie::spec::print::print;
 use std::path::PathBuf;
+
+/// Parsing and well-formedness only: these tests are about the front half.
+static WF: std::sync::LazyLock<sortie::obligations::Options> =
+    std::sync::LazyLock::new(sortie::obligations::Options::wellformed_only);
 
 fn all_specs() -> Vec<PathBuf> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("spec");
@@ -28,10 +32,10 @@ fn fmt_keeps_the_model_and_is_idempotent() {
     assert!(specs.len() >= 8);
     for p in specs {
         let src = std::fs::read_to_string(&p).unwrap();
-        let c = check_source(&src);
+        let c = check_source_with(&src, &WF);
         let (m1, _) = c.model.unwrap_or_else(|| panic!("{} does not load", p.display()));
         let once = print(&c.parsed.ast, &src, &c.parsed.comments);
-        let c2 = check_source(&once);
+        let c2 = check_source_with(&once, &WF);
         let (m2, _) = c2.model.unwrap_or_else(|| panic!("formatted {} does not load:\n{once}", p.display()));
         assert_eq!(m1, m2, "{}: fmt changed the model", p.display());
         let twice = print(&c2.parsed.ast, &once, &c2.parsed.comments);
@@ -44,7 +48,7 @@ fn fmt_keeps_the_model_and_is_idempotent() {
 fn shipped_specs_are_in_canonical_form() {
     for p in all_specs() {
         let src = std::fs::read_to_string(&p).unwrap();
-        let c = check_source(&src);
+        let c = check_source_with(&src, &WF);
         assert_eq!(
             print(&c.parsed.ast, &src, &c.parsed.comments),
             src,

@@ -206,7 +206,7 @@ fn the_exact_schedule_accepts_what_lpt_rejects_and_says_so() {
         .collect();
     src = src.replace("task emergency_landing {", &format!("{tasks}task emergency_landing {{"));
     src = src.replace("  run motion_detection(front)\n  priority 2", "  run a, b, c, d, e\n  priority 2");
-    let r = report(&src, &Options { backend: Choice::Auto, robustness: false, emit_smt: false });
+    let r = report(&src, &Options { backend: Choice::Auto, robustness: false, ..Options::default() });
     let fits = r.obligations.iter().find(|o| o.kind == Kind::PlacementFits).unwrap();
     assert_eq!(fits.status, Status::Proved, "{}", fits.message);
     assert!(fits.message.contains("the exact SW schedule fits where LPT does not"), "{}", fits.message);

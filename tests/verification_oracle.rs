@@ -48,7 +48,7 @@ fn spec() -> impl Strategy<Value = String> {
 }
 
 fn status(src: &str, backend: Choice, kind: Kind) -> Vec<(String, Status)> {
-    let opts = Options { backend, robustness: false, emit_smt: false };
+    let opts = Options { backend, robustness: false, ..Options::default() };
     let c = check_source_with(src, &opts);
     assert!(!c.has_errors(), "{:?}\n{src}", c.diagnostics);
     c.report.unwrap().obligations.iter().filter(|o| o.kind == kind).map(|o| (o.id.clone(), o.status)).collect()

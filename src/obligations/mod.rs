@@ -169,11 +169,20 @@ pub struct Options {
     pub robustness: bool,
     /// Keep every z3 query as SMT-LIB2.
     pub emit_smt: bool,
+    /// Discharge the decision and placement claims (off: well-formedness only).
+    pub decisions: bool,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { backend: Choice::Auto, robustness: true, emit_smt: false }
+        Options { backend: Choice::Auto, robustness: true, emit_smt: false, decisions: true }
+    }
+}
+
+impl Options {
+    /// Well-formedness only: what loading a model for a tool or a test needs.
+    pub fn wellformed_only() -> Options {
+        Options { decisions: false, ..Options::default() }
     }
 }
 
@@ -243,7 +252,7 @@ pub struct Report {
 /// claims (which need a well-formed network to compile).
 pub fn check_all(model: &Model, spans: &SpanTable, opts: &Options) -> Report {
     let mut report = check_wellformed(model, spans);
-    if report.refuted() {
+    if report.refuted() || !opts.decisions {
         return report;
     }
     let Ok(cx) = context::Cx::new(model) else {
