@@ -156,10 +156,9 @@ fn emitted_smt_files_re_solve_with_the_z3_binary_to_the_same_verdicts() {
         "ruled.mission",
         &minimal.replace("  failure hm_alarm = on\n", "  failure hm_alarm = on\n  threshold Su >= 0.5\n"),
     );
-    let mut n = 0;
-    for spec in ["spec/refuted/false_alarm.mission", "spec/examples/minimal.mission", ruled.to_str().unwrap()] {
+    let specs = ["spec/refuted/false_alarm.mission", "spec/examples/minimal.mission", ruled.to_str().unwrap()];
+    for (n, spec) in specs.into_iter().enumerate() {
         let dir = std::env::temp_dir().join(format!("sortie-smt-{}-{n}", std::process::id()));
-        n += 1;
         let o = sortie(&["check", spec, "--engine", "z3", "--quiet", "--emit-smt", dir.to_str().unwrap()]);
         assert!(o.status.code().is_some_and(|c| c <= 1), "{}", String::from_utf8_lossy(&o.stderr));
         let files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();

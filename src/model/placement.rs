@@ -77,6 +77,9 @@ impl Resource {
 }
 
 /// Why a placement is not eligible.
+// Reasons are built once per alternative when the decider is made, never per slice, so
+// the size of the deadline variant costs nothing worth a box.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq)]
 pub enum Infeasible {
     /// The pattern has a different number of sites than the scenario has tasks.
