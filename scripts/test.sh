@@ -21,6 +21,9 @@ cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace
 cargo build --lib --no-default-features
+# Every Kani driver in proofs/ type-checks with `--cfg kani` against a stub of Kani's API
+# (only the proofs crate gets the cfg; dependencies have Kani code of their own).
+cargo rustc --quiet -p proofs --lib --profile=check --features kani-stub --target-dir target/kani -- --cfg kani -D warnings
 # The core links into a no_std staticlib with no allocator, and a C program runs it.
 cargo build --quiet --release --manifest-path tests/no_std_smoke/Cargo.toml
 cc -o tests/no_std_smoke/target/smoke tests/no_std_smoke/smoke.c \

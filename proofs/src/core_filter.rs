@@ -143,11 +143,26 @@ fn kani_filter_steps_never_panic_and_stay_normalised() {
     check_filter_steps_never_panic_and_stay_normalised(kani::any());
 }
 
+/// A node from plain numbers (Kani has no `Arbitrary` for `Node`, and the orphan rule keeps
+/// it from being implemented here): the tag picks the kind, `a` and `b` its fields.
+pub fn node_from(tag: u8, a: u32, b: u32) -> Node {
+    match tag % 7 {
+        0 => Node::Zero,
+        1 => Node::One,
+        2 => Node::Param(a),
+        3 => Node::Indicator(a),
+        4 => Node::Belief(a),
+        5 => Node::Add(a, b),
+        _ => Node::Mul(a, b),
+    }
+}
+
 #[cfg(kani)]
 #[kani::proof]
 #[kani::unwind(8)]
 fn kani_forward_rejects_malformed_plans() {
-    let nodes: [Node; 4] = kani::any();
+    let (tags, a, b): ([u8; 4], [u32; 4], [u32; 4]) = (kani::any(), kani::any(), kani::any());
+    let nodes: [Node; 4] = std::array::from_fn(|k| node_from(tags[k], a[k], b[k]));
     check_forward_rejects_malformed_plans(&nodes);
 }
 

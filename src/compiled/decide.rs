@@ -41,6 +41,38 @@ pub fn first_rule<T: PartialOrd>(posterior: &[T], thresholds: &[(u16, T)]) -> Op
     thresholds.iter().position(|(s, p)| posterior.get(*s as usize).is_some_and(|x| x >= p))
 }
 
+/// A declared rule that decided a slice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rule {
+    /// The failure rule: declared failure `k` (index into the network's `failures`) was observed.
+    Failure(usize),
+    /// Threshold rule `k` (index into the network's `thresholds`) fired.
+    Threshold(usize),
+}
+
+/// The scenario decision of a slice, before placement: an observed declared failure
+/// (`failures[k] = (variable, state)`) decides `emergency` whatever the posterior (the
+/// failure rule); otherwise the first threshold rule that fires; otherwise `argmax`.
+/// Returns the decision and the rule that made it (`None`: the argmax). With no
+/// emergency state the failure rule cannot apply.
+pub fn decide_scenario(
+    evidence: &[Option<u16>],
+    failures: &[(usize, u16)],
+    emergency: Option<u16>,
+    posterior: &[f64],
+    thresholds: &[(u16, f64)],
+    argmax: Option<u16>,
+) -> (Option<u16>, Option<Rule>) {
+    let failed = failures.iter().position(|&(v, s)| evidence.get(v).copied().flatten() == Some(s));
+    if let (Some(k), Some(e)) = (failed, emergency) {
+        return (Some(e), Some(Rule::Failure(k)));
+    }
+    match first_rule(posterior, thresholds) {
+        Some(k) => (Some(thresholds[k].0), Some(Rule::Threshold(k))),
+        None => (argmax, None),
+    }
+}
+
 /// The network's own decision (no failure rule, no fail-safe): the first threshold rule
 /// that fires, else the argmax with ties to the more urgent priority. Returns the state and
 /// the rule that chose it. The engine's decision and the obligations' exact procedure both

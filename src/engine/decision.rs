@@ -15,7 +15,8 @@
 //!    decision says why.
 
 use super::mcdm::Mcdm;
-use crate::compiled::decide::first_rule;
+pub use crate::compiled::decide::Rule;
+use crate::compiled::decide::decide_scenario;
 use crate::model::num::to_f64;
 use crate::model::placement::{Fit, Site, fit, parse_pattern, show_amount};
 use crate::model::{Model, Network};
@@ -59,15 +60,6 @@ pub struct Choice {
     pub fallback_from: Option<u16>,
     /// The chosen alternative of the flown scenario (index into its alternatives).
     pub placement: Option<usize>,
-}
-
-/// A declared rule that decided a slice.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Rule {
-    /// The failure rule: declared failure `k` (index into the network's `failures`) was observed.
-    Failure(usize),
-    /// Threshold rule `k` (index into the network's `thresholds`) fired.
-    Threshold(usize),
 }
 
 /// The decision function of a model.
@@ -205,16 +197,12 @@ impl Decider {
         fail_safe: bool,
         observed: &[Option<u16>],
     ) -> Choice {
-        let mut rule = None;
-        let chosen = if let Some(k) = self.observed_failure(evidence).filter(|_| self.emergency.is_some()) {
-            rule = Some(Rule::Failure(k));
-            self.emergency
-        } else if fail_safe {
-            self.emergency
-        } else {
-            let fired = first_rule(posterior, &self.thresholds);
-            rule = fired.map(Rule::Threshold);
-            fired.map(|k| self.thresholds[k].0).or(argmax)
+        let (chosen, rule) =
+            decide_scenario(evidence, &self.failures, self.emergency, posterior, &self.thresholds, argmax);
+        let (chosen, rule) = match rule {
+            // A slice that failed safe flies the emergency scenario; a failure still says so.
+            None | Some(Rule::Threshold(_)) if fail_safe => (self.emergency, None),
+            _ => (chosen, rule),
         };
         let Some(s) = chosen else {
             return Choice { scenario: None, rule, fallback_from: None, placement: None };
