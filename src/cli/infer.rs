@@ -25,14 +25,11 @@ pub fn load(path: &Path) -> Result<Network> {
 fn warn_unnormalised(name: &str, net: &Network) {
     let mut worst = 0.0f64;
     let mut n = 0;
+    let exact = sortie::model::Q::from_integer(0.into());
     for cpt in net.cpt.iter().flatten() {
-        for row in &cpt.rows {
-            let sum: sortie::model::Q = row.probs.iter().sum();
-            let dev = (to_f64(&sum) - 1.0).abs();
-            if sum != sortie::model::Q::from_integer(1.into()) {
-                n += 1;
-                worst = worst.max(dev);
-            }
+        for sum in cpt.rows.iter().filter_map(|row| row.off_one(&exact)) {
+            n += 1;
+            worst = worst.max((to_f64(&sum) - 1.0).abs());
         }
     }
     if n > 0 {

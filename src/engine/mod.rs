@@ -17,21 +17,14 @@ use crate::compile::{Plan, SliceKind, compile, compile_prediction};
 use crate::compiled::decide::rank;
 use crate::compiled::filter::{Filter, Memory, PlanRef, Prediction, StepError};
 use crate::compiled::{Inputs, forward};
-use crate::model::{Model, Network};
+use crate::model::{InterfaceTooLarge, Model, Network};
 use decision::{Alternative, Choice, Decider};
 
 /// Why an engine could not be built.
 #[derive(Clone, Debug, PartialEq)]
 pub enum EngineError {
     /// The interface joint is larger than the limit.
-    InterfaceTooLarge {
-        /// Its size in states (saturated at u128::MAX).
-        size: u128,
-        /// The limit in force.
-        limit: u64,
-        /// The interface variables with their state counts, e.g. `health (2)`.
-        vars: Vec<String>,
-    },
+    InterfaceTooLarge(InterfaceTooLarge),
     /// A temporal arc reaches back more than one slice.
     LagTooLong {
         /// The child variable.
@@ -44,12 +37,7 @@ pub enum EngineError {
 impl std::fmt::Display for EngineError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            EngineError::InterfaceTooLarge { size, limit, vars } => write!(
-                f,
-                "the interface joint has {size} states ({}), above the limit of {limit}; \
-                 raise `interface_limit` in the mission block or cut temporal arcs",
-                vars.join(" x ")
-            ),
+            EngineError::InterfaceTooLarge(e) => e.fmt(f),
             EngineError::LagTooLong { var } => write!(f, "`{var}` depends on a slice before t-1"),
             EngineError::TooManyStates => write!(f, "the decision variable has more than 65535 states"),
         }
@@ -184,17 +172,6 @@ pub struct Engine {
     log_likelihood: f64,
 }
 
-/// Checks the interface against `limit` and returns its size.
-pub fn check_interface(net: &Network, limit: u64) -> Result<u128, EngineError> {
-    let size = net.interface_size();
-    if size > limit as u128 {
-        let vars =
-            net.interface().iter().map(|&v| format!("{} ({})", net.vars[v].name, net.vars[v].states.len())).collect();
-        return Err(EngineError::InterfaceTooLarge { size, limit, vars });
-    }
-    Ok(size)
-}
-
 impl Engine {
     /// Compiles the model's DBN. Scenario priorities and the emergency scenario come from
     /// the model's scenarios (matched to the decision variable's states by name).
@@ -214,11 +191,9 @@ impl Engine {
     /// Compiles a bare network; all decision states share one priority (index order breaks
     /// ties) and there is no emergency state.
     pub fn for_network(net: &Network, interface_limit: u64) -> Result<Engine, EngineError> {
-        check_interface(net, interface_limit)?;
-        for (v, cpt) in net.cpt.iter().enumerate() {
-            if cpt.iter().flat_map(|c| &c.parents).any(|p| p.lag > 1) {
-                return Err(EngineError::LagTooLong { var: net.vars[v].name.clone() });
-            }
+        net.check_interface(interface_limit).map_err(EngineError::InterfaceTooLarge)?;
+        if let Some((v, _, _)) = net.long_lag() {
+            return Err(EngineError::LagTooLong { var: net.vars[v].name.clone() });
         }
         let decision_var = net.decision();
         let n_states = decision_var.map_or(0, |d| net.vars[d].states.len());

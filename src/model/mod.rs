@@ -372,9 +372,67 @@ impl Network {
         self.interface().iter().map(|&v| self.vars[v].states.len() as u128).fold(1u128, |a, b| a.saturating_mul(b))
     }
 
+    /// The interface joint's size, or why it is above `limit`: the one interface check
+    /// (the `interface_bounded` obligation and `Engine::new` both call it).
+    pub fn check_interface(&self, limit: u64) -> Result<u128, InterfaceTooLarge> {
+        let size = self.interface_size();
+        if size > limit as u128 {
+            let vars = self
+                .interface()
+                .iter()
+                .map(|&v| format!("{} ({})", self.vars[v].name, self.vars[v].states.len()))
+                .collect();
+            return Err(InterfaceTooLarge { size, limit, vars });
+        }
+        Ok(size)
+    }
+
+    /// The first temporal parent that reaches back more than one slice, as (child, parent
+    /// index in its CPT, the parent): the one lag check (`temporal_lag` and `Engine::new`).
+    pub fn long_lag(&self) -> Option<(usize, usize, Parent)> {
+        self.cpt.iter().enumerate().find_map(|(v, c)| {
+            let parents = &c.as_ref()?.parents;
+            parents.iter().position(|p| p.lag > 1).map(|k| (v, k, parents[k]))
+        })
+    }
+
     /// The CPT in force at slice 0.
     pub fn cpt_at_start(&self, var: usize) -> Option<&Cpt> {
         self.initial[var].as_ref().or(self.cpt[var].as_ref())
+    }
+}
+
+/// The interface joint is above the limit.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct InterfaceTooLarge {
+    /// Its size in states (saturated at u128::MAX).
+    pub size: u128,
+    /// The limit in force.
+    pub limit: u64,
+    /// The interface variables with their state counts, e.g. `health (2)`.
+    pub vars: Vec<String>,
+}
+
+impl std::fmt::Display for InterfaceTooLarge {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the interface joint has {} states ({}), above the limit of {}; \
+             raise `interface_limit` in the mission block or cut temporal arcs",
+            self.size,
+            self.vars.join(" x "),
+            self.limit
+        )
+    }
+}
+
+impl CptRow {
+    /// The row's sum, when it is not exactly 1 (beyond `tolerance`): the one row-sum check
+    /// (the `normalized` obligation and `sortie infer`'s BIF warning).
+    pub fn off_one(&self, tolerance: &Q) -> Option<Q> {
+        use num_traits::{One, Signed};
+        let sum: Q = self.probs.iter().sum();
+        ((&sum - Q::one()).abs() > *tolerance).then_some(sum)
     }
 }
 

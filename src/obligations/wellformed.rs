@@ -42,12 +42,13 @@ pub fn check_wellformed(model: &Model, spans: &SpanTable) -> Report {
 /// The engine carries the interface joint; say how large it is, and refuse above the limit.
 fn interface_bounded(model: &Model, spans: &SpanTable) -> Obligation {
     let net = &model.dbn;
-    let size = net.interface_size();
     let limit = model.mission.interface_limit();
+    let checked = net.check_interface(limit);
+    let size = net.interface_size();
     let vars: Vec<String> =
         net.interface().iter().map(|&v| format!("{} {}", net.vars[v].name, net.vars[v].states.len())).collect();
     let shape = if vars.is_empty() { "no temporal arcs".to_string() } else { vars.join(" x ") };
-    let fits = size <= limit as u128;
+    let fits = checked.is_ok();
     Obligation {
         id: "interface_bounded:dbn".into(),
         kind: Kind::InterfaceBounded,
@@ -132,8 +133,7 @@ impl CptCx<'_> {
 
     fn normalized(&self, tol: &Q) -> Obligation {
         for (r, row) in self.cpt.rows.iter().enumerate() {
-            let sum: Q = row.probs.iter().sum();
-            if (&sum - Q::one()).abs() > *tol {
+            if let Some(sum) = row.off_one(tol) {
                 let msg = format!("{} of `{}` sums to {}, not 1", self.row_name(r), self.title(), show(&sum));
                 let mut o = self.obligation(Kind::Normalized, Status::Refuted, msg, Site::Row(self.key, r));
                 o.counterexample =
@@ -285,25 +285,21 @@ pub fn find_cycle(parents: &[Vec<usize>]) -> Option<Vec<usize>> {
 
 fn temporal_lag(net_id: NetId, net: &Network, spans: &SpanTable) -> Obligation {
     let id = format!("temporal_lag:{}", net_name(net_id));
-    for (v, cpt) in net.cpt.iter().enumerate() {
-        let Some(cpt) = cpt else { continue };
-        if let Some(k) = cpt.parents.iter().position(|p| p.lag > 1) {
-            let p = cpt.parents[k];
-            let key = CptKey { net: net_id, var: v, initial: false };
-            let name = &net.vars[p.var].name;
-            return Obligation {
-                id,
-                kind: Kind::TemporalLag,
-                status: Status::Refuted,
-                message: format!(
-                    "`{}` depends on `{name}[t-{}]`; a 2TBN reaches back one slice only",
-                    net.vars[v].name, p.lag
-                ),
-                span: spans.get(Site::Parent(key, k)),
-                counterexample: Some(json!({"child": net.vars[v].name, "parent": name, "lag": p.lag})),
-                discharge: Default::default(),
-            };
-        }
+    if let Some((v, k, p)) = net.long_lag() {
+        let key = CptKey { net: net_id, var: v, initial: false };
+        let name = &net.vars[p.var].name;
+        return Obligation {
+            id,
+            kind: Kind::TemporalLag,
+            status: Status::Refuted,
+            message: format!(
+                "`{}` depends on `{name}[t-{}]`; a 2TBN reaches back one slice only",
+                net.vars[v].name, p.lag
+            ),
+            span: spans.get(Site::Parent(key, k)),
+            counterexample: Some(json!({"child": net.vars[v].name, "parent": name, "lag": p.lag})),
+            discharge: Default::default(),
+        };
     }
     Obligation {
         id,
