@@ -131,9 +131,13 @@ fn exact(cx: &Cx<'_>, evidence: &[Evidence]) -> (Option<Counter>, u64) {
     for vertex in cx.vertices() {
         for ev in evidence {
             n += 1;
-            if let Some(d) = cx.decide_at(vertex, ev).filter(|&d| d != cx.emergency) {
-                let c = Counter { vertex, belief: cx.point_mass_exact(vertex), evidence: ev.clone(), decision: d };
-                return (Some(c), n);
+            if cx.decide_at(vertex, ev).is_some_and(|d| d != cx.emergency) {
+                // Re-checked in exact rationals before it is called a counterexample.
+                let belief = cx.point_mass_exact(vertex);
+                if let Some(d) = cx.decide_exact(&cx.joint_exact(belief.as_deref(), ev)).filter(|&d| d != cx.emergency)
+                {
+                    return (Some(Counter { vertex, belief, evidence: ev.clone(), decision: d }), n);
+                }
             }
         }
     }
