@@ -227,28 +227,7 @@ impl<'a> Filter<'a> {
     /// reported as `MalformedPlan`, never a panic, but may leave the belief half written.
     pub fn step(&mut self, evidence: &[Option<u16>]) -> Result<SliceSummary, StepError> {
         let plan = if self.t == 0 { self.initial } else { self.transition };
-        let n_vars = plan.indicator_offset.len();
-        if evidence.len() != n_vars {
-            return Err(StepError::EvidenceLength);
-        }
-        for (v, obs) in evidence.iter().enumerate() {
-            let (off, card) = plan.indicators_of(v).ok_or(MALFORMED)?;
-            if obs.is_some_and(|s| s as usize >= card) {
-                return Err(StepError::NoSuchState { var: v as u32 });
-            }
-            let slots = self.mem.indicators.get_mut(off..off + card).ok_or(MALFORMED)?;
-            for (s, x) in slots.iter_mut().enumerate() {
-                *x = if obs.is_none_or(|o| o as usize == s) { 1.0 } else { 0.0 };
-            }
-        }
-        let belief: &[f64] =
-            if self.t == 0 { &[] } else { self.mem.belief.get(..plan.n_belief as usize).ok_or(MALFORMED)? };
-        let inputs = Inputs { params: plan.params, indicators: &self.mem.indicators[..], belief };
-        forward(plan.nodes, inputs, self.mem.values)?;
-        let p_e = *self.mem.values.get(plan.root as usize).ok_or(MALFORMED)?;
-        if !p_e.is_finite() {
-            return Err(StepError::NotFinite);
-        }
+        let p_e = self.evidence_mass(evidence)?;
         if p_e <= 0.0 {
             return Err(StepError::ImpossibleEvidence);
         }
@@ -288,5 +267,40 @@ impl<'a> Filter<'a> {
         let t = self.t;
         self.t += 1;
         Ok(SliceSummary { t, p_evidence: p_e, log_likelihood: self.log_likelihood })
+    }
+
+    /// Whether `evidence` has probability above 0 given the history, without filtering:
+    /// the belief, the marginals and the slice count are left as they are (the node values
+    /// and indicators are scratch). The fail-safe uses it to keep what evidence it can.
+    pub fn possible(&mut self, evidence: &[Option<u16>]) -> Result<bool, StepError> {
+        Ok(self.evidence_mass(evidence)? > 0.0)
+    }
+
+    /// Sets the indicators for `evidence` and runs the plan forward: P(e_t | history).
+    fn evidence_mass(&mut self, evidence: &[Option<u16>]) -> Result<f64, StepError> {
+        let plan = if self.t == 0 { self.initial } else { self.transition };
+        let n_vars = plan.indicator_offset.len();
+        if evidence.len() != n_vars {
+            return Err(StepError::EvidenceLength);
+        }
+        for (v, obs) in evidence.iter().enumerate() {
+            let (off, card) = plan.indicators_of(v).ok_or(MALFORMED)?;
+            if obs.is_some_and(|s| s as usize >= card) {
+                return Err(StepError::NoSuchState { var: v as u32 });
+            }
+            let slots = self.mem.indicators.get_mut(off..off + card).ok_or(MALFORMED)?;
+            for (s, x) in slots.iter_mut().enumerate() {
+                *x = if obs.is_none_or(|o| o as usize == s) { 1.0 } else { 0.0 };
+            }
+        }
+        let belief: &[f64] =
+            if self.t == 0 { &[] } else { self.mem.belief.get(..plan.n_belief as usize).ok_or(MALFORMED)? };
+        let inputs = Inputs { params: plan.params, indicators: &self.mem.indicators[..], belief };
+        forward(plan.nodes, inputs, self.mem.values)?;
+        let p_e = *self.mem.values.get(plan.root as usize).ok_or(MALFORMED)?;
+        if !p_e.is_finite() {
+            return Err(StepError::NotFinite);
+        }
+        Ok(p_e)
     }
 }

@@ -4,7 +4,9 @@
 //!
 //! Failure semantics: evidence the model rules out (P(e_t | history) = 0) is not an
 //! abort. The slice fails safe: the decision is the emergency scenario, the reason is
-//! reported, and the belief moves on as if nothing had been observed in that slice.
+//! reported, and the belief moves on with the largest consistent part of the evidence:
+//! declared failure observations first (never dropped while possible on their own), then
+//! the other observations in variable order, each kept while the whole stays possible.
 
 #![deny(missing_docs)]
 
@@ -55,7 +57,10 @@ impl std::fmt::Display for FailSafe {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             FailSafe::ImpossibleEvidence => {
-                write!(f, "the evidence has probability 0 given the history; evidence dropped for this slice")
+                write!(
+                    f,
+                    "the evidence has probability 0 given the history; the slice keeps its largest consistent part (failures first)"
+                )
             }
         }
     }
@@ -163,7 +168,8 @@ pub struct Engine {
     marginals: Vec<f64>,
     prediction: Vec<f64>,
     ranking: Vec<u16>,
-    no_evidence: Vec<Option<u16>>,
+    kept: Vec<Option<u16>>,
+    failures: Vec<(usize, u16)>,
     decision_var: Option<usize>,
     priority: Vec<u32>,
     decider: Option<Decider>,
@@ -224,7 +230,8 @@ impl Engine {
             marginals: vec![0.0; n_ind],
             prediction: vec![0.0; n_states],
             ranking: vec![0; n_states],
-            no_evidence: vec![None; net.vars.len()],
+            kept: vec![None; net.vars.len()],
+            failures: net.failures.iter().map(|&(v, s)| (v, s as u16)).collect(),
             decision_var,
             priority: vec![0; n_states],
             decider: None,
@@ -297,6 +304,30 @@ impl Engine {
         self.decider.as_ref()
     }
 
+    /// The largest consistent part of an impossible slice's evidence, into `kept`: the
+    /// declared failure observations first (in declared order), then every other
+    /// observation in variable order, each kept when the evidence kept so far stays
+    /// possible. So a failure that is possible on its own is never dropped.
+    fn keep_consistent(&mut self, evidence: &[Option<u16>], kept: &mut [Option<u16>]) -> Result<(), StepError> {
+        kept.iter_mut().for_each(|k| *k = None);
+        let failures = self.failures.len();
+        for k in 0..failures + evidence.len() {
+            let v = k.checked_sub(failures).unwrap_or_else(|| self.failures[k].0);
+            let Some(obs) = evidence.get(v).copied().flatten() else { continue };
+            if k < failures && obs != self.failures[k].1 {
+                continue;
+            }
+            if kept.get(v).copied().flatten().is_some() {
+                continue;
+            }
+            kept[v] = Some(obs);
+            if !self.filter().possible(kept)? {
+                kept[v] = None;
+            }
+        }
+        Ok(())
+    }
+
     /// Filters one slice and decides. `evidence[v]` is variable `v`'s observed state.
     /// Errors only on evidence of the wrong shape (length, state out of range); evidence
     /// the model rules out fails safe (see the module docs).
@@ -324,10 +355,9 @@ impl Engine {
             Ok(s) => s,
             Err(StepError::ImpossibleEvidence) => {
                 fail_safe = Some(FailSafe::ImpossibleEvidence);
-                let none = std::mem::take(&mut self.no_evidence);
-                let mut filter = self.filter();
-                let res = filter.step(&none);
-                self.no_evidence = none;
+                let mut kept = std::mem::take(&mut self.kept);
+                let res = self.keep_consistent(evidence, &mut kept).and_then(|()| self.filter().step(&kept));
+                self.kept = kept;
                 let mut s = res?;
                 s.p_evidence = 0.0;
                 s
