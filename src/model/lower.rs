@@ -5,6 +5,7 @@ use super::num::{Q, parse_decimal, to_u64};
 use super::*;
 use crate::spec::ast::{self, Item};
 use crate::spec::{Diagnostic, Span};
+use num_traits::Zero;
 
 /// The outcome of lowering: a model when there were no errors, and all diagnostics.
 #[derive(Clone, Debug, Default)]
@@ -25,6 +26,61 @@ pub fn lower(ast: &ast::Ast) -> Lowered {
     Lowered { model: if ok { model } else { None }, spans: cx.spans, diagnostics: cx.diags }
 }
 
+/// The range of a field's value.
+#[derive(Clone, Copy, Debug)]
+pub(super) enum Range {
+    /// > 0.
+    Positive,
+    /// >= 0.
+    NonNegative,
+    /// In [0, 100].
+    Percent,
+    /// An integer count in [lo, hi].
+    Count(u64, u64),
+    /// |x| <= bound.
+    Magnitude(u64),
+    /// In [0, 1).
+    Tolerance,
+}
+
+impl Range {
+    fn bounds(self) -> (Q, bool, Option<Q>, bool) {
+        let int = |n: u64| Q::from_integer(n.into());
+        match self {
+            Range::Positive => (int(0), true, None, false),
+            Range::NonNegative => (int(0), false, None, false),
+            Range::Percent => (int(0), false, Some(int(100)), false),
+            Range::Count(lo, hi) => (int(lo), false, Some(int(hi)), false),
+            Range::Magnitude(m) => (-int(m), false, Some(int(m)), false),
+            Range::Tolerance => (int(0), false, Some(int(1)), true),
+        }
+    }
+
+    fn describe(self) -> String {
+        match self {
+            Range::Positive => "> 0".into(),
+            Range::NonNegative => ">= 0".into(),
+            Range::Percent => "in [0%, 100%]".into(),
+            Range::Count(lo, hi) => format!("in [{lo}, {hi}]"),
+            Range::Magnitude(m) => format!("in [-{m}, {m}]"),
+            Range::Tolerance => "in [0, 1)".into(),
+        }
+    }
+}
+
+/// The longest horizon a bounded check explores.
+pub const MAX_HORIZON: u64 = 10_000;
+/// The most CPU cores (the scheduler keeps one load per core).
+pub const MAX_CORES: u64 = 1024;
+/// The largest fabric count of a device or an implementation.
+pub const MAX_FABRIC: u64 = 1_000_000_000;
+/// The largest `interface_limit`: a belief of 2^18 states is 2 MiB, and the slice plans
+/// over it already run to hundreds of MB to compile; above it compilation exhausts memory.
+pub const MAX_INTERFACE_LIMIT: u64 = 1 << 18;
+/// The largest magnitude of a utility, weight or `above` measure: EU sums stay far from
+/// f64's range.
+pub const MAX_MAGNITUDE: u64 = 1_000_000_000_000;
+
 #[derive(Default)]
 pub(super) struct Cx {
     pub(super) diags: Vec<Diagnostic>,
@@ -42,14 +98,49 @@ impl Cx {
         self.diags.push(Diagnostic::error(code, message, span, label));
     }
 
+    /// A literal as an exact rational. The engine computes in f64, so a value beyond f64's
+    /// range, or non-zero and below its smallest normal number, is an error here rather
+    /// than a silent infinity or zero later.
     pub(super) fn number(&mut self, n: &ast::Number) -> Option<Q> {
-        match parse_decimal(&n.text) {
-            Ok(q) => Some(q),
+        let q = match parse_decimal(&n.text) {
+            Ok(q) => q,
             Err(e) => {
                 self.error("E0100", e, n.span, "not a usable number");
-                None
+                return None;
             }
+        };
+        let f = super::num::to_f64(&q).abs();
+        if !f.is_finite() {
+            self.error("E0160", format!("`{}` is beyond the range of f64", n.text), n.span, "too large");
+            return None;
         }
+        if !q.is_zero() && f < f64::MIN_POSITIVE {
+            self.error(
+                "E0161",
+                format!("`{}` underflows f64 (non-zero values need a magnitude of at least 2.2e-308)", n.text),
+                n.span,
+                "too small",
+            );
+            return None;
+        }
+        Some(q)
+    }
+
+    /// Checks that `q` lies in `range`, with a located error naming the field.
+    pub(super) fn in_range(&mut self, q: &Q, range: Range, what: &str, span: Span) -> bool {
+        let (lo, lo_open, hi, hi_open) = range.bounds();
+        let below = q < &lo || (lo_open && *q == lo);
+        let above = hi.as_ref().is_some_and(|h| q > h || (hi_open && q == h));
+        if below || above {
+            self.error(
+                "E0162",
+                format!("{what} must be {}, found {}", range.describe(), super::num::show(q)),
+                span,
+                "out of range",
+            );
+            return false;
+        }
+        true
     }
 
     fn whole(&mut self, n: &ast::Number, what: &str) -> Option<u64> {
@@ -279,8 +370,9 @@ impl Cx {
         Some(v * factor)
     }
 
+    /// A task or decision-core figure (latency, energy): >= 0 (zero is instant or free).
     fn figure_q(&mut self, f: &ast::Field, kind: UnitKind) -> Option<Figure<Q>> {
-        Some(Figure { value: self.quantity(f, kind)?, assumed: f.assumed })
+        Some(Figure { value: self.ranged(f, kind, Range::NonNegative)?, assumed: f.assumed })
     }
 
     fn no_assumed(&mut self, f: &ast::Field) {
@@ -308,13 +400,27 @@ impl Cx {
         for f in got {
             self.no_assumed(f);
             match f.key.name.as_str() {
-                "slice" => m.slice_ms = self.quantity(f, UnitKind::Time)?,
-                "horizon" => m.horizon = u32::try_from(self.count_field(f)?).ok()?,
-                "tolerance" => m.tolerance = Some(self.quantity(f, UnitKind::Count)?),
-                _ => m.interface_limit = Some(self.count_field(f)?),
+                "slice" => m.slice_ms = self.ranged(f, UnitKind::Time, Range::Positive)?,
+                "horizon" => m.horizon = self.ranged_count(f, Range::Count(1, MAX_HORIZON))? as u32,
+                "tolerance" => m.tolerance = Some(self.ranged(f, UnitKind::Count, Range::Tolerance)?),
+                _ => m.interface_limit = Some(self.ranged_count(f, Range::Count(1, MAX_INTERFACE_LIMIT))?),
             }
         }
         ok.then_some(m)
+    }
+
+    /// A quantity in its unit, within `range`.
+    fn ranged(&mut self, f: &ast::Field, kind: UnitKind, range: Range) -> Option<Q> {
+        let q = self.quantity(f, kind)?;
+        let what = format!("`{}`", f.key.name);
+        self.in_range(&q, range, &what, f.value.span).then_some(q)
+    }
+
+    /// A plain count within `range`.
+    fn ranged_count(&mut self, f: &ast::Field, range: Range) -> Option<u64> {
+        let n = self.count_field(f)?;
+        let what = format!("`{}`", f.key.name);
+        self.in_range(&Q::from_integer(n.into()), range, &what, f.value.span).then_some(n)
     }
 
     fn count_field(&mut self, f: &ast::Field) -> Option<u64> {
@@ -341,14 +447,14 @@ impl Cx {
         for f in got {
             self.no_assumed(f);
             let v = match f.key.name.as_str() {
-                "clock" => self.quantity(f, UnitKind::Freq).map(|q| p.clock_hz = q),
-                "deadline" => self.quantity(f, UnitKind::Time).map(|q| p.deadline_ms = q),
-                key => self.count_field(f).map(|n| match key {
+                "clock" => self.ranged(f, UnitKind::Freq, Range::Positive).map(|q| p.clock_hz = q),
+                "deadline" => self.ranged(f, UnitKind::Time, Range::Positive).map(|q| p.deadline_ms = q),
+                "cpu_cores" => self.ranged_count(f, Range::Count(1, MAX_CORES)).map(|n| p.cpu_cores = n as u32),
+                key => self.ranged_count(f, Range::Count(0, MAX_FABRIC)).map(|n| match key {
                     "lut" => p.capacity.lut = n,
                     "ff" => p.capacity.ff = n,
                     "dsp" => p.capacity.dsp = n,
-                    "bram18" => p.capacity.bram18 = n,
-                    _ => p.cpu_cores = n.min(u32::MAX as u64) as u32,
+                    _ => p.capacity.bram18 = n,
                 }),
             };
             good &= v.is_some();
@@ -372,9 +478,11 @@ impl Cx {
                 "energy" => imp.energy_mj = self.figure_q(f, UnitKind::Energy),
                 key => {
                     let Some(v) = self.number(&f.value) else { continue };
+                    let what = format!("`{key}`");
                     let amount = match f.unit.as_ref().map(|u| u.name.as_str()) {
-                        Some("%") => Amount::Percent(v),
-                        None => Amount::Count(v),
+                        Some("%") if self.in_range(&v, Range::Percent, &what, f.value.span) => Amount::Percent(v),
+                        None if self.in_range(&v, Range::Count(0, MAX_FABRIC), &what, f.value.span) => Amount::Count(v),
+                        Some("%") | None => continue,
                         Some(_) => {
                             self.error(
                                 "E0107",

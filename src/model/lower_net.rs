@@ -1,6 +1,6 @@
 //! Lowering of `network` and `mcdm` blocks: variables, CPT rows, failures, placements.
 
-use super::lower::{Cx, Names, unknown};
+use super::lower::{Cx, MAX_MAGNITUDE, Names, Range, unknown};
 use super::num::Q;
 use super::*;
 use crate::spec::ast::{self, Decl, Dist, Pat, RowKey};
@@ -161,7 +161,10 @@ impl Cx {
         };
         let above = match (&v.above, &reads) {
             (None, _) => None,
-            (Some(x), Some(Reads::Task(..))) if kind == VarKind::Sensor => Some(self.number(x)?),
+            (Some(x), Some(Reads::Task(..))) if kind == VarKind::Sensor => {
+                let q = self.number(x)?;
+                self.in_range(&q, Range::Magnitude(MAX_MAGNITUDE), "`above`", x.span).then_some(q)
+            }
             (Some(x), _) => {
                 self.error(
                     "E0157",
@@ -194,7 +197,10 @@ impl Cx {
 
     fn criterion(&mut self, v: &ast::VarDecl) -> (Option<Q>, Vec<Q>) {
         let weight = match &v.weight {
-            Some(w) => self.number(w),
+            Some(w) => {
+                let q = self.number(w);
+                q.filter(|q| self.in_range(q, Range::Count(0, MAX_MAGNITUDE), "a weight", w.span))
+            }
             None => {
                 self.error(
                     "E0136",
@@ -216,6 +222,9 @@ impl Cx {
         }
         let names: Vec<&str> = v.states.iter().map(|s| s.name.as_str()).collect();
         let utility = self.named_values(&v.utility, &names, v.name.span, "utility").unwrap_or_default();
+        for (q, (_, n)) in utility.iter().zip(&v.utility) {
+            self.in_range(q, Range::Magnitude(MAX_MAGNITUDE), "a utility", n.span);
+        }
         (weight, utility)
     }
 
