@@ -3,9 +3,10 @@
 //! as warnings by the caller's obligations, never renormalised.
 
 use crate::model::MAX_CPT_ENTRIES;
-use crate::model::num::parse_decimal;
+use crate::model::num::{Q, parse_decimal};
 use crate::model::{Cpt, CptRow, Network, Parent, RowMatch, Var, VarKind};
 use crate::spec::{Diagnostic, Span};
+use num_traits::{One, Zero};
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Tok<'a> {
@@ -146,6 +147,11 @@ pub struct Bif {
     pub network: Network,
 }
 
+/// The most variables a BIF network may declare (as a spec's network).
+pub const MAX_BIF_VARS: usize = 4096;
+/// The most parents of one table (as in a spec).
+pub const MAX_BIF_PARENTS: usize = 16;
+
 /// Parses a BIF file. Errors carry the span of the offending token.
 pub fn parse_bif(src: &str) -> R<Bif> {
     let mut lx = lex(src);
@@ -162,6 +168,14 @@ pub fn parse_bif(src: &str) -> R<Bif> {
             Tok::Word("variable") => {
                 lx.pos += 1;
                 let (vname, vspan) = lx.word("a variable name")?;
+                if vars.len() >= MAX_BIF_VARS {
+                    return Err(Diagnostic::error(
+                        "B0014",
+                        format!("more than {MAX_BIF_VARS} variables"),
+                        vspan,
+                        "too many variables",
+                    ));
+                }
                 if vars.iter().any(|v| v.name == vname) {
                     return Err(Diagnostic::error(
                         "B0002",
@@ -242,7 +256,20 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                 if lx.eat('|') {
                     loop {
                         let (p, ps) = lx.word("a parent name")?;
-                        parents.push(Parent { var: var_of(&vars, p, ps)?, lag: 0 });
+                        let var = var_of(&vars, p, ps)?;
+                        if parents.iter().any(|q: &Parent| q.var == var) || var == child {
+                            let what = if var == child { "its own parent" } else { "a parent twice" };
+                            return Err(Diagnostic::error("B0015", format!("`{p}` is {what}"), ps, "duplicate parent"));
+                        }
+                        if parents.len() >= MAX_BIF_PARENTS {
+                            return Err(Diagnostic::error(
+                                "B0016",
+                                format!("more than {MAX_BIF_PARENTS} parents"),
+                                ps,
+                                "too many parents",
+                            ));
+                        }
+                        parents.push(Parent { var, lag: 0 });
                         if !lx.eat(',') {
                             break;
                         }
@@ -311,7 +338,17 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                     let mut probs = Vec::with_capacity(n_states);
                     loop {
                         let (w, sp) = lx.word("a probability")?;
-                        probs.push(parse_decimal(w).map_err(|e| Diagnostic::error("B0007", e, sp, "not a number"))?);
+                        let p = parse_decimal(w).map_err(|e| Diagnostic::error("B0007", e, sp, "not a number"))?;
+                        let f = crate::model::num::to_f64(&p);
+                        if p < Q::zero() || p > Q::one() || (!p.is_zero() && f < f64::MIN_POSITIVE) {
+                            return Err(Diagnostic::error(
+                                "B0017",
+                                format!("`{w}` is not a probability in [0, 1] that f64 can hold"),
+                                sp,
+                                "out of range",
+                            ));
+                        }
+                        probs.push(p);
                         if lx.eat(';') {
                             break;
                         }
@@ -337,6 +374,9 @@ pub fn parse_bif(src: &str) -> R<Bif> {
         }
     }
     let n = vars.len();
+    if n == 0 {
+        return Err(Diagnostic::error("B0018", "the network has no variables", lx.span(), "empty network"));
+    }
     let mut cpt: Vec<Option<Cpt>> = vec![None; n];
     let mut spans = vec![Span::new(0, 0); n];
     for (child, table, span) in tables {
