@@ -2,6 +2,8 @@
 
 #[path = "cli/check.rs"]
 mod check;
+#[path = "cli/files.rs"]
+mod files;
 #[path = "cli/infer.rs"]
 mod infer;
 #[path = "cli/plot.rs"]
@@ -13,7 +15,7 @@ mod run;
 #[path = "cli/vision.rs"]
 mod vision;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::{Parser, Subcommand, ValueEnum};
 use sortie::obligations::{Choice, Options};
 use sortie::pipeline::refutations;
@@ -123,6 +125,9 @@ enum Command {
     },
     /// The vision tasks on your own images.
     Vision {
+        /// Refuse frames with more pixels than this (checked from the header, before decoding).
+        #[arg(long, global = true, default_value_t = sortie::vision::frames::DEFAULT_MAX_PIXELS)]
+        max_pixels: u64,
         #[command(subcommand)]
         command: vision::VisionCommand,
     },
@@ -162,6 +167,14 @@ enum EngineArg {
 }
 
 fn main() -> ExitCode {
+    // Rust ignores SIGPIPE, so a closed stdout becomes a panic in `println!`. Like other
+    // Unix tools, a `sortie ... | head` should just end (killed by SIGPIPE, status 141).
+    // Safety: called first thing in main, before any thread exists; SIG_DFL is a valid
+    // disposition for SIGPIPE.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let res = match cli.command {
         Command::Check { spec, format, quiet, engine, witness, emit_smt, no_robustness } => {
@@ -179,7 +192,10 @@ fn main() -> ExitCode {
         }
         Command::Trace { spec, slices, seed, missing } => run::trace(&spec, slices, seed, missing),
         Command::Plan { net, slice, output } => run::plan(&net, slice, output.as_deref()),
-        Command::Vision { command } => vision::run(command),
+        Command::Vision { max_pixels, command } => {
+            sortie::vision::frames::set_max_pixels(max_pixels);
+            vision::run(command)
+        }
         Command::Infer { net, evidence, evidence_file, format } => {
             infer::run(&net, &evidence, evidence_file.as_deref(), format == Format::Json)
         }
@@ -241,16 +257,7 @@ pub(crate) fn load(path: &Path, allow_refuted: bool) -> Result<sortie::model::Mo
 }
 
 pub(crate) fn read(path: &Path) -> Result<String> {
-    let meta = std::fs::metadata(path).with_context(|| format!("cannot read {}", path.display()))?;
-    anyhow::ensure!(
-        meta.len() <= sortie::spec::parse::MAX_FILE as u64,
-        "{} is {} bytes, the limit is {}",
-        path.display(),
-        meta.len(),
-        sortie::spec::parse::MAX_FILE
-    );
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    String::from_utf8(bytes).with_context(|| format!("{} is not UTF-8 text", path.display()))
+    files::read_text(path, sortie::spec::parse::MAX_FILE as u64)
 }
 
 pub(crate) fn color() -> bool {
@@ -276,7 +283,7 @@ fn fmt(paths: &[PathBuf], check: bool, write: bool) -> Result<ExitCode> {
             }
         } else if write {
             if out != src {
-                std::fs::write(path, &out).with_context(|| format!("cannot write {name}"))?;
+                files::write_atomic(path, out.as_bytes())?;
             }
         } else {
             print!("{out}");

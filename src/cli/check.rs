@@ -22,7 +22,20 @@ pub fn check(
     witness: Option<&Path>,
     emit_smt: Option<&Path>,
 ) -> Result<ExitCode> {
-    let src = read(path)?;
+    for dir in witness.iter().chain(emit_smt.iter()) {
+        crate::files::check_output(dir, &[path])?;
+    }
+    let src = match read(path) {
+        Ok(src) => src,
+        // JSON readers get JSON even when the file cannot be read.
+        Err(e) if format == Format::Json => {
+            let v = json!({"spec": path.display().to_string(), "obligations": [], "warnings": [],
+                "errors": [{"severity": "error", "code": "E0000", "message": format!("{e:#}"), "span": null, "notes": []}]});
+            println!("{}", serde_json::to_string_pretty(&v)?);
+            return Ok(ExitCode::from(2));
+        }
+        Err(e) => return Err(e),
+    };
     let name = path.display().to_string();
     let spinner = progress();
     let checked = check_source_with(&src, opts);
@@ -71,13 +84,6 @@ fn progress() -> Option<indicatif::ProgressBar> {
     Some(bar)
 }
 
-/// Writes `text` to `path` through a temporary name, so a failure leaves no half file.
-fn write_atomic(path: &Path, text: &str) -> Result<()> {
-    let tmp = path.with_extension("tmp~");
-    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
-}
-
 /// One trace CSV per witness, readable by `sortie run --trace`.
 fn write_witnesses<'a>(
     dir: &Path,
@@ -104,7 +110,7 @@ fn write_witnesses<'a>(
             }
             text.push('\n');
         }
-        write_atomic(&dir.join(format!("{}.csv", w.name.replace(':', "."))), &text)?;
+        crate::files::write_atomic(&dir.join(format!("{}.csv", w.name.replace(':', "."))), text.as_bytes())?;
     }
     Ok(())
 }
@@ -114,7 +120,7 @@ fn write_smt(dir: &Path, name: &str, queries: &[sortie::obligations::SmtQuery]) 
     for q in queries {
         let expected = if q.sat { "sat" } else { "unsat" };
         let text = format!("; sortie check {name}: query {}\n; expected: {expected}\n{}", q.name, q.text);
-        write_atomic(&dir.join(format!("{}.smt2", q.name.replace(':', "."))), &text)?;
+        crate::files::write_atomic(&dir.join(format!("{}.smt2", q.name.replace(':', "."))), text.as_bytes())?;
     }
     Ok(())
 }

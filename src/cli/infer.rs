@@ -6,7 +6,7 @@ use sortie::infer::{Posterior, StaticEngine};
 use sortie::model::Network;
 use sortie::model::num::to_f64;
 use sortie::spec::render::render_with;
-use std::io::{BufRead, Write};
+use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -63,22 +63,51 @@ fn to_json(net: &Network, post: &Posterior) -> Value {
     json!({"p_evidence": post.p_evidence, "marginals": marg})
 }
 
+/// The largest `--evidence-file`.
+const MAX_EVIDENCE_FILE: u64 = 1 << 30;
+
+/// A JSON object's entries in order, duplicates kept (a `Map` would keep the last one
+/// silently).
+struct Entries(Vec<(String, Value)>);
+
+impl<'de> serde::Deserialize<'de> for Entries {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Entries, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Entries;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a JSON object")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Entries, A::Error> {
+                let mut out = Vec::new();
+                while let Some(entry) = map.next_entry::<String, Value>()? {
+                    out.push(entry);
+                }
+                Ok(Entries(out))
+            }
+        }
+        d.deserialize_map(V)
+    }
+}
+
 pub fn run(path: &Path, evidence: &str, file: Option<&Path>, json_out: bool) -> Result<ExitCode> {
     let net = load(path)?;
     let mut engine = StaticEngine::new(&net);
     if let Some(file) = file {
-        let f = std::fs::File::open(file).with_context(|| format!("cannot read {}", file.display()))?;
+        let bytes = crate::files::read_bytes(file, MAX_EVIDENCE_FILE)?;
         let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-        for (k, line) in std::io::BufReader::new(f).lines().enumerate() {
-            let line = line?;
+        for (k, line) in bytes.split(|&b| b == b'\n').enumerate() {
+            let at = format!("{}:{}", file.display(), k + 1);
+            let line = std::str::from_utf8(line).map_err(|e| anyhow!("{at}: not UTF-8 ({e})"))?;
             if line.trim().is_empty() {
                 continue;
             }
-            let at = format!("{}:{}", file.display(), k + 1);
-            let obj: Map<String, Value> =
-                serde_json::from_str(&line).with_context(|| format!("{at}: not a JSON object"))?;
+            let obj: Entries = serde_json::from_str(line).with_context(|| format!("{at}: not a JSON object"))?;
             let mut pairs = Vec::new();
-            for (var, st) in &obj {
+            for (n, (var, st)) in obj.0.iter().enumerate() {
+                if obj.0[..n].iter().any(|(v, _)| v == var) {
+                    anyhow::bail!("{at}: `{var}` is given twice");
+                }
                 let st = st.as_str().ok_or_else(|| anyhow!("{at}: the state of `{var}` must be a string"))?;
                 pairs.push((var.as_str(), st));
             }

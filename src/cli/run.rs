@@ -26,10 +26,7 @@ pub enum RunFormat {
 const MAX_TRACE: u64 = 1 << 30;
 
 fn read_trace(path: &Path) -> Result<String> {
-    let meta = std::fs::metadata(path).with_context(|| format!("cannot read {}", path.display()))?;
-    anyhow::ensure!(meta.len() <= MAX_TRACE, "{} is {} bytes, the limit is {MAX_TRACE}", path.display(), meta.len());
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    String::from_utf8(bytes).with_context(|| format!("{} is not UTF-8 text", path.display()))
+    crate::files::read_text(path, MAX_TRACE)
 }
 
 /// Runs every row of the trace through `f` (DBN evidence, MCDM evidence); the first bad
@@ -76,6 +73,7 @@ pub fn run(spec: &Path, trace: &Path, opts: &RunOptions) -> Result<ExitCode> {
     let name = trace.display().to_string();
     if let Some(plot) = &opts.plot {
         crate::plot::check_extension(plot)?;
+        crate::files::check_output(plot, &[spec, trace])?;
     }
     // Validate the whole trace first, so that a bad row never leaves half an output behind.
     for_each_row(&model, &name, &src, |_, _| Ok(()))?;
@@ -159,6 +157,9 @@ pub enum PlanSlice {
 /// `sortie plan NET [--slice ...] [--output FILE]`: the text dump, or the binary form when
 /// the output file ends in `.bin`.
 pub fn plan(net_path: &Path, slice: Option<PlanSlice>, output: Option<&Path>) -> Result<ExitCode> {
+    if let Some(out) = output {
+        crate::files::check_output(out, &[net_path])?;
+    }
     let net = crate::infer::load(net_path)?;
     let is_bif = net_path.extension().is_some_and(|x| x == "bif");
     let slice = slice.unwrap_or(if is_bif { PlanSlice::Static } else { PlanSlice::Transition });
@@ -173,11 +174,9 @@ pub fn plan(net_path: &Path, slice: Option<PlanSlice>, output: Option<&Path>) ->
     };
     match output {
         Some(file) if file.extension().is_some_and(|x| x == "bin") => {
-            std::fs::write(file, plan.to_bytes()).with_context(|| format!("cannot write {}", file.display()))?
+            crate::files::write_atomic(file, &plan.to_bytes())?
         }
-        Some(file) => {
-            std::fs::write(file, plan.dump_text(&net)).with_context(|| format!("cannot write {}", file.display()))?
-        }
+        Some(file) => crate::files::write_atomic(file, plan.dump_text(&net).as_bytes())?,
         None => {
             // A closed pipe (`| head`) is the reader's choice, not an error.
             let res = std::io::stdout().lock().write_all(plan.dump_text(&net).as_bytes());

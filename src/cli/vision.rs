@@ -178,6 +178,7 @@ fn stem(path: &Path) -> String {
 pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
     match cmd {
         VisionCommand::Motion { frames, out, min_area, format } => {
+            crate::files::check_output(&out, &[&frames])?;
             std::fs::create_dir_all(out.join("overlay")).with_context(|| format!("cannot create {}", out.display()))?;
             let mut mog: Option<Mog> = None;
             let mut report = Vec::new();
@@ -329,6 +330,13 @@ pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
             if ext != "png" && ext != "pgm" {
                 bail!("--ext must be png or pgm, got `{ext}`");
             }
+            anyhow::ensure!(jitter.is_finite() && jitter >= 0.0, "--jitter {jitter}: expected a number >= 0");
+            anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise {noise}: expected a number >= 0");
+            anyhow::ensure!(
+                !out.exists() || std::fs::read_dir(&out).is_ok_and(|mut d| d.next().is_none()),
+                "{} exists and is not empty; synth writes a new sequence into a new or empty directory",
+                out.display()
+            );
             let numbers = |flag: &str, text: &str, n: usize| -> Result<Vec<f64>> {
                 let xs: Vec<f64> = text
                     .split(',')

@@ -3,6 +3,7 @@
 
 use super::GrayImage;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Why frames could not be read.
 #[derive(Debug)]
@@ -27,6 +28,17 @@ pub enum FrameError {
     Empty(PathBuf),
     /// The directory could not be listed.
     Io(PathBuf, std::io::Error),
+    /// The image has more pixels than the limit (checked from its header, before decoding).
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size.
+        size: (u32, u32),
+        /// The limit in pixels.
+        max: u64,
+    },
+    /// The path is not a regular file (a directory, device or FIFO).
+    NotAFile(PathBuf),
 }
 
 impl std::fmt::Display for FrameError {
@@ -38,6 +50,15 @@ impl std::fmt::Display for FrameError {
             }
             FrameError::Empty(dir) => write!(f, "{}: no .png, .pgm, .jpg or .jpeg frames", dir.display()),
             FrameError::Io(dir, e) => write!(f, "{}: {e}", dir.display()),
+            FrameError::TooLarge { path, size, max } => write!(
+                f,
+                "{}: {}x{} is {} pixels, above the limit of {max} (raise it with --max-pixels)",
+                path.display(),
+                size.0,
+                size.1,
+                size.0 as u64 * size.1 as u64
+            ),
+            FrameError::NotAFile(path) => write!(f, "{}: not a regular file", path.display()),
         }
     }
 }
@@ -46,8 +67,37 @@ impl std::error::Error for FrameError {}
 
 const EXTENSIONS: [&str; 5] = ["png", "pgm", "jpg", "jpeg", "ppm"];
 
-/// Reads one image as 8-bit gray.
+/// The default pixel limit of one frame: 64 Mpixel (a 720x480 frame is 0.35 Mpixel).
+pub const DEFAULT_MAX_PIXELS: u64 = 64 << 20;
+
+static MAX_PIXELS: AtomicU64 = AtomicU64::new(DEFAULT_MAX_PIXELS);
+
+/// Sets the pixel limit of every frame read from now on (`--max-pixels`).
+pub fn set_max_pixels(max: u64) {
+    MAX_PIXELS.store(max, Ordering::Relaxed);
+}
+
+/// An image's size from its header, after checking it is a regular file within the pixel
+/// limit: nothing is decoded, so a huge image costs nothing to refuse.
+pub fn dimensions(path: &Path) -> Result<(u32, u32), FrameError> {
+    let decode = |e: &dyn std::fmt::Display| FrameError::Decode { path: path.to_path_buf(), reason: e.to_string() };
+    let meta = std::fs::metadata(path).map_err(|e| decode(&e))?;
+    if !meta.is_file() {
+        return Err(FrameError::NotAFile(path.to_path_buf()));
+    }
+    let reader =
+        image::io::Reader::open(path).map_err(|e| decode(&e))?.with_guessed_format().map_err(|e| decode(&e))?;
+    let size = reader.into_dimensions().map_err(|e| decode(&e))?;
+    let max = MAX_PIXELS.load(Ordering::Relaxed);
+    if size.0 as u64 * size.1 as u64 > max {
+        return Err(FrameError::TooLarge { path: path.to_path_buf(), size, max });
+    }
+    Ok(size)
+}
+
+/// Reads one image as 8-bit gray (refused before decoding above the pixel limit).
 pub fn read_gray(path: &Path) -> Result<GrayImage, FrameError> {
+    dimensions(path)?;
     let img = image::open(path).map_err(|e| FrameError::Decode { path: path.to_path_buf(), reason: e.to_string() })?;
     Ok(img.to_luma8())
 }
@@ -86,8 +136,18 @@ pub fn for_each_frame<E: From<FrameError>>(
     dir: &Path,
     mut f: impl FnMut(&Path, GrayImage) -> Result<(), E>,
 ) -> Result<(), E> {
+    // Every header first: a bad frame late in the sequence stops the walk before any
+    // output is made.
+    let files = list(dir)?;
     let mut size = None;
-    for path in list(dir)? {
+    for path in &files {
+        let got = dimensions(path)?;
+        let want = *size.get_or_insert(got);
+        if got != want {
+            return Err(FrameError::WrongSize { path: path.clone(), got, want }.into());
+        }
+    }
+    for path in files {
         let img = read_gray(&path)?;
         let want = *size.get_or_insert(img.dimensions());
         if img.dimensions() != want {
