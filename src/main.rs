@@ -187,6 +187,12 @@ fn main() -> ExitCode {
             check::check(&spec, format, quiet, &opts, witness.as_deref(), emit_smt.as_deref())
         }
         Command::Fmt { specs, check, write } => fmt(&specs, check, write),
+        Command::Run { format, marginals, .. } if marginals && format != run::RunFormat::Json => {
+            Err(anyhow::anyhow!("--marginals needs --format json"))
+        }
+        Command::Run { format, explain, .. } if explain && format != run::RunFormat::Text => {
+            Err(anyhow::anyhow!("--explain is a text report; drop --format or use --format text"))
+        }
         Command::Run { spec, trace, format, marginals, explain, plot, allow_refuted } => {
             run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot, allow_refuted })
         }

@@ -310,7 +310,7 @@ fn saliency_finds_the_odd_object_and_the_template_matches_it() {
     let s = saliency::most_salient(&img);
     assert!((480..=560).contains(&s.peak.0) && (280..=360).contains(&s.peak.1), "{s:?}");
     let template = image::imageops::crop_imm(&img, 505, 305, 30, 30).to_image();
-    let (score, at) = saliency::match_template(&img, &template, s.peak, 40);
+    let (score, at) = saliency::match_template(&img, &template, s.peak, 40).expect("the template fits");
     assert!(score > 0.99, "{score}");
     assert_eq!(at, (520, 320));
 }

@@ -285,8 +285,10 @@ pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
                 None => None,
             };
             let mut v = json!({"peak": [s.peak.0, s.peak.1], "bbox": s.bbox, "value": s.value});
-            if let Some((score, at)) = matched {
-                v["match"] = json!({"score": score, "at": [at.0, at.1]});
+            match matched {
+                Some(Some((score, at))) => v["match"] = json!({"score": score, "at": [at.0, at.1]}),
+                Some(None) => v["match"] = Value::Null,
+                None => {}
             }
             match format {
                 crate::Format::Json => print_json(&v)?,
@@ -295,8 +297,10 @@ pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
                         "most salient at ({}, {}), region {:?}, saliency {:.3}",
                         s.peak.0, s.peak.1, s.bbox, s.value
                     );
-                    if let Some((score, at)) = matched {
-                        println!("template: NCC {score:.3} at ({}, {})", at.0, at.1);
+                    match matched {
+                        Some(Some((score, at))) => println!("template: NCC {score:.3} at ({}, {})", at.0, at.1),
+                        Some(None) => println!("template: no match (it fits nowhere near the salient region)"),
+                        None => {}
                     }
                 }
             }

@@ -185,7 +185,8 @@ impl<'s> TraceReader<'s> {
             ));
         }
         let (t, s, e) = cols[0];
-        if t.parse::<u64>().ok() != Some(self.next_t) {
+        // Exactly the decimal digits of the slice index: no sign, no leading zeros.
+        if t != self.next_t.to_string() {
             return Err(err(s, e, format!("expected t = {}, found `{t}`", self.next_t), "slices count from 0 by 1"));
         }
         ev.iter_mut().chain(mcdm_ev.iter_mut()).for_each(|x| *x = None);

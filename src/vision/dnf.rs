@@ -164,6 +164,10 @@ impl Tracker {
         };
         let holds = a > 0.0;
         self.last = holds.then_some((x, y));
-        Track { peak: ((x as f32 + 0.5) * c as f32, (y as f32 + 0.5) * c as f32), activation: a, holds }
+        // The cell centre, inside the frame (a frame smaller than a cell has its last cell
+        // cut short).
+        let (fw, fh) = (input.width() as f32, input.height() as f32);
+        let centre = |k: usize, size: f32| ((k as f32 + 0.5) * c as f32).min((size - 1.0).max(0.0));
+        Track { peak: (centre(x, fw), centre(y, fh)), activation: a, holds }
     }
 }

@@ -173,8 +173,14 @@ pub fn most_salient(img: &GrayImage) -> Salient {
 }
 
 /// Best normalised cross-correlation of `template` placed with its centre within
-/// `radius` pixels of `around`; returns (score in [-1, 1], centre).
-pub fn match_template(img: &GrayImage, template: &GrayImage, around: (u32, u32), radius: u32) -> (f32, (u32, u32)) {
+/// `radius` pixels of `around`; returns (score in [-1, 1], centre), or `None` when the
+/// template fits nowhere there (larger than the image, or flat).
+pub fn match_template(
+    img: &GrayImage,
+    template: &GrayImage,
+    around: (u32, u32),
+    radius: u32,
+) -> Option<(f32, (u32, u32))> {
     let (tw, th) = (template.width() as usize, template.height() as usize);
     let n = (tw * th) as f64;
     let t = template.as_raw();
@@ -183,9 +189,9 @@ pub fn match_template(img: &GrayImage, template: &GrayImage, around: (u32, u32),
     // The template, centred: then sum(p * tc) = sum((p - mean_p) * tc) for any patch p.
     let tc: Vec<f64> = t.iter().map(|&v| v as f64 - t_mean).collect();
     let t_norm = tc.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let mut best = (-1.0f32, around);
+    let mut best: Option<(f32, (u32, u32))> = None;
     if t_norm == 0.0 {
-        return best;
+        return None;
     }
     let (w, h) = (img.width() as i64, img.height() as i64);
     let px = img.as_raw();
@@ -212,8 +218,8 @@ pub fn match_template(img: &GrayImage, template: &GrayImage, around: (u32, u32),
                 continue;
             }
             let score = (st / (var.sqrt() * t_norm)) as f32;
-            if score > best.0 {
-                best = (score, (cx as u32, cy as u32));
+            if best.is_none_or(|b| score > b.0) {
+                best = Some((score, (cx as u32, cy as u32)));
             }
         }
     }
