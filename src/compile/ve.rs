@@ -58,44 +58,82 @@ fn combine(b: &mut Builder, factors: &[Factor], out_scope: &[usize], var: Option
 
 /// Eliminates every variable not in `keep`, then multiplies what is left into one factor
 /// over `keep` (in that order).
-pub fn eliminate(b: &mut Builder, mut factors: Vec<Factor>, cards: &[usize], keep: &[usize]) -> Factor {
+///
+/// Each variable's score is kept in an ordered queue and recomputed only when an
+/// elimination can change it: a score depends on the variable's neighbours and on which of
+/// them share a factor, and eliminating `x` changes only the neighbours of `x`'s
+/// neighbours. So the order is the same as rescoring every variable at every step, in
+/// near-linear time on sparse networks.
+pub fn eliminate(b: &mut Builder, factors: Vec<Factor>, cards: &[usize], keep: &[usize]) -> Factor {
     let keep_set: BTreeSet<usize> = keep.iter().copied().collect();
+    // Factors by creation: alive ones in this order are the list the elimination combines.
+    let mut slots: Vec<Option<Factor>> = factors.into_iter().map(Some).collect();
+    let mut of_var: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); cards.len()];
+    for (k, f) in slots.iter().enumerate() {
+        for &v in f.iter().flat_map(|f| &f.scope) {
+            of_var[v].insert(k);
+        }
+    }
     let mut todo: BTreeSet<usize> =
-        factors.iter().flat_map(|f| f.scope.iter().copied()).filter(|v| !keep_set.contains(v)).collect();
-    while let Some(var) = pick(&factors, &todo, cards) {
+        (0..cards.len()).filter(|v| !of_var[*v].is_empty() && !keep_set.contains(v)).collect();
+    let mut score: Vec<(u128, u128)> = vec![(0, 0); cards.len()];
+    let mut queue: BTreeSet<(u128, u128, usize)> = BTreeSet::new();
+    for &v in &todo {
+        score[v] = weigh(v, &slots, &of_var, cards);
+        queue.insert((score[v].0, score[v].1, v));
+    }
+    while let Some((_, _, var)) = queue.pop_first() {
         todo.remove(&var);
-        let (with, without): (Vec<Factor>, Vec<Factor>) = factors.into_iter().partition(|f| f.scope.contains(&var));
+        let ids: Vec<usize> = of_var[var].iter().copied().collect();
+        let with: Vec<Factor> = ids.iter().filter_map(|&k| slots[k].take()).collect();
+        for (f, &k) in with.iter().zip(&ids) {
+            for &v in &f.scope {
+                of_var[v].remove(&k);
+            }
+        }
         let scope: BTreeSet<usize> = with.iter().flat_map(|f| f.scope.iter().copied()).filter(|&v| v != var).collect();
         let scope: Vec<usize> = scope.into_iter().collect();
         let f = combine(b, &with, &scope, Some(var), cards);
-        factors = without;
-        factors.push(f);
+        let id = slots.len();
+        for &v in &f.scope {
+            of_var[v].insert(id);
+        }
+        slots.push(Some(f));
+        let mut affected = BTreeSet::new();
+        for &u in &scope {
+            affected.insert(u);
+            for &k in &of_var[u] {
+                affected.extend(slots[k].iter().flat_map(|f| f.scope.iter().copied()));
+            }
+        }
+        for w in affected.into_iter().filter(|w| todo.contains(w)) {
+            queue.remove(&(score[w].0, score[w].1, w));
+            score[w] = weigh(w, &slots, &of_var, cards);
+            queue.insert((score[w].0, score[w].1, w));
+        }
     }
-    combine(b, &factors, keep, None, cards)
+    let rest: Vec<Factor> = slots.into_iter().flatten().collect();
+    combine(b, &rest, keep, None, cards)
 }
 
-/// The next variable to eliminate: least weighted fill-in, then smallest resulting table.
-fn pick(factors: &[Factor], todo: &BTreeSet<usize>, cards: &[usize]) -> Option<usize> {
-    todo.iter()
-        .map(|&v| {
-            let nb: BTreeSet<usize> = factors
-                .iter()
-                .filter(|f| f.scope.contains(&v))
-                .flat_map(|f| f.scope.iter().copied())
-                .filter(|&u| u != v)
-                .collect();
-            let nb: Vec<usize> = nb.into_iter().collect();
-            let mut fill = 0u128;
-            for (i, &a) in nb.iter().enumerate() {
-                for &c in &nb[i + 1..] {
-                    if !factors.iter().any(|f| f.scope.contains(&a) && f.scope.contains(&c)) {
-                        fill += (cards[a] * cards[c]) as u128;
-                    }
-                }
+/// A variable's elimination score: weighted fill-in (the table sizes of the neighbour
+/// pairs that share no factor yet), then the size of the table its elimination makes.
+fn weigh(v: usize, slots: &[Option<Factor>], of_var: &[BTreeSet<usize>], cards: &[usize]) -> (u128, u128) {
+    let nb: BTreeSet<usize> = of_var[v]
+        .iter()
+        .filter_map(|&k| slots[k].as_ref())
+        .flat_map(|f| f.scope.iter().copied())
+        .filter(|&u| u != v)
+        .collect();
+    let nb: Vec<usize> = nb.into_iter().collect();
+    let mut fill = 0u128;
+    for (i, &a) in nb.iter().enumerate() {
+        for &c in &nb[i + 1..] {
+            if !of_var[a].iter().any(|k| of_var[c].contains(k)) {
+                fill += (cards[a] * cards[c]) as u128;
             }
-            let size: u128 = nb.iter().map(|&u| cards[u] as u128).product();
-            ((fill, size, v), v)
-        })
-        .min()
-        .map(|(_, v)| v)
+        }
+    }
+    let size: u128 = nb.iter().map(|&u| cards[u] as u128).product();
+    (fill, size)
 }

@@ -162,6 +162,7 @@ impl Cx {
         let mut platform = None;
         let mut core = None;
         let mut signals: Vec<(Signal, Span)> = Vec::new();
+        let mut signal_index: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
         let mut task_items = Vec::new();
         let mut scenario_items = Vec::new();
         let mut nets = Vec::new();
@@ -173,10 +174,11 @@ impl Cx {
                 Item::Platform(b) => self.once(&mut platform, b, span, "platform"),
                 Item::DecisionCore(b) => self.once(&mut core, b, span, "decision_core"),
                 Item::Signal(s) => {
-                    if let Some((_, prev)) = signals.iter().find(|(x, _)| x.name == s.name.name) {
-                        let prev = *prev;
+                    if let Some(&k) = signal_index.get(s.name.name.as_str()) {
+                        let prev = signals[k].1;
                         self.duplicate("signal", &s.name, prev);
                     } else {
+                        signal_index.insert(s.name.name.as_str(), signals.len());
                         signals.push((
                             Signal { name: s.name.name.clone(), title: s.title.as_ref().map(|t| t.value.clone()) },
                             s.name.span,
@@ -517,11 +519,13 @@ impl Cx {
 
     fn tasks(&mut self, items: &[&ast::Task]) -> Vec<Task> {
         let mut out: Vec<Task> = Vec::new();
-        for (k, t) in items.iter().enumerate() {
-            if let Some(prev) = items[..k].iter().find(|p| p.name.name == t.name.name) {
-                self.duplicate("task", &t.name, prev.name.span);
+        let mut first: std::collections::HashMap<&str, Span> = std::collections::HashMap::new();
+        for t in items {
+            if let Some(&prev) = first.get(t.name.name.as_str()) {
+                self.duplicate("task", &t.name, prev);
                 continue;
             }
+            first.insert(t.name.name.as_str(), t.name.span);
             self.spans.0.insert(Site::Task(out.len()), t.name.span);
             let sw =
                 t.sw.as_ref().map(|b| self.implementation(b, false, &format!("the sw block of `{}`", t.name.name)));
@@ -542,11 +546,13 @@ impl Cx {
     fn scenarios(&mut self, items: &[&ast::Scenario], tasks: &[&ast::Task]) -> Vec<Scenario> {
         let mut out: Vec<Scenario> = Vec::new();
         let mut emergencies: Vec<Span> = Vec::new();
-        for (k, s) in items.iter().enumerate() {
-            if let Some(prev) = items[..k].iter().find(|p| p.id.name == s.id.name) {
-                self.duplicate("scenario", &s.id, prev.id.span);
+        let mut first: std::collections::HashMap<&str, Span> = std::collections::HashMap::new();
+        for s in items {
+            if let Some(&prev) = first.get(s.id.name.as_str()) {
+                self.duplicate("scenario", &s.id, prev);
                 continue;
             }
+            first.insert(s.id.name.as_str(), s.id.span);
             self.spans.0.insert(Site::Scenario(out.len()), s.id.span);
             let mut runs = Vec::new();
             for r in &s.runs {

@@ -64,6 +64,9 @@ impl SlicePlan {
 /// would need more answers `unknown` and says so.
 pub const MAX_WORK: u64 = 400_000_000;
 
+/// The largest plan evaluated in exact rationals.
+pub const MAX_EXACT_NODES: usize = 20_000;
+
 /// Evidence: per DBN variable, the observed state or `None`.
 pub type Evidence = Vec<Option<u16>>;
 
@@ -179,6 +182,14 @@ impl<'m> Cx<'m> {
     pub fn affordable(&self, evaluations: u64) -> bool {
         evaluations.saturating_mul(self.transition.plan.nodes.len().max(self.initial.plan.nodes.len()) as u64)
             <= MAX_WORK
+    }
+
+    /// Whether exact rational evaluation is affordable: rationals grow with the plan's
+    /// depth, so above `MAX_EXACT_NODES` nodes decisions are taken in f64 only where the
+    /// margin is wide (`decide_f64`'s 1e-9 relative, far above the rounding of a plan's
+    /// sums and products of non-negative numbers), and near ties are left undecided.
+    pub fn exact_ok(&self) -> bool {
+        self.initial.plan.nodes.len().max(self.transition.plan.nodes.len()) <= MAX_EXACT_NODES
     }
 
     /// Number of decision states.
@@ -360,6 +371,7 @@ impl<'m> Cx<'m> {
         match verdict {
             Verdict::Decided(d) => Some(d),
             Verdict::Impossible => None,
+            _ if !self.exact_ok() => None,
             Verdict::Close(tied) => {
                 let sp = if belief.is_some() { &self.transition } else { &self.initial };
                 let plan = &sp.plan;

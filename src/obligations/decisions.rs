@@ -84,7 +84,11 @@ struct Counter {
 }
 
 fn counter_json(cx: &Cx<'_>, c: &Counter) -> Value {
-    let joint = cx.joint_exact(c.belief.as_deref(), &c.evidence);
+    let posterior = if cx.exact_ok() {
+        posterior_json(cx, &cx.joint_exact(c.belief.as_deref(), &c.evidence))
+    } else {
+        json!(cx.joint_f64(c.vertex, &c.evidence).posterior())
+    };
     let belief = match &c.belief {
         None => json!("slice 0 (no incoming belief)"),
         Some(b) => {
@@ -102,7 +106,7 @@ fn counter_json(cx: &Cx<'_>, c: &Counter) -> Value {
         "belief": belief,
         "evidence": cx.describe_evidence(&c.evidence),
         "decision": state_name(cx, c.decision),
-        "posterior": posterior_json(cx, &joint),
+        "posterior": posterior,
         "emergency": state_name(cx, cx.emergency),
     })
 }

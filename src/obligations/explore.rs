@@ -5,7 +5,8 @@
 //! holds more than `MAX_FRONTIER` beliefs, the search keeps, for each decision state not
 //! yet witnessed, the beliefs that predict it most (a beam), and is no longer exhaustive:
 //! it can still find witnesses, but not finding one proves nothing. Every witness is
-//! replayed in exact rationals before it is returned.
+//! replayed in exact rationals before it is returned (on plans too large for exact
+//! arithmetic, its f64 decision had a wide margin instead; see `Cx::exact_ok`).
 
 use super::context::{Cx, Evidence, Joint, Verdict};
 use crate::model::Q;
@@ -91,6 +92,7 @@ impl<'c, 'm> Explorer<'c, 'm> {
         match cx.decide_f64(joint) {
             Verdict::Decided(d) => Some(d),
             Verdict::Impossible => None,
+            _ if !cx.exact_ok() => None,
             verdict => {
                 let (last, prefix) = trace.split_last()?;
                 let belief = replay_belief(cx, prefix)?;
@@ -116,7 +118,7 @@ impl<'c, 'm> Explorer<'c, 'm> {
                     let mut trace = node.trace.clone();
                     trace.push(ev.clone());
                     if let Some(d) = self.decide(&trace, &joint, false).filter(|&d| pred(d))
-                        && replay_exact(self.cx, &trace, false) == Some(d)
+                        && (!self.cx.exact_ok() || replay_exact(self.cx, &trace, false) == Some(d))
                     {
                         return Some(Trace { evidence: trace, decision: d });
                     }
@@ -150,7 +152,7 @@ impl<'c, 'm> Explorer<'c, 'm> {
                     trace.push(ev.clone());
                     if let Some(d) = self.decide(&trace, &joint, true)
                         && found[d as usize].is_none()
-                        && replay_exact(self.cx, &trace, true) == Some(d)
+                        && (!self.cx.exact_ok() || replay_exact(self.cx, &trace, true) == Some(d))
                     {
                         found[d as usize] = Some(Trace { evidence: trace.clone(), decision: d });
                     }
