@@ -127,21 +127,36 @@ fn plan_ref<'a>(p: &'a Plan, params: &'a [f64]) -> PlanRef<'a> {
     }
 }
 
-/// The prediction plan as a matrix: column i is the plan's output for the belief that puts
-/// all mass on interface state i (the plan is linear in the belief, so this is exact).
+/// The prediction plan as a matrix: entry (d, i) is d output_d / d belief_i, exact because
+/// the plan is linear in its belief (so the derivative does not depend on the belief, and
+/// the forward values at any belief serve). One adjoint pass per output state, rather than
+/// a forward pass per interface state.
 fn tabulate(plan: &Plan) -> Vec<f64> {
     let n = (plan.n_belief as usize).max(1);
     let n_states = plan.outputs.len();
     let params = plan.param_values();
     let mut values = vec![0.0; plan.nodes.len()];
-    let mut belief = vec![0.0; plan.n_belief as usize];
+    let mut adjoint = vec![0.0; plan.nodes.len()];
+    let belief = vec![0.0; plan.n_belief as usize];
+    let inputs = Inputs { params: &params, indicators: &[], belief: &belief };
+    forward(&plan.nodes, inputs, &mut values).expect("a compiled plan evaluates");
+    let mut belief_node = vec![None; n];
+    for (k, node) in plan.nodes.iter().enumerate() {
+        if let crate::compiled::Node::Belief(i) = *node {
+            belief_node[i as usize] = Some(k);
+        }
+    }
     let mut matrix = vec![0.0; n_states * n];
-    for i in 0..n {
-        belief.iter_mut().enumerate().for_each(|(k, b)| *b = if k == i { 1.0 } else { 0.0 });
-        let inputs = Inputs { params: &params, indicators: &[], belief: &belief };
-        forward(&plan.nodes, inputs, &mut values).expect("a compiled plan evaluates");
-        for d in 0..n_states {
-            matrix[d * n + i] = values[plan.outputs[d] as usize];
+    for d in 0..n_states {
+        if plan.n_belief == 0 {
+            // No belief: the output is a constant.
+            matrix[d] = values[plan.outputs[d] as usize];
+            continue;
+        }
+        crate::compiled::backward(&plan.nodes, plan.outputs[d], &values, &mut adjoint)
+            .expect("a compiled plan evaluates");
+        for (i, node) in belief_node.iter().enumerate() {
+            matrix[d * n + i] = node.map_or(0.0, |k| adjoint[k]);
         }
     }
     matrix

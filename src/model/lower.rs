@@ -74,9 +74,10 @@ pub const MAX_HORIZON: u64 = 10_000;
 pub const MAX_CORES: u64 = 1024;
 /// The largest fabric count of a device or an implementation.
 pub const MAX_FABRIC: u64 = 1_000_000_000;
-/// The largest `interface_limit`: a belief of 2^18 states is 2 MiB, and the slice plans
-/// over it already run to hundreds of MB to compile; above it compilation exhausts memory.
-pub const MAX_INTERFACE_LIMIT: u64 = 1 << 18;
+/// The largest `interface_limit`: at 2^17 states the slice plans take about 0.5 GB and
+/// 15 s to compile and check (17 persistent binary variables); every doubling doubles both,
+/// and past 2^20 compilation exhausts memory.
+pub const MAX_INTERFACE_LIMIT: u64 = 1 << 17;
 /// The largest magnitude of a utility, weight or `above` measure: EU sums stay far from
 /// f64's range.
 pub const MAX_MAGNITUDE: u64 = 1_000_000_000_000;
