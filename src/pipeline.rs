@@ -77,3 +77,16 @@ pub fn refutations(report: &Report) -> Vec<Diagnostic> {
         })
         .collect()
 }
+
+/// The body of the `parse_spec` fuzz target (`fuzz/`), also replayed on stable by
+/// `tests/fuzz_replay.rs`: any bytes go through parse, lower and the well-formedness
+/// checks without a panic, and formatted output parses again.
+pub fn fuzz_front_half(data: &[u8]) {
+    let Ok(src) = std::str::from_utf8(data) else { return };
+    let opts = Options::wellformed_only();
+    let c = check_source_with(src, &opts);
+    if c.parsed.diagnostics.is_empty() {
+        let out = crate::spec::print::print(&c.parsed.ast, src, &c.parsed.comments);
+        assert!(check_source_with(&out, &opts).parsed.diagnostics.is_empty(), "formatted output does not parse");
+    }
+}
