@@ -25,7 +25,7 @@ fn json(o: &std::process::Output) -> Value {
 #[test]
 fn motion_writes_one_mask_per_frame_with_the_same_stem_and_overlays() {
     let seq = synth("motion", "40", "1");
-    let out = seq.join("out");
+    let out = seq.with_file_name(format!("{}-masks", seq.file_name().unwrap().to_string_lossy()));
     let v = json(&sortie(&[
         "vision",
         "motion",
@@ -108,7 +108,7 @@ fn bad_input_is_a_clear_error_with_exit_2() {
         let o = sortie(args);
         (o.status.code(), String::from_utf8_lossy(&o.stderr).into_owned())
     };
-    let out = dir.join("out");
+    let out = dir.with_file_name(format!("{}-out", dir.file_name().unwrap().to_string_lossy()));
     let (code, err) = run(&["vision", "motion", "--frames", dir.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(code, Some(2));
     assert!(err.contains("no .png, .pgm, .jpg or .jpeg frames"), "{err}");

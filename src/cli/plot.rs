@@ -40,14 +40,16 @@ pub fn draw(path: &Path, states: &[String], history: &[Record]) -> Result<()> {
         history.iter().map(|r| r.placement.split(", ").count()).max().unwrap_or(1) as u32
     };
     let height = CHART_HEIGHT + 40 + (lines + 1) * ROW + 30;
-    let res = if path.extension().is_some_and(|x| x == "png") {
-        let root = BitMapBackend::new(path, (WIDTH, height)).into_drawing_area();
-        render(&root, states, history).map_err(|e| anyhow!("{e}"))
-    } else {
-        let root = SVGBackend::new(path, (WIDTH, height)).into_drawing_area();
-        render(&root, states, history).map_err(|e| anyhow!("{e}"))
-    };
-    res.with_context(|| format!("cannot draw {}", path.display()))
+    crate::files::write_via_temp(path, |tmp| {
+        let res = if path.extension().is_some_and(|x| x == "png") {
+            let root = BitMapBackend::new(tmp, (WIDTH, height)).into_drawing_area();
+            render(&root, states, history).map_err(|e| anyhow!("{e}"))
+        } else {
+            let root = SVGBackend::new(tmp, (WIDTH, height)).into_drawing_area();
+            render(&root, states, history).map_err(|e| anyhow!("{e}"))
+        };
+        res.with_context(|| format!("cannot draw {}", path.display()))
+    })
 }
 
 fn render<DB: DrawingBackend>(

@@ -186,8 +186,14 @@ pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
                 let mog = mog.get_or_insert_with(|| Mog::new(img.width(), img.height(), MogParams::default()));
                 let d = mog.apply(&img, min_area).map_err(|e| anyhow!("{}: {e}", path.display()))?;
                 let name = format!("{}.png", stem(path));
-                d.mask.save(out.join(&name)).with_context(|| format!("cannot write {}", out.join(&name).display()))?;
-                overlay(&img, &d.mask, &d.blobs).save(out.join("overlay").join(&name))?;
+                let save = |img: &dyn Fn(&Path) -> image::ImageResult<()>, at: PathBuf| {
+                    crate::files::write_via_temp(&at, |tmp| {
+                        img(tmp).with_context(|| format!("cannot write {}", at.display()))
+                    })
+                };
+                save(&|p| d.mask.save(p), out.join(&name))?;
+                let shown = overlay(&img, &d.mask, &d.blobs);
+                save(&|p| shown.save(p), out.join("overlay").join(&name))?;
                 let fg = d.mask.as_raw().iter().filter(|&&p| p > 0).count();
                 if format == crate::Format::Text {
                     let largest =
