@@ -202,7 +202,7 @@ fn random_model(seed: u64) -> Model {
         mission: Mission {
             name: "random".into(),
             slice_ms: q(1 + g.below(2000)),
-            horizon: g.below(50) as u32,
+            horizon: 1 + g.below(50) as u32,
             tolerance: g.chance(30).then(|| Q::new(1.into(), 1_000_000.into())),
             interface_limit: g.chance(30).then_some(1 << 16),
         },
