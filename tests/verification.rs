@@ -90,10 +90,10 @@ fn the_overrun_counterexample_names_the_resource_and_the_amount() {
     let fits = v["obligations"].as_array().unwrap().iter().find(|o| o["kind"] == "placement_fits").unwrap().clone();
     let alt = &fits["counterexample"]["alternatives"][0];
     assert_eq!(alt["placement"], "hw");
-    // 120% of 53,200 LUTs = 63,840: 10,640 too many.
+    // 60,000 LUTs on a 53,200-LUT device: 6,800 too many.
     assert_eq!(
         alt["reasons"][0],
-        serde_json::json!({"resource": "LUT", "used": "63840", "capacity": 53200, "overrun": "10640"})
+        serde_json::json!({"resource": "LUT", "used": "60000", "capacity": 53200, "overrun": "6800"})
     );
 }
 
