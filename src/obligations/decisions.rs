@@ -148,8 +148,15 @@ fn exact(cx: &Cx<'_>, evidence: &[Evidence]) -> (Option<Counter>, u64) {
     (None, n)
 }
 
-/// z3: one query per slice kind and evidence.
-fn z3(cx: &Cx<'_>, evidence: &[Evidence], smt: &mut Vec<SmtQuery>, id: &str, emit: bool) -> (Option<Counter>, u64) {
+/// z3: one query per slice kind and evidence. `Err` when z3 could not decide a query or
+/// its belief does not re-check in exact rationals (then the claim is `unknown`).
+fn z3(
+    cx: &Cx<'_>,
+    evidence: &[Evidence],
+    smt: &mut Vec<SmtQuery>,
+    id: &str,
+    emit: bool,
+) -> Result<(Option<Counter>, u64), String> {
     let mut n = 0u64;
     let kinds: Vec<Vertex> =
         if cx.support.is_empty() { vec![Vertex::Initial] } else { vec![Vertex::Initial, Vertex::State(0)] };
@@ -160,17 +167,21 @@ fn z3(cx: &Cx<'_>, evidence: &[Evidence], smt: &mut Vec<SmtQuery>, id: &str, emi
             if emit {
                 smt.push(SmtQuery { name: format!("{id}.{}", smt.len()), text: answer.smt2.clone(), sat: answer.sat });
             }
+            if answer.unknown {
+                return Err(format!("z3 answered unknown on {}", describe(cx, ev)));
+            }
             if answer.sat {
                 // Re-check the solver's belief exactly before calling it a counterexample.
                 let belief = answer.belief.clone();
                 let joint = cx.joint_exact(belief.as_deref(), ev);
-                let d = cx.decide_exact(&joint).expect("z3 asserted P(e) > 0");
-                assert_ne!(d, cx.emergency, "z3's counterexample re-checks exactly");
-                return (Some(Counter { vertex: at, belief, evidence: ev.clone(), decision: d }), n);
+                return match cx.decide_exact(&joint).filter(|&d| d != cx.emergency) {
+                    Some(d) => Ok((Some(Counter { vertex: at, belief, evidence: ev.clone(), decision: d }), n)),
+                    None => Err(format!("z3's belief for {} does not re-check in exact rationals", describe(cx, ev))),
+                };
             }
         }
     }
-    (None, n)
+    Ok((None, n))
 }
 
 /// Discharges every decision claim of the model.
@@ -245,7 +256,13 @@ fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt: &mut Vec<S
             }
         }
         Backend::Exact => exact(cx, &evidence),
-        Backend::Z3 => z3(cx, &evidence, smt, &id, opts.emit_smt),
+        Backend::Z3 => match z3(cx, &evidence, smt, &id, opts.emit_smt) {
+            Ok(r) => r,
+            Err(why) => {
+                let d = Discharge { backend: Some(backend), ..Discharge::timed(start) };
+                return mk(Status::Unknown, why, None, d);
+            }
+        },
     };
     let Some(counter) = counter else {
         let robustness = opts.robustness.then(|| super::robust::su_on_failure(cx));

@@ -64,6 +64,9 @@ fn any(xs: &[Bool]) -> Bool {
 pub struct Answer {
     /// Sat: a belief exists (the claim's counterexample, or the witness asked for).
     pub sat: bool,
+    /// z3 could not decide (it should not happen in linear real arithmetic; the claim is
+    /// then `unknown`).
+    pub unknown: bool,
     /// The belief z3 found (exact), for a sat transition query.
     pub belief: Option<Vec<Q>>,
     /// The query as SMT-LIB2.
@@ -130,21 +133,19 @@ pub fn query(cx: &Cx<'_>, at: Vertex, ev: &[Option<u16>], target: u16, wanted: b
     solver.assert(if wanted { decides } else { decides.not() });
     let smt2 = solver.to_smt2();
     let size = smt2.len();
-    let sat = match solver.check() {
-        SatResult::Sat => true,
-        SatResult::Unsat => false,
-        SatResult::Unknown => panic!("z3 answered unknown on a linear real arithmetic query"),
-    };
+    let result = solver.check();
+    let (sat, unknown) = (result == SatResult::Sat, result == SatResult::Unknown);
     let belief = (sat && at != Vertex::Initial).then(|| {
-        let model = solver.get_model().expect("a sat query has a model");
         let mut b = vec![Q::zero(); plan.n_belief as usize];
-        for (i, var) in &vars {
-            let value = model.eval(var, true).expect("a belief value");
-            b[*i as usize] = parse_numeral(&value.to_string()).unwrap_or_else(Q::zero);
+        if let Some(model) = solver.get_model() {
+            for (i, var) in &vars {
+                b[*i as usize] =
+                    model.eval(var, true).and_then(|v| parse_numeral(&v.to_string())).unwrap_or_else(Q::zero);
+            }
         }
         b
     });
-    Answer { sat, belief, smt2, size }
+    Answer { sat, unknown, belief, smt2, size }
 }
 
 /// Parses z3's printed numerals: `3.0`, `(/ 1.0 3.0)`, `(- 2.0)`.
