@@ -4,7 +4,7 @@
 //! equals exhaustive exploration of every trace up to the horizon, replayed exactly.
 
 use proptest::prelude::*;
-use sortie::obligations::context::{Cx, Joint, Vertex};
+use sortie::obligations::context::{Cx, Joint};
 use sortie::obligations::explore::replay_exact;
 use sortie::obligations::{Choice, Kind, Options, Status};
 use sortie::pipeline::check_source_with;
@@ -143,6 +143,5 @@ proptest! {
             prop_assert_eq!(st == Status::Proved, decided[s], "{}: {:?}\n{}", name, st, src);
             prop_assert!(st != Status::Unknown);
         }
-        let _ = Vertex::Initial;
     }
 }
