@@ -28,23 +28,40 @@ fn fmt_row(states: &[&str], r: &[u32]) -> String {
 /// A mission with a persistent health and world variable, a health alarm with a random
 /// false-alarm rate, a world sensor, and three scenarios chosen from (health, world).
 fn spec() -> impl Strategy<Value = String> {
-    (row(2, 1), row(2, 1), row(2, 0), row(2, 1), prop::collection::vec(row(3, 0), 4), row(2, 1))
-        .prop_map(|(alarm_ok, world_t, sensor_a, sensor_b, scen, alarm_failed)| {
+    (row(2, 1), row(2, 1), row(2, 0), row(2, 1), prop::collection::vec(row(3, 0), 4), row(2, 1)).prop_map(
+        |(alarm_ok, world_t, sensor_a, sensor_b, scen, alarm_failed)| {
+            mission(&alarm_ok, &world_t, &sensor_a, &sensor_b, &scen, &alarm_failed)
+        },
+    )
+}
+
+/// The mission of `spec()` from its rows (hundredths).
+fn mission(
+    alarm_ok: &[u32],
+    world_t: &[u32],
+    sensor_a: &[u32],
+    sensor_b: &[u32],
+    scen: &[Vec<u32>],
+    alarm_failed: &[u32],
+) -> String {
+    {
+        {
             let s = ["S0", "S1", "Su"];
             format!(
                 "mission r {{\n  slice 1 s\n  horizon 2\n}}\n\nplatform p {{\n  lut 100\n  ff 100\n  dsp 10\n  bram18 10\n  cpu_cores 1\n  clock 100 MHz\n  deadline 100 ms\n}}\n\nsignal hm \"HM\"\n\ntask t {{\n  sw {{\n    latency 1 ms\n  }}\n}}\n\nscenario S0 \"a\" {{\n  run t\n  priority 3\n}}\n\nscenario S1 \"b\" {{\n  run t\n  priority 2\n}}\n\nscenario Su \"land\" {{\n  run t\n  priority 1\n  emergency\n}}\n\nnetwork {{\n  chance health {{ok, failed}}\n  chance world {{a, b}}\n  sensor alarm {{off, on}} reads hm\n  sensor seen {{no, yes}} reads hm\n  decision scenario {{S0, S1, Su}}\n\n  initial health {{ ok 0.9 failed 0.1 }}\n  health | health[t-1] {{\n    ok: ok 0.9 failed 0.1\n    failed: {{failed 1}}\n  }}\n  initial world {{ a 0.5 b 0.5 }}\n  world | world[t-1] {{\n    a: {}\n    b: {}\n  }}\n  alarm | health {{\n    ok: {}\n    failed: {}\n  }}\n  seen | world {{\n    a: {}\n    b: {}\n  }}\n  scenario | health, world {{\n    ok, a: {}\n    ok, b: {}\n    failed, a: {}\n    failed, b: {}\n  }}\n\n  failure alarm = on\n}}\n",
-                fmt_row(&["a", "b"], &world_t),
+                fmt_row(&["a", "b"], world_t),
                 fmt_row(&["a", "b"], &[world_t[1], world_t[0]]),
-                fmt_row(&["off", "on"], &alarm_ok),
-                fmt_row(&["off", "on"], &alarm_failed),
-                fmt_row(&["no", "yes"], &sensor_a),
-                fmt_row(&["no", "yes"], &sensor_b),
+                fmt_row(&["off", "on"], alarm_ok),
+                fmt_row(&["off", "on"], alarm_failed),
+                fmt_row(&["no", "yes"], sensor_a),
+                fmt_row(&["no", "yes"], sensor_b),
                 fmt_row(&s, &scen[0]),
                 fmt_row(&s, &scen[1]),
                 fmt_row(&s, &scen[2]),
                 fmt_row(&s, &scen[3]),
             )
-        })
+        }
+    }
 }
 
 fn status(src: &str, backend: Choice, kind: Kind) -> Vec<(String, Status)> {
@@ -94,6 +111,30 @@ fn brute_force_counterexample(cx: &Cx<'_>) -> bool {
             decide(&j).is_some_and(|d| d != cx.emergency)
         })
     })
+}
+
+/// Both verdicts occur: a rare false alarm with a failed health landing for sure is
+/// proved; a frequent false alarm is refuted; and the three procedures agree on each.
+#[test]
+fn the_differential_test_sees_both_verdicts() {
+    let su = vec![0, 0, 100];
+    let fly = vec![90, 5, 5];
+    let proved = mission(
+        &[99, 1],
+        &[80, 20],
+        &[90, 10],
+        &[20, 80],
+        &[fly.clone(), fly.clone(), su.clone(), su.clone()],
+        &[2, 98],
+    );
+    let refuted = mission(&[60, 40], &[80, 20], &[90, 10], &[20, 80], &[fly.clone(), fly, su.clone(), su], &[2, 98]);
+    for (src, holds) in [(proved, true), (refuted, false)] {
+        let exact = status(&src, Choice::Exact, Kind::SuOnFailure);
+        assert_eq!(exact, status(&src, Choice::Z3, Kind::SuOnFailure));
+        assert_eq!(exact[0].1 == Status::Proved, holds, "{src}");
+        let (model, _) = sortie::pipeline::load_model(&src).unwrap();
+        assert_eq!(!brute_force_counterexample(&Cx::new(&model).unwrap()), holds);
+    }
 }
 
 proptest! {
