@@ -366,10 +366,23 @@ fn su_reachable(cx: &Cx<'_>, spans: &SpanTable, su_proved: bool, eps: Option<sup
             return mk(Status::Unknown, msg, Some(json!({"from": at})), d);
         }
     }
+    // Under a perturbation below the smallest positive entry no possible failure becomes
+    // impossible, so the claim survives as long as su_on_failure does and that holds.
+    let smallest = cx.initial.f.iter().chain(&cx.transition.f).copied().filter(|&p| p > 0.0).fold(1.0f64, f64::min);
+    let robustness = eps.map(|r| {
+        if r.epsilon < smallest {
+            r
+        } else {
+            super::Robustness {
+                epsilon: smallest.next_down(),
+                note: Some("bounded by the smallest positive CPT entry".into()),
+            }
+        }
+    });
     let d = Discharge {
         backend: Some(Backend::Exact),
         query_size: (vertices.len() * cx.net.failures.len()) as u64,
-        robustness: eps,
+        robustness,
         ..Discharge::timed(start)
     };
     let msg =
