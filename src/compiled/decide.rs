@@ -50,6 +50,11 @@ pub enum Rule {
     Threshold(usize),
 }
 
+/// The first declared failure (`failures[k] = (variable, state)`) that `evidence` observes.
+pub fn observed_failure(evidence: &[Option<u16>], failures: &[(usize, u16)]) -> Option<usize> {
+    failures.iter().position(|&(v, s)| evidence.get(v).copied().flatten() == Some(s))
+}
+
 /// The scenario decision of a slice, before placement: an observed declared failure
 /// (`failures[k] = (variable, state)`) decides `emergency` whatever the posterior (the
 /// failure rule); otherwise the first threshold rule that fires; otherwise `argmax`.
@@ -63,8 +68,7 @@ pub fn decide_scenario(
     thresholds: &[(u16, f64)],
     argmax: Option<u16>,
 ) -> (Option<u16>, Option<Rule>) {
-    let failed = failures.iter().position(|&(v, s)| evidence.get(v).copied().flatten() == Some(s));
-    if let (Some(k), Some(e)) = (failed, emergency) {
+    if let (Some(k), Some(e)) = (observed_failure(evidence, failures), emergency) {
         return (Some(e), Some(Rule::Failure(k)));
     }
     match first_rule(posterior, thresholds) {

@@ -181,11 +181,6 @@ impl Decider {
         format!("no placement fits ({})", each.join("; "))
     }
 
-    /// The first declared failure observed in `evidence` (DBN evidence, per variable).
-    pub fn observed_failure(&self, evidence: &[Option<u16>]) -> Option<usize> {
-        self.failures.iter().position(|&(v, s)| evidence.get(v).copied().flatten() == Some(s))
-    }
-
     /// Decides one slice. `evidence` is the slice's DBN evidence (for the failure rule);
     /// `argmax` is the ranking's first state; `fail_safe` forces the emergency scenario;
     /// `observed` holds the MCDM's external evidence.

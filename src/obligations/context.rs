@@ -105,6 +105,8 @@ pub struct Cx<'m> {
     pub thresholds_q: Vec<(u16, Q)>,
     /// The observed variables (sensors and sources), in variable order.
     pub observed: Vec<usize>,
+    /// The declared failures as (variable, state).
+    pub failures: Vec<(usize, u16)>,
     /// Interface states that can carry mass at some slice t >= 0.
     pub support: Vec<u32>,
 }
@@ -172,6 +174,7 @@ impl<'m> Cx<'m> {
             thresholds: net.thresholds.iter().map(|t| (t.state as u16, to_f64(&t.at_least))).collect(),
             thresholds_q: net.thresholds.iter().map(|t| (t.state as u16, t.at_least.clone())).collect(),
             observed: net.observed(),
+            failures: net.failures.iter().map(|&(v, s)| (v, s as u16)).collect(),
             support: Vec::new(),
         };
         cx.support = cx.reachable_support();
@@ -304,16 +307,12 @@ impl<'m> Cx<'m> {
         let belief = belief.unwrap_or(&[]);
         let by_state = (0..self.n_states() as u16)
             .map(|s| {
-                let ind = self.indicators_q(plan, ev, Some(s));
+                let ind = self.indicators::<bool>(plan, ev, Some(s));
                 eval_exact(plan, &sp.q, &ind, belief)[plan.root as usize].clone()
             })
             .collect();
-        let ind = self.indicators_q(plan, ev, None);
+        let ind = self.indicators::<bool>(plan, ev, None);
         Joint { by_state, total: eval_exact(plan, &sp.q, &ind, belief)[plan.root as usize].clone() }
-    }
-
-    fn indicators_q(&self, plan: &Plan, ev: &[Option<u16>], only: Option<u16>) -> Vec<bool> {
-        self.indicators::<bool>(plan, ev, only)
     }
 
     /// The next belief exactly (the interface outputs over P(e)), for a slice that starts
@@ -321,7 +320,7 @@ impl<'m> Cx<'m> {
     pub fn next_belief_exact(&self, belief: Option<&[Q]>, ev: &[Option<u16>]) -> Option<Vec<Q>> {
         let sp = if belief.is_some() { &self.transition } else { &self.initial };
         let plan = &sp.plan;
-        let ind = self.indicators_q(plan, ev, None);
+        let ind = self.indicators::<bool>(plan, ev, None);
         let values = eval_exact(plan, &sp.q, &ind, belief.unwrap_or(&[]));
         let total = &values[plan.root as usize];
         if total.is_zero() {
@@ -378,7 +377,7 @@ impl<'m> Cx<'m> {
                 let joints: Vec<Q> = tied
                     .iter()
                     .map(|&s| {
-                        let ind = self.indicators_q(plan, ev, Some(s));
+                        let ind = self.indicators::<bool>(plan, ev, Some(s));
                         eval_exact(plan, &sp.q, &ind, belief.unwrap_or(&[]))[plan.root as usize].clone()
                     })
                     .collect();

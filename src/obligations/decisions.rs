@@ -54,9 +54,9 @@ fn failure_evidence(cx: &Cx<'_>, partial: bool) -> Option<Vec<Evidence>> {
     Some(all.into_iter().filter(|ev| observed_failure(cx, ev).is_some()).collect())
 }
 
-/// The first declared failure that `ev` observes.
+/// The first declared failure that `ev` observes (the engine's own test of it).
 pub fn observed_failure(cx: &Cx<'_>, ev: &[Option<u16>]) -> Option<usize> {
-    cx.net.failures.iter().position(|&(v, s)| ev.get(v).copied().flatten() == Some(s as u16))
+    crate::compiled::decide::observed_failure(ev, &cx.failures)
 }
 
 fn state_name<'a>(cx: &'a Cx<'_>, s: u16) -> &'a str {

@@ -127,7 +127,7 @@ impl<'c, 'm> Explorer<'c, 'm> {
             if depth + 1 >= horizon {
                 break;
             }
-            frontier = self.expand(&frontier, &alphabet, &[]);
+            frontier = self.expand(&frontier, &alphabet);
         }
         None
     }
@@ -172,7 +172,7 @@ impl<'c, 'm> Explorer<'c, 'm> {
         found
     }
 
-    fn expand(&mut self, frontier: &[Node], alphabet: &[Evidence], wanted: &[u16]) -> Vec<Node> {
+    fn expand(&mut self, frontier: &[Node], alphabet: &[Evidence]) -> Vec<Node> {
         let mut next = Vec::new();
         let mut seen = HashSet::new();
         for node in frontier {
@@ -191,7 +191,7 @@ impl<'c, 'm> Explorer<'c, 'm> {
             }
         }
         let all: Vec<u16> = (0..self.cx.n_states() as u16).collect();
-        self.cut(next, if wanted.is_empty() { &all } else { wanted })
+        self.cut(next, &all)
     }
 
     /// Keeps every belief, or past `MAX_FRONTIER` the `BEAM` that predict each wanted
