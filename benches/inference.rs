@@ -25,14 +25,14 @@ fn slice_update(c: &mut Criterion, name: &str, src: &str, decide: bool) {
         .collect();
     // Without the decision function: filtering, marginals, prediction and the ranking only.
     let mut engine = if decide { Engine::new(&model) } else { Engine::for_network(net, 1 << 16) }.expect("engine");
-    let p = engine.plans();
+    let m = engine.mission();
     eprintln!(
-        "{name}: {} variables, interface {} states; ops initial {} transition {} prediction {}",
+        "{name}: {} variables, interface {} states; nodes initial {} transition {}; bundle {} bytes",
         net.vars.len(),
-        p.transition.n_belief,
-        p.initial.n_ops(),
-        p.transition.n_ops(),
-        p.prediction.as_ref().map_or(0, |p| p.n_ops())
+        m.initial.outputs.len(),
+        m.initial.nodes.len(),
+        m.transition.nodes.len(),
+        engine.bundle().len()
     );
     engine.step(&trace[0]).expect("slice 0");
     let mut k = 1;

@@ -20,13 +20,11 @@ fi
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace
-cargo build --lib --no-default-features
+cargo build --lib --no-default-features --features capi
 # Every Kani driver in proofs/ type-checks with `--cfg kani` against a stub of Kani's API
 # (only the proofs crate gets the cfg; dependencies have Kani code of their own).
 cargo rustc --quiet -p proofs --lib --profile=check --features kani-stub --target-dir target/kani -- --cfg kani -D warnings
-# The core links into a no_std staticlib with no allocator, and a C program runs it.
-cargo build --quiet --release --manifest-path tests/no_std_smoke/Cargo.toml
-cc -o tests/no_std_smoke/target/smoke tests/no_std_smoke/smoke.c \
-  tests/no_std_smoke/target/release/libno_std_smoke.a -lm -Wl,--gc-sections
-tests/no_std_smoke/target/smoke
+# The core as a no_std staticlib with no allocator, linked into C, is `tests/c_replay.rs`
+# (run by `cargo test` above); its lints are checked here.
+cargo clippy --quiet --manifest-path tests/no_std_smoke/Cargo.toml -- -D warnings
 cargo run --quiet -- fmt --check spec/*.mission spec/examples/*.mission spec/refuted/*.mission spec/warn/*.mission

@@ -4,6 +4,8 @@
 #[cfg(feature = "std")]
 pub mod bif;
 #[cfg(feature = "std")]
+pub mod bundle;
+#[cfg(feature = "std")]
 pub mod compile;
 pub mod compiled;
 #[cfg(feature = "std")]

@@ -1,5 +1,7 @@
 //! The `sortie` command line: the only place with files, colours and exit codes.
 
+#[path = "cli/build.rs"]
+mod build;
 #[path = "cli/check.rs"]
 mod check;
 #[path = "cli/files.rs"]
@@ -73,9 +75,24 @@ enum Command {
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
     },
+    /// Build the mission bundle of a spec that checks clean: the one artifact the onboard
+    /// core, `run` and the C firmware read (plans, prediction, rules, placement table).
+    Build {
+        /// The `.mission` file (it must check clean).
+        spec: PathBuf,
+        /// The bundle (binary, little-endian; layout in ARCHITECTURE.md).
+        #[arg(long, short)]
+        output: Option<PathBuf>,
+        /// Also (or only) write the bundle as a C header: a const array and the C API.
+        #[arg(long)]
+        emit_c: Option<PathBuf>,
+        /// Leave the spec's text out of the bundle (`run` then cannot report from it).
+        #[arg(long)]
+        no_source: bool,
+    },
     /// Filter an evidence trace slice by slice and decide: posterior, prediction, ranking, scenario and placement.
     Run {
-        /// The `.mission` file (it must check clean).
+        /// The `.mission` file (it must check clean), or a bundle from `sortie build`.
         spec: PathBuf,
         /// CSV with a header `t,<observed variable>...`; an empty cell is unobserved.
         #[arg(long)]
@@ -195,6 +212,9 @@ fn main() -> ExitCode {
         }
         Command::Run { spec, trace, format, marginals, explain, plot, allow_refuted } => {
             run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot, allow_refuted })
+        }
+        Command::Build { spec, output, emit_c, no_source } => {
+            build::build(&spec, output.as_deref(), emit_c.as_deref(), no_source)
         }
         Command::Trace { spec, slices, seed, missing } => run::trace(&spec, slices, seed, missing),
         Command::Plan { net, slice, output } => run::plan(&net, slice, output.as_deref()),

@@ -89,7 +89,8 @@ fn brute_force_counterexample(cx: &Cx<'_>) -> bool {
         }
         let post = j.posterior();
         let mut ranking = [0u16; 3];
-        sortie::compiled::decide::network_decision(&post, &cx.priority, &[], &mut ranking).map(|d| d.0)
+        sortie::compiled::decide::network_decision(&post, &cx.priority, &[][..] as &[(u16, f64)], &mut ranking)
+            .map(|d| d.0)
     };
     let k = 6u32;
     let mut beliefs: Vec<Option<Vec<f64>>> = vec![None];

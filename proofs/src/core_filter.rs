@@ -69,7 +69,7 @@ const TRANSITION: [Node; 29] = [
 
 const PARAMS: [f64; 8] = [0.3, 0.7, 0.8, 0.2, 0.25, 0.75, 0.9, 0.1];
 const OFFSET: [u32; 2] = [0, 2];
-const INDICATOR_NODE: [Option<u32>; 4] = [Some(6), Some(7), Some(8), Some(9)];
+const INDICATOR_NODE: [u32; 4] = [6, 7, 8, 9];
 
 fn plans() -> (PlanRef<'static>, PlanRef<'static>) {
     static INITIAL_OUT: [u32; 2] = [18, 19];

@@ -17,7 +17,7 @@ pub fn check_failure_rule_always_wins(evidence: [Option<u16>; 3], posterior: [f6
     let priority = [4, 3, 2, 1];
     let mut ranking = [0u16; 4];
     let argmax = rank(&posterior, &priority, &mut ranking);
-    let (decision, rule) = decide_scenario(&evidence, &failures, emergency, &posterior, &thresholds, argmax);
+    let (decision, rule) = decide_scenario(&evidence, &failures[..], emergency, &posterior, &thresholds[..], argmax);
     if evidence[0] == Some(1) {
         assert_eq!(decision, Some(3));
         assert_eq!(rule, Some(Rule::Failure(0)));

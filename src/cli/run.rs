@@ -63,11 +63,17 @@ pub struct RunOptions {
     pub allow_refuted: bool,
 }
 
-/// `sortie run SPEC --trace TRACE`.
+/// `sortie run SPEC|BUNDLE --trace TRACE`.
 pub fn run(spec: &Path, trace: &Path, opts: &RunOptions) -> Result<ExitCode> {
-    let model = crate::load(spec, opts.allow_refuted)?;
+    // A bundle is run by the core reader from its bytes; a spec is built into one first.
+    let (model, mut engine) = if crate::build::is_bundle(spec) {
+        crate::build::open(spec)?
+    } else {
+        let model = crate::load(spec, opts.allow_refuted)?;
+        let engine = Engine::new(&model).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
+        (model, engine)
+    };
     let net = &model.dbn;
-    let mut engine = Engine::new(&model).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
     let d = engine.decision_var().ok_or_else(|| anyhow!("{}: the network has no decision variable", spec.display()))?;
     let src = read_trace(trace)?;
     let name = trace.display().to_string();

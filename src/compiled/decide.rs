@@ -35,10 +35,73 @@ pub fn rank<T: PartialOrd>(posterior: &[T], priority: &[u32], ranking: &mut [u16
     Some(ranking[0])
 }
 
-/// The first threshold rule that fires: `thresholds[k] = (state, at_least)` fires when the
-/// state's posterior is at least `at_least`. Rules are tried in declared order.
-pub fn first_rule<T: PartialOrd>(posterior: &[T], thresholds: &[(u16, T)]) -> Option<usize> {
-    thresholds.iter().position(|(s, p)| posterior.get(*s as usize).is_some_and(|x| x >= p))
+/// Threshold rules as a table: rule `k` fires when the posterior of state `state(k)` is
+/// at least `at_least(k)`. Host code keeps `(state, at_least)` pairs; a bundle keeps two
+/// parallel arrays (`Thresholds`).
+pub trait Rules<T> {
+    /// Number of rules.
+    fn count(&self) -> usize;
+    /// Rule `k` (`k < count()`): the state it chooses and its threshold.
+    fn rule(&self, k: usize) -> Option<(u16, &T)>;
+}
+
+impl<T> Rules<T> for [(u16, T)] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn rule(&self, k: usize) -> Option<(u16, &T)> {
+        self.get(k).map(|(s, p)| (*s, p))
+    }
+}
+
+/// Threshold rules as two parallel arrays, as a bundle stores them.
+#[derive(Clone, Copy, Debug)]
+pub struct Thresholds<'a, T> {
+    /// Per rule, the decision state it chooses.
+    pub state: &'a [u32],
+    /// Per rule, the posterior it needs.
+    pub at_least: &'a [T],
+}
+
+impl<T> Rules<T> for Thresholds<'_, T> {
+    fn count(&self) -> usize {
+        self.state.len().min(self.at_least.len())
+    }
+    fn rule(&self, k: usize) -> Option<(u16, &T)> {
+        Some((u16::try_from(*self.state.get(k)?).ok()?, self.at_least.get(k)?))
+    }
+}
+
+/// The declared failures as a table: failure `k` is observing `state` of `var`.
+pub trait Failures {
+    /// Number of declared failures.
+    fn count(&self) -> usize;
+    /// Failure `k`: (variable, state).
+    fn failure(&self, k: usize) -> Option<(usize, u16)>;
+}
+
+impl Failures for [(usize, u16)] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn failure(&self, k: usize) -> Option<(usize, u16)> {
+        self.get(k).copied()
+    }
+}
+
+impl Failures for [[u32; 2]] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn failure(&self, k: usize) -> Option<(usize, u16)> {
+        let [v, s] = *self.get(k)?;
+        Some((v as usize, u16::try_from(s).ok()?))
+    }
+}
+
+/// The first threshold rule that fires. Rules are tried in declared order.
+pub fn first_rule<T: PartialOrd, R: Rules<T> + ?Sized>(posterior: &[T], rules: &R) -> Option<usize> {
+    (0..rules.count()).find(|&k| rules.rule(k).is_some_and(|(s, p)| posterior.get(s as usize).is_some_and(|x| x >= p)))
 }
 
 /// A declared rule that decided a slice.
@@ -50,29 +113,29 @@ pub enum Rule {
     Threshold(usize),
 }
 
-/// The first declared failure (`failures[k] = (variable, state)`) that `evidence` observes.
-pub fn observed_failure(evidence: &[Option<u16>], failures: &[(usize, u16)]) -> Option<usize> {
-    failures.iter().position(|&(v, s)| evidence.get(v).copied().flatten() == Some(s))
+/// The first declared failure that `evidence` observes.
+pub fn observed_failure<F: Failures + ?Sized>(evidence: &[Option<u16>], failures: &F) -> Option<usize> {
+    (0..failures.count())
+        .find(|&k| failures.failure(k).is_some_and(|(v, s)| evidence.get(v).copied().flatten() == Some(s)))
 }
 
 /// The scenario decision of a slice, before placement: an observed declared failure
-/// (`failures[k] = (variable, state)`) decides `emergency` whatever the posterior (the
-/// failure rule); otherwise the first threshold rule that fires; otherwise `argmax`.
-/// Returns the decision and the rule that made it (`None`: the argmax). With no
-/// emergency state the failure rule cannot apply.
-pub fn decide_scenario(
+/// decides `emergency` whatever the posterior (the failure rule); otherwise the first
+/// threshold rule that fires; otherwise `argmax`. Returns the decision and the rule that
+/// made it (`None`: the argmax). With no emergency state the failure rule cannot apply.
+pub fn decide_scenario<T: PartialOrd, F: Failures + ?Sized, R: Rules<T> + ?Sized>(
     evidence: &[Option<u16>],
-    failures: &[(usize, u16)],
+    failures: &F,
     emergency: Option<u16>,
-    posterior: &[f64],
-    thresholds: &[(u16, f64)],
+    posterior: &[T],
+    thresholds: &R,
     argmax: Option<u16>,
 ) -> (Option<u16>, Option<Rule>) {
     if let (Some(k), Some(e)) = (observed_failure(evidence, failures), emergency) {
         return (Some(e), Some(Rule::Failure(k)));
     }
-    match first_rule(posterior, thresholds) {
-        Some(k) => (Some(thresholds[k].0), Some(Rule::Threshold(k))),
+    match first_rule(posterior, thresholds).and_then(|k| Some((k, thresholds.rule(k)?.0))) {
+        Some((k, s)) => (Some(s), Some(Rule::Threshold(k))),
         None => (argmax, None),
     }
 }
@@ -81,16 +144,66 @@ pub fn decide_scenario(
 /// that fires, else the argmax with ties to the more urgent priority. Returns the state and
 /// the rule that chose it. The engine's decision and the obligations' exact procedure both
 /// call this, in f64 and in exact rationals.
-pub fn network_decision<T: PartialOrd>(
+pub fn network_decision<T: PartialOrd, R: Rules<T> + ?Sized>(
     posterior: &[T],
     priority: &[u32],
-    thresholds: &[(u16, T)],
+    thresholds: &R,
     ranking: &mut [u16],
 ) -> Option<(u16, Option<usize>)> {
     let argmax = rank(posterior, priority, ranking)?;
-    Some(match first_rule(posterior, thresholds) {
-        Some(k) => (thresholds[k].0, Some(k)),
+    Some(match first_rule(posterior, thresholds).and_then(|k| Some((k, thresholds.rule(k)?.0))) {
+        Some((k, s)) => (s, Some(k)),
         None => (argmax, None),
+    })
+}
+
+/// One slice's decision. Plain data, so deciding allocates nothing.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Choice {
+    /// The scenario flown next (a state of the DBN's decision variable).
+    pub scenario: Option<u16>,
+    /// The rule that chose it, if one fired.
+    pub rule: Option<Rule>,
+    /// The scenario the posterior (or a rule) chose, when it had no eligible placement and
+    /// `scenario` is the fallback instead.
+    pub fallback_from: Option<u16>,
+    /// The chosen alternative of the flown scenario (index into its alternatives).
+    pub placement: Option<usize>,
+}
+
+/// From the scenario decision to what is flown: a slice that failed safe flies `emergency`
+/// (a failure rule still says so); the scenario's best eligible placement is `place(s)`;
+/// when it has none, `fallback` is flown (if it differs) with its own placement, and the
+/// choice records where it fell back from.
+pub fn fly(
+    (chosen, rule): (Option<u16>, Option<Rule>),
+    fail_safe: bool,
+    emergency: Option<u16>,
+    fallback: Option<u16>,
+    mut place: impl FnMut(u16) -> Option<usize>,
+) -> Choice {
+    let (chosen, rule) = match rule {
+        None | Some(Rule::Threshold(_)) if fail_safe => (emergency, None),
+        _ => (chosen, rule),
+    };
+    let Some(s) = chosen else {
+        return Choice { scenario: None, rule, fallback_from: None, placement: None };
+    };
+    if let Some(k) = place(s) {
+        return Choice { scenario: Some(s), rule, fallback_from: None, placement: Some(k) };
+    }
+    let to = fallback.filter(|&f| f != s);
+    let placement = to.and_then(&mut place);
+    Choice { scenario: to.or(Some(s)), rule, fallback_from: Some(s), placement }
+}
+
+/// The code of the MCDM's external evidence: mixed radix over the externals
+/// (`externals[k] = (MCDM variable, states)`), digit 0 = unobserved, s + 1 = state s. A
+/// state out of range counts as unobserved. The placement table is indexed by it.
+pub fn evidence_code(externals: &[[u32; 2]], observed: &[Option<u16>]) -> usize {
+    externals.iter().fold(0usize, |code, &[v, card]| {
+        let obs = observed.get(v as usize).copied().flatten().filter(|&s| u32::from(s) < card);
+        code.wrapping_mul(card as usize + 1).wrapping_add(obs.map_or(0, |s| s as usize + 1))
     })
 }
 

@@ -11,20 +11,20 @@
 //! Nothing here allocates or panics: every size is checked once by `Filter::new`, and
 //! evidence is checked per slice.
 
-use super::{EvalError, Inputs, Node, backward, forward};
+use super::{ABSENT, EvalError, Inputs, Node, Real, backward, forward};
 
 /// A plan as the core reads it: borrowed tables, owned elsewhere (a host `Plan`, or data
 /// decoded into static storage onboard).
 #[derive(Clone, Copy, Debug)]
-pub struct PlanRef<'a> {
+pub struct PlanRef<'a, T = f64> {
     /// The circuit, in topological order.
     pub nodes: &'a [Node],
-    /// One f64 per parameter.
-    pub params: &'a [f64],
+    /// One value per parameter.
+    pub params: &'a [T],
     /// Per variable, the index of its first indicator.
     pub indicator_offset: &'a [u32],
-    /// Per indicator, its node, if the indicator occurs in the circuit.
-    pub indicator_node: &'a [Option<u32>],
+    /// Per indicator, its node, or `ABSENT` when the indicator does not occur in the circuit.
+    pub indicator_node: &'a [u32],
     /// Number of belief inputs.
     pub n_belief: u32,
     /// One node per output state.
@@ -33,13 +33,14 @@ pub struct PlanRef<'a> {
     pub root: u32,
 }
 
-impl PlanRef<'_> {
-    fn n_indicators(&self) -> usize {
+impl<T> PlanRef<'_, T> {
+    /// Number of indicators.
+    pub fn n_indicators(&self) -> usize {
         self.indicator_node.len()
     }
 
     /// The indicators of variable `v`: first index and count.
-    fn indicators_of(&self, v: usize) -> Option<(usize, usize)> {
+    pub fn indicators_of(&self, v: usize) -> Option<(usize, usize)> {
         let start = *self.indicator_offset.get(v)? as usize;
         let end = self.indicator_offset.get(v + 1).map_or(self.n_indicators(), |&o| o as usize);
         Some((start, end.checked_sub(start)?))
@@ -51,9 +52,9 @@ impl PlanRef<'_> {
 /// from the prediction plan (one evaluation per interface state), which turns a circuit
 /// walk per slice into a small dense product.
 #[derive(Clone, Copy, Debug)]
-pub struct Prediction<'a> {
+pub struct Prediction<'a, T = f64> {
     /// Row-major, `n_states` rows of `belief.len()` columns.
-    pub matrix: &'a [f64],
+    pub matrix: &'a [T],
     /// States of the predicted variable.
     pub n_states: usize,
 }
@@ -84,47 +85,47 @@ impl From<EvalError> for StepError {
 
 /// The storage a filter works in, all caller-provided.
 #[derive(Debug)]
-pub struct Memory<'a> {
+pub struct Memory<'a, T = f64> {
     /// Node values; at least the largest plan's node count.
-    pub values: &'a mut [f64],
+    pub values: &'a mut [T],
     /// Node adjoints; same size as `values`.
-    pub adjoint: &'a mut [f64],
+    pub adjoint: &'a mut [T],
     /// One entry per indicator.
-    pub indicators: &'a mut [f64],
+    pub indicators: &'a mut [T],
     /// The belief over the interface; its length is the transition plan's `n_belief`.
-    pub belief: &'a mut [f64],
+    pub belief: &'a mut [T],
     /// Filtered marginals, one entry per indicator (variable `v`, state `s` at
     /// `indicator_offset[v] + s`).
-    pub marginals: &'a mut [f64],
+    pub marginals: &'a mut [T],
     /// The one-step prediction, one entry per state of the predicted variable.
-    pub prediction: &'a mut [f64],
+    pub prediction: &'a mut [T],
 }
 
 /// What a slice produced besides the storage it updated.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SliceSummary {
+pub struct SliceSummary<T = f64> {
     /// The slice index (0 for the first slice).
     pub t: u64,
     /// P(e_t | e_0..t-1).
-    pub p_evidence: f64,
+    pub p_evidence: T,
     /// ln P(e_0..t).
     pub log_likelihood: f64,
 }
 
 /// A forward filter over borrowed plans and storage.
 #[derive(Debug)]
-pub struct Filter<'a> {
-    initial: PlanRef<'a>,
-    transition: PlanRef<'a>,
-    prediction: Option<Prediction<'a>>,
-    mem: Memory<'a>,
+pub struct Filter<'a, T = f64> {
+    initial: PlanRef<'a, T>,
+    transition: PlanRef<'a, T>,
+    prediction: Option<Prediction<'a, T>>,
+    mem: Memory<'a, T>,
     t: u64,
     log_likelihood: f64,
 }
 
 /// Storage sizes, checked once. Everything else `step` reads through checked accesses
 /// that report `MalformedPlan`, so constructing a filter per slice costs nothing.
-fn check_plan(p: &PlanRef<'_>, mem: &Memory<'_>) -> Result<(), EvalError> {
+fn check_plan<T>(p: &PlanRef<'_, T>, mem: &Memory<'_, T>) -> Result<(), EvalError> {
     let n = p.nodes.len();
     if mem.values.len() < n || mem.adjoint.len() < n {
         return Err(EvalError::StorageTooSmall);
@@ -134,15 +135,15 @@ fn check_plan(p: &PlanRef<'_>, mem: &Memory<'_>) -> Result<(), EvalError> {
 
 const MALFORMED: StepError = StepError::Eval(EvalError::MalformedPlan);
 
-impl<'a> Filter<'a> {
+impl<'a, T: Real> Filter<'a, T> {
     /// A filter at slice 0. Checks every plan against the storage once, so that `step`
     /// can only fail on its evidence.
     pub fn new(
-        initial: PlanRef<'a>,
-        transition: PlanRef<'a>,
-        prediction: Option<Prediction<'a>>,
-        mem: Memory<'a>,
-    ) -> Result<Filter<'a>, StepError> {
+        initial: PlanRef<'a, T>,
+        transition: PlanRef<'a, T>,
+        prediction: Option<Prediction<'a, T>>,
+        mem: Memory<'a, T>,
+    ) -> Result<Filter<'a, T>, StepError> {
         for p in [&initial, &transition] {
             check_plan(p, &mem)?;
         }
@@ -171,13 +172,13 @@ impl<'a> Filter<'a> {
     /// A filter that continues at slice `t` with the belief already in `mem` and the
     /// log-likelihood so far (a host engine keeps these between slices). Same checks as `new`.
     pub fn resume(
-        initial: PlanRef<'a>,
-        transition: PlanRef<'a>,
-        prediction: Option<Prediction<'a>>,
-        mem: Memory<'a>,
+        initial: PlanRef<'a, T>,
+        transition: PlanRef<'a, T>,
+        prediction: Option<Prediction<'a, T>>,
+        mem: Memory<'a, T>,
         t: u64,
         log_likelihood: f64,
-    ) -> Result<Filter<'a>, StepError> {
+    ) -> Result<Filter<'a, T>, StepError> {
         let mut f = Filter::new(initial, transition, prediction, mem)?;
         f.t = t;
         f.log_likelihood = log_likelihood;
@@ -201,22 +202,22 @@ impl<'a> Filter<'a> {
     }
 
     /// The current belief over the interface.
-    pub fn belief(&self) -> &[f64] {
+    pub fn belief(&self) -> &[T] {
         &self.mem.belief[..self.initial.outputs.len()]
     }
 
     /// The filtered marginals after the last slice, indexed like the indicators.
-    pub fn marginals(&self) -> &[f64] {
+    pub fn marginals(&self) -> &[T] {
         &self.mem.marginals[..self.transition.n_indicators()]
     }
 
     /// Marginal of variable `v` after the last slice (empty if `v` is out of range).
-    pub fn marginal(&self, v: usize) -> &[f64] {
+    pub fn marginal(&self, v: usize) -> &[T] {
         self.transition.indicators_of(v).and_then(|(off, card)| self.mem.marginals.get(off..off + card)).unwrap_or(&[])
     }
 
     /// P(var_t+1 | e_0..t) after the last slice (empty without a prediction plan).
-    pub fn prediction(&self) -> &[f64] {
+    pub fn prediction(&self) -> &[T] {
         &self.mem.prediction[..self.prediction.map_or(0, |p| p.n_states)]
     }
 
@@ -225,10 +226,10 @@ impl<'a> Filter<'a> {
     /// filter is unchanged (same slice, same belief), so the caller can decide what to do
     /// (the host engine fails safe and retries without the evidence). A corrupt plan is
     /// reported as `MalformedPlan`, never a panic, but may leave the belief half written.
-    pub fn step(&mut self, evidence: &[Option<u16>]) -> Result<SliceSummary, StepError> {
+    pub fn step(&mut self, evidence: &[Option<u16>]) -> Result<SliceSummary<T>, StepError> {
         let plan = if self.t == 0 { self.initial } else { self.transition };
         let p_e = self.evidence_mass(evidence)?;
-        if p_e <= 0.0 {
+        if p_e <= T::zero() {
             return Err(StepError::ImpossibleEvidence);
         }
         backward(plan.nodes, plan.root, self.mem.values, self.mem.adjoint)?;
@@ -236,34 +237,36 @@ impl<'a> Filter<'a> {
         if self.mem.marginals.len() < n_ind || self.mem.indicators.len() < n_ind {
             return Err(MALFORMED);
         }
-        for (k, node) in plan.indicator_node.iter().enumerate() {
+        for (k, &node) in plan.indicator_node.iter().enumerate() {
             let adjoint = match node {
-                Some(n) => *self.mem.adjoint.get(*n as usize).ok_or(MALFORMED)?,
-                None => 0.0,
+                ABSENT => T::zero(),
+                n => *self.mem.adjoint.get(n as usize).ok_or(MALFORMED)?,
             };
-            self.mem.marginals[k] = adjoint * self.mem.indicators[k] / p_e;
+            self.mem.marginals[k] = adjoint.mul(self.mem.indicators[k]).div(p_e);
         }
         // The belief is written last: the forward pass above read the old one.
         if self.mem.belief.len() < plan.outputs.len() {
             return Err(MALFORMED);
         }
         for (b, &o) in self.mem.belief.iter_mut().zip(plan.outputs) {
-            *b = *self.mem.values.get(o as usize).ok_or(MALFORMED)? / p_e;
+            *b = self.mem.values.get(o as usize).ok_or(MALFORMED)?.div(p_e);
         }
         if let Some(pred) = self.prediction {
             let n = plan.outputs.len();
             let belief = &self.mem.belief[..n];
-            let mut mass = 0.0;
+            let mut mass = T::zero();
             for (x, row) in self.mem.prediction.iter_mut().zip(pred.matrix.chunks_exact(n)) {
-                *x = row.iter().zip(belief).map(|(m, b)| m * b).sum();
-                mass += *x;
+                *x = row.iter().zip(belief).fold(T::zero(), |acc, (m, b)| acc.add(m.mul(*b)));
+                mass = mass.add(*x);
             }
             // The rows of the map sum to 1 per interface state; dividing removes rounding.
-            for x in &mut self.mem.prediction[..pred.n_states] {
-                *x /= mass;
+            if mass > T::zero() {
+                for x in &mut self.mem.prediction[..pred.n_states] {
+                    *x = x.div(mass);
+                }
             }
         }
-        self.log_likelihood += libm::log(p_e);
+        self.log_likelihood += p_e.ln();
         let t = self.t;
         self.t += 1;
         Ok(SliceSummary { t, p_evidence: p_e, log_likelihood: self.log_likelihood })
@@ -273,11 +276,11 @@ impl<'a> Filter<'a> {
     /// the belief, the marginals and the slice count are left as they are (the node values
     /// and indicators are scratch). The fail-safe uses it to keep what evidence it can.
     pub fn possible(&mut self, evidence: &[Option<u16>]) -> Result<bool, StepError> {
-        Ok(self.evidence_mass(evidence)? > 0.0)
+        Ok(self.evidence_mass(evidence)? > T::zero())
     }
 
     /// Sets the indicators for `evidence` and runs the plan forward: P(e_t | history).
-    fn evidence_mass(&mut self, evidence: &[Option<u16>]) -> Result<f64, StepError> {
+    fn evidence_mass(&mut self, evidence: &[Option<u16>]) -> Result<T, StepError> {
         let plan = if self.t == 0 { self.initial } else { self.transition };
         let n_vars = plan.indicator_offset.len();
         if evidence.len() != n_vars {
@@ -290,10 +293,10 @@ impl<'a> Filter<'a> {
             }
             let slots = self.mem.indicators.get_mut(off..off + card).ok_or(MALFORMED)?;
             for (s, x) in slots.iter_mut().enumerate() {
-                *x = if obs.is_none_or(|o| o as usize == s) { 1.0 } else { 0.0 };
+                *x = if obs.is_none_or(|o| o as usize == s) { T::one() } else { T::zero() };
             }
         }
-        let belief: &[f64] =
+        let belief: &[T] =
             if self.t == 0 { &[] } else { self.mem.belief.get(..plan.n_belief as usize).ok_or(MALFORMED)? };
         let inputs = Inputs { params: plan.params, indicators: &self.mem.indicators[..], belief };
         forward(plan.nodes, inputs, self.mem.values)?;

@@ -14,27 +14,15 @@
 
 #![deny(missing_docs)]
 
+pub mod bundle;
+#[cfg(feature = "capi")]
+pub mod capi;
 pub mod decide;
 pub mod filter;
+pub mod mission;
+mod node;
 
-/// One node of the circuit. Operands always refer to earlier nodes.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Node {
-    /// The constant 0.
-    Zero,
-    /// The constant 1.
-    One,
-    /// CPT parameter `k` (an index into the parameter table).
-    Param(u32),
-    /// Evidence indicator `k` (an index into the indicator table).
-    Indicator(u32),
-    /// Incoming belief entry `k` (an index into the interface states).
-    Belief(u32),
-    /// Sum of two earlier nodes.
-    Add(u32, u32),
-    /// Product of two earlier nodes.
-    Mul(u32, u32),
-}
+pub use node::Node;
 
 /// The arithmetic a backend evaluates in: f64 on the host, fixed point on the FPGA.
 pub trait Num: Copy {
@@ -60,6 +48,46 @@ impl Num for f64 {
     }
     fn mul(self, other: Self) -> Self {
         self * other
+    }
+}
+
+/// An absent index in a core table (no node for an indicator, no emergency scenario, ...).
+pub const ABSENT: u32 = u32::MAX;
+
+/// The numbers a filter runs in: a `Num` with division (normalisation) and a logarithm
+/// (the log-likelihood, kept in f64 whatever the node arithmetic). f64 on the host; the
+/// FPGA's fixed point implements it too.
+pub trait Real: Num + PartialOrd {
+    /// The bundle's number-format code for this type (0 = IEEE f64).
+    const FORMAT: u32;
+    /// Quotient; the filter only divides by a positive evidence mass.
+    fn div(self, other: Self) -> Self;
+    /// Natural logarithm, as f64.
+    fn ln(self) -> f64;
+    /// The nearest value to `x` (how the host writes tables in this format).
+    fn from_f64(x: f64) -> Self;
+    /// As f64 (for reports and the log-likelihood).
+    fn to_f64(self) -> f64;
+    /// Finite (never NaN or infinite).
+    fn is_finite(self) -> bool;
+}
+
+impl Real for f64 {
+    const FORMAT: u32 = 0;
+    fn div(self, other: Self) -> Self {
+        self / other
+    }
+    fn ln(self) -> f64 {
+        libm::log(self)
+    }
+    fn from_f64(x: f64) -> Self {
+        x
+    }
+    fn to_f64(self) -> f64 {
+        self
+    }
+    fn is_finite(self) -> bool {
+        f64::is_finite(self)
     }
 }
 

@@ -13,10 +13,14 @@
 //! 3. Fallback: when no alternative is eligible, the spec's `fallback` scenario (default:
 //!    the emergency scenario) is flown instead, with its own best placement, and the
 //!    decision says why.
+//!
+//! The host decides placements when a mission is built (`bundle::build` calls `place` for
+//! every scenario and external evidence code); the slice decision itself is
+//! `compiled::mission::Mission::step` (through `compiled::decide::fly`). The `Decider`
+//! keeps the alternatives with their exact fits for reports.
 
 use super::mcdm::Mcdm;
-pub use crate::compiled::decide::Rule;
-use crate::compiled::decide::decide_scenario;
+pub use crate::compiled::decide::{Choice, Rule};
 use crate::model::num::to_f64;
 use crate::model::placement::{Fit, Site, fit, parse_pattern, show_amount};
 use crate::model::{Model, Network};
@@ -47,28 +51,11 @@ impl Alternative {
     }
 }
 
-/// One slice's decision. Plain data, so deciding allocates nothing; `Decider::fallback_reason`
-/// words a fallback.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Choice {
-    /// The scenario flown next (a state of the DBN's decision variable).
-    pub scenario: Option<u16>,
-    /// The rule that chose it, if one fired.
-    pub rule: Option<Rule>,
-    /// The scenario the posterior (or a rule) chose, when it had no eligible placement and
-    /// `scenario` is the fallback instead.
-    pub fallback_from: Option<u16>,
-    /// The chosen alternative of the flown scenario (index into its alternatives).
-    pub placement: Option<usize>,
-}
-
 /// The decision function of a model.
 pub struct Decider {
-    failures: Vec<(usize, u16)>,
     alternatives: Vec<Vec<Alternative>>,
     mcdm: Option<Mcdm>,
     input_state: Vec<Option<usize>>,
-    thresholds: Vec<(u16, f64)>,
     fallback: Option<u16>,
     emergency: Option<u16>,
 }
@@ -115,15 +102,7 @@ impl Decider {
         let input_state = states.iter().map(|s| input_vals.iter().position(|x| x == s)).collect();
         let emergency =
             states.iter().position(|s| model.scenarios.iter().any(|sc| sc.id == *s && sc.emergency)).map(|k| k as u16);
-        Decider {
-            failures: dbn.failures.iter().map(|&(v, st)| (v, st as u16)).collect(),
-            alternatives,
-            mcdm,
-            input_state,
-            thresholds: dbn.thresholds.iter().map(|t| (t.state as u16, to_f64(&t.at_least))).collect(),
-            fallback: dbn.fallback.map(|s| s as u16).or(emergency),
-            emergency,
-        }
+        Decider { alternatives, mcdm, input_state, fallback: dbn.fallback.map(|s| s as u16).or(emergency), emergency }
     }
 
     /// The alternatives of `scenario`, with the EUs of the last `decide`.
@@ -181,33 +160,22 @@ impl Decider {
         format!("no placement fits ({})", each.join("; "))
     }
 
-    /// Decides one slice. `evidence` is the slice's DBN evidence (for the failure rule);
-    /// `argmax` is the ranking's first state; `fail_safe` forces the emergency scenario;
-    /// `observed` holds the MCDM's external evidence.
-    pub fn decide(
-        &mut self,
-        evidence: &[Option<u16>],
-        posterior: &[f64],
-        argmax: Option<u16>,
-        fail_safe: bool,
-        observed: &[Option<u16>],
-    ) -> Choice {
-        let (chosen, rule) =
-            decide_scenario(evidence, &self.failures, self.emergency, posterior, &self.thresholds, argmax);
-        let (chosen, rule) = match rule {
-            // A slice that failed safe flies the emergency scenario; a failure still says so.
-            None | Some(Rule::Threshold(_)) if fail_safe => (self.emergency, None),
-            _ => (chosen, rule),
-        };
-        let Some(s) = chosen else {
-            return Choice { scenario: None, rule, fallback_from: None, placement: None };
-        };
-        if let Some(k) = self.place(s, observed) {
-            return Choice { scenario: Some(s), rule, fallback_from: None, placement: Some(k) };
+    /// The emergency scenario.
+    pub fn emergency(&self) -> Option<u16> {
+        self.emergency
+    }
+
+    /// The fallback scenario (the spec's `fallback`, else the emergency scenario).
+    pub fn fallback(&self) -> Option<u16> {
+        self.fallback
+    }
+
+    /// Sets the expected utilities of `scenario`'s alternatives for display (`eu(k)` for
+    /// alternative k), as the bundle's table gives them for a slice's evidence.
+    pub fn show_eu(&mut self, scenario: u16, eu: impl Fn(usize) -> Option<f64>) {
+        if let Some(alts) = self.alternatives.get_mut(scenario as usize) {
+            alts.iter_mut().enumerate().for_each(|(k, a)| a.eu = eu(k));
         }
-        let to = self.fallback.filter(|&f| f != s);
-        let placement = to.and_then(|f| self.place(f, observed));
-        Choice { scenario: to.or(Some(s)), rule, fallback_from: Some(s), placement }
     }
 }
 

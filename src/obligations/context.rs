@@ -340,7 +340,7 @@ impl<'m> Cx<'m> {
             return Verdict::Exact;
         }
         let mut ranking = vec![0u16; post.len()];
-        let Some((d, rule)) = network_decision(&post, &self.priority, &self.thresholds, &mut ranking) else {
+        let Some((d, rule)) = network_decision(&post, &self.priority, &self.thresholds[..], &mut ranking) else {
             return Verdict::Impossible;
         };
         if rule.is_none() {
@@ -360,7 +360,7 @@ impl<'m> Cx<'m> {
         }
         let post = joint.posterior();
         let mut ranking = vec![0u16; post.len()];
-        network_decision(&post, &self.priority, &self.thresholds_q, &mut ranking).map(|(d, _)| d)
+        network_decision(&post, &self.priority, &self.thresholds_q[..], &mut ranking).map(|(d, _)| d)
     }
 
     /// Settles a verdict exactly for a slice that starts from `belief` (`None`: slice 0):

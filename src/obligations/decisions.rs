@@ -56,7 +56,7 @@ fn failure_evidence(cx: &Cx<'_>, partial: bool) -> Option<Vec<Evidence>> {
 
 /// The first declared failure that `ev` observes (the engine's own test of it).
 pub fn observed_failure(cx: &Cx<'_>, ev: &[Option<u16>]) -> Option<usize> {
-    crate::compiled::decide::observed_failure(ev, &cx.failures)
+    crate::compiled::decide::observed_failure(ev, &cx.failures[..])
 }
 
 fn state_name<'a>(cx: &'a Cx<'_>, s: u16) -> &'a str {

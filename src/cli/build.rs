@@ -1,0 +1,72 @@
+//! `sortie build` (a checked spec -> its mission bundle, and optionally the C header) and
+//! opening a bundle for `sortie run`.
+
+use anyhow::{Context, Result, anyhow, bail};
+use sortie::bundle::{AlignedBytes, spec_hash};
+use sortie::compiled::bundle::{Bundle, MAGIC, MAX_BYTES};
+use sortie::engine::Engine;
+use sortie::model::Model;
+use std::path::Path;
+use std::process::ExitCode;
+
+/// `sortie build SPEC [-o FILE.bin] [--emit-c FILE.h] [--no-source]`.
+pub fn build(spec: &Path, output: Option<&Path>, emit_c: Option<&Path>, no_source: bool) -> Result<ExitCode> {
+    if output.is_none() && emit_c.is_none() {
+        bail!("nothing to write: give --output FILE.bin and/or --emit-c FILE.h");
+    }
+    for out in [output, emit_c].into_iter().flatten() {
+        crate::files::check_output(out, &[spec])?;
+    }
+    if let (Some(a), Some(b)) = (output, emit_c)
+        && a == b
+    {
+        bail!("--output and --emit-c name the same file");
+    }
+    let model = crate::load_checked(spec)?;
+    let src = crate::read(spec)?;
+    let hash = spec_hash(&src);
+    let with_source = (!no_source).then_some(src.as_str());
+    let bytes = sortie::bundle::build(&model, with_source, hash).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
+    let bundle = Bundle::<f64>::from_bytes(bytes.as_bytes()).map_err(|e| anyhow!("internal: built {e}"))?;
+    let ram = bundle.mission().ram();
+    if let Some(out) = output {
+        crate::files::write_atomic(out, bytes.as_bytes())?;
+        let source = if with_source.is_some() { "with" } else { "without" };
+        eprintln!("{}: {} bytes ({source} the spec's text), RAM {} bytes", out.display(), bytes.len(), ram.bytes::<f64>());
+    }
+    if let Some(h) = emit_c {
+        // Firmware has no use for the source: the header carries the tables only.
+        let stripped = sortie::bundle::build(&model, None, hash).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
+        let b = Bundle::<f64>::from_bytes(stripped.as_bytes()).map_err(|e| anyhow!("internal: built {e}"))?;
+        let text = sortie::bundle::c::header(&b, &model.dbn, &spec.display().to_string());
+        crate::files::write_atomic(h, text.as_bytes())?;
+        eprintln!("{}: {} bytes of tables as C", h.display(), stripped.len());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Whether `path` starts with the bundle magic (so `run` takes it as a bundle, whatever its name).
+pub fn is_bundle(path: &Path) -> bool {
+    let mut head = [0u8; 8];
+    std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head)).is_ok() && &head == MAGIC
+}
+
+/// Opens a bundle for `run`: validated by the core reader (an invalid one is an error with
+/// the byte offset), its embedded spec lowered for names and reports and checked against
+/// the bundle's hash.
+pub fn open(path: &Path) -> Result<(Model, Engine)> {
+    let raw = crate::files::read_bytes(path, MAX_BYTES as u64)?;
+    let bytes = AlignedBytes::new(&raw);
+    let bundle = Bundle::<f64>::from_bytes(bytes.as_bytes()).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let src = bundle.source();
+    if src.is_empty() {
+        bail!("{}: the bundle was built with --no-source; `run` needs the spec's text for its reports", path.display());
+    }
+    if spec_hash(src) != *bundle.spec_hash() {
+        bail!("{}: the embedded spec does not match the bundle's spec hash", path.display());
+    }
+    let (model, _) = sortie::pipeline::load_model(src)
+        .map_err(|_| anyhow!("{}: the embedded spec does not validate", path.display()))?;
+    let engine = Engine::from_bundle(bytes, Some(&model)).with_context(|| format!("{}", path.display()))?;
+    Ok((model, engine))
+}

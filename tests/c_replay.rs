@@ -1,0 +1,91 @@
+//! The onboard core from C: `sortie build --emit-c` writes the case study's bundle as a
+//! header, `tests/no_std_smoke` (a `#![no_std]` staticlib with no allocator) is linked into
+//! `replay.c`, and the C program replays the shipped traces. Every slice's decision,
+//! placement, posterior, prediction and log-likelihood must agree with `sortie run` from
+//! the spec and from the `.bin` bundle, and with the golden decision file
+//! `vectors/case_study_decisions.csv` (1e-12; regenerate with `UPDATE_EXPECT=1`).
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+/// The paper's V.D trace, a nominal flight, and 200 sampled slices
+/// (`sortie trace spec/uav_case_study.mission --slices 200 --seed 11 --missing 0.1`) that
+/// visit seven scenarios and the failure rule.
+const TRACES: [&str; 3] = ["spec/traces/case_study.csv", "spec/traces/nominal.csv", "spec/traces/sampled_200.csv"];
+
+fn run(cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap_or_else(|e| panic!("{cmd:?}: {e}"));
+    assert!(out.status.success(), "{cmd:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn sortie_ok(args: &[&str]) -> String {
+    let out = common::sortie(args);
+    assert!(out.status.success(), "sortie {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// Builds the staticlib and links the replay program against `dir/mission.h`.
+fn replay_binary(dir: &Path) -> PathBuf {
+    let manifest = Path::new(ROOT).join("tests/no_std_smoke/Cargo.toml");
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    run(Command::new(cargo).args(["build", "--quiet", "--release", "--manifest-path"]).arg(&manifest));
+    let lib = Path::new(ROOT).join("tests/no_std_smoke/target/release/libno_std_smoke.a");
+    let exe = dir.join("replay");
+    run(Command::new("cc")
+        .args(["-O2", "-Wall", "-Wextra", "-Werror", "-I"])
+        .arg(dir)
+        .arg("-o")
+        .arg(&exe)
+        .arg(Path::new(ROOT).join("tests/no_std_smoke/replay.c"))
+        .arg(lib)
+        .args(["-lm", "-Wl,--gc-sections"]));
+    exe
+}
+
+/// Rows of cells; numbers compared to 1e-12, everything else exactly.
+fn assert_same(what: &str, got: &str, want: &str) {
+    let (g, w): (Vec<&str>, Vec<&str>) = (got.lines().collect(), want.lines().collect());
+    assert_eq!(g.len(), w.len(), "{what}: {} rows, expected {}", g.len(), w.len());
+    assert!(g.len() > 1, "{what}: no slices");
+    for (k, (a, b)) in g.iter().zip(&w).enumerate() {
+        let (ca, cb): (Vec<&str>, Vec<&str>) = (a.split(',').collect(), b.split(',').collect());
+        assert_eq!(ca.len(), cb.len(), "{what} row {k}: {a} vs {b}");
+        for (x, y) in ca.iter().zip(&cb) {
+            let same = match (x.parse::<f64>(), y.parse::<f64>()) {
+                (Ok(p), Ok(q)) => p == q || (p - q).abs() <= 1e-12,
+                _ => x == y,
+            };
+            assert!(same, "{what} row {k}: `{x}` vs `{y}`\n  {a}\n  {b}");
+        }
+    }
+}
+
+#[test]
+fn the_c_replay_of_the_bundle_agrees_with_sortie_run_on_every_slice() {
+    let dir = std::env::temp_dir().join(format!("sortie-c-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (bin, header) = (dir.join("mission.bin"), dir.join("mission.h"));
+    let spec = "spec/uav_case_study.mission";
+    sortie_ok(&["build", spec, "-o", bin.to_str().unwrap(), "--emit-c", header.to_str().unwrap()]);
+    let replay = replay_binary(&dir);
+    let mut golden = String::new();
+    for trace in TRACES {
+        let from_spec = sortie_ok(&["run", spec, "--trace", trace, "--format", "csv"]);
+        let from_bundle = sortie_ok(&["run", bin.to_str().unwrap(), "--trace", trace, "--format", "csv"]);
+        let from_c = run(Command::new(&replay).arg(Path::new(ROOT).join(trace)));
+        assert_eq!(from_bundle, from_spec, "{trace}: `run` from the bundle differs from `run` from the spec");
+        assert_same(&format!("{trace}: C replay vs sortie run"), &from_c, &from_spec);
+        golden.push_str(&format!("# {trace}\n{from_spec}"));
+    }
+    let path = Path::new(ROOT).join("vectors/case_study_decisions.csv");
+    if std::env::var_os("UPDATE_EXPECT").is_some() {
+        std::fs::write(&path, &golden).unwrap();
+    }
+    let want = std::fs::read_to_string(&path)
+        .unwrap_or_else(|_| panic!("{} is missing: run UPDATE_EXPECT=1 cargo test --test c_replay", path.display()));
+    assert_same("golden vectors/case_study_decisions.csv (UPDATE_EXPECT=1 cargo test --test c_replay)", &golden, &want);
+}
