@@ -6,22 +6,34 @@ mod common;
 use sortie::engine::Engine;
 use sortie::engine::sample::Sampler;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // Per thread, so tests running in parallel do not count each other's allocations.
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+fn count() {
+    // `try_with`: the allocator also runs while thread-locals are torn down.
+    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -42,13 +54,56 @@ fn ten_thousand_slices_allocate_nothing() {
     }
     let mut engine = Engine::new(&model).unwrap();
     let mut decisions = [0usize; 8];
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     for ev in &trace {
         let step = engine.step(ev).unwrap();
         decisions[step.decision().unwrap() as usize] += 1;
     }
-    let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let during = allocations() - before;
     assert_eq!(during, 0, "{during} allocations in {slices} slices");
     // The run did real work: more than one scenario was chosen along the way.
     assert!(decisions.iter().filter(|&&n| n > 0).count() > 1, "{decisions:?}");
+}
+
+/// The core alone: the case study's bundle read by `compiled::bundle` from bytes, stepped
+/// with caller storage (what the onboard firmware runs), allocates nothing per slice.
+#[test]
+fn the_core_over_a_bundle_allocates_nothing_per_slice() {
+    use sortie::compiled::bundle::Bundle;
+    use sortie::compiled::mission::{State, Storage};
+    let model = common::case_study();
+    let net = &model.dbn;
+    let observed: Vec<usize> = net.observed();
+    let mut sampler = Sampler::new(net, 2);
+    let mut trace = vec![vec![None; net.vars.len()]; 10_000];
+    for ev in &mut trace {
+        sampler.next_evidence(&observed, 0.1, ev);
+    }
+    let bytes = sortie::bundle::build(&model, None, [0; 32]).unwrap();
+    let mission = Bundle::<f64>::from_bytes(bytes.as_bytes()).unwrap().mission();
+    let r = mission.ram();
+    let (mut values, mut adjoint) = (vec![0.0; r.nodes], vec![0.0; r.nodes]);
+    let (mut indicators, mut marginals) = (vec![0.0; r.indicators], vec![0.0; r.indicators]);
+    let (mut belief, mut prediction) = (vec![0.0; r.belief], vec![0.0; r.states]);
+    let (mut ranking, mut kept) = (vec![0u16; r.states], vec![None; r.vars]);
+    let mut storage = Storage {
+        values: &mut values,
+        adjoint: &mut adjoint,
+        indicators: &mut indicators,
+        belief: &mut belief,
+        marginals: &mut marginals,
+        prediction: &mut prediction,
+        ranking: &mut ranking,
+        kept: &mut kept,
+    };
+    let mut state = State::default();
+    let mut scenarios = [0usize; 8];
+    let before = allocations();
+    for ev in &trace {
+        let d = mission.step(&mut storage, &mut state, ev, &[]).unwrap();
+        scenarios[d.choice.scenario.unwrap() as usize] += 1;
+    }
+    let during = allocations() - before;
+    assert_eq!(during, 0, "{during} allocations in {} slices", trace.len());
+    assert!(scenarios.iter().filter(|&&n| n > 0).count() > 1, "{scenarios:?}");
 }

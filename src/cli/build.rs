@@ -32,7 +32,12 @@ pub fn build(spec: &Path, output: Option<&Path>, emit_c: Option<&Path>, no_sourc
     if let Some(out) = output {
         crate::files::write_atomic(out, bytes.as_bytes())?;
         let source = if with_source.is_some() { "with" } else { "without" };
-        eprintln!("{}: {} bytes ({source} the spec's text), RAM {} bytes", out.display(), bytes.len(), ram.bytes::<f64>());
+        eprintln!(
+            "{}: {} bytes ({source} the spec's text), RAM {} bytes",
+            out.display(),
+            bytes.len(),
+            ram.bytes::<f64>()
+        );
     }
     if let Some(h) = emit_c {
         // Firmware has no use for the source: the header carries the tables only.

@@ -423,8 +423,7 @@ impl<'a, T: Real + AnyBitPattern> Bundle<'a, T> {
         }
         let declared = word(bytes, 16)?;
         if declared as usize != bytes.len() {
-            let at = if (declared as usize) > bytes.len() { bytes.len() } else { 16 };
-            return err(at, Problem::Length { declared, actual: bytes.len() });
+            return err(16, Problem::Length { declared, actual: bytes.len() });
         }
         if !(bytes.as_ptr() as usize).is_multiple_of(8) {
             return err(0, Problem::Misaligned);
