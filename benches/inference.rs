@@ -9,20 +9,26 @@ use sortie::engine::sample::Sampler;
 use sortie::infer::StaticEngine;
 use std::hint::black_box;
 
-/// One slice update per iteration over a seeded trace the model itself produces, so the
-/// evidence varies the way a real mission's does.
-fn slice_update(c: &mut Criterion, name: &str, src: &str, decide: bool) {
-    let (model, _) = sortie::pipeline::load_model(src).expect("spec loads");
+/// 1024 slices of evidence sampled from the model's own DBN (seed 5, 10% unobserved).
+fn sampled_trace(model: &sortie::model::Model) -> Vec<Vec<Option<u16>>> {
     let net = &model.dbn;
     let observed: Vec<usize> = net.observed();
     let mut sampler = Sampler::new(net, 5);
-    let trace: Vec<Vec<Option<u16>>> = (0..1024)
+    (0..1024)
         .map(|_| {
             let mut ev = vec![None; net.vars.len()];
             sampler.next_evidence(&observed, 0.1, &mut ev);
             ev
         })
-        .collect();
+        .collect()
+}
+
+/// One slice update per iteration over a seeded trace the model itself produces, so the
+/// evidence varies the way a real mission's does.
+fn slice_update(c: &mut Criterion, name: &str, src: &str, decide: bool) {
+    let (model, _) = sortie::pipeline::load_model(src).expect("spec loads");
+    let net = &model.dbn;
+    let trace = sampled_trace(&model);
     // Without the decision function: filtering, marginals, prediction and the ranking only.
     let mut engine = if decide { Engine::new(&model) } else { Engine::for_network(net, 1 << 16) }.expect("engine");
     let m = engine.mission();
@@ -45,10 +51,35 @@ fn slice_update(c: &mut Criterion, name: &str, src: &str, decide: bool) {
     });
 }
 
+/// The onboard path: the case study's bundle validated from bytes by the core reader, one
+/// `Mission::step` per iteration over caller storage (no engine, no host tables).
+fn case_study_core(c: &mut Criterion) {
+    use sortie::compiled::bundle::Bundle;
+    use sortie::compiled::mission::State;
+    let (model, _) = sortie::pipeline::load_model(include_str!("../spec/uav_case_study.mission")).expect("spec loads");
+    let trace = sampled_trace(&model);
+    let bytes = sortie::bundle::build(&model, None, [0; 32]).expect("bundle");
+    let mission = Bundle::<f64>::from_bytes(bytes.as_bytes()).expect("valid").mission();
+    eprintln!("case_study_core_step: bundle {} bytes, RAM {} bytes", bytes.len(), mission.ram().bytes::<f64>());
+    let mut own = sortie::bundle::OwnedStorage::new(&mission);
+    let mut storage = own.storage();
+    let mut state = State::default();
+    mission.step(&mut storage, &mut state, &trace[0], &[]).expect("slice 0");
+    let mut k = 1;
+    c.bench_function("case_study_core_step", |b| {
+        b.iter(|| {
+            let d = mission.step(&mut storage, &mut state, black_box(&trace[k]), &[]).expect("slice");
+            k = if k + 1 == trace.len() { 1 } else { k + 1 };
+            black_box(d.choice.scenario)
+        })
+    });
+}
+
 fn case_study_slice(c: &mut Criterion) {
     let src = include_str!("../spec/uav_case_study.mission");
     slice_update(c, "case_study_filter_only", src, false);
     slice_update(c, "case_study_slice_update", src, true);
+    case_study_core(c);
 }
 
 fn patrol_30_slice(c: &mut Criterion) {

@@ -10,9 +10,10 @@
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use sortie::bundle::AlignedBytes;
+use sortie::bundle::OwnedStorage;
 use sortie::compiled::bundle::{Bundle, checksum};
 use sortie::compiled::decide::Rule;
-use sortie::compiled::mission::{Mission, State, Storage};
+use sortie::compiled::mission::State;
 use sortie::engine::Engine;
 use sortie::engine::decision::Decider;
 use sortie::engine::sample::Sampler;
@@ -133,7 +134,10 @@ fn load(k: &Knobs) -> Option<Model> {
 
 /// Sampled evidence (10% unobserved), every fourth slice with every observed variable set
 /// to a random state, which the model often rules out; and random MCDM evidence.
-fn traces(model: &Model, seed: u64, n: usize) -> Vec<(Vec<Option<u16>>, Vec<Option<u16>>)> {
+/// One slice's DBN evidence and MCDM evidence.
+type Slice = (Vec<Option<u16>>, Vec<Option<u16>>);
+
+fn traces(model: &Model, seed: u64, n: usize) -> Vec<Slice> {
     let net = &model.dbn;
     let observed = net.observed();
     let mut sampler = Sampler::new(net, seed);
@@ -155,45 +159,6 @@ fn traces(model: &Model, seed: u64, n: usize) -> Vec<(Vec<Option<u16>>, Vec<Opti
             (ev, mcdm)
         })
         .collect()
-}
-
-/// The storage a mission needs, owned.
-struct Owned {
-    f: [Vec<f64>; 6],
-    ranking: Vec<u16>,
-    kept: Vec<Option<u16>>,
-}
-
-impl Owned {
-    fn new(m: &Mission<'_>) -> Owned {
-        let r = m.ram();
-        Owned {
-            f: [
-                vec![0.0; r.nodes],
-                vec![0.0; r.nodes],
-                vec![0.0; r.indicators],
-                vec![0.0; r.belief],
-                vec![0.0; r.indicators],
-                vec![0.0; r.states],
-            ],
-            ranking: vec![0; r.states],
-            kept: vec![None; r.vars],
-        }
-    }
-
-    fn storage(&mut self) -> Storage<'_> {
-        let [values, adjoint, indicators, belief, marginals, prediction] = &mut self.f;
-        Storage {
-            values,
-            adjoint,
-            indicators,
-            belief,
-            marginals,
-            prediction,
-            ranking: &mut self.ranking,
-            kept: &mut self.kept,
-        }
-    }
 }
 
 /// The placement the rules and a live MCDM query choose for the flown scenario, without
@@ -219,7 +184,7 @@ proptest! {
         let file: Vec<u8> = engine.bundle().to_vec();
         let bytes = AlignedBytes::new(&file);
         let mission = Bundle::<f64>::from_bytes(bytes.as_bytes()).unwrap().mission();
-        let mut own = Owned::new(&mission);
+        let mut own = OwnedStorage::new(&mission);
         let mut state = State::default();
         let mut oracle = Decider::new(&model);
         let su = 2u16;
@@ -230,7 +195,7 @@ proptest! {
             prop_assert_eq!(d.choice, step.choice, "slice {}", t);
             prop_assert_eq!(d.fail_safe, step.fail_safe.is_some());
             prop_assert_eq!(d.argmax, step.argmax);
-            let post = mission.posterior(&own.f[4]);
+            let post = mission.posterior(own.marginals());
             for (a, b) in post.iter().zip(step.posterior) {
                 prop_assert!((a - b).abs() <= 1e-12, "slice {}: {:?} vs {:?}", t, post, step.posterior);
             }
@@ -285,7 +250,7 @@ proptest! {
                 Err(e) => prop_assert!(e.offset < bad.len(), "{}", e),
                 Ok(b) => {
                     let m = b.mission();
-                    let mut own = Owned::new(&m);
+                    let mut own = OwnedStorage::new(&m);
                     let mut state = State::default();
                     for (ev, mcdm) in traces(&model, 3, 6) {
                         let _ = m.step(&mut own.storage(), &mut state, &ev, &mcdm);

@@ -89,3 +89,32 @@ fn the_c_replay_of_the_bundle_agrees_with_sortie_run_on_every_slice() {
         .unwrap_or_else(|_| panic!("{} is missing: run UPDATE_EXPECT=1 cargo test --test c_replay", path.display()));
     assert_same("golden vectors/case_study_decisions.csv (UPDATE_EXPECT=1 cargo test --test c_replay)", &golden, &want);
 }
+
+#[test]
+fn a_corrupt_bundle_is_exit_2_with_the_byte_offset_and_a_refuted_spec_is_not_built() {
+    let dir = std::env::temp_dir().join(format!("sortie-bad-bundle-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bin = dir.join("mission.bin");
+    sortie_ok(&["build", "spec/uav_case_study.mission", "-o", bin.to_str().unwrap()]);
+    let mut bytes = std::fs::read(&bin).unwrap();
+    bytes[300] ^= 0x40;
+    let bad = dir.join("bad.bin");
+    std::fs::write(&bad, &bytes).unwrap();
+    let out = common::sortie(&["run", bad.to_str().unwrap(), "--trace", "spec/traces/case_study.csv"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("invalid bundle at byte 20: checksum mismatch"), "{err}");
+    assert!(out.stdout.is_empty(), "nothing is printed from a bad bundle");
+    let truncated = dir.join("short.bin");
+    std::fs::write(&truncated, &bytes[..1000]).unwrap();
+    let out = common::sortie(&["run", truncated.to_str().unwrap(), "--trace", "spec/traces/case_study.csv"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("invalid bundle at byte 16: the bundle declares"), "{err}");
+    let refuted = dir.join("refuted.bin");
+    let out = common::sortie(&["build", "spec/refuted/false_alarm.mission", "-o", refuted.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("refuted obligations"), "{err}");
+    assert!(!refuted.exists(), "no bundle is written for a refuted spec");
+}

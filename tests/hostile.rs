@@ -180,6 +180,7 @@ fn devices_fifos_and_directories_are_refused_without_reading_them() {
     assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
     let good = scratch("good.mission", &minimal());
     let trace = scratch("good.csv", "t,hm_alarm\n0,off\n");
+    let out_bin = std::env::temp_dir().join(format!("sortie-hostile-{}.bin", std::process::id()));
     let bif = scratch(
         "good.bif",
         "network n {}\nvariable a { type discrete [2] { x, y }; }\nprobability ( a ) { table 0.5, 0.5; }\n",
@@ -192,6 +193,7 @@ fn devices_fifos_and_directories_are_refused_without_reading_them() {
             vec!["infer", bad],
             vec!["run", bad, "--trace", path(&trace)],
             vec!["run", path(&good), "--trace", bad],
+            vec!["build", bad, "-o", path(&out_bin)],
             vec!["infer", path(&bif), "--evidence-file", bad],
             vec!["vision", "labels", bad, "--threshold", "10"],
         ] {

@@ -70,7 +70,7 @@ fn ten_thousand_slices_allocate_nothing() {
 #[test]
 fn the_core_over_a_bundle_allocates_nothing_per_slice() {
     use sortie::compiled::bundle::Bundle;
-    use sortie::compiled::mission::{State, Storage};
+    use sortie::compiled::mission::State;
     let model = common::case_study();
     let net = &model.dbn;
     let observed: Vec<usize> = net.observed();
@@ -81,21 +81,8 @@ fn the_core_over_a_bundle_allocates_nothing_per_slice() {
     }
     let bytes = sortie::bundle::build(&model, None, [0; 32]).unwrap();
     let mission = Bundle::<f64>::from_bytes(bytes.as_bytes()).unwrap().mission();
-    let r = mission.ram();
-    let (mut values, mut adjoint) = (vec![0.0; r.nodes], vec![0.0; r.nodes]);
-    let (mut indicators, mut marginals) = (vec![0.0; r.indicators], vec![0.0; r.indicators]);
-    let (mut belief, mut prediction) = (vec![0.0; r.belief], vec![0.0; r.states]);
-    let (mut ranking, mut kept) = (vec![0u16; r.states], vec![None; r.vars]);
-    let mut storage = Storage {
-        values: &mut values,
-        adjoint: &mut adjoint,
-        indicators: &mut indicators,
-        belief: &mut belief,
-        marginals: &mut marginals,
-        prediction: &mut prediction,
-        ranking: &mut ranking,
-        kept: &mut kept,
-    };
+    let mut own = sortie::bundle::OwnedStorage::new(&mission);
+    let mut storage = own.storage();
     let mut state = State::default();
     let mut scenarios = [0usize; 8];
     let before = allocations();

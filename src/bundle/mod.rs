@@ -12,6 +12,7 @@ use crate::compile::{Plan, SliceKind, compile, compile_prediction};
 use crate::compiled::bundle::{
     HEADER, MAGIC, MAX_BYTES, MAX_CHOICES, N_SCALARS, N_SECTIONS, Scalar, Section, VERSION, flags,
 };
+use crate::compiled::mission::{Mission, Storage};
 use crate::compiled::{ABSENT, Inputs, Node, Real, backward, forward};
 use crate::engine::decision::Decider;
 use crate::model::num::to_f64;
@@ -82,6 +83,69 @@ impl AlignedBytes {
     /// The bytes.
     pub fn as_bytes(&self) -> &[u8] {
         &bytemuck::cast_slice::<u64, u8>(&self.words)[..self.len]
+    }
+}
+
+/// The storage `Mission::step` needs, owned on the host (the engine's, tests' and
+/// benchmarks'; onboard it is static memory or `compiled::capi`'s block).
+#[derive(Clone, Debug)]
+pub struct OwnedStorage {
+    numbers: [Vec<f64>; 6],
+    ranking: Vec<u16>,
+    kept: Vec<Option<u16>>,
+}
+
+impl OwnedStorage {
+    /// Sized for `mission` (`Mission::ram`).
+    pub fn new(mission: &Mission<'_>) -> OwnedStorage {
+        let r = mission.ram();
+        OwnedStorage {
+            numbers: [
+                vec![0.0; r.nodes],
+                vec![0.0; r.nodes],
+                vec![1.0; r.indicators],
+                vec![0.0; r.belief],
+                vec![0.0; r.indicators],
+                vec![0.0; r.states],
+            ],
+            ranking: vec![0; r.states],
+            kept: vec![None; r.vars],
+        }
+    }
+
+    /// The borrowed view `step` writes into.
+    pub fn storage(&mut self) -> Storage<'_> {
+        let [values, adjoint, indicators, belief, marginals, prediction] = &mut self.numbers;
+        Storage {
+            values,
+            adjoint,
+            indicators,
+            belief,
+            marginals,
+            prediction,
+            ranking: &mut self.ranking,
+            kept: &mut self.kept,
+        }
+    }
+
+    /// Filtered marginals after the last step, indexed like the indicators.
+    pub fn marginals(&self) -> &[f64] {
+        &self.numbers[4]
+    }
+
+    /// The belief over the interface.
+    pub fn belief(&self) -> &[f64] {
+        &self.numbers[3]
+    }
+
+    /// The decision variable's one-step prediction.
+    pub fn prediction(&self) -> &[f64] {
+        &self.numbers[5]
+    }
+
+    /// The scenarios, best first.
+    pub fn ranking(&self) -> &[u16] {
+        &self.ranking
     }
 }
 

@@ -14,6 +14,8 @@ pub fn build(spec: &Path, output: Option<&Path>, emit_c: Option<&Path>, no_sourc
     if output.is_none() && emit_c.is_none() {
         bail!("nothing to write: give --output FILE.bin and/or --emit-c FILE.h");
     }
+    // The spec first: a FIFO, a device or a directory is refused before anything else.
+    let src = crate::read(spec)?;
     for out in [output, emit_c].into_iter().flatten() {
         crate::files::check_output(out, &[spec])?;
     }
@@ -23,7 +25,6 @@ pub fn build(spec: &Path, output: Option<&Path>, emit_c: Option<&Path>, no_sourc
         bail!("--output and --emit-c name the same file");
     }
     let model = crate::load_checked(spec)?;
-    let src = crate::read(spec)?;
     let hash = spec_hash(&src);
     let with_source = (!no_source).then_some(src.as_str());
     let bytes = sortie::bundle::build(&model, with_source, hash).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
@@ -50,8 +51,13 @@ pub fn build(spec: &Path, output: Option<&Path>, emit_c: Option<&Path>, no_sourc
     Ok(ExitCode::SUCCESS)
 }
 
-/// Whether `path` starts with the bundle magic (so `run` takes it as a bundle, whatever its name).
+/// Whether `path` is a regular file that starts with the bundle magic (so `run` takes it as
+/// a bundle, whatever its name). Anything else (a FIFO, a device) is left to the spec
+/// reader, which refuses it without opening it.
 pub fn is_bundle(path: &Path) -> bool {
+    if !std::fs::metadata(path).is_ok_and(|m| m.is_file()) {
+        return false;
+    }
     let mut head = [0u8; 8];
     std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head)).is_ok() && &head == MAGIC
 }

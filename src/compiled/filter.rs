@@ -233,6 +233,8 @@ impl<'a, T: Real> Filter<'a, T> {
             return Err(StepError::ImpossibleEvidence);
         }
         backward(plan.nodes, plan.root, self.mem.values, self.mem.adjoint)?;
+        // One division per slice; every normalisation below multiplies by it.
+        let inv = T::one().div(p_e);
         let n_ind = plan.n_indicators();
         if self.mem.marginals.len() < n_ind || self.mem.indicators.len() < n_ind {
             return Err(MALFORMED);
@@ -242,14 +244,14 @@ impl<'a, T: Real> Filter<'a, T> {
                 ABSENT => T::zero(),
                 n => *self.mem.adjoint.get(n as usize).ok_or(MALFORMED)?,
             };
-            self.mem.marginals[k] = adjoint.mul(self.mem.indicators[k]).div(p_e);
+            self.mem.marginals[k] = adjoint.mul(self.mem.indicators[k]).mul(inv);
         }
         // The belief is written last: the forward pass above read the old one.
         if self.mem.belief.len() < plan.outputs.len() {
             return Err(MALFORMED);
         }
         for (b, &o) in self.mem.belief.iter_mut().zip(plan.outputs) {
-            *b = self.mem.values.get(o as usize).ok_or(MALFORMED)?.div(p_e);
+            *b = self.mem.values.get(o as usize).ok_or(MALFORMED)?.mul(inv);
         }
         if let Some(pred) = self.prediction {
             let n = plan.outputs.len();

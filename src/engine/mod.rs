@@ -18,10 +18,10 @@ pub mod mcdm;
 pub mod sample;
 pub mod trace;
 
-use crate::bundle::{AlignedBytes, BuildError};
+use crate::bundle::{AlignedBytes, BuildError, OwnedStorage};
 use crate::compiled::bundle::{Bundle, BundleError};
 use crate::compiled::filter::StepError;
-use crate::compiled::mission::{Decision, Mission, State, Storage};
+use crate::compiled::mission::{Decision, Mission, State};
 use crate::model::{Model, Network};
 use decision::{Alternative, Choice, Decider};
 
@@ -126,14 +126,7 @@ self_cell::self_cell!(
 /// A mission bundle with its storage, stepped by the core.
 pub struct Engine {
     loaded: Loaded,
-    values: Vec<f64>,
-    adjoint: Vec<f64>,
-    indicators: Vec<f64>,
-    belief: Vec<f64>,
-    marginals: Vec<f64>,
-    prediction: Vec<f64>,
-    ranking: Vec<u16>,
-    kept: Vec<Option<u16>>,
+    storage: OwnedStorage,
     decider: Option<Decider>,
     state: State,
     last: Decision,
@@ -171,16 +164,8 @@ impl Engine {
                 return Err(EngineError::Mismatch);
             }
         }
-        let ram = mission.ram();
         Ok(Engine {
-            values: vec![0.0; ram.nodes],
-            adjoint: vec![0.0; ram.nodes],
-            indicators: vec![1.0; ram.indicators],
-            belief: vec![0.0; ram.belief],
-            marginals: vec![0.0; ram.indicators],
-            prediction: vec![0.0; ram.states],
-            ranking: vec![0; ram.states],
-            kept: vec![None; ram.vars],
+            storage: OwnedStorage::new(&mission),
             decider,
             state: State::default(),
             last: Decision {
@@ -218,20 +203,21 @@ impl Engine {
     /// Filtered marginals of every variable after the last step, indexed per variable as
     /// the plan's `indicator_offset` says.
     pub fn marginals(&self) -> &[f64] {
-        &self.marginals
+        self.storage.marginals()
     }
 
     /// Filtered marginal of variable `v` after the last step.
     pub fn marginal(&self, v: usize) -> &[f64] {
         let off = self.mission().transition.indicator_offset;
         let start = off[v] as usize;
-        let end = off.get(v + 1).map_or(self.marginals.len(), |&o| o as usize);
-        &self.marginals[start..end]
+        let marginals = self.storage.marginals();
+        let end = off.get(v + 1).map_or(marginals.len(), |&o| o as usize);
+        &marginals[start..end]
     }
 
     /// The belief over the interface after the last step.
     pub fn belief(&self) -> &[f64] {
-        &self.belief
+        self.storage.belief()
     }
 
     /// The decision function's alternatives and fits (absent for a bare network).
@@ -261,17 +247,7 @@ impl Engine {
     /// `step` borrows the engine mutably; this pair lets a caller keep using `&self`.)
     pub fn advance(&mut self, evidence: &[Option<u16>], mcdm_evidence: &[Option<u16>]) -> Result<(), StepError> {
         let mission = *self.loaded.borrow_dependent();
-        let mut storage = Storage {
-            values: &mut self.values,
-            adjoint: &mut self.adjoint,
-            indicators: &mut self.indicators,
-            belief: &mut self.belief,
-            marginals: &mut self.marginals,
-            prediction: &mut self.prediction,
-            ranking: &mut self.ranking,
-            kept: &mut self.kept,
-        };
-        let decision = mission.step(&mut storage, &mut self.state, evidence, mcdm_evidence)?;
+        let decision = mission.step(&mut self.storage.storage(), &mut self.state, evidence, mcdm_evidence)?;
         let placement = mission.scenarios.and_then(|s| s.placement);
         if let (Some(dec), Some(s), Some(p)) = (&mut self.decider, decision.choice.scenario, placement) {
             let code = mission.evidence_code(mcdm_evidence);
@@ -293,9 +269,9 @@ impl Engine {
             t: d.t,
             p_evidence: d.p_evidence,
             log_likelihood: d.log_likelihood,
-            posterior: mission.posterior(&self.marginals),
-            prediction: &self.prediction,
-            ranking: &self.ranking,
+            posterior: mission.posterior(self.storage.marginals()),
+            prediction: self.storage.prediction(),
+            ranking: self.storage.ranking(),
             argmax: d.argmax,
             choice: d.choice,
             alternatives,
