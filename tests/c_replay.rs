@@ -28,20 +28,30 @@ fn sortie_ok(args: &[&str]) -> String {
     String::from_utf8(out.stdout).unwrap()
 }
 
-/// Builds the staticlib and links the replay program against `dir/mission.h`.
-fn replay_binary(dir: &Path) -> PathBuf {
+/// Builds the staticlib (for `target`, or the host) and links the replay program against
+/// `dir/mission.h` with `cc` and its flags.
+fn replay_binary(dir: &Path, target: Option<&str>, cc: &str, flags: &[&str]) -> PathBuf {
     let manifest = Path::new(ROOT).join("tests/no_std_smoke/Cargo.toml");
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    run(Command::new(cargo).args(["build", "--quiet", "--release", "--manifest-path"]).arg(&manifest));
-    let lib = Path::new(ROOT).join("tests/no_std_smoke/target/release/libno_std_smoke.a");
-    let exe = dir.join("replay");
-    run(Command::new("cc")
+    let mut build = Command::new(cargo);
+    build.args(["build", "--quiet", "--release", "--manifest-path"]).arg(&manifest);
+    if let Some(t) = target {
+        build.args(["--target", t]);
+    }
+    run(&mut build);
+    let lib = match target {
+        Some(t) => format!("tests/no_std_smoke/target/{t}/release/libno_std_smoke.a"),
+        None => "tests/no_std_smoke/target/release/libno_std_smoke.a".into(),
+    };
+    let exe = dir.join(if target.is_some() { "replay.elf" } else { "replay" });
+    run(Command::new(cc)
+        .args(flags)
         .args(["-O2", "-Wall", "-Wextra", "-Werror", "-I"])
         .arg(dir)
         .arg("-o")
         .arg(&exe)
         .arg(Path::new(ROOT).join("tests/no_std_smoke/replay.c"))
-        .arg(lib)
+        .arg(Path::new(ROOT).join(lib))
         .args(["-lm", "-Wl,--gc-sections"]));
     exe
 }
@@ -71,7 +81,7 @@ fn the_c_replay_of_the_bundle_agrees_with_sortie_run_on_every_slice() {
     let (bin, header) = (dir.join("mission.bin"), dir.join("mission.h"));
     let spec = "spec/uav_case_study.mission";
     sortie_ok(&["build", spec, "-o", bin.to_str().unwrap(), "--emit-c", header.to_str().unwrap()]);
-    let replay = replay_binary(&dir);
+    let replay = replay_binary(&dir, None, "cc", &[]);
     let mut golden = String::new();
     for trace in TRACES {
         let from_spec = sortie_ok(&["run", spec, "--trace", trace, "--format", "csv"]);
@@ -117,4 +127,32 @@ fn a_corrupt_bundle_is_exit_2_with_the_byte_offset_and_a_refuted_spec_is_not_bui
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("refuted obligations"), "{err}");
     assert!(!refuted.exists(), "no bundle is written for a refuted spec");
+}
+
+/// The same replay on an emulated Cortex-A9, bare metal: the staticlib for
+/// `armv7a-none-eabi` (soft float), newlib with semihosting for the C side, QEMU's
+/// `realview-pbx-a9` board. Not in CI (it needs `rustup target add armv7a-none-eabi` and
+/// the Debian packages gcc-arm-none-eabi, libnewlib-arm-none-eabi and qemu-system-arm):
+/// `cargo test --test c_replay -- --ignored`.
+#[test]
+#[ignore = "needs the armv7a-none-eabi target, gcc-arm-none-eabi and qemu-system-arm"]
+fn the_replay_on_an_emulated_cortex_a9_agrees_with_sortie_run() {
+    let dir = std::env::temp_dir().join(format!("sortie-a9-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let header = dir.join("mission.h");
+    let spec = "spec/uav_case_study.mission";
+    sortie_ok(&["build", spec, "--emit-c", header.to_str().unwrap()]);
+    let flags = ["-mcpu=cortex-a9", "-marm", "-mfloat-abi=soft", "-mno-unaligned-access", "--specs=rdimon.specs"];
+    let elf = replay_binary(&dir, Some("armv7a-none-eabi"), "arm-none-eabi-gcc", &flags);
+    for trace in TRACES {
+        let from_spec = sortie_ok(&["run", spec, "--trace", trace, "--format", "csv"]);
+        let semihosting = format!("enable=on,target=native,arg=replay,arg={trace}");
+        let from_a9 = run(Command::new("qemu-system-arm")
+            .args(["-M", "realview-pbx-a9", "-cpu", "cortex-a9", "-m", "256M", "-nographic"])
+            .args(["-monitor", "none", "-serial", "none", "-semihosting-config", &semihosting, "-kernel"])
+            .arg(&elf)
+            .env("QEMU_AUDIO_DRV", "none")
+            .current_dir(ROOT));
+        assert_same(&format!("{trace}: Cortex-A9 replay vs sortie run"), &from_a9, &from_spec);
+    }
 }

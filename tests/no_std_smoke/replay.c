@@ -41,6 +41,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "bundle invalid or RAM too small (%zu bytes needed)\n", need);
         return 1;
     }
+    fprintf(stderr, "sortie_ram_size: %zu bytes; bundle %zu bytes\n", need, sizeof sortie_mission);
     size_t offset = 0;
     int32_t rc = sortie_open(sortie_mission, sizeof sortie_mission, ram, sizeof ram, &engine, &offset);
     if (rc != SORTIE_OK) {
