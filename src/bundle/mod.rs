@@ -89,24 +89,25 @@ impl AlignedBytes {
 /// The storage `Mission::step` needs, owned on the host (the engine's, tests' and
 /// benchmarks'; onboard it is static memory or `compiled::capi`'s block).
 #[derive(Clone, Debug)]
-pub struct OwnedStorage {
-    numbers: [Vec<f64>; 6],
+pub struct OwnedStorage<T = f64> {
+    numbers: [Vec<T>; 6],
     ranking: Vec<u16>,
     kept: Vec<Option<u16>>,
 }
 
-impl OwnedStorage {
+impl<T: Real> OwnedStorage<T> {
     /// Sized for `mission` (`Mission::ram`).
-    pub fn new(mission: &Mission<'_>) -> OwnedStorage {
+    pub fn new(mission: &Mission<'_, T>) -> OwnedStorage<T> {
         let r = mission.ram();
+        let zeros = |n: usize| vec![T::zero(); n];
         OwnedStorage {
             numbers: [
-                vec![0.0; r.nodes],
-                vec![0.0; r.nodes],
-                vec![1.0; r.indicators],
-                vec![0.0; r.belief],
-                vec![0.0; r.indicators],
-                vec![0.0; r.states],
+                zeros(r.nodes),
+                zeros(r.nodes),
+                vec![T::one(); r.indicators],
+                zeros(r.belief),
+                zeros(r.indicators),
+                zeros(r.states),
             ],
             ranking: vec![0; r.states],
             kept: vec![None; r.vars],
@@ -114,7 +115,7 @@ impl OwnedStorage {
     }
 
     /// The borrowed view `step` writes into.
-    pub fn storage(&mut self) -> Storage<'_> {
+    pub fn storage(&mut self) -> Storage<'_, T> {
         let [values, adjoint, indicators, belief, marginals, prediction] = &mut self.numbers;
         Storage {
             values,
@@ -129,17 +130,17 @@ impl OwnedStorage {
     }
 
     /// Filtered marginals after the last step, indexed like the indicators.
-    pub fn marginals(&self) -> &[f64] {
+    pub fn marginals(&self) -> &[T] {
         &self.numbers[4]
     }
 
     /// The belief over the interface.
-    pub fn belief(&self) -> &[f64] {
+    pub fn belief(&self) -> &[T] {
         &self.numbers[3]
     }
 
     /// The decision variable's one-step prediction.
-    pub fn prediction(&self) -> &[f64] {
+    pub fn prediction(&self) -> &[T] {
         &self.numbers[5]
     }
 
@@ -321,10 +322,12 @@ pub fn build_network(net: &Network, interface_limit: u64) -> Result<AlignedBytes
 /// run from the bundle alone) unless `source` is `None`; `hash` is the SHA-256 of the
 /// spec's text either way.
 pub fn build(model: &Model, source: Option<&str>, hash: [u8; 32]) -> Result<AlignedBytes, BuildError> {
-    build_in::<f64>(model, source, hash)
+    build_as::<f64>(model, source, hash)
 }
 
-fn build_in<T: Real + bytemuck::NoUninit>(
+/// `build` with the tables in number type `T` (the fixed-point core's `Q<N>`, or the
+/// error analysis' `Tracked<N>`); read back with `Bundle::<T>::from_bytes`.
+pub fn build_as<T: Real + bytemuck::NoUninit>(
     model: &Model,
     source: Option<&str>,
     hash: [u8; 32],

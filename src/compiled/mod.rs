@@ -19,6 +19,7 @@ pub mod bundle;
 pub mod capi;
 pub mod decide;
 pub mod filter;
+pub mod fixed;
 pub mod mission;
 mod node;
 
