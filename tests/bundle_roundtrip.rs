@@ -284,3 +284,18 @@ fn the_generated_missions_exercise_every_rule() {
         "{fail_safe} {failure} {threshold} {fallback}"
     );
 }
+
+/// A bundle run with another spec's model for its reports is refused, not misreported.
+#[test]
+fn a_bundle_and_a_model_that_differ_are_refused() {
+    let mut runner = proptest::test_runner::TestRunner::deterministic();
+    let k = knobs().new_tree(&mut runner).unwrap().current();
+    let model = load(&k).expect("the generated spec validates");
+    let case_study =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/spec/uav_case_study.mission")).unwrap();
+    let (other, _) = sortie::pipeline::load_model(&case_study).unwrap();
+    let bytes = sortie::bundle::build(&other, None, [0; 32]).unwrap();
+    let e = Engine::from_bundle(bytes.clone(), Some(&model)).err().expect("refused");
+    assert_eq!(e, sortie::engine::EngineError::Mismatch);
+    assert!(Engine::from_bundle(bytes, Some(&other)).is_ok());
+}

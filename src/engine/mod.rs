@@ -123,6 +123,29 @@ self_cell::self_cell!(
     }
 );
 
+/// Whether the bundle names what the model names, in the same order: the DBN's variables
+/// and states, and every scenario's placement alternatives (so a `Step`'s indices mean the
+/// same in both).
+fn same_names(bundle: &Bundle<'_>, model: &Model, dec: &Decider) -> bool {
+    let names = bundle.names();
+    let net = &model.dbn;
+    let mut k = 0;
+    let mut next = |want: &str| {
+        let ok = names.get(k) == want;
+        k += 1;
+        ok
+    };
+    let vars = net.vars.iter().all(|v| next(&v.name));
+    let states = net.vars.iter().all(|v| v.states.iter().all(|s| next(s)));
+    let n_states = bundle.mission().ram().states;
+    let placement = bundle.mission().scenarios.and_then(|s| s.placement);
+    let alts = (0..n_states as u16).all(|s| {
+        let a = dec.alternatives(s);
+        placement.is_some_and(|p| p.n_alternatives(s) == a.len()) && a.iter().all(|alt| next(&alt.name))
+    });
+    bundle.mission().transition.indicator_offset.len() == net.vars.len() && vars && states && alts
+}
+
 /// A mission bundle with its storage, stepped by the core.
 pub struct Engine {
     loaded: Loaded,
@@ -150,20 +173,16 @@ impl Engine {
     /// Runs from a bundle (validated here, once). `model`, the spec the bundle was built
     /// from, supplies the placement alternatives' fits for reports; its shape must match.
     pub fn from_bundle(bytes: AlignedBytes, model: Option<&Model>) -> Result<Engine, EngineError> {
-        let loaded = Loaded::try_new(bytes, |b| Bundle::<f64>::from_bytes(b.as_bytes()).map(|bundle| bundle.mission()))
-            .map_err(EngineError::Bundle)?;
-        let mission = *loaded.borrow_dependent();
         let decider = model.map(Decider::new);
         if let (Some(m), Some(dec)) = (model, &decider) {
-            let vars = mission.transition.indicator_offset.len();
-            let n_states = mission.ram().states;
-            let placement = mission.scenarios.and_then(|s| s.placement);
-            let alts_match = (0..n_states)
-                .all(|s| placement.is_some_and(|p| p.n_alternatives(s as u16) == dec.alternatives(s as u16).len()));
-            if vars != m.dbn.vars.len() || !alts_match {
+            let bundle = Bundle::<f64>::from_bytes(bytes.as_bytes()).map_err(EngineError::Bundle)?;
+            if !same_names(&bundle, m, dec) {
                 return Err(EngineError::Mismatch);
             }
         }
+        let loaded = Loaded::try_new(bytes, |b| Bundle::<f64>::from_bytes(b.as_bytes()).map(|bundle| bundle.mission()))
+            .map_err(EngineError::Bundle)?;
+        let mission = *loaded.borrow_dependent();
         Ok(Engine {
             storage: OwnedStorage::new(&mission),
             decider,
