@@ -21,4 +21,6 @@ pub mod pipeline;
 #[cfg(feature = "std")]
 pub mod spec;
 #[cfg(feature = "std")]
+pub mod vectors;
+#[cfg(feature = "std")]
 pub mod vision;

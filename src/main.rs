@@ -90,6 +90,18 @@ enum Command {
         #[arg(long)]
         no_source: bool,
     },
+    /// Golden test vectors for fixed-point decision cores: slices of the spec's bundle in
+    /// Q1.N (inputs and outputs as `$readmemh` words, exact values and error bounds in JSON).
+    Vectors {
+        /// The `.mission` file (it must check clean).
+        spec: PathBuf,
+        /// The folder to write (`inputs.hex`, `outputs.hex`, `vectors.json`, `README.md`).
+        #[arg(long)]
+        out: PathBuf,
+        /// Fraction bits of the Q1.N format (8 to 30).
+        #[arg(long, default_value_t = 30)]
+        frac_bits: u32,
+    },
     /// Filter an evidence trace slice by slice and decide: posterior, prediction, ranking, scenario and placement.
     Run {
         /// The `.mission` file (it must check clean), or a bundle from `sortie build`.
@@ -213,6 +225,7 @@ fn main() -> ExitCode {
         Command::Run { spec, trace, format, marginals, explain, plot, allow_refuted } => {
             run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot, allow_refuted })
         }
+        Command::Vectors { spec, out, frac_bits } => build::vectors(&spec, &out, frac_bits),
         Command::Build { spec, output, emit_c, no_source } => {
             build::build(&spec, output.as_deref(), emit_c.as_deref(), no_source)
         }

@@ -51,6 +51,30 @@ pub fn build(spec: &Path, output: Option<&Path>, emit_c: Option<&Path>, no_sourc
     Ok(ExitCode::SUCCESS)
 }
 
+/// `sortie vectors SPEC --out DIR [--frac-bits N]`.
+pub fn vectors(spec: &Path, out: &Path, frac_bits: u32) -> Result<ExitCode> {
+    crate::read(spec)?;
+    anyhow::ensure!(
+        (8..=30).contains(&frac_bits),
+        "--frac-bits must be 8 to 30 (one 32-bit word a value), got {frac_bits}"
+    );
+    if out.exists() && !out.is_dir() {
+        bail!("{} exists and is not a folder", out.display());
+    }
+    let model = crate::load_checked(spec)?;
+    let v = sortie::vectors::generate_bits(&model, frac_bits).ok_or_else(|| anyhow!("unsupported --frac-bits"))?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    for (name, text) in
+        [("inputs.hex", &v.inputs), ("outputs.hex", &v.outputs), ("vectors.json", &v.json), ("README.md", &v.readme)]
+    {
+        let path = out.join(name);
+        crate::files::check_output(&path, &[spec])?;
+        crate::files::write_atomic(&path, text.as_bytes())?;
+    }
+    eprintln!("{}: {} vectors in Q1.{frac_bits}", out.display(), v.count);
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Whether `path` is a regular file that starts with the bundle magic (so `run` takes it as
 /// a bundle, whatever its name). Anything else (a FIFO, a device) is left to the spec
 /// reader, which refuses it without opening it.

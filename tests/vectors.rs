@@ -1,0 +1,70 @@
+//! The golden vectors of the case study (`vectors/uav_case_study/`, written by
+//! `sortie vectors spec/uav_case_study.mission --out vectors/uav_case_study`): the
+//! checked-in files equal a fresh generation (regenerate with `UPDATE_EXPECT=1 cargo test
+//! --test vectors`), and on every vector the fixed-point core decides as the exact one
+//! wherever the exact margin exceeds twice the bound, with the measured posterior error
+//! within the bound.
+
+mod common;
+
+use std::path::Path;
+
+const DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/vectors/uav_case_study");
+
+fn regenerate() -> sortie::vectors::Vectors {
+    sortie::vectors::generate_bits(&common::case_study(), 30).unwrap()
+}
+
+#[test]
+fn the_checked_in_vectors_are_fresh() {
+    let v = regenerate();
+    let files =
+        [("inputs.hex", &v.inputs), ("outputs.hex", &v.outputs), ("vectors.json", &v.json), ("README.md", &v.readme)];
+    if std::env::var_os("UPDATE_EXPECT").is_some() {
+        std::fs::create_dir_all(DIR).unwrap();
+        for (name, text) in files {
+            std::fs::write(Path::new(DIR).join(name), text).unwrap();
+        }
+    }
+    for (name, text) in files {
+        let path = Path::new(DIR).join(name);
+        let old = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(
+            old == *text,
+            "{} is stale: run `sortie vectors spec/uav_case_study.mission --out vectors/uav_case_study` (or UPDATE_EXPECT=1 cargo test --test vectors)",
+            path.display()
+        );
+    }
+}
+
+#[test]
+fn fixed_point_decides_as_exact_where_the_margin_exceeds_twice_the_bound() {
+    let v = regenerate();
+    let doc: serde_json::Value = serde_json::from_str(&v.json).unwrap();
+    let vectors = doc["vectors"].as_array().unwrap();
+    assert_eq!(vectors.len(), v.count);
+    assert_eq!(v.inputs.lines().count(), v.count);
+    assert_eq!(v.outputs.lines().count(), v.count);
+    let (mut compared, mut worst_ratio) = (0, 0.0f64);
+    for (k, x) in vectors.iter().enumerate() {
+        let post = |side: &str| -> Vec<f64> {
+            x[side]["posterior"].as_array().unwrap().iter().map(|p| p.as_f64().unwrap()).collect()
+        };
+        let (exact, fixed) = (post("exact"), post("fixed"));
+        let err = exact.iter().zip(&fixed).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let Some(bound) = x["bound"].as_f64() else { continue };
+        assert!(err <= bound, "vector {k} ({}): error {err:e} beyond the bound {bound:e}", x["source"]);
+        if bound > 0.0 {
+            worst_ratio = worst_ratio.max(err / bound);
+        }
+        if x["margin"].as_f64().unwrap() > 2.0 * bound && x["exact"]["fail_safe"] == x["fixed"]["fail_safe"] {
+            compared += 1;
+            for key in ["decision", "placement"] {
+                assert_eq!(x["exact"][key], x["fixed"][key], "vector {k} ({}): {key}", x["source"]);
+            }
+        }
+    }
+    // The margin condition is met almost everywhere at 30 bits, so the comparison is real.
+    assert!(compared * 10 >= v.count * 9, "{compared} of {} vectors compared", v.count);
+    eprintln!("{compared} of {} vectors compared; the measured error reaches {worst_ratio:.3} of the bound", v.count);
+}
