@@ -90,6 +90,21 @@ enum Command {
         #[arg(long)]
         no_source: bool,
     },
+    /// The FPGA decision core in Q1.N from the spec's bundle: HLS-ready C99 and its
+    /// testbench (in OUT/hls/); with --simulate, compile it and run it on fresh vectors.
+    Fpga {
+        /// The `.mission` file (it must check clean).
+        spec: PathBuf,
+        /// The folder to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Fraction bits of the Q1.N format (8 to 30).
+        #[arg(long, default_value_t = 30)]
+        frac_bits: u32,
+        /// Compile the C testbench with `cc` and run it on the vectors; exit 0 only when it passes.
+        #[arg(long)]
+        simulate: bool,
+    },
     /// Golden test vectors for fixed-point decision cores: slices of the spec's bundle in
     /// Q1.N (inputs and outputs as `$readmemh` words, exact values and error bounds in JSON).
     Vectors {
@@ -225,6 +240,7 @@ fn main() -> ExitCode {
         Command::Run { spec, trace, format, marginals, explain, plot, allow_refuted } => {
             run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot, allow_refuted })
         }
+        Command::Fpga { spec, out, frac_bits, simulate } => build::fpga(&spec, &out, frac_bits, simulate),
         Command::Vectors { spec, out, frac_bits } => build::vectors(&spec, &out, frac_bits),
         Command::Build { spec, output, emit_c, no_source } => {
             build::build(&spec, output.as_deref(), emit_c.as_deref(), no_source)

@@ -246,15 +246,14 @@ pub fn generate<const N: u32>(model: &Model) -> Vectors {
     out
 }
 
-/// `generate` for a fraction width chosen at run time (8 to 30 bits: one 32-bit word a value).
+/// `generate` for a fraction width chosen at run time (`fpga::FRAC_BITS`).
 pub fn generate_bits(model: &Model, frac_bits: u32) -> Option<Vectors> {
-    macro_rules! dispatch {
-        ($($n:literal)*) => {
-            match frac_bits {
-                $($n => Some(generate::<$n>(model)),)*
-                _ => None,
-            }
-        };
+    struct Gen<'a>(&'a Model);
+    impl crate::fpga::AtFracBits for Gen<'_> {
+        type Out = Vectors;
+        fn run<const N: u32>(self) -> Vectors {
+            generate::<N>(self.0)
+        }
     }
-    dispatch!(8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30)
+    crate::fpga::at_frac_bits(frac_bits, Gen(model))
 }

@@ -51,28 +51,92 @@ pub fn build(spec: &Path, output: Option<&Path>, emit_c: Option<&Path>, no_sourc
     Ok(ExitCode::SUCCESS)
 }
 
-/// `sortie vectors SPEC --out DIR [--frac-bits N]`.
-pub fn vectors(spec: &Path, out: &Path, frac_bits: u32) -> Result<ExitCode> {
+/// The checked spec of a generator command, with its output folder and width checked.
+fn generator_input(spec: &Path, out: &Path, frac_bits: u32) -> Result<Model> {
     crate::read(spec)?;
+    let range = sortie::fpga::FRAC_BITS;
     anyhow::ensure!(
-        (8..=30).contains(&frac_bits),
-        "--frac-bits must be 8 to 30 (one 32-bit word a value), got {frac_bits}"
+        range.contains(&frac_bits),
+        "--frac-bits must be {} to {} (one 32-bit word a value), got {frac_bits}",
+        range.start(),
+        range.end()
     );
     if out.exists() && !out.is_dir() {
         bail!("{} exists and is not a folder", out.display());
     }
     let model = crate::load_checked(spec)?;
-    let v = sortie::vectors::generate_bits(&model, frac_bits).ok_or_else(|| anyhow!("unsupported --frac-bits"))?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    for (name, text) in
-        [("inputs.hex", &v.inputs), ("outputs.hex", &v.outputs), ("vectors.json", &v.json), ("README.md", &v.readme)]
-    {
-        let path = out.join(name);
+    anyhow::ensure!(model.dbn.decision().is_some(), "{}: the network has no decision variable", spec.display());
+    Ok(model)
+}
+
+/// Writes `files` into `dir` (created), refusing to overwrite the spec.
+fn write_files(dir: &Path, spec: &Path, files: &[(&str, &String)]) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    for (name, text) in files {
+        let path = dir.join(name);
         crate::files::check_output(&path, &[spec])?;
         crate::files::write_atomic(&path, text.as_bytes())?;
     }
+    Ok(())
+}
+
+/// `sortie vectors SPEC --out DIR [--frac-bits N]`.
+pub fn vectors(spec: &Path, out: &Path, frac_bits: u32) -> Result<ExitCode> {
+    let model = generator_input(spec, out, frac_bits)?;
+    let v = sortie::vectors::generate_bits(&model, frac_bits).ok_or_else(|| anyhow!("unsupported --frac-bits"))?;
+    let files =
+        [("inputs.hex", &v.inputs), ("outputs.hex", &v.outputs), ("vectors.json", &v.json), ("README.md", &v.readme)];
+    write_files(out, spec, &files)?;
     eprintln!("{}: {} vectors in Q1.{frac_bits}", out.display(), v.count);
     Ok(ExitCode::SUCCESS)
+}
+
+/// `sortie fpga SPEC --out DIR [--frac-bits N] [--simulate]`.
+pub fn fpga(spec: &Path, out: &Path, frac_bits: u32, simulate: bool) -> Result<ExitCode> {
+    let model = generator_input(spec, out, frac_bits)?;
+    let mut command = format!("sortie fpga {} --out {}", spec.display(), out.display());
+    if frac_bits != 30 {
+        command.push_str(&format!(" --frac-bits {frac_bits}"));
+    }
+    let hls = sortie::fpga::hls(&model, frac_bits, &command)
+        .map_err(|e| anyhow!("{}: {e}", spec.display()))?
+        .ok_or_else(|| anyhow!("unsupported --frac-bits"))?;
+    let dir = out.join("hls");
+    write_files(
+        &dir,
+        spec,
+        &[("decision_core.h", &hls.header), ("decision_core.c", &hls.source), ("tb.c", &hls.testbench)],
+    )?;
+    eprintln!("{}: HLS C in Q1.{frac_bits}", dir.display());
+    if !simulate {
+        return Ok(ExitCode::SUCCESS);
+    }
+    // Fresh vectors beside a private build of the testbench; nothing is left in `out`.
+    let sim = out.join(format!(".sim-{}", std::process::id()));
+    let v = sortie::vectors::generate_bits(&model, frac_bits).ok_or_else(|| anyhow!("unsupported --frac-bits"))?;
+    write_files(&sim, spec, &[("inputs.hex", &v.inputs), ("outputs.hex", &v.outputs)])?;
+    let res = compile_and_run(&dir, &sim);
+    let _ = std::fs::remove_dir_all(&sim);
+    let said = res?;
+    print!("C testbench: {said}");
+    Ok(if said.starts_with("TESTBENCH OK") { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// Compiles `dir`'s testbench into `sim` and runs it on `sim`'s vectors: its output.
+fn compile_and_run(dir: &Path, sim: &Path) -> Result<String> {
+    let exe = sim.join("tb");
+    let cc = std::process::Command::new("cc")
+        .args(["-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", "-o"])
+        .arg(&exe)
+        .arg(dir.join("tb.c"))
+        .arg(dir.join("decision_core.c"))
+        .output()
+        .context("cannot run the C compiler `cc`")?;
+    if !cc.status.success() {
+        bail!("the generated C does not compile:\n{}", String::from_utf8_lossy(&cc.stderr));
+    }
+    let run = std::process::Command::new(&exe).arg(sim.join("inputs.hex")).arg(sim.join("outputs.hex")).output()?;
+    Ok(String::from_utf8_lossy(&run.stdout).into_owned())
 }
 
 /// Whether `path` is a regular file that starts with the bundle magic (so `run` takes it as

@@ -1,0 +1,51 @@
+//! The FPGA decision core's generators. They read the mission bundle in Q1.N (the one
+//! artifact every backend reads): `hls` writes HLS-ready C99 and its testbench. The golden
+//! vectors they are checked against come from `crate::vectors`.
+
+#![deny(missing_docs)]
+
+pub mod hls;
+
+use crate::bundle::{BuildError, build_as};
+use crate::compiled::bundle::Bundle;
+use crate::compiled::fixed::Q;
+use crate::model::Model;
+
+/// Something to run at a fraction width chosen at run time (`Q<N>` needs it at compile time).
+pub trait AtFracBits {
+    /// What it returns.
+    type Out;
+    /// Runs in Q1.N.
+    fn run<const N: u32>(self) -> Self::Out;
+}
+
+/// The widths the generators support: 8 to 30 fraction bits, so a value in [0, 4) is one
+/// 32-bit word in the vectors and the hardware.
+pub const FRAC_BITS: std::ops::RangeInclusive<u32> = 8..=30;
+
+/// Runs `f` in Q1.`frac_bits`; `None` outside `FRAC_BITS`.
+pub fn at_frac_bits<F: AtFracBits>(frac_bits: u32, f: F) -> Option<F::Out> {
+    macro_rules! dispatch {
+        ($($n:literal)*) => {
+            match frac_bits {
+                $($n => Some(f.run::<$n>()),)*
+                _ => None,
+            }
+        };
+    }
+    dispatch!(8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30)
+}
+
+/// The HLS C of `model` in Q1.`frac_bits`; `command` is quoted in every file.
+pub fn hls(model: &Model, frac_bits: u32, command: &str) -> Result<Option<hls::Hls>, BuildError> {
+    struct Gen<'a>(&'a Model, &'a str);
+    impl AtFracBits for Gen<'_> {
+        type Out = Result<hls::Hls, BuildError>;
+        fn run<const N: u32>(self) -> Self::Out {
+            let bytes = build_as::<Q<N>>(self.0, None, [0; 32])?;
+            let bundle = Bundle::<Q<N>>::from_bytes(bytes.as_bytes()).expect("a bundle built here validates");
+            Ok(hls::generate(&bundle, self.1))
+        }
+    }
+    at_frac_bits(frac_bits, Gen(model, command)).transpose()
+}
