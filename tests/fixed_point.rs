@@ -159,3 +159,58 @@ fn q_arithmetic_rounds_to_nearest() {
     assert_eq!(F::from_f64(-0.1), F::zero());
     assert!((F::from_f64(0.3).to_f64() - 0.30078125).abs() < 1e-15);
 }
+
+/// The range analysis' maxima (one pass per interface point mass, nothing observed) bound
+/// every value and adjoint under any evidence and any belief: checked on the case study over
+/// seeded random full and partial evidence, at point masses and random beliefs. At Q1.30
+/// every node value, rounding included, stays below 2 (one integer bit), but adjoints
+/// reach almost 5: a hardware datapath needs three integer bits for them.
+#[test]
+fn the_range_analysis_bounds_every_node_and_sizes_the_words() {
+    use rand::{Rng, SeedableRng};
+    use sortie::compiled::{Inputs, backward, forward};
+    use sortie::fpga::range::{maxima, plan_range};
+    let model = common::case_study();
+    let bytes = sortie::bundle::build(&model, None, [0; 32]).unwrap();
+    let mission = Bundle::<f64>::from_bytes(bytes.as_bytes()).unwrap().mission();
+    let net = &model.dbn;
+    let observed = net.observed();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(9);
+    for p in [&mission.initial, &mission.transition] {
+        let (vmax, amax) = maxima(p);
+        let nb = p.n_belief as usize;
+        let (mut v, mut a) = (vec![0.0; p.nodes.len()], vec![0.0; p.nodes.len()]);
+        for trial in 0..400 {
+            let mut ev: Vec<Option<u16>> = vec![None; net.vars.len()];
+            for &x in &observed {
+                if trial % 2 == 0 || rng.random::<bool>() {
+                    ev[x] = Some(rng.random_range(0..net.vars[x].states.len()) as u16);
+                }
+            }
+            let mut ind = vec![0.0; p.n_indicators()];
+            for (x, obs) in ev.iter().enumerate() {
+                let (off, card) = p.indicators_of(x).unwrap();
+                for s in 0..card {
+                    ind[off + s] = if obs.is_none_or(|o| o as usize == s) { 1.0 } else { 0.0 };
+                }
+            }
+            let mut belief: Vec<f64> = (0..nb).map(|_| rng.random::<f64>()).collect();
+            if trial % 3 == 0 && nb > 0 {
+                belief.iter_mut().for_each(|b| *b = 0.0);
+                belief[trial % nb] = 1.0;
+            }
+            let total: f64 = belief.iter().sum();
+            belief.iter_mut().for_each(|b| *b /= total);
+            forward(p.nodes, Inputs { params: p.params, indicators: &ind, belief: &belief }, &mut v).unwrap();
+            backward(p.nodes, p.root, &v, &mut a).unwrap();
+            for k in 0..p.nodes.len() {
+                assert!(v[k] <= vmax[k] + 1e-12, "node {k}: value {} above its maximum {}", v[k], vmax[k]);
+                assert!(a[k] <= amax[k] + 1e-12, "node {k}: adjoint {} above its maximum {}", a[k], amax[k]);
+            }
+        }
+        let r = plan_range(p, 30);
+        eprintln!("{} nodes: {r:?}", p.nodes.len());
+        assert!(r.value <= 1.0 + 1e-12, "{r:?}");
+        assert!(r.value_fixed < 2.0 && r.adjoint_fixed < 8.0, "{r:?}");
+    }
+}

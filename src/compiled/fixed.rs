@@ -1,9 +1,11 @@
 //! Fixed point for the FPGA decision core, and the error analysis that bounds it.
 //!
-//! `Q<N>` is unsigned Q1.N in a `u64` (value = raw / 2^N, N <= 62): node values lie in
-//! [0, 1] (a sum of probabilities of disjoint events), so one integer bit holds 1 and the
-//! rounding excess above it. Addition is exact (no rounding; it cannot overflow for
-//! N <= 62 since values stay below 4). Multiplication and division round to nearest, ties
+//! `Q<N>` is unsigned fixed point with N fraction bits in a `u64` (value = raw / 2^N,
+//! N <= 60): node values lie in [0, 1] (a sum of probabilities of disjoint events), so one
+//! integer bit holds them and the rounding excess; adjoints reach about 7 on the case study
+//! (`fpga::range` bounds them exactly), so the u64 keeps 4 integer bits. Addition is exact
+//! (no rounding, saturating only beyond what the range analysis allows). Multiplication
+//! and division round to nearest, ties
 //! up: `(a * b + 2^(N-1)) >> N` and `((a << N) + b / 2) / b`, in u128. A constant is the
 //! nearest representable value. So every rounding costs at most 2^-(N+1).
 //!

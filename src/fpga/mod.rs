@@ -5,6 +5,7 @@
 #![deny(missing_docs)]
 
 pub mod hls;
+pub mod range;
 
 use crate::bundle::{BuildError, build_as};
 use crate::compiled::bundle::Bundle;
