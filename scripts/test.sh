@@ -9,6 +9,8 @@ need=()
 dpkg -s libz3-dev >/dev/null 2>&1 || need+=(libz3-dev)
 # The z3 binary re-solves the SMT-LIB files `check --emit-smt` writes.
 command -v z3 >/dev/null 2>&1 || need+=(z3)
+# The FPGA core's Verilog is simulated by iverilog against the golden vectors.
+command -v iverilog >/dev/null 2>&1 || need+=(iverilog)
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ]; then
     apt-get update && apt-get install -y "${need[@]}"

@@ -102,24 +102,46 @@ pub fn fpga(spec: &Path, out: &Path, frac_bits: u32, simulate: bool) -> Result<E
         .map_err(|e| anyhow!("{}: {e}", spec.display()))?
         .ok_or_else(|| anyhow!("unsupported --frac-bits"))?;
     let dir = out.join("hls");
-    write_files(
-        &dir,
-        spec,
-        &[("decision_core.h", &hls.header), ("decision_core.c", &hls.source), ("tb.c", &hls.testbench)],
-    )?;
-    eprintln!("{}: HLS C in Q1.{frac_bits}", dir.display());
+    write_files(&dir, spec, &[("decision_core.h", &hls.header), ("decision_core.c", &hls.source), ("tb.c", &hls.testbench)])?;
+    let rtl = sortie::fpga::verilog(&model, frac_bits, &command)
+        .map_err(|e| anyhow!("{}: {e}", spec.display()))?
+        .ok_or_else(|| anyhow!("unsupported --frac-bits"))?;
+    let vdir = out.join("verilog");
+    let vfiles = [("decision_core.v", &rtl.core), ("program.hex", &rtl.program), ("consts.hex", &rtl.consts), ("tb.v", &rtl.testbench)];
+    write_files(&vdir, spec, &vfiles)?;
+    eprintln!("{}: HLS C and Verilog in Q1.{frac_bits} ({} microinstructions)", out.display(), rtl.instructions);
     if !simulate {
         return Ok(ExitCode::SUCCESS);
     }
-    // Fresh vectors beside a private build of the testbench; nothing is left in `out`.
+    // Fresh vectors beside private builds of the testbenches; nothing is left in `out`.
     let sim = out.join(format!(".sim-{}", std::process::id()));
     let v = sortie::vectors::generate_bits(&model, frac_bits).ok_or_else(|| anyhow!("unsupported --frac-bits"))?;
-    write_files(&sim, spec, &[("inputs.hex", &v.inputs), ("outputs.hex", &v.outputs)])?;
-    let res = compile_and_run(&dir, &sim);
+    let mut files = vec![("inputs.hex", &v.inputs), ("outputs.hex", &v.outputs)];
+    files.extend(vfiles);
+    write_files(&sim, spec, &files)?;
+    let res = compile_and_run(&dir, &sim).and_then(|c| Ok((c, simulate_verilog(&sim)?)));
     let _ = std::fs::remove_dir_all(&sim);
-    let said = res?;
-    print!("C testbench: {said}");
-    Ok(if said.starts_with("TESTBENCH OK") { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    let (c, rtl) = res?;
+    print!("C testbench: {c}Verilog testbench: {rtl}");
+    let ok = c.starts_with("TESTBENCH OK") && rtl.starts_with("TESTBENCH OK");
+    Ok(if ok { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// Compiles and runs the Verilog testbench in `sim` (with its vectors): its result line.
+fn simulate_verilog(sim: &Path) -> Result<String> {
+    let build = std::process::Command::new("iverilog")
+        .args(["-g2005", "-o", "sim", "tb.v", "decision_core.v"])
+        .current_dir(sim)
+        .output()
+        .context("cannot run `iverilog` (apt-get install iverilog)")?;
+    if !build.status.success() {
+        bail!("the generated Verilog does not compile:\n{}", String::from_utf8_lossy(&build.stderr));
+    }
+    let run =
+        std::process::Command::new("vvp").args(["-n", "sim"]).current_dir(sim).output().context("cannot run `vvp`")?;
+    let out = String::from_utf8_lossy(&run.stdout);
+    let line = out.lines().find(|l| l.starts_with("TESTBENCH OK") || l.starts_with("FAILED"));
+    Ok(format!("{}\n", line.unwrap_or("FAILED the testbench printed no result")))
 }
 
 /// Compiles `dir`'s testbench into `sim` and runs it on `sim`'s vectors: its output.

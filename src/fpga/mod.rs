@@ -6,6 +6,7 @@
 
 pub mod hls;
 pub mod range;
+pub mod verilog;
 
 use crate::bundle::{BuildError, build_as};
 use crate::compiled::bundle::Bundle;
@@ -46,6 +47,20 @@ pub fn hls(model: &Model, frac_bits: u32, command: &str) -> Result<Option<hls::H
             let bytes = build_as::<Q<N>>(self.0, None, [0; 32])?;
             let bundle = Bundle::<Q<N>>::from_bytes(bytes.as_bytes()).expect("a bundle built here validates");
             Ok(hls::generate(&bundle, self.1))
+        }
+    }
+    at_frac_bits(frac_bits, Gen(model, command)).transpose()
+}
+
+/// The Verilog of `model` in Q1.`frac_bits`; `command` is quoted in every file.
+pub fn verilog(model: &Model, frac_bits: u32, command: &str) -> Result<Option<verilog::Verilog>, BuildError> {
+    struct Gen<'a>(&'a Model, &'a str);
+    impl AtFracBits for Gen<'_> {
+        type Out = Result<verilog::Verilog, BuildError>;
+        fn run<const N: u32>(self) -> Self::Out {
+            let bytes = build_as::<Q<N>>(self.0, None, [0; 32])?;
+            let bundle = Bundle::<Q<N>>::from_bytes(bytes.as_bytes()).expect("a bundle built here validates");
+            Ok(verilog::generate(&bundle, self.1))
         }
     }
     at_frac_bits(frac_bits, Gen(model, command)).transpose()

@@ -56,3 +56,29 @@ pub fn weighted_cpt(parents: Vec<Parent>, parent_cards: &[usize], weights: &[Vec
         .collect();
     Cpt { parents, rows }
 }
+
+/// A small mission for the generator tests: two scenarios, a persistent health and world,
+/// an alarm failure and a world sensor, an optional threshold rule; the numbers are
+/// hundredths (zeros make some evidence impossible, so the fail-safe runs).
+pub fn small_mission(alarm_ok: u32, world: [u32; 2], sensor: [u32; 2], scen: [u32; 4], threshold: Option<u32>) -> String {
+    let row2 = |a: &str, b: &str, p: u32| format!("{a} 0.{:02} {b} 0.{:02}", p, 100 - p).replace("0.100", "1.00");
+    let rule = threshold.map_or(String::new(), |t| format!("  threshold Su >= 0.{t:02}\n"));
+    format!(
+        "mission r {{\n  slice 1 s\n  horizon 2\n}}\n\nplatform p {{\n  lut 100\n  ff 100\n  dsp 10\n  bram18 10\n  cpu_cores 1\n  clock 100 MHz\n  deadline 100 ms\n}}\n\nsignal hm \"HM\"\n\ntask t {{\n  sw {{\n    latency 1 ms\n  }}\n}}\n\n\
+scenario S0 \"a\" {{\n  run t\n  priority 2\n}}\n\nscenario Su \"land\" {{\n  run t\n  priority 1\n  emergency\n}}\n\n\
+network {{\n  chance health {{ok, failed}}\n  chance world {{x, y}}\n  sensor alarm {{off, on}} reads hm\n  sensor seen {{no, yes}} reads hm\n  decision scenario {{S0, Su}}\n\n\
+  initial health {{ ok 0.9 failed 0.1 }}\n  health | health[t-1] {{\n    ok: ok 0.9 failed 0.1\n    failed: {{failed 1}}\n  }}\n\
+  initial world {{ x 0.5 y 0.5 }}\n  world | world[t-1] {{\n    x: {w0}\n    y: {w1}\n  }}\n\
+  alarm | health {{\n    ok: {a}\n    failed: off 0.10 on 0.90\n  }}\n  seen | world {{\n    x: {s0}\n    y: {s1}\n  }}\n\
+  scenario | health, world {{\n    ok, x: {c0}\n    ok, y: {c1}\n    failed, x: {c2}\n    failed, y: {c3}\n  }}\n\n  failure alarm = on\n{rule}}}\n",
+        w0 = row2("x", "y", world[0]),
+        w1 = row2("x", "y", world[1]),
+        a = row2("off", "on", alarm_ok),
+        s0 = row2("no", "yes", sensor[0]),
+        s1 = row2("no", "yes", sensor[1]),
+        c0 = row2("S0", "Su", scen[0]),
+        c1 = row2("S0", "Su", scen[1]),
+        c2 = row2("S0", "Su", scen[2]),
+        c3 = row2("S0", "Su", scen[3]),
+    )
+}

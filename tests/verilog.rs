@@ -1,0 +1,90 @@
+//! The generated Verilog against the Rust fixed-point core: simulated with iverilog
+//! (`-g2005`), its testbench runs the golden vectors through the core's register map and
+//! must match every output word. On the case study (the checked-in
+//! `fpga/uav_case_study/verilog/` must be fresh) and on a few random missions.
+
+mod common;
+
+use proptest::prelude::*;
+use sortie::model::Model;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+const COMMAND: &str = "sortie fpga spec/uav_case_study.mission --out fpga/uav_case_study";
+
+fn scratch_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sortie-verilog-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Writes the Verilog and the vectors of `model` into `dir`, simulates; the testbench's stdout.
+pub fn simulate(model: &Model, frac_bits: u32, dir: &Path) -> String {
+    let v = sortie::fpga::verilog(model, frac_bits, "test").unwrap().unwrap();
+    let vectors = sortie::vectors::generate_bits(model, frac_bits).unwrap();
+    for (name, text) in [
+        ("decision_core.v", &v.core),
+        ("program.hex", &v.program),
+        ("consts.hex", &v.consts),
+        ("tb.v", &v.testbench),
+        ("inputs.hex", &vectors.inputs),
+        ("outputs.hex", &vectors.outputs),
+    ] {
+        std::fs::write(dir.join(name), text).unwrap();
+    }
+    let build = Command::new("iverilog")
+        .args(["-g2005", "-o", "sim", "tb.v", "decision_core.v"])
+        .current_dir(dir)
+        .output()
+        .expect("iverilog is missing: scripts/test.sh installs it (apt-get install iverilog)");
+    assert!(build.status.success(), "iverilog: {}", String::from_utf8_lossy(&build.stderr));
+    let run = Command::new("vvp").args(["-n", "sim"]).current_dir(dir).output().unwrap();
+    String::from_utf8_lossy(&run.stdout).to_string()
+}
+
+#[test]
+fn the_case_study_verilog_matches_the_rust_fixed_point_core_on_every_vector() {
+    let model = common::case_study();
+    let out = simulate(&model, 30, &scratch_dir("case"));
+    let line: Vec<&str> = out.lines().filter(|l| l.starts_with("TESTBENCH OK") || l.starts_with("FAILED")).collect();
+    assert_eq!(line.len(), 1, "{out}");
+    assert!(line[0].starts_with("TESTBENCH OK 300 vectors"), "{out}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 4, ..ProptestConfig::default() })]
+
+    #[test]
+    fn generated_verilog_matches_the_rust_core_on_random_missions(
+        alarm_ok in 50u32..=100,
+        world in prop::array::uniform2(0u32..=100),
+        sensor in prop::array::uniform2(0u32..=100),
+        scen in prop::array::uniform4(0u32..=100),
+        threshold in prop::option::of(1u32..99),
+        frac_bits in 12u32..=30,
+    ) {
+        let src = common::small_mission(alarm_ok, world, sensor, scen, threshold);
+        let (model, _) = sortie::pipeline::load_model(&src).map_err(|d| TestCaseError::fail(format!("{d:?}")))?;
+        let out = simulate(&model, frac_bits, &scratch_dir(&format!("random-{frac_bits}")));
+        prop_assert!(out.contains("TESTBENCH OK"), "{}", out);
+    }
+}
+
+#[test]
+fn the_checked_in_verilog_is_fresh() {
+    let model = common::case_study();
+    let v = sortie::fpga::verilog(&model, 30, COMMAND).unwrap().unwrap();
+    let dir = Path::new(ROOT).join("fpga/uav_case_study/verilog");
+    let files = [("decision_core.v", &v.core), ("program.hex", &v.program), ("consts.hex", &v.consts), ("tb.v", &v.testbench)];
+    if std::env::var_os("UPDATE_EXPECT").is_some() {
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, text) in files {
+            std::fs::write(dir.join(name), text).unwrap();
+        }
+    }
+    for (name, text) in files {
+        let old = std::fs::read_to_string(dir.join(name)).unwrap_or_default();
+        assert!(old == *text, "fpga/uav_case_study/verilog/{name} is stale: run `{COMMAND}` (or UPDATE_EXPECT=1 cargo test --test verilog)");
+    }
+}
