@@ -11,6 +11,8 @@ dpkg -s libz3-dev >/dev/null 2>&1 || need+=(libz3-dev)
 command -v z3 >/dev/null 2>&1 || need+=(z3)
 # The FPGA core's Verilog is simulated by iverilog against the golden vectors.
 command -v iverilog >/dev/null 2>&1 || need+=(iverilog)
+# ... and synthesised by yosys (`sortie fpga --synth`, tests/verilog.rs).
+command -v yosys >/dev/null 2>&1 || need+=(yosys)
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ]; then
     apt-get update && apt-get install -y "${need[@]}"

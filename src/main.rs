@@ -101,9 +101,18 @@ enum Command {
         /// Fraction bits of the Q1.N format (8 to 30).
         #[arg(long, default_value_t = 30)]
         frac_bits: u32,
-        /// Compile the C testbench with `cc` and run it on the vectors; exit 0 only when it passes.
+        /// Compile the C testbench with `cc` and simulate the Verilog with iverilog on the
+        /// vectors; exit 0 only when both pass.
         #[arg(long)]
         simulate: bool,
+        /// Synthesise the Verilog with yosys (`synth_xilinx -family xc7`) and write
+        /// OUT/synth_report.txt (LUT, FF, DSP48E1, BRAM18, cycles, microseconds a slice).
+        #[arg(long)]
+        synth: bool,
+        /// `json`: print {"cycles", "clock_mhz", "us_per_slice", "error_bound", "frac_bits"}
+        /// and, with --synth, "lut", "ff", "dsp", "bram18".
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
     },
     /// Golden test vectors for fixed-point decision cores: slices of the spec's bundle in
     /// Q1.N (inputs and outputs as `$readmemh` words, exact values and error bounds in JSON).
@@ -240,7 +249,9 @@ fn main() -> ExitCode {
         Command::Run { spec, trace, format, marginals, explain, plot, allow_refuted } => {
             run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot, allow_refuted })
         }
-        Command::Fpga { spec, out, frac_bits, simulate } => build::fpga(&spec, &out, frac_bits, simulate),
+        Command::Fpga { spec, out, frac_bits, simulate, synth, format } => {
+            build::fpga(&spec, &out, frac_bits, build::FpgaSteps { simulate, synth, json: format == Format::Json })
+        }
         Command::Vectors { spec, out, frac_bits } => build::vectors(&spec, &out, frac_bits),
         Command::Build { spec, output, emit_c, no_source } => {
             build::build(&spec, output.as_deref(), emit_c.as_deref(), no_source)

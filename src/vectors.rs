@@ -33,6 +33,8 @@ pub struct Vectors {
     pub readme: String,
     /// Number of vectors.
     pub count: usize,
+    /// The largest finite posterior error bound over the vectors.
+    pub max_bound: f64,
 }
 
 /// The folder's README.
@@ -168,8 +170,14 @@ pub fn generate<const N: u32>(model: &Model) -> Vectors {
             });
         }
     }
-    let mut out =
-        Vectors { inputs: String::new(), outputs: String::new(), json: String::new(), readme: FORMAT.into(), count: 0 };
+    let mut out = Vectors {
+        inputs: String::new(),
+        outputs: String::new(),
+        json: String::new(),
+        readme: FORMAT.into(),
+        count: 0,
+        max_bound: 0.0,
+    };
     let mut list = Vec::new();
     let mut emit = |input: &Input, out: &mut Vectors| -> Vec<f64> {
         let t = u64::from(input.kind != "initial");
@@ -215,6 +223,9 @@ pub fn generate<const N: u32>(model: &Model) -> Vectors {
             "bound": if bound.is_finite() { json!(bound) } else { Value::Null }, "margin": margin,
         }));
         out.count += 1;
+        if bound.is_finite() {
+            out.max_bound = out.max_bound.max(bound);
+        }
         bq.iter().map(|x| x.to_f64()).collect()
     };
     for input in &inputs {

@@ -50,6 +50,10 @@ fn the_case_study_verilog_matches_the_rust_fixed_point_core_on_every_vector() {
     let line: Vec<&str> = out.lines().filter(|l| l.starts_with("TESTBENCH OK") || l.starts_with("FAILED")).collect();
     assert_eq!(line.len(), 1, "{out}");
     assert!(line[0].starts_with("TESTBENCH OK 300 vectors"), "{out}");
+    // No case-study vector fails safe, so the longest slice is the nominal one the
+    // generator counts.
+    let cycles = sortie::fpga::verilog(&model, 30, "test").unwrap().unwrap().cycles;
+    assert!(line[0].ends_with(&format!("at most {cycles} cycles a slice")), "{out} (expected {cycles})");
 }
 
 proptest! {
@@ -76,7 +80,8 @@ fn the_checked_in_verilog_is_fresh() {
     let model = common::case_study();
     let v = sortie::fpga::verilog(&model, 30, COMMAND).unwrap().unwrap();
     let dir = Path::new(ROOT).join("fpga/uav_case_study/verilog");
-    let files = [("decision_core.v", &v.core), ("program.hex", &v.program), ("consts.hex", &v.consts), ("tb.v", &v.testbench)];
+    let files =
+        [("decision_core.v", &v.core), ("program.hex", &v.program), ("consts.hex", &v.consts), ("tb.v", &v.testbench)];
     if std::env::var_os("UPDATE_EXPECT").is_some() {
         std::fs::create_dir_all(&dir).unwrap();
         for (name, text) in files {
@@ -85,6 +90,41 @@ fn the_checked_in_verilog_is_fresh() {
     }
     for (name, text) in files {
         let old = std::fs::read_to_string(dir.join(name)).unwrap_or_default();
-        assert!(old == *text, "fpga/uav_case_study/verilog/{name} is stale: run `{COMMAND}` (or UPDATE_EXPECT=1 cargo test --test verilog)");
+        assert!(
+            old == *text,
+            "fpga/uav_case_study/verilog/{name} is stale: run `{COMMAND}` (or UPDATE_EXPECT=1 cargo test --test verilog)"
+        );
     }
+}
+
+/// `sortie fpga --synth --format json` on the case study (yosys `synth_xilinx`): the figures
+/// equal the checked-in `fpga/uav_case_study/synth_report.txt` and stay under the paper's
+/// Table I (32,172 LUTs, 73 DSP48E1, 36 BRAM).
+#[test]
+fn synthesis_figures_match_the_checked_in_report() {
+    let out = scratch_dir("synth");
+    let o = common::sortie(&[
+        "fpga",
+        "spec/uav_case_study.mission",
+        "--out",
+        out.to_str().unwrap(),
+        "--synth",
+        "--format",
+        "json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let figures: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in ["lut", "ff", "dsp", "bram18", "cycles", "clock_mhz", "us_per_slice", "error_bound", "frac_bits"] {
+        assert!(figures[key].is_number(), "{key} missing: {figures}");
+    }
+    let body = |text: &str| text.lines().filter(|l| !l.starts_with('#')).map(str::to_string).collect::<Vec<_>>();
+    let fresh = std::fs::read_to_string(out.join("synth_report.txt")).unwrap();
+    let checked_in = std::fs::read_to_string(Path::new(ROOT).join("fpga/uav_case_study/synth_report.txt")).unwrap();
+    assert_eq!(
+        body(&fresh),
+        body(&checked_in),
+        "fpga/uav_case_study/synth_report.txt is stale: run `{COMMAND} --synth`"
+    );
+    assert!(figures["lut"].as_u64().unwrap() < 32_172 && figures["dsp"].as_u64().unwrap() < 73, "{figures}");
+    assert!(figures["bram18"].as_u64().unwrap() < 72, "{figures}");
 }

@@ -6,6 +6,7 @@
 
 pub mod hls;
 pub mod range;
+pub mod synth;
 pub mod verilog;
 
 use crate::bundle::{BuildError, build_as};

@@ -60,7 +60,13 @@ pub fn weighted_cpt(parents: Vec<Parent>, parent_cards: &[usize], weights: &[Vec
 /// A small mission for the generator tests: two scenarios, a persistent health and world,
 /// an alarm failure and a world sensor, an optional threshold rule; the numbers are
 /// hundredths (zeros make some evidence impossible, so the fail-safe runs).
-pub fn small_mission(alarm_ok: u32, world: [u32; 2], sensor: [u32; 2], scen: [u32; 4], threshold: Option<u32>) -> String {
+pub fn small_mission(
+    alarm_ok: u32,
+    world: [u32; 2],
+    sensor: [u32; 2],
+    scen: [u32; 4],
+    threshold: Option<u32>,
+) -> String {
     let row2 = |a: &str, b: &str, p: u32| format!("{a} 0.{:02} {b} 0.{:02}", p, 100 - p).replace("0.100", "1.00");
     let rule = threshold.map_or(String::new(), |t| format!("  threshold Su >= 0.{t:02}\n"));
     format!(
