@@ -70,7 +70,7 @@ fn the_checked_in_hls_c_is_fresh() {
         let old = std::fs::read_to_string(dir.join(name)).unwrap_or_default();
         assert!(
             old == *text,
-            "fpga/uav_case_study/hls/{name} is stale: run `{COMMAND}` (or UPDATE_EXPECT=1 cargo test --test hls)"
+            "fpga/uav_case_study/hls/{name} is stale: run `{COMMAND}` (or scripts/regenerate-fpga.sh)"
         );
     }
 }

@@ -31,7 +31,7 @@ fn the_checked_in_vectors_are_fresh() {
         let old = std::fs::read_to_string(&path).unwrap_or_default();
         assert!(
             old == *text,
-            "{} is stale: run `sortie vectors spec/uav_case_study.mission --out vectors/uav_case_study` (or UPDATE_EXPECT=1 cargo test --test vectors)",
+            "{} is stale: run `sortie vectors spec/uav_case_study.mission --out vectors/uav_case_study` (or scripts/regenerate-fpga.sh)",
             path.display()
         );
     }

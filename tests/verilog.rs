@@ -92,7 +92,7 @@ fn the_checked_in_verilog_is_fresh() {
         let old = std::fs::read_to_string(dir.join(name)).unwrap_or_default();
         assert!(
             old == *text,
-            "fpga/uav_case_study/verilog/{name} is stale: run `{COMMAND}` (or UPDATE_EXPECT=1 cargo test --test verilog)"
+            "fpga/uav_case_study/verilog/{name} is stale: run `{COMMAND}` (or scripts/regenerate-fpga.sh)"
         );
     }
 }
