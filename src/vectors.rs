@@ -10,10 +10,10 @@
 //! variable in each state alone, and seeded random full observations.
 //! `FORMAT` (written as the folder's README.md) describes the files.
 
-use crate::bundle::{OwnedStorage, build_as};
+use crate::bundle::{AlignedBytes, OwnedStorage, build_as};
 use crate::compiled::bundle::Bundle;
 use crate::compiled::fixed::{Q, Tracked};
-use crate::compiled::mission::{Decision, State};
+use crate::compiled::mission::{Decision, Mission, State};
 use crate::compiled::{ABSENT, Real};
 use crate::engine::sample::Sampler;
 use crate::model::Model;
@@ -82,30 +82,36 @@ struct Input {
     belief: Vec<f64>,
 }
 
-/// A mission in number type `T`, one slice at a time from a given belief.
-struct Core<T: Real> {
-    bytes: crate::bundle::AlignedBytes,
-    own: Option<OwnedStorage<T>>,
+/// A bundle's mission in number type `T`, run one slice at a time from a given belief (what
+/// a test vector is), validated once.
+pub struct Slices<'a, T: Real> {
+    mission: Mission<'a, T>,
+    own: OwnedStorage<T>,
 }
 
-impl<T: Real + bytemuck::Pod> Core<T> {
-    fn new(model: &Model) -> Core<T> {
-        let bytes = build_as::<T>(model, None, [0; 32]).expect("a model that builds in f64 builds in any format");
-        Core { bytes, own: None }
+impl<'a, T: Real + bytemuck::AnyBitPattern> Slices<'a, T> {
+    /// Over `bytes`, a bundle in `T`'s format.
+    pub fn new(bytes: &'a AlignedBytes) -> Result<Slices<'a, T>, crate::compiled::bundle::BundleError> {
+        let mission = Bundle::<T>::from_bytes(bytes.as_bytes())?.mission();
+        Ok(Slices { own: OwnedStorage::new(&mission), mission })
     }
 
-    /// The slice (`t` = 0: slice 0) from `belief`: decision, posterior, next belief.
-    fn slice(&mut self, t: u64, belief: &[T], ev: &[Option<u16>]) -> (Decision<T>, Vec<T>, Vec<T>) {
-        let mission = Bundle::<T>::from_bytes(self.bytes.as_bytes()).expect("built here").mission();
-        let own = self.own.get_or_insert_with(|| OwnedStorage::new(&mission));
-        let mut storage = own.storage();
+    /// The slice (`t` = 0: slice 0, else a later slice from `belief`): the decision, the
+    /// posterior and the next belief.
+    pub fn slice(&mut self, t: u64, belief: &[T], ev: &[Option<u16>]) -> (Decision<T>, Vec<T>, Vec<T>) {
+        let mut storage = self.own.storage();
         if t > 0 {
             storage.belief.copy_from_slice(belief);
         }
         let mut state = State { t, log_likelihood: 0.0 };
-        let d = mission.step(&mut storage, &mut state, ev, &[]).expect("evidence in range");
-        (d, mission.posterior(own.marginals()).to_vec(), own.belief().to_vec())
+        let d = self.mission.step(&mut storage, &mut state, ev, &[]).expect("evidence in range");
+        (d, self.mission.posterior(self.own.marginals()).to_vec(), self.own.belief().to_vec())
     }
+}
+
+/// A model's bundle in `T`'s format.
+fn bytes_of<T: Real + bytemuck::NoUninit>(model: &Model) -> AlignedBytes {
+    build_as::<T>(model, None, [0; 32]).expect("a model that builds in f64 builds in any format")
 }
 
 fn word(x: Option<usize>) -> u32 {
@@ -117,10 +123,11 @@ pub fn generate<const N: u32>(model: &Model) -> Vectors {
     let net = &model.dbn;
     let observed = net.observed();
     let n_vars = net.vars.len();
-    let mut exact = Core::<f64>::new(model);
-    let mut fixed = Core::<Q<N>>::new(model);
-    let mut tracked = Core::<Tracked<N>>::new(model);
-    let n_interface = Bundle::<f64>::from_bytes(exact.bytes.as_bytes()).expect("built").mission().ram().belief;
+    let (be, bq, bt) = (bytes_of::<f64>(model), bytes_of::<Q<N>>(model), bytes_of::<Tracked<N>>(model));
+    let mut exact = Slices::<f64>::new(&be).expect("built here");
+    let mut fixed = Slices::<Q<N>>::new(&bq).expect("built here");
+    let mut tracked = Slices::<Tracked<N>>::new(&bt).expect("built here");
+    let n_interface = exact.mission.ram().belief;
     let mut rng = rand::rngs::StdRng::seed_from_u64(2026);
     // Evidence: none, each single observation, seeded full observations.
     let mut evidences: Vec<(String, Vec<Option<u16>>)> = vec![("nothing observed".into(), vec![None; n_vars])];

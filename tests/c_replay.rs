@@ -121,6 +121,28 @@ fn a_corrupt_bundle_is_exit_2_with_the_byte_offset_and_a_refuted_spec_is_not_bui
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("invalid bundle at byte 16: the bundle declares"), "{err}");
+    // A bundle without the spec's text cannot be reported from; `build` needs an output,
+    // and two different ones.
+    let stripped = dir.join("stripped.bin");
+    sortie_ok(&["build", "spec/uav_case_study.mission", "-o", stripped.to_str().unwrap(), "--no-source"]);
+    let out = common::sortie(&["run", stripped.to_str().unwrap(), "--trace", "spec/traces/case_study.csv"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("built with --no-source"), "{err}");
+    let same = dir.join("same");
+    let out = common::sortie(&[
+        "build",
+        "spec/uav_case_study.mission",
+        "-o",
+        same.to_str().unwrap(),
+        "--emit-c",
+        same.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("name the same file") && !same.exists());
+    let out = common::sortie(&["build", "spec/uav_case_study.mission"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nothing to write"));
     let refuted = dir.join("refuted.bin");
     let out = common::sortie(&["build", "spec/refuted/false_alarm.mission", "-o", refuted.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&out.stderr);

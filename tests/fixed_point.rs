@@ -7,14 +7,14 @@
 
 mod common;
 
-use sortie::bundle::{OwnedStorage, build_as};
+use sortie::bundle::build_as;
 use sortie::compiled::bundle::Bundle;
 use sortie::compiled::fixed::{Q, Tracked};
-use sortie::compiled::mission::{Decision, State};
 use sortie::compiled::{Num, Real};
 use sortie::engine::sample::Sampler;
 use sortie::engine::trace::TraceReader;
 use sortie::model::Model;
+use sortie::vectors::Slices;
 
 type Trace = Vec<Vec<Option<u16>>>;
 
@@ -31,6 +31,10 @@ fn shipped(model: &Model, path: &str) -> Trace {
     out
 }
 
+fn bytes_of<T: Real + bytemuck::Pod>(model: &Model) -> sortie::bundle::AlignedBytes {
+    build_as::<T>(model, None, [0; 32]).unwrap()
+}
+
 fn sampled(model: &Model, seed: u64, n: usize) -> Trace {
     let net = &model.dbn;
     let observed = net.observed();
@@ -44,53 +48,26 @@ fn sampled(model: &Model, seed: u64, n: usize) -> Trace {
         .collect()
 }
 
-/// A mission in number type `T` with its storage.
-struct Run<T: Real> {
-    bytes: sortie::bundle::AlignedBytes,
-    own: Option<OwnedStorage<T>>,
-    state: State,
-}
-
-impl<T: Real + bytemuck::Pod> Run<T> {
-    fn new(model: &Model) -> Run<T> {
-        Run { bytes: build_as::<T>(model, None, [0; 32]).unwrap(), own: None, state: State::default() }
-    }
-
-    /// One slice from `belief` (when given: the slice starts there, as a test vector
-    /// does), returning the decision and the posterior.
-    fn step(&mut self, belief: Option<&[T]>, ev: &[Option<u16>]) -> (Decision<T>, Vec<T>) {
-        let mission = Bundle::<T>::from_bytes(self.bytes.as_bytes()).unwrap().mission();
-        let own = self.own.get_or_insert_with(|| OwnedStorage::new(&mission));
-        let mut storage = own.storage();
-        if let Some(b) = belief {
-            storage.belief.copy_from_slice(b);
-        }
-        let d = mission.step(&mut storage, &mut self.state, ev, &[]).unwrap();
-        (d, mission.posterior(own.marginals()).to_vec())
-    }
-
-    fn belief(&self) -> Vec<T> {
-        self.own.as_ref().map_or_else(Vec::new, |o| o.belief().to_vec())
-    }
-}
-
 /// Per slice of `trace`, in Q1.N: the slice starts from the fixed-point core's own belief
 /// (exactly representable), and the exact core (f64) and the analysis (`Tracked`, error 0
 /// on that belief) run the same slice from it. Returns the largest bound seen (infinite
 /// ones excluded: slices whose evidence mass is below its own bound) and the number of
 /// slices whose margin was too small to compare.
 fn check<const N: u32>(model: &Model, trace: &Trace) -> (f64, usize) {
-    let (mut exact, mut fixed, mut tracked) =
-        (Run::<f64>::new(model), Run::<Q<N>>::new(model), Run::<Tracked<N>>::new(model));
+    let (be, bq, bt) = (bytes_of::<f64>(model), bytes_of::<Q<N>>(model), bytes_of::<Tracked<N>>(model));
+    let mut exact = Slices::<f64>::new(&be).unwrap();
+    let mut fixed = Slices::<Q<N>>::new(&bq).unwrap();
+    let mut tracked = Slices::<Tracked<N>>::new(&bt).unwrap();
     let (mut worst, mut close) = (0.0f64, 0);
+    let mut start: Vec<Q<N>> = Vec::new();
     for (t, ev) in trace.iter().enumerate() {
-        let start = (t > 0).then(|| fixed.belief());
-        let as_f64: Option<Vec<f64>> = start.as_ref().map(|b| b.iter().map(|q| q.to_f64()).collect());
-        let as_tracked: Option<Vec<Tracked<N>>> =
-            as_f64.as_ref().map(|b| b.iter().map(|&x| Tracked { x, e: 0.0 }).collect());
-        let e = exact.step(as_f64.as_deref(), ev);
-        let q = fixed.step(start.as_deref(), ev);
-        let b = tracked.step(as_tracked.as_deref(), ev);
+        let as_f64: Vec<f64> = start.iter().map(|q| q.to_f64()).collect();
+        let as_tracked: Vec<Tracked<N>> = as_f64.iter().map(|&x| Tracked { x, e: 0.0 }).collect();
+        let t = u64::from(t > 0);
+        let e = exact.slice(t, &as_f64, ev);
+        let q = fixed.slice(t, &start, ev);
+        let b = tracked.slice(t, &as_tracked, ev);
+        start = q.2.clone();
         let bound = b.1.iter().map(|x| x.e).fold(0.0, f64::max);
         if bound.is_finite() {
             worst = worst.max(bound);

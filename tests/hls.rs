@@ -7,21 +7,15 @@ mod common;
 
 use proptest::prelude::*;
 use sortie::model::Model;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 const COMMAND: &str = "sortie fpga spec/uav_case_study.mission --out fpga/uav_case_study";
 
-fn scratch_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sortie-hls-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 /// Writes the C and the vectors of `model` into `dir`, compiles, runs; the testbench's stdout.
 fn simulate(model: &Model, frac_bits: u32, dir: &Path) -> String {
-    let hls = sortie::fpga::hls(model, frac_bits, "test").unwrap().unwrap();
+    let hls = sortie::fpga::generate(model, frac_bits, "test").unwrap().unwrap().hls;
     let v = sortie::vectors::generate_bits(model, frac_bits).unwrap();
     for (name, text) in [
         ("decision_core.h", &hls.header),
@@ -50,29 +44,17 @@ fn simulate(model: &Model, frac_bits: u32, dir: &Path) -> String {
 #[test]
 fn the_case_study_c_matches_the_rust_fixed_point_core_on_every_vector() {
     let model = common::case_study();
-    let out = simulate(&model, 30, &scratch_dir("case"));
+    let out = simulate(&model, 30, &common::scratch_dir("hls-case"));
     assert!(out.starts_with("TESTBENCH OK 300 vectors"), "{out}");
 }
 
 #[test]
 fn the_checked_in_hls_c_is_fresh() {
     let model = common::case_study();
-    let hls = sortie::fpga::hls(&model, 30, COMMAND).unwrap().unwrap();
+    let hls = sortie::fpga::generate(&model, 30, COMMAND).unwrap().unwrap().hls;
     let dir = Path::new(ROOT).join("fpga/uav_case_study/hls");
     let files = [("decision_core.h", &hls.header), ("decision_core.c", &hls.source), ("tb.c", &hls.testbench)];
-    if std::env::var_os("UPDATE_EXPECT").is_some() {
-        std::fs::create_dir_all(&dir).unwrap();
-        for (name, text) in files {
-            std::fs::write(dir.join(name), text).unwrap();
-        }
-    }
-    for (name, text) in files {
-        let old = std::fs::read_to_string(dir.join(name)).unwrap_or_default();
-        assert!(
-            old == *text,
-            "fpga/uav_case_study/hls/{name} is stale: run `{COMMAND}` (or scripts/regenerate-fpga.sh)"
-        );
-    }
+    common::assert_fresh(&dir, &files, COMMAND);
 }
 
 proptest! {
@@ -89,7 +71,7 @@ proptest! {
     ) {
         let src = common::small_mission(alarm_ok, world, sensor, scen, threshold);
         let (model, _) = sortie::pipeline::load_model(&src).map_err(|d| TestCaseError::fail(format!("{d:?}\n{src}")))?;
-        let out = simulate(&model, frac_bits, &scratch_dir(&format!("random-{frac_bits}")));
+        let out = simulate(&model, frac_bits, &common::scratch_dir(&format!("hls-random-{frac_bits}")));
         prop_assert!(out.starts_with("TESTBENCH OK"), "{}", out);
     }
 }

@@ -20,21 +20,11 @@ fn the_checked_in_vectors_are_fresh() {
     let v = regenerate();
     let files =
         [("inputs.hex", &v.inputs), ("outputs.hex", &v.outputs), ("vectors.json", &v.json), ("README.md", &v.readme)];
-    if std::env::var_os("UPDATE_EXPECT").is_some() {
-        std::fs::create_dir_all(DIR).unwrap();
-        for (name, text) in files {
-            std::fs::write(Path::new(DIR).join(name), text).unwrap();
-        }
-    }
-    for (name, text) in files {
-        let path = Path::new(DIR).join(name);
-        let old = std::fs::read_to_string(&path).unwrap_or_default();
-        assert!(
-            old == *text,
-            "{} is stale: run `sortie vectors spec/uav_case_study.mission --out vectors/uav_case_study` (or scripts/regenerate-fpga.sh)",
-            path.display()
-        );
-    }
+    common::assert_fresh(
+        Path::new(DIR),
+        &files,
+        "sortie vectors spec/uav_case_study.mission --out vectors/uav_case_study",
+    );
 }
 
 #[test]
@@ -67,4 +57,38 @@ fn fixed_point_decides_as_exact_where_the_margin_exceeds_twice_the_bound() {
     // The margin condition is met almost everywhere at 30 bits, so the comparison is real.
     assert!(compared * 10 >= v.count * 9, "{compared} of {} vectors compared", v.count);
     eprintln!("{compared} of {} vectors compared; the measured error reaches {worst_ratio:.3} of the bound", v.count);
+}
+
+/// `sortie vectors` and `sortie fpga` refuse widths outside 8..=30, an output folder that is
+/// a file, and outputs over the spec, with exit 2, a message, and nothing written.
+#[test]
+fn generator_arguments_out_of_range_are_clear_errors() {
+    let dir = common::scratch_dir("generator-args");
+    let out = dir.join("out");
+    let out = out.to_str().unwrap();
+    let spec = "spec/uav_case_study.mission";
+    for (args, says) in [
+        (vec!["vectors", spec, "--out", out, "--frac-bits", "7"], "--frac-bits must be 8 to 30"),
+        (vec!["vectors", spec, "--out", out, "--frac-bits", "31"], "--frac-bits must be 8 to 30"),
+        (vec!["fpga", spec, "--out", out, "--frac-bits", "0"], "--frac-bits must be 8 to 30"),
+        (vec!["fpga", spec, "--out", out, "--frac-bits", "99999999999"], "invalid value"),
+        (vec!["vectors", spec, "--out", spec], "exists and is not a folder"),
+        (vec!["fpga", spec, "--out", spec], "exists and is not a folder"),
+    ] {
+        let o = common::sortie(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    assert!(!Path::new(out).exists(), "nothing is written for refused arguments");
+    // The spec sits where an output would go.
+    let inside = dir.join("over");
+    std::fs::create_dir_all(&inside).unwrap();
+    let own = inside.join("README.md");
+    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join(spec), &own).unwrap();
+    let o = common::sortie(&["vectors", own.to_str().unwrap(), "--out", inside.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("is the input"), "{err}");
+    assert!(!inside.join("inputs.hex").exists(), "no output is written when one would overwrite the spec");
 }

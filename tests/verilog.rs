@@ -7,21 +7,15 @@ mod common;
 
 use proptest::prelude::*;
 use sortie::model::Model;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 const COMMAND: &str = "sortie fpga spec/uav_case_study.mission --out fpga/uav_case_study";
 
-fn scratch_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sortie-verilog-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 /// Writes the Verilog and the vectors of `model` into `dir`, simulates; the testbench's stdout.
 pub fn simulate(model: &Model, frac_bits: u32, dir: &Path) -> String {
-    let v = sortie::fpga::verilog(model, frac_bits, "test").unwrap().unwrap();
+    let v = sortie::fpga::generate(model, frac_bits, "test").unwrap().unwrap().verilog;
     let vectors = sortie::vectors::generate_bits(model, frac_bits).unwrap();
     for (name, text) in [
         ("decision_core.v", &v.core),
@@ -46,13 +40,13 @@ pub fn simulate(model: &Model, frac_bits: u32, dir: &Path) -> String {
 #[test]
 fn the_case_study_verilog_matches_the_rust_fixed_point_core_on_every_vector() {
     let model = common::case_study();
-    let out = simulate(&model, 30, &scratch_dir("case"));
+    let out = simulate(&model, 30, &common::scratch_dir("verilog-case"));
     let line: Vec<&str> = out.lines().filter(|l| l.starts_with("TESTBENCH OK") || l.starts_with("FAILED")).collect();
     assert_eq!(line.len(), 1, "{out}");
     assert!(line[0].starts_with("TESTBENCH OK 300 vectors"), "{out}");
     // No case-study vector fails safe, so the longest slice is the nominal one the
     // generator counts.
-    let cycles = sortie::fpga::verilog(&model, 30, "test").unwrap().unwrap().cycles;
+    let cycles = sortie::fpga::generate(&model, 30, "test").unwrap().unwrap().verilog.cycles;
     assert!(line[0].ends_with(&format!("at most {cycles} cycles a slice")), "{out} (expected {cycles})");
 }
 
@@ -70,7 +64,7 @@ proptest! {
     ) {
         let src = common::small_mission(alarm_ok, world, sensor, scen, threshold);
         let (model, _) = sortie::pipeline::load_model(&src).map_err(|d| TestCaseError::fail(format!("{d:?}")))?;
-        let out = simulate(&model, frac_bits, &scratch_dir(&format!("random-{frac_bits}")));
+        let out = simulate(&model, frac_bits, &common::scratch_dir(&format!("verilog-random-{frac_bits}")));
         prop_assert!(out.contains("TESTBENCH OK"), "{}", out);
     }
 }
@@ -78,23 +72,11 @@ proptest! {
 #[test]
 fn the_checked_in_verilog_is_fresh() {
     let model = common::case_study();
-    let v = sortie::fpga::verilog(&model, 30, COMMAND).unwrap().unwrap();
+    let v = sortie::fpga::generate(&model, 30, COMMAND).unwrap().unwrap().verilog;
     let dir = Path::new(ROOT).join("fpga/uav_case_study/verilog");
     let files =
         [("decision_core.v", &v.core), ("program.hex", &v.program), ("consts.hex", &v.consts), ("tb.v", &v.testbench)];
-    if std::env::var_os("UPDATE_EXPECT").is_some() {
-        std::fs::create_dir_all(&dir).unwrap();
-        for (name, text) in files {
-            std::fs::write(dir.join(name), text).unwrap();
-        }
-    }
-    for (name, text) in files {
-        let old = std::fs::read_to_string(dir.join(name)).unwrap_or_default();
-        assert!(
-            old == *text,
-            "fpga/uav_case_study/verilog/{name} is stale: run `{COMMAND}` (or scripts/regenerate-fpga.sh)"
-        );
-    }
+    common::assert_fresh(&dir, &files, COMMAND);
 }
 
 /// `sortie fpga --synth --format json` on the case study (yosys `synth_xilinx`): the figures
@@ -102,7 +84,7 @@ fn the_checked_in_verilog_is_fresh() {
 /// Table I (32,172 LUTs, 73 DSP48E1, 36 BRAM).
 #[test]
 fn synthesis_figures_match_the_checked_in_report() {
-    let out = scratch_dir("synth");
+    let out = common::scratch_dir("synth");
     let o = common::sortie(&[
         "fpga",
         "spec/uav_case_study.mission",

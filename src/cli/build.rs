@@ -71,11 +71,13 @@ fn generator_input(spec: &Path, out: &Path, frac_bits: u32) -> Result<Model> {
 
 /// Writes `files` into `dir` (created), refusing to overwrite the spec.
 fn write_files(dir: &Path, spec: &Path, files: &[(&str, &String)]) -> Result<()> {
+    // Every output is checked before any is written, so a refusal leaves nothing half done.
+    for (name, _) in files {
+        crate::files::check_output(&dir.join(name), &[spec])?;
+    }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     for (name, text) in files {
-        let path = dir.join(name);
-        crate::files::check_output(&path, &[spec])?;
-        crate::files::write_atomic(&path, text.as_bytes())?;
+        crate::files::write_atomic(&dir.join(name), text.as_bytes())?;
     }
     Ok(())
 }
@@ -108,7 +110,7 @@ pub fn fpga(spec: &Path, out: &Path, frac_bits: u32, steps: FpgaSteps) -> Result
     if frac_bits != 30 {
         command.push_str(&format!(" --frac-bits {frac_bits}"));
     }
-    let hls = sortie::fpga::hls(&model, frac_bits, &command)
+    let sortie::fpga::Generated { hls, verilog: rtl } = sortie::fpga::generate(&model, frac_bits, &command)
         .map_err(|e| anyhow!("{}: {e}", spec.display()))?
         .ok_or_else(|| anyhow!("unsupported --frac-bits"))?;
     let dir = out.join("hls");
@@ -117,9 +119,6 @@ pub fn fpga(spec: &Path, out: &Path, frac_bits: u32, steps: FpgaSteps) -> Result
         spec,
         &[("decision_core.h", &hls.header), ("decision_core.c", &hls.source), ("tb.c", &hls.testbench)],
     )?;
-    let rtl = sortie::fpga::verilog(&model, frac_bits, &command)
-        .map_err(|e| anyhow!("{}: {e}", spec.display()))?
-        .ok_or_else(|| anyhow!("unsupported --frac-bits"))?;
     let vdir = out.join("verilog");
     let vfiles = [
         ("decision_core.v", &rtl.core),

@@ -187,11 +187,6 @@ impl<'a, T: Real> Mission<'a, T> {
         marginals.get(start..start + sc.priority.len()).unwrap_or(&[])
     }
 
-    /// The emergency scenario.
-    pub fn emergency(&self) -> Option<u16> {
-        self.scenarios.and_then(|s| opt(s.emergency))
-    }
-
     /// The MCDM external evidence code of `mcdm_evidence` (0 without a placement table).
     pub fn evidence_code(&self, mcdm_evidence: &[Option<u16>]) -> usize {
         match self.scenarios.and_then(|s| s.placement) {

@@ -112,14 +112,14 @@ impl Step<'_> {
     }
 }
 
-type MissionF64<'a> = Mission<'a, f64>;
+type BundleF64<'a> = Bundle<'a, f64>;
 
 self_cell::self_cell!(
     /// A bundle's bytes and the core's validated view of them.
     struct Loaded {
         owner: AlignedBytes,
         #[covariant]
-        dependent: MissionF64,
+        dependent: BundleF64,
     }
 );
 
@@ -173,16 +173,15 @@ impl Engine {
     /// Runs from a bundle (validated here, once). `model`, the spec the bundle was built
     /// from, supplies the placement alternatives' fits for reports; its shape must match.
     pub fn from_bundle(bytes: AlignedBytes, model: Option<&Model>) -> Result<Engine, EngineError> {
+        let loaded =
+            Loaded::try_new(bytes, |b| Bundle::<f64>::from_bytes(b.as_bytes())).map_err(EngineError::Bundle)?;
         let decider = model.map(Decider::new);
-        if let (Some(m), Some(dec)) = (model, &decider) {
-            let bundle = Bundle::<f64>::from_bytes(bytes.as_bytes()).map_err(EngineError::Bundle)?;
-            if !same_names(&bundle, m, dec) {
-                return Err(EngineError::Mismatch);
-            }
+        if let (Some(m), Some(dec)) = (model, &decider)
+            && !same_names(loaded.borrow_dependent(), m, dec)
+        {
+            return Err(EngineError::Mismatch);
         }
-        let loaded = Loaded::try_new(bytes, |b| Bundle::<f64>::from_bytes(b.as_bytes()).map(|bundle| bundle.mission()))
-            .map_err(EngineError::Bundle)?;
-        let mission = *loaded.borrow_dependent();
+        let mission = loaded.borrow_dependent().mission();
         Ok(Engine {
             storage: OwnedStorage::new(&mission),
             decider,
@@ -201,7 +200,7 @@ impl Engine {
 
     /// The mission the core runs (plans, tables), borrowed from the bundle.
     pub fn mission(&self) -> Mission<'_> {
-        *self.loaded.borrow_dependent()
+        self.loaded.borrow_dependent().mission()
     }
 
     /// The bundle's bytes.
@@ -265,7 +264,7 @@ impl Engine {
     /// Filters and decides one slice without returning it; `last` shows it. (A `Step` from
     /// `step` borrows the engine mutably; this pair lets a caller keep using `&self`.)
     pub fn advance(&mut self, evidence: &[Option<u16>], mcdm_evidence: &[Option<u16>]) -> Result<(), StepError> {
-        let mission = *self.loaded.borrow_dependent();
+        let mission = self.loaded.borrow_dependent().mission();
         let decision = mission.step(&mut self.storage.storage(), &mut self.state, evidence, mcdm_evidence)?;
         let placement = mission.scenarios.and_then(|s| s.placement);
         if let (Some(dec), Some(s), Some(p)) = (&mut self.decider, decision.choice.scenario, placement) {

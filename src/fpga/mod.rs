@@ -1,5 +1,6 @@
 //! The FPGA decision core's generators. They read the mission bundle in Q1.N (the one
-//! artifact every backend reads): `hls` writes HLS-ready C99 and its testbench. The golden
+//! artifact every backend reads): `hls` writes HLS-ready C99 and `verilog` Verilog-2005,
+//! each with its testbench; `synth` runs yosys on the Verilog; `range` sizes the words. The golden
 //! vectors they are checked against come from `crate::vectors`.
 
 #![deny(missing_docs)]
@@ -39,29 +40,24 @@ pub fn at_frac_bits<F: AtFracBits>(frac_bits: u32, f: F) -> Option<F::Out> {
     dispatch!(8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30)
 }
 
-/// The HLS C of `model` in Q1.`frac_bits`; `command` is quoted in every file.
-pub fn hls(model: &Model, frac_bits: u32, command: &str) -> Result<Option<hls::Hls>, BuildError> {
-    struct Gen<'a>(&'a Model, &'a str);
-    impl AtFracBits for Gen<'_> {
-        type Out = Result<hls::Hls, BuildError>;
-        fn run<const N: u32>(self) -> Self::Out {
-            let bytes = build_as::<Q<N>>(self.0, None, [0; 32])?;
-            let bundle = Bundle::<Q<N>>::from_bytes(bytes.as_bytes()).expect("a bundle built here validates");
-            Ok(hls::generate(&bundle, self.1))
-        }
-    }
-    at_frac_bits(frac_bits, Gen(model, command)).transpose()
+/// The generated core: the HLS C and the Verilog, from one bundle.
+pub struct Generated {
+    /// `hls/`.
+    pub hls: hls::Hls,
+    /// `verilog/`.
+    pub verilog: verilog::Verilog,
 }
 
-/// The Verilog of `model` in Q1.`frac_bits`; `command` is quoted in every file.
-pub fn verilog(model: &Model, frac_bits: u32, command: &str) -> Result<Option<verilog::Verilog>, BuildError> {
+/// The C and Verilog of `model` in Q1.`frac_bits` (`None` outside `FRAC_BITS`); `command`
+/// is quoted in every file.
+pub fn generate(model: &Model, frac_bits: u32, command: &str) -> Result<Option<Generated>, BuildError> {
     struct Gen<'a>(&'a Model, &'a str);
     impl AtFracBits for Gen<'_> {
-        type Out = Result<verilog::Verilog, BuildError>;
+        type Out = Result<Generated, BuildError>;
         fn run<const N: u32>(self) -> Self::Out {
             let bytes = build_as::<Q<N>>(self.0, None, [0; 32])?;
             let bundle = Bundle::<Q<N>>::from_bytes(bytes.as_bytes()).expect("a bundle built here validates");
-            Ok(verilog::generate(&bundle, self.1))
+            Ok(Generated { hls: hls::generate(&bundle, self.1), verilog: verilog::generate(&bundle, self.1) })
         }
     }
     at_frac_bits(frac_bits, Gen(model, command)).transpose()

@@ -88,3 +88,25 @@ network {{\n  chance health {{ok, failed}}\n  chance world {{x, y}}\n  sensor al
         c3 = row2("S0", "Su", scen[3]),
     )
 }
+
+/// A fresh scratch folder unique to this process and `name`.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sortie-test-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Checked-in generated files equal their fresh generation `files` (name, text) in `dir`;
+/// with `UPDATE_EXPECT` set they are rewritten first. `how` says what regenerates them.
+pub fn assert_fresh(dir: &std::path::Path, files: &[(&str, &String)], how: &str) {
+    if std::env::var_os("UPDATE_EXPECT").is_some() {
+        std::fs::create_dir_all(dir).unwrap();
+        for (name, text) in files {
+            std::fs::write(dir.join(name), text).unwrap();
+        }
+    }
+    for (name, text) in files {
+        let old = std::fs::read_to_string(dir.join(name)).unwrap_or_default();
+        assert!(old == **text, "{} is stale: run `{how}` (or scripts/regenerate-fpga.sh)", dir.join(name).display());
+    }
+}
