@@ -9,6 +9,8 @@ need=()
 dpkg -s libz3-dev >/dev/null 2>&1 || need+=(libz3-dev)
 # The z3 binary re-solves the SMT-LIB files `check --emit-smt` writes.
 command -v z3 >/dev/null 2>&1 || need+=(z3)
+# The generated HLS C is compiled and run against the golden vectors.
+command -v gcc >/dev/null 2>&1 || need+=(gcc)
 # The FPGA core's Verilog is simulated by iverilog against the golden vectors.
 command -v iverilog >/dev/null 2>&1 || need+=(iverilog)
 # ... and synthesised by yosys (`sortie fpga --synth`, tests/verilog.rs).

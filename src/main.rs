@@ -60,6 +60,10 @@ enum Command {
         /// Skip the robustness figures.
         #[arg(long)]
         no_robustness: bool,
+        /// Reserve the generated FPGA core's synthesised figures (a `synth_report.txt` from
+        /// `sortie fpga --synth`) instead of the spec's `decision_core` block.
+        #[arg(long)]
+        core_report: Option<PathBuf>,
     },
     /// Exact marginals and P(evidence) of a network (`.mission` slice 0, or `.bif`).
     Infer {
@@ -101,6 +105,10 @@ enum Command {
         /// Fraction bits of the Q1.N format (8 to 30).
         #[arg(long, default_value_t = 30)]
         frac_bits: u32,
+        /// Multipliers (lanes) of the Verilog datapath, 1 to 16: each level of the plans runs
+        /// on K lanes at once.
+        #[arg(long, default_value_t = sortie::fpga::DEFAULT_LANES)]
+        dsp: usize,
         /// Compile the C testbench with `cc` and simulate the Verilog with iverilog on the
         /// vectors; exit 0 only when both pass.
         #[arg(long)]
@@ -109,8 +117,8 @@ enum Command {
         /// OUT/synth_report.txt (LUT, FF, DSP48E1, BRAM18, cycles, microseconds a slice).
         #[arg(long)]
         synth: bool,
-        /// `json`: print {"cycles", "clock_mhz", "us_per_slice", "error_bound", "frac_bits"}
-        /// and, with --synth, "lut", "ff", "dsp", "bram18".
+        /// `json`: print {"cycles", "clock_mhz", "us_per_slice", "error_bound", "frac_bits",
+        /// "lanes", "word_bits"} and, with --synth, "lut", "ff", "dsp", "bram18".
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
     },
@@ -230,14 +238,21 @@ fn main() -> ExitCode {
     }
     let cli = Cli::parse();
     let res = match cli.command {
-        Command::Check { spec, format, quiet, engine, witness, emit_smt, no_robustness } => {
+        Command::Check { spec, format, quiet, engine, witness, emit_smt, no_robustness, core_report } => {
             let backend = match engine {
                 EngineArg::Auto => Choice::Auto,
                 EngineArg::Exact => Choice::Exact,
                 EngineArg::Z3 => Choice::Z3,
             };
-            let opts = Options { backend, robustness: !no_robustness, emit_smt: emit_smt.is_some(), decisions: true };
-            check::check(&spec, format, quiet, &opts, witness.as_deref(), emit_smt.as_deref())
+            let opts = Options {
+                backend,
+                robustness: !no_robustness,
+                emit_smt: emit_smt.is_some(),
+                decisions: true,
+                core_report: None,
+            };
+            check::core_report(core_report.as_deref(), opts)
+                .and_then(|opts| check::check(&spec, format, quiet, &opts, witness.as_deref(), emit_smt.as_deref()))
         }
         Command::Fmt { specs, check, write } => fmt(&specs, check, write),
         Command::Run { format, marginals, .. } if marginals && format != run::RunFormat::Json => {
@@ -249,9 +264,12 @@ fn main() -> ExitCode {
         Command::Run { spec, trace, format, marginals, explain, plot, allow_refuted } => {
             run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot, allow_refuted })
         }
-        Command::Fpga { spec, out, frac_bits, simulate, synth, format } => {
-            build::fpga(&spec, &out, frac_bits, build::FpgaSteps { simulate, synth, json: format == Format::Json })
-        }
+        Command::Fpga { spec, out, frac_bits, dsp, simulate, synth, format } => build::fpga(
+            &spec,
+            &out,
+            frac_bits,
+            build::FpgaSteps { lanes: dsp, simulate, synth, json: format == Format::Json },
+        ),
         Command::Vectors { spec, out, frac_bits } => build::vectors(&spec, &out, frac_bits),
         Command::Build { spec, output, emit_c, no_source } => {
             build::build(&spec, output.as_deref(), emit_c.as_deref(), no_source)

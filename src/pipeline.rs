@@ -46,8 +46,11 @@ pub fn check_source_with(src: &str, opts: &Options) -> Checked {
         diagnostics.extend(lowered.diagnostics.into_iter().filter(|d| !CASCADE_CODES.contains(&d.code)));
     }
     diagnostics.sort_by_key(|d| d.primary_span().start);
-    let model =
+    let mut model =
         if diagnostics.iter().any(Diagnostic::is_error) { None } else { lowered.model.map(|m| (m, lowered.spans)) };
+    if let (Some((m, _)), Some((report, path))) = (&mut model, &opts.core_report) {
+        m.reserve_synthesized(report, path);
+    }
     let report = model.as_ref().map(|(m, s)| check_all(m, s, opts));
     Checked { parsed, diagnostics, model, report }
 }

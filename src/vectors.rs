@@ -35,6 +35,9 @@ pub struct Vectors {
     pub count: usize,
     /// The largest finite posterior error bound over the vectors.
     pub max_bound: f64,
+    /// Vectors whose exact top-two margin is not above twice their bound: their fixed-point
+    /// decision is not proved equal to the exact one (it may still be).
+    pub unproved: usize,
 }
 
 /// The folder's README.
@@ -184,6 +187,7 @@ pub fn generate<const N: u32>(model: &Model) -> Vectors {
         readme: FORMAT.into(),
         count: 0,
         max_bound: 0.0,
+        unproved: 0,
     };
     let mut list = Vec::new();
     let mut emit = |input: &Input, out: &mut Vectors| -> Vec<f64> {
@@ -230,6 +234,10 @@ pub fn generate<const N: u32>(model: &Model) -> Vectors {
             "bound": if bound.is_finite() { json!(bound) } else { Value::Null }, "margin": margin,
         }));
         out.count += 1;
+        // An infinite or NaN bound proves nothing either.
+        if margin.partial_cmp(&(2.0 * bound)) != Some(std::cmp::Ordering::Greater) {
+            out.unproved += 1;
+        }
         if bound.is_finite() {
             out.max_bound = out.max_bound.max(bound);
         }

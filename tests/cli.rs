@@ -96,7 +96,7 @@ fn check_quiet_prints_only_what_needs_attention_and_the_summary() {
     assert_eq!(code(&o), 0);
     let out = String::from_utf8_lossy(&o.stdout);
     assert_eq!(out.lines().count(), 1, "{out}");
-    assert!(out.contains("111 obligations, 111 proved"), "{out}");
+    assert!(out.contains("112 obligations, 112 proved"), "{out}");
     let o = sortie(&["check", "-q", "spec/examples/refuted_normalized.mission"]);
     assert_eq!(code(&o), 1);
     let out = String::from_utf8_lossy(&o.stdout);

@@ -15,7 +15,7 @@ const COMMAND: &str = "sortie fpga spec/uav_case_study.mission --out fpga/uav_ca
 
 /// Writes the C and the vectors of `model` into `dir`, compiles, runs; the testbench's stdout.
 fn simulate(model: &Model, frac_bits: u32, dir: &Path) -> String {
-    let hls = sortie::fpga::generate(model, frac_bits, "test").unwrap().unwrap().hls;
+    let hls = sortie::fpga::generate(model, frac_bits, sortie::fpga::DEFAULT_LANES, "test").unwrap().unwrap().hls;
     let v = sortie::vectors::generate_bits(model, frac_bits).unwrap();
     for (name, text) in [
         ("decision_core.h", &hls.header),
@@ -51,7 +51,7 @@ fn the_case_study_c_matches_the_rust_fixed_point_core_on_every_vector() {
 #[test]
 fn the_checked_in_hls_c_is_fresh() {
     let model = common::case_study();
-    let hls = sortie::fpga::generate(&model, 30, COMMAND).unwrap().unwrap().hls;
+    let hls = sortie::fpga::generate(&model, 30, sortie::fpga::DEFAULT_LANES, COMMAND).unwrap().unwrap().hls;
     let dir = Path::new(ROOT).join("fpga/uav_case_study/hls");
     let files = [("decision_core.h", &hls.header), ("decision_core.c", &hls.source), ("tb.c", &hls.testbench)];
     common::assert_fresh(&dir, &files, COMMAND);

@@ -214,6 +214,7 @@ fn random_model(seed: u64) -> Model {
             deadline_ms: q(1000),
         },
         decision_core: Implementation { latency_ms: Some(fig(q(42), false)), ..Default::default() },
+        decision_core_source: sortie::model::CoreSource::Spec,
         signals,
         tasks,
         scenarios,

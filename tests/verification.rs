@@ -210,3 +210,51 @@ fn the_exact_schedule_accepts_what_lpt_rejects_and_says_so() {
     assert_eq!(fits.status, Status::Proved, "{}", fits.message);
     assert!(fits.message.contains("the exact SW schedule fits where LPT does not"), "{}", fits.message);
 }
+
+/// fixed_point_sound: the case study's Q1.30 datapath needs 33-bit words (values at most 1,
+/// adjoints at most 6.8, `tests/fixed_point.rs`), and z3 finds no product or sum that wraps
+/// in them; every golden vector is proved at Q1.30 (some have P(e) near 1e-8).
+#[test]
+fn the_case_study_fixed_point_core_is_proved_not_to_overflow() {
+    let r = report(&read("spec/uav_case_study.mission"), &Options { robustness: false, ..Options::default() });
+    let o: Vec<_> = r.obligations.iter().filter(|o| o.kind == Kind::FixedPointSound).collect();
+    assert_eq!(o.len(), 1);
+    assert_eq!(
+        (o[0].id.as_str(), o[0].status),
+        ("fixed_point_sound:decision_core", Status::Proved),
+        "{}",
+        o[0].message
+    );
+    assert_eq!(o[0].discharge.backend, Some(Backend::Z3));
+    assert!(o[0].message.contains("33-bit words"), "{}", o[0].message);
+    assert!(o[0].message.contains("proved equal to the exact one from Q1.30"), "{}", o[0].message);
+}
+
+/// `check --core-report`: the synthesis figures replace the spec's reservation, the
+/// placement line names them, and they are really used: a core too big for the device
+/// refutes placement_fits. A malformed report is exit 2 with its line.
+#[test]
+fn check_reserves_the_synthesised_core_when_given_its_report() {
+    let placement = |args: &[&str]| -> (i32, String) {
+        let mut all = vec!["check", "spec/uav_case_study.mission", "--format", "json", "--no-robustness"];
+        all.extend(args);
+        let out = sortie(&all);
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let o = v["obligations"].as_array().unwrap().iter().find(|o| o["id"] == "placement_fits:mission").unwrap();
+        (out.status.code().unwrap(), format!("{} {}", o["status"], o["message"]))
+    };
+    let (code, line) = placement(&[]);
+    assert_eq!(code, 0);
+    assert!(line.contains("the spec's `decision_core` figures"), "{line}");
+    let (code, line) = placement(&["--core-report", "fpga/uav_case_study/synth_report.txt"]);
+    assert_eq!(code, 0, "{line}");
+    assert!(line.contains("the synthesis report fpga/uav_case_study/synth_report.txt"), "{line}");
+    let huge = scratch("huge_core.txt", "lut 60000\nff 10\ndsp 1\nbram18 1\ncycles 100\n");
+    let (code, line) = placement(&["--core-report", huge.to_str().unwrap()]);
+    assert_eq!(code, 1, "{line}");
+    assert!(line.starts_with("\"refuted\"") && line.contains("LUT 60000 exceeds the device's 53200"), "{line}");
+    let bad = scratch("bad_core.txt", "lut 1\nff many\n");
+    let out = sortie(&["check", "spec/uav_case_study.mission", "--core-report", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("line 2: expected `key value`"), "{out:?}");
+}

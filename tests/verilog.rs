@@ -15,16 +15,19 @@ const COMMAND: &str = "sortie fpga spec/uav_case_study.mission --out fpga/uav_ca
 
 /// Writes the Verilog and the vectors of `model` into `dir`, simulates; the testbench's stdout.
 pub fn simulate(model: &Model, frac_bits: u32, dir: &Path) -> String {
-    let v = sortie::fpga::generate(model, frac_bits, "test").unwrap().unwrap().verilog;
+    simulate_on(model, frac_bits, sortie::fpga::DEFAULT_LANES, dir)
+}
+
+/// `simulate` on `lanes` multipliers.
+pub fn simulate_on(model: &Model, frac_bits: u32, lanes: usize, dir: &Path) -> String {
+    let v = sortie::fpga::generate(model, frac_bits, lanes, "test").unwrap().unwrap().verilog;
     let vectors = sortie::vectors::generate_bits(model, frac_bits).unwrap();
-    for (name, text) in [
-        ("decision_core.v", &v.core),
-        ("program.hex", &v.program),
-        ("consts.hex", &v.consts),
-        ("tb.v", &v.testbench),
-        ("inputs.hex", &vectors.inputs),
-        ("outputs.hex", &vectors.outputs),
-    ] {
+    for (name, text) in v
+        .files
+        .iter()
+        .map(|(n, t)| (n.as_str(), t))
+        .chain([("inputs.hex", &vectors.inputs), ("outputs.hex", &vectors.outputs)])
+    {
         std::fs::write(dir.join(name), text).unwrap();
     }
     let build = Command::new("iverilog")
@@ -46,7 +49,8 @@ fn the_case_study_verilog_matches_the_rust_fixed_point_core_on_every_vector() {
     assert!(line[0].starts_with("TESTBENCH OK 300 vectors"), "{out}");
     // No case-study vector fails safe, so the longest slice is the nominal one the
     // generator counts.
-    let cycles = sortie::fpga::generate(&model, 30, "test").unwrap().unwrap().verilog.cycles;
+    let cycles =
+        sortie::fpga::generate(&model, 30, sortie::fpga::DEFAULT_LANES, "test").unwrap().unwrap().verilog.cycles;
     assert!(line[0].ends_with(&format!("at most {cycles} cycles a slice")), "{out} (expected {cycles})");
 }
 
@@ -61,21 +65,37 @@ proptest! {
         scen in prop::array::uniform4(0u32..=100),
         threshold in prop::option::of(1u32..99),
         frac_bits in 12u32..=30,
+        lanes in 1usize..=6,
     ) {
         let src = common::small_mission(alarm_ok, world, sensor, scen, threshold);
         let (model, _) = sortie::pipeline::load_model(&src).map_err(|d| TestCaseError::fail(format!("{d:?}")))?;
-        let out = simulate(&model, frac_bits, &common::scratch_dir(&format!("verilog-random-{frac_bits}")));
+        let dir = common::scratch_dir(&format!("verilog-random-{frac_bits}-{lanes}"));
+        let out = simulate_on(&model, frac_bits, lanes, &dir);
         prop_assert!(out.contains("TESTBENCH OK"), "{}", out);
+    }
+}
+
+/// More lanes, fewer cycles: the same case study on 1, 2 and 8 multipliers is still
+/// bit-exact, and its slice is shorter with every lane added (the schedule uses them).
+#[test]
+fn the_case_study_is_bit_exact_on_any_number_of_lanes_and_faster_on_more() {
+    let model = common::case_study();
+    let mut last = usize::MAX;
+    for lanes in [1, 2, 8] {
+        let out = simulate_on(&model, 30, lanes, &common::scratch_dir(&format!("verilog-lanes-{lanes}")));
+        let cycles = sortie::fpga::generate(&model, 30, lanes, "test").unwrap().unwrap().verilog.cycles;
+        assert!(out.contains(&format!("TESTBENCH OK 300 vectors, at most {cycles} cycles")), "{lanes} lanes: {out}");
+        assert!(cycles < last, "{lanes} lanes: {cycles} cycles, not fewer than {last}");
+        last = cycles;
     }
 }
 
 #[test]
 fn the_checked_in_verilog_is_fresh() {
     let model = common::case_study();
-    let v = sortie::fpga::generate(&model, 30, COMMAND).unwrap().unwrap().verilog;
+    let v = sortie::fpga::generate(&model, 30, sortie::fpga::DEFAULT_LANES, COMMAND).unwrap().unwrap().verilog;
     let dir = Path::new(ROOT).join("fpga/uav_case_study/verilog");
-    let files =
-        [("decision_core.v", &v.core), ("program.hex", &v.program), ("consts.hex", &v.consts), ("tb.v", &v.testbench)];
+    let files: Vec<(&str, &String)> = v.files.iter().map(|(n, t)| (n.as_str(), t)).collect();
     common::assert_fresh(&dir, &files, COMMAND);
 }
 
@@ -107,6 +127,8 @@ fn synthesis_figures_match_the_checked_in_report() {
         body(&checked_in),
         "fpga/uav_case_study/synth_report.txt is stale: run `{COMMAND} --synth`"
     );
-    assert!(figures["lut"].as_u64().unwrap() < 32_172 && figures["dsp"].as_u64().unwrap() < 73, "{figures}");
+    // The issue's goals: under 10% of the paper's 32,172 LUTs, under 10 us a decision.
+    assert!(figures["lut"].as_u64().unwrap() < 3_217 && figures["dsp"].as_u64().unwrap() < 73, "{figures}");
     assert!(figures["bram18"].as_u64().unwrap() < 72, "{figures}");
+    assert!(figures["us_per_slice"].as_f64().unwrap() < 10.0, "{figures}");
 }

@@ -13,6 +13,14 @@ use std::path::Path;
 use std::process::ExitCode;
 use std::time::Duration;
 
+/// `opts` reserving the synthesis report at `path`, if any (`--core-report`).
+pub fn core_report(path: Option<&Path>, opts: Options) -> Result<Options> {
+    let Some(path) = path else { return Ok(opts) };
+    let text = read(path)?;
+    let report = sortie::fpga::synth::Report::parse(&text).with_context(|| format!("{}", path.display()))?;
+    Ok(Options { core_report: Some((report, path.display().to_string())), ..opts })
+}
+
 /// `sortie check SPEC`.
 pub fn check(
     path: &Path,

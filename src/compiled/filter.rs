@@ -244,7 +244,7 @@ impl<'a, T: Real> Filter<'a, T> {
                 ABSENT => T::zero(),
                 n => *self.mem.adjoint.get(n as usize).ok_or(MALFORMED)?,
             };
-            self.mem.marginals[k] = adjoint.mul(self.mem.indicators[k]).mul(inv);
+            self.mem.marginals[k] = adjoint.mul(self.mem.indicators[k]).mul(inv).at_most_one();
         }
         // The belief is written last: the forward pass above read the old one.
         if self.mem.belief.len() < plan.outputs.len() {

@@ -160,4 +160,8 @@ impl<const N: u32> Real for Tracked<N> {
     fn is_finite(self) -> bool {
         self.x.is_finite()
     }
+    fn at_most_one(self) -> Self {
+        // The exact value is a probability, so the clamp keeps the error bound.
+        Tracked { x: self.x.min(1.0), e: self.e }
+    }
 }

@@ -71,6 +71,11 @@ pub trait Real: Num + PartialOrd {
     fn to_f64(self) -> f64;
     /// Finite (never NaN or infinite).
     fn is_finite(self) -> bool;
+    /// The value, or 1 where rounding took it above: what a posterior probability is
+    /// stored as (never further from an exact probability than the value itself).
+    fn at_most_one(self) -> Self {
+        if self > Self::one() { Self::one() } else { self }
+    }
 }
 
 impl Real for f64 {

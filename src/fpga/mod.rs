@@ -7,6 +7,7 @@
 
 pub mod hls;
 pub mod range;
+pub mod schedule;
 pub mod synth;
 pub mod verilog;
 
@@ -48,17 +49,73 @@ pub struct Generated {
     pub verilog: verilog::Verilog,
 }
 
-/// The C and Verilog of `model` in Q1.`frac_bits` (`None` outside `FRAC_BITS`); `command`
-/// is quoted in every file.
-pub fn generate(model: &Model, frac_bits: u32, command: &str) -> Result<Option<Generated>, BuildError> {
-    struct Gen<'a>(&'a Model, &'a str);
-    impl AtFracBits for Gen<'_> {
-        type Out = Result<Generated, BuildError>;
-        fn run<const N: u32>(self) -> Self::Out {
-            let bytes = build_as::<Q<N>>(self.0, None, [0; 32])?;
-            let bundle = Bundle::<Q<N>>::from_bytes(bytes.as_bytes()).expect("a bundle built here validates");
-            Ok(Generated { hls: hls::generate(&bundle, self.1), verilog: verilog::generate(&bundle, self.1) })
+/// The multipliers (lanes) the Verilog core has unless `--dsp` says otherwise.
+pub const DEFAULT_LANES: usize = 4;
+
+/// The lane counts the generator accepts.
+pub const LANES: std::ops::RangeInclusive<usize> = 1..=16;
+
+/// Why no core was generated.
+#[derive(Debug)]
+pub enum GenerateError {
+    /// The mission has no bundle.
+    Build(BuildError),
+    /// Sizing the words would take more than `range::MAX_WORK` node evaluations.
+    TooLarge {
+        /// The evaluations it would take.
+        work: u64,
+    },
+}
+
+impl std::fmt::Display for GenerateError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GenerateError::Build(e) => e.fmt(f),
+            GenerateError::TooLarge { work } => write!(
+                f,
+                "the plans are too large for a fixed-point core: sizing its words takes {work} node evaluations (the limit is {})",
+                range::MAX_WORK
+            ),
         }
     }
-    at_frac_bits(frac_bits, Gen(model, command)).transpose()
+}
+
+impl std::error::Error for GenerateError {}
+
+impl From<BuildError> for GenerateError {
+    fn from(e: BuildError) -> GenerateError {
+        GenerateError::Build(e)
+    }
+}
+
+/// The C and Verilog of `model` in Q1.`frac_bits` (`None` outside `FRAC_BITS`), the Verilog
+/// on `lanes` multipliers; `command` is quoted in every file.
+pub fn generate(
+    model: &Model,
+    frac_bits: u32,
+    lanes: usize,
+    command: &str,
+) -> Result<Option<Generated>, GenerateError> {
+    struct Gen<'a>(&'a Model, usize, &'a str);
+    impl AtFracBits for Gen<'_> {
+        type Out = Result<Generated, GenerateError>;
+        fn run<const N: u32>(self) -> Self::Out {
+            let exact = crate::bundle::build(self.0, None, [0; 32])?;
+            let exact = Bundle::<f64>::from_bytes(exact.as_bytes()).expect("a bundle built here validates");
+            let m = exact.mission();
+            let plans = [&m.initial, &m.transition];
+            let work = range::work(&plans);
+            if work > range::MAX_WORK {
+                return Err(GenerateError::TooLarge { work });
+            }
+            let word = range::word_bits(&plans, N);
+            let bytes = build_as::<Q<N>>(self.0, None, [0; 32])?;
+            let bundle = Bundle::<Q<N>>::from_bytes(bytes.as_bytes()).expect("a bundle built here validates");
+            Ok(Generated {
+                hls: hls::generate(&bundle, self.2),
+                verilog: verilog::generate(&bundle, self.1, word.bits, self.2),
+            })
+        }
+    }
+    at_frac_bits(frac_bits, Gen(model, lanes, command)).transpose()
 }

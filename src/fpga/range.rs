@@ -101,3 +101,45 @@ pub fn plan_range(p: &PlanRef<'_>, frac_bits: u32) -> PlanRange {
     let with = |m: &[f64], err: &[f64]| m.iter().zip(err).map(|(x, y)| x + y).fold(0.0, f64::max);
     PlanRange { value: top(&vmax), adjoint: top(&amax), value_fixed: with(&vmax, &e), adjoint_fixed: with(&amax, &d) }
 }
+
+/// The most node evaluations (forward and adjoint) the range analysis may spend, about a
+/// second of work: one pass per interface state makes it quadratic in a large plan.
+pub const MAX_WORK: u64 = 400_000_000;
+
+/// Node evaluations `word_bits` spends on `plans`.
+pub fn work(plans: &[&PlanRef<'_>]) -> u64 {
+    plans.iter().map(|p| 2 * (p.n_belief as u64).max(1) * p.nodes.len() as u64).sum()
+}
+
+/// The datapath word of a mission's plans in Q1.N.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Word {
+    /// Bits: N fraction bits and `bits - N` integer bits.
+    pub bits: u32,
+    /// The largest node value of any plan, rounding and the belief's own rounding included.
+    pub value: f64,
+    /// The largest adjoint, likewise.
+    pub adjoint: f64,
+}
+
+/// The narrowest word that holds every node value and adjoint of `plans` in
+/// Q1.`frac_bits`, and any adjoint times any value (how the datapath's products are
+/// bounded), with at least one integer bit for the belief's 1 + 1 ulp. The maxima are over
+/// beliefs that sum to 1; a fixed-point belief sums to at most 1 + one ulp per word, and
+/// every value is linear in it, so the maxima are scaled by that much.
+pub fn word_bits(plans: &[&PlanRef<'_>], frac_bits: u32) -> Word {
+    let ulp = libm::ldexp(1.0, -(frac_bits as i32));
+    let (mut value, mut adjoint) = (1.0 + ulp, 0.0f64);
+    for p in plans {
+        let r = plan_range(p, frac_bits);
+        let mass = 1.0 + p.n_belief as f64 * ulp;
+        value = value.max(r.value_fixed * mass);
+        adjoint = adjoint.max(r.adjoint_fixed * mass);
+    }
+    let top = value.max(adjoint).max(adjoint * value);
+    let mut int_bits = 1;
+    while libm::ldexp(1.0, int_bits) <= top && int_bits < 63 - frac_bits as i32 {
+        int_bits += 1;
+    }
+    Word { bits: frac_bits + int_bits as u32, value, adjoint }
+}

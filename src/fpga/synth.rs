@@ -18,6 +18,75 @@ pub struct Resources {
     pub bram18: u64,
 }
 
+/// The figures of a synthesis report (`synth_report.txt`, written by `sortie fpga --synth`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Report {
+    /// The resources.
+    pub resources: Resources,
+    /// Cycles a slice (the nominal one).
+    pub cycles: u64,
+}
+
+/// Why a synthesis report could not be read.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ReportError {
+    /// A line is not `key number`.
+    Malformed {
+        /// 1-based line number.
+        line: usize,
+    },
+    /// A figure the reservation needs is absent.
+    Missing(&'static str),
+}
+
+impl std::fmt::Display for ReportError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ReportError::Malformed { line } => write!(f, "line {line}: expected `key value` (e.g. `lut 2538`)"),
+            ReportError::Missing(key) => write!(f, "the report has no `{key}` line"),
+        }
+    }
+}
+
+impl std::error::Error for ReportError {}
+
+impl Report {
+    /// Reads a report: `#` comments, then `key value` lines (`lut`, `ff`, `dsp`, `bram18`,
+    /// `cycles` are needed; others, like `clock_mhz`, are read past).
+    pub fn parse(text: &str) -> Result<Report, ReportError> {
+        let mut got = std::collections::BTreeMap::new();
+        for (i, line) in text.lines().enumerate() {
+            let line = line.trim();
+            if line.is_empty() || line.starts_with('#') {
+                continue;
+            }
+            let mut words = line.split_whitespace();
+            let (Some(key), Some(value), None) = (words.next(), words.next(), words.next()) else {
+                return Err(ReportError::Malformed { line: i + 1 });
+            };
+            if value.parse::<f64>().is_err() {
+                return Err(ReportError::Malformed { line: i + 1 });
+            }
+            got.insert(key.to_string(), value.parse::<u64>().ok());
+        }
+        let need = |key: &'static str| got.get(key).copied().flatten().ok_or(ReportError::Missing(key));
+        Ok(Report {
+            resources: Resources { lut: need("lut")?, ff: need("ff")?, dsp: need("dsp")?, bram18: need("bram18")? },
+            cycles: need("cycles")?,
+        })
+    }
+
+    /// The report's text (what `parse` reads back), headed by `header` comment lines.
+    pub fn render(&self, header: &str, clock_mhz: f64) -> String {
+        let r = &self.resources;
+        let us = self.cycles as f64 / clock_mhz;
+        format!(
+            "{header}lut {}\nff {}\ndsp {}\nbram18 {}\ncycles {}\nclock_mhz {clock_mhz}\nus_per_slice {us:.2}\n",
+            r.lut, r.ff, r.dsp, r.bram18, self.cycles
+        )
+    }
+}
+
 /// Why synthesis gave no figures.
 #[derive(Debug)]
 pub enum SynthError {
@@ -47,10 +116,12 @@ fn lut_cost(cell: &str) -> Option<u64> {
     })
 }
 
-/// The figures of a yosys `stat` report.
+/// The figures of a yosys `stat` report: its `design hierarchy` totals when the design has
+/// submodules (each module's own section counts it once, however often it is instantiated).
 pub fn parse_stat(stat: &str) -> Resources {
+    let totals = stat.find("=== design hierarchy ===").map_or(stat, |at| &stat[at..]);
     let mut r = Resources::default();
-    for line in stat.lines() {
+    for line in totals.lines() {
         let mut words = line.split_whitespace();
         let (Some(cell), Some(n), None) = (words.next(), words.next(), words.next()) else { continue };
         let Ok(n) = n.parse::<u64>() else { continue };
@@ -85,4 +156,26 @@ pub fn synthesise(dir: &Path) -> Result<(String, Resources), SynthError> {
     }
     let r = parse_stat(&stat);
     Ok((stat, r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_hierarchical_report_is_counted_once_from_its_totals() {
+        let stat = "=== bank ===\n   Number of cells: 2\n     RAMB36E1 2\n=== top ===\n     LUT6 10\n     DSP48E1 3\n     FDRE 4\n\
+                    === design hierarchy ===\n     bank 2\n     LUT6 10\n     DSP48E1 3\n     FDRE 4\n     RAMB36E1 4\n";
+        assert_eq!(parse_stat(stat), Resources { lut: 10, ff: 4, dsp: 3, bram18: 8 });
+        let flat = "=== top ===\n     LUT2 5\n     RAM64M 2\n     RAMB18E1 1\n";
+        assert_eq!(parse_stat(flat), Resources { lut: 13, ff: 0, dsp: 0, bram18: 1 });
+    }
+
+    #[test]
+    fn a_report_reads_back_what_it_renders_and_names_what_is_missing() {
+        let r = Report { resources: Resources { lut: 2538, ff: 1596, dsp: 24, bram18: 26 }, cycles: 541 };
+        assert_eq!(Report::parse(&r.render("# made here\n", 100.0)), Ok(r));
+        assert_eq!(Report::parse("lut 1\nff 2\ndsp 3\nbram18 4\n"), Err(ReportError::Missing("cycles")));
+        assert_eq!(Report::parse("lut 1\nff two\n"), Err(ReportError::Malformed { line: 2 }));
+    }
 }

@@ -1,18 +1,20 @@
-//! Verilog-2005 of the fixed-point decision core, generated from a bundle in Q1.N: a
-//! sequential datapath (one adder, one 64 x 64 multiplier with rounding, a restoring
-//! divider) that runs a microprogram, the plans scheduled level by level as the bundle
-//! orders them (products before sums), and a controller for what is not straight-line: the
-//! indicators from the evidence, the fail-safe's search for the consistent part of the
-//! evidence, the argmax, the rules and the placement lookup. Bit-exact with
-//! `Mission::<Q<N>>::step` (the words are the u64 of `compiled::fixed::Q`).
+//! Verilog-2005 of the fixed-point decision core, generated from a bundle in Q1.N: K lanes
+//! (each a W x W multiplier with rounding, an adder and an indicator gate; lane 0 also
+//! multiplies by the reciprocal of P(e)) run the plans' microprogram (`fpga::schedule`)
+//! over K block-RAM banks, and a controller does what is not straight-line: the
+//! indicators from the evidence, the reciprocal (a restoring divider, overlapped with the
+//! adjoint pass), the fail-safe's search for the consistent part of the evidence, the
+//! argmax, the rules and the placement lookup. Bit-exact with `Mission::<Q<N>>::step`: the
+//! words are `compiled::fixed::Q`'s, W bits wide because the range analysis
+//! (`fixed_point_sound`) proves no value or adjoint reaches 2^(W-N).
 //!
-//! Files: `decision_core.v` (the core, its tables as `case` ROMs), `program.hex` (the
-//! microprogram, `$readmemh`), `consts.hex` (the data memory's initial contents: constants,
-//! CPT parameters, the prediction map), `tb.v` (reads the golden vectors and prints one
-//! `TESTBENCH OK ...` or `FAILED ...` line).
+//! Files: `decision_core.v` (the core), `program.hex` (the microprogram, `$readmemh`),
+//! `bank<k>.hex` (bank k's initial contents: 0, 1 and the CPT parameters), `tb.v` (reads
+//! the golden vectors and prints one `TESTBENCH OK ...` or `FAILED ...` line).
 //!
 //! Register map (32-bit words at word addresses; a plain address/data/write-enable port in
-//! the style of AXI4-Lite, without its handshake):
+//! the style of AXI4-Lite, without its handshake; reads of the belief and the posterior
+//! come from block RAM, one cycle after the address):
 //! `0x000` control (write 1: start; read: bit 0 busy, bit 1 done), `0x001` slice kind (0:
 //! slice 0, 1: later), `0x100 + x` evidence of DBN variable x (`0xffffffff` unobserved),
 //! `0x200 + i` belief word i (written before start, the next belief after done),
@@ -20,201 +22,157 @@
 //! placement, `0x383` fail-safe, `0x384` fallback-from, `0x385` cycles of the last slice
 //! (`0xffffffff` = none in the index registers).
 
+use super::schedule::{Cycle, Layout, PlanProgram, plan_program};
+use crate::compiled::ABSENT;
 use crate::compiled::bundle::Bundle;
-use crate::compiled::filter::PlanRef;
 use crate::compiled::fixed::Q;
-use crate::compiled::{ABSENT, Node};
 use std::fmt::Write;
 
 /// The generated files.
 pub struct Verilog {
-    /// `decision_core.v`.
-    pub core: String,
-    /// `program.hex`.
-    pub program: String,
-    /// `consts.hex`.
-    pub consts: String,
-    /// `tb.v`.
-    pub testbench: String,
-    /// Microprogram length (instructions).
+    /// `(name, contents)`: `decision_core.v`, `program.hex`, `bank<k>.hex`, `tb.v`.
+    pub files: Vec<(String, String)>,
+    /// Microprogram length (instructions, one a cycle).
     pub instructions: usize,
-    /// Cycles of a later slice whose evidence is possible, when no threshold rule fires
-    /// early: the longest slice but the fail-safe's (each candidate observation there adds
-    /// one indicator load and forward pass).
+    /// Operations in the microprogram (both plans).
+    pub operations: usize,
+    /// Lanes (multipliers).
+    pub lanes: usize,
+    /// Word width of the datapath.
+    pub word_bits: u32,
+    /// Cycles of a later slice whose evidence is possible, when no threshold rule fires:
+    /// the longest slice but the fail-safe's (each candidate observation there adds one
+    /// indicator load and forward pass).
     pub cycles: usize,
 }
 
-const ADD: u64 = 0;
-const MUL: u64 = 1;
-const DIV: u64 = 2;
-const DIVNZ: u64 = 3;
-
-/// The data memory's layout and the microprogram being assembled.
-struct Asm {
-    prog: Vec<(u64, usize, usize, usize)>,
+fn bits(n: usize) -> u32 {
+    (usize::BITS - n.saturating_sub(1).leading_zeros()).max(1)
 }
 
-impl Asm {
-    fn op(&mut self, op: u64, dst: usize, a: usize, b: usize) {
-        self.prog.push((op, dst, a, b));
-    }
-}
-
-struct Layout {
-    ind: usize,
-    bel: usize,
-    v: usize,
-    d: usize,
-    marg: usize,
-    pred: usize,
-    tmp: usize,
-    inv: usize,
-    mass: usize,
-    size: usize,
-}
-
-/// Where node `k` of a plan lives: leaves in their input's place, inner nodes in `v`.
-fn addr<const N: u32>(p: &PlanRef<'_, Q<N>>, params: usize, l: &Layout, k: usize) -> usize {
-    match p.nodes[k] {
-        Node::Zero => 0,
-        Node::One => 1,
-        Node::Param(i) => params + i as usize,
-        Node::Indicator(i) => l.ind + i as usize,
-        Node::Belief(i) => l.bel + i as usize,
-        Node::Add(..) | Node::Mul(..) => l.v + k,
-    }
-}
-
-/// The forward segment of a plan.
-fn forward<const N: u32>(asm: &mut Asm, p: &PlanRef<'_, Q<N>>, params: usize, l: &Layout) {
-    for (k, node) in p.nodes.iter().enumerate() {
-        match *node {
-            Node::Add(a, b) => asm.op(ADD, l.v + k, addr(p, params, l, a as usize), addr(p, params, l, b as usize)),
-            Node::Mul(a, b) => asm.op(MUL, l.v + k, addr(p, params, l, a as usize), addr(p, params, l, b as usize)),
-            _ => {}
-        }
-    }
-}
-
-/// The adjoint pass, then the normalisation: `Filter::step` after its forward pass.
-fn backward<const N: u32>(
-    asm: &mut Asm,
-    p: &PlanRef<'_, Q<N>>,
-    params: usize,
-    l: &Layout,
-    pred: usize,
-    n_states: usize,
-) {
-    for k in 0..p.nodes.len() {
-        asm.op(ADD, l.d + k, 0, 0);
-    }
-    asm.op(ADD, l.d + p.root as usize, 1, 0);
-    for k in (0..=p.root as usize).rev() {
-        match p.nodes[k] {
-            Node::Add(a, b) => {
-                asm.op(ADD, l.d + a as usize, l.d + a as usize, l.d + k);
-                asm.op(ADD, l.d + b as usize, l.d + b as usize, l.d + k);
-            }
-            Node::Mul(a, b) => {
-                let (a, b) = (a as usize, b as usize);
-                asm.op(MUL, l.tmp, l.d + k, addr(p, params, l, b));
-                asm.op(ADD, l.d + a, l.d + a, l.tmp);
-                asm.op(MUL, l.tmp, l.d + k, addr(p, params, l, a));
-                asm.op(ADD, l.d + b, l.d + b, l.tmp);
-            }
-            _ => {}
-        }
-    }
-    asm.op(DIV, l.inv, 1, addr(p, params, l, p.root as usize));
-    for (k, &node) in p.indicator_node.iter().enumerate() {
-        let adj = if node == ABSENT { 0 } else { l.d + node as usize };
-        asm.op(MUL, l.tmp, adj, l.ind + k);
-        asm.op(MUL, l.marg + k, l.tmp, l.inv);
-    }
-    for (i, &o) in p.outputs.iter().enumerate() {
-        asm.op(MUL, l.bel + i, addr(p, params, l, o as usize), l.inv);
-    }
-    let n_if = p.outputs.len();
-    asm.op(ADD, l.mass, 0, 0);
-    for s in 0..n_states {
-        asm.op(ADD, l.pred + s, 0, 0);
-        for i in 0..n_if {
-            asm.op(MUL, l.tmp, pred + s * n_if + i, l.bel + i);
-            asm.op(ADD, l.pred + s, l.pred + s, l.tmp);
-        }
-        asm.op(ADD, l.mass, l.mass, l.pred + s);
-    }
-    for s in 0..n_states {
-        asm.op(DIVNZ, l.pred + s, l.pred + s, l.mass);
-    }
-}
-
-fn case_rom(out: &mut String, name: &str, width: u32, aw: u32, xs: &[u64]) {
-    let _ =
-        writeln!(out, "  function [{}:0] {name};\n    input [{}:0] k;\n    begin\n      case (k)", width - 1, aw - 1);
+fn case_rom(out: &mut String, name: &str, width: u32, xs: &[u64]) {
+    let _ = writeln!(out, "  function [{}:0] {name};\n    input [15:0] k;\n    begin\n      case (k)", width - 1);
     for (k, x) in xs.iter().enumerate() {
         let _ = writeln!(out, "        {k}: {name} = {width}'h{x:x};");
     }
     let _ = writeln!(out, "        default: {name} = {{{width}{{1'b1}}}};\n      endcase\n    end\n  endfunction");
 }
 
-/// The Verilog of `bundle` (a mission in Q1.N); `command` regenerates it.
-pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, command: &str) -> Verilog {
+/// The microinstruction fields (LSB first): per bank its two read addresses, then per lane
+/// opcode (3 bits), a's bank, b's bank, the gate's indicator and the destination.
+struct Fields {
+    aw: u32,
+    sb: u32,
+    ib: u32,
+    lanes: usize,
+}
+
+impl Fields {
+    fn lane_width(&self) -> u32 {
+        3 + 2 * self.sb + self.ib + self.aw
+    }
+    fn port(&self, bank: usize, side: usize) -> u32 {
+        (2 * bank + side) as u32 * self.aw
+    }
+    fn lane(&self, l: usize) -> u32 {
+        2 * self.lanes as u32 * self.aw + l as u32 * self.lane_width()
+    }
+    fn width(&self) -> u32 {
+        self.lane(self.lanes)
+    }
+    /// One cycle as a hex word.
+    fn word(&self, c: &Cycle) -> String {
+        let mut bitsv = vec![false; self.width() as usize];
+        let mut put = |at: u32, w: u32, x: u64| {
+            for i in 0..w {
+                bitsv[(at + i) as usize] = (x >> i) & 1 == 1;
+            }
+        };
+        for (b, ports) in c.ports.iter().enumerate() {
+            for (side, a) in ports.iter().enumerate() {
+                put(self.port(b, side), self.aw, a.unwrap_or(0) as u64);
+            }
+        }
+        for (l, slot) in c.lanes.iter().enumerate() {
+            let Some(s) = slot else { continue };
+            let at = self.lane(l);
+            put(at, 3, s.op.code());
+            put(at + 3, self.sb, s.a_bank as u64);
+            put(at + 3 + self.sb, self.sb, s.b_bank as u64);
+            put(at + 3 + 2 * self.sb, self.ib, u64::from(s.ind));
+            put(at + 3 + 2 * self.sb + self.ib, self.aw, s.dst as u64);
+        }
+        let digits = self.width().div_ceil(4) as usize;
+        (0..digits)
+            .rev()
+            .map(|d| {
+                let nib = (0..4).fold(0u32, |acc, i| acc | (u32::from(*bitsv.get(d * 4 + i).unwrap_or(&false)) << i));
+                char::from_digit(nib, 16).unwrap_or('0')
+            })
+            .collect()
+    }
+}
+
+/// The Verilog of `bundle` (a mission in Q1.N) on `lanes` lanes with `word_bits`-bit words
+/// (at least N + 1; `fpga::range::word_bits` sizes them); `command` regenerates it.
+pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits: u32, command: &str) -> Verilog {
     let m = bundle.mission();
     let ram = m.ram();
     let sc = m.scenarios.expect("the generator runs on missions with scenarios");
     let placement = sc.placement.expect("missions have placement tables");
     let (n_ind, n_if, n_states, n_vars) = (ram.indicators, ram.belief, ram.states, ram.vars);
-    // Constants: 0, 1, both plans' parameters, the prediction map.
-    let mut consts: Vec<u64> = vec![0, 1 << N];
-    let p0 = consts.len();
-    consts.extend(m.initial.params.iter().map(|q| q.0));
-    let p1 = consts.len();
-    consts.extend(m.transition.params.iter().map(|q| q.0));
-    let pred = consts.len();
-    consts.extend(m.prediction.map_or(&[][..], |p| p.matrix).iter().map(|q| q.0));
-    let ind = consts.len();
-    let bel = ind + n_ind;
-    let v = bel + n_if;
-    let d = v + ram.nodes;
-    let marg = d + ram.nodes;
-    let predo = marg + n_ind;
-    let tmp = predo + n_states;
-    let l = Layout { ind, bel, v, d, marg, pred: predo, tmp, inv: tmp + 1, mass: tmp + 2, size: tmp + 3 };
-    let aw = (usize::BITS - (l.size - 1).leading_zeros()).max(4);
-    let mut asm = Asm { prog: Vec::new() };
-    let seg = |asm: &Asm| asm.prog.len();
-    let f0 = seg(&asm);
-    forward(&mut asm, &m.initial, p0, &l);
-    let f1 = seg(&asm);
-    forward(&mut asm, &m.transition, p1, &l);
-    let b0 = seg(&asm);
-    backward(&mut asm, &m.initial, p0, &l, pred, n_states);
-    let b1 = seg(&asm);
-    backward(&mut asm, &m.transition, p1, &l, pred, n_states);
-    let end = seg(&asm);
-    let iw = 4 + 3 * aw;
-    let mut program = String::new();
-    for &(op, dst, a, b) in &asm.prog {
-        let word = (op << (3 * aw)) | ((dst as u64) << (2 * aw)) | ((a as u64) << aw) | b as u64;
-        let _ = writeln!(program, "{word:0w$x}", w = iw.div_ceil(4) as usize);
+    let k = lanes.max(1);
+    let w = word_bits.max(N + 1);
+    let qw = 2 * N + 1;
+    let consts = 1 + n_if + n_ind;
+    let p0 = consts + 2;
+    let p1 = p0 + m.initial.params.len();
+    let free = p1 + m.transition.params.len();
+    let l = Layout { root: 0, belief: 1, marginals: 1 + n_if, consts, free };
+    let prog0: PlanProgram = plan_program(&m.initial, p0, &l, k);
+    let prog1: PlanProgram = plan_program(&m.transition, p1, &l, k);
+    let depth = prog0.depth.max(prog1.depth).max(free);
+    let f = Fields { aw: bits(depth), sb: bits(k), ib: bits(n_ind), lanes: k };
+    let mut cycles: Vec<&Cycle> = Vec::new();
+    let mut marks = Vec::new();
+    for p in [&prog0, &prog1] {
+        for seg in [&p.forward, &p.backward, &p.normalise] {
+            marks.push(cycles.len());
+            cycles.extend(seg.iter());
+        }
     }
-    let mut memhex = String::new();
-    for k in 0..l.size {
-        let _ = writeln!(memhex, "{:016x}", consts.get(k).copied().unwrap_or(0));
-    }
+    marks.push(cycles.len());
+    let nop = Cycle { ports: vec![[None; 2]; k], lanes: vec![None; k] };
     let head = format!("// Generated by `{command}`; do not edit.\n");
+    let mut program = head.clone();
+    for c in cycles.iter().copied().chain([&nop]) {
+        let _ = writeln!(program, "{}", f.word(c));
+    }
+    let mut bank_init = vec![0u64; depth];
+    bank_init[consts + 1] = 1 << N;
+    for (i, q) in m.initial.params.iter().chain(m.transition.params).enumerate() {
+        bank_init[p0 + i] = q.0;
+    }
+    let wd = w.div_ceil(4) as usize;
+    let bank_hex: String = head.clone() + &bank_init.iter().map(|x| format!("{x:0wd$x}\n")).collect::<String>();
     let off = &m.transition.indicator_offset;
-    let ind_var: Vec<u64> = (0..n_ind).map(|j| (off.partition_point(|&o| o as usize <= j) - 1) as u64).collect();
-    let ind_state: Vec<u64> = (0..n_ind).map(|j| (j - off[ind_var[j] as usize] as usize) as u64).collect();
+    let ind_var: Vec<usize> = (0..n_ind).map(|j| off.partition_point(|&o| o as usize <= j) - 1).collect();
     let dec_off = off[sc.var as usize] as usize;
     let none16 = |x: u32| if x == ABSENT { 0xffff } else { u64::from(x) };
     let mut c = head.clone();
+    c.push_str(BANK);
     let _ = writeln!(
         c,
         "module sortie_decision_core (\n  input  wire        clk,\n  input  wire        rst,\n  input  wire [11:0] reg_addr,\n  input  wire [31:0] reg_wdata,\n  input  wire        reg_we,\n  output reg  [31:0] reg_rdata\n);"
     );
-    let _ = writeln!(c, "  localparam AW = {aw}, IW = {iw}, FRAC = {N}, MEM = {}, NPROG = {};", l.size, asm.prog.len());
+    let _ = writeln!(
+        c,
+        "  localparam W = {w}, QW = {qw}, FRAC = {N}, AW = {}, DEPTH = {depth}, IW = {}, NPROG = {}, PCW = {};",
+        f.aw,
+        f.width(),
+        cycles.len() + 1,
+        bits(cycles.len() + 2)
+    );
     let _ = writeln!(c, "  localparam NVARS = {n_vars}, NIND = {n_ind}, NIF = {n_if}, NSTATES = {n_states};");
     let _ = writeln!(c, "  localparam NFAIL = {}, NTHR = {};", sc.failures.len(), sc.thresholds.state.len());
     let _ = writeln!(
@@ -223,118 +181,225 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, command: &str) -> Veril
         none16(sc.emergency),
         none16(sc.fallback)
     );
+    let _ =
+        writeln!(c, "  localparam [AW-1:0] ROOT = {}, BEL = {}, DEC = {};", l.root, l.belief, l.marginals + dec_off);
     let _ = writeln!(
         c,
-        "  localparam [AW-1:0] IND = {}, BEL = {}, MARG = {}, DEC = {};",
-        l.ind,
-        l.bel,
-        l.marg,
-        l.marg + dec_off
+        "  localparam [PCW-1:0] F0 = {}, B0 = {}, N0 = {}, F1 = {}, B1 = {}, N1 = {}, END = {};",
+        marks[0], marks[1], marks[2], marks[3], marks[4], marks[5], marks[6]
     );
-    let _ = writeln!(
-        c,
-        "  localparam [AW-1:0] ROOT0 = {}, ROOT1 = {};",
-        addr(&m.initial, p0, &l, m.initial.root as usize),
-        addr(&m.transition, p1, &l, m.transition.root as usize)
-    );
-    let _ = writeln!(c, "  localparam [15:0] F0 = {f0}, F1 = {f1}, B0 = {b0}, B1 = {b1}, END = {end};");
-    case_rom(&mut c, "ind_var", 16, 16, &ind_var);
-    case_rom(&mut c, "ind_state", 16, 16, &ind_state);
-    case_rom(&mut c, "prio", 32, 16, &sc.priority.iter().map(|&x| u64::from(x)).collect::<Vec<_>>());
-    case_rom(&mut c, "fail_var", 16, 16, &sc.failures.iter().map(|f| u64::from(f[0])).collect::<Vec<_>>());
-    case_rom(&mut c, "fail_state", 16, 16, &sc.failures.iter().map(|f| u64::from(f[1])).collect::<Vec<_>>());
-    case_rom(&mut c, "thr_state", 16, 16, &sc.thresholds.state.iter().map(|&x| u64::from(x)).collect::<Vec<_>>());
-    case_rom(&mut c, "thr_at", 64, 16, &sc.thresholds.at_least.iter().map(|q| q.0).collect::<Vec<_>>());
+    case_rom(&mut c, "prio", 32, &sc.priority.iter().map(|&x| u64::from(x)).collect::<Vec<_>>());
+    case_rom(&mut c, "fail_var", 16, &sc.failures.iter().map(|f| u64::from(f[0])).collect::<Vec<_>>());
+    case_rom(&mut c, "fail_state", 16, &sc.failures.iter().map(|f| u64::from(f[1])).collect::<Vec<_>>());
+    case_rom(&mut c, "thr_state", 16, &sc.thresholds.state.iter().map(|&x| u64::from(x)).collect::<Vec<_>>());
+    case_rom(&mut c, "thr_at", 64, &sc.thresholds.at_least.iter().map(|q| q.0).collect::<Vec<_>>());
     let choice0: Vec<u64> = (0..n_states).map(|s| none16(placement.choice[s * placement.n_codes as usize])).collect();
-    case_rom(&mut c, "choice0", 16, 16, &choice0);
-    c.push_str(CORE);
+    case_rom(&mut c, "choice0", 16, &choice0);
+    c.push_str(CORE_HEAD);
+    lanes_rtl(&mut c, &f);
+    // The indicators of the evidence the plans run on, all at once.
+    c.push_str("  always @(posedge clk) if (st == S_IND) begin\n");
+    for (j, &v) in ind_var.iter().enumerate() {
+        let s = j - off[v] as usize;
+        let _ = writeln!(c, "    ind_bits[{j}] <= cur[{v}] == NONE || cur[{v}] == {s};");
+    }
+    c.push_str("  end\n");
+    c.push_str(CONTROLLER);
     let mut tb = head.clone();
     let _ = writeln!(
         tb,
         "`timescale 1ns/1ps\nmodule tb;\n  localparam NVARS = {n_vars}, NIF = {n_if}, NSTATES = {n_states};"
     );
     tb.push_str(TESTBENCH);
-    // The controller's states, one cycle each (see `CORE`): indicators, the forward segment
-    // and its end, the root check, the adjoint segment (a division is 1 + 128 cycles) and
-    // its end, the argmax, the failure rules (+1), the threshold rules (+1), the choice.
-    let divisions = asm.prog[b1..end].iter().filter(|i| i.0 == DIV || i.0 == DIVNZ).count();
-    let cycles = n_ind
-        + (b0 - f1)
-        + 1
-        + 1
-        + (end - b1)
-        + 128 * divisions
-        + 1
-        + n_states
-        + sc.failures.len()
-        + 1
-        + sc.thresholds.state.len()
-        + 1
+    let mut files =
+        vec![("decision_core.v".to_string(), c), ("program.hex".to_string(), program), ("tb.v".to_string(), tb)];
+    for b in 0..k {
+        files.push((format!("bank{b}.hex"), bank_hex.clone()));
+    }
+    // The controller's cycles (see `CONTROLLER`): the indicators, each segment (its
+    // instructions, one more cycle, then three while the pipeline drains), the root read,
+    // the wait for the reciprocal, the argmax, the failure and threshold rules, the choice.
+    let seg = |n: usize| n + if n > 0 { 4 } else { 2 };
+    let (lf, lb, ln) = (prog1.forward.len(), prog1.backward.len(), prog1.normalise.len());
+    let wait = (qw as usize + 2).saturating_sub(seg(lb) + 1).max(1);
+    let total = 1
+        + seg(lf)
+        + 2
+        + seg(lb)
+        + wait
+        + seg(ln)
+        + (n_states + 1)
+        + (sc.failures.len() + 1)
+        + (2 * sc.thresholds.state.len() + 1)
         + 1;
-    Verilog { core: c, program, consts: memhex, testbench: tb, instructions: asm.prog.len(), cycles }
+    Verilog {
+        files,
+        instructions: cycles.len(),
+        operations: prog0.operations + prog1.operations,
+        lanes: k,
+        word_bits: w,
+        cycles: total,
+    }
 }
 
-const CORE: &str = r#"
-  localparam [63:0] ONE = 64'd1 << FRAC;
-  localparam [127:0] HALF = 128'd1 << (FRAC - 1);
-  localparam [15:0] NONE = 16'hffff;
+/// The lanes: operand selection from the banks, the stage-3 registers, the results.
+fn lanes_rtl(c: &mut String, f: &Fields) {
+    let k = f.lanes;
+    let lw = f.lane_width();
+    let (sb, ib, aw) = (f.sb, f.ib, f.aw);
+    for b in 0..k {
+        let p0 = if b == 0 {
+            format!("running ? ins1[{} +: AW] : caddr", f.port(0, 0))
+        } else {
+            format!("ins1[{} +: AW]", f.port(b, 0))
+        };
+        let (we, wa, wdv) = if b == 0 {
+            (
+                "(v3 && op3_0 != 0) || host_we".to_string(),
+                "host_we ? host_addr : dst3_0".to_string(),
+                "host_we ? host_data : res_0".to_string(),
+            )
+        } else {
+            (format!("v3 && op3_{b} != 0"), format!("dst3_{b}"), format!("res_{b}"))
+        };
+        let _ = writeln!(
+            c,
+            "  wire [W-1:0] rd0_{b}, rd1_{b};\n  sortie_bank #(.W(W), .DEPTH(DEPTH), .AW(AW), .INIT(\"bank{b}.hex\")) bank{b} (.clk(clk), .we({we}), .wa({wa}), .wd({wdv}), .ra0({p0}), .ra1(ins1[{} +: AW]), .rd0(rd0_{b}), .rd1(rd1_{b}));",
+            f.port(b, 1)
+        );
+    }
+    for l in 0..k {
+        let at = f.lane(l);
+        let _ = writeln!(
+            c,
+            "  // Lane {l}.\n  reg [{}:0] f2_{l};\n  always @(posedge clk) f2_{l} <= ins1[{at} +: {lw}];",
+            lw - 1
+        );
+        let _ = writeln!(
+            c,
+            "  wire [2:0] op2_{l} = v2 ? f2_{l}[2:0] : 3'd0;\n  wire [{}:0] sa2_{l} = f2_{l}[3 +: {sb}], sb2_{l} = f2_{l}[{} +: {sb}];\n  wire [{}:0] ind2_{l} = f2_{l}[{} +: {ib}];\n  wire [AW-1:0] dst2_{l} = f2_{l}[{} +: {aw}];",
+            sb - 1,
+            3 + sb,
+            ib - 1,
+            3 + 2 * sb,
+            3 + 2 * sb + ib
+        );
+        let _ = writeln!(c, "  reg [W-1:0] a_{l}, b_{l};\n  always @(*) begin\n    case (sa2_{l})");
+        for b in 0..k {
+            let _ = writeln!(c, "      {b}: a_{l} = rd0_{b};");
+        }
+        let _ = writeln!(c, "      default: a_{l} = rd0_0;\n    endcase\n    case (sb2_{l})");
+        for b in 0..k {
+            let _ = writeln!(c, "      {b}: b_{l} = rd1_{b};");
+        }
+        let _ = writeln!(c, "      default: b_{l} = rd1_0;\n    endcase\n  end");
+        let _ = writeln!(
+            c,
+            "  reg [2*W-1:0] prod_{l};\n  reg [W-1:0] sum_{l}, gate_{l};\n  reg [2:0] op3_{l};\n  reg [AW-1:0] dst3_{l};\n  always @(posedge clk) begin\n    prod_{l} <= a_{l} * b_{l};\n    sum_{l} <= a_{l} + b_{l};\n    gate_{l} <= ind_bits[ind2_{l}] ? a_{l} : {{W{{1'b0}}}};\n    op3_{l} <= op2_{l};\n    dst3_{l} <= dst2_{l};\n  end"
+        );
+        let _ = writeln!(c, "  wire [2*W-1:0] rnd_{l} = (prod_{l} + HALF) >> FRAC;");
+        if l == 0 {
+            c.push_str(
+                "  // Lane 0 also scales by the reciprocal of P(e); a posterior is at most 1.\n  reg [W+QW-1:0] wprod;\n  always @(posedge clk) wprod <= a_0 * inv;\n  wire [W+QW-1:0] wrnd = (wprod + HALF) >> FRAC;\n  wire [W-1:0] res_0 = op3_0 == 1 ? sum_0 : op3_0 == 2 ? rnd_0[W-1:0] : op3_0 == 3 ? gate_0 :\n                       op3_0 == 4 || wrnd <= ONE ? wrnd[W-1:0] : ONE;\n",
+            );
+        } else {
+            let _ = writeln!(
+                c,
+                "  wire [W-1:0] res_{l} = op3_{l} == 1 ? sum_{l} : op3_{l} == 2 ? rnd_{l}[W-1:0] : gate_{l};"
+            );
+        }
+    }
+}
 
-  reg [63:0] mem [0:MEM-1];
-  reg [IW-1:0] prog [0:NPROG-1];
+const BANK: &str = r#"
+// One bank: two copies of the same words (one write port, one read port each), so two
+// operands read from it a cycle.
+module sortie_bank #(parameter W = 34, parameter DEPTH = 512, parameter AW = 9, parameter INIT = "bank0.hex") (
+  input  wire          clk,
+  input  wire          we,
+  input  wire [AW-1:0] wa,
+  input  wire [W-1:0]  wd,
+  input  wire [AW-1:0] ra0,
+  input  wire [AW-1:0] ra1,
+  output reg  [W-1:0]  rd0,
+  output reg  [W-1:0]  rd1
+);
+  reg [W-1:0] m0 [0:DEPTH-1];
+  reg [W-1:0] m1 [0:DEPTH-1];
   initial begin
-    $readmemh("consts.hex", mem);
-    $readmemh("program.hex", prog);
+    $readmemh(INIT, m0);
+    $readmemh(INIT, m1);
   end
+  always @(posedge clk) begin
+    if (we) m0[wa] <= wd;
+    rd0 <= m0[ra0];
+  end
+  always @(posedge clk) begin
+    if (we) m1[wa] <= wd;
+    rd1 <= m1[ra1];
+  end
+endmodule
+
+"#;
+
+const CORE_HEAD: &str = r#"
+  localparam [W-1:0] ONE = {{(W-1){1'b0}}, 1'b1} << FRAC;
+  localparam [15:0] NONE = 16'hffff;
+  localparam S_IDLE = 0, S_IND = 1, S_RUN = 2, S_DRAIN = 3, S_ROOT = 4, S_ROOT2 = 5, S_FS_NEXT = 6,
+             S_WAITDIV = 7, S_ARG = 8, S_FAIL = 9, S_THR = 10, S_THR2 = 11, S_FLY = 12;
+  localparam G_FWD = 0, G_BWD = 1, G_NORM = 2;
+  wire [W+QW-1:0] HALF = {{(W+QW-1){1'b0}}, 1'b1} << (FRAC - 1);
 
   reg [15:0] ev [0:NVARS-1];   // the slice's evidence, as written
   reg [15:0] cur [0:NVARS-1];  // the evidence the plans run on (the fail-safe's kept part)
+  reg [NIND-1:0] ind_bits;
   reg        kind, busy, done, fail_safe, probing;
-  reg [4:0]  st, ret;
-  reg [15:0] pc, seg_end, j, k, probe;
-  reg [63:0] pe, bestp;
+  reg [3:0]  st;
+  reg [1:0]  seg;
+  reg [PCW-1:0] pc, seg_end;
+  reg [15:0] j, k, probe;
+  reg [W-1:0] pe, bestp;
   reg [15:0] best, chosen, decision, placement, fallback_from;
   reg [1:0]  rule;
   reg [31:0] bestprio, cycles;
 
-  // The datapath: one instruction a cycle (divisions take 129).
-  wire [IW-1:0] ins = prog[pc];
-  wire [3:0]    op  = ins[IW-1:3*AW];
-  wire [AW-1:0] dst = ins[3*AW-1:2*AW], ra = ins[2*AW-1:AW], rb = ins[AW-1:0];
-  wire [63:0]   va = mem[ra], vb = mem[rb];
-  wire [64:0]   sum = {1'b0, va} + {1'b0, vb};
-  wire [127:0]  prod = va * vb + HALF;
-  wire [127:0]  prod_q = prod >> FRAC;
-  wire [63:0]   addq = sum[64] ? {64{1'b1}} : sum[63:0];
-  wire [63:0]   mulq = |prod_q[127:64] ? {64{1'b1}} : prod_q[63:0];
+  // The pipeline: fetch (program ROM), read (banks), multiply, write.
+  reg [IW-1:0] prog [0:NPROG-1];
+  initial $readmemh("program.hex", prog);
+  reg [IW-1:0] ins1;
+  always @(posedge clk) ins1 <= prog[pc];
+  wire issuing = st == S_RUN && pc != seg_end;
+  wire running = st == S_RUN || st == S_DRAIN;
+  reg v1, v2, v3;
 
-  // The restoring divider: ((a << FRAC) + b / 2) / b.
-  reg [127:0] dnum, dquo;
-  reg [64:0]  drem;
-  reg [63:0]  dden;
-  reg [7:0]   dcount;
-  wire [64:0] dshift = {drem[63:0], dnum[127]};
-  wire        dfits = dshift >= {1'b0, dden};
+  // The reciprocal of P(e): ((1 << 2 FRAC) + b / 2) / b, one quotient bit a cycle.
+  reg [QW-1:0] inv, dq, dnum;
+  reg [W:0]    drem;
+  reg [W-1:0]  dden;
+  reg [7:0]    dcount;
+  reg          div_busy;
+  wire [W:0]   dshift = {drem[W-1:0], dnum[QW-1]};
+  wire         dfits = dshift >= {1'b0, dden};
 
-  // A read port for the controller and the registers.
-  reg  [AW-1:0] raddr;
-  wire [63:0]   rdata = mem[raddr];
+  // The controller's read port (bank 0, side 0) and the host's writes of the belief.
+  reg  [AW-1:0] caddr;
+  wire host_we = !busy && reg_we && reg_addr[11:8] == 4'h2;
+  wire [AW-1:0] host_addr = BEL + reg_addr[7:0];
+  wire [W-1:0]  host_data = reg_wdata;
 
-  localparam S_IDLE = 0, S_IND = 1, S_RUN = 2, S_DIV = 3, S_FWD_DONE = 4, S_FS_NEXT = 5,
-             S_ARGMAX = 6, S_FAIL = 7, S_THR = 8, S_FLY = 9;
-  localparam R_FWD = 0, R_BWD = 1;
+"#;
 
-  integer x;
-
+const CONTROLLER: &str = r#"
+  wire [63:0] rd_wide = rd0_0;
   always @(*) begin
     case (reg_addr[11:8])
       4'h0: reg_rdata = reg_addr[7:0] == 0 ? {30'b0, done, busy} : {31'b0, kind};
-      4'h1: reg_rdata = {{16{ev[reg_addr[7:0]] == NONE}}, ev[reg_addr[7:0]]};
-      4'h2, 4'h3: reg_rdata = rdata[31:0];
+      4'h2, 4'h3: reg_rdata = rd_wide[31:0];
       default: reg_rdata = 0;
     endcase
     if (reg_addr[11:8] == 4'h3 && reg_addr[7])
       case (reg_addr[6:0])
-        0: reg_rdata = fail_safe ? 32'd0 : pe[31:0];
+        0: reg_rdata = fail_safe ? 32'd0 : pe;
         1: reg_rdata = {{16{decision == NONE}}, decision};
         2: reg_rdata = {{16{placement == NONE}}, placement};
         3: reg_rdata = {31'b0, fail_safe};
@@ -344,106 +409,95 @@ const CORE: &str = r#"
       endcase
   end
 
-  // The indicator j of the evidence `cur`.
-  wire [15:0] jv = ind_var(j), js = ind_state(j);
-  wire [63:0] ind_word = (cur[jv] == NONE || cur[jv] == js) ? ONE : 64'd0;
-
   always @(*) begin
     if (!busy)
-      raddr = reg_addr[11:8] == 4'h2 ? BEL + reg_addr[7:0] : DEC + reg_addr[7:0];
+      caddr = reg_addr[11:8] == 4'h2 ? BEL + reg_addr[7:0] : DEC + reg_addr[7:0];
     else case (st)
-      S_FWD_DONE: raddr = kind ? ROOT1 : ROOT0;
-      S_ARGMAX:   raddr = DEC + j;
-      S_THR:      raddr = DEC + thr_state(k);
-      default:    raddr = 0;
+      S_ROOT:  caddr = ROOT;
+      S_ARG:   caddr = DEC + j;
+      S_THR:   caddr = DEC + thr_state(k);
+      default: caddr = 0;
     endcase
   end
 
+  integer x;
+
   always @(posedge clk) begin
     if (rst) begin
-      busy <= 0; done <= 0; st <= S_IDLE; kind <= 0; cycles <= 0;
+      busy <= 0; done <= 0; st <= S_IDLE; kind <= 0; cycles <= 0; pc <= 0; seg_end <= 0;
+      v1 <= 0; v2 <= 0; v3 <= 0; div_busy <= 0;
       for (x = 0; x < NVARS; x = x + 1) ev[x] <= NONE;
     end else begin
+      v1 <= issuing; v2 <= v1; v3 <= v2;
+      if (issuing) pc <= pc + 1;
       if (busy) cycles <= cycles + 1;
+      if (div_busy) begin
+        dnum <= dnum << 1;
+        drem <= dfits ? dshift - {1'b0, dden} : dshift;
+        dq <= {dq[QW-2:0], dfits};
+        if (dcount == QW - 1) begin inv <= {dq[QW-2:0], dfits}; div_busy <= 0; end
+        dcount <= dcount + 1;
+      end
       case (st)
         S_IDLE: if (reg_we) begin
           case (reg_addr[11:8])
             4'h0: if (reg_addr[7:0] == 0 && reg_wdata[0]) begin
               busy <= 1; done <= 0; fail_safe <= 0; probing <= 0; cycles <= 0;
               for (x = 0; x < NVARS; x = x + 1) cur[x] <= ev[x];
-              j <= 0; st <= S_IND;
+              st <= S_IND;
             end else if (reg_addr[7:0] == 1) kind <= reg_wdata[0];
             4'h1: ev[reg_addr[7:0]] <= reg_wdata[15:0];
-            4'h2: mem[BEL + reg_addr[7:0]] <= {32'b0, reg_wdata};
             default: ;
           endcase
         end
         S_IND: begin
-          mem[IND + j] <= ind_word;
-          if (j == NIND - 1) begin
-            pc <= kind ? F1 : F0; seg_end <= kind ? B0 : F1; ret <= R_FWD; st <= S_RUN;
-          end else j <= j + 1;
+          pc <= kind ? F1 : F0; seg_end <= kind ? B1 : B0; seg <= G_FWD; st <= S_RUN;
         end
-        S_RUN: begin
-          if (pc == seg_end) begin
-            st <= ret == R_FWD ? S_FWD_DONE : S_ARGMAX;
-            j <= 0;
-          end
-          else if (op == 2 || op == 3) begin
-            if (op == 3 && vb == 0) pc <= pc + 1;
-            else if (vb == 0) begin mem[dst] <= {64{1'b1}}; pc <= pc + 1; end
-            else begin
-              dnum <= ({64'b0, va} << FRAC) + {65'b0, vb[63:1]};
-              dden <= vb; drem <= 0; dquo <= 0; dcount <= 0; st <= S_DIV;
-            end
-          end else begin
-            mem[dst] <= op == 0 ? addq : mulq;
-            pc <= pc + 1;
-          end
+        S_RUN: if (pc == seg_end) st <= S_DRAIN;
+        S_DRAIN: if (!v1 && !v2 && !v3) begin
+          j <= 0;
+          st <= seg == G_FWD ? S_ROOT : seg == G_BWD ? S_WAITDIV : S_ARG;
         end
-        S_DIV: begin
-          dnum <= dnum << 1;
-          drem <= dfits ? dshift - {1'b0, dden} : dshift;
-          dquo <= {dquo[126:0], dfits};
-          if (dcount == 127) begin
-            mem[dst] <= |dquo[126:63] ? {64{1'b1}} : {dquo[62:0], dfits};
-            pc <= pc + 1; st <= S_RUN;
-          end
-          dcount <= dcount + 1;
-        end
-        S_FWD_DONE: begin
-          pe <= rdata;
+        S_ROOT: st <= S_ROOT2;
+        S_ROOT2: begin
+          pe <= rd0_0;
           if (probing) begin
-            if (rdata == 0) cur[probe] <= NONE;
+            if (rd0_0 == 0) cur[probe] <= NONE;
             k <= k + 1; st <= S_FS_NEXT;
-          end else if (rdata == 0 && !fail_safe) begin
+          end else if (rd0_0 == 0 && !fail_safe) begin
             // Impossible evidence: keep failures first, then the rest in variable order,
             // each while the kept evidence stays possible.
             fail_safe <= 1;
             for (x = 0; x < NVARS; x = x + 1) cur[x] <= NONE;
             k <= 0; st <= S_FS_NEXT;
           end else begin
-            pc <= kind ? B1 : B0; seg_end <= kind ? END : B1; ret <= R_BWD; st <= S_RUN;
+            dnum <= ({{(QW-1){1'b0}}, 1'b1} << (2 * FRAC)) + (rd0_0 >> 1);
+            dden <= rd0_0; drem <= 0; dq <= 0; dcount <= 0; div_busy <= 1;
+            pc <= kind ? B1 : B0; seg_end <= kind ? N1 : N0; seg <= G_BWD; st <= S_RUN;
           end
         end
         S_FS_NEXT: begin
           if (k == NFAIL + NVARS) begin
-            probing <= 0; j <= 0; st <= S_IND;
+            probing <= 0; st <= S_IND;
           end else begin : candidate
             reg [15:0] cx;
             cx = k < NFAIL ? fail_var(k) : k - NFAIL;
             if (ev[cx] == NONE || cur[cx] != NONE || (k < NFAIL && ev[cx] != fail_state(k))) k <= k + 1;
             else begin
-              cur[cx] <= ev[cx]; probe <= cx; probing <= 1; j <= 0; st <= S_IND;
+              cur[cx] <= ev[cx]; probe <= cx; probing <= 1; st <= S_IND;
             end
           end
         end
-        S_ARGMAX: begin
-          // Highest posterior; ties to the more urgent priority, then the lower index.
-          if (j == 0 || rdata > bestp || (rdata == bestp && prio(j) < bestprio)) begin
-            best <= j; bestp <= rdata; bestprio <= prio(j);
+        S_WAITDIV: if (!div_busy) begin
+          pc <= kind ? N1 : N0; seg_end <= kind ? END : F1; seg <= G_NORM; st <= S_RUN;
+        end
+        S_ARG: begin
+          // Highest posterior; ties to the more urgent priority, then the lower index. The
+          // word read for j - 1 arrives while j is addressed.
+          if (j != 0 && (j == 1 || rd0_0 > bestp || (rd0_0 == bestp && prio(j - 1) < bestprio))) begin
+            best <= j - 1; bestp <= rd0_0; bestprio <= prio(j - 1);
           end
-          if (j == NSTATES - 1) begin k <= 0; rule <= 0; st <= S_FAIL; end
+          if (j == NSTATES) begin k <= 0; rule <= 0; st <= S_FAIL; end
           else j <= j + 1;
         end
         S_FAIL: begin
@@ -454,12 +508,10 @@ const CORE: &str = r#"
             k <= k + 1;
           end
         end
-        S_THR: begin
-          if (k == NTHR || rule != 0) st <= S_FLY;
-          else begin
-            if (rdata >= thr_at(k)) begin chosen <= thr_state(k); rule <= 2; end
-            k <= k + 1;
-          end
+        S_THR: st <= (k == NTHR || rule != 0) ? S_FLY : S_THR2;
+        S_THR2: begin
+          if ({{(64-W){1'b0}}, rd0_0} >= thr_at(k)) begin chosen <= thr_state(k); rule <= 2; end
+          k <= k + 1; st <= S_THR;
         end
         S_FLY: begin : fly
           reg [15:0] c, pl;
@@ -504,9 +556,11 @@ const TESTBENCH: &str = r#"  localparam IN_W = 1 + NVARS + NIF, OUT_W = 1 + NIF 
     end
   endtask
 
+  // Block-RAM registers answer one clock after the address.
   task expect(input [11:0] a, input integer word);
     begin
-      addr = a; #1;
+      @(negedge clk); addr = a;
+      @(negedge clk);
       got = rdata;
       if (got !== outw[n*OUT_W + word]) begin
         $display("FAILED vector %0d word %0d: got %h, expected %h", n, word, got, outw[n*OUT_W + word]);

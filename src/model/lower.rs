@@ -247,6 +247,7 @@ impl Cx {
             mission: mission?,
             platform: platform?,
             decision_core,
+            decision_core_source: CoreSource::Spec,
             signals: signals_list,
             tasks,
             scenarios,

@@ -26,6 +26,8 @@ pub struct Model {
     pub platform: Platform,
     /// The decision core's own fabric use and latency.
     pub decision_core: Implementation,
+    /// Where those figures come from.
+    pub decision_core_source: CoreSource,
     /// Health-management signals sensors may read.
     pub signals: Vec<Signal>,
     /// The vision and flight tasks.
@@ -36,6 +38,40 @@ pub struct Model {
     pub dbn: Network,
     /// The placement network, if the spec has one.
     pub mcdm: Option<Network>,
+}
+
+/// Where the decision core's reservation comes from.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub enum CoreSource {
+    /// The spec's `decision_core` block (figures written by hand, e.g. the paper's).
+    #[default]
+    Spec,
+    /// The synthesis report of the generated core (`sortie fpga --synth`) at this path.
+    Synthesis(String),
+}
+
+impl std::fmt::Display for CoreSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CoreSource::Spec => write!(f, "the spec's `decision_core` figures"),
+            CoreSource::Synthesis(path) => write!(f, "the synthesis report {path}"),
+        }
+    }
+}
+
+impl Model {
+    /// Reserves what the generated core uses, from its synthesis report at `path`: its
+    /// LUT, FF, DSP and BRAM counts, and its cycles a slice at the platform's clock as
+    /// the latency. The spec's `energy` figure, if any, stays.
+    pub fn reserve_synthesized(&mut self, report: &crate::fpga::synth::Report, path: &str) {
+        let count = |x: u64| Some(Figure { value: Amount::Count(Q::from_integer(x.into())), assumed: false });
+        let r = &report.resources;
+        self.decision_core.fabric =
+            Resources { lut: count(r.lut), ff: count(r.ff), dsp: count(r.dsp), bram18: count(r.bram18) };
+        let ms = Q::from_integer((report.cycles * 1000).into()) / &self.platform.clock_hz;
+        self.decision_core.latency_ms = Some(Figure { value: ms, assumed: false });
+        self.decision_core_source = CoreSource::Synthesis(path.to_string());
+    }
 }
 
 /// The `mission` header.

@@ -109,9 +109,10 @@ pub fn placement_fits(model: &Model, spans: &SpanTable, decidable: &[u16]) -> Ob
                 kind: Kind::PlacementFits,
                 status: Status::Refuted,
                 message: format!(
-                    "`{name}`{role} has no feasible placement{}: {}",
+                    "`{name}`{role} has no feasible placement{}: {} (the decision core's reservation is {})",
                     if factors.is_empty() { String::new() } else { " with the factors observed as given".into() },
-                    if why.is_empty() { "it has no placement alternatives".into() } else { why.join("; ") }
+                    if why.is_empty() { "it has no placement alternatives".into() } else { why.join("; ") },
+                    model.decision_core_source
                 ),
                 span: spans.get(site),
                 counterexample: Some(json!({"scenario": name, "factors": factors, "alternatives": alternatives})),
@@ -129,9 +130,10 @@ pub fn placement_fits(model: &Model, spans: &SpanTable, decidable: &[u16]) -> Ob
         kind: Kind::PlacementFits,
         status: Status::Proved,
         message: format!(
-            "{} scenario(s) x {} external-factor combination(s): a feasible placement exists and is the one chosen{note}",
+            "{} scenario(s) x {} external-factor combination(s): a feasible placement exists and is the one chosen{note}; the decision core's reservation is {}",
             targets.len(),
-            combos.len()
+            combos.len(),
+            model.decision_core_source
         ),
         span: spans.get(Site::Platform),
         counterexample: None,

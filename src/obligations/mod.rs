@@ -13,6 +13,7 @@ pub mod context;
 pub mod decisions;
 pub mod explore;
 mod fits;
+pub mod fixed;
 mod reach;
 pub mod robust;
 pub mod smt;
@@ -51,6 +52,9 @@ pub enum Kind {
     ScenarioReachable,
     /// Every decidable scenario has a feasible placement, and it is the one chosen.
     PlacementFits,
+    /// The FPGA core's fixed-point words never overflow (so it computes what the Rust
+    /// fixed-point core computes), with the smallest width that proves every golden vector.
+    FixedPointSound,
 }
 
 impl Kind {
@@ -68,6 +72,7 @@ impl Kind {
             Kind::SuReachable => "su_reachable",
             Kind::ScenarioReachable => "scenario_reachable",
             Kind::PlacementFits => "placement_fits",
+            Kind::FixedPointSound => "fixed_point_sound",
         }
     }
 }
@@ -171,11 +176,14 @@ pub struct Options {
     pub emit_smt: bool,
     /// Discharge the decision and placement claims (off: well-formedness only).
     pub decisions: bool,
+    /// Reserve the generated core's synthesised figures (the report and its path) instead
+    /// of the spec's `decision_core` block.
+    pub core_report: Option<(crate::fpga::synth::Report, String)>,
 }
 
 impl Default for Options {
     fn default() -> Options {
-        Options { backend: Choice::Auto, robustness: true, emit_smt: false, decisions: true }
+        Options { backend: Choice::Auto, robustness: true, emit_smt: false, decisions: true, core_report: None }
     }
 }
 
@@ -269,6 +277,7 @@ pub fn check_all(model: &Model, spans: &SpanTable, opts: &Options) -> Report {
         .collect();
     report.obligations.extend(decisions);
     report.obligations.push(fits::placement_fits(model, spans, &decidable));
+    report.obligations.extend(fixed::fixed_point_sound(model, spans));
     report.smt = smt;
     report
 }

@@ -2651,8 +2651,11 @@ int sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], uint64_t belief[SORT
     const uint32_t *outputs = t == 0 ? initial_outputs : transition_outputs;
     if (t == 0) initial_backward(v, d); else transition_backward(v, d);
     uint64_t inv = q_div(Q_ONE, pe);
-    for (int k = 0; k < SORTIE_INDICATORS; k++)
-        marg[k] = q_mul(q_mul(ind_node[k] == 0xffffffffu ? 0 : d[ind_node[k]], ind[k]), inv);
+    for (int k = 0; k < SORTIE_INDICATORS; k++) {
+        /* A posterior is stored as at most 1 (rounding can take it just above). */
+        uint64_t m = q_mul(q_mul(ind_node[k] == 0xffffffffu ? 0 : d[ind_node[k]], ind[k]), inv);
+        marg[k] = m > Q_ONE ? Q_ONE : m;
+    }
     for (int i = 0; i < SORTIE_INTERFACE; i++) belief[i] = q_mul(v[outputs[i]], inv);
     uint64_t mass = 0;
     for (int s = 0; s < SORTIE_STATES; s++) {

@@ -22,9 +22,11 @@ module tb;
     end
   endtask
 
+  // Block-RAM registers answer one clock after the address.
   task expect(input [11:0] a, input integer word);
     begin
-      addr = a; #1;
+      @(negedge clk); addr = a;
+      @(negedge clk);
       got = rdata;
       if (got !== outw[n*OUT_W + word]) begin
         $display("FAILED vector %0d word %0d: got %h, expected %h", n, word, got, outw[n*OUT_W + word]);
