@@ -18,7 +18,7 @@ mod run;
 mod vision;
 
 use anyhow::Result;
-use clap::{Parser, Subcommand, ValueEnum};
+use clap::{CommandFactory, Parser, Subcommand, ValueEnum};
 use sortie::obligations::{Choice, Options};
 use sortie::pipeline::refutations;
 use sortie::spec::print::print;
@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "sortie", version, about = "Verified UAV mission decision-making")]
+#[command(name = "sortie", version = version_text(), about = "Verified UAV mission decision-making")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -38,6 +38,9 @@ struct Cli {
 enum Command {
     /// Parse and validate a mission spec and discharge its obligations.
     /// Exit 0: all hold; 1: an obligation is refuted; 2: the spec does not parse or validate.
+    #[command(
+        after_help = "Examples:\n  sortie check spec/uav_case_study.mission\n  sortie check spec/uav_case_study.mission --quiet --format junit > check.xml\n  sortie check spec/refuted/false_alarm.mission --witness witnesses/\n"
+    )]
     Check {
         /// The `.mission` file.
         spec: PathBuf,
@@ -66,6 +69,9 @@ enum Command {
         core_report: Option<PathBuf>,
     },
     /// Exact marginals and P(evidence) of a network (`.mission` slice 0, or `.bif`).
+    #[command(
+        after_help = "Examples:\n  sortie infer tests/reference/bnlearn/asia.bif --evidence smoke=yes\n  sortie infer spec/uav_case_study.mission --format json\n"
+    )]
     Infer {
         /// A `.mission` or `.bif` file.
         net: PathBuf,
@@ -81,6 +87,9 @@ enum Command {
     },
     /// Build the mission bundle of a spec that checks clean: the one artifact the onboard
     /// core, `run` and the C firmware read (plans, prediction, rules, placement table).
+    #[command(
+        after_help = "Examples:\n  sortie build spec/uav_case_study.mission -o mission.bin\n  sortie build spec/uav_case_study.mission --emit-c mission.h\n"
+    )]
     Build {
         /// The `.mission` file (it must check clean).
         spec: PathBuf,
@@ -96,6 +105,9 @@ enum Command {
     },
     /// The FPGA decision core in Q1.N from the spec's bundle: HLS-ready C99 and its
     /// testbench (in OUT/hls/); with --simulate, compile it and run it on fresh vectors.
+    #[command(
+        after_help = "Examples:\n  sortie fpga spec/uav_case_study.mission --out core --simulate\n  sortie fpga spec/uav_case_study.mission --out core --dsp 2 --synth --format json\n"
+    )]
     Fpga {
         /// The `.mission` file (it must check clean).
         spec: PathBuf,
@@ -124,6 +136,9 @@ enum Command {
     },
     /// Golden test vectors for fixed-point decision cores: slices of the spec's bundle in
     /// Q1.N (inputs and outputs as `$readmemh` words, exact values and error bounds in JSON).
+    #[command(
+        after_help = "Examples:\n  sortie vectors spec/uav_case_study.mission --out vectors/uav_case_study\n  sortie vectors spec/uav_case_study.mission --out v20 --frac-bits 20\n"
+    )]
     Vectors {
         /// The `.mission` file (it must check clean).
         spec: PathBuf,
@@ -135,6 +150,9 @@ enum Command {
         frac_bits: u32,
     },
     /// Filter an evidence trace slice by slice and decide: posterior, prediction, ranking, scenario and placement.
+    #[command(
+        after_help = "Examples:\n  sortie run spec/uav_case_study.mission --trace spec/traces/case_study.csv\n  sortie run spec/uav_case_study.mission --trace spec/traces/case_study.csv --explain --plot case.svg\n  sortie run mission.bin --trace spec/traces/case_study.csv --format csv\n"
+    )]
     Run {
         /// The `.mission` file (it must check clean), or a bundle from `sortie build`.
         spec: PathBuf,
@@ -160,6 +178,9 @@ enum Command {
         allow_refuted: bool,
     },
     /// Sample a seeded evidence trace from the spec's own DBN (CSV on stdout).
+    #[command(
+        after_help = "Examples:\n  sortie trace spec/uav_case_study.mission --slices 100 --seed 7 > sampled.csv\n"
+    )]
     Trace {
         /// The `.mission` file.
         spec: PathBuf,
@@ -174,6 +195,9 @@ enum Command {
         missing: f64,
     },
     /// Print a compiled plan: the text dump, or the binary form with `--output FILE.bin`.
+    #[command(
+        after_help = "Examples:\n  sortie plan spec/uav_case_study.mission --slice initial\n  sortie plan tests/reference/bnlearn/asia.bif -o asia.bin\n"
+    )]
     Plan {
         /// A `.mission` or `.bif` file.
         net: PathBuf,
@@ -185,6 +209,9 @@ enum Command {
         output: Option<PathBuf>,
     },
     /// The vision tasks on your own images.
+    #[command(
+        after_help = "Examples:\n  sortie vision synth --out seq --frames 40 --seed 1\n  sortie vision motion --frames seq --out masks\n"
+    )]
     Vision {
         /// Refuse frames with more pixels than this (checked from the header, before decoding).
         #[arg(long, global = true, default_value_t = sortie::vision::frames::DEFAULT_MAX_PIXELS)]
@@ -193,6 +220,9 @@ enum Command {
         command: vision::VisionCommand,
     },
     /// Print a spec in canonical form (to stdout, or in place with --write).
+    #[command(
+        after_help = "Examples:\n  sortie fmt spec/uav_case_study.mission\n  sortie fmt --check spec/*.mission\n"
+    )]
     Fmt {
         /// The `.mission` files.
         #[arg(required = true)]
@@ -203,6 +233,22 @@ enum Command {
         /// Rewrite the files in place.
         #[arg(long, conflicts_with = "check")]
         write: bool,
+    },
+    /// Shell completions for bash, zsh, fish, elvish or PowerShell, on stdout.
+    #[command(
+        after_help = "Examples:\n  sortie completions bash > /etc/bash_completion.d/sortie\n  sortie completions zsh > ~/.zfunc/_sortie\n"
+    )]
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Man pages: `sortie.1` and one page per subcommand (`sortie-check.1`, ...) in OUT, or
+    /// the top-level page on stdout.
+    #[command(after_help = "Examples:\n  sortie man --out man/\n  sortie man | man -l -\n")]
+    Man {
+        /// The folder to write the pages to.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -225,6 +271,20 @@ enum EngineArg {
     Auto,
     Exact,
     Z3,
+}
+
+/// The version line: the crate's, and the formats it reads and writes.
+fn version_text() -> &'static str {
+    static TEXT: std::sync::LazyLock<String> = std::sync::LazyLock::new(|| {
+        format!(
+            "{} (spec language {}, mission bundle format {}, plan format {})",
+            env!("CARGO_PKG_VERSION"),
+            sortie::spec::LANGUAGE_VERSION,
+            sortie::compiled::bundle::VERSION,
+            sortie::compile::dump::VERSION
+        )
+    });
+    &TEXT
 }
 
 fn main() -> ExitCode {
@@ -276,6 +336,11 @@ fn main() -> ExitCode {
         }
         Command::Trace { spec, slices, seed, missing } => run::trace(&spec, slices, seed, missing),
         Command::Plan { net, slice, output } => run::plan(&net, slice, output.as_deref()),
+        Command::Completions { shell } => {
+            clap_complete::generate(shell, &mut Cli::command(), "sortie", &mut std::io::stdout());
+            Ok(ExitCode::SUCCESS)
+        }
+        Command::Man { out } => man(out.as_deref()),
         Command::Vision { max_pixels, command } => {
             sortie::vision::frames::set_max_pixels(max_pixels);
             vision::run(command)
@@ -374,4 +439,29 @@ fn fmt(paths: &[PathBuf], check: bool, write: bool) -> Result<ExitCode> {
         }
     }
     Ok(ExitCode::from(code))
+}
+
+/// `sortie man [--out DIR]`.
+fn man(out: Option<&std::path::Path>) -> anyhow::Result<ExitCode> {
+    let cmd = Cli::command();
+    let Some(dir) = out else {
+        clap_mangen::Man::new(cmd).render(&mut std::io::stdout())?;
+        return Ok(ExitCode::SUCCESS);
+    };
+    std::fs::create_dir_all(dir)?;
+    let mut pages = vec![("sortie".to_string(), cmd.clone())];
+    for sub in cmd.get_subcommands().filter(|s| s.get_name() != "help") {
+        // clap names are 'static; a page name lives until the process ends anyway.
+        let name: &'static str = Box::leak(format!("sortie-{}", sub.get_name()).into_boxed_str());
+        pages.push((name.to_string(), sub.clone().name(name)));
+    }
+    for (name, page) in pages {
+        let mut text = Vec::new();
+        clap_mangen::Man::new(page).render(&mut text)?;
+        let path = dir.join(format!("{name}.1"));
+        crate::files::check_output(&path, &[])?;
+        std::fs::write(&path, text)?;
+    }
+    eprintln!("{}: man pages written", dir.display());
+    Ok(ExitCode::SUCCESS)
 }

@@ -23,6 +23,7 @@ use std::process::ExitCode;
 pub enum VisionCommand {
     /// Mixture-of-Gaussians motion detection over a directory of frames: one PNG mask per
     /// frame in OUT (same stem; 0 = background, 255 = foreground) and overlays in OUT/overlay.
+    #[command(after_help = "Examples:\n  sortie vision motion --frames seq --out masks\n")]
     Motion {
         /// The frames, in name order.
         #[arg(long)]
@@ -38,6 +39,7 @@ pub enum VisionCommand {
         format: crate::Format,
     },
     /// Thresholding and 8-connected region labeling: every region's area, box and centroid.
+    #[command(after_help = "Examples:\n  sortie vision labels masks/frame0039.png --threshold 128\n")]
     Labels {
         /// The image.
         image: PathBuf,
@@ -49,6 +51,7 @@ pub enum VisionCommand {
         format: crate::Format,
     },
     /// The homography mapping image A to image B (Harris, descriptors, ratio test, RANSAC).
+    #[command(after_help = "Examples:\n  sortie vision homography seq/frame0000.png seq/frame0001.png\n")]
     Homography {
         /// The first image.
         a: PathBuf,
@@ -62,6 +65,7 @@ pub enum VisionCommand {
         format: crate::Format,
     },
     /// Motion detection feeding a dynamic neural field tracker, frame by frame.
+    #[command(after_help = "Examples:\n  sortie vision track --frames seq --format json\n")]
     Track {
         /// The frames, in name order.
         #[arg(long)]
@@ -71,6 +75,7 @@ pub enum VisionCommand {
         format: crate::Format,
     },
     /// Itti-Koch saliency: the most salient region, optionally matched against a template.
+    #[command(after_help = "Examples:\n  sortie vision saliency seq/frame0010.png\n")]
     Saliency {
         /// The image.
         image: PathBuf,
@@ -82,6 +87,7 @@ pub enum VisionCommand {
         format: crate::Format,
     },
     /// Breadth-first shortest path on the occupancy grid of a ground image (dark = occupied).
+    #[command(after_help = "Examples:\n  sortie vision path grid.png --from 0,0 --to 80,50 --cell 8\n")]
     Path {
         /// The ground image.
         grid: PathBuf,
@@ -102,6 +108,7 @@ pub enum VisionCommand {
         format: crate::Format,
     },
     /// Writes a seeded synthetic sequence with ground truth (frames and masks).
+    #[command(after_help = "Examples:\n  sortie vision synth --out seq --frames 40 --seed 1\n")]
     Synth {
         /// The directory to write.
         #[arg(long)]

@@ -16,7 +16,8 @@ use crate::model::Network;
 use std::fmt::Write;
 
 const MAGIC: &[u8; 8] = b"SRTPLAN\0";
-const VERSION: u32 = 1;
+/// The plan binary's format version.
+pub const VERSION: u32 = 1;
 const ABSENT: u32 = u32::MAX;
 
 fn kind_name(kind: SliceKind) -> &'static str {

@@ -8,7 +8,7 @@
 //! their f64.
 
 mod builder;
-mod dump;
+pub mod dump;
 mod ve;
 
 use crate::compiled::{self, EvalError, Inputs, Node};

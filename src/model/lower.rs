@@ -7,6 +7,25 @@ use crate::spec::ast::{self, Item};
 use crate::spec::{Diagnostic, Span};
 use num_traits::Zero;
 
+/// The fields of a `mission` block.
+pub const MISSION_FIELDS: &[&str] = &["slice", "horizon", "tolerance", "interface_limit"];
+/// The fields of a `platform` block (all required).
+pub const PLATFORM_FIELDS: &[&str] = &["lut", "ff", "dsp", "bram18", "cpu_cores", "clock", "deadline"];
+/// The fields of a task's `sw` block.
+pub const SW_FIELDS: &[&str] = &["latency", "energy"];
+/// The fields of a task's `hw` block and of the `decision_core` block.
+pub const FABRIC_FIELDS: &[&str] = &["latency", "energy", "lut", "ff", "dsp", "bram18"];
+
+/// Every block's fields, as `spec/LANGUAGE.md` names the blocks in its field tables
+/// (`tests/docs.rs` checks each table lists every field lowering accepts).
+pub const FIELDS: &[(&str, &[&str])] = &[
+    ("mission", MISSION_FIELDS),
+    ("platform", PLATFORM_FIELDS),
+    ("decision_core", FABRIC_FIELDS),
+    ("task sw", SW_FIELDS),
+    ("task hw", FABRIC_FIELDS),
+];
+
 /// The outcome of lowering: a model when there were no errors, and all diagnostics.
 #[derive(Clone, Debug, Default)]
 pub struct Lowered {
@@ -392,7 +411,7 @@ impl Cx {
 
     fn mission(&mut self, b: &ast::Block) -> Option<Mission> {
         self.spans.0.insert(Site::Mission, b.span);
-        let got = self.fields(b, &["slice", "horizon", "tolerance", "interface_limit"], "mission");
+        let got = self.fields(b, MISSION_FIELDS, "mission");
         let ok = self.require(b, &got, &["slice", "horizon"], "mission");
         let mut m = Mission {
             name: b.name.as_ref()?.name.clone(),
@@ -437,9 +456,8 @@ impl Cx {
 
     fn platform(&mut self, b: &ast::Block) -> Option<Platform> {
         self.spans.0.insert(Site::Platform, b.span);
-        let keys = ["lut", "ff", "dsp", "bram18", "cpu_cores", "clock", "deadline"];
-        let got = self.fields(b, &keys, "platform");
-        let ok = self.require(b, &got, &keys, "platform");
+        let got = self.fields(b, PLATFORM_FIELDS, "platform");
+        let ok = self.require(b, &got, PLATFORM_FIELDS, "platform");
         let mut p = Platform {
             name: b.name.as_ref()?.name.clone(),
             capacity: Resources::default(),
@@ -472,8 +490,7 @@ impl Cx {
 
     /// A task's `sw`/`hw` block or the decision core. `fabric` allows resource fields.
     fn implementation(&mut self, b: &ast::Block, fabric: bool, what: &str) -> Implementation {
-        let keys: &[&str] =
-            if fabric { &["latency", "energy", "lut", "ff", "dsp", "bram18"] } else { &["latency", "energy"] };
+        let keys = if fabric { FABRIC_FIELDS } else { SW_FIELDS };
         let got = self.fields(b, keys, what);
         let mut imp = Implementation::default();
         for f in got {

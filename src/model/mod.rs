@@ -6,6 +6,7 @@
 pub mod expand;
 mod lower;
 mod lower_net;
+pub use lower::FIELDS;
 pub use lower_net::{MAX_CPT_ENTRIES, patterns};
 pub mod num;
 pub mod placement;

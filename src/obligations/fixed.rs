@@ -97,8 +97,8 @@ pub fn fixed_point_sound(model: &Model, spans: &SpanTable) -> Option<Obligation>
     let m = bundle.mission();
     m.scenarios?;
     let n = FRAC_BITS;
-    // The `decision_core` block, or the mission header when the spec has none.
-    let span = spans.0.get(&Site::DecisionCore).copied().unwrap_or_else(|| spans.get(Site::Mission));
+    // The `decision_core` block, or the platform the core runs on when the spec has none.
+    let span = spans.0.get(&Site::DecisionCore).copied().unwrap_or_else(|| spans.get(Site::Platform));
     let plans = [&m.initial, &m.transition];
     let work = crate::fpga::range::work(&plans);
     if work > crate::fpga::range::MAX_WORK {
@@ -125,7 +125,6 @@ pub fn fixed_point_sound(model: &Model, spans: &SpanTable) -> Option<Obligation>
     let smallest = smallest_proving(model);
     let discharge =
         Discharge { backend: Some(Backend::Z3), query_size: queries.len() as u64, ..Discharge::timed(start) };
-    let span = spans.get(Site::DecisionCore);
     if let Some(q) = queries.iter().find(|q| q.witness.is_some()) {
         let (a, b) = q.witness.unwrap_or_default();
         return Some(Obligation {

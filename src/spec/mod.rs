@@ -8,6 +8,9 @@ pub mod print;
 pub mod render;
 pub mod span;
 
+/// The version of the `.mission` language this parser reads (`spec/LANGUAGE.md`).
+pub const LANGUAGE_VERSION: u32 = 1;
+
 pub use diag::{Diagnostic, Label, Severity};
 pub use parse::{Parsed, parse};
 pub use span::Span;

@@ -16,6 +16,13 @@ pub const MAX_FILE: usize = 4 << 20;
 pub const ITEM_KEYWORDS: &[&str] =
     &["mission", "platform", "decision_core", "signal", "task", "scenario", "network", "mcdm"];
 
+/// The clauses a `scenario` block accepts (`spec/LANGUAGE.md` documents each; `tests/docs.rs`
+/// checks the table lists them).
+pub const SCENARIO_CLAUSES: &[&str] = &["run", "priority", "emergency"];
+
+/// The clauses a variable declaration accepts after its states, in this order.
+pub const VARIABLE_CLAUSES: &[&str] = &["reads", "above", "weight", "utility"];
+
 /// Keywords that start a variable declaration inside `network` or `mcdm`.
 pub const VAR_KINDS: &[&str] = &["chance", "sensor", "source", "decision", "external", "subcriterion", "criterion"];
 
@@ -247,7 +254,8 @@ fn scenario(i: In<'_>) -> PResult<'_, Item> {
             sc.span = Span::new(start, end_of(rest));
             return Ok((rest, Item::Scenario(sc)));
         }
-        if peek_kw(i, "run") {
+        let clause = SCENARIO_CLAUSES.iter().copied().find(|k| peek_kw(i, k));
+        if clause == Some("run") {
             let (mut rest, _) = ident(i)?;
             loop {
                 let (r, run) = cut(run_ref(rest))?;
@@ -259,12 +267,12 @@ fn scenario(i: In<'_>) -> PResult<'_, Item> {
                 }
             }
             i = rest;
-        } else if peek_kw(i, "priority") {
+        } else if clause == Some("priority") {
             let (rest, _) = ident(i)?;
             let (rest, n) = cut(number(rest))?;
             sc.priority = Some(n);
             i = rest;
-        } else if peek_kw(i, "emergency") {
+        } else if clause == Some("emergency") {
             let (rest, id) = ident(i)?;
             sc.emergency = Some(id.span);
             i = rest;
@@ -437,25 +445,26 @@ fn var_decl(i: In<'_>) -> PResult<'_, VarDecl> {
         utility: Vec::new(),
         span: Span::default(),
     };
-    if peek_kw(i, "reads") {
+    let clause = |i: In<'_>, k: &str| VARIABLE_CLAUSES.contains(&k) && peek_kw(i, k);
+    if clause(i, "reads") {
         let (r, _) = ident(i)?;
         let (r, run) = cut(run_ref(r))?;
         v.reads = Some(run);
         i = r;
-        if peek_kw(i, "above") {
+        if clause(i, "above") {
             let (r, _) = ident(i)?;
             let (r, x) = cut(number(r))?;
             v.above = Some(x);
             i = r;
         }
     }
-    if peek_kw(i, "weight") {
+    if clause(i, "weight") {
         let (r, _) = ident(i)?;
         let (r, w) = cut(number(r))?;
         v.weight = Some(w);
         i = r;
     }
-    if peek_kw(i, "utility") {
+    if clause(i, "utility") {
         let (r, _) = ident(i)?;
         let (r, (entries, _)) = cut(braced_entries(r))?;
         v.utility = entries;
