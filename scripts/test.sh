@@ -33,4 +33,4 @@ cargo rustc --quiet -p proofs --lib --profile=check --features kani-stub --targe
 # The core as a no_std staticlib with no allocator, linked into C, is `tests/c_replay.rs`
 # (run by `cargo test` above); its lints are checked here.
 cargo clippy --quiet --manifest-path tests/no_std_smoke/Cargo.toml -- -D warnings
-cargo run --quiet -- fmt --check spec/*.mission spec/examples/*.mission spec/examples/tutorial/*.mission spec/refuted/*.mission spec/warn/*.mission
+cargo run --quiet -- fmt --check spec/*.mission spec/examples/*.mission spec/examples/tutorial/*.mission spec/worlds/*.mission spec/refuted/*.mission spec/warn/*.mission

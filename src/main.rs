@@ -14,6 +14,8 @@ mod plot;
 mod report;
 #[path = "cli/run.rs"]
 mod run;
+#[path = "cli/simulate.rs"]
+mod simulate;
 #[path = "cli/vision.rs"]
 mod vision;
 
@@ -234,6 +236,52 @@ enum Command {
         #[arg(long, conflicts_with = "check")]
         write: bool,
     },
+    /// Mission statistics: N missions of T slices sampled from the spec's DBN (or from a
+    /// WORLD spec with the same observed variables), flown by the engine and scored against
+    /// the sampled truth, with 95% intervals; shards merge.
+    #[command(
+        after_help = "Examples:\n  sortie simulate spec/uav_case_study.mission --missions 10000 --slices 100 --failure health=failed\n  sortie simulate spec/uav_case_study.mission --missions 100000 --slices 100 --truth spec/worlds/false_alarm_2pct.mission\n  sortie simulate spec/uav_case_study.mission --missions 1000000 --slices 100 --shard 1/4 --format json > part1.json\n  sortie simulate --merge part1.json part2.json part3.json part4.json\n"
+    )]
+    Simulate {
+        /// The `.mission` file the engine flies (not with --merge).
+        #[arg(required_unless_present = "merge")]
+        spec: Option<PathBuf>,
+        /// Missions to sample.
+        #[arg(long, default_value_t = 1000)]
+        missions: u64,
+        /// Slices per mission (at most 1,000,000).
+        #[arg(long, default_value_t = 100)]
+        slices: u64,
+        /// Seed of the study (each mission's seed derives from it and the mission's index).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Sample the missions from this spec instead (same observed variables and states).
+        #[arg(long)]
+        truth: Option<PathBuf>,
+        /// Probability that an observation is missing.
+        #[arg(long, default_value_t = 0.0)]
+        missing: f64,
+        /// Threads (0: every core); the figures do not depend on it.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// Run the K-th of N disjoint parts of the missions (`--format json` writes a
+        /// summary `--merge` joins).
+        #[arg(long)]
+        shard: Option<String>,
+        /// Merge the JSON summaries of shards instead of simulating.
+        #[arg(long, num_args = 1.., conflicts_with_all = ["spec", "truth", "shard"])]
+        merge: Vec<PathBuf>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = Format::Text)]
+        format: Format,
+        /// Fly a spec whose obligations are refuted.
+        #[arg(long)]
+        allow_refuted: bool,
+        /// The true failure, `VAR=STATE` of the world (e.g. `health=failed`); by default a
+        /// slice whose true scenario is the emergency one.
+        #[arg(long)]
+        failure: Option<String>,
+    },
     /// Shell completions for bash, zsh, fish, elvish or PowerShell, on stdout.
     #[command(
         after_help = "Examples:\n  sortie completions bash > /etc/bash_completion.d/sortie\n  sortie completions zsh > ~/.zfunc/_sortie\n"
@@ -336,6 +384,33 @@ fn main() -> ExitCode {
         }
         Command::Trace { spec, slices, seed, missing } => run::trace(&spec, slices, seed, missing),
         Command::Plan { net, slice, output } => run::plan(&net, slice, output.as_deref()),
+        Command::Simulate {
+            spec,
+            missions,
+            slices,
+            seed,
+            truth,
+            missing,
+            threads,
+            shard,
+            merge,
+            format,
+            allow_refuted,
+            failure,
+        } => simulate::simulate(&simulate::SimulateArgs {
+            spec,
+            missions,
+            slices,
+            seed,
+            truth,
+            missing,
+            threads,
+            shard,
+            merge,
+            json: format == Format::Json,
+            allow_refuted,
+            failure,
+        }),
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "sortie", &mut std::io::stdout());
             Ok(ExitCode::SUCCESS)

@@ -16,6 +16,7 @@
 pub mod decision;
 pub mod mcdm;
 pub mod sample;
+pub mod simulate;
 pub mod trace;
 
 use crate::bundle::{AlignedBytes, BuildError, OwnedStorage};

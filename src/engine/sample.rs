@@ -113,6 +113,11 @@ impl Sampler {
         &self.now
     }
 
+    /// Every variable's state in the last sampled slice (the hidden truth beside the evidence).
+    pub fn state(&self) -> &[usize] {
+        &self.now
+    }
+
     /// Samples the next slice and writes the evidence for `observed` (each cell left
     /// unobserved with probability `p_missing`).
     pub fn next_evidence(&mut self, observed: &[usize], p_missing: f64, evidence: &mut [Option<u16>]) {

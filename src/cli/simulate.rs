@@ -1,0 +1,221 @@
+//! `sortie simulate`: sampled missions scored against their hidden truth, on every core,
+//! in shards that merge.
+
+use anyhow::{Context, Result, anyhow, bail, ensure};
+use serde_json::{Value, json};
+use sortie::engine::simulate::{MAX_MISSIONS, Runner, Study, StudyError, Summary, fly_parallel, proportion};
+use sortie::model::Model;
+use sortie::spec::render::render_with;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// What `sortie simulate` was asked.
+pub struct SimulateArgs {
+    /// The spec the engine flies (absent with `--merge`).
+    pub spec: Option<PathBuf>,
+    /// Missions.
+    pub missions: u64,
+    /// Slices per mission.
+    pub slices: u64,
+    /// Seed.
+    pub seed: u64,
+    /// The world to sample from.
+    pub truth: Option<PathBuf>,
+    /// Probability an observation is missing.
+    pub missing: f64,
+    /// Threads (0: every core).
+    pub threads: usize,
+    /// `K/N`: run the K-th of N parts.
+    pub shard: Option<String>,
+    /// Summaries to merge instead of simulating.
+    pub merge: Vec<PathBuf>,
+    /// JSON output.
+    pub json: bool,
+    /// Fly a spec whose obligations are refuted.
+    pub allow_refuted: bool,
+    /// `VAR=STATE`: the world's true failure.
+    pub failure: Option<String>,
+}
+
+/// The world: validated only (a world may refute what the spec proves), with its spans.
+fn load_world(path: &Path) -> Result<(Model, sortie::model::SpanTable, String)> {
+    let src = crate::read(path)?;
+    let checked = sortie::pipeline::check_source_with(&src, &sortie::obligations::Options::wellformed_only());
+    if checked.has_errors() {
+        return Err(crate::rendered(render_with(
+            &path.display().to_string(),
+            &src,
+            &checked.diagnostics,
+            crate::color(),
+        )));
+    }
+    let (m, spans) = checked.model.context("a world that validates has a model")?;
+    Ok((m, spans, src))
+}
+
+fn shard(spec: &str, missions: u64) -> Result<std::ops::Range<u64>> {
+    let (k, n) = spec.split_once('/').ok_or_else(|| anyhow!("--shard is K/N (e.g. 2/4), got `{spec}`"))?;
+    let (k, n): (u64, u64) = (k.parse()?, n.parse()?);
+    ensure!(n >= 1 && (1..=n).contains(&k), "--shard {spec}: K must be 1 to N");
+    let chunk = missions.div_ceil(n);
+    Ok(((k - 1) * chunk).min(missions)..(k * chunk).min(missions))
+}
+
+/// `sortie simulate ...`.
+pub fn simulate(a: &SimulateArgs) -> Result<ExitCode> {
+    if !a.merge.is_empty() {
+        return merge(&a.merge, a.json);
+    }
+    let spec_path = a.spec.as_deref().ok_or_else(|| anyhow!("simulate needs a SPEC (or --merge FILES)"))?;
+    ensure!((0.0..=1.0).contains(&a.missing), "--missing must be a probability, got {}", a.missing);
+    ensure!(a.missions <= MAX_MISSIONS, "{}", StudyError::TooManyMissions(a.missions));
+    let spec = crate::load(spec_path, a.allow_refuted)?;
+    let world = a.truth.as_deref().map(load_world).transpose()?;
+    let (world_model, world_spans) = match &world {
+        Some((m, s, _)) => (m, s.clone()),
+        None => (&spec, sortie::model::SpanTable::default()),
+    };
+    let failure = match &a.failure {
+        Some(f) => {
+            let (v, st) = f.split_once('=').ok_or_else(|| anyhow!("--failure is VAR=STATE, got `{f}`"))?;
+            let net = &world_model.dbn;
+            let var = net
+                .vars
+                .iter()
+                .position(|x| x.name == v)
+                .ok_or_else(|| anyhow!("--failure: the world has no variable `{v}`"))?;
+            let state = net.vars[var].states.iter().position(|x| x == st).ok_or_else(|| {
+                anyhow!("--failure: `{st}` is not a state of `{v}` ({})", net.vars[var].states.join(", "))
+            })?;
+            Some((var, state))
+        }
+        None => None,
+    };
+    let study = Study { spec: &spec, world: world_model, slices: a.slices, seed: a.seed, missing: a.missing, failure };
+    let runner = match Runner::new(&study, &world_spans) {
+        Ok(r) => r,
+        Err(StudyError::Mismatch(d)) => {
+            let (path, src) = match (&a.truth, &world) {
+                (Some(p), Some((_, _, src))) => (p.display().to_string(), src.as_str()),
+                _ => (spec_path.display().to_string(), ""),
+            };
+            return Err(crate::rendered(render_with(&path, src, &[d], crate::color())));
+        }
+        Err(e) => bail!("{}: {e}", spec_path.display()),
+    };
+    let range = match &a.shard {
+        Some(s) => shard(s, a.missions)?,
+        None => 0..a.missions,
+    };
+    let threads = if a.threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { a.threads };
+    let start = std::time::Instant::now();
+    let summary = fly_parallel(&runner, range.clone(), threads).map_err(|e| anyhow!("{e}"))?;
+    let secs = start.elapsed().as_secs_f64();
+    eprintln!(
+        "{} missions x {} slices on {threads} thread(s) in {secs:.2} s ({:.0} slices/s per thread)",
+        summary.missions,
+        a.slices,
+        summary.slices as f64 / secs.max(1e-9) / threads as f64
+    );
+    let states = spec.dbn.decision().map(|d| spec.dbn.vars[d].states.clone()).unwrap_or_default();
+    let study_json = json!({
+        "spec": spec_path.display().to_string(),
+        "truth": a.truth.as_ref().map(|p| p.display().to_string()),
+        "missions": a.missions, "slices": a.slices, "seed": a.seed, "missing": a.missing,
+        "shard": a.shard, "range": [range.start, range.end], "scenarios": states, "failure": a.failure,
+    });
+    report(&study_json, &summary, a.json);
+    Ok(ExitCode::SUCCESS)
+}
+
+fn merge(files: &[PathBuf], json_out: bool) -> Result<ExitCode> {
+    let mut total: Option<(Value, Summary)> = None;
+    for f in files {
+        let text = crate::read(f)?;
+        let v: Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", f.display()))?;
+        let s = Summary::from_json(&v["summary"])
+            .ok_or_else(|| anyhow!("{}: not a `simulate --format json` summary", f.display()))?;
+        let mut study = v["study"].clone();
+        match &mut total {
+            None => total = Some((study, s)),
+            Some((first, t)) => {
+                for key in ["spec", "truth", "missions", "slices", "seed", "missing", "scenarios", "failure"] {
+                    ensure!(first[key] == study[key], "{}: a shard of another study (`{key}` differs)", f.display());
+                }
+                t.merge(&s);
+                let (lo, hi) = (first["range"][0].as_u64().unwrap_or(0), study["range"][1].as_u64().unwrap_or(0));
+                study = first.clone();
+                study["range"] = json!([lo, hi]);
+                *first = study;
+            }
+        }
+    }
+    let (mut study, summary) = total.ok_or_else(|| anyhow!("--merge needs files"))?;
+    study["shard"] = Value::Null;
+    report(&study, &summary, json_out);
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The figures with their 95% intervals, as text or JSON (with the mergeable counts).
+fn report(study: &Value, s: &Summary, json_out: bool) {
+    let states: Vec<String> = study["scenarios"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
+        .unwrap_or_default();
+    let agree: u64 = (0..states.len()).map(|k| s.confusion.get(k).and_then(|r| r.get(k)).copied().unwrap_or(0)).sum();
+    let (acc, acc_lo, acc_hi) = proportion(agree, s.slices);
+    let (fe, fe_lo, fe_hi) = proportion(s.false_emergency, s.healthy_slices);
+    let (nv, nv_lo, nv_hi) = proportion(s.never, s.failures);
+    let lat = s.latency_mean();
+    let eu = (s.eu_slices > 0).then(|| s.eu_units as f64 / 1e9 / s.eu_slices as f64);
+    let dwell: serde_json::Map<String, Value> = states
+        .iter()
+        .zip(&s.dwell)
+        .map(|(name, h)| {
+            let runs: u64 = h.iter().sum();
+            let mean = h.iter().enumerate().map(|(k, &c)| (k + 1) as f64 * c as f64).sum::<f64>() / runs.max(1) as f64;
+            (name.clone(), json!({"runs": runs, "mean_slices": mean}))
+        })
+        .collect();
+    let figures = json!({
+        "agreement": {"p": acc, "ci95": [acc_lo, acc_hi]},
+        "false_emergency_rate": {"p": fe, "ci95": [fe_lo, fe_hi], "slices": s.healthy_slices},
+        "failure_latency": {
+            "missions_with_failure": s.failures,
+            "mean": lat.map(|l| l.0), "ci95_half_width": lat.map(|l| l.1),
+            "median": s.latency_quantile(0.5), "p90": s.latency_quantile(0.9), "p99": s.latency_quantile(0.99),
+            "never": {"p": nv, "ci95": [nv_lo, nv_hi]},
+        },
+        "dwell": dwell,
+        "infeasible_slices": s.infeasible,
+        "mean_expected_utility": eu,
+    });
+    if json_out {
+        println!("{}", json!({"study": study, "figures": figures, "summary": s.to_json()}));
+        return;
+    }
+    println!("{} missions, {} slices", s.missions, s.slices);
+    println!("decided = true scenario  {:.4}  [{acc_lo:.4}, {acc_hi:.4}]", acc);
+    println!(
+        "false emergency rate     {fe:.5}  [{fe_lo:.5}, {fe_hi:.5}]  over {} slices before any true failure",
+        s.healthy_slices
+    );
+    match lat {
+        Some((m, h)) => println!(
+            "failure -> emergency    mean {m:.3} +/- {h:.3} slices, median {}, p90 {}, p99 {}; never within the mission {nv:.4} [{nv_lo:.4}, {nv_hi:.4}] of {} failures",
+            s.latency_quantile(0.5).unwrap_or(0),
+            s.latency_quantile(0.9).unwrap_or(0),
+            s.latency_quantile(0.99).unwrap_or(0),
+            s.failures
+        ),
+        None => println!("failure -> emergency    no failure answered ({} failures)", s.failures),
+    }
+    println!("confusion (rows: decided, columns: true)  {}", states.join(" "));
+    for (k, row) in s.confusion.iter().enumerate() {
+        let name = states.get(k).map_or("none", String::as_str);
+        println!("  {name:>8}  {}", row.iter().map(|c| format!("{c:>10}")).collect::<Vec<_>>().join(""));
+    }
+    if let Some(eu) = eu {
+        println!("mean expected utility of the chosen placements {eu:.5}; infeasible slices {}", s.infeasible);
+    }
+}

@@ -1,0 +1,412 @@
+//! Mission statistics: missions sampled from a world (the spec's own DBN, or another spec's
+//! with the same observed variables), flown by the spec's engine, and scored against the
+//! sampled truth.
+//!
+//! The truth of a slice is the world's sampled state of every variable; its true scenario
+//! is the sampled state of the world's decision variable, and a slice is a true failure
+//! when a chosen world variable is in a chosen state (`--failure health=failed`), or by
+//! default when the true scenario is the emergency one. Each
+//! mission draws from its own seed, derived from the study's seed and the mission's index,
+//! and every figure is an integer count, so a study split over threads or shards merges to
+//! the same bits.
+
+use super::Engine;
+use super::sample::Sampler;
+use crate::model::{Model, VarKind};
+use crate::spec::{Diagnostic, Span};
+use serde_json::{Value, json};
+
+/// The most slices a mission may have: the latency and dwell histograms hold one count per
+/// slice (8 bytes each, per scenario for the dwell).
+pub const MAX_SLICES: u64 = 1_000_000;
+
+/// The most missions a study may have (the counters are u64).
+pub const MAX_MISSIONS: u64 = 1_000_000_000_000;
+
+/// EU is summed in these units, so sums are exact and order-free.
+const EU_UNIT: f64 = 1e9;
+
+/// What to simulate.
+pub struct Study<'m> {
+    /// The spec the engine flies.
+    pub spec: &'m Model,
+    /// The world the missions are sampled from (`spec` itself, or `--truth`).
+    pub world: &'m Model,
+    /// Slices per mission.
+    pub slices: u64,
+    /// The study's seed.
+    pub seed: u64,
+    /// Probability that an observation is missing.
+    pub missing: f64,
+    /// The true failure: a world variable in a state (`None`: the true scenario is the
+    /// emergency one).
+    pub failure: Option<(usize, usize)>,
+}
+
+/// The counts of a study (or of part of one): every figure is derived from these.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Summary {
+    /// Missions flown.
+    pub missions: u64,
+    /// Slices flown.
+    pub slices: u64,
+    /// `confusion[decided][true]`: slices by decided and true scenario (decided `n` is none).
+    pub confusion: Vec<Vec<u64>>,
+    /// Missions with a true failure.
+    pub failures: u64,
+    /// `latency[k]`: missions whose first emergency decision came k slices after the first
+    /// true failure.
+    pub latency: Vec<u64>,
+    /// Missions with a true failure and no emergency decision from it to the end.
+    pub never: u64,
+    /// Slices before any true failure.
+    pub healthy_slices: u64,
+    /// Of those, the slices that decided the emergency scenario.
+    pub false_emergency: u64,
+    /// `dwell[s][k]`: runs of k + 1 consecutive slices deciding scenario s.
+    pub dwell: Vec<Vec<u64>>,
+    /// Slices whose chosen placement does not fit (fallback without a feasible one).
+    pub infeasible: u64,
+    /// The chosen placements' expected utility, summed in 1e-9 units.
+    pub eu_units: i128,
+    /// Slices with an expected utility.
+    pub eu_slices: u64,
+}
+
+/// Why a study cannot run.
+#[derive(Debug)]
+pub enum StudyError {
+    /// The world's observed variables or states differ from the spec's: located in the world.
+    Mismatch(Diagnostic),
+    /// The spec has no decision variable or emergency scenario.
+    NoDecision,
+    /// Too many slices for the summary.
+    TooManySlices(u64),
+    /// Too many missions for the counters.
+    TooManyMissions(u64),
+    /// The engine could not be built.
+    Engine(super::EngineError),
+}
+
+impl std::fmt::Display for StudyError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StudyError::Mismatch(d) => write!(f, "{}", d.message),
+            StudyError::NoDecision => write!(f, "the spec has no decision variable with an emergency scenario"),
+            StudyError::TooManySlices(t) => {
+                write!(f, "--slices {t} is more than the summary holds (at most {MAX_SLICES})")
+            }
+            StudyError::TooManyMissions(n) => {
+                write!(f, "--missions {n} is more than the counters hold (at most {MAX_MISSIONS})")
+            }
+            StudyError::Engine(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+/// Per observed variable of the spec, the world's variable of the same name with the same
+/// states; else the error, at the world's declaration (or its network block).
+fn observed_map(
+    spec: &Model,
+    world: &Model,
+    world_spans: &crate::model::SpanTable,
+) -> Result<Vec<(usize, usize)>, StudyError> {
+    let (sn, wn) = (&spec.dbn, &world.dbn);
+    let mut map = Vec::new();
+    for v in sn.observed() {
+        let name = &sn.vars[v].name;
+        let at = |w: Option<usize>| {
+            let site = match w {
+                Some(w) => crate::model::Site::Var(crate::model::NetId::Dbn, w),
+                None => crate::model::Site::Network(crate::model::NetId::Dbn),
+            };
+            world_spans.0.get(&site).copied().unwrap_or_default()
+        };
+        let Some(w) = wn.vars.iter().position(|x| x.name == *name) else {
+            return Err(mismatch(at(None), format!("the world has no variable `{name}`, which the spec observes")));
+        };
+        if !matches!(wn.vars[w].kind, VarKind::Sensor | VarKind::Source) {
+            return Err(mismatch(at(Some(w)), format!("`{name}` is observed in the spec but hidden in the world")));
+        }
+        if wn.vars[w].states != sn.vars[v].states {
+            return Err(mismatch(
+                at(Some(w)),
+                format!(
+                    "`{name}` has states {{{}}} in the world but {{{}}} in the spec",
+                    wn.vars[w].states.join(", "),
+                    sn.vars[v].states.join(", ")
+                ),
+            ));
+        }
+        map.push((v, w));
+    }
+    Ok(map)
+}
+
+fn mismatch(span: Span, message: String) -> StudyError {
+    StudyError::Mismatch(Diagnostic::error("S0001", message, span, "differs from the spec"))
+}
+
+/// A mission's seed: the study's seed and the mission's index, mixed (splitmix64).
+fn mission_seed(seed: u64, index: u64) -> u64 {
+    let mut z = seed ^ index.wrapping_mul(0x9e37_79b9_7f4a_7c15).wrapping_add(0x6a09_e667_f3bc_c909);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// A study ready to fly missions.
+pub struct Runner<'m> {
+    study: &'m Study<'m>,
+    map: Vec<(usize, usize)>,
+    world_decision: usize,
+    world_emergency: usize,
+    n_states: usize,
+    emergency: u16,
+}
+
+impl<'m> Runner<'m> {
+    /// Checks `study` (the world's spans locate a mismatch).
+    pub fn new(study: &'m Study<'m>, world_spans: &crate::model::SpanTable) -> Result<Runner<'m>, StudyError> {
+        if study.slices > MAX_SLICES {
+            return Err(StudyError::TooManySlices(study.slices));
+        }
+        let map = observed_map(study.spec, study.world, world_spans)?;
+        let (sn, wn) = (&study.spec.dbn, &study.world.dbn);
+        let d = sn.decision().ok_or(StudyError::NoDecision)?;
+        let wd = wn.decision().ok_or(StudyError::NoDecision)?;
+        let emergency_id =
+            study.spec.scenarios.iter().find(|s| s.emergency).map(|s| s.id.clone()).ok_or(StudyError::NoDecision)?;
+        let emergency = sn.vars[d].states.iter().position(|s| *s == emergency_id).ok_or(StudyError::NoDecision)? as u16;
+        let world_emergency =
+            wn.vars[wd].states.iter().position(|s| *s == emergency_id).ok_or(StudyError::NoDecision)?;
+        if wn.vars[wd].states != sn.vars[d].states {
+            let span =
+                world_spans.0.get(&crate::model::Site::Var(crate::model::NetId::Dbn, wd)).copied().unwrap_or_default();
+            return Err(mismatch(span, "the world's scenarios differ from the spec's".into()));
+        }
+        Ok(Runner { study, map, world_decision: wd, world_emergency, n_states: sn.vars[d].states.len(), emergency })
+    }
+
+    /// An empty summary of this study's shape.
+    pub fn empty(&self) -> Summary {
+        let t = self.study.slices as usize;
+        Summary {
+            confusion: vec![vec![0; self.n_states]; self.n_states + 1],
+            latency: vec![0; t],
+            dwell: vec![vec![0; t]; self.n_states],
+            ..Summary::default()
+        }
+    }
+
+    /// Flies missions `range` (their indices) into `out`.
+    pub fn fly(&self, range: std::ops::Range<u64>, out: &mut Summary) -> Result<(), StudyError> {
+        let mut engine = Engine::new(self.study.spec).map_err(StudyError::Engine)?;
+        let n_spec = self.study.spec.dbn.vars.len();
+        let mut ev = vec![None; n_spec];
+        let observed_world: Vec<usize> = self.map.iter().map(|&(_, w)| w).collect();
+        let mut wev = vec![None; self.study.world.dbn.vars.len()];
+        for index in range {
+            engine.reset();
+            let mut sampler = Sampler::new(&self.study.world.dbn, mission_seed(self.study.seed, index));
+            let mut failed_at: Option<u64> = None;
+            let mut landed_after = false;
+            let mut run: Option<(u16, usize)> = None;
+            for t in 0..self.study.slices {
+                sampler.next_evidence(&observed_world, self.study.missing, &mut wev);
+                let truth = sampler.state()[self.world_decision];
+                for &(s, w) in &self.map {
+                    ev[s] = wev[w];
+                }
+                let failing = match self.study.failure {
+                    Some((v, st)) => sampler.state()[v] == st,
+                    None => truth == self.world_emergency,
+                };
+                if failed_at.is_none() && failing {
+                    failed_at = Some(t);
+                }
+                let step = match engine.step(&ev) {
+                    Ok(step) => step,
+                    Err(_) => continue,
+                };
+                let decided = step.choice.scenario;
+                out.slices += 1;
+                out.confusion[decided.map_or(self.n_states, usize::from)][truth] += 1;
+                if let Some(i) = step.choice.placement.and_then(|i| step.alternatives.get(i)) {
+                    if !i.feasible() {
+                        out.infeasible += 1;
+                    }
+                    if let Some(eu) = i.eu {
+                        out.eu_units += (eu * EU_UNIT).round() as i128;
+                        out.eu_slices += 1;
+                    }
+                } else if decided.is_some() {
+                    out.infeasible += 1;
+                }
+                let emergency = decided == Some(self.emergency);
+                match failed_at {
+                    None => {
+                        out.healthy_slices += 1;
+                        out.false_emergency += u64::from(emergency);
+                    }
+                    Some(f) if emergency && !landed_after => {
+                        landed_after = true;
+                        out.latency[(t - f) as usize] += 1;
+                    }
+                    Some(_) => {}
+                }
+                run = match (run, decided) {
+                    (Some((s, k)), Some(d)) if s == d => Some((s, k + 1)),
+                    (prev, d) => {
+                        if let Some((s, k)) = prev {
+                            out.dwell[s as usize][k - 1] += 1;
+                        }
+                        d.map(|d| (d, 1))
+                    }
+                };
+            }
+            if let Some((s, k)) = run {
+                out.dwell[s as usize][k - 1] += 1;
+            }
+            out.missions += 1;
+            if failed_at.is_some() {
+                out.failures += 1;
+                if !landed_after {
+                    out.never += 1;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Summary {
+    /// Adds `other` (a summary of the same study's shape).
+    pub fn merge(&mut self, other: &Summary) {
+        let add = |a: &mut Vec<u64>, b: &[u64]| {
+            if a.len() < b.len() {
+                a.resize(b.len(), 0);
+            }
+            a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+        };
+        self.missions += other.missions;
+        self.slices += other.slices;
+        if self.confusion.len() < other.confusion.len() {
+            self.confusion.resize(other.confusion.len(), Vec::new());
+        }
+        for (a, b) in self.confusion.iter_mut().zip(&other.confusion) {
+            add(a, b);
+        }
+        self.failures += other.failures;
+        add(&mut self.latency, &other.latency);
+        self.never += other.never;
+        self.healthy_slices += other.healthy_slices;
+        self.false_emergency += other.false_emergency;
+        if self.dwell.len() < other.dwell.len() {
+            self.dwell.resize(other.dwell.len(), Vec::new());
+        }
+        for (a, b) in self.dwell.iter_mut().zip(&other.dwell) {
+            add(a, b);
+        }
+        self.infeasible += other.infeasible;
+        self.eu_units += other.eu_units;
+        self.eu_slices += other.eu_slices;
+    }
+
+    /// The mergeable counts as JSON (`from_json` reads them back).
+    pub fn to_json(&self) -> Value {
+        json!({
+            "missions": self.missions, "slices": self.slices, "confusion": self.confusion,
+            "failures": self.failures, "latency": self.latency, "never": self.never,
+            "healthy_slices": self.healthy_slices, "false_emergency": self.false_emergency,
+            "dwell": self.dwell, "infeasible": self.infeasible,
+            "eu_units": self.eu_units.to_string(), "eu_slices": self.eu_slices,
+        })
+    }
+
+    /// The counts `to_json` wrote; `None` when a key is missing or of the wrong type.
+    pub fn from_json(v: &Value) -> Option<Summary> {
+        let n = |k: &str| v.get(k)?.as_u64();
+        let list = |x: &Value| x.as_array()?.iter().map(Value::as_u64).collect::<Option<Vec<u64>>>();
+        let table = |k: &str| v.get(k)?.as_array()?.iter().map(list).collect::<Option<Vec<Vec<u64>>>>();
+        Some(Summary {
+            missions: n("missions")?,
+            slices: n("slices")?,
+            confusion: table("confusion")?,
+            failures: n("failures")?,
+            latency: list(v.get("latency")?)?,
+            never: n("never")?,
+            healthy_slices: n("healthy_slices")?,
+            false_emergency: n("false_emergency")?,
+            dwell: table("dwell")?,
+            infeasible: n("infeasible")?,
+            eu_units: v.get("eu_units")?.as_str()?.parse().ok()?,
+            eu_slices: n("eu_slices")?,
+        })
+    }
+
+    /// Mean latency (slices) over the missions whose failure was answered, and its 95%
+    /// half-width (normal approximation).
+    pub fn latency_mean(&self) -> Option<(f64, f64)> {
+        let n: u64 = self.latency.iter().sum();
+        if n == 0 {
+            return None;
+        }
+        let mean = self.latency.iter().enumerate().map(|(k, &c)| k as f64 * c as f64).sum::<f64>() / n as f64;
+        let var = self.latency.iter().enumerate().map(|(k, &c)| (k as f64 - mean).powi(2) * c as f64).sum::<f64>()
+            / (n.max(2) - 1) as f64;
+        Some((mean, 1.96 * (var / n as f64).sqrt()))
+    }
+
+    /// The smallest k with at least a fraction `q` of the answered latencies at most k.
+    pub fn latency_quantile(&self, q: f64) -> Option<usize> {
+        let n: u64 = self.latency.iter().sum();
+        let mut acc = 0;
+        for (k, &c) in self.latency.iter().enumerate() {
+            acc += c;
+            if n > 0 && acc as f64 >= q * n as f64 {
+                return Some(k);
+            }
+        }
+        None
+    }
+}
+
+/// A proportion and its 95% Wilson interval.
+pub fn proportion(k: u64, n: u64) -> (f64, f64, f64) {
+    if n == 0 {
+        return (0.0, 0.0, 1.0);
+    }
+    let (k, n, z) = (k as f64, n as f64, 1.96f64);
+    let p = k / n;
+    let denom = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / denom;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / denom;
+    (p, (centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// Flies missions `range` on `threads` threads (contiguous chunks, merged in order; the
+/// counts do not depend on the split).
+pub fn fly_parallel(runner: &Runner<'_>, range: std::ops::Range<u64>, threads: usize) -> Result<Summary, StudyError> {
+    let threads = threads.max(1) as u64;
+    let len = range.end - range.start;
+    let chunk = len.div_ceil(threads).max(1);
+    let parts: Vec<Result<Summary, StudyError>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..threads)
+            .map(|k| {
+                let lo = (range.start + k * chunk).min(range.end);
+                let hi = (lo + chunk).min(range.end);
+                scope.spawn(move || {
+                    let mut s = runner.empty();
+                    runner.fly(lo..hi, &mut s).map(|()| s)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().expect("a simulation thread panicked")).collect()
+    });
+    let mut total = runner.empty();
+    for p in parts {
+        total.merge(&p?);
+    }
+    Ok(total)
+}

@@ -1,0 +1,116 @@
+//! `sortie simulate` against closed-form statistics, thread-count and shard invariance, and
+//! its refusals.
+
+mod common;
+
+use common::{scratch, sortie};
+use serde_json::Value;
+use sortie::engine::simulate::{Runner, Study, fly_parallel, proportion};
+use sortie::model::SpanTable;
+
+const HMM: &str = "tests/simulate/hmm.mission";
+
+fn hmm() -> sortie::model::Model {
+    let src = std::fs::read_to_string(format!("{}/{HMM}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    sortie::pipeline::load_model(&src).unwrap().0
+}
+
+/// The HMM's scenario follows the alarm, so the emergency is decided exactly when the alarm
+/// rings: before a failure at the false-alarm rate a = 0.03 a slice, and after one with a
+/// latency L that is geometric, P(L = k) = m^k (1 - m) with the miss rate m = 0.3 (mean
+/// m / (1 - m) = 0.4286). The reported figures' 95% intervals hold the analytic values.
+#[test]
+fn the_latency_and_false_emergency_rate_match_the_closed_form() {
+    let model = hmm();
+    let failure = Some((0, 1)); // health = failed
+    let study = Study { spec: &model, world: &model, slices: 200, seed: 7, missing: 0.0, failure };
+    let runner = Runner::new(&study, &SpanTable::default()).unwrap();
+    let s = fly_parallel(&runner, 0..20_000, 2).unwrap();
+    let (a, m) = (0.03, 0.3);
+    let (p, lo, hi) = proportion(s.false_emergency, s.healthy_slices);
+    assert!(lo <= a && a <= hi, "false emergency rate {p} [{lo}, {hi}] against {a}");
+    let (mean, half) = s.latency_mean().unwrap();
+    let expected = m / (1.0 - m);
+    assert!((mean - expected).abs() <= half, "latency {mean} +/- {half} against {expected}");
+    let answered: u64 = s.latency.iter().sum();
+    for k in 0..3 {
+        let (p, lo, hi) = proportion(s.latency[k], answered);
+        let want = m.powi(k as i32) * (1.0 - m);
+        assert!(lo <= want && want <= hi, "P(L = {k}) = {p} [{lo}, {hi}] against {want}");
+    }
+    // The failure time is geometric with p = 0.05 from slice 1: almost every mission fails
+    // within 200 slices, and none is left unanswered for long.
+    assert!(s.failures >= 19_990, "{}", s.failures);
+    assert!(s.never <= 2, "{}", s.never);
+}
+
+/// The same seed gives the same counts on 1 and 2 threads, and two halves merge to the whole.
+#[test]
+fn the_summary_does_not_depend_on_threads_or_shards() {
+    let model = common::case_study();
+    let failure = model.dbn.vars.iter().position(|v| v.name == "health").map(|v| (v, 1));
+    let study = Study { spec: &model, world: &model, slices: 40, seed: 3, missing: 0.1, failure };
+    let runner = Runner::new(&study, &SpanTable::default()).unwrap();
+    let one = fly_parallel(&runner, 0..300, 1).unwrap();
+    let two = fly_parallel(&runner, 0..300, 2).unwrap();
+    assert_eq!(one.to_json().to_string(), two.to_json().to_string());
+    let mut halves = fly_parallel(&runner, 0..113, 2).unwrap();
+    halves.merge(&fly_parallel(&runner, 113..300, 1).unwrap());
+    assert_eq!(halves, one);
+    assert_eq!(one.missions, 300);
+    assert_eq!(one.slices, 300 * 40);
+}
+
+/// Through the binary: `--shard K/N --format json` parts, `--merge`d, report what the whole
+/// run reports, byte for byte.
+#[test]
+fn merged_shards_report_the_whole_run() {
+    let args = ["simulate", HMM, "--missions", "500", "--slices", "30", "--seed", "5", "--failure", "health=failed"];
+    let run = |extra: &[&str]| -> String {
+        let mut all = args.to_vec();
+        all.extend(extra);
+        let out = sortie(&all);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let whole: Value = serde_json::from_str(&run(&["--format", "json", "--threads", "1"])).unwrap();
+    let parts: Vec<String> = (1..=3)
+        .map(|k| {
+            let text = run(&["--format", "json", "--shard", &format!("{k}/3")]);
+            scratch(&format!("shard{k}.json"), &text).display().to_string()
+        })
+        .collect();
+    let mut merge = vec!["simulate", "--merge"];
+    merge.extend(parts.iter().map(String::as_str));
+    merge.extend(["--format", "json"]);
+    let out = sortie(&merge);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let merged: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(merged["summary"], whole["summary"]);
+    assert_eq!(merged["figures"], whole["figures"]);
+    assert_eq!(merged["study"]["range"], serde_json::json!([0, 500]));
+}
+
+#[test]
+fn a_world_that_observes_otherwise_is_a_located_error_and_sizes_are_bounded() {
+    let src = std::fs::read_to_string(format!("{}/{HMM}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let world = scratch("world_states.mission", &src.replace("off", "quiet"));
+    let out = sortie(&["simulate", HMM, "--truth", world.to_str().unwrap(), "--missions", "2"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("`hm_alarm` has states {quiet, on} in the world but {off, on} in the spec"), "{err}");
+    assert!(err.contains("world_states.mission:"), "{err}");
+    let hidden = scratch(
+        "world_hidden.mission",
+        &src.replace("sensor hm_alarm {off, on} reads health_monitor", "chance hm_alarm {off, on}")
+            .replace("failure hm_alarm = on", ""),
+    );
+    let out = sortie(&["simulate", HMM, "--truth", hidden.to_str().unwrap(), "--missions", "2"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("observed in the spec but hidden in the world"), "{out:?}");
+    let out = sortie(&["simulate", HMM, "--slices", "2000000", "--missions", "1"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("more than the summary holds"), "{out:?}");
+    let out = sortie(&["simulate", HMM, "--missions", "2000000000000"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("more than the counters hold"), "{out:?}");
+    let out = sortie(&["simulate", HMM, "--shard", "4/3"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("K must be 1 to N"), "{out:?}");
+}
