@@ -195,6 +195,10 @@ enum Command {
         /// Probability that a cell is left unobserved.
         #[arg(long, default_value_t = 0.0)]
         missing: f64,
+        /// Also write the hidden truth here: a CSV with `t` and every variable's sampled
+        /// state (the observed ones before any cell is left out).
+        #[arg(long)]
+        truth: Option<PathBuf>,
     },
     /// Print a compiled plan: the text dump, or the binary form with `--output FILE.bin`.
     #[command(
@@ -242,46 +246,7 @@ enum Command {
     #[command(
         after_help = "Examples:\n  sortie simulate spec/uav_case_study.mission --missions 10000 --slices 100 --failure health=failed\n  sortie simulate spec/uav_case_study.mission --missions 100000 --slices 100 --truth spec/worlds/false_alarm_2pct.mission\n  sortie simulate spec/uav_case_study.mission --missions 1000000 --slices 100 --shard 1/4 --format json > part1.json\n  sortie simulate --merge part1.json part2.json part3.json part4.json\n"
     )]
-    Simulate {
-        /// The `.mission` file the engine flies (not with --merge).
-        #[arg(required_unless_present = "merge")]
-        spec: Option<PathBuf>,
-        /// Missions to sample.
-        #[arg(long, default_value_t = 1000)]
-        missions: u64,
-        /// Slices per mission (at most 1,000,000).
-        #[arg(long, default_value_t = 100)]
-        slices: u64,
-        /// Seed of the study (each mission's seed derives from it and the mission's index).
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Sample the missions from this spec instead (same observed variables and states).
-        #[arg(long)]
-        truth: Option<PathBuf>,
-        /// Probability that an observation is missing.
-        #[arg(long, default_value_t = 0.0)]
-        missing: f64,
-        /// Threads (0: every core); the figures do not depend on it.
-        #[arg(long, default_value_t = 0)]
-        threads: usize,
-        /// Run the K-th of N disjoint parts of the missions (`--format json` writes a
-        /// summary `--merge` joins).
-        #[arg(long)]
-        shard: Option<String>,
-        /// Merge the JSON summaries of shards instead of simulating.
-        #[arg(long, num_args = 1.., conflicts_with_all = ["spec", "truth", "shard"])]
-        merge: Vec<PathBuf>,
-        /// Output format.
-        #[arg(long, value_enum, default_value_t = Format::Text)]
-        format: Format,
-        /// Fly a spec whose obligations are refuted.
-        #[arg(long)]
-        allow_refuted: bool,
-        /// The true failure, `VAR=STATE` of the world (e.g. `health=failed`); by default a
-        /// slice whose true scenario is the emergency one.
-        #[arg(long)]
-        failure: Option<String>,
-    },
+    Simulate(simulate::SimulateArgs),
     /// Shell completions for bash, zsh, fish, elvish or PowerShell, on stdout.
     #[command(
         after_help = "Examples:\n  sortie completions bash > /etc/bash_completion.d/sortie\n  sortie completions zsh > ~/.zfunc/_sortie\n"
@@ -382,35 +347,11 @@ fn main() -> ExitCode {
         Command::Build { spec, output, emit_c, no_source } => {
             build::build(&spec, output.as_deref(), emit_c.as_deref(), no_source)
         }
-        Command::Trace { spec, slices, seed, missing } => run::trace(&spec, slices, seed, missing),
+        Command::Trace { spec, slices, seed, missing, truth } => {
+            run::trace(&spec, slices, seed, missing, truth.as_deref())
+        }
         Command::Plan { net, slice, output } => run::plan(&net, slice, output.as_deref()),
-        Command::Simulate {
-            spec,
-            missions,
-            slices,
-            seed,
-            truth,
-            missing,
-            threads,
-            shard,
-            merge,
-            format,
-            allow_refuted,
-            failure,
-        } => simulate::simulate(&simulate::SimulateArgs {
-            spec,
-            missions,
-            slices,
-            seed,
-            truth,
-            missing,
-            threads,
-            shard,
-            merge,
-            json: format == Format::Json,
-            allow_refuted,
-            failure,
-        }),
+        Command::Simulate(args) => simulate::simulate(&args),
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "sortie", &mut std::io::stdout());
             Ok(ExitCode::SUCCESS)

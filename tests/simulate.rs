@@ -114,3 +114,33 @@ fn a_world_that_observes_otherwise_is_a_located_error_and_sizes_are_bounded() {
     let out = sortie(&["simulate", HMM, "--shard", "4/3"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("K must be 1 to N"), "{out:?}");
 }
+
+/// `--plot` draws the confusion matrix and the latency histogram (SVG here); `trace
+/// --truth` writes the hidden state beside the evidence, and without missing cells the
+/// evidence is the truth's observed columns.
+#[test]
+fn the_plot_is_drawn_and_the_trace_truth_matches_its_evidence() {
+    let dir = common::scratch_dir("simulate-plot");
+    let svg = dir.join("sim.svg");
+    let out = sortie(&["simulate", HMM, "--missions", "50", "--slices", "20", "--plot", svg.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        text.starts_with("<svg") && text.contains("P(decided | true)") && text.contains("latency"),
+        "{}",
+        &text[..200]
+    );
+    let out = sortie(&["simulate", HMM, "--plot", dir.join("sim.txt").to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "a plot must be .svg or .png");
+    let truth = dir.join("truth.csv");
+    let out = sortie(&["trace", HMM, "--slices", "40", "--seed", "9", "--truth", truth.to_str().unwrap()]);
+    assert!(out.status.success());
+    let evidence = String::from_utf8(out.stdout).unwrap();
+    let hidden = std::fs::read_to_string(&truth).unwrap();
+    assert_eq!(hidden.lines().next(), Some("t,health,hm_alarm,scenario"));
+    for (e, h) in evidence.lines().skip(1).zip(hidden.lines().skip(1)) {
+        let (e, h): (Vec<&str>, Vec<&str>) = (e.split(',').collect(), h.split(',').collect());
+        assert_eq!((e[0], e[1]), (h[0], h[2]), "the alarm observed is the alarm sampled");
+    }
+    assert_eq!(hidden.lines().count(), 41);
+}

@@ -30,10 +30,15 @@ fn abbreviation(task: &str) -> String {
     task.split('_').filter_map(|w| w.chars().next()).collect::<String>().to_uppercase()
 }
 
+/// Registers the bundled font as `sans-serif` (twice is harmless; it is valid by
+/// construction).
+pub fn register_font() -> Result<()> {
+    plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).map_err(|_| anyhow!("bundled font"))
+}
+
 /// Draws `history` (one record per slice) into `path`.
 pub fn draw(path: &Path, states: &[String], history: &[Record]) -> Result<()> {
-    // Registering twice is harmless; the bundled font is valid by construction.
-    plotters::style::register_font("sans-serif", FontStyle::Normal, FONT).map_err(|_| anyhow!("bundled font"))?;
+    register_font()?;
     let lines = if history.len() > STRIP_MAX {
         1
     } else {

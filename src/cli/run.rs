@@ -129,17 +129,34 @@ fn marginals_json(net: &Network, engine: &Engine) -> Value {
 }
 
 /// `sortie trace SPEC --slices N --seed S`: a trace sampled from the spec's DBN.
-pub fn trace(spec: &Path, slices: u64, seed: u64, missing: f64) -> Result<ExitCode> {
+pub fn trace(spec: &Path, slices: u64, seed: u64, missing: f64, truth: Option<&Path>) -> Result<ExitCode> {
     anyhow::ensure!((0.0..=1.0).contains(&missing), "--missing must be a probability, got {missing}");
+    if let Some(t) = truth {
+        crate::files::check_output(t, &[spec])?;
+    }
     let model = crate::load_checked(spec)?;
     let net = &model.dbn;
     let observed: Vec<usize> = net.observed();
     let mut sampler = Sampler::new(net, seed);
     let mut ev = vec![None; net.vars.len()];
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let mut hidden = match truth {
+        Some(t) => {
+            let mut w = std::io::BufWriter::new(std::fs::File::create(t).with_context(|| format!("{}", t.display()))?);
+            let names: Vec<&str> = net.vars.iter().map(|v| v.name.as_str()).collect();
+            writeln!(w, "t,{}", names.join(","))?;
+            Some(w)
+        }
+        None => None,
+    };
     writeln!(out, "{}", header(net, &observed))?;
     for t in 0..slices {
         sampler.next_evidence(&observed, missing, &mut ev);
+        if let Some(w) = &mut hidden {
+            let cells: Vec<&str> =
+                sampler.state().iter().enumerate().map(|(v, &s)| net.vars[v].states[s].as_str()).collect();
+            writeln!(w, "{t},{}", cells.join(","))?;
+        }
         write!(out, "{t}")?;
         for &v in &observed {
             let cell = ev[v].map_or("", |s| net.vars[v].states[s as usize].as_str());
@@ -148,6 +165,9 @@ pub fn trace(spec: &Path, slices: u64, seed: u64, missing: f64) -> Result<ExitCo
         writeln!(out)?;
     }
     out.flush()?;
+    if let Some(mut w) = hidden {
+        w.flush()?;
+    }
     Ok(ExitCode::SUCCESS)
 }
 

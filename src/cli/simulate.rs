@@ -10,31 +10,49 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// What `sortie simulate` was asked.
+#[derive(clap::Args)]
 pub struct SimulateArgs {
-    /// The spec the engine flies (absent with `--merge`).
+    /// The `.mission` file the engine flies (not with --merge).
+    #[arg(required_unless_present = "merge")]
     pub spec: Option<PathBuf>,
-    /// Missions.
+    /// Missions to sample.
+    #[arg(long, default_value_t = 1000)]
     pub missions: u64,
-    /// Slices per mission.
+    /// Slices per mission (at most 1,000,000).
+    #[arg(long, default_value_t = 100)]
     pub slices: u64,
-    /// Seed.
+    /// Seed of the study (each mission's seed derives from it and the mission's index).
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// The world to sample from.
+    /// Sample the missions from this spec instead (same observed variables and states).
+    #[arg(long)]
     pub truth: Option<PathBuf>,
-    /// Probability an observation is missing.
+    /// Probability that an observation is missing.
+    #[arg(long, default_value_t = 0.0)]
     pub missing: f64,
-    /// Threads (0: every core).
+    /// Threads (0: every core); the figures do not depend on it.
+    #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// `K/N`: run the K-th of N parts.
+    /// Run the K-th of N disjoint parts of the missions (`--format json` writes a
+    /// summary `--merge` joins).
+    #[arg(long)]
     pub shard: Option<String>,
-    /// Summaries to merge instead of simulating.
+    /// Merge the JSON summaries of shards instead of simulating.
+    #[arg(long, num_args = 1.., conflicts_with_all = ["spec", "truth", "shard"])]
     pub merge: Vec<PathBuf>,
-    /// JSON output.
-    pub json: bool,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = crate::Format::Text)]
+    pub format: crate::Format,
     /// Fly a spec whose obligations are refuted.
+    #[arg(long)]
     pub allow_refuted: bool,
-    /// `VAR=STATE`: the world's true failure.
+    /// The true failure, `VAR=STATE` of the world (e.g. `health=failed`); by default a
+    /// slice whose true scenario is the emergency one.
+    #[arg(long)]
     pub failure: Option<String>,
+    /// Draw the confusion matrix and the latency histogram (`.svg` or `.png`).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
 }
 
 /// The world: validated only (a world may refute what the spec proves), with its spans.
@@ -64,9 +82,12 @@ fn shard(spec: &str, missions: u64) -> Result<std::ops::Range<u64>> {
 /// `sortie simulate ...`.
 pub fn simulate(a: &SimulateArgs) -> Result<ExitCode> {
     if !a.merge.is_empty() {
-        return merge(&a.merge, a.json);
+        return merge(&a.merge, a.format == crate::Format::Json, a.plot.as_deref());
     }
     let spec_path = a.spec.as_deref().ok_or_else(|| anyhow!("simulate needs a SPEC (or --merge FILES)"))?;
+    if let Some(p) = &a.plot {
+        crate::plot::check_extension(p)?;
+    }
     ensure!((0.0..=1.0).contains(&a.missing), "--missing must be a probability, got {}", a.missing);
     ensure!(a.missions <= MAX_MISSIONS, "{}", StudyError::TooManyMissions(a.missions));
     let spec = crate::load(spec_path, a.allow_refuted)?;
@@ -118,17 +139,21 @@ pub fn simulate(a: &SimulateArgs) -> Result<ExitCode> {
         summary.slices as f64 / secs.max(1e-9) / threads as f64
     );
     let states = spec.dbn.decision().map(|d| spec.dbn.vars[d].states.clone()).unwrap_or_default();
+    let alternatives: Vec<Vec<String>> = (0..states.len()).map(|s| runner.alternative_names(s as u16)).collect();
     let study_json = json!({
         "spec": spec_path.display().to_string(),
         "truth": a.truth.as_ref().map(|p| p.display().to_string()),
         "missions": a.missions, "slices": a.slices, "seed": a.seed, "missing": a.missing,
-        "shard": a.shard, "range": [range.start, range.end], "scenarios": states, "failure": a.failure,
+        "shard": a.shard, "range": [range.start, range.end], "scenarios": states, "alternatives": alternatives, "failure": a.failure,
     });
-    report(&study_json, &summary, a.json);
+    report(&study_json, &summary, a.format == crate::Format::Json);
+    if let Some(p) = &a.plot {
+        draw(p, &study_json, &summary)?;
+    }
     Ok(ExitCode::SUCCESS)
 }
 
-fn merge(files: &[PathBuf], json_out: bool) -> Result<ExitCode> {
+fn merge(files: &[PathBuf], json_out: bool, plot: Option<&Path>) -> Result<ExitCode> {
     let mut total: Option<(Value, Summary)> = None;
     for f in files {
         let text = crate::read(f)?;
@@ -139,7 +164,9 @@ fn merge(files: &[PathBuf], json_out: bool) -> Result<ExitCode> {
         match &mut total {
             None => total = Some((study, s)),
             Some((first, t)) => {
-                for key in ["spec", "truth", "missions", "slices", "seed", "missing", "scenarios", "failure"] {
+                for key in
+                    ["spec", "truth", "missions", "slices", "seed", "missing", "scenarios", "alternatives", "failure"]
+                {
                     ensure!(first[key] == study[key], "{}: a shard of another study (`{key}` differs)", f.display());
                 }
                 t.merge(&s);
@@ -153,6 +180,9 @@ fn merge(files: &[PathBuf], json_out: bool) -> Result<ExitCode> {
     let (mut study, summary) = total.ok_or_else(|| anyhow!("--merge needs files"))?;
     study["shard"] = Value::Null;
     report(&study, &summary, json_out);
+    if let Some(p) = plot {
+        draw(p, &study, &summary)?;
+    }
     Ok(ExitCode::SUCCESS)
 }
 
@@ -177,6 +207,25 @@ fn report(study: &Value, s: &Summary, json_out: bool) {
             (name.clone(), json!({"runs": runs, "mean_slices": mean}))
         })
         .collect();
+    let placements: serde_json::Map<String, Value> = states
+        .iter()
+        .enumerate()
+        .map(|(k, name)| {
+            let names = study["alternatives"][k].as_array().cloned().unwrap_or_default();
+            let counts: serde_json::Map<String, Value> = s
+                .placements
+                .get(k)
+                .map(|row| {
+                    row.iter()
+                        .enumerate()
+                        .filter(|(_, c)| **c > 0)
+                        .map(|(i, c)| (names.get(i).and_then(Value::as_str).unwrap_or("?").to_string(), json!(c)))
+                        .collect()
+                })
+                .unwrap_or_default();
+            (name.clone(), Value::Object(counts))
+        })
+        .collect();
     let figures = json!({
         "agreement": {"p": acc, "ci95": [acc_lo, acc_hi]},
         "false_emergency_rate": {"p": fe, "ci95": [fe_lo, fe_hi], "slices": s.healthy_slices},
@@ -187,6 +236,7 @@ fn report(study: &Value, s: &Summary, json_out: bool) {
             "never": {"p": nv, "ci95": [nv_lo, nv_hi]},
         },
         "dwell": dwell,
+        "placements": placements,
         "infeasible_slices": s.infeasible,
         "mean_expected_utility": eu,
     });
@@ -215,7 +265,109 @@ fn report(study: &Value, s: &Summary, json_out: bool) {
         let name = states.get(k).map_or("none", String::as_str);
         println!("  {name:>8}  {}", row.iter().map(|c| format!("{c:>10}")).collect::<Vec<_>>().join(""));
     }
+    for (name, counts) in &placements {
+        if let Some(c) = counts.as_object().filter(|c| !c.is_empty()) {
+            let list: Vec<String> = c.iter().map(|(p, n)| format!("{p} {n}")).collect();
+            println!("placements of {name:>8}  {}", list.join(", "));
+        }
+    }
     if let Some(eu) = eu {
         println!("mean expected utility of the chosen placements {eu:.5}; infeasible slices {}", s.infeasible);
     }
+}
+
+/// The plot: P(decided | true scenario) as a matrix (darker is likelier) and the histogram
+/// of failure -> emergency latencies.
+fn draw(path: &Path, study: &Value, s: &Summary) -> Result<()> {
+    use plotters::prelude::*;
+    let states: Vec<String> = study["scenarios"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
+        .unwrap_or_default();
+    let title = format!("{} missions x {} slices", s.missions, study["slices"]);
+    fn render<DB: DrawingBackend>(
+        root: DrawingArea<DB, plotters::coord::Shift>,
+        states: &[String],
+        s: &Summary,
+        title: &str,
+    ) -> Result<(), String> {
+        let n = states.len();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let (left, right) = root.split_horizontally(560);
+        let mut chart = ChartBuilder::on(&left)
+            .caption(format!("P(decided | true), {title}"), ("sans-serif", 16))
+            .margin(12)
+            .x_label_area_size(30)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-0.5f64..n as f64 - 0.5, -0.5f64..n as f64 - 0.5)
+            .map_err(|e| e.to_string())?;
+        // Cells are centred on the integers, so every tick names one scenario.
+        let name = |x: &f64| {
+            if x.fract() == 0.0 && *x >= 0.0 {
+                states.get(*x as usize).cloned().unwrap_or_default()
+            } else {
+                String::new()
+            }
+        };
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_labels(2 * n)
+            .y_labels(2 * n)
+            .x_label_formatter(&name)
+            .y_label_formatter(&name)
+            .x_desc("true")
+            .y_desc("decided")
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for t in 0..n {
+            let col: u64 = (0..s.confusion.len()).map(|d| s.confusion[d].get(t).copied().unwrap_or(0)).sum();
+            for d in 0..n {
+                let p = s.confusion.get(d).and_then(|r| r.get(t)).copied().unwrap_or(0) as f64 / col.max(1) as f64;
+                let shade = (255.0 * (1.0 - p)) as u8;
+                let (x, y) = (t as f64 - 0.5, d as f64 - 0.5);
+                chart
+                    .draw_series([Rectangle::new([(x, y), (x + 1.0, y + 1.0)], RGBColor(shade, shade, 255).filled())])
+                    .map_err(|e| e.to_string())?;
+                let ink = if p > 0.5 { WHITE } else { BLACK };
+                chart
+                    .draw_series([Text::new(
+                        format!("{p:.2}"),
+                        (x + 0.2, y + 0.6),
+                        ("sans-serif", 11).into_font().color(&ink),
+                    )])
+                    .map_err(|e| e.to_string())?;
+            }
+        }
+        let answered: u64 = s.latency.iter().sum();
+        let shown = s.latency_quantile(0.999).unwrap_or(0).max(5) + 1;
+        let top =
+            s.latency.iter().take(shown).map(|&c| c as f64 / answered.max(1) as f64).fold(0.0, f64::max).max(0.01);
+        let mut hist = ChartBuilder::on(&right)
+            .caption(
+                format!("failure -> emergency latency ({} of {} failures answered)", answered, s.failures),
+                ("sans-serif", 16),
+            )
+            .margin(12)
+            .x_label_area_size(30)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0f64..shown as f64, 0f64..top * 1.1)
+            .map_err(|e| e.to_string())?;
+        hist.configure_mesh().x_desc("slices").y_desc("fraction").draw().map_err(|e| e.to_string())?;
+        hist.draw_series((0..shown).map(|k| {
+            let f = s.latency.get(k).copied().unwrap_or(0) as f64 / answered.max(1) as f64;
+            Rectangle::new([(k as f64 + 0.1, 0.0), (k as f64 + 0.9, f)], BLUE.mix(0.6).filled())
+        }))
+        .map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())
+    }
+    crate::plot::register_font()?;
+    crate::files::write_via_temp(path, |tmp| {
+        let res = if path.extension().is_some_and(|x| x == "png") {
+            render(BitMapBackend::new(tmp, (1100, 520)).into_drawing_area(), &states, s, &title)
+        } else {
+            render(SVGBackend::new(tmp, (1100, 520)).into_drawing_area(), &states, s, &title)
+        };
+        res.map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))
+    })
 }

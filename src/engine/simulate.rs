@@ -65,6 +65,8 @@ pub struct Summary {
     pub false_emergency: u64,
     /// `dwell[s][k]`: runs of k + 1 consecutive slices deciding scenario s.
     pub dwell: Vec<Vec<u64>>,
+    /// `placements[s][i]`: slices that flew scenario s on its alternative i.
+    pub placements: Vec<Vec<u64>>,
     /// Slices whose chosen placement does not fit (fallback without a feasible one).
     pub infeasible: u64,
     /// The chosen placements' expected utility, summed in 1e-9 units.
@@ -188,6 +190,11 @@ impl<'m> Runner<'m> {
         Ok(Runner { study, map, world_decision: wd, world_emergency, n_states: sn.vars[d].states.len(), emergency })
     }
 
+    /// The names of scenario `s`'s placement alternatives, in `Summary::placements` order.
+    pub fn alternative_names(&self, s: u16) -> Vec<String> {
+        crate::engine::decision::Decider::new(self.study.spec).alternatives(s).iter().map(|a| a.name.clone()).collect()
+    }
+
     /// An empty summary of this study's shape.
     pub fn empty(&self) -> Summary {
         let t = self.study.slices as usize;
@@ -195,6 +202,7 @@ impl<'m> Runner<'m> {
             confusion: vec![vec![0; self.n_states]; self.n_states + 1],
             latency: vec![0; t],
             dwell: vec![vec![0; t]; self.n_states],
+            placements: vec![Vec::new(); self.n_states],
             ..Summary::default()
         }
     }
@@ -232,6 +240,13 @@ impl<'m> Runner<'m> {
                 let decided = step.choice.scenario;
                 out.slices += 1;
                 out.confusion[decided.map_or(self.n_states, usize::from)][truth] += 1;
+                if let (Some(d), Some(i)) = (decided, step.choice.placement) {
+                    let row = &mut out.placements[d as usize];
+                    if row.len() <= i {
+                        row.resize(i + 1, 0);
+                    }
+                    row[i] += 1;
+                }
                 if let Some(i) = step.choice.placement.and_then(|i| step.alternatives.get(i)) {
                     if !i.feasible() {
                         out.infeasible += 1;
@@ -308,6 +323,12 @@ impl Summary {
         for (a, b) in self.dwell.iter_mut().zip(&other.dwell) {
             add(a, b);
         }
+        if self.placements.len() < other.placements.len() {
+            self.placements.resize(other.placements.len(), Vec::new());
+        }
+        for (a, b) in self.placements.iter_mut().zip(&other.placements) {
+            add(a, b);
+        }
         self.infeasible += other.infeasible;
         self.eu_units += other.eu_units;
         self.eu_slices += other.eu_slices;
@@ -319,7 +340,7 @@ impl Summary {
             "missions": self.missions, "slices": self.slices, "confusion": self.confusion,
             "failures": self.failures, "latency": self.latency, "never": self.never,
             "healthy_slices": self.healthy_slices, "false_emergency": self.false_emergency,
-            "dwell": self.dwell, "infeasible": self.infeasible,
+            "dwell": self.dwell, "placements": self.placements, "infeasible": self.infeasible,
             "eu_units": self.eu_units.to_string(), "eu_slices": self.eu_slices,
         })
     }
@@ -339,6 +360,7 @@ impl Summary {
             healthy_slices: n("healthy_slices")?,
             false_emergency: n("false_emergency")?,
             dwell: table("dwell")?,
+            placements: table("placements")?,
             infeasible: n("infeasible")?,
             eu_units: v.get("eu_units")?.as_str()?.parse().ok()?,
             eu_slices: n("eu_slices")?,
