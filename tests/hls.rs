@@ -62,14 +62,9 @@ proptest! {
 
     #[test]
     fn generated_c_matches_the_rust_core_on_random_missions(
-        alarm_ok in 50u32..=100,
-        world in prop::array::uniform2(0u32..=100),
-        sensor in prop::array::uniform2(0u32..=100),
-        scen in prop::array::uniform4(0u32..=100),
-        threshold in prop::option::of(1u32..99),
+        src in common::small_missions(),
         frac_bits in 12u32..=30,
     ) {
-        let src = common::small_mission(alarm_ok, world, sensor, scen, threshold);
         let (model, _) = sortie::pipeline::load_model(&src).map_err(|d| TestCaseError::fail(format!("{d:?}\n{src}")))?;
         let out = simulate(&model, frac_bits, &common::scratch_dir(&format!("hls-random-{frac_bits}")));
         prop_assert!(out.starts_with("TESTBENCH OK"), "{}", out);

@@ -113,6 +113,23 @@ fn a_world_that_observes_otherwise_is_a_located_error_and_sizes_are_bounded() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("more than the counters hold"), "{out:?}");
     let out = sortie(&["simulate", HMM, "--shard", "4/3"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("K must be 1 to N"), "{out:?}");
+    for (args, says) in [
+        (vec!["--missing", "1.5"], "--missing must be a probability"),
+        (vec!["--missing", "NaN"], "--missing must be a probability"),
+        (vec!["--threads", "100000"], "--threads must be 0 (every core) to 1024"),
+        (vec!["--failure", "health"], "--failure is VAR=STATE"),
+        (vec!["--failure", "health=broken"], "`broken` is not a state of `health`"),
+        (vec!["--plot", HMM], "must end in .svg or .png"),
+    ] {
+        let mut all = vec!["simulate", HMM, "--missions", "2"];
+        all.extend(&args);
+        let out = sortie(&all);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success() && err.contains(says), "{args:?}: {err}");
+    }
+    let not_a_summary = scratch("not_a_summary.json", "{\"study\": {}}");
+    let out = sortie(&["simulate", "--merge", not_a_summary.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not a `simulate --format json` summary"), "{out:?}");
 }
 
 /// `--plot` draws the confusion matrix and the latency histogram (SVG here); `trace

@@ -72,6 +72,9 @@ fn generator_arguments_out_of_range_are_clear_errors() {
         (vec!["vectors", spec, "--out", out, "--frac-bits", "31"], "--frac-bits must be 8 to 30"),
         (vec!["fpga", spec, "--out", out, "--frac-bits", "0"], "--frac-bits must be 8 to 30"),
         (vec!["fpga", spec, "--out", out, "--frac-bits", "99999999999"], "invalid value"),
+        (vec!["fpga", spec, "--out", out, "--dsp", "0"], "--dsp must be 1 to 16"),
+        (vec!["fpga", spec, "--out", out, "--dsp", "17"], "--dsp must be 1 to 16"),
+        (vec!["fpga", spec, "--out", out, "--dsp", "many"], "invalid value"),
         (vec!["vectors", spec, "--out", spec], "exists and is not a folder"),
         (vec!["fpga", spec, "--out", spec], "exists and is not a folder"),
     ] {

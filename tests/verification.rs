@@ -253,6 +253,10 @@ fn check_reserves_the_synthesised_core_when_given_its_report() {
     let (code, line) = placement(&["--core-report", huge.to_str().unwrap()]);
     assert_eq!(code, 1, "{line}");
     assert!(line.starts_with("\"refuted\"") && line.contains("LUT 60000 exceeds the device's 53200"), "{line}");
+    let slow = scratch("slow_core.txt", "lut 1\nff 1\ndsp 1\nbram18 1\ncycles 18446744073709551615\n");
+    let (code, line) = placement(&["--core-report", slow.to_str().unwrap()]);
+    assert_eq!(code, 1, "a core that never finishes misses the deadline: {line}");
+    assert!(line.contains("deadline"), "{line}");
     let bad = scratch("bad_core.txt", "lut 1\nff many\n");
     let out = sortie(&["check", "spec/uav_case_study.mission", "--core-report", bad.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));

@@ -3,7 +3,9 @@
 
 use anyhow::{Context, Result, anyhow, bail, ensure};
 use serde_json::{Value, json};
-use sortie::engine::simulate::{MAX_MISSIONS, Runner, Study, StudyError, Summary, fly_parallel, proportion};
+use sortie::engine::simulate::{
+    MAX_MISSIONS, MAX_THREADS, Runner, Study, StudyError, Summary, fly_parallel, proportion,
+};
 use sortie::model::Model;
 use sortie::spec::render::render_with;
 use std::path::{Path, PathBuf};
@@ -90,6 +92,11 @@ pub fn simulate(a: &SimulateArgs) -> Result<ExitCode> {
     }
     ensure!((0.0..=1.0).contains(&a.missing), "--missing must be a probability, got {}", a.missing);
     ensure!(a.missions <= MAX_MISSIONS, "{}", StudyError::TooManyMissions(a.missions));
+    ensure!(a.threads <= MAX_THREADS, "--threads must be 0 (every core) to {MAX_THREADS}, got {}", a.threads);
+    if let Some(p) = &a.plot {
+        let inputs: Vec<&Path> = std::iter::once(spec_path).chain(a.truth.as_deref()).collect();
+        crate::files::check_output(p, &inputs)?;
+    }
     let spec = crate::load(spec_path, a.allow_refuted)?;
     let world = a.truth.as_deref().map(load_world).transpose()?;
     let (world_model, world_spans) = match &world {
@@ -139,7 +146,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<ExitCode> {
         summary.slices as f64 / secs.max(1e-9) / threads as f64
     );
     let states = spec.dbn.decision().map(|d| spec.dbn.vars[d].states.clone()).unwrap_or_default();
-    let alternatives: Vec<Vec<String>> = (0..states.len()).map(|s| runner.alternative_names(s as u16)).collect();
+    let alternatives = runner.alternative_names();
     let study_json = json!({
         "spec": spec_path.display().to_string(),
         "truth": a.truth.as_ref().map(|p| p.display().to_string()),

@@ -100,6 +100,15 @@ impl Sampler {
         }
     }
 
+    /// Starts a new mission from slice 0 with `seed`: the same draws as `Sampler::new(net,
+    /// seed)`, without preparing the tables again.
+    pub fn restart(&mut self, seed: u64) {
+        self.now.iter_mut().for_each(|x| *x = 0);
+        self.before.iter_mut().for_each(|x| *x = 0);
+        self.t = 0;
+        self.rng = StdRng::seed_from_u64(seed);
+    }
+
     /// Samples the next slice; returns every variable's state.
     pub fn next_slice(&mut self) -> &[usize] {
         std::mem::swap(&mut self.now, &mut self.before);
@@ -126,6 +135,27 @@ impl Sampler {
         for &v in observed {
             let missing = p_missing > 0.0 && self.rng.random::<f64>() < p_missing;
             evidence[v] = (!missing).then_some(self.now[v] as u16);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A restarted sampler draws what a new one with the same seed draws.
+    #[test]
+    fn a_restart_is_a_fresh_sampler() {
+        let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/spec/uav_case_study.mission")).unwrap();
+        let model = crate::pipeline::load_model(&src).unwrap().0;
+        let mut reused = Sampler::new(&model.dbn, 1);
+        for _ in 0..7 {
+            reused.next_slice();
+        }
+        reused.restart(42);
+        let mut fresh = Sampler::new(&model.dbn, 42);
+        for _ in 0..50 {
+            assert_eq!(reused.next_slice().to_vec(), fresh.next_slice().to_vec());
         }
     }
 }

@@ -20,6 +20,9 @@ use serde_json::{Value, json};
 /// slice (8 bytes each, per scenario for the dwell).
 pub const MAX_SLICES: u64 = 1_000_000;
 
+/// The most threads a study may ask for.
+pub const MAX_THREADS: usize = 1024;
+
 /// The most missions a study may have (the counters are u64).
 pub const MAX_MISSIONS: u64 = 1_000_000_000_000;
 
@@ -88,6 +91,8 @@ pub enum StudyError {
     TooManyMissions(u64),
     /// The engine could not be built.
     Engine(super::EngineError),
+    /// The engine refused a sampled slice's evidence.
+    Step(crate::compiled::filter::StepError),
 }
 
 impl std::fmt::Display for StudyError {
@@ -102,6 +107,7 @@ impl std::fmt::Display for StudyError {
                 write!(f, "--missions {n} is more than the counters hold (at most {MAX_MISSIONS})")
             }
             StudyError::Engine(e) => write!(f, "{e}"),
+            StudyError::Step(e) => write!(f, "the engine refused a sampled slice: {e:?}"),
         }
     }
 }
@@ -190,9 +196,10 @@ impl<'m> Runner<'m> {
         Ok(Runner { study, map, world_decision: wd, world_emergency, n_states: sn.vars[d].states.len(), emergency })
     }
 
-    /// The names of scenario `s`'s placement alternatives, in `Summary::placements` order.
-    pub fn alternative_names(&self, s: u16) -> Vec<String> {
-        crate::engine::decision::Decider::new(self.study.spec).alternatives(s).iter().map(|a| a.name.clone()).collect()
+    /// Per scenario, the names of its placement alternatives, in `Summary::placements` order.
+    pub fn alternative_names(&self) -> Vec<Vec<String>> {
+        let decider = crate::engine::decision::Decider::new(self.study.spec);
+        (0..self.n_states as u16).map(|s| decider.alternatives(s).iter().map(|a| a.name.clone()).collect()).collect()
     }
 
     /// An empty summary of this study's shape.
@@ -214,9 +221,10 @@ impl<'m> Runner<'m> {
         let mut ev = vec![None; n_spec];
         let observed_world: Vec<usize> = self.map.iter().map(|&(_, w)| w).collect();
         let mut wev = vec![None; self.study.world.dbn.vars.len()];
+        let mut sampler = Sampler::new(&self.study.world.dbn, 0);
         for index in range {
             engine.reset();
-            let mut sampler = Sampler::new(&self.study.world.dbn, mission_seed(self.study.seed, index));
+            sampler.restart(mission_seed(self.study.seed, index));
             let mut failed_at: Option<u64> = None;
             let mut landed_after = false;
             let mut run: Option<(u16, usize)> = None;
@@ -233,10 +241,9 @@ impl<'m> Runner<'m> {
                 if failed_at.is_none() && failing {
                     failed_at = Some(t);
                 }
-                let step = match engine.step(&ev) {
-                    Ok(step) => step,
-                    Err(_) => continue,
-                };
+                // The sampler only draws states the spec declares, so this cannot fail; if it
+                // did, the study would be wrong, not short.
+                let step = engine.step(&ev).map_err(StudyError::Step)?;
                 let decided = step.choice.scenario;
                 out.slices += 1;
                 out.confusion[decided.map_or(self.n_states, usize::from)][truth] += 1;
@@ -298,37 +305,28 @@ impl<'m> Runner<'m> {
 impl Summary {
     /// Adds `other` (a summary of the same study's shape).
     pub fn merge(&mut self, other: &Summary) {
-        let add = |a: &mut Vec<u64>, b: &[u64]| {
+        fn add(a: &mut Vec<u64>, b: &[u64]) {
             if a.len() < b.len() {
                 a.resize(b.len(), 0);
             }
             a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
-        };
+        }
+        fn add_table(a: &mut Vec<Vec<u64>>, b: &[Vec<u64>]) {
+            if a.len() < b.len() {
+                a.resize(b.len(), Vec::new());
+            }
+            a.iter_mut().zip(b).for_each(|(x, y)| add(x, y));
+        }
         self.missions += other.missions;
         self.slices += other.slices;
-        if self.confusion.len() < other.confusion.len() {
-            self.confusion.resize(other.confusion.len(), Vec::new());
-        }
-        for (a, b) in self.confusion.iter_mut().zip(&other.confusion) {
-            add(a, b);
-        }
+        add_table(&mut self.confusion, &other.confusion);
         self.failures += other.failures;
         add(&mut self.latency, &other.latency);
         self.never += other.never;
         self.healthy_slices += other.healthy_slices;
         self.false_emergency += other.false_emergency;
-        if self.dwell.len() < other.dwell.len() {
-            self.dwell.resize(other.dwell.len(), Vec::new());
-        }
-        for (a, b) in self.dwell.iter_mut().zip(&other.dwell) {
-            add(a, b);
-        }
-        if self.placements.len() < other.placements.len() {
-            self.placements.resize(other.placements.len(), Vec::new());
-        }
-        for (a, b) in self.placements.iter_mut().zip(&other.placements) {
-            add(a, b);
-        }
+        add_table(&mut self.dwell, &other.dwell);
+        add_table(&mut self.placements, &other.placements);
         self.infeasible += other.infeasible;
         self.eu_units += other.eu_units;
         self.eu_slices += other.eu_slices;
@@ -410,8 +408,9 @@ pub fn proportion(k: u64, n: u64) -> (f64, f64, f64) {
 /// Flies missions `range` on `threads` threads (contiguous chunks, merged in order; the
 /// counts do not depend on the split).
 pub fn fly_parallel(runner: &Runner<'_>, range: std::ops::Range<u64>, threads: usize) -> Result<Summary, StudyError> {
-    let threads = threads.max(1) as u64;
     let len = range.end - range.start;
+    // No more threads than missions: a thread with nothing to fly is only overhead.
+    let threads = (threads as u64).clamp(1, len.max(1));
     let chunk = len.div_ceil(threads).max(1);
     let parts: Vec<Result<Summary, StudyError>> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads)

@@ -67,9 +67,13 @@ impl Report {
             if value.parse::<f64>().is_err() {
                 return Err(ReportError::Malformed { line: i + 1 });
             }
-            got.insert(key.to_string(), value.parse::<u64>().ok());
+            got.insert(key.to_string(), (i + 1, value));
         }
-        let need = |key: &'static str| got.get(key).copied().flatten().ok_or(ReportError::Missing(key));
+        // A figure the reservation needs is a whole number; `us_per_slice` and the like are not.
+        let need = |key: &'static str| match got.get(key) {
+            None => Err(ReportError::Missing(key)),
+            Some(&(line, value)) => value.parse::<u64>().map_err(|_| ReportError::Malformed { line }),
+        };
         Ok(Report {
             resources: Resources { lut: need("lut")?, ff: need("ff")?, dsp: need("dsp")?, bram18: need("bram18")? },
             cycles: need("cycles")?,
@@ -177,5 +181,11 @@ mod tests {
         assert_eq!(Report::parse(&r.render("# made here\n", 100.0)), Ok(r));
         assert_eq!(Report::parse("lut 1\nff 2\ndsp 3\nbram18 4\n"), Err(ReportError::Missing("cycles")));
         assert_eq!(Report::parse("lut 1\nff two\n"), Err(ReportError::Malformed { line: 2 }));
+        assert_eq!(
+            Report::parse("lut 1\nff 2\ndsp 3\nbram18 4\ncycles 2.5\n"),
+            Err(ReportError::Malformed { line: 5 })
+        );
+        let huge = "lut 1\nff 2\ndsp 3\nbram18 4\ncycles 18446744073709551615\n";
+        assert_eq!(Report::parse(huge).map(|r| r.cycles), Ok(u64::MAX));
     }
 }

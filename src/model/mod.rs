@@ -69,7 +69,7 @@ impl Model {
         let r = &report.resources;
         self.decision_core.fabric =
             Resources { lut: count(r.lut), ff: count(r.ff), dsp: count(r.dsp), bram18: count(r.bram18) };
-        let ms = Q::from_integer((report.cycles * 1000).into()) / &self.platform.clock_hz;
+        let ms = Q::from_integer(report.cycles.into()) * Q::from_integer(1000.into()) / &self.platform.clock_hz;
         self.decision_core.latency_ms = Some(Figure { value: ms, assumed: false });
         self.decision_core_source = CoreSource::Synthesis(path.to_string());
     }

@@ -89,6 +89,20 @@ network {{\n  chance health {{ok, failed}}\n  chance world {{x, y}}\n  sensor al
     )
 }
 
+/// Random `small_mission`s (what the generator property tests draw from).
+pub fn small_missions() -> impl proptest::strategy::Strategy<Value = String> {
+    use proptest::prelude::*;
+    let hundredths = || 0u32..=100;
+    (
+        50u32..=100,
+        prop::array::uniform2(hundredths()),
+        prop::array::uniform2(hundredths()),
+        prop::array::uniform4(hundredths()),
+        prop::option::of(1u32..99),
+    )
+        .prop_map(|(alarm_ok, world, sensor, scen, threshold)| small_mission(alarm_ok, world, sensor, scen, threshold))
+}
+
 /// A fresh scratch folder unique to this process and `name`.
 pub fn scratch_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("sortie-test-{name}-{}", std::process::id()));
