@@ -227,12 +227,37 @@ impl<'a, T: Real> Filter<'a, T> {
     /// (the host engine fails safe and retries without the evidence). A corrupt plan is
     /// reported as `MalformedPlan`, never a panic, but may leave the belief half written.
     pub fn step(&mut self, evidence: &[Option<u16>]) -> Result<SliceSummary<T>, StepError> {
-        let plan = if self.t == 0 { self.initial } else { self.transition };
+        let plan = self.plan();
         let p_e = self.evidence_mass(evidence)?;
         if p_e <= T::zero() {
             return Err(StepError::ImpossibleEvidence);
         }
         backward(plan.nodes, plan.root, self.mem.values, self.mem.adjoint)?;
+        // `conclude` reads the passes through accessors (a batch of lanes passes its own).
+        let values = core::mem::take(&mut self.mem.values);
+        let adjoint = core::mem::take(&mut self.mem.adjoint);
+        let summary = self.conclude(p_e, |n| adjoint.get(n).copied(), |n| values.get(n).copied());
+        self.mem.values = values;
+        self.mem.adjoint = adjoint;
+        summary
+    }
+
+    /// The plan of the next slice (the initial one at slice 0).
+    pub fn plan(&self) -> PlanRef<'a, T> {
+        if self.t == 0 { self.initial } else { self.transition }
+    }
+
+    /// Finishes a slice whose passes have run, given P(e) (above 0) and the node adjoints
+    /// and values by index: the marginals (from the indicators in storage), the belief,
+    /// the prediction and the likelihood, then the next slice. `step` passes its own
+    /// storage; a batch evaluating several missions at once passes one lane's.
+    pub fn conclude(
+        &mut self,
+        p_e: T,
+        adjoint: impl Fn(usize) -> Option<T>,
+        value: impl Fn(usize) -> Option<T>,
+    ) -> Result<SliceSummary<T>, StepError> {
+        let plan = self.plan();
         // One division per slice; every normalisation below multiplies by it.
         let inv = T::one().div(p_e);
         let n_ind = plan.n_indicators();
@@ -242,16 +267,16 @@ impl<'a, T: Real> Filter<'a, T> {
         for (k, &node) in plan.indicator_node.iter().enumerate() {
             let adjoint = match node {
                 ABSENT => T::zero(),
-                n => *self.mem.adjoint.get(n as usize).ok_or(MALFORMED)?,
+                n => adjoint(n as usize).ok_or(MALFORMED)?,
             };
             self.mem.marginals[k] = adjoint.mul(self.mem.indicators[k]).mul(inv).at_most_one();
         }
-        // The belief is written last: the forward pass above read the old one.
+        // The belief is written last: the forward pass read the old one.
         if self.mem.belief.len() < plan.outputs.len() {
             return Err(MALFORMED);
         }
         for (b, &o) in self.mem.belief.iter_mut().zip(plan.outputs) {
-            *b = self.mem.values.get(o as usize).ok_or(MALFORMED)?.mul(inv);
+            *b = value(o as usize).ok_or(MALFORMED)?.mul(inv);
         }
         if let Some(pred) = self.prediction {
             let n = plan.outputs.len();
@@ -274,16 +299,11 @@ impl<'a, T: Real> Filter<'a, T> {
         Ok(SliceSummary { t, p_evidence: p_e, log_likelihood: self.log_likelihood })
     }
 
-    /// Whether `evidence` has probability above 0 given the history, without filtering:
-    /// the belief, the marginals and the slice count are left as they are (the node values
-    /// and indicators are scratch). The fail-safe uses it to keep what evidence it can.
-    pub fn possible(&mut self, evidence: &[Option<u16>]) -> Result<bool, StepError> {
-        Ok(self.evidence_mass(evidence)? > T::zero())
-    }
-
-    /// Sets the indicators for `evidence` and runs the plan forward: P(e_t | history).
-    fn evidence_mass(&mut self, evidence: &[Option<u16>]) -> Result<T, StepError> {
-        let plan = if self.t == 0 { self.initial } else { self.transition };
+    /// Sets the indicators in storage for `evidence` against the next slice's plan (1 for
+    /// every state of an unobserved variable, else 1 for the observed state and 0 for the
+    /// rest) and returns them.
+    pub fn set_indicators(&mut self, evidence: &[Option<u16>]) -> Result<&[T], StepError> {
+        let plan = self.plan();
         let n_vars = plan.indicator_offset.len();
         if evidence.len() != n_vars {
             return Err(StepError::EvidenceLength);
@@ -298,6 +318,20 @@ impl<'a, T: Real> Filter<'a, T> {
                 *x = if obs.is_none_or(|o| o as usize == s) { T::one() } else { T::zero() };
             }
         }
+        Ok(&self.mem.indicators[..plan.n_indicators()])
+    }
+
+    /// Whether `evidence` has probability above 0 given the history, without filtering:
+    /// the belief, the marginals and the slice count are left as they are (the node values
+    /// and indicators are scratch). The fail-safe uses it to keep what evidence it can.
+    pub fn possible(&mut self, evidence: &[Option<u16>]) -> Result<bool, StepError> {
+        Ok(self.evidence_mass(evidence)? > T::zero())
+    }
+
+    /// Sets the indicators for `evidence` and runs the plan forward: P(e_t | history).
+    fn evidence_mass(&mut self, evidence: &[Option<u16>]) -> Result<T, StepError> {
+        let plan = self.plan();
+        self.set_indicators(evidence)?;
         let belief: &[T] =
             if self.t == 0 { &[] } else { self.mem.belief.get(..plan.n_belief as usize).ok_or(MALFORMED)? };
         let inputs = Inputs { params: plan.params, indicators: &self.mem.indicators[..], belief };

@@ -212,8 +212,7 @@ impl<'a, T: Real> Mission<'a, T> {
             return Err(StepError::Eval(EvalError::StorageTooSmall));
         }
         let mem = Memory { values, adjoint, indicators, belief, marginals, prediction };
-        let mut filter =
-            Filter::resume(self.initial, self.transition, self.prediction, mem, state.t, state.log_likelihood)?;
+        let mut filter = self.filter(mem, state)?;
         let (summary, fail_safe) = match filter.step(evidence) {
             Ok(s) => (s, false),
             Err(StepError::ImpossibleEvidence) => {
@@ -223,6 +222,31 @@ impl<'a, T: Real> Mission<'a, T> {
             }
             Err(e) => return Err(e),
         };
+        Ok(self.conclude(marginals, ranking, state, evidence, mcdm_evidence, summary, fail_safe))
+    }
+
+    /// The filter of slice `state.t` over `mem` (the storage's numbers).
+    pub fn filter<'s>(&self, mem: Memory<'s, T>, state: &State) -> Result<Filter<'s, T>, StepError>
+    where
+        'a: 's,
+    {
+        Filter::resume(self.initial, self.transition, self.prediction, mem, state.t, state.log_likelihood)
+    }
+
+    /// Decides a slice the filter has finished (`summary`, with the marginals in storage):
+    /// the ranking, the failure and threshold rules, the placement lookup, and the state
+    /// of the next slice. `step` ends here; so does a batch of lanes, per lane.
+    #[allow(clippy::too_many_arguments)]
+    pub fn conclude(
+        &self,
+        marginals: &[T],
+        ranking: &mut [u16],
+        state: &mut State,
+        evidence: &[Option<u16>],
+        mcdm_evidence: &[Option<u16>],
+        summary: SliceSummary<T>,
+        fail_safe: bool,
+    ) -> Decision<T> {
         let log_likelihood = if fail_safe { f64::NEG_INFINITY } else { summary.log_likelihood };
         *state = State { t: summary.t + 1, log_likelihood };
         let (argmax, choice) = match self.scenarios {
@@ -242,7 +266,7 @@ impl<'a, T: Real> Mission<'a, T> {
             }
             None => (None, Choice::default()),
         };
-        Ok(Decision { t: summary.t, p_evidence: summary.p_evidence, log_likelihood, argmax, choice, fail_safe })
+        Decision { t: summary.t, p_evidence: summary.p_evidence, log_likelihood, argmax, choice, fail_safe }
     }
 
     /// The largest consistent part of an impossible slice's evidence, into `kept`: the

@@ -13,6 +13,7 @@
 
 #![deny(missing_docs)]
 
+pub mod batch;
 pub mod decision;
 pub mod mcdm;
 pub mod sample;

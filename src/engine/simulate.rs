@@ -11,6 +11,7 @@
 //! the same bits.
 
 use super::Engine;
+use super::batch::{Batch, LANES};
 use super::sample::Sampler;
 use crate::model::{Model, VarKind};
 use crate::spec::{Diagnostic, Span};
@@ -214,91 +215,141 @@ impl<'m> Runner<'m> {
         }
     }
 
-    /// Flies missions `range` (their indices) into `out`.
+    /// Flies missions `range` (their indices) into `out`, `LANES` at a time through a
+    /// `Batch` (the scalar engine's bits, so the counts are those of one mission at a time).
     pub fn fly(&self, range: std::ops::Range<u64>, out: &mut Summary) -> Result<(), StudyError> {
-        let mut engine = Engine::new(self.study.spec).map_err(StudyError::Engine)?;
-        let n_spec = self.study.spec.dbn.vars.len();
-        let mut ev = vec![None; n_spec];
+        let engine = Engine::new(self.study.spec).map_err(StudyError::Engine)?;
+        let mission = engine.mission();
+        let placement = mission.scenarios.and_then(|s| s.placement);
+        let code = mission.evidence_code(&[]);
+        let decider = engine.decider().ok_or(StudyError::NoDecision)?;
+        let mut batch = Batch::new(&engine);
         let observed_world: Vec<usize> = self.map.iter().map(|&(_, w)| w).collect();
+        let mut ev: [Vec<Option<u16>>; LANES] = std::array::from_fn(|_| vec![None; self.study.spec.dbn.vars.len()]);
         let mut wev = vec![None; self.study.world.dbn.vars.len()];
-        let mut sampler = Sampler::new(&self.study.world.dbn, 0);
-        for index in range {
-            engine.reset();
-            sampler.restart(mission_seed(self.study.seed, index));
-            let mut failed_at: Option<u64> = None;
-            let mut landed_after = false;
-            let mut run: Option<(u16, usize)> = None;
+        let mut samplers: Vec<Sampler> = (0..LANES).map(|_| Sampler::new(&self.study.world.dbn, 0)).collect();
+        let mut first = range.start;
+        while first < range.end {
+            let active = (range.end - first).min(LANES as u64) as usize;
+            batch.reset();
+            for (l, sampler) in samplers.iter_mut().enumerate().take(active) {
+                sampler.restart(mission_seed(self.study.seed, first + l as u64));
+            }
+            // Lanes past the last mission fly with nothing observed; their decisions are dropped.
+            ev[active..].iter_mut().for_each(|e| e.iter_mut().for_each(|x| *x = None));
+            let mut tallies = [Tally::default(); LANES];
             for t in 0..self.study.slices {
-                sampler.next_evidence(&observed_world, self.study.missing, &mut wev);
-                let truth = sampler.state()[self.world_decision];
-                for &(s, w) in &self.map {
-                    ev[s] = wev[w];
-                }
-                let failing = match self.study.failure {
-                    Some((v, st)) => sampler.state()[v] == st,
-                    None => truth == self.world_emergency,
-                };
-                if failed_at.is_none() && failing {
-                    failed_at = Some(t);
+                let mut truths = [(0, false); LANES];
+                for (l, sampler) in samplers.iter_mut().enumerate().take(active) {
+                    sampler.next_evidence(&observed_world, self.study.missing, &mut wev);
+                    for &(s, w) in &self.map {
+                        ev[l][s] = wev[w];
+                    }
+                    let truth = sampler.state()[self.world_decision];
+                    let failing = match self.study.failure {
+                        Some((v, st)) => sampler.state()[v] == st,
+                        None => truth == self.world_emergency,
+                    };
+                    truths[l] = (truth, failing);
                 }
                 // The sampler only draws states the spec declares, so this cannot fail; if it
                 // did, the study would be wrong, not short.
-                let step = engine.step(&ev).map_err(StudyError::Step)?;
-                let decided = step.choice.scenario;
-                out.slices += 1;
-                out.confusion[decided.map_or(self.n_states, usize::from)][truth] += 1;
-                if let (Some(d), Some(i)) = (decided, step.choice.placement) {
-                    let row = &mut out.placements[d as usize];
-                    if row.len() <= i {
-                        row.resize(i + 1, 0);
-                    }
-                    row[i] += 1;
-                }
-                if let Some(i) = step.choice.placement.and_then(|i| step.alternatives.get(i)) {
-                    if !i.feasible() {
-                        out.infeasible += 1;
-                    }
-                    if let Some(eu) = i.eu {
-                        out.eu_units += (eu * EU_UNIT).round() as i128;
-                        out.eu_slices += 1;
-                    }
-                } else if decided.is_some() {
-                    out.infeasible += 1;
-                }
-                let emergency = decided == Some(self.emergency);
-                match failed_at {
-                    None => {
-                        out.healthy_slices += 1;
-                        out.false_emergency += u64::from(emergency);
-                    }
-                    Some(f) if emergency && !landed_after => {
-                        landed_after = true;
-                        out.latency[(t - f) as usize] += 1;
-                    }
-                    Some(_) => {}
-                }
-                run = match (run, decided) {
-                    (Some((s, k)), Some(d)) if s == d => Some((s, k + 1)),
-                    (prev, d) => {
-                        if let Some((s, k)) = prev {
-                            out.dwell[s as usize][k - 1] += 1;
-                        }
-                        d.map(|d| (d, 1))
-                    }
-                };
-            }
-            if let Some((s, k)) = run {
-                out.dwell[s as usize][k - 1] += 1;
-            }
-            out.missions += 1;
-            if failed_at.is_some() {
-                out.failures += 1;
-                if !landed_after {
-                    out.never += 1;
+                let decisions = batch.step(&ev).map_err(StudyError::Step)?;
+                for l in 0..active {
+                    let choice = decisions[l].choice;
+                    let chosen = choice.scenario.zip(choice.placement).map(|(s, i)| {
+                        let fits = decider.alternatives(s).get(i).is_some_and(|a| a.feasible());
+                        (s, i, fits, placement.and_then(|p| p.expected_utility(s, i, code)))
+                    });
+                    let (truth, failing) = truths[l];
+                    tallies[l].slice(self, out, t, truth, failing, choice.scenario, chosen);
                 }
             }
+            tallies[..active].iter().for_each(|tally| tally.finish(out));
+            first += active as u64;
         }
         Ok(())
+    }
+}
+
+/// One mission's running figures between slices.
+#[derive(Clone, Copy, Default)]
+struct Tally {
+    failed_at: Option<u64>,
+    landed_after: bool,
+    /// The scenario decided in a row, and for how many slices.
+    run: Option<(u16, usize)>,
+}
+
+impl Tally {
+    /// Counts slice `t`: its true scenario, whether it is a true failure, the decided
+    /// scenario and the chosen placement (scenario, alternative, fits, expected utility).
+    #[allow(clippy::too_many_arguments)]
+    fn slice(
+        &mut self,
+        runner: &Runner<'_>,
+        out: &mut Summary,
+        t: u64,
+        truth: usize,
+        failing: bool,
+        decided: Option<u16>,
+        chosen: Option<(u16, usize, bool, Option<f64>)>,
+    ) {
+        if self.failed_at.is_none() && failing {
+            self.failed_at = Some(t);
+        }
+        out.slices += 1;
+        out.confusion[decided.map_or(runner.n_states, usize::from)][truth] += 1;
+        match chosen {
+            Some((d, i, fits, eu)) => {
+                let row = &mut out.placements[d as usize];
+                if row.len() <= i {
+                    row.resize(i + 1, 0);
+                }
+                row[i] += 1;
+                out.infeasible += u64::from(!fits);
+                if let Some(eu) = eu {
+                    out.eu_units += (eu * EU_UNIT).round() as i128;
+                    out.eu_slices += 1;
+                }
+            }
+            None => out.infeasible += u64::from(decided.is_some()),
+        }
+        let emergency = decided == Some(runner.emergency);
+        match self.failed_at {
+            None => {
+                out.healthy_slices += 1;
+                out.false_emergency += u64::from(emergency);
+            }
+            Some(f) if emergency && !self.landed_after => {
+                self.landed_after = true;
+                out.latency[(t - f) as usize] += 1;
+            }
+            Some(_) => {}
+        }
+        self.run = match (self.run, decided) {
+            (Some((s, k)), Some(d)) if s == d => Some((s, k + 1)),
+            (prev, d) => {
+                if let Some((s, k)) = prev {
+                    out.dwell[s as usize][k - 1] += 1;
+                }
+                d.map(|d| (d, 1))
+            }
+        };
+    }
+
+    /// Counts the finished mission.
+    fn finish(&self, out: &mut Summary) {
+        if let Some((s, k)) = self.run {
+            out.dwell[s as usize][k - 1] += 1;
+        }
+        out.missions += 1;
+        if self.failed_at.is_some() {
+            out.failures += 1;
+            if !self.landed_after {
+                out.never += 1;
+            }
+        }
     }
 }
 
