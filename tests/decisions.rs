@@ -78,3 +78,30 @@ fn a_threshold_rule_overrides_the_argmax() {
         }
     }
 }
+
+/// Placements within `TIE_EU` of each other are a tie: `--explain` and JSON say which
+/// alternatives tied and that declared order broke it (golden), and a clear winner says nothing.
+#[test]
+fn tied_placements_are_reported_with_the_rule_that_broke_the_tie() {
+    let spec = "spec/examples/tied_placements.mission";
+    let trace = scratch("tied.csv", "t,hm_alarm\n0,off\n1,on\n");
+    let trace = trace.to_str().unwrap();
+    let steps = run_json(spec, trace);
+    assert_eq!(steps[0]["placement"]["motion_detection"], "hw");
+    assert_eq!(steps[0]["tie_with"], serde_json::json!(["sw"]), "{}", steps[0]);
+    assert_eq!(steps[0]["tie_rule"], "declared order");
+    // Su has one eligible placement: nothing to tie with.
+    assert!(steps[1].get("tie_with").is_none(), "{}", steps[1]);
+    let o = sortie(&["run", spec, "--trace", trace, "--explain"]);
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let block: String = text.lines().take_while(|l| !l.starts_with("t=1")).map(|l| format!("{l}\n")).collect();
+    common::assert_fresh(
+        std::path::Path::new("tests/golden"),
+        &[("tied_placements.explain", &block)],
+        "UPDATE_EXPECT=1 cargo test --test decisions",
+    );
+    // The case study's placements are clear winners.
+    let case = run_json("spec/uav_case_study.mission", "spec/traces/case_study.csv");
+    assert!(case.iter().all(|s| s.get("tie_with").is_none()));
+}

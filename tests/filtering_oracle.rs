@@ -190,7 +190,7 @@ proptest! {
 fn umbrella_world_matches_the_textbook() {
     let half = Q::new(1.into(), 2.into());
     let q = |n: i64, d: i64| Q::new(n.into(), d.into());
-    let row = |pat: Vec<Option<usize>>, probs: Vec<Q>| CptRow { key: RowMatch::Pattern(pat), probs };
+    let row = |pat: Vec<Option<usize>>, probs: Vec<Q>| CptRow { key: RowMatch::Pattern(pat), probs, written_sum: None };
     let var = |name: &str, kind, states: &[&str]| Var {
         name: name.into(),
         kind,

@@ -65,10 +65,11 @@ fn percentages_resolve_against_53200_luts() {
     let tasks = "task md {\n  sw {\n    latency 78 ms\n  }\n  hw {\n    latency 35 ms\n    lut 13%\n    ff 7%\n    bram18 28%\n  }\n}";
     let m = model(ZYNQ, PAPER_CORE, tasks, "md");
     let f = fit(&m, &m.scenarios[0], &[Site::Hw]);
-    // 13% of 53,200 = 6,916 LUTs; 7% of 106,400 = 7,448 FFs; 28% of 280 = 78.4 BRAM18.
+    // 13% of 53,200 = 6,916 LUTs; 7% of 106,400 = 7,448 FFs; 28% of 280 = 78.4 BRAM18,
+    // rounded up to 79 whole blocks.
     assert_eq!(f.fabric.lut, q(32172 + 6916));
     assert_eq!(f.fabric.ff, q(7446 + 7448));
-    assert_eq!(f.fabric.bram18, q(36) + Q::new(784.into(), 10.into()));
+    assert_eq!(f.fabric.bram18, q(36 + 79));
     assert_eq!(f.latency_ms, q(35 + 42));
     assert!(f.fits(), "{:?}", f.reasons);
 }

@@ -184,7 +184,11 @@ fn random_model(seed: u64) -> Model {
         let rows = random_rows(&mut g, &cards, vars[k].states.len());
         initial.push(temporal.then(|| Cpt {
             parents: vec![],
-            rows: vec![CptRow { key: RowMatch::Pattern(vec![]), probs: g.dist(vars[k].states.len()) }],
+            rows: vec![CptRow {
+                key: RowMatch::Pattern(vec![]),
+                probs: g.dist(vars[k].states.len()),
+                written_sum: None,
+            }],
         }));
         cpt.push(Some(Cpt { parents, rows }));
     }
@@ -227,14 +231,14 @@ fn random_model(seed: u64) -> Model {
 fn random_rows(g: &mut Gen, cards: &[usize], n_states: usize) -> Vec<model::CptRow> {
     use model::{CptRow, RowMatch};
     if cards.is_empty() {
-        return vec![CptRow { key: RowMatch::Pattern(vec![]), probs: g.dist(n_states) }];
+        return vec![CptRow { key: RowMatch::Pattern(vec![]), probs: g.dist(n_states), written_sum: None }];
     }
     let mut rows = Vec::new();
     for _ in 0..1 + g.below(3) {
         let pat = cards.iter().map(|&c| (!g.chance(30)).then(|| g.below(c as u64) as usize)).collect();
-        rows.push(CptRow { key: RowMatch::Pattern(pat), probs: g.dist(n_states) });
+        rows.push(CptRow { key: RowMatch::Pattern(pat), probs: g.dist(n_states), written_sum: None });
     }
-    rows.push(CptRow { key: RowMatch::Otherwise, probs: g.dist(n_states) });
+    rows.push(CptRow { key: RowMatch::Otherwise, probs: g.dist(n_states), written_sum: None });
     rows
 }
 

@@ -99,8 +99,10 @@ fn warning_specs_pass_with_their_expected_warnings() {
         let c = check_source(&src);
         let report = c.report.as_ref().unwrap_or_else(|| panic!("{} does not validate", rel(&f)));
         assert!(!report.refuted(), "{} refutes an obligation", rel(&f));
-        assert!(!report.warnings.is_empty(), "{} has no warning", rel(&f));
-        expect_file(&f, &render(&rel(&f), &src, &report.warnings));
+        // Validation's warnings (in source order), then the obligations'.
+        let warnings: Vec<_> = c.diagnostics.iter().chain(&report.warnings).cloned().collect();
+        assert!(!warnings.is_empty(), "{} has no warning", rel(&f));
+        expect_file(&f, &render(&rel(&f), &src, &warnings));
     }
 }
 

@@ -364,7 +364,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                             "wrong row length",
                         ));
                     }
-                    rows.push(CptRow { key, probs });
+                    rows.push(CptRow { key, probs, written_sum: None });
                 }
                 // `default` rows apply to whatever the explicit rows leave; move them last.
                 rows.sort_by_key(|r| r.key == RowMatch::Otherwise);

@@ -148,7 +148,22 @@ impl<'m> Report<'m> {
             writeln!(out, "   {}", describe(a, step.choice.placement == Some(k)))?;
         }
         writeln!(out, "  placement   {}", self.placement_text(step))?;
+        if let Some(ties) = self.ties(step) {
+            writeln!(
+                out,
+                "  tie         {} has the EU of {} (within {:e}): the first in declared order is chosen",
+                step.placement().map_or("-", |a| a.name.as_str()),
+                ties.join(", "),
+                sortie::engine::decision::TIE_EU
+            )?;
+        }
         Ok(())
+    }
+
+    /// The names of the alternatives tied with the chosen placement, if any.
+    fn ties(&self, step: &Step<'_>) -> Option<Vec<String>> {
+        let ties = sortie::engine::decision::ties(step.alternatives, step.choice.placement?);
+        (!ties.is_empty()).then(|| ties.iter().map(|&i| step.alternatives[i].name.clone()).collect())
     }
 
     fn alternative_json(&self, a: &Alternative) -> Value {
@@ -191,6 +206,10 @@ impl<'m> Report<'m> {
         });
         if let Some(rule) = step.choice.rule {
             o["rule"] = json!(sortie::engine::decision::describe_rule(&self.model.dbn, rule));
+        }
+        if let Some(ties) = self.ties(step) {
+            o["tie_with"] = json!(ties);
+            o["tie_rule"] = json!("declared order");
         }
         if let Some(reason) = step.fail_safe {
             o["fail_safe"] = json!(reason.to_string());

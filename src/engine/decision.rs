@@ -51,6 +51,11 @@ impl Alternative {
     }
 }
 
+/// Expected utilities this close are a tie: the alternative declared (or generated) first
+/// is chosen, and reports say so. Far above f64 rounding of an EU, far below any difference
+/// a weight or utility written to a few decimals can make.
+pub const TIE_EU: f64 = 1e-9;
+
 /// The decision function of a model.
 pub struct Decider {
     alternatives: Vec<Vec<Alternative>>,
@@ -123,7 +128,8 @@ impl Decider {
             };
             // Without an MCDM every eligible alternative scores the same: declared order decides.
             let score = if scored { alt.eu } else { Some(0.0) };
-            if let Some(eu) = score.filter(|&eu| alt.feasible() && best.is_none_or(|(_, b)| eu > b)) {
+            // Within `TIE_EU` of the best is a tie, and a tie keeps the earlier alternative.
+            if let Some(eu) = score.filter(|&eu| alt.feasible() && best.is_none_or(|(_, b)| eu > b + TIE_EU)) {
                 best = Some((k, eu));
             }
         }
@@ -177,6 +183,15 @@ impl Decider {
             alts.iter_mut().enumerate().for_each(|(k, a)| a.eu = eu(k));
         }
     }
+}
+
+/// The eligible alternatives other than `chosen` whose expected utility is within
+/// `TIE_EU` of the chosen one's: the ties declared order broke. Empty without an MCDM,
+/// where declared order is the rule itself.
+pub fn ties(alternatives: &[Alternative], chosen: usize) -> Vec<usize> {
+    let Some(best) = alternatives.get(chosen).and_then(|a| a.eu) else { return Vec::new() };
+    let tied = |a: &Alternative| a.feasible() && a.eu.is_some_and(|eu| (eu - best).abs() <= TIE_EU);
+    (0..alternatives.len()).filter(|&k| k != chosen && tied(&alternatives[k])).collect()
 }
 
 /// A rule as the spec writes it: `failure hm_alarm=on`, `threshold Su >= 0.3`.

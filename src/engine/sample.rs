@@ -8,34 +8,32 @@ use crate::model::{Cpt, Network};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
-/// One CPT ready for sampling: per parent configuration, the cumulative row.
+/// One CPT ready for sampling: per parent configuration, the cumulative row, all rows in
+/// one table (`width` entries each) so a draw reads one contiguous row.
 struct Table {
     parents: Vec<(usize, u32)>,
     cards: Vec<usize>,
-    cumulative: Vec<Vec<f64>>,
+    width: usize,
+    cumulative: Vec<f64>,
 }
 
 impl Table {
     fn new(net: &Network, cpt: &Cpt) -> Table {
         let ex = expand(net, cpt);
-        let cumulative = ex
-            .row_of
-            .iter()
-            .map(|r| {
-                let row = &cpt.rows[r.expect("a validated CPT covers every configuration")];
-                let mut acc = 0.0;
-                row.probs
-                    .iter()
-                    .map(|q| {
-                        acc += to_f64(q);
-                        acc
-                    })
-                    .collect()
-            })
-            .collect();
+        let width = cpt.rows.first().map_or(1, |r| r.probs.len());
+        let mut cumulative = Vec::with_capacity(ex.row_of.len() * width);
+        for r in &ex.row_of {
+            let row = &cpt.rows[r.expect("a validated CPT covers every configuration")];
+            let mut acc = 0.0;
+            cumulative.extend(row.probs.iter().map(|q| {
+                acc += to_f64(q);
+                acc
+            }));
+        }
         Table {
             parents: cpt.parents.iter().map(|p| (p.var, p.lag)).collect(),
             cards: parent_cards(net, cpt),
+            width,
             cumulative,
         }
     }
@@ -45,8 +43,8 @@ impl Table {
         for (&(v, lag), &card) in self.parents.iter().zip(&self.cards) {
             config = config * card + if lag == 0 { now[v] } else { before[v] };
         }
-        let row = &self.cumulative[config];
-        // Scale by the row's own sum: rows are used as written, within the spec's tolerance.
+        let row = &self.cumulative[config * self.width..(config + 1) * self.width];
+        // Scale by the row's own sum: 1 up to f64 rounding (tolerated rows are renormalised).
         let u = rng.random::<f64>() * row.last().copied().unwrap_or(1.0);
         row.iter().position(|&c| u < c).unwrap_or(row.len() - 1)
     }

@@ -1,7 +1,7 @@
 //! Lowering: syntax tree -> `Model`. Resolves names, converts units, checks shapes, and
 //! reports every error it can find in one pass.
 
-use super::num::{Q, parse_decimal, to_u64};
+use super::num::{Q, parse_decimal, show, to_u64};
 use super::*;
 use crate::spec::ast::{self, Item};
 use crate::spec::{Diagnostic, Span};
@@ -262,6 +262,13 @@ impl Cx {
         if !mcdms.is_empty() && mcdm.is_none() {
             return None;
         }
+        let (mut dbn, mut mcdm) = (dbn?, mcdm);
+        if let Some(tol) = mission.as_ref().and_then(|m: &Mission| m.tolerance.clone()) {
+            self.renormalise(NetId::Dbn, &mut dbn, &tol);
+            if let Some(m) = &mut mcdm {
+                self.renormalise(NetId::Mcdm, m, &tol);
+            }
+        }
         Some(Model {
             mission: mission?,
             platform: platform?,
@@ -270,9 +277,47 @@ impl Cx {
             signals: signals_list,
             tasks,
             scenarios,
-            dbn: dbn?,
+            dbn,
             mcdm,
         })
+    }
+
+    /// Divides every row that `tolerance` accepts but that does not sum to exactly 1 by
+    /// its sum (exact rationals), so P(e) and the likelihood are probabilities, and notes
+    /// each such row. Rows further from 1 are left for the `normalized` obligation to refute.
+    fn renormalise(&mut self, net_id: NetId, net: &mut Network, tolerance: &Q) {
+        use num_traits::{One, Signed, Zero};
+        for (var, initial) in (0..net.vars.len()).flat_map(|v| [(v, true), (v, false)]) {
+            let name = net.vars[var].name.clone();
+            let cpt = if initial { &mut net.initial[var] } else { &mut net.cpt[var] };
+            let Some(cpt) = cpt else { continue };
+            for (r, row) in cpt.rows.iter_mut().enumerate() {
+                let sum: Q = row.probs.iter().sum();
+                if sum.is_one() || sum.is_zero() || (&sum - Q::one()).abs() > *tolerance {
+                    continue;
+                }
+                row.probs.iter_mut().for_each(|p| *p = &*p / &sum);
+                let key = CptKey { net: net_id, var, initial };
+                let span = self.spans.0.get(&Site::Row(key, r)).copied().unwrap_or_default();
+                let what = if initial { format!("initial `{name}`") } else { format!("`{name}`") };
+                self.diags.push(
+                    Diagnostic::warning(
+                        "W0002",
+                        format!(
+                            "this row of {what} sums to {}, within the tolerance {}: it is used renormalised \
+                             (each entry divided by {})",
+                            show(&sum),
+                            show(tolerance),
+                            show(&sum)
+                        ),
+                        span,
+                        "renormalised",
+                    )
+                    .with_note("write the row to sum to 1 to use it as written"),
+                );
+                row.written_sum = Some(sum);
+            }
+        }
     }
 
     fn once<'a>(&mut self, slot: &mut Option<&'a ast::Block>, b: &'a ast::Block, span: Span, what: &str) {
@@ -566,6 +611,7 @@ impl Cx {
         let mut out: Vec<Scenario> = Vec::new();
         let mut emergencies: Vec<Span> = Vec::new();
         let mut first: std::collections::HashMap<&str, Span> = std::collections::HashMap::new();
+        let mut by_priority: std::collections::HashMap<u64, (&str, Span)> = std::collections::HashMap::new();
         for s in items {
             if let Some(&prev) = first.get(s.id.name.as_str()) {
                 self.duplicate("scenario", &s.id, prev);
@@ -615,6 +661,26 @@ impl Cx {
                     1
                 }
             };
+            if let Some(p) = &s.priority {
+                match by_priority.get(&priority) {
+                    Some(&(other, at)) => self.diags.push(
+                        Diagnostic::warning(
+                            "W0003",
+                            format!("scenarios `{other}` and `{}` share priority {priority}", s.id.name),
+                            p.span,
+                            "the same priority again",
+                        )
+                        .with_label(at, format!("`{other}` has it"))
+                        .with_note(
+                            "when their posteriors tie, the decision variable's state order decides between \
+                             them; give each scenario its own priority to say which is more urgent",
+                        ),
+                    ),
+                    None => {
+                        by_priority.insert(priority, (s.id.name.as_str(), p.span));
+                    }
+                }
+            }
             if let Some(sp) = s.emergency {
                 emergencies.push(sp);
             }

@@ -461,7 +461,7 @@ impl Cx {
             let states: Vec<&str> = network.vars[child].states.iter().map(String::as_str).collect();
             let Some(probs) = self.dist(&row.dist, &states) else { continue };
             self.spans.0.insert(Site::Row(key, r_idx), row.span);
-            rows.push(CptRow { key: matcher, probs });
+            rows.push(CptRow { key: matcher, probs, written_sum: None });
         }
         let cpt = Cpt { parents, rows };
         if c.initial {

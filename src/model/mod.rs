@@ -148,11 +148,13 @@ pub enum Amount {
 }
 
 impl Amount {
-    /// The absolute amount against `capacity`.
+    /// The whole units this amount takes of a device with `capacity`: a percentage is
+    /// resolved exactly, then rounded up (28% of 280 BRAM18 is 78.4, so 79 blocks: a
+    /// fraction of a LUT or a block RAM cannot be placed).
     pub fn resolve(&self, capacity: u64) -> Q {
         match self {
-            Amount::Count(q) => q.clone(),
-            Amount::Percent(p) => p * Q::from_integer(capacity.into()) / Q::from_integer(100.into()),
+            Amount::Count(q) => q.ceil(),
+            Amount::Percent(p) => (p * Q::from_integer(capacity.into()) / Q::from_integer(100.into())).ceil(),
         }
     }
 }
@@ -336,8 +338,12 @@ pub enum RowMatch {
 pub struct CptRow {
     /// What it covers.
     pub key: RowMatch,
-    /// One probability per child state.
+    /// One probability per child state, as used: the written entries, or, for a row the
+    /// mission's `tolerance` accepted though it does not sum to 1, the written entries
+    /// divided by their sum (exactly).
     pub probs: Vec<Q>,
+    /// The written sum of a renormalised row (`None`: the row is used as written).
+    pub written_sum: Option<Q>,
 }
 
 /// A conditional probability table as declared (first matching row wins).

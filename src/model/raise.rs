@@ -200,7 +200,9 @@ fn cpt_decl(net: &Network, child: &Var, c: &Cpt, initial: bool) -> CptDecl {
                         .collect(),
                 ),
             };
-            let entries = child.states.iter().zip(&r.probs).map(|(s, p)| (id(s), num(p))).collect();
+            // A renormalised row prints as written (its entries times the written sum).
+            let written = |p: &Q| r.written_sum.as_ref().map_or_else(|| p.clone(), |w| p * w);
+            let entries = child.states.iter().zip(&r.probs).map(|(s, p)| (id(s), num(&written(p)))).collect();
             Row { key, dist: Dist::Named(entries, Span::default()), span: Span::default() }
         })
         .collect();

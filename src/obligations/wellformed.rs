@@ -141,7 +141,12 @@ impl CptCx<'_> {
                 return o;
             }
         }
-        let how = if tol.is_zero() { "exactly".to_string() } else { format!("within {}", show(tol)) };
+        let renormalised = self.cpt.rows.iter().filter(|r| r.written_sum.is_some()).count();
+        let how = match (tol.is_zero(), renormalised) {
+            (true, _) => "exactly".to_string(),
+            (false, 0) => format!("within {}", show(tol)),
+            (false, n) => format!("within {} ({n} row(s) renormalised to exactly 1, see W0002)", show(tol)),
+        };
         let msg = format!("every row of `{}` sums to 1 {how}", self.title());
         self.obligation(Kind::Normalized, Status::Proved, msg, Site::Cpt(self.key))
     }

@@ -51,7 +51,11 @@ pub fn weighted_cpt(parents: Vec<Parent>, parent_cards: &[usize], weights: &[Vec
                     if total == 0 { Q::new(1.into(), (w.len() as i64).into()) } else { Q::new(x.into(), total.into()) }
                 })
                 .collect();
-            CptRow { key: RowMatch::Pattern(decode(cfg, parent_cards).into_iter().map(Some).collect()), probs }
+            CptRow {
+                key: RowMatch::Pattern(decode(cfg, parent_cards).into_iter().map(Some).collect()),
+                probs,
+                written_sum: None,
+            }
         })
         .collect();
     Cpt { parents, rows }
