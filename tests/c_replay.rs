@@ -74,6 +74,31 @@ fn assert_same(what: &str, got: &str, want: &str) {
     }
 }
 
+/// The C replay's rows with its one `placement` column (the bundle's name of the
+/// alternative, `task=site ...`) spread over `sortie run`'s one column per task, whose
+/// header `want_header` names them (`place_TASK`).
+fn per_task(c_csv: &str, want_header: &str) -> String {
+    let tasks: Vec<&str> = want_header.split(',').filter_map(|c| c.strip_prefix("place_")).collect();
+    let mut lines = c_csv.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let at = header.iter().position(|c| *c == "placement").expect("the C replay prints a placement column");
+    let mut out = format!("{want_header}\n");
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let pairs: Vec<(&str, &str)> = cells[at].split(' ').filter_map(|p| p.split_once('=')).collect();
+        let sites: Vec<&str> =
+            tasks.iter().map(|t| pairs.iter().find(|(n, _)| n == t).map_or("", |(_, s)| *s)).collect();
+        let row: Vec<String> = cells[..at]
+            .iter()
+            .map(|c| c.to_string())
+            .chain([sites.join(",")])
+            .chain(cells[at + 1..].iter().map(|c| c.to_string()))
+            .collect();
+        out.push_str(&format!("{}\n", row.join(",")));
+    }
+    out
+}
+
 #[test]
 fn the_c_replay_of_the_bundle_agrees_with_sortie_run_on_every_slice() {
     let dir = std::env::temp_dir().join(format!("sortie-c-replay-{}", std::process::id()));
@@ -87,6 +112,7 @@ fn the_c_replay_of_the_bundle_agrees_with_sortie_run_on_every_slice() {
         let from_spec = sortie_ok(&["run", spec, "--trace", trace, "--format", "csv"]);
         let from_bundle = sortie_ok(&["run", bin.to_str().unwrap(), "--trace", trace, "--format", "csv"]);
         let from_c = run(Command::new(&replay).arg(Path::new(ROOT).join(trace)));
+        let from_c = per_task(&from_c, from_spec.lines().next().unwrap_or_default());
         assert_eq!(from_bundle, from_spec, "{trace}: `run` from the bundle differs from `run` from the spec");
         assert_same(&format!("{trace}: C replay vs sortie run"), &from_c, &from_spec);
         golden.push_str(&format!("# {trace}\n{from_spec}"));
@@ -175,6 +201,7 @@ fn the_replay_on_an_emulated_cortex_a9_agrees_with_sortie_run() {
             .arg(&elf)
             .env("QEMU_AUDIO_DRV", "none")
             .current_dir(ROOT));
+        let from_a9 = per_task(&from_a9, from_spec.lines().next().unwrap_or_default());
         assert_same(&format!("{trace}: Cortex-A9 replay vs sortie run"), &from_a9, &from_spec);
     }
 }

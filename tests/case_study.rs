@@ -73,10 +73,19 @@ fn every_alternative_is_reported_with_its_cost_and_why_it_was_rejected() {
     let steps = replay();
     let s1 = &steps[4];
     let alts = s1["alternatives"].as_array().unwrap();
-    let names: Vec<&str> = alts.iter().map(|a| a["placement"].as_str().unwrap()).collect();
-    assert_eq!(names, ["hw_hw", "hw_sw", "sw_hw", "sw_sw"]);
+    let names: Vec<&str> = alts.iter().map(|a| a["name"].as_str().unwrap()).collect();
+    assert_eq!(
+        names,
+        [
+            "region_labeling=hw motion_detection=hw",
+            "region_labeling=hw motion_detection=sw",
+            "region_labeling=sw motion_detection=hw",
+            "region_labeling=sw motion_detection=sw"
+        ]
+    );
     for a in alts {
-        let hw_first = a["placement"].as_str().unwrap().starts_with("hw");
+        assert_eq!(a["placement"]["motion_detection"], a["name"].as_str().unwrap().split(' ').nth(1).unwrap()[17..]);
+        let hw_first = a["placement"]["region_labeling"] == "hw";
         assert_eq!(a["feasible"], !hw_first, "{a}");
         if hw_first {
             assert_eq!(a["reason"], "`region_labeling` has no HW implementation");

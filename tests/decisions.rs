@@ -88,7 +88,7 @@ fn tied_placements_are_reported_with_the_rule_that_broke_the_tie() {
     let trace = trace.to_str().unwrap();
     let steps = run_json(spec, trace);
     assert_eq!(steps[0]["placement"]["motion_detection"], "hw");
-    assert_eq!(steps[0]["tie_with"], serde_json::json!(["sw"]), "{}", steps[0]);
+    assert_eq!(steps[0]["tie_with"], serde_json::json!(["motion_detection=sw"]), "{}", steps[0]);
     assert_eq!(steps[0]["tie_rule"], "declared order");
     // Su has one eligible placement: nothing to tie with.
     assert!(steps[1].get("tie_with").is_none(), "{}", steps[1]);
@@ -104,4 +104,51 @@ fn tied_placements_are_reported_with_the_rule_that_broke_the_tie() {
     // The case study's placements are clear winners.
     let case = run_json("spec/uav_case_study.mission", "spec/traces/case_study.csv");
     assert!(case.iter().all(|s| s.get("tie_with").is_none()));
+}
+
+/// A spec with three tasks and no placement written anywhere: the alternatives are every
+/// assignment to the implementations each task has (2 x 2 x 1, region labeling has no HW),
+/// and text, JSON and CSV name the placement by task.
+#[test]
+fn generated_placements_are_named_by_task_in_every_format() {
+    let spec = "spec/examples/three_tasks.mission";
+    let trace = scratch("three.csv", "t,hm_alarm\n0,off\n1,on\n");
+    let trace = trace.to_str().unwrap();
+    let steps = run_json(spec, trace);
+    let names: Vec<&str> =
+        steps[0]["alternatives"].as_array().unwrap().iter().map(|a| a["name"].as_str().unwrap()).collect();
+    assert_eq!(
+        names,
+        [
+            "motion_detection=hw pose_estimation=hw region_labeling=sw",
+            "motion_detection=hw pose_estimation=sw region_labeling=sw",
+            "motion_detection=sw pose_estimation=hw region_labeling=sw",
+            "motion_detection=sw pose_estimation=sw region_labeling=sw"
+        ]
+    );
+    // Without an MCDM the first feasible alternative flies: both heavy tasks in fabric.
+    let placed = serde_json::json!({"motion_detection": "hw", "pose_estimation": "hw", "region_labeling": "sw"});
+    assert_eq!(steps[0]["placement"], placed);
+    assert_eq!(steps[0]["alternatives"][0]["placement"], placed);
+    assert_eq!(steps[1]["placement"], serde_json::json!({"emergency_landing": "sw"}));
+    let text = sortie(&["run", spec, "--trace", trace]);
+    let text = String::from_utf8(text.stdout).unwrap();
+    let first = text.lines().next().unwrap();
+    assert!(first.ends_with("| motion_detection=hw pose_estimation=hw region_labeling=sw"), "{first}");
+    let csv = sortie(&["run", spec, "--trace", trace, "--format", "csv"]);
+    let csv = String::from_utf8(csv.stdout).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().map(|l| l.split(',').collect()).collect();
+    let col =
+        |name: &str| rows[0].iter().position(|c| *c == name).unwrap_or_else(|| panic!("no {name} in {:?}", rows[0]));
+    let cell = |t: usize, task: &str| rows[t + 1][col(&format!("place_{task}"))];
+    assert_eq!(
+        [
+            cell(0, "motion_detection"),
+            cell(0, "pose_estimation"),
+            cell(0, "region_labeling"),
+            cell(0, "emergency_landing")
+        ],
+        ["hw", "hw", "sw", ""]
+    );
+    assert_eq!([cell(1, "motion_detection"), cell(1, "emergency_landing")], ["", "sw"]);
 }

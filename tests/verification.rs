@@ -89,7 +89,7 @@ fn the_overrun_counterexample_names_the_resource_and_the_amount() {
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     let fits = v["obligations"].as_array().unwrap().iter().find(|o| o["kind"] == "placement_fits").unwrap().clone();
     let alt = &fits["counterexample"]["alternatives"][0];
-    assert_eq!(alt["placement"], "hw");
+    assert_eq!(alt["placement"], "motion_detection=hw");
     // 60,000 LUTs on a 53,200-LUT device: 6,800 too many.
     assert_eq!(
         alt["reasons"][0],

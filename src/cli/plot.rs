@@ -42,7 +42,7 @@ pub fn draw(path: &Path, states: &[String], history: &[Record]) -> Result<()> {
     let lines = if history.len() > STRIP_MAX {
         1
     } else {
-        history.iter().map(|r| r.placement.split(", ").count()).max().unwrap_or(1) as u32
+        history.iter().map(|r| r.placement.split(' ').count()).max().unwrap_or(1) as u32
     };
     let height = CHART_HEIGHT + 40 + (lines + 1) * ROW + 30;
     crate::files::write_via_temp(path, |tmp| {
@@ -106,7 +106,7 @@ fn render<DB: DrawingBackend>(
         let (x, _) = chart.backend_coord(&(r.t as f64, 0.0));
         let scenario = r.decision.and_then(|k| states.get(k as usize)).map_or("-", String::as_str);
         root.draw(&Text::new(scenario.to_string(), (x, top + ROW as i32), label.clone()))?;
-        for (j, pair) in r.placement.split(", ").enumerate() {
+        for (j, pair) in r.placement.split(' ').enumerate() {
             let short = match pair.split_once('=') {
                 Some((task, site)) => format!("{}={site}", abbreviation(task)),
                 None => pair.to_string(),
@@ -116,7 +116,7 @@ fn render<DB: DrawingBackend>(
     }
     let mut tasks: Vec<String> = history
         .iter()
-        .flat_map(|r| r.placement.split(", ").filter_map(|p| p.split_once('=').map(|(t, _)| t.to_string())))
+        .flat_map(|r| r.placement.split(' ').filter_map(|p| p.split_once('=').map(|(t, _)| t.to_string())))
         .collect();
     tasks.sort();
     tasks.dedup();

@@ -13,6 +13,16 @@ pub fn states_obj(names: &[String], ps: &[f64]) -> Value {
     Value::Object(names.iter().zip(ps).map(|(s, p)| (s.clone(), json!(p))).collect::<Map<_, _>>())
 }
 
+/// `{"task": "hw", ...}` of a placement.
+fn assignment_json(a: &Alternative) -> Value {
+    Value::Object(assignment(a).into_iter().map(|(t, s)| (t.to_string(), json!(s.name()))).collect::<Map<_, _>>())
+}
+
+/// The `task = site` pairs of a placement, if any.
+fn assignment_of(a: Option<&Alternative>) -> Vec<(&str, sortie::model::placement::Site)> {
+    a.map(assignment).unwrap_or_default()
+}
+
 /// What the plot needs of a slice.
 pub struct Record {
     /// Slice index.
@@ -41,15 +51,9 @@ impl<'m> Report<'m> {
         k.and_then(|k| self.states.get(k as usize)).map_or("-", String::as_str)
     }
 
-    /// `task=hw, task=sw` of the chosen placement, or `-`.
+    /// `task=hw task=sw` of the chosen placement, or `-`.
     fn placement_text(&self, step: &Step<'_>) -> String {
-        match step.placement() {
-            Some(a) => {
-                let pairs = assignment(self.model, self.name(step.decision()), a);
-                pairs.iter().map(|(t, s)| format!("{t}={}", s.name())).collect::<Vec<_>>().join(", ")
-            }
-            None => "-".into(),
-        }
+        step.placement().map_or_else(|| "-".into(), |a| a.name.clone())
     }
 
     /// The plot's record of `step`.
@@ -144,8 +148,9 @@ impl<'m> Report<'m> {
             .map(|s| s.runs.iter().map(|r| self.model.tasks[r.task].name.as_str()).collect::<Vec<_>>().join(", "))
             .unwrap_or_default();
         writeln!(out, "  placements of {scenario} ({tasks}), best eligible EU marked *:")?;
+        let width = step.alternatives.iter().map(|a| a.name.len()).max().unwrap_or(0);
         for (k, a) in step.alternatives.iter().enumerate() {
-            writeln!(out, "   {}", describe(a, step.choice.placement == Some(k)))?;
+            writeln!(out, "   {}", describe(a, step.choice.placement == Some(k), width))?;
         }
         writeln!(out, "  placement   {}", self.placement_text(step))?;
         if let Some(ties) = self.ties(step) {
@@ -168,7 +173,8 @@ impl<'m> Report<'m> {
 
     fn alternative_json(&self, a: &Alternative) -> Value {
         let mut o = json!({
-            "placement": a.name,
+            "placement": assignment_json(a),
+            "name": a.name,
             "eu": a.eu.filter(|eu| eu.is_finite()),
             "feasible": a.feasible(),
             "lut": a.usage[0],
@@ -185,13 +191,7 @@ impl<'m> Report<'m> {
 
     /// The JSON object of a slice.
     pub fn json(&self, step: &Step<'_>, fallback: Option<&str>) -> Value {
-        let scenario = self.name(step.decision());
-        let placement: Map<String, Value> = step
-            .placement()
-            .map(|a| {
-                assignment(self.model, scenario, a).into_iter().map(|(t, s)| (t.to_string(), json!(s.name()))).collect()
-            })
-            .unwrap_or_default();
+        let placement = step.placement().map_or_else(|| json!({}), assignment_json);
         let mut o = json!({
             "t": step.t,
             "posterior": states_obj(self.states, step.posterior),
@@ -224,7 +224,15 @@ impl<'m> Report<'m> {
     pub fn csv(&self, out: &mut impl Write, step: &Step<'_>) -> Result<()> {
         let nums: Vec<String> = step.posterior.iter().chain(step.prediction).map(|p| p.to_string()).collect();
         let reason = step.fail_safe.map_or(String::new(), |r| format!("{r:?}"));
-        let placement = step.placement().map_or("", |a| a.name.as_str());
+        // One column per task of the spec: where it runs, empty when it does not run.
+        let placed = assignment_of(step.placement());
+        let sites: Vec<&str> = self
+            .model
+            .tasks
+            .iter()
+            .map(|t| placed.iter().find(|(n, _)| *n == t.name).map_or("", |(_, s)| s.name()))
+            .collect();
+        let placement = sites.join(",");
         let from = step.choice.fallback_from.map_or("", |k| self.states[k as usize].as_str());
         writeln!(
             out,
@@ -244,11 +252,13 @@ impl<'m> Report<'m> {
             super::run::RunFormat::Csv => {
                 let p: Vec<String> = self.states.iter().map(|s| format!("p_{s}")).collect();
                 let n: Vec<String> = self.states.iter().map(|s| format!("next_{s}")).collect();
+                let tasks: Vec<String> = self.model.tasks.iter().map(|t| format!("place_{}", t.name)).collect();
                 writeln!(
                     out,
-                    "t,decision,log_likelihood,{},{},placement,fallback_from,fail_safe",
+                    "t,decision,log_likelihood,{},{},{},fallback_from,fail_safe",
                     p.join(","),
-                    n.join(",")
+                    n.join(","),
+                    tasks.join(",")
                 )?;
             }
             super::run::RunFormat::Text => {}

@@ -28,10 +28,15 @@ use crate::model::{Model, Network};
 /// One placement alternative of a scenario.
 #[derive(Clone, Debug)]
 pub struct Alternative {
-    /// The pattern, e.g. `hw_sw`.
+    /// The placement by task, as every report writes it: `motion_detection=hw
+    /// pose_estimation=sw` (tasks in `run` order).
     pub name: String,
+    /// The positional pattern, e.g. `hw_sw`: the MCDM's decision state.
+    pub pattern: String,
     /// Per task (in `run` order), where it runs.
     pub sites: Vec<Site>,
+    /// Per task (in `run` order), its name.
+    pub tasks: Vec<String>,
     /// Its state in the MCDM decision variable, if there is an MCDM.
     pub mcdm_state: Option<usize>,
     /// Resources and latency, exact.
@@ -55,6 +60,29 @@ impl Alternative {
 /// is chosen, and reports say so. Far above f64 rounding of an EU, far below any difference
 /// a weight or utility written to a few decimals can make.
 pub const TIE_EU: f64 = 1e-9;
+
+/// `task=site` per task, space-separated: how a placement is written.
+pub fn named(tasks: &[String], sites: &[Site]) -> String {
+    tasks.iter().zip(sites).map(|(t, s)| format!("{t}={}", s.name())).collect::<Vec<_>>().join(" ")
+}
+
+/// The patterns of every assignment of `scenario`'s tasks to the implementations they
+/// have (HW first), in `run` order: a task with only a SW implementation is never offered HW.
+fn implemented(model: &Model, scenario: &crate::model::Scenario) -> Vec<String> {
+    let mut out = vec![String::new()];
+    for r in &scenario.runs {
+        let t = &model.tasks[r.task];
+        let sites: Vec<&str> = [(t.hw.is_some(), "hw"), (t.sw.is_some(), "sw")]
+            .into_iter()
+            .filter_map(|(has, s)| has.then_some(s))
+            .collect();
+        out = out
+            .iter()
+            .flat_map(|p| sites.iter().map(move |s| if p.is_empty() { s.to_string() } else { format!("{p}_{s}") }))
+            .collect();
+    }
+    if scenario.runs.is_empty() { Vec::new() } else { out }
+}
 
 /// The decision function of a model.
 pub struct Decider {
@@ -86,20 +114,22 @@ impl Decider {
                     return Vec::new();
                 };
                 let n = scenario.runs.len();
+                let tasks: Vec<String> = scenario.runs.iter().map(|r| model.tasks[r.task].name.clone()).collect();
                 let patterns: Vec<String> = if mcdm.is_some() {
                     decision_vals.iter().filter(|p| parse_pattern(p).is_some_and(|s| s.len() == n)).cloned().collect()
                 } else {
-                    crate::model::patterns(n)
+                    implemented(model, scenario)
                 };
                 patterns
                     .into_iter()
-                    .map(|name| {
-                        let sites = parse_pattern(&name).unwrap_or_default();
+                    .map(|pattern| {
+                        let sites = parse_pattern(&pattern).unwrap_or_default();
                         let fit = fit(model, scenario, &sites);
                         let f = &fit.fabric;
                         let usage = [&f.lut, &f.ff, &f.dsp, &f.bram18, &fit.latency_ms].map(to_f64);
-                        let mcdm_state = decision_vals.iter().position(|p| *p == name);
-                        Alternative { name, sites, mcdm_state, fit, usage, eu: None }
+                        let mcdm_state = decision_vals.iter().position(|p| *p == pattern);
+                        let name = named(&tasks, &sites);
+                        Alternative { name, pattern, sites, tasks: tasks.clone(), mcdm_state, fit, usage, eu: None }
                     })
                     .collect()
             })
@@ -209,8 +239,8 @@ pub fn describe_rule(dbn: &Network, rule: Rule) -> String {
     }
 }
 
-/// A one-line account of an alternative (for `--explain`).
-pub fn describe(a: &Alternative, chosen: bool) -> String {
+/// A one-line account of an alternative (for `--explain`), its name padded to `width`.
+pub fn describe(a: &Alternative, chosen: bool, width: usize) -> String {
     let f = &a.fit.fabric;
     let mark = if chosen { "*" } else { " " };
     let verdict = match a.fit.infeasible() {
@@ -219,7 +249,7 @@ pub fn describe(a: &Alternative, chosen: bool) -> String {
     };
     let eu = a.eu.map_or("-".to_string(), |eu| format!("{eu:.5}"));
     format!(
-        "{mark} {:<8} EU {eu:>8}  LUT {:>8} FF {:>8} DSP {:>5} BRAM18 {:>6}  {:>6} ms  {verdict}",
+        "{mark} {:<width$}  EU {eu:>8}  LUT {:>8} FF {:>8} DSP {:>5} BRAM18 {:>6}  {:>6} ms  {verdict}",
         a.name,
         show_amount(&f.lut),
         show_amount(&f.ff),
@@ -229,10 +259,7 @@ pub fn describe(a: &Alternative, chosen: bool) -> String {
     )
 }
 
-/// `task = site` pairs of an alternative of `scenario`.
-pub fn assignment<'m>(model: &'m Model, scenario: &str, a: &Alternative) -> Vec<(&'m str, Site)> {
-    let Some(sc) = model.scenarios.iter().find(|s| s.id == scenario) else {
-        return Vec::new();
-    };
-    sc.runs.iter().zip(&a.sites).map(|(r, &s)| (model.tasks[r.task].name.as_str(), s)).collect()
+/// `task = site` pairs of an alternative.
+pub fn assignment(a: &Alternative) -> Vec<(&str, Site)> {
+    a.tasks.iter().map(String::as_str).zip(a.sites.iter().copied()).collect()
 }

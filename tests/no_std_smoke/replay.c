@@ -1,6 +1,8 @@
 /* Replays an evidence trace (the CSV `sortie run` reads) through the no_std core, from C,
    with the mission linked in as the const array of `sortie build --emit-c mission.h`.
-   Prints the rows of `sortie run --format csv` (numbers with 17 significant digits):
+   Prints the rows of `sortie run --format csv` (numbers with 17 significant digits), with
+   the placement as the bundle names it (`task=site ...`) in one column where `run` has one
+   column per task:
    t,decision,log_likelihood,p_<scenario>...,next_<scenario>...,placement,fallback_from,fail_safe
    Usage: replay TRACE.csv   (exit 0 on success, 1 on any error, with a message on stderr) */
 #include <math.h>
