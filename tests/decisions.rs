@@ -152,3 +152,29 @@ fn generated_placements_are_named_by_task_in_every_format() {
     );
     assert_eq!([cell(1, "motion_detection"), cell(1, "emergency_landing")], ["", "sw"]);
 }
+
+/// Criteria derived from the task figures: moving motion detection's HW latency across the
+/// computed point (speed-up 78 / x >= 1.5, so x <= 52 ms) changes the derived speed-up and
+/// then the chosen placement, with no CPT edited.
+#[test]
+fn a_task_figure_moves_the_derived_criterion_and_past_its_cut_the_placement() {
+    let src = std::fs::read_to_string("spec/examples/derived_criteria.mission").unwrap();
+    let trace = scratch("derived.csv", "t,hm_alarm\n0,off\n");
+    assert_eq!(src.matches("    latency 35 ms\n").count(), 1, "motion detection's HW latency");
+    let place = |hw_ms: u32| {
+        let spec = src.replace("    latency 35 ms\n", &format!("    latency {hw_ms} ms\n"));
+        let path = scratch(&format!("derived_{hw_ms}.mission"), &spec);
+        let steps = run_json(path.to_str().unwrap(), trace.to_str().unwrap());
+        let hw = &steps[0]["alternatives"][0];
+        assert_eq!(hw["name"], "motion_detection=hw");
+        let speedup = hw["derived"]["speedup"]["value"].as_f64().unwrap();
+        assert!((speedup - 78.0 / f64::from(hw_ms)).abs() < 1e-12, "{hw}");
+        (
+            hw["derived"]["speedup"]["level"].as_str().unwrap().to_string(),
+            steps[0]["placement"]["motion_detection"].as_str().unwrap().to_string(),
+        )
+    };
+    assert_eq!(place(35), ("high".into(), "hw".into()));
+    assert_eq!(place(52), ("high".into(), "hw".into()), "78 / 52 = 1.5 reaches the cut");
+    assert_eq!(place(53), ("low".into(), "sw".into()), "78 / 53 < 1.5: the fabric is no longer worth it");
+}

@@ -81,6 +81,7 @@ fn network(d: &Dbn) -> Network {
             weight: None,
             utility: vec![],
             above: None,
+            derived: None,
         })
         .collect();
     let now = |v: usize| d.now[v].iter().map(|&p| Parent { var: p, lag: 0 }).collect::<Vec<_>>();
@@ -199,6 +200,7 @@ fn umbrella_world_matches_the_textbook() {
         weight: None,
         utility: vec![],
         above: None,
+        derived: None,
     };
     let rain_t = Cpt {
         parents: vec![Parent { var: 0, lag: 1 }],

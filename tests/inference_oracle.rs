@@ -67,6 +67,7 @@ fn network(s: &Spec) -> Network {
             weight: None,
             utility: vec![],
             above: None,
+            derived: None,
         })
         .collect();
     let cpt = (0..n)

@@ -44,6 +44,20 @@ fn fmt_keeps_the_model_and_is_idempotent() {
     }
 }
 
+/// Every shipped spec's model, raised back to a spec and printed, loads as the same model
+/// (tolerated rows print as written, derived criteria keep their `from` and no table).
+#[test]
+fn shipped_models_raise_to_themselves() {
+    for p in all_specs() {
+        let src = std::fs::read_to_string(&p).unwrap();
+        let (m1, _) = load_model(&src).unwrap_or_else(|_| panic!("{} does not load", p.display()));
+        let raised = print(&model::raise::raise(&m1), "", &[]);
+        let (m2, _) =
+            load_model(&raised).unwrap_or_else(|e| panic!("{} raised does not load: {e:?}\n{raised}", p.display()));
+        assert_eq!(m1, m2, "{}: raising changed the model", p.display());
+    }
+}
+
 #[test]
 fn shipped_specs_are_in_canonical_form() {
     for p in all_specs() {
@@ -158,6 +172,7 @@ fn random_model(seed: u64) -> Model {
                 weight: None,
                 utility: vec![],
                 above: (kind == VarKind::Sensor && g.chance(50)).then(|| Q::new(g.below(10_000).into(), 100.into())),
+                derived: None,
             }
         })
         .collect();
@@ -169,6 +184,7 @@ fn random_model(seed: u64) -> Model {
         weight: None,
         utility: vec![],
         above: None,
+        derived: None,
     });
     let n = vars.len();
     let mut cpt = Vec::new();

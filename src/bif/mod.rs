@@ -234,6 +234,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                     weight: None,
                     utility: vec![],
                     above: None,
+                    derived: None,
                 });
             }
             Tok::Word("probability") => {

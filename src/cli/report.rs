@@ -151,6 +151,14 @@ impl<'m> Report<'m> {
         let width = step.alternatives.iter().map(|a| a.name.len()).max().unwrap_or(0);
         for (k, a) in step.alternatives.iter().enumerate() {
             writeln!(out, "   {}", describe(a, step.choice.placement == Some(k), width))?;
+            let levels: Vec<String> = self
+                .derived(a)
+                .iter()
+                .map(|(var, figure, x, level)| format!("{var} {level} ({figure} {x:.4})"))
+                .collect();
+            if !levels.is_empty() {
+                writeln!(out, "     {:width$}  from its figures: {}", "", levels.join(", "))?;
+            }
         }
         writeln!(out, "  placement   {}", self.placement_text(step))?;
         if let Some(ties) = self.ties(step) {
@@ -171,6 +179,19 @@ impl<'m> Report<'m> {
         (!ties.is_empty()).then(|| ties.iter().map(|&i| step.alternatives[i].name.clone()).collect())
     }
 
+    /// The alternative's derived MCDM levels: (variable, figure, value, state).
+    fn derived(&self, a: &Alternative) -> Vec<(&str, &'static str, f64, &str)> {
+        let Some(net) = &self.model.mcdm else { return Vec::new() };
+        a.derived
+            .iter()
+            .filter_map(|(v, x, level)| {
+                let var = &net.vars[*v];
+                let figure = var.derived.as_ref()?.figure.name();
+                Some((var.name.as_str(), figure, sortie::model::num::to_f64(x), var.states[*level].as_str()))
+            })
+            .collect()
+    }
+
     fn alternative_json(&self, a: &Alternative) -> Value {
         let mut o = json!({
             "placement": assignment_json(a),
@@ -185,6 +206,14 @@ impl<'m> Report<'m> {
         });
         if let Some(r) = a.fit.infeasible() {
             o["reason"] = json!(r);
+        }
+        let derived: Map<String, Value> = self
+            .derived(a)
+            .into_iter()
+            .map(|(var, figure, x, level)| (var.to_string(), json!({"figure": figure, "value": x, "level": level})))
+            .collect();
+        if !derived.is_empty() {
+            o["derived"] = Value::Object(derived);
         }
         o
     }

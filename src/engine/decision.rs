@@ -21,8 +21,9 @@
 
 use super::mcdm::Mcdm;
 pub use crate::compiled::decide::{Choice, Rule};
+use crate::model::num::Q;
 use crate::model::num::to_f64;
-use crate::model::placement::{Fit, Site, fit, parse_pattern, show_amount};
+use crate::model::placement::{Fit, Site, figure, fit, parse_pattern, show_amount};
 use crate::model::{Model, Network};
 
 /// One placement alternative of a scenario.
@@ -43,6 +44,9 @@ pub struct Alternative {
     pub fit: Fit,
     /// LUT, FF, DSP, BRAM18 and latency as f64, for reports.
     pub usage: [f64; 5],
+    /// The MCDM variables derived from its figures: (variable, figure value, state). A
+    /// figure that is undefined for this placement leaves it out (and its EU unknown).
+    pub derived: Vec<(usize, Q, usize)>,
     /// Expected utility in the current slice; `None` without an MCDM (the first eligible
     /// alternative in declared order is chosen) or when the MCDM ruled the slice's external
     /// evidence out (then the alternative is not eligible).
@@ -60,6 +64,27 @@ impl Alternative {
 /// is chosen, and reports say so. Far above f64 rounding of an EU, far below any difference
 /// a weight or utility written to a few decimals can make.
 pub const TIE_EU: f64 = 1e-9;
+
+/// The levels of the MCDM's derived variables for a placement: (variable, figure, state),
+/// for each variable whose figure is defined here.
+fn derived_levels(
+    model: &Model,
+    scenario: &crate::model::Scenario,
+    sites: &[Site],
+    placed: &Fit,
+) -> Vec<(usize, Q, usize)> {
+    let Some(net) = &model.mcdm else { return Vec::new() };
+    net.vars
+        .iter()
+        .enumerate()
+        .filter_map(|(v, var)| {
+            let d = var.derived.as_ref()?;
+            let x = figure(model, scenario, sites, placed, d.figure)?;
+            let level = d.level(&x);
+            Some((v, x, level))
+        })
+        .collect()
+}
 
 /// `task=site` per task, space-separated: how a placement is written.
 pub fn named(tasks: &[String], sites: &[Site]) -> String {
@@ -87,6 +112,8 @@ fn implemented(model: &Model, scenario: &crate::model::Scenario) -> Vec<String> 
 /// The decision function of a model.
 pub struct Decider {
     alternatives: Vec<Vec<Alternative>>,
+    /// How many MCDM variables are derived from figures.
+    n_derived: usize,
     mcdm: Option<Mcdm>,
     input_state: Vec<Option<usize>>,
     fallback: Option<u16>,
@@ -129,7 +156,9 @@ impl Decider {
                         let usage = [&f.lut, &f.ff, &f.dsp, &f.bram18, &fit.latency_ms].map(to_f64);
                         let mcdm_state = decision_vals.iter().position(|p| *p == pattern);
                         let name = named(&tasks, &sites);
-                        Alternative { name, pattern, sites, tasks: tasks.clone(), mcdm_state, fit, usage, eu: None }
+                        let derived = derived_levels(model, scenario, &sites, &fit);
+                        let tasks = tasks.clone();
+                        Alternative { name, pattern, sites, tasks, mcdm_state, fit, usage, derived, eu: None }
                     })
                     .collect()
             })
@@ -137,7 +166,15 @@ impl Decider {
         let input_state = states.iter().map(|s| input_vals.iter().position(|x| x == s)).collect();
         let emergency =
             states.iter().position(|s| model.scenarios.iter().any(|sc| sc.id == *s && sc.emergency)).map(|k| k as u16);
-        Decider { alternatives, mcdm, input_state, fallback: dbn.fallback.map(|s| s as u16).or(emergency), emergency }
+        let n_derived = mcdm_net.map_or(0, |n| n.vars.iter().filter(|v| v.derived.is_some()).count());
+        Decider {
+            alternatives,
+            n_derived,
+            mcdm,
+            input_state,
+            fallback: dbn.fallback.map(|s| s as u16).or(emergency),
+            emergency,
+        }
     }
 
     /// The alternatives of `scenario`, with the EUs of the last `decide`.
@@ -152,8 +189,11 @@ impl Decider {
         let scored = self.mcdm.is_some();
         let mut best: Option<(usize, f64)> = None;
         for (k, alt) in alts.iter_mut().enumerate() {
+            let derived: Vec<(usize, usize)> = alt.derived.iter().map(|&(v, _, s)| (v, s)).collect();
             alt.eu = match (&mut self.mcdm, input, alt.mcdm_state) {
-                (Some(m), Some(i), Some(d)) => m.expected_utility(i, observed, d).ok(),
+                (Some(m), Some(i), Some(d)) if derived.len() == self.n_derived => {
+                    m.expected_utility(i, observed, d, &derived).ok()
+                }
                 _ => None,
             };
             // Without an MCDM every eligible alternative scores the same: declared order decides.

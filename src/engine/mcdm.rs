@@ -80,19 +80,27 @@ impl Mcdm {
     }
 
     /// EU of placement state `alternative` for input state `scenario`, given the external
-    /// factors observed in `observed` (indexed by MCDM variable; only externals are read).
+    /// factors observed in `observed` (indexed by MCDM variable; only externals are read)
+    /// and the alternative's derived levels `derived` ((MCDM variable, state), computed
+    /// from its figures; such queries are not memoised, the alternative index does not
+    /// determine them).
     pub fn expected_utility(
         &mut self,
         scenario: usize,
         observed: &[Option<u16>],
         alternative: usize,
+        derived: &[(usize, usize)],
     ) -> Result<f64, QueryError> {
         let mut code = 0usize;
         for &v in &self.externals {
             let obs = observed.get(v).copied().flatten().filter(|&s| (s as usize) < self.cards[v]);
             code = code * (self.cards[v] + 1) + obs.map_or(0, |s| s as usize + 1);
         }
-        let slot = (scenario * self.n_codes + code) * self.n_alternatives + alternative;
+        let slot = if derived.is_empty() {
+            (scenario * self.n_codes + code) * self.n_alternatives + alternative
+        } else {
+            usize::MAX
+        };
         if let Some(&eu) = self.memo.get(slot).filter(|eu| !eu.is_nan()) {
             return Ok(eu);
         }
@@ -102,6 +110,11 @@ impl Mcdm {
         }
         self.evidence[self.input] = Some(scenario);
         self.evidence[self.decision] = Some(alternative);
+        for &(v, level) in derived {
+            if let Some(e) = self.evidence.get_mut(v) {
+                *e = Some(level);
+            }
+        }
         self.engine.evaluate(&self.evidence)?;
         let mut eu = 0.0;
         for c in &self.criteria {

@@ -84,7 +84,7 @@ impl Cx {
                 _ => {}
             }
         }
-        self.check_cpts_present(net, &network, &var_spans, &cpt_spans);
+        self.check_cpts_present(net, &mut network, &var_spans, &cpt_spans);
         let errors_after = self.diags.iter().filter(|d| d.is_error()).count();
         (errors_after == errors_before).then_some(network)
     }
@@ -175,7 +175,83 @@ impl Cx {
                 return None;
             }
         };
-        Some(Var { name: v.name.name.clone(), kind, states, reads, weight, utility, above })
+        let derived = match &v.from {
+            None => None,
+            // On an error in the clause no model is built; the stand-in only keeps a `has
+            // no CPT` error from following it.
+            Some(f) if matches!(kind, VarKind::Criterion | VarKind::Subcriterion) => self
+                .derived(f, &states, names)
+                .or(Some(Derived { figure: FigureKind::Latency, cuts: Vec::new(), otherwise: 0 })),
+            Some(f) => {
+                self.error(
+                    "E0158",
+                    format!("a `{}` variable is not derived from a figure", kind.keyword()),
+                    f.span,
+                    "only an mcdm `criterion` or `subcriterion` takes `from FIGURE {..}`",
+                );
+                None
+            }
+        };
+        Some(Var { name: v.name.name.clone(), kind, states, reads, weight, utility, above, derived })
+    }
+
+    /// `from FIGURE {STATE AT_LEAST ...}`: a known figure, listed states that exist, once
+    /// each, and exactly one state left for when no cut is reached.
+    fn derived(&mut self, f: &ast::FromClause, states: &[String], names: &Names) -> Option<Derived> {
+        let Some(figure) = FigureKind::ALL.into_iter().find(|k| k.name() == f.figure.name) else {
+            let list: Vec<&str> = FigureKind::ALL.iter().map(|k| k.name()).collect();
+            self.diags.push(unknown("figure", &f.figure, &list));
+            return None;
+        };
+        let mut cuts: Vec<(usize, Q)> = Vec::new();
+        for (st, n) in &f.cuts {
+            let Some(k) = states.iter().position(|x| *x == st.name) else {
+                let list: Vec<&str> = states.iter().map(String::as_str).collect();
+                self.diags.push(unknown("state", st, &list));
+                return None;
+            };
+            if cuts.iter().any(|&(c, _)| c == k) {
+                self.error("E0159", format!("state `{}` has two cuts", st.name), st.span, "listed again");
+                return None;
+            }
+            let q = self.number(n)?;
+            if !self.in_range(&q, Range::Magnitude(MAX_MAGNITUDE), "a cut", n.span) {
+                return None;
+            }
+            cuts.push((k, q));
+        }
+        let rest: Vec<usize> = (0..states.len()).filter(|k| !cuts.iter().any(|(c, _)| c == k)).collect();
+        let [otherwise] = rest[..] else {
+            self.error(
+                "E0159",
+                format!(
+                    "`from {}` must leave exactly one state without a cut, for when no cut is reached",
+                    figure.name()
+                ),
+                f.span,
+                format!("{} state(s) without a cut", rest.len()),
+            );
+            return None;
+        };
+        if figure == FigureKind::Energy {
+            for t in names.tasks {
+                for (side, imp) in [("sw", &t.sw), ("hw", &t.hw)] {
+                    if imp.as_ref().is_some_and(|i| i.energy_mj.is_none()) {
+                        self.error(
+                            "E0159",
+                            format!(
+                                "`from energy` needs every implementation's energy; `{}`'s {side} has none",
+                                t.name
+                            ),
+                            f.figure.span,
+                            "the energy of a placement is the sum over its tasks",
+                        );
+                        return None;
+                    }
+                }
+            }
+        }
+        Some(Derived { figure, cuts, otherwise })
     }
 
     fn reads(&mut self, r: &ast::Run, names: &Names) -> Option<Reads> {
@@ -374,6 +450,15 @@ impl Cx {
                 format!("`{}` is a {} and has no CPT", c.child.name, kind.keyword()),
                 c.child.span,
                 "remove this table",
+            );
+            return;
+        }
+        if let Some(d) = &network.vars[child].derived {
+            self.error(
+                "E0144",
+                format!("`{}` is derived from `{}` and has no CPT", c.child.name, d.figure.name()),
+                c.child.span,
+                "remove this table, or the `from` clause",
             );
             return;
         }
@@ -611,7 +696,26 @@ impl Cx {
 
     /// `declared` marks tables that were written, even if they failed to lower (their own
     /// errors are reported already).
-    fn check_cpts_present(&mut self, net: NetId, network: &Network, idents: &[&ast::Ident], declared: &[Option<Span>]) {
+    fn check_cpts_present(
+        &mut self,
+        net: NetId,
+        network: &mut Network,
+        idents: &[&ast::Ident],
+        declared: &[Option<Span>],
+    ) {
+        // A derived variable is observed for every alternative (its state is computed), so
+        // its table is a root with a uniform row: as evidence, the prior drops out.
+        for k in 0..network.vars.len() {
+            if network.vars[k].derived.is_some() && network.cpt[k].is_none() {
+                let n = network.vars[k].states.len();
+                let row = CptRow {
+                    key: RowMatch::Pattern(Vec::new()),
+                    probs: vec![Q::new(1.into(), (n as i64).into()); n],
+                    written_sum: None,
+                };
+                network.cpt[k] = Some(Cpt { parents: Vec::new(), rows: vec![row] });
+            }
+        }
         for (k, v) in network.vars.iter().enumerate() {
             let needs = !(net == NetId::Mcdm && matches!(v.kind, VarKind::Input | VarKind::Decision));
             let span = idents.get(k).map_or(Span::default(), |i| i.span);

@@ -313,6 +313,60 @@ pub struct Var {
     /// A sensor on a task: it reads its last state when the task's measure is above this
     /// value, its first state otherwise (`reads TASK(camera) above X`).
     pub above: Option<Q>,
+    /// An MCDM criterion or subcriterion whose state is computed from the placement's
+    /// figures (`from FIGURE {...}`) rather than drawn from a CPT.
+    pub derived: Option<Derived>,
+}
+
+/// A placement figure an MCDM variable can be derived from (LANGUAGE.md defines each).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FigureKind {
+    /// The slice latency (ms).
+    Latency,
+    /// The scenario's all-SW slice latency over this placement's.
+    Speedup,
+    /// The largest share of a fabric resource the tasks take of what the decision core leaves.
+    Area,
+    /// The tasks' energy per slice (mJ).
+    Energy,
+    /// Speed-up gained per share of fabric: (speedup - 1) / area, 0 without fabric.
+    Efficiency,
+}
+
+impl FigureKind {
+    /// Every figure, in documentation order.
+    pub const ALL: [FigureKind; 5] =
+        [FigureKind::Latency, FigureKind::Speedup, FigureKind::Area, FigureKind::Energy, FigureKind::Efficiency];
+
+    /// The name in specs.
+    pub fn name(self) -> &'static str {
+        match self {
+            FigureKind::Latency => "latency",
+            FigureKind::Speedup => "speedup",
+            FigureKind::Area => "area",
+            FigureKind::Energy => "energy",
+            FigureKind::Efficiency => "efficiency",
+        }
+    }
+}
+
+/// How a derived variable's state follows from a figure: the first `cuts` entry whose
+/// least value the figure reaches, else `otherwise`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Derived {
+    /// The figure.
+    pub figure: FigureKind,
+    /// (state, least figure) in declared order.
+    pub cuts: Vec<(usize, Q)>,
+    /// The state when no cut is reached.
+    pub otherwise: usize,
+}
+
+impl Derived {
+    /// The state for figure value `x`.
+    pub fn level(&self, x: &Q) -> usize {
+        self.cuts.iter().find(|(_, at)| x >= at).map_or(self.otherwise, |&(s, _)| s)
+    }
 }
 
 /// A parent of a CPT.

@@ -15,7 +15,7 @@
 //! and the `placement_fits` obligation both call `fit`.
 
 use super::num::{Q, show};
-use super::{Amount, Figure, Implementation, Model, Resources, Scenario};
+use super::{Amount, Figure, FigureKind, Implementation, Model, Resources, Scenario};
 use num_traits::Zero;
 use std::fmt;
 
@@ -327,4 +327,64 @@ pub fn fit(model: &Model, scenario: &Scenario, sites: &[Site]) -> Fit {
         });
     }
     Fit { fabric, latency_ms, lpt_ms, reasons }
+}
+
+/// A placement's figure, exact (LANGUAGE.md, "Derived criteria"); `None` where it is
+/// undefined (an implementation without the figure, or fabric used where none is free).
+///
+/// - `latency`: the slice latency (`fit.latency_ms`).
+/// - `speedup`: the scenario's slice latency with every task in SW (HW where it has no SW)
+///   over this placement's; 1 when this placement's is 0.
+/// - `area`: the largest share, over LUT, FF, DSP and BRAM18, of what the decision core
+///   leaves free that the placement's HW tasks take.
+/// - `energy`: the sum of the tasks' energies per slice (mJ) where they run.
+/// - `efficiency`: (speedup - 1) / area, the speed-up gained per share of fabric; 0 when
+///   nothing is in fabric.
+pub fn figure(model: &Model, scenario: &Scenario, sites: &[Site], placed: &Fit, kind: FigureKind) -> Option<Q> {
+    match kind {
+        FigureKind::Latency => Some(placed.latency_ms.clone()),
+        FigureKind::Speedup => {
+            let base: Vec<Site> = scenario
+                .runs
+                .iter()
+                .map(|r| if model.tasks[r.task].sw.is_some() { Site::Sw } else { Site::Hw })
+                .collect();
+            let base = fit(model, scenario, &base).latency_ms;
+            Some(if placed.latency_ms.is_zero() { Q::from_integer(1.into()) } else { base / &placed.latency_ms })
+        }
+        FigureKind::Area => {
+            let cap = &model.platform.capacity;
+            let core = fabric_of(&model.decision_core, cap);
+            let mut share = Q::zero();
+            for r in Resource::ALL {
+                let used = r.of(&placed.fabric) - r.of(&core);
+                let free = Q::from_integer((*r.of(cap)).into()) - r.of(&core);
+                if used.is_zero() {
+                    continue;
+                }
+                if free <= Q::zero() {
+                    return None;
+                }
+                share = share.max(used / free);
+            }
+            Some(share)
+        }
+        FigureKind::Energy => {
+            let mut sum = Q::zero();
+            for (run, &site) in scenario.runs.iter().zip(sites) {
+                let task = &model.tasks[run.task];
+                let imp = match site {
+                    Site::Hw => task.hw.as_ref(),
+                    Site::Sw => task.sw.as_ref(),
+                }?;
+                sum += &imp.energy_mj.as_ref()?.value;
+            }
+            Some(sum)
+        }
+        FigureKind::Efficiency => {
+            let speedup = figure(model, scenario, sites, placed, FigureKind::Speedup)?;
+            let area = figure(model, scenario, sites, placed, FigureKind::Area)?;
+            Some(if area.is_zero() { Q::zero() } else { (speedup - Q::from_integer(1.into())) / area })
+        }
+    }
 }

@@ -144,10 +144,18 @@ fn network(model: &Model, net: &Network) -> NetBlock {
             above: v.above.as_ref().map(num),
             weight: v.weight.as_ref().map(num),
             utility: v.states.iter().zip(&v.utility).map(|(s, u)| (id(s), num(u))).collect(),
+            from: v.derived.as_ref().map(|d| {
+                Box::new(FromClause {
+                    figure: id(d.figure.name()),
+                    cuts: d.cuts.iter().map(|(k, q)| (id(&v.states[*k]), num(q))).collect(),
+                    span: Span::default(),
+                })
+            }),
             span: Span::default(),
         }));
     }
-    for (k, v) in net.vars.iter().enumerate() {
+    // A derived variable's uniform table is lowering's, not the spec's.
+    for (k, v) in net.vars.iter().enumerate().filter(|(_, v)| v.derived.is_none()) {
         for (cpt, initial) in [(&net.initial[k], true), (&net.cpt[k], false)] {
             if let Some(c) = cpt {
                 decls.push(Decl::Cpt(cpt_decl(net, v, c, initial)));

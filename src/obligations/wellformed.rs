@@ -325,7 +325,8 @@ fn temporal_lag(net_id: NetId, net: &Network, spans: &SpanTable) -> Obligation {
 /// placement then scores the sum of the weights.
 fn utilities_distinguish(m: &Network, spans: &SpanTable) -> Obligation {
     let id = "utilities_distinguish:mcdm".to_string();
-    let mut sensitive: Vec<bool> = m.vars.iter().map(|v| v.kind == VarKind::Decision).collect();
+    // A variable derived from the placement's figures depends on the placement by definition.
+    let mut sensitive: Vec<bool> = m.vars.iter().map(|v| v.kind == VarKind::Decision || v.derived.is_some()).collect();
     // Propagate to a fixed point; at most one pass per variable.
     for _ in 0..m.vars.len() {
         let mut changed = false;

@@ -208,6 +208,19 @@ pub struct VarDecl {
     pub weight: Option<Number>,
     /// A criterion's utility per state.
     pub utility: Vec<(Ident, Number)>,
+    /// `from FIGURE {STATE AT_LEAST ...}`: the state computed from a placement's figure.
+    pub from: Option<Box<FromClause>>,
+    /// Where.
+    pub span: Span,
+}
+
+/// `from FIGURE {STATE AT_LEAST ...}` on an MCDM criterion or subcriterion.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct FromClause {
+    /// The figure (`speedup`, `area`, ...).
+    pub figure: Ident,
+    /// Per listed state, the least figure at which it holds (first met wins).
+    pub cuts: Vec<(Ident, Number)>,
     /// Where.
     pub span: Span,
 }

@@ -21,7 +21,7 @@ pub const ITEM_KEYWORDS: &[&str] =
 pub const SCENARIO_CLAUSES: &[&str] = &["run", "priority", "emergency"];
 
 /// The clauses a variable declaration accepts after its states, in this order.
-pub const VARIABLE_CLAUSES: &[&str] = &["reads", "above", "weight", "utility"];
+pub const VARIABLE_CLAUSES: &[&str] = &["reads", "above", "weight", "utility", "from"];
 
 /// Keywords that start a variable declaration inside `network` or `mcdm`.
 pub const VAR_KINDS: &[&str] = &["chance", "sensor", "source", "decision", "external", "subcriterion", "criterion"];
@@ -443,6 +443,7 @@ fn var_decl(i: In<'_>) -> PResult<'_, VarDecl> {
         above: None,
         weight: None,
         utility: Vec::new(),
+        from: None,
         span: Span::default(),
     };
     let clause = |i: In<'_>, k: &str| VARIABLE_CLAUSES.contains(&k) && peek_kw(i, k);
@@ -468,6 +469,13 @@ fn var_decl(i: In<'_>) -> PResult<'_, VarDecl> {
         let (r, _) = ident(i)?;
         let (r, (entries, _)) = cut(braced_entries(r))?;
         v.utility = entries;
+        i = r;
+    }
+    if clause(i, "from") {
+        let (r, kw) = ident(i)?;
+        let (r, figure) = cut(ident(r))?;
+        let (r, (cuts, body)) = cut(braced_entries(r))?;
+        v.from = Some(Box::new(FromClause { figure, cuts, span: kw.span.to(body) }));
         i = r;
     }
     v.span = Span::new(v.kind.span.start as usize, end_of(i));

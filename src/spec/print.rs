@@ -274,5 +274,8 @@ fn var_text(v: &VarDecl) -> String {
     if !v.utility.is_empty() {
         text.push_str(&format!(" utility {{{}}}", entries_text(&v.utility)));
     }
+    if let Some(f) = &v.from {
+        text.push_str(&format!(" from {} {{{}}}", f.figure.name, entries_text(&f.cuts)));
+    }
     text
 }
