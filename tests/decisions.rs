@@ -178,3 +178,27 @@ fn a_task_figure_moves_the_derived_criterion_and_past_its_cut_the_placement() {
     assert_eq!(place(52), ("high".into(), "hw".into()), "78 / 52 = 1.5 reaches the cut");
     assert_eq!(place(53), ("low".into(), "sw".into()), "78 / 53 < 1.5: the fabric is no longer worth it");
 }
+
+/// A derived subcriterion can be a parent: a criterion's CPT over it keeps the uncertainty
+/// (the level is evidence, the criterion is drawn from its row). The expected utilities
+/// are those of the rows, by hand.
+#[test]
+fn a_criterion_can_depend_on_a_derived_subcriterion_through_its_cpt() {
+    let src = std::fs::read_to_string("spec/examples/derived_criteria.mission").unwrap();
+    let old = "  criterion speedup {high, low} weight 0.6 utility {high 1 low 0} from speedup {high 1.5}\n";
+    assert!(src.contains(old));
+    let new = "  subcriterion fast {yes, no} from speedup {yes 1.5}\n  \
+               criterion temporal {met, missed} weight 0.6 utility {met 1 missed 0}\n";
+    let cpt = "\n  temporal | fast {\n    yes: met 0.9 missed 0.1\n    no: met 0.2 missed 0.8\n  }\n}\n";
+    let spec = src.replace(old, new).trim_end().strip_suffix('}').unwrap().to_string() + cpt.trim_start_matches('\n');
+    let path = scratch("derived_parent.mission", &spec);
+    let trace = scratch("derived_parent.csv", "t,hm_alarm\n0,off\n");
+    let steps = run_json(path.to_str().unwrap(), trace.to_str().unwrap());
+    let alts = steps[0]["alternatives"].as_array().unwrap();
+    // HW: fast = yes, so 0.6 * 0.9, and area high (utility 0); SW: 0.6 * 0.2 + 0.4 (area low).
+    let eu = |k: usize| alts[k]["eu"].as_f64().unwrap();
+    assert!((eu(0) - 0.6 * 0.9).abs() < 1e-12, "{}", alts[0]);
+    assert!((eu(1) - (0.6 * 0.2 + 0.4)).abs() < 1e-12, "{}", alts[1]);
+    assert_eq!(alts[0]["derived"]["fast"]["level"], "yes");
+    assert_eq!(steps[0]["placement"]["motion_detection"], "hw");
+}
