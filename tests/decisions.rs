@@ -202,3 +202,22 @@ fn a_criterion_can_depend_on_a_derived_subcriterion_through_its_cpt() {
     assert_eq!(alts[0]["derived"]["fast"]["level"], "yes");
     assert_eq!(steps[0]["placement"]["motion_detection"], "hw");
 }
+
+/// An MCDM with no `decision`: the placements are generated from the tasks and told apart
+/// by criteria derived from their figures (speed-up at least 1.8 and area below 0.35 is
+/// only pose estimation in fabric: 252 / 127 = 1.98, 87 of 280 BRAM18 = 0.31).
+#[test]
+fn an_mcdm_without_a_decision_scores_generated_placements_by_their_figures() {
+    let trace = scratch("three_mcdm.csv", "t,hm_alarm\n0,off\n");
+    let steps = run_json("spec/examples/three_tasks_mcdm.mission", trace.to_str().unwrap());
+    let alts = steps[0]["alternatives"].as_array().unwrap();
+    assert_eq!(alts.len(), 4, "region labeling has no HW: 2 x 2 x 1");
+    let eus: Vec<f64> = alts.iter().map(|a| a["eu"].as_f64().unwrap()).collect();
+    assert_eq!(eus, [0.5, 0.5, 1.0, 0.5]);
+    assert_eq!(
+        steps[0]["placement"],
+        serde_json::json!({"motion_detection": "sw", "pose_estimation": "hw", "region_labeling": "sw"})
+    );
+    assert!((alts[2]["derived"]["speedup"]["value"].as_f64().unwrap() - 252.0 / 127.0).abs() < 1e-12);
+    assert!((alts[2]["derived"]["area"]["value"].as_f64().unwrap() - 87.0 / 280.0).abs() < 1e-12);
+}

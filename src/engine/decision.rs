@@ -114,6 +114,8 @@ pub struct Decider {
     alternatives: Vec<Vec<Alternative>>,
     /// How many MCDM variables are derived from figures.
     n_derived: usize,
+    /// The MCDM has no decision: the alternatives are generated from the tasks.
+    generated: bool,
     mcdm: Option<Mcdm>,
     input_state: Vec<Option<usize>>,
     fallback: Option<u16>,
@@ -130,10 +132,12 @@ impl Decider {
         let (input_vals, decision_vals) = match (&mcdm, mcdm_net) {
             (Some(m), Some(net)) => {
                 let (i, d) = m.input_and_decision();
-                (net.vars[i].states.clone(), net.vars[d].states.clone())
+                (net.vars[i].states.clone(), d.map_or_else(Vec::new, |d| net.vars[d].states.clone()))
             }
             _ => (Vec::new(), Vec::new()),
         };
+        // An MCDM without a decision scores generated placements by derived criteria.
+        let generated = mcdm.as_ref().is_some_and(|m| m.input_and_decision().1.is_none());
         let alternatives = states
             .iter()
             .map(|id| {
@@ -142,7 +146,9 @@ impl Decider {
                 };
                 let n = scenario.runs.len();
                 let tasks: Vec<String> = scenario.runs.iter().map(|r| model.tasks[r.task].name.clone()).collect();
-                let patterns: Vec<String> = if mcdm.is_some() {
+                let patterns: Vec<String> = if generated {
+                    implemented(model, scenario)
+                } else if mcdm.is_some() {
                     decision_vals.iter().filter(|p| parse_pattern(p).is_some_and(|s| s.len() == n)).cloned().collect()
                 } else {
                     implemented(model, scenario)
@@ -170,6 +176,7 @@ impl Decider {
         Decider {
             alternatives,
             n_derived,
+            generated,
             mcdm,
             input_state,
             fallback: dbn.fallback.map(|s| s as u16).or(emergency),
@@ -190,7 +197,8 @@ impl Decider {
         let mut best: Option<(usize, f64)> = None;
         for (k, alt) in alts.iter_mut().enumerate() {
             let derived: Vec<(usize, usize)> = alt.derived.iter().map(|&(v, _, s)| (v, s)).collect();
-            alt.eu = match (&mut self.mcdm, input, alt.mcdm_state) {
+            let state = alt.mcdm_state.or(self.generated.then_some(0));
+            alt.eu = match (&mut self.mcdm, input, state) {
                 (Some(m), Some(i), Some(d)) if derived.len() == self.n_derived => {
                     m.expected_utility(i, observed, d, &derived).ok()
                 }

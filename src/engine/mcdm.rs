@@ -23,7 +23,9 @@ struct Criterion {
 pub struct Mcdm {
     engine: StaticEngine,
     input: usize,
-    decision: usize,
+    /// The placement decision; `None` when the placements are generated and told apart
+    /// by derived criteria only.
+    decision: Option<usize>,
     /// Per MCDM input state, and per MCDM variable, what the evidence vector holds.
     externals: Vec<usize>,
     cards: Vec<usize>,
@@ -35,10 +37,10 @@ pub struct Mcdm {
 }
 
 impl Mcdm {
-    /// Compiles `net` (a validated MCDM: one input, one decision, weighted criteria).
+    /// Compiles `net` (a validated MCDM: one input, at most one decision, weighted criteria).
     pub fn new(net: &Network) -> Option<Mcdm> {
         let input = net.vars.iter().position(|v| v.kind == VarKind::Input)?;
-        let decision = net.decision()?;
+        let decision = net.decision();
         let externals: Vec<usize> = (0..net.vars.len()).filter(|&v| net.vars[v].kind == VarKind::External).collect();
         let criteria = net
             .vars
@@ -54,7 +56,7 @@ impl Mcdm {
         let cards: Vec<usize> = net.vars.iter().map(|v| v.states.len()).collect();
         let n_codes = externals.iter().try_fold(1usize, |acc, &v| acc.checked_mul(cards[v] + 1));
         let n_inputs = cards[input];
-        let n_alternatives = cards[decision];
+        let n_alternatives = decision.map_or(1, |d| cards[d]);
         let size = n_codes.and_then(|c| c.checked_mul(n_inputs)).and_then(|c| c.checked_mul(n_alternatives));
         let memo = match size {
             Some(n) if n <= MAX_MEMO => vec![f64::NAN; n],
@@ -74,8 +76,8 @@ impl Mcdm {
         })
     }
 
-    /// The MCDM's input variable (the scenario) and decision variable (the placement).
-    pub fn input_and_decision(&self) -> (usize, usize) {
+    /// The MCDM's input variable (the scenario) and decision variable (the placement), if any.
+    pub fn input_and_decision(&self) -> (usize, Option<usize>) {
         (self.input, self.decision)
     }
 
@@ -109,7 +111,9 @@ impl Mcdm {
             self.evidence[v] = observed.get(v).copied().flatten().map(usize::from).filter(|&s| s < self.cards[v]);
         }
         self.evidence[self.input] = Some(scenario);
-        self.evidence[self.decision] = Some(alternative);
+        if let Some(d) = self.decision {
+            self.evidence[d] = Some(alternative);
+        }
         for &(v, level) in derived {
             if let Some(e) = self.evidence.get_mut(v) {
                 *e = Some(level);

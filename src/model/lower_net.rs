@@ -349,20 +349,41 @@ impl Cx {
         ok.then(|| out.into_iter().map(Option::unwrap_or_default).collect())
     }
 
-    /// One decision per network; the DBN's decision states are the scenarios; the MCDM
+    fn check_input(&mut self, start: Span, vars: &[Var]) {
+        if vars.iter().filter(|v| v.kind == VarKind::Input).count() != 1 {
+            self.error(
+                "E0141",
+                "the mcdm block needs exactly one `input` (the scenario variable)",
+                start,
+                "expected `input scenario`",
+            );
+        }
+    }
+
+    /// One decision per network (an MCDM whose criteria are derived from the placements'
+    /// figures may have none: its placements are generated); the DBN's decision states are the scenarios; the MCDM
     /// has one input and placement patterns for every scenario's task count.
     fn check_roles(&mut self, net: NetId, block: &ast::NetBlock, vars: &[Var], names: &Names) {
         let start =
             Span::new(block.span.start as usize, block.span.start as usize + if net == NetId::Dbn { 7 } else { 4 });
         let decisions: Vec<usize> = (0..vars.len()).filter(|&k| vars[k].kind == VarKind::Decision).collect();
         match decisions.as_slice() {
+            // Placements generated from the tasks, scored by criteria derived from their figures.
+            [] if net == NetId::Mcdm && vars.iter().any(|v| v.derived.is_some()) => {
+                self.check_input(start, vars);
+                return;
+            }
             [] => {
                 let what = if net == NetId::Dbn { "the scenario node" } else { "the placement decision" };
                 self.error(
                     "E0139",
                     format!("no `decision` variable ({what})"),
                     start,
-                    "expected one `decision` variable in this block",
+                    if net == NetId::Dbn {
+                        "expected one `decision` variable in this block"
+                    } else {
+                        "expected a `decision` with a placement pattern per state, or criteria derived from the placements' figures (`from FIGURE {..}`)"
+                    },
                 );
                 return;
             }
@@ -398,14 +419,7 @@ impl Cx {
             }
             return;
         }
-        if vars.iter().filter(|v| v.kind == VarKind::Input).count() != 1 {
-            self.error(
-                "E0141",
-                "the mcdm block needs exactly one `input` (the scenario variable)",
-                start,
-                "expected `input scenario`",
-            );
-        }
+        self.check_input(start, vars);
         for st in &d.states {
             if parse_pattern(st).is_none() {
                 self.error(
