@@ -140,3 +140,39 @@ fn lpt_puts_each_task_on_the_least_loaded_core_longest_first() {
     assert_eq!(lpt_makespan(&jobs, 8), q(5));
     assert_eq!(lpt_makespan(&[], 2), q(0));
 }
+
+/// Every figure a derived criterion can read, on the case study's S0 (motion detection,
+/// pose estimation), against the arithmetic by hand: slice latencies with the 42 ms core,
+/// fabric shares of what the core (32,172 LUT, 7,446 FF, 73 DSP, 36 BRAM18) leaves, energies
+/// from the task blocks.
+#[test]
+fn placement_figures_match_the_hand_arithmetic() {
+    use sortie::model::FigureKind;
+    use sortie::model::placement::figure;
+    let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/spec/uav_case_study.mission")).unwrap();
+    let (m, _) = sortie::pipeline::load_model(&src).unwrap();
+    let s0 = m.scenarios.iter().find(|s| s.id == "S0").unwrap();
+    let at = |sites: [Site; 2], kind| {
+        let f = fit(&m, s0, &sites);
+        figure(&m, s0, &sites, &f, kind).unwrap().to_f64().unwrap()
+    };
+    let close = |a: f64, b: f64| assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+    let (md_hw, all_sw) = ([Site::Hw, Site::Sw], [Site::Sw, Site::Sw]);
+    let pe_hw = [Site::Sw, Site::Hw];
+    // Latency: max(SW makespan on 2 cores, HW) + 42 ms.
+    close(at(md_hw, FigureKind::Latency), 252.0 + 42.0);
+    close(at(pe_hw, FigureKind::Latency), 127.0 + 42.0);
+    // Speed-up against all-SW (252 + 42 ms).
+    close(at(all_sw, FigureKind::Speedup), 1.0);
+    close(at(pe_hw, FigureKind::Speedup), 294.0 / 169.0);
+    // Area: LUT 6,916 of 21,028 free against BRAM18 79 of 244 free; the larger share.
+    close(at(md_hw, FigureKind::Area), 6916.0 / 21028.0);
+    close(at(pe_hw, FigureKind::Area), 87.0 / 244.0);
+    close(at(all_sw, FigureKind::Area), 0.0);
+    // Energy: 20 mJ (HW) + 230 mJ (SW).
+    close(at(md_hw, FigureKind::Energy), 250.0);
+    // Efficiency: (speed-up - 1) / area; 0 with nothing in fabric.
+    close(at(pe_hw, FigureKind::Efficiency), (294.0 / 169.0 - 1.0) / (87.0 / 244.0));
+    close(at(md_hw, FigureKind::Efficiency), 0.0);
+    close(at(all_sw, FigureKind::Efficiency), 0.0);
+}
