@@ -221,3 +221,15 @@ fn an_mcdm_without_a_decision_scores_generated_placements_by_their_figures() {
     assert!((alts[2]["derived"]["speedup"]["value"].as_f64().unwrap() - 252.0 / 127.0).abs() < 1e-12);
     assert!((alts[2]["derived"]["area"]["value"].as_f64().unwrap() - 87.0 / 280.0).abs() < 1e-12);
 }
+
+/// `--explain` prints each alternative's derived levels with the figure they came from.
+#[test]
+fn explain_shows_each_derived_level_and_its_figure() {
+    let trace = scratch("derived_explain.csv", "t,hm_alarm\n0,off\n");
+    let o = sortie(&["run", "spec/examples/derived_criteria.mission", "--trace", trace.to_str().unwrap(), "--explain"]);
+    assert_eq!(o.status.code(), Some(0));
+    let text = String::from_utf8(o.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().filter(|l| l.contains("from its figures:")).collect();
+    assert!(lines[0].ends_with("from its figures: speedup high (speedup 2.2286), area high (area 0.2821)"), "{text}");
+    assert!(lines[1].ends_with("from its figures: speedup low (speedup 1.0000), area low (area 0.0000)"), "{text}");
+}
