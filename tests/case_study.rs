@@ -69,38 +69,71 @@ fn the_case_study_replays_the_papers_decisions() {
 }
 
 #[test]
-fn every_alternative_is_reported_with_its_cost_and_why_it_was_rejected() {
+fn every_alternative_is_generated_and_reported_with_its_cost() {
     let steps = replay();
     let s1 = &steps[4];
     let alts = s1["alternatives"].as_array().unwrap();
     let names: Vec<&str> = alts.iter().map(|a| a["name"].as_str().unwrap()).collect();
-    assert_eq!(
-        names,
-        [
-            "region_labeling=hw motion_detection=hw",
-            "region_labeling=hw motion_detection=sw",
-            "region_labeling=sw motion_detection=hw",
-            "region_labeling=sw motion_detection=sw"
-        ]
-    );
+    // Region labeling has no HW implementation, so it is never offered the fabric.
+    assert_eq!(names, ["region_labeling=sw motion_detection=hw", "region_labeling=sw motion_detection=sw"]);
     for a in alts {
-        assert_eq!(a["placement"]["motion_detection"], a["name"].as_str().unwrap().split(' ').nth(1).unwrap()[17..]);
-        let hw_first = a["placement"]["region_labeling"] == "hw";
-        assert_eq!(a["feasible"], !hw_first, "{a}");
-        if hw_first {
-            assert_eq!(a["reason"], "`region_labeling` has no HW implementation");
-        }
+        assert_eq!(a["feasible"], true, "{a}");
         for key in ["eu", "lut", "ff", "dsp", "bram18", "latency_ms"] {
             assert!(a[key].is_number(), "{key} in {a}");
         }
     }
-    // sw_hw: the decision core (32,172 LUTs, 42 ms) plus motion detection in fabric
-    // (13% of 53,200 = 6,916 LUTs, 35 ms) beside region labeling on a core (42 ms).
-    let chosen = &alts[2];
+    // The decision core (32,172 LUTs, 42 ms) plus motion detection in fabric (13% of
+    // 53,200 = 6,916 LUTs, 35 ms) beside region labeling on a core (42 ms).
+    let chosen = &alts[0];
     assert_eq!(chosen["lut"], 39088.0);
     assert_eq!(chosen["latency_ms"], 84.0);
-    let best =
-        alts.iter().filter(|a| a["feasible"] == true).map(|a| a["eu"].as_f64().unwrap()).fold(f64::MIN, f64::max);
+    let best = alts.iter().map(|a| a["eu"].as_f64().unwrap()).fold(f64::MIN, f64::max);
     assert_eq!(chosen["eu"].as_f64().unwrap(), best);
-    assert!(alts.iter().all(|a| a["eu"].is_number()), "the case study has an MCDM: every alternative is scored");
+}
+
+/// The levels the placements rest on, each from the figure it names, against the task
+/// figures by hand (Table III; the 50 ms frame period and 1 s slice of the spec).
+#[test]
+fn the_placement_rests_on_levels_derived_from_the_task_figures() {
+    let steps = replay();
+    let level = |a: &Value, v: &str| {
+        let d = &a["derived"][v];
+        (
+            d["figure"].as_str().unwrap().to_string(),
+            d["value"].as_f64().unwrap(),
+            d["level"].as_str().unwrap().to_string(),
+        )
+    };
+    let alts = steps[0]["alternatives"].as_array().unwrap();
+    let by_name = |n: &str| alts.iter().find(|a| a["name"] == n).unwrap_or_else(|| panic!("no {n}"));
+    // Motion detection keeps up with the 50 ms frame only in fabric (35 ms, not 78 ms);
+    // pose estimation runs once a slice (1000 ms over 252 ms or 127 ms).
+    let hw_sw = by_name("motion_detection=hw pose_estimation=sw");
+    let sw_hw = by_name("motion_detection=sw pose_estimation=hw");
+    let (fig, x, lvl) = level(hw_sw, "temporal");
+    assert_eq!((fig.as_str(), lvl.as_str()), ("headroom", "met"));
+    assert!((x - 50.0 / 35.0).abs() < 1e-12, "{x}");
+    let (_, x, lvl) = level(sw_hw, "temporal");
+    assert_eq!(lvl, "tight");
+    assert!((x - 50.0 / 78.0).abs() < 1e-12, "{x}");
+    // Speed-up over all-SW: two cores run 78 ms and 252 ms side by side, plus the core's 42 ms.
+    let (fig, x, lvl) = level(sw_hw, "gain");
+    assert_eq!((fig.as_str(), lvl.as_str()), ("speedup", "high"));
+    assert!((x - 294.0 / 169.0).abs() < 1e-12, "{x}");
+    let (_, x, lvl) = level(hw_sw, "gain");
+    assert_eq!((x, lvl.as_str()), (1.0, "low"));
+    // Both in fabric: 79 + 87 of the 244 BRAM18 the core leaves is the largest share.
+    let both = by_name("motion_detection=hw pose_estimation=hw");
+    let (fig, x, lvl) = level(both, "architecture");
+    assert_eq!((fig.as_str(), lvl.as_str()), ("area", "strained"));
+    assert!((x - 166.0 / 244.0).abs() < 1e-12, "{x}");
+    let (fig, x, lvl) = level(by_name("motion_detection=sw pose_estimation=sw"), "draw");
+    assert_eq!((fig.as_str(), x, lvl.as_str()), ("energy", 300.0, "over"));
+
+    let o =
+        common::sortie(&["run", "spec/uav_case_study.mission", "--trace", "spec/traces/case_study.csv", "--explain"]);
+    let text = String::from_utf8_lossy(&o.stdout);
+    for line in ["temporal met (headroom 1.4286)", "gain low (speedup 1.0000)", "architecture fits (area 0.3289)"] {
+        assert!(text.contains(line), "--explain lacks {line:?}:\n{text}");
+    }
 }

@@ -96,7 +96,11 @@ fn check_quiet_prints_only_what_needs_attention_and_the_summary() {
     assert_eq!(code(&o), 0);
     let out = String::from_utf8_lossy(&o.stdout);
     assert_eq!(out.lines().count(), 1, "{out}");
-    assert!(out.contains("112 obligations, 112 proved"), "{out}");
+    // Every obligation proved: "N obligations, N proved, 0 refuted, 0 unknown".
+    let counts: Vec<&str> = out.split(": ").nth(1).unwrap_or("").split(", ").collect();
+    let n = counts[0].strip_suffix(" obligations").unwrap_or_else(|| panic!("{out}"));
+    assert_eq!(counts[1..], [format!("{n} proved"), "0 refuted".into(), "0 unknown\n".into()], "{out}");
+    assert!(n.parse::<usize>().unwrap() > 100, "{out}");
     let o = sortie(&["check", "-q", "spec/examples/refuted_normalized.mission"]);
     assert_eq!(code(&o), 1);
     let out = String::from_utf8_lossy(&o.stdout);

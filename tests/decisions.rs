@@ -89,7 +89,7 @@ fn tied_placements_are_reported_with_the_rule_that_broke_the_tie() {
     let steps = run_json(spec, trace);
     assert_eq!(steps[0]["placement"]["motion_detection"], "hw");
     assert_eq!(steps[0]["tie_with"], serde_json::json!(["motion_detection=sw"]), "{}", steps[0]);
-    assert_eq!(steps[0]["tie_rule"], "declared order");
+    assert_eq!(steps[0]["tie_rule"], "generated order (HW first)");
     // Su has one eligible placement: nothing to tie with.
     assert!(steps[1].get("tie_with").is_none(), "{}", steps[1]);
     let o = sortie(&["run", spec, "--trace", trace, "--explain"]);

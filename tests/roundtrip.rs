@@ -133,6 +133,7 @@ fn random_model(seed: u64) -> Model {
             Task {
                 name: format!("task{k}"),
                 title: g.chance(50).then(|| format!("task \"{k}\" \\ title")),
+                period_ms: g.chance(30).then(|| fig(q(1 + g.below(100)), g.chance(50))),
                 sw: Some(Implementation { latency_ms: Some(fig(q(1 + g.below(300)), false)), ..Default::default() }),
                 hw,
             }

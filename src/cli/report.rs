@@ -164,10 +164,11 @@ impl<'m> Report<'m> {
         if let Some(ties) = self.ties(step) {
             writeln!(
                 out,
-                "  tie         {} has the EU of {} (within {:e}): the first in declared order is chosen",
+                "  tie         {} has the EU of {} (within {:e}): the first in {} is chosen",
                 step.placement().map_or("-", |a| a.name.as_str()),
                 ties.join(", "),
-                sortie::engine::decision::TIE_EU
+                sortie::engine::decision::TIE_EU,
+                sortie::engine::decision::tie_rule(self.model)
             )?;
         }
         Ok(())
@@ -238,7 +239,7 @@ impl<'m> Report<'m> {
         }
         if let Some(ties) = self.ties(step) {
             o["tie_with"] = json!(ties);
-            o["tie_rule"] = json!("declared order");
+            o["tie_rule"] = json!(sortie::engine::decision::tie_rule(self.model));
         }
         if let Some(reason) = step.fail_safe {
             o["fail_safe"] = json!(reason.to_string());

@@ -263,6 +263,14 @@ impl Decider {
     }
 }
 
+/// The order that breaks a tie: the spec's `decision` states, or the generated order
+/// (HW first, in `run` order) when the MCDM has no `decision`.
+pub fn tie_rule(model: &Model) -> &'static str {
+    let generated =
+        model.mcdm.as_ref().is_some_and(|m| !m.vars.iter().any(|v| v.kind == crate::model::VarKind::Decision));
+    if generated { "generated order (HW first)" } else { "declared order" }
+}
+
 /// The eligible alternatives other than `chosen` whose expected utility is within
 /// `TIE_EU` of the chosen one's: the ties declared order broke. Empty without an MCDM,
 /// where declared order is the rule itself.

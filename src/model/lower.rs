@@ -13,6 +13,8 @@ pub const MISSION_FIELDS: &[&str] = &["slice", "horizon", "tolerance", "interfac
 pub const PLATFORM_FIELDS: &[&str] = &["lut", "ff", "dsp", "bram18", "cpu_cores", "clock", "deadline"];
 /// The fields of a task's `sw` block.
 pub const SW_FIELDS: &[&str] = &["latency", "energy"];
+/// Fields of a task itself, beside its `sw`/`hw` blocks.
+pub const TASK_FIELDS: &[&str] = &["period"];
 /// The fields of a task's `hw` block and of the `decision_core` block.
 pub const FABRIC_FIELDS: &[&str] = &["latency", "energy", "lut", "ff", "dsp", "bram18"];
 
@@ -22,6 +24,7 @@ pub const FIELDS: &[(&str, &[&str])] = &[
     ("mission", MISSION_FIELDS),
     ("platform", PLATFORM_FIELDS),
     ("decision_core", FABRIC_FIELDS),
+    ("task", TASK_FIELDS),
     ("task sw", SW_FIELDS),
     ("task hw", FABRIC_FIELDS),
 ];
@@ -262,6 +265,7 @@ impl Cx {
         if !mcdms.is_empty() && mcdm.is_none() {
             return None;
         }
+        self.unread_fields(&task_items, core, mcdm.as_ref());
         let (mut dbn, mut mcdm) = (dbn?, mcdm);
         if let Some(tol) = mission.as_ref().and_then(|m: &Mission| m.tolerance.clone()) {
             self.renormalise(NetId::Dbn, &mut dbn, &tol);
@@ -280,6 +284,43 @@ impl Cx {
             dbn,
             mcdm,
         })
+    }
+
+    /// Warns (`W0004`) at a figure that only a derived criterion reads when none is derived
+    /// from it: `energy` without `from energy`, `period` without `from headroom`. One warning
+    /// per field name, at its first use, counting the others.
+    fn unread_fields(&mut self, tasks: &[&ast::Task], core: Option<&ast::Block>, mcdm: Option<&Network>) {
+        let derived_from = |k: FigureKind| {
+            mcdm.is_some_and(|m| m.vars.iter().any(|v| v.derived.as_ref().is_some_and(|d| d.figure == k)))
+        };
+        for (key, figure) in [("energy", FigureKind::Energy), ("period", FigureKind::Headroom)] {
+            if derived_from(figure) {
+                continue;
+            }
+            let blocks = tasks.iter().flat_map(|t| [t.sw.as_ref(), t.hw.as_ref()]).flatten().chain(core);
+            let in_blocks = blocks.flat_map(|b| b.fields.iter());
+            let uses: Vec<Span> = tasks
+                .iter()
+                .flat_map(|t| t.fields.iter())
+                .chain(in_blocks)
+                .filter(|f| f.key.name == key)
+                .map(|f| f.span)
+                .collect();
+            let Some(&first) = uses.iter().min_by_key(|s| s.start) else { continue };
+            let mut d = Diagnostic::warning(
+                "W0004",
+                format!("`{key}` is read by nothing: no MCDM criterion is derived `from {}`", figure.name()),
+                first,
+                "unread",
+            )
+            .with_note(
+                "derive a criterion or subcriterion from it (LANGUAGE.md, \"Derived criteria\"), or delete the field",
+            );
+            if uses.len() > 1 {
+                d = d.with_note(format!("{} more `{key}` field(s) in this spec are unread too", uses.len() - 1));
+            }
+            self.diags.push(d);
+        }
     }
 
     /// Divides every row that `tolerance` accepts but that does not sum to exactly 1 by
@@ -602,7 +643,20 @@ impl Cx {
                     "it cannot run anywhere",
                 );
             }
-            out.push(Task { name: t.name.name.clone(), title: t.title.as_ref().map(|s| s.value.clone()), sw, hw });
+            let own = ast::Block { name: None, fields: t.fields.clone(), span: t.span };
+            let mut period_ms = None;
+            for f in self.fields(&own, TASK_FIELDS, &format!("task `{}`", t.name.name)) {
+                // "period": the only task-level field.
+                period_ms =
+                    self.ranged(f, UnitKind::Time, Range::Positive).map(|value| Figure { value, assumed: f.assumed });
+            }
+            out.push(Task {
+                name: t.name.name.clone(),
+                title: t.title.as_ref().map(|s| s.value.clone()),
+                period_ms,
+                sw,
+                hw,
+            });
         }
         out
     }

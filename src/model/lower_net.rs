@@ -2,6 +2,7 @@
 
 use super::lower::{Cx, MAX_MAGNITUDE, Names, Range, unknown};
 use super::num::Q;
+use super::placement::parse_pattern;
 use super::*;
 use crate::spec::ast::{self, Decl, Dist, Pat, RowKey};
 use crate::spec::{Diagnostic, Span};
@@ -442,6 +443,44 @@ impl Cx {
                 }
             }
         }
+        self.deprecated_patterns(d, dspan, names);
+    }
+
+    /// Positional patterns still work, with a warning (`W0005`) that shows what one of them
+    /// means in each scenario, named by task, and the form that replaces them.
+    fn deprecated_patterns(&mut self, d: &Var, dspan: Span, names: &Names) {
+        // The first of the longest mixed patterns shows best that one word names different
+        // tasks per scenario (`max_by_key` keeps the last maximum, hence `rev`).
+        let mixed = |p: &Vec<super::placement::Site>| p.iter().any(|s| *s != p[0]);
+        let Some(pat) = d
+            .states
+            .iter()
+            .rev()
+            .filter_map(|st| Some((st, parse_pattern(st)?)))
+            .max_by_key(|(_, p)| (p.len(), mixed(p)))
+        else {
+            return;
+        };
+        let mut w = Diagnostic::warning(
+            "W0005",
+            format!("placement patterns such as `{}` are positional and deprecated", pat.0),
+            dspan,
+            "positional placements",
+        );
+        for s in names.scenarios.iter().filter(|s| s.runs.len() == pat.1.len()) {
+            let named: Vec<String> = s
+                .runs
+                .iter()
+                .zip(&pat.1)
+                .map(|(r, site)| format!("{}={}", names.tasks[r.task].name, site.name()))
+                .collect();
+            w = w.with_note(format!("in `{}`, `{}` is `{}`", s.id, pat.0, named.join(" ")));
+        }
+        w = w.with_note(
+            "omit the `decision` and derive the criteria from the placements' figures (`from speedup {high 1.5}`, \
+             LANGUAGE.md \"Derived criteria\"): the placements are then generated and named by task",
+        );
+        self.diags.push(w);
     }
 
     fn cpt(&mut self, net: NetId, c: &ast::CptDecl, network: &mut Network, seen: &mut [Option<Span>]) {
@@ -765,17 +804,6 @@ fn pat_span(pats: &[Pat]) -> Span {
         (Some(a), Some(b)) => sp(a).to(sp(b)),
         _ => Span::default(),
     }
-}
-
-/// `hw_sw` -> `[true, false]` (true = hw).
-pub fn parse_pattern(s: &str) -> Option<Vec<bool>> {
-    s.split('_')
-        .map(|p| match p {
-            "hw" => Some(true),
-            "sw" => Some(false),
-            _ => None,
-        })
-        .collect()
 }
 
 /// Every placement pattern for `n` tasks, `hw` first (`hw_hw, hw_sw, sw_hw, sw_sw`).

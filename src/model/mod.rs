@@ -186,6 +186,9 @@ pub struct Task {
     pub name: String,
     /// Its description.
     pub title: Option<String>,
+    /// How often it takes a new input (ms), when faster than once a slice: a task that
+    /// processes every camera frame must finish one within the frame interval.
+    pub period_ms: Option<Figure<Q>>,
     /// On the ARM cores.
     pub sw: Option<Implementation>,
     /// In fabric.
@@ -331,12 +334,21 @@ pub enum FigureKind {
     Energy,
     /// Speed-up gained per share of fabric: (speedup - 1) / area, 0 without fabric.
     Efficiency,
+    /// How many times over the slowest task keeps up with its input: the least, over the
+    /// tasks, of the task's period (else the slice) over its latency where it runs.
+    Headroom,
 }
 
 impl FigureKind {
     /// Every figure, in documentation order.
-    pub const ALL: [FigureKind; 5] =
-        [FigureKind::Latency, FigureKind::Speedup, FigureKind::Area, FigureKind::Energy, FigureKind::Efficiency];
+    pub const ALL: [FigureKind; 6] = [
+        FigureKind::Latency,
+        FigureKind::Speedup,
+        FigureKind::Area,
+        FigureKind::Energy,
+        FigureKind::Efficiency,
+        FigureKind::Headroom,
+    ];
 
     /// The name in specs.
     pub fn name(self) -> &'static str {
@@ -346,6 +358,7 @@ impl FigureKind {
             FigureKind::Area => "area",
             FigureKind::Energy => "energy",
             FigureKind::Efficiency => "efficiency",
+            FigureKind::Headroom => "headroom",
         }
     }
 }

@@ -38,6 +38,16 @@ impl Site {
     }
 }
 
+impl crate::model::Task {
+    /// Its implementation at `site`, if it has one.
+    pub fn implementation(&self, site: Site) -> Option<&Implementation> {
+        match site {
+            Site::Hw => self.hw.as_ref(),
+            Site::Sw => self.sw.as_ref(),
+        }
+    }
+}
+
 /// A fabric resource.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Resource {
@@ -274,11 +284,7 @@ pub fn fit(model: &Model, scenario: &Scenario, sites: &[Site]) -> Fit {
     }
     for (run, &site) in scenario.runs.iter().zip(sites) {
         let task = &model.tasks[run.task];
-        let imp = match site {
-            Site::Hw => task.hw.as_ref(),
-            Site::Sw => task.sw.as_ref(),
-        };
-        let Some(imp) = imp else {
+        let Some(imp) = task.implementation(site) else {
             reasons.push(Infeasible::NoImplementation { task: task.name.clone(), site });
             continue;
         };
@@ -370,13 +376,11 @@ pub fn figure(model: &Model, scenario: &Scenario, sites: &[Site], placed: &Fit, 
             Some(share)
         }
         FigureKind::Energy => {
-            let mut sum = Q::zero();
+            // The decision core runs in every slice; its energy, when declared, counts too.
+            let mut sum = model.decision_core.energy_mj.as_ref().map_or_else(Q::zero, |e| e.value.clone());
             for (run, &site) in scenario.runs.iter().zip(sites) {
                 let task = &model.tasks[run.task];
-                let imp = match site {
-                    Site::Hw => task.hw.as_ref(),
-                    Site::Sw => task.sw.as_ref(),
-                }?;
+                let imp = task.implementation(site)?;
                 sum += &imp.energy_mj.as_ref()?.value;
             }
             Some(sum)
@@ -385,6 +389,26 @@ pub fn figure(model: &Model, scenario: &Scenario, sites: &[Site], placed: &Fit, 
             let speedup = figure(model, scenario, sites, placed, FigureKind::Speedup)?;
             let area = figure(model, scenario, sites, placed, FigureKind::Area)?;
             Some(if area.is_zero() { Q::zero() } else { (speedup - Q::from_integer(1.into())) / area })
+        }
+        FigureKind::Headroom => {
+            // A task of zero latency keeps up with anything; with no other task the figure
+            // is undefined rather than an arbitrary large number.
+            let mut least: Option<Q> = None;
+            for (run, &site) in scenario.runs.iter().zip(sites) {
+                let task = &model.tasks[run.task];
+                let imp = task.implementation(site)?;
+                let latency = &imp.latency_ms.as_ref()?.value;
+                if latency.is_zero() {
+                    continue;
+                }
+                let period = task.period_ms.as_ref().map_or(&model.mission.slice_ms, |p| &p.value);
+                let h = period / latency;
+                least = Some(match least {
+                    Some(l) if l <= h => l,
+                    _ => h,
+                });
+            }
+            least
         }
     }
 }

@@ -73,6 +73,7 @@ pub fn raise(model: &Model) -> Ast {
         items.push(Item::Task(crate::spec::ast::Task {
             name: id(&t.name),
             title: title(&t.title),
+            fields: t.period_ms.iter().map(|p| field("period", &p.value, Some("ms"), p.assumed)).collect(),
             sw: t.sw.as_ref().map(|i| block(Some("sw"), implementation(i))),
             hw: t.hw.as_ref().map(|i| block(Some("hw"), implementation(i))),
             span: Span::default(),

@@ -18,6 +18,11 @@ pub fn check_wellformed(model: &Model, spans: &SpanTable) -> Report {
     }
     for (net_id, net) in &nets {
         for var in 0..net.vars.len() {
+            // A derived variable's table is synthesized (its state is entered as evidence),
+            // not written: there is no row of the spec to check.
+            if net.vars[var].derived.is_some() {
+                continue;
+            }
             for initial in [true, false] {
                 let cpt = if initial { &net.initial[var] } else { &net.cpt[var] };
                 if let Some(cpt) = cpt {

@@ -116,6 +116,8 @@ pub struct Task {
     pub name: Ident,
     /// Optional description.
     pub title: Option<Str>,
+    /// Task-level fields (`period`), in order.
+    pub fields: Vec<Field>,
     /// The software implementation's figures.
     pub sw: Option<Block>,
     /// The hardware implementation's figures.

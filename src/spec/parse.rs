@@ -190,16 +190,22 @@ fn fields_block(i: In<'_>) -> PResult<'_, Block> {
             return Ok((rest, Block { name: None, fields, span: open.to(close) }));
         }
         let (rest, key) = ident(i).map_err(|_| expect_err(i, &["a field name", "`}`"]))?;
-        let (rest, value) = cut(number(rest))?;
-        let (rest, unit) = unit(rest)?;
-        let (rest, assumed) = match kw("assumed", "`assumed`")(rest) {
-            Ok((r, _)) => (r, true),
-            Err(_) => (rest, false),
-        };
-        let span = Span::new(key.span.start as usize, end_of(rest));
-        fields.push(Field { key, value, unit, assumed, span });
+        let (rest, f) = field_value(rest, key)?;
+        fields.push(f);
         i = rest;
     }
+}
+
+/// The rest of a field after its name: `value [unit] [assumed]`.
+fn field_value(i: In<'_>, key: Ident) -> PResult<'_, Field> {
+    let (rest, value) = cut(number(i))?;
+    let (rest, unit) = unit(rest)?;
+    let (rest, assumed) = match kw("assumed", "`assumed`")(rest) {
+        Ok((r, _)) => (r, true),
+        Err(_) => (rest, false),
+    };
+    let span = Span::new(key.span.start as usize, end_of(rest));
+    Ok((rest, Field { key, value, unit, assumed, span }))
 }
 
 fn expect_err(i: In<'_>, what: &[&'static str]) -> nom::Err<PErr> {
@@ -212,16 +218,21 @@ fn task(i: In<'_>) -> PResult<'_, Item> {
     let (i, name) = cut(ident(i))?;
     let (i, title) = opt_string(i)?;
     let (mut i, _) = cut(sym('{', "`{`")(i))?;
-    let (mut sw, mut hw) = (None, None);
+    let (mut sw, mut hw, mut fields) = (None, None, Vec::new());
     loop {
         if peek_sym(i, '}') {
             let (rest, _) = sym('}', "`}`")(i)?;
             let span = Span::new(start, end_of(rest));
-            return Ok((rest, Item::Task(Task { name, title, sw, hw, span })));
+            return Ok((rest, Item::Task(Task { name, title, fields, sw, hw, span })));
         }
         let is_sw = peek_kw(i, "sw");
         if !is_sw && !peek_kw(i, "hw") {
-            return Err(expect_err(i, &["`sw`", "`hw`", "`}`"]));
+            // A task-level field (`period`); lowering says which names it knows.
+            let (rest, key) = ident(i).map_err(|_| expect_err(i, &["`sw`", "`hw`", "a field name", "`}`"]))?;
+            let (rest, f) = field_value(rest, key)?;
+            fields.push(f);
+            i = rest;
+            continue;
         }
         let (rest, key) = ident(i)?;
         let (rest, mut block) = cut(fields_block(rest))?;

@@ -121,6 +121,9 @@ impl Printer<'_> {
                 let mut head = format!("task {}", t.name.name);
                 push_title(&mut head, &t.title);
                 self.open(t.span, &head);
+                for f in &t.fields {
+                    self.field(f);
+                }
                 for b in [&t.sw, &t.hw].into_iter().flatten() {
                     let key = b.name.as_ref().map_or("sw", |n| n.name.as_str()).to_string();
                     self.fields(&key, b);
@@ -156,19 +159,23 @@ impl Printer<'_> {
         };
         self.open(b.span, &head);
         for f in &b.fields {
-            let mut text = format!("{} {}", f.key.name, f.value.text);
-            if let Some(u) = &f.unit {
-                if u.name != "%" {
-                    text.push(' ');
-                }
-                text.push_str(&u.name);
-            }
-            if f.assumed {
-                text.push_str(" assumed");
-            }
-            self.line(f.span, &text);
+            self.field(f);
         }
         self.close(b.span);
+    }
+
+    fn field(&mut self, f: &Field) {
+        let mut text = format!("{} {}", f.key.name, f.value.text);
+        if let Some(u) = &f.unit {
+            if u.name != "%" {
+                text.push(' ');
+            }
+            text.push_str(&u.name);
+        }
+        if f.assumed {
+            text.push_str(" assumed");
+        }
+        self.line(f.span, &text);
     }
 
     fn net(&mut self, keyword: &str, n: &NetBlock) {

@@ -99,13 +99,13 @@ module sortie_decision_core (
     begin
       case (k)
         0: choice0 = 16'h1;
-        1: choice0 = 16'h2;
-        2: choice0 = 16'h1;
-        3: choice0 = 16'h1;
-        4: choice0 = 16'h1;
+        1: choice0 = 16'h0;
+        2: choice0 = 16'h0;
+        3: choice0 = 16'h2;
+        4: choice0 = 16'h0;
         5: choice0 = 16'h1;
         6: choice0 = 16'h1;
-        7: choice0 = 16'h1;
+        7: choice0 = 16'h0;
         default: choice0 = {16{1'b1}};
       endcase
     end
