@@ -233,3 +233,48 @@ fn explain_shows_each_derived_level_and_its_figure() {
     assert!(lines[0].ends_with("from its figures: speedup high (speedup 2.2286), area high (area 0.2821)"), "{text}");
     assert!(lines[1].ends_with("from its figures: speedup low (speedup 1.0000), area low (area 0.0000)"), "{text}");
 }
+
+/// `pin` restricts the generated alternatives: with pose estimation held in fabric, S0
+/// offers only the two placements that keep it there, and the better of those two is
+/// chosen (the same EUs as unpinned, since pinning removes alternatives and scores none).
+#[test]
+fn a_pin_restricts_the_alternatives_and_the_best_remaining_one_is_chosen() {
+    let trace = "spec/traces/case_study.csv";
+    let free = run_json("spec/uav_case_study.mission", trace);
+    let src = std::fs::read_to_string("spec/uav_case_study.mission").unwrap();
+    let old = "  run motion_detection(front), pose_estimation(bottom)\n  priority 8\n";
+    assert!(src.contains(old));
+    let pinned = src.replace(old, &format!("{old}  pin pose_estimation=hw\n"));
+    let path = scratch("pinned.mission", &pinned);
+    let o = sortie(&["check", "--quiet", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
+    let steps = run_json(path.to_str().unwrap(), trace);
+    let names = |s: &Value| -> Vec<String> {
+        s["alternatives"].as_array().unwrap().iter().map(|a| a["name"].as_str().unwrap().to_string()).collect()
+    };
+    assert_eq!(names(&steps[0]), ["motion_detection=hw pose_estimation=hw", "motion_detection=sw pose_estimation=hw"]);
+    let eu_of = |s: &Value, n: &str| {
+        s["alternatives"].as_array().unwrap().iter().find(|a| a["name"] == n).unwrap()["eu"].as_f64().unwrap()
+    };
+    for n in names(&steps[0]) {
+        assert_eq!(eu_of(&steps[0], &n), eu_of(&free[0], &n), "{n}");
+    }
+    // The chosen placement is the better of the two left (motion detection on a core, 0.749
+    // against 0.577 with both in fabric).
+    let best = names(&steps[0]).into_iter().max_by(|a, b| eu_of(&free[0], a).total_cmp(&eu_of(&free[0], b))).unwrap();
+    let chosen = steps[0]["placement"].as_object().unwrap();
+    assert_eq!(
+        best,
+        format!(
+            "motion_detection={} pose_estimation={}",
+            chosen["motion_detection"].as_str().unwrap(),
+            chosen["pose_estimation"].as_str().unwrap()
+        )
+    );
+    assert_eq!(best, "motion_detection=sw pose_estimation=hw");
+    // S1 is not pinned: unchanged.
+    assert_eq!(names(&steps[4]), names(&free[4]));
+    // The pin is kept by `fmt` and by the model's own printer.
+    let o = sortie(&["fmt", "--check", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stdout));
+}

@@ -146,7 +146,14 @@ fn random_model(seed: u64) -> Model {
             title: Some(format!("scenario {k}")),
             runs: {
                 let picked: Vec<usize> = (0..n_tasks).filter(|_| g.chance(40)).take(2).collect();
-                picked.into_iter().map(|t| TaskRun { task: t, camera: g.chance(50).then_some(Camera::Front) }).collect()
+                picked
+                    .into_iter()
+                    .map(|t| TaskRun {
+                        task: t,
+                        camera: g.chance(50).then_some(Camera::Front),
+                        pin: g.chance(20).then_some(sortie::model::placement::Site::Sw),
+                    })
+                    .collect()
             },
             priority: 2 + k as u32,
             emergency: false,

@@ -153,10 +153,14 @@ impl Decider {
                 } else {
                     implemented(model, scenario)
                 };
+                // A `pin` holds a task to one site: the alternatives that move it are not offered.
+                let pinned =
+                    |sites: &[Site]| scenario.runs.iter().zip(sites).all(|(r, s)| r.pin.is_none_or(|p| p == *s));
                 patterns
                     .into_iter()
-                    .map(|pattern| {
-                        let sites = parse_pattern(&pattern).unwrap_or_default();
+                    .map(|pattern| (parse_pattern(&pattern).unwrap_or_default(), pattern))
+                    .filter(|(sites, _)| pinned(sites))
+                    .map(|(sites, pattern)| {
                         let fit = fit(model, scenario, &sites);
                         let f = &fit.fabric;
                         let usage = [&f.lut, &f.ff, &f.dsp, &f.bram18, &fit.latency_ms].map(to_f64);

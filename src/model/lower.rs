@@ -661,6 +661,50 @@ impl Cx {
         out
     }
 
+    /// Holds the runs named in the scenario's `pin` clause to their sites: each must be a
+    /// task the scenario runs, once, at a site it has an implementation for.
+    fn pins(&mut self, s: &ast::Scenario, runs: &mut [TaskRun], tasks: &[&ast::Task]) {
+        for p in &s.pins {
+            let site = match p.site.name.as_str() {
+                "hw" => super::placement::Site::Hw,
+                "sw" => super::placement::Site::Sw,
+                other => {
+                    self.error("E0163", format!("`{other}` is not a site"), p.site.span, "expected `hw` or `sw`");
+                    continue;
+                }
+            };
+            let Some(k) = tasks.iter().position(|t| t.name.name == p.task.name) else {
+                self.task_ref(&p.task, tasks);
+                continue;
+            };
+            let Some(run) = runs.iter_mut().find(|r| r.task == k) else {
+                self.error(
+                    "E0164",
+                    format!("scenario `{}` does not run `{}`", s.id.name, p.task.name),
+                    p.task.span,
+                    "only a task in the `run` list can be pinned",
+                );
+                continue;
+            };
+            let has = match site {
+                super::placement::Site::Hw => tasks[k].hw.is_some(),
+                super::placement::Site::Sw => tasks[k].sw.is_some(),
+            };
+            if !has {
+                self.error(
+                    "E0165",
+                    format!("`{}` has no {} implementation to pin it to", p.task.name, site.name().to_uppercase()),
+                    p.span,
+                    format!("no `{}` block in task `{}`", site.name(), p.task.name),
+                );
+            } else if run.pin.is_some() {
+                self.error("E0164", format!("`{}` is pinned twice", p.task.name), p.span, "already pinned");
+            } else {
+                run.pin = Some(site);
+            }
+        }
+    }
+
     fn scenarios(&mut self, items: &[&ast::Scenario], tasks: &[&ast::Task]) -> Vec<Scenario> {
         let mut out: Vec<Scenario> = Vec::new();
         let mut emergencies: Vec<Span> = Vec::new();
@@ -685,8 +729,9 @@ impl Cx {
                         "already listed",
                     );
                 }
-                runs.push(TaskRun { task, camera });
+                runs.push(TaskRun { task, camera, pin: None });
             }
+            self.pins(s, &mut runs, tasks);
             if runs.len() > MAX_RUNS {
                 self.error(
                     "E0112",

@@ -221,6 +221,8 @@ pub struct TaskRun {
     pub task: usize,
     /// Its camera.
     pub camera: Option<Camera>,
+    /// The site the scenario's `pin` holds it to; `None`: any it has.
+    pub pin: Option<placement::Site>,
 }
 
 /// A mission scenario.

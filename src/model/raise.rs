@@ -94,6 +94,18 @@ pub fn raise(model: &Model) -> Ast {
                 .collect(),
             priority: Some(num(&count(s.priority.into()))),
             emergency: s.emergency.then_some(Span::default()),
+            pins: s
+                .runs
+                .iter()
+                .filter_map(|r| {
+                    let site = r.pin?;
+                    Some(crate::spec::ast::Pin {
+                        task: id(&model.tasks[r.task].name),
+                        site: id(site.name()),
+                        span: Span::default(),
+                    })
+                })
+                .collect(),
             span: Span::default(),
         }));
     }

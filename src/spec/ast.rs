@@ -139,6 +139,19 @@ pub struct Scenario {
     pub priority: Option<Number>,
     /// The `emergency` flag.
     pub emergency: Option<Span>,
+    /// `pin task=hw, ...`: the sites some of its tasks are held to.
+    pub pins: Vec<Pin>,
+    /// Where.
+    pub span: Span,
+}
+
+/// `task=site` in a scenario's `pin` clause.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Pin {
+    /// The task.
+    pub task: Ident,
+    /// `hw` or `sw`.
+    pub site: Ident,
     /// Where.
     pub span: Span,
 }

@@ -18,7 +18,7 @@ pub const ITEM_KEYWORDS: &[&str] =
 
 /// The clauses a `scenario` block accepts (`spec/LANGUAGE.md` documents each; `tests/docs.rs`
 /// checks the table lists them).
-pub const SCENARIO_CLAUSES: &[&str] = &["run", "priority", "emergency"];
+pub const SCENARIO_CLAUSES: &[&str] = &["run", "priority", "emergency", "pin"];
 
 /// The clauses a variable declaration accepts after its states, in this order.
 pub const VARIABLE_CLAUSES: &[&str] = &["reads", "above", "weight", "utility", "from"];
@@ -258,7 +258,15 @@ fn scenario(i: In<'_>) -> PResult<'_, Item> {
     let (i, id) = cut(ident(i))?;
     let (i, title) = opt_string(i)?;
     let (mut i, _) = cut(sym('{', "`{`")(i))?;
-    let mut sc = Scenario { id, title, runs: Vec::new(), priority: None, emergency: None, span: Span::default() };
+    let mut sc = Scenario {
+        id,
+        title,
+        runs: Vec::new(),
+        priority: None,
+        emergency: None,
+        pins: Vec::new(),
+        span: Span::default(),
+    };
     loop {
         if peek_sym(i, '}') {
             let (rest, _) = sym('}', "`}`")(i)?;
@@ -287,8 +295,23 @@ fn scenario(i: In<'_>) -> PResult<'_, Item> {
             let (rest, id) = ident(i)?;
             sc.emergency = Some(id.span);
             i = rest;
+        } else if clause == Some("pin") {
+            let (mut rest, _) = ident(i)?;
+            loop {
+                let (r, task) = cut(ident(rest))?;
+                let (r, _) = cut(sym('=', "`=`")(r))?;
+                let (r, site) = cut(ident(r))?;
+                let span = task.span.to(site.span);
+                sc.pins.push(Pin { task, site, span });
+                rest = r;
+                match sym(',', "`,`")(rest) {
+                    Ok((r, _)) => rest = r,
+                    Err(_) => break,
+                }
+            }
+            i = rest;
         } else {
-            return Err(expect_err(i, &["`run`", "`priority`", "`emergency`", "`}`"]));
+            return Err(expect_err(i, &["`run`", "`priority`", "`emergency`", "`pin`", "`}`"]));
         }
     }
 }

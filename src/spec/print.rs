@@ -145,6 +145,11 @@ impl Printer<'_> {
                 if let Some(sp) = s.emergency {
                     self.line(sp, "emergency");
                 }
+                if let Some(first) = s.pins.first() {
+                    let pins: Vec<String> = s.pins.iter().map(|p| format!("{}={}", p.task.name, p.site.name)).collect();
+                    let span = first.span.to(s.pins[s.pins.len() - 1].span);
+                    self.line(span, &format!("pin {}", pins.join(", ")));
+                }
                 self.close(s.span);
             }
             Item::Network(n) => self.net("network", n),
