@@ -1,6 +1,7 @@
 //! Criterion benchmarks of the compiled engine: static queries on bnlearn networks and
 //! DBN slice updates: filtering alone (marginals, prediction, ranking), and the whole
 //! slice (plus thresholds, MCDM expected utilities and placement).
+//! Static queries on the two plan forms for networks with large cliques (water, pigs).
 //! Run: `cargo bench --bench inference`; figures are recorded in BENCHMARKS.md.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -95,14 +96,30 @@ fn alarm_five_evidence(c: &mut Criterion) {
         ev[v] = Some(net.vars[v].states.iter().position(|s| s == state).unwrap());
     }
     let mut engine = StaticEngine::new(&net);
-    eprintln!(
-        "alarm plan: {} nodes, {} ops, {} params",
-        engine.plan().nodes.len(),
-        engine.plan().n_ops(),
-        engine.plan().params.len()
-    );
+    if let Some(plan) = engine.plan() {
+        eprintln!("alarm plan: {} nodes, {} ops, {} params", plan.nodes.len(), plan.n_ops(), plan.params.len());
+    }
     c.bench_function("alarm_all_marginals_5_evidence", |b| b.iter(|| black_box(engine.query(black_box(&ev)).unwrap())));
 }
 
-criterion_group!(benches, alarm_five_evidence, case_study_slice, patrol_30_slice);
+/// Every marginal of water and of pigs (the two reference networks with large cliques),
+/// empty evidence, on each plan form.
+fn large_cliques(c: &mut Criterion) {
+    use sortie::infer::PlanForm;
+    for (name, src) in [
+        ("water", include_str!("../tests/reference/bnlearn/water.bif")),
+        ("pigs", include_str!("../tests/reference/bnlearn/pigs.bif")),
+    ] {
+        let net = sortie::bif::parse_bif(src).expect("network reads").network;
+        let ev = vec![None; net.vars.len()];
+        for (form, label) in [(PlanForm::Factor, "factor"), (PlanForm::Circuit, "circuit")] {
+            let mut engine = StaticEngine::with_form(&net, form, u128::MAX).expect("no limit");
+            c.bench_function(&format!("{name}_all_marginals_{label}"), |b| {
+                b.iter(|| black_box(engine.evaluate(black_box(&ev)).unwrap()))
+            });
+        }
+    }
+}
+
+criterion_group!(benches, alarm_five_evidence, case_study_slice, patrol_30_slice, large_cliques);
 criterion_main!(benches);

@@ -1,7 +1,8 @@
 //! Exact queries on a static network through its compiled plan: P(e) and every marginal,
 //! from one forward and one backward pass, with storage allocated once per network.
 
-use crate::compile::{Plan, SliceKind, compile};
+use crate::compile::factor::{self, FactorPlan};
+use crate::compile::{Plan, SliceKind, compile, order};
 use crate::model::Network;
 
 /// Why a query has no answer.
@@ -31,36 +32,130 @@ pub struct Posterior {
     pub marginals: Vec<Vec<f64>>,
 }
 
+/// Which plan form answers the queries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlanForm {
+    /// The documented size rule: the scalar circuit up to `CIRCUIT_MAX_ENTRIES` clique
+    /// entries, the factor plan above.
+    Auto,
+    /// The scalar circuit (one node per product of table entries).
+    Circuit,
+    /// Dense tables over index maps (`compile::factor`).
+    Factor,
+}
+
+/// The largest elimination (total clique entries, `compile::order::Order::clique_entries`)
+/// compiled to a scalar circuit under `PlanForm::Auto`. Up to here a circuit's per-query
+/// speed wins and its size (a few nodes per entry) stays in the megabytes; above it the
+/// circuit's build time and memory grow with the entries while the factor plan stores only
+/// the messages.
+pub const CIRCUIT_MAX_ENTRIES: u128 = 1 << 16;
+
+/// The default limit on total clique entries (`--max-entries` raises it): about 2 x 10^9,
+/// tens of seconds a query.
+pub const DEFAULT_MAX_ENTRIES: u128 = 1 << 31;
+
+/// Why a network is not compiled.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TooLarge {
+    /// A lower bound on the total clique entries of the best order found: the search of
+    /// each order stops once it passes the limit.
+    pub estimate: u128,
+    /// The limit.
+    pub limit: u128,
+    /// The largest clique of that order so far, as entries.
+    pub largest: u128,
+}
+
+impl std::fmt::Display for TooLarge {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the network's elimination needs more than {} clique entries (a clique of {} so far), \
+             the limit is {}; `--max-entries N` raises it",
+            self.estimate, self.largest, self.limit
+        )
+    }
+}
+
+// One per engine, never in a collection: the size of the circuit variant costs nothing.
+#[allow(clippy::large_enum_variant)]
+enum Form {
+    Circuit {
+        plan: Plan,
+        params: Vec<f64>,
+        indicators: Vec<f64>,
+        values: Vec<f64>,
+        adjoint: Vec<f64>,
+        marginals: Vec<f64>,
+    },
+    Factor(Box<FactorPlan>),
+}
+
 /// A compiled static network with its evaluation storage.
 pub struct StaticEngine {
-    plan: Plan,
-    params: Vec<f64>,
-    indicators: Vec<f64>,
-    values: Vec<f64>,
-    adjoint: Vec<f64>,
-    marginals: Vec<f64>,
+    form: Form,
     cards: Vec<usize>,
 }
 
 impl StaticEngine {
-    /// Compiles `net` (its per-slice CPTs, ignoring any temporal structure).
+    /// Compiles `net` (its per-slice CPTs, ignoring any temporal structure) in the form the
+    /// size rule picks, with no size limit.
     pub fn new(net: &Network) -> StaticEngine {
-        let plan = compile(net, SliceKind::Static);
-        let n = plan.nodes.len();
-        StaticEngine {
-            params: plan.param_values(),
-            indicators: vec![1.0; plan.indicator_node.len()],
-            values: vec![0.0; n],
-            adjoint: vec![0.0; n],
-            marginals: vec![0.0; plan.indicator_node.len()],
-            cards: net.vars.iter().map(|v| v.states.len()).collect(),
-            plan,
+        match StaticEngine::with_form(net, PlanForm::Auto, u128::MAX) {
+            Ok(e) => e,
+            Err(_) => unreachable!("no limit"),
         }
     }
 
-    /// The compiled plan.
-    pub fn plan(&self) -> &Plan {
-        &self.plan
+    /// Compiles `net` in `form`, refusing an elimination above `max_entries` clique entries
+    /// before any table or node is allocated.
+    pub fn with_form(net: &Network, form: PlanForm, max_entries: u128) -> Result<StaticEngine, TooLarge> {
+        let cards: Vec<usize> = net.vars.iter().map(|v| v.states.len()).collect();
+        let quick = order::bounded(&factor::scopes(net), &cards, &[], None, max_entries);
+        let small = !quick.cut_short && quick.clique_entries <= CIRCUIT_MAX_ENTRIES;
+        let circuit = match form {
+            PlanForm::Circuit => true,
+            PlanForm::Factor => false,
+            PlanForm::Auto => small,
+        };
+        // The circuit follows the deterministic order; the factor plan the best of a few.
+        let chosen = if circuit || small { quick } else { factor::improve(net, quick, max_entries) };
+        if chosen.cut_short {
+            let largest = largest_clique(&chosen, &cards);
+            return Err(TooLarge { estimate: chosen.clique_entries, limit: max_entries, largest });
+        }
+        let form = if circuit {
+            let plan = compile(net, SliceKind::Static);
+            let n = plan.nodes.len();
+            Form::Circuit {
+                params: plan.param_values(),
+                indicators: vec![1.0; plan.indicator_node.len()],
+                values: vec![0.0; n],
+                adjoint: vec![0.0; n],
+                marginals: vec![0.0; plan.indicator_node.len()],
+                plan,
+            }
+        } else {
+            Form::Factor(Box::new(FactorPlan::new(net, chosen)))
+        };
+        Ok(StaticEngine { form, cards })
+    }
+
+    /// The compiled circuit, when the engine runs one.
+    pub fn plan(&self) -> Option<&Plan> {
+        match &self.form {
+            Form::Circuit { plan, .. } => Some(plan),
+            Form::Factor(_) => None,
+        }
+    }
+
+    /// The factor plan, when the engine runs one.
+    pub fn factor_plan(&self) -> Option<&FactorPlan> {
+        match &self.form {
+            Form::Factor(f) => Some(f),
+            Form::Circuit { .. } => None,
+        }
     }
 
     /// Answers one query; `evidence[v]` is the observed state of variable `v`, if any.
@@ -73,30 +168,48 @@ impl StaticEngine {
     /// Answers one query into the engine's own storage, allocating nothing: returns P(e);
     /// `marginal(v)` then holds P(v | e).
     pub fn evaluate(&mut self, evidence: &[Option<usize>]) -> Result<f64, QueryError> {
+        let (plan, params, indicators, values, adjoint, marginals) = match &mut self.form {
+            Form::Factor(f) => {
+                let p_e = f.evaluate(evidence);
+                return if p_e > 0.0 { Ok(p_e) } else { Err(QueryError::ImpossibleEvidence) };
+            }
+            Form::Circuit { plan, params, indicators, values, adjoint, marginals } => {
+                (plan, params, indicators, values, adjoint, marginals)
+            }
+        };
         for (v, &card) in self.cards.iter().enumerate() {
-            let off = self.plan.indicator_offset[v] as usize;
+            let off = plan.indicator_offset[v] as usize;
             let obs = evidence.get(v).copied().flatten();
             for s in 0..card {
-                self.indicators[off + s] = if obs.is_none_or(|o| o == s) { 1.0 } else { 0.0 };
+                indicators[off + s] = if obs.is_none_or(|o| o == s) { 1.0 } else { 0.0 };
             }
         }
-        self.plan
-            .eval_f64(&self.params, &self.indicators, &[], &mut self.values, &mut self.adjoint)
-            .map_err(QueryError::Eval)?;
-        let p_e = self.values[self.plan.root as usize];
+        plan.eval_f64(params, indicators, &[], values, adjoint).map_err(QueryError::Eval)?;
+        let p_e = values[plan.root as usize];
         if p_e <= 0.0 || !p_e.is_finite() {
             return Err(QueryError::ImpossibleEvidence);
         }
-        for (k, node) in self.plan.indicator_node.iter().enumerate() {
-            let joint = node.map_or(0.0, |n| self.adjoint[n as usize] * self.indicators[k]);
-            self.marginals[k] = joint / p_e;
+        for (k, node) in plan.indicator_node.iter().enumerate() {
+            let joint = node.map_or(0.0, |n| adjoint[n as usize] * indicators[k]);
+            marginals[k] = joint / p_e;
         }
         Ok(p_e)
     }
 
     /// P(v = s | e) per state after the last `evaluate`.
     pub fn marginal(&self, v: usize) -> &[f64] {
-        let off = self.plan.indicator_offset[v] as usize;
-        &self.marginals[off..off + self.cards[v]]
+        match &self.form {
+            Form::Factor(f) => f.marginal(v),
+            Form::Circuit { plan, marginals, .. } => {
+                let off = plan.indicator_offset[v] as usize;
+                &marginals[off..off + self.cards[v]]
+            }
+        }
     }
+}
+
+/// The largest table a step of `order` iterates.
+fn largest_clique(order: &order::Order, cards: &[usize]) -> u128 {
+    let size = |s: &[usize]| s.iter().map(|&v| cards[v] as u128).product::<u128>();
+    order.steps.iter().map(|s| size(&s.scope).saturating_mul(s.var.map_or(1, |v| cards[v] as u128))).max().unwrap_or(0)
 }

@@ -86,6 +86,14 @@ enum Command {
         /// Output format.
         #[arg(long, value_enum, default_value_t = Format::Text)]
         format: Format,
+        /// The plan form: `auto` (a scalar circuit up to 65,536 clique entries, dense
+        /// factor tables above), `circuit` or `factor`.
+        #[arg(long, value_enum, default_value_t = PlanArg::Auto)]
+        plan: PlanArg,
+        /// Refuse a network whose elimination needs more clique entries than this (checked
+        /// before anything is allocated).
+        #[arg(long, default_value_t = sortie::infer::DEFAULT_MAX_ENTRIES as u64)]
+        max_entries: u64,
     },
     /// Build the mission bundle of a spec that checks clean: the one artifact the onboard
     /// core, `run` and the C firmware read (plans, prediction, rules, placement table).
@@ -265,6 +273,14 @@ enum Command {
     },
 }
 
+/// `infer --plan`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum PlanArg {
+    Auto,
+    Circuit,
+    Factor,
+}
+
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub(crate) enum Format {
     Text,
@@ -361,8 +377,13 @@ fn main() -> ExitCode {
             sortie::vision::frames::set_max_pixels(max_pixels);
             vision::run(command)
         }
-        Command::Infer { net, evidence, evidence_file, format } => {
-            infer::run(&net, &evidence, evidence_file.as_deref(), format == Format::Json)
+        Command::Infer { net, evidence, evidence_file, format, plan, max_entries } => {
+            let form = match plan {
+                PlanArg::Auto => sortie::infer::PlanForm::Auto,
+                PlanArg::Circuit => sortie::infer::PlanForm::Circuit,
+                PlanArg::Factor => sortie::infer::PlanForm::Factor,
+            };
+            infer::run(&net, &evidence, evidence_file.as_deref(), format == Format::Json, form, max_entries.into())
         }
     };
     match res {

@@ -4,7 +4,7 @@
 mod common;
 
 use proptest::prelude::*;
-use sortie::infer::StaticEngine;
+use sortie::infer::{PlanForm, StaticEngine};
 use sortie::model::num::to_f64;
 use sortie::model::{Network, Parent, RowMatch, Var, VarKind};
 
@@ -121,17 +121,20 @@ proptest! {
     fn compiled_engine_equals_enumeration(s in spec()) {
         let net = network(&s);
         let (p_e, marg) = enumerate(&net, &s.evidence);
-        let mut engine = StaticEngine::new(&net);
-        match engine.query(&s.evidence) {
-            Ok(post) => {
-                prop_assert!((post.p_evidence - p_e).abs() <= 1e-12, "P(e) {} vs {}", post.p_evidence, p_e);
-                for (v, (got, want)) in post.marginals.iter().zip(&marg).enumerate() {
-                    for (g, w) in got.iter().zip(want) {
-                        prop_assert!((g - w).abs() <= 1e-12, "x{}: {:?} vs {:?}", v, got, want);
+        // Both plan forms, against the same enumeration.
+        for form in [PlanForm::Circuit, PlanForm::Factor] {
+            let mut engine = StaticEngine::with_form(&net, form, u128::MAX).unwrap();
+            match engine.query(&s.evidence) {
+                Ok(post) => {
+                    prop_assert!((post.p_evidence - p_e).abs() <= 1e-12, "{:?}: P(e) {} vs {}", form, post.p_evidence, p_e);
+                    for (v, (got, want)) in post.marginals.iter().zip(&marg).enumerate() {
+                        for (g, w) in got.iter().zip(want) {
+                            prop_assert!((g - w).abs() <= 1e-12, "{:?} x{}: {:?} vs {:?}", form, v, got, want);
+                        }
                     }
                 }
+                Err(_) => prop_assert!(p_e == 0.0, "{:?} refused evidence with P(e) = {}", form, p_e),
             }
-            Err(_) => prop_assert!(p_e == 0.0, "engine refused evidence with P(e) = {}", p_e),
         }
     }
 }

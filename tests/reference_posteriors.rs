@@ -40,17 +40,18 @@ fn every_reference_network_and_evidence_set_matches() {
         .filter(|p| p.extension().is_some_and(|x| x == "json"))
         .collect();
     nets.sort();
-    assert!(nets.len() >= 8, "reference networks missing in {}", dir.display());
-    for json in nets {
-        let reference: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(nets.len() >= 10, "reference networks missing in {}", dir.display());
+    // Every network on both plan forms: the scalar circuit and the dense factor plan.
+    for (json, plan) in nets.iter().flat_map(|j| [(j, "circuit"), (j, "factor")]) {
+        let reference: Value = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
         let bif = dir.join(reference["file"].as_str().unwrap());
-        let name = reference["network"].as_str().unwrap().to_string();
+        let name = format!("{} ({plan})", reference["network"].as_str().unwrap());
         let cases = reference["cases"].as_array().unwrap();
         // One process answers every case of the network (the batch path) ...
         let lines: Vec<String> = cases.iter().map(|c| c["evidence"].to_string()).collect();
         let file = std::env::temp_dir().join(format!("sortie-ref-{}-{name}.jsonl", std::process::id()));
         std::fs::write(&file, lines.join("\n")).unwrap();
-        let out = infer(&[bif.to_str().unwrap(), "--evidence-file", file.to_str().unwrap()]);
+        let out = infer(&[bif.to_str().unwrap(), "--evidence-file", file.to_str().unwrap(), "--plan", plan]);
         let results: Vec<Value> =
             String::from_utf8(out).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
         assert_eq!(results.len(), cases.len());
@@ -62,9 +63,8 @@ fn every_reference_network_and_evidence_set_matches() {
         let last = cases.last().unwrap();
         let ev: Vec<String> =
             last["evidence"].as_object().unwrap().iter().map(|(v, s)| format!("{v}={}", s.as_str().unwrap())).collect();
-        let single: Value =
-            serde_json::from_slice(&infer(&[bif.to_str().unwrap(), "--evidence", &ev.join(","), "--format", "json"]))
-                .unwrap();
+        let args = [bif.to_str().unwrap(), "--evidence", &ev.join(","), "--format", "json", "--plan", plan];
+        let single: Value = serde_json::from_slice(&infer(&args)).unwrap();
         assert_matches(&name, cases.len() - 1, last, &single);
     }
     assert!(checked >= 20);

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result, anyhow, bail};
 use serde_json::{Map, Value, json};
-use sortie::infer::{Posterior, StaticEngine};
+use sortie::infer::{PlanForm, Posterior, StaticEngine};
 use sortie::model::Network;
 use sortie::model::num::to_f64;
 use sortie::spec::render::render_with;
@@ -12,7 +12,9 @@ use std::process::ExitCode;
 
 pub fn load(path: &Path) -> Result<Network> {
     if path.extension().is_some_and(|x| x == "bif") {
-        let src = crate::read(path)?;
+        // Size is limited by the elimination's clique entries (`--max-entries`), not bytes;
+        // this only keeps a runaway file from exhausting memory while it is read.
+        let src = crate::files::read_text(path, MAX_BIF_BYTES)?;
         let name = path.display().to_string();
         let bif = sortie::bif::parse_bif(&src).map_err(|d| crate::rendered(render_with(&name, &src, &[d], false)))?;
         warn_unnormalised(&name, &bif.network);
@@ -20,6 +22,9 @@ pub fn load(path: &Path) -> Result<Network> {
     }
     Ok(crate::load_checked(path)?.dbn)
 }
+
+/// The largest BIF file read: 1 GiB.
+const MAX_BIF_BYTES: u64 = 1 << 30;
 
 /// Rows are used as written; say which do not sum to exactly 1.
 fn warn_unnormalised(name: &str, net: &Network) {
@@ -90,9 +95,17 @@ impl<'de> serde::Deserialize<'de> for Entries {
     }
 }
 
-pub fn run(path: &Path, evidence: &str, file: Option<&Path>, json_out: bool) -> Result<ExitCode> {
+pub fn run(
+    path: &Path,
+    evidence: &str,
+    file: Option<&Path>,
+    json_out: bool,
+    form: PlanForm,
+    max_entries: u128,
+) -> Result<ExitCode> {
     let net = load(path)?;
-    let mut engine = StaticEngine::new(&net);
+    let mut engine =
+        StaticEngine::with_form(&net, form, max_entries).map_err(|e| anyhow!("{}: {e}", path.display()))?;
     if let Some(file) = file {
         let bytes = crate::files::read_bytes(file, MAX_EVIDENCE_FILE)?;
         let mut out = std::io::BufWriter::new(std::io::stdout().lock());

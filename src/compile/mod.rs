@@ -9,6 +9,8 @@
 
 mod builder;
 pub mod dump;
+pub mod factor;
+pub mod order;
 mod ve;
 
 use crate::compiled::{self, EvalError, Inputs, Node};

@@ -1,8 +1,7 @@
-//! Symbolic variable elimination: factors whose entries are circuit nodes, eliminated in a
-//! weighted min-fill order (min-degree breaks ties), leaving a factor over the kept variables.
+//! Symbolic variable elimination: factors whose entries are circuit nodes, eliminated in
+//! the order of `order` (weighted min-fill), leaving a factor over the kept variables.
 
 use super::builder::Builder;
-use std::collections::BTreeSet;
 
 /// A factor: a scope (variable ids, last one fastest) and one node per assignment.
 #[derive(Clone, Debug)]
@@ -56,84 +55,22 @@ fn combine(b: &mut Builder, factors: &[Factor], out_scope: &[usize], var: Option
     Factor { scope: out_scope.to_vec(), entries }
 }
 
-/// Eliminates every variable not in `keep`, then multiplies what is left into one factor
-/// over `keep` (in that order).
-///
-/// Each variable's score is kept in an ordered queue and recomputed only when an
-/// elimination can change it: a score depends on the variable's neighbours and on which of
-/// them share a factor, and eliminating `x` changes only the neighbours of `x`'s
-/// neighbours. So the order is the same as rescoring every variable at every step, in
-/// near-linear time on sparse networks.
+/// Eliminates every variable not in `keep` in the order `order::order` gives (its
+/// deterministic tie-break, so a spec compiles to the same circuit every time), then
+/// multiplies what is left into one factor over `keep` (in that order).
 pub fn eliminate(b: &mut Builder, factors: Vec<Factor>, cards: &[usize], keep: &[usize]) -> Factor {
-    let keep_set: BTreeSet<usize> = keep.iter().copied().collect();
-    // Factors by creation: alive ones in this order are the list the elimination combines.
+    let scopes: Vec<Vec<usize>> = factors.iter().map(|f| f.scope.clone()).collect();
+    let order = super::order::order(&scopes, cards, keep, None);
     let mut slots: Vec<Option<Factor>> = factors.into_iter().map(Some).collect();
-    let mut of_var: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); cards.len()];
-    for (k, f) in slots.iter().enumerate() {
-        for &v in f.iter().flat_map(|f| &f.scope) {
-            of_var[v].insert(k);
+    let mut last = None;
+    for step in &order.steps {
+        let with: Vec<Factor> = step.inputs.iter().filter_map(|&k| slots[k].take()).collect();
+        let f = combine(b, &with, &step.scope, step.var, cards);
+        if step.var.is_none() {
+            last = Some(f);
+        } else {
+            slots.push(Some(f));
         }
     }
-    let mut todo: BTreeSet<usize> =
-        (0..cards.len()).filter(|v| !of_var[*v].is_empty() && !keep_set.contains(v)).collect();
-    let mut score: Vec<(u128, u128)> = vec![(0, 0); cards.len()];
-    let mut queue: BTreeSet<(u128, u128, usize)> = BTreeSet::new();
-    for &v in &todo {
-        score[v] = weigh(v, &slots, &of_var, cards);
-        queue.insert((score[v].0, score[v].1, v));
-    }
-    while let Some((_, _, var)) = queue.pop_first() {
-        todo.remove(&var);
-        let ids: Vec<usize> = of_var[var].iter().copied().collect();
-        let with: Vec<Factor> = ids.iter().filter_map(|&k| slots[k].take()).collect();
-        for (f, &k) in with.iter().zip(&ids) {
-            for &v in &f.scope {
-                of_var[v].remove(&k);
-            }
-        }
-        let scope: BTreeSet<usize> = with.iter().flat_map(|f| f.scope.iter().copied()).filter(|&v| v != var).collect();
-        let scope: Vec<usize> = scope.into_iter().collect();
-        let f = combine(b, &with, &scope, Some(var), cards);
-        let id = slots.len();
-        for &v in &f.scope {
-            of_var[v].insert(id);
-        }
-        slots.push(Some(f));
-        let mut affected = BTreeSet::new();
-        for &u in &scope {
-            affected.insert(u);
-            for &k in &of_var[u] {
-                affected.extend(slots[k].iter().flat_map(|f| f.scope.iter().copied()));
-            }
-        }
-        for w in affected.into_iter().filter(|w| todo.contains(w)) {
-            queue.remove(&(score[w].0, score[w].1, w));
-            score[w] = weigh(w, &slots, &of_var, cards);
-            queue.insert((score[w].0, score[w].1, w));
-        }
-    }
-    let rest: Vec<Factor> = slots.into_iter().flatten().collect();
-    combine(b, &rest, keep, None, cards)
-}
-
-/// A variable's elimination score: weighted fill-in (the table sizes of the neighbour
-/// pairs that share no factor yet), then the size of the table its elimination makes.
-fn weigh(v: usize, slots: &[Option<Factor>], of_var: &[BTreeSet<usize>], cards: &[usize]) -> (u128, u128) {
-    let nb: BTreeSet<usize> = of_var[v]
-        .iter()
-        .filter_map(|&k| slots[k].as_ref())
-        .flat_map(|f| f.scope.iter().copied())
-        .filter(|&u| u != v)
-        .collect();
-    let nb: Vec<usize> = nb.into_iter().collect();
-    let mut fill = 0u128;
-    for (i, &a) in nb.iter().enumerate() {
-        for &c in &nb[i + 1..] {
-            if !of_var[a].iter().any(|k| of_var[c].contains(k)) {
-                fill += (cards[a] * cards[c]) as u128;
-            }
-        }
-    }
-    let size: u128 = nb.iter().map(|&u| cards[u] as u128).product();
-    (fill, size)
+    last.unwrap_or_else(|| combine(b, &[], keep, None, cards))
 }

@@ -1,0 +1,107 @@
+//! A network too large to compile is refused from the elimination order's estimate, before
+//! any table or circuit node is allocated, with the estimate and the limit in the message.
+//! The network: an n x n grid of binary variables, each with its upper and left neighbours
+//! as parents: CPTs of 8 entries, a junction tree with cliques of about 2^n entries.
+
+mod common;
+
+use sortie::infer::{DEFAULT_MAX_ENTRIES, PlanForm, StaticEngine};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    // Per thread, so tests running in parallel do not count each other's allocations:
+    // the bytes live now and the most live since the last reset.
+    static LIVE: Cell<isize> = const { Cell::new(0) };
+    static PEAK: Cell<isize> = const { Cell::new(0) };
+}
+
+fn add(n: isize) {
+    let _ = LIVE.try_with(|l| {
+        l.set(l.get() + n);
+        let _ = PEAK.try_with(|p| p.set(p.get().max(l.get())));
+    });
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        add(layout.size() as isize);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        add(-(layout.size() as isize));
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        add(new_size as isize - layout.size() as isize);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn grid(n: usize) -> String {
+    let name = |r: usize, c: usize| format!("g{r}_{c}");
+    let mut s = String::from("network grid {\n}\n");
+    for r in 0..n {
+        for c in 0..n {
+            s += &format!("variable {} {{\n  type discrete [ 2 ] {{ lo, hi }};\n}}\n", name(r, c));
+        }
+    }
+    for r in 0..n {
+        for c in 0..n {
+            let parents: Vec<String> =
+                [(r > 0).then(|| name(r - 1, c)), (c > 0).then(|| name(r, c - 1))].into_iter().flatten().collect();
+            if parents.is_empty() {
+                s += &format!("probability ( {} ) {{\n  table 0.4, 0.6;\n}}\n", name(r, c));
+            } else {
+                s += &format!("probability ( {} | {} ) {{\n  default 0.3, 0.7;\n}}\n", name(r, c), parents.join(", "));
+            }
+        }
+    }
+    s
+}
+
+#[test]
+fn a_network_over_the_entry_limit_is_refused_before_its_plan_is_allocated() {
+    let net = sortie::bif::parse_bif(&grid(40)).expect("the grid reads").network;
+    let before = LIVE.with(Cell::get);
+    PEAK.with(|p| p.set(before));
+    let refused = StaticEngine::with_form(&net, PlanForm::Auto, DEFAULT_MAX_ENTRIES);
+    let peak = PEAK.with(Cell::get) - before;
+    let Err(e) = refused else { panic!("a 40 x 40 grid compiled") };
+    assert!(e.estimate > DEFAULT_MAX_ENTRIES && e.limit == DEFAULT_MAX_ENTRIES, "{e}");
+    // Orders are searched on scopes alone, each only until it passes the limit: a few
+    // megabytes at most, against the 2^40 entries (8 TiB of f64) of the grid's cliques.
+    assert!(peak < 16 << 20, "refusing held {peak} bytes at once");
+    let text = e.to_string();
+    assert!(text.contains(&e.estimate.to_string()) && text.contains("the limit is 2147483648"), "{text}");
+    assert!(text.contains("--max-entries"), "{text}");
+}
+
+#[test]
+fn the_cli_refuses_it_with_the_estimate_and_a_raised_limit_admits_a_smaller_grid() {
+    let path = common::scratch("grid40.bif", &grid(40));
+    let o = common::sortie(&["infer", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stdout));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("clique entries") && err.contains("the limit is 2147483648"), "{err}");
+    // A 12 x 12 grid needs about 10^5 entries: refused under a limit of 1000, answered
+    // under the default, on the factor plan, with P(e) = 1 and normalised marginals.
+    let path = common::scratch("grid12.bif", &grid(12));
+    let p = path.to_str().unwrap();
+    let o = common::sortie(&["infer", p, "--max-entries", "1000"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("the limit is 1000"));
+    let o = common::sortie(&["infer", p, "--format", "json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!((v["p_evidence"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    let m = &v["marginals"]["g11_11"];
+    assert!((m["lo"].as_f64().unwrap() + m["hi"].as_f64().unwrap() - 1.0).abs() < 1e-12, "{m}");
+    // Every variable but the corner has the row 0.3 / 0.7 whatever its parents.
+    assert!((m["lo"].as_f64().unwrap() - 0.3).abs() < 1e-12, "{m}");
+}
