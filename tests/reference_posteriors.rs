@@ -69,3 +69,22 @@ fn every_reference_network_and_evidence_set_matches() {
     }
     assert!(checked >= 20);
 }
+
+/// A batch large enough to be split across threads comes back in input order: 600 queries
+/// cycling through every reference case of alarm, each line equal to its case's reference.
+#[test]
+fn a_large_batch_is_answered_in_input_order() {
+    let dir = reference_dir();
+    let reference: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("alarm.json")).unwrap()).unwrap();
+    let cases = reference["cases"].as_array().unwrap();
+    let lines: Vec<String> = (0..600).map(|k| cases[k % cases.len()]["evidence"].to_string()).collect();
+    let file = std::env::temp_dir().join(format!("sortie-batch-{}.jsonl", std::process::id()));
+    std::fs::write(&file, lines.join("\n")).unwrap();
+    let out = infer(&[dir.join("alarm.bif").to_str().unwrap(), "--evidence-file", file.to_str().unwrap()]);
+    let results: Vec<Value> =
+        String::from_utf8(out).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(results.len(), 600);
+    for (k, got) in results.iter().enumerate() {
+        assert_matches("alarm batch", k, &cases[k % cases.len()], got);
+    }
+}

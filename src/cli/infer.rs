@@ -107,30 +107,8 @@ pub fn run(
     let mut engine =
         StaticEngine::with_form(&net, form, max_entries).map_err(|e| anyhow!("{}: {e}", path.display()))?;
     if let Some(file) = file {
-        let bytes = crate::files::read_bytes(file, MAX_EVIDENCE_FILE)?;
-        let mut out = std::io::BufWriter::new(std::io::stdout().lock());
-        for (k, line) in bytes.split(|&b| b == b'\n').enumerate() {
-            let at = format!("{}:{}", file.display(), k + 1);
-            let line = std::str::from_utf8(line).map_err(|e| anyhow!("{at}: not UTF-8 ({e})"))?;
-            if line.trim().is_empty() {
-                continue;
-            }
-            let obj: Entries = serde_json::from_str(line).with_context(|| format!("{at}: not a JSON object"))?;
-            let mut pairs = Vec::new();
-            for (n, (var, st)) in obj.0.iter().enumerate() {
-                if obj.0[..n].iter().any(|(v, _)| v == var) {
-                    anyhow::bail!("{at}: `{var}` is given twice");
-                }
-                let st = st.as_str().ok_or_else(|| anyhow!("{at}: the state of `{var}` must be a string"))?;
-                pairs.push((var.as_str(), st));
-            }
-            let ev = parse_pairs(&net, pairs.into_iter()).with_context(|| at.clone())?;
-            let res = match engine.query(&ev) {
-                Ok(post) => to_json(&net, &post),
-                Err(e) => json!({"error": e.to_string()}),
-            };
-            writeln!(out, "{res}")?;
-        }
+        let queries = read_queries(&net, file)?;
+        answer_all(&net, engine, &queries, form, max_entries)?;
         return Ok(ExitCode::SUCCESS);
     }
     let mut pairs = Vec::new();
@@ -150,4 +128,118 @@ pub fn run(
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Queries answered on one engine before a second thread is worth its compilation.
+const PARALLEL_MIN: usize = 256;
+
+/// The queries of an evidence file, each checked (located by line) before any is answered.
+fn read_queries(net: &Network, file: &Path) -> Result<Vec<Vec<Option<usize>>>> {
+    let bytes = crate::files::read_bytes(file, MAX_EVIDENCE_FILE)?;
+    let mut queries = Vec::new();
+    for (k, line) in bytes.split(|&b| b == b'\n').enumerate() {
+        let at = format!("{}:{}", file.display(), k + 1);
+        let line = std::str::from_utf8(line).map_err(|e| anyhow!("{at}: not UTF-8 ({e})"))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let obj: Entries = serde_json::from_str(line).with_context(|| format!("{at}: not a JSON object"))?;
+        let mut pairs = Vec::new();
+        for (n, (var, st)) in obj.0.iter().enumerate() {
+            if obj.0[..n].iter().any(|(v, _)| v == var) {
+                anyhow::bail!("{at}: `{var}` is given twice");
+            }
+            let st = st.as_str().ok_or_else(|| anyhow!("{at}: the state of `{var}` must be a string"))?;
+            pairs.push((var.as_str(), st));
+        }
+        queries.push(parse_pairs(net, pairs.into_iter()).with_context(|| at.clone())?);
+    }
+    Ok(queries)
+}
+
+/// Variable and state names as JSON strings, escaped once.
+struct Names(Vec<(String, Vec<String>)>);
+
+impl Names {
+    fn new(net: &Network) -> Names {
+        let quote = |s: &str| serde_json::to_string(s).unwrap_or_else(|_| "\"?\"".into());
+        Names(net.vars.iter().map(|v| (quote(&v.name), v.states.iter().map(|s| quote(s)).collect())).collect())
+    }
+}
+
+/// One answer as a JSON line, written straight from the engine's storage: no value tree,
+/// no per-number allocation.
+fn write_answer(buf: &mut Vec<u8>, names: &Names, engine: &mut StaticEngine, ev: &[Option<usize>]) -> Result<()> {
+    match engine.evaluate(ev) {
+        Ok(p_e) => {
+            buf.extend_from_slice(b"{\"p_evidence\": ");
+            serde_json::to_writer(&mut *buf, &p_e)?;
+            buf.extend_from_slice(b", \"marginals\": {");
+            for (v, (var, states)) in names.0.iter().enumerate() {
+                if v > 0 {
+                    buf.extend_from_slice(b", ");
+                }
+                buf.extend_from_slice(var.as_bytes());
+                buf.extend_from_slice(b": {");
+                for (s, (state, p)) in states.iter().zip(engine.marginal(v)).enumerate() {
+                    if s > 0 {
+                        buf.extend_from_slice(b", ");
+                    }
+                    buf.extend_from_slice(state.as_bytes());
+                    buf.extend_from_slice(b": ");
+                    serde_json::to_writer(&mut *buf, p)?;
+                }
+                buf.push(b'}');
+            }
+            buf.extend_from_slice(b"}}\n");
+        }
+        Err(e) => {
+            serde_json::to_writer(&mut *buf, &json!({"error": e.to_string()}))?;
+            buf.push(b'\n');
+        }
+    }
+    Ok(())
+}
+
+/// Answers every query in input order: one engine per thread (each compiles the network)
+/// over consecutive chunks, written in order once each chunk is done.
+fn answer_all(
+    net: &Network,
+    first: StaticEngine,
+    queries: &[Vec<Option<usize>>],
+    form: PlanForm,
+    max_entries: u128,
+) -> Result<()> {
+    let names = Names::new(net);
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = if queries.len() < PARALLEL_MIN { 1 } else { threads.min(queries.len() / (PARALLEL_MIN / 2)).max(1) };
+    let chunk = queries.len().div_ceil(threads).max(1);
+    let mut first = Some(first);
+    let results: Vec<Result<Vec<u8>>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = queries
+            .chunks(chunk)
+            .map(|qs| {
+                let engine = first.take();
+                let names = &names;
+                scope.spawn(move || -> Result<Vec<u8>> {
+                    let mut engine = match engine {
+                        Some(e) => e,
+                        None => StaticEngine::with_form(net, form, max_entries).map_err(|e| anyhow!("{e}"))?,
+                    };
+                    let mut buf = Vec::new();
+                    for ev in qs {
+                        write_answer(&mut buf, names, &mut engine, ev)?;
+                    }
+                    Ok(buf)
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err(anyhow!("a query thread panicked")))).collect()
+    });
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    for r in results {
+        out.write_all(&r?)?;
+    }
+    out.flush()?;
+    Ok(())
 }
