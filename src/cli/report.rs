@@ -250,28 +250,26 @@ impl<'m> Report<'m> {
         o
     }
 
-    /// The CSV row of a slice.
+    /// The CSV row of a slice, written field by field (no string per number: the row is
+    /// most of what `run --format csv` costs).
     pub fn csv(&self, out: &mut impl Write, step: &Step<'_>) -> Result<()> {
-        let nums: Vec<String> = step.posterior.iter().chain(step.prediction).map(|p| p.to_string()).collect();
-        let reason = step.fail_safe.map_or(String::new(), |r| format!("{r:?}"));
+        let decision = self.name(step.decision()).trim_start_matches('-');
+        write!(out, "{},{decision},{}", step.t, step.log_likelihood)?;
+        for p in step.posterior.iter().chain(step.prediction) {
+            write!(out, ",{p}")?;
+        }
         // One column per task of the spec: where it runs, empty when it does not run.
         let placed = assignment_of(step.placement());
-        let sites: Vec<&str> = self
-            .model
-            .tasks
-            .iter()
-            .map(|t| placed.iter().find(|(n, _)| *n == t.name).map_or("", |(_, s)| s.name()))
-            .collect();
-        let placement = sites.join(",");
+        for t in &self.model.tasks {
+            let site = placed.iter().find(|(n, _)| *n == t.name).map_or("", |(_, s)| s.name());
+            write!(out, ",{site}")?;
+        }
         let from = step.choice.fallback_from.map_or("", |k| self.states[k as usize].as_str());
-        writeln!(
-            out,
-            "{},{},{},{},{placement},{from},{reason}",
-            step.t,
-            self.name(step.decision()).trim_start_matches('-'),
-            step.log_likelihood,
-            nums.join(",")
-        )?;
+        write!(out, ",{from},")?;
+        if let Some(r) = step.fail_safe {
+            write!(out, "{r:?}")?;
+        }
+        writeln!(out)?;
         Ok(())
     }
 
