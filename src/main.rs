@@ -16,6 +16,8 @@ mod report;
 mod run;
 #[path = "cli/simulate.rs"]
 mod simulate;
+#[path = "cli/step_json.rs"]
+mod step_json;
 #[path = "cli/vision.rs"]
 mod vision;
 

@@ -1,24 +1,14 @@
 //! How `sortie run` shows a slice: one text line, an `--explain` block, a JSON object or a
 //! CSV row. All four read the same `Step`; none computes anything the engine did not.
 
+use crate::step_json::{AlternativeJson, Entries, Fallback, Level, Marginals, Pairs, StepJson};
 use anyhow::Result;
-use serde_json::{Map, Value, json};
 use sortie::engine::Step;
 use sortie::engine::decision::{Alternative, assignment, describe};
 use sortie::model::Model;
 use std::io::Write;
 
-/// `{"STATE": p, ...}`.
-pub fn states_obj(names: &[String], ps: &[f64]) -> Value {
-    Value::Object(names.iter().zip(ps).map(|(s, p)| (s.clone(), json!(p))).collect::<Map<_, _>>())
-}
-
-/// `{"task": "hw", ...}` of a placement.
-fn assignment_json(a: &Alternative) -> Value {
-    Value::Object(assignment(a).into_iter().map(|(t, s)| (t.to_string(), json!(s.name()))).collect::<Map<_, _>>())
-}
-
-/// The `task = site` pairs of a placement, if any.
+/// The task -> site pairs of a placement, none without one.
 fn assignment_of(a: Option<&Alternative>) -> Vec<(&str, sortie::model::placement::Site)> {
     a.map(assignment).unwrap_or_default()
 }
@@ -162,11 +152,12 @@ impl<'m> Report<'m> {
         }
         writeln!(out, "  placement   {}", self.placement_text(step))?;
         if let Some(ties) = self.ties(step) {
+            let names: Vec<&str> = ties.iter().map(|&k| step.alternatives[k].name.as_str()).collect();
             writeln!(
                 out,
                 "  tie         {} has the EU of {} (within {:e}): the first in {} is chosen",
                 step.placement().map_or("-", |a| a.name.as_str()),
-                ties.join(", "),
+                names.join(", "),
                 sortie::engine::decision::TIE_EU,
                 sortie::engine::decision::tie_rule(self.model)
             )?;
@@ -174,10 +165,10 @@ impl<'m> Report<'m> {
         Ok(())
     }
 
-    /// The names of the alternatives tied with the chosen placement, if any.
-    fn ties(&self, step: &Step<'_>) -> Option<Vec<String>> {
+    /// The alternatives tied with the chosen placement, if any.
+    fn ties(&self, step: &Step<'_>) -> Option<Vec<usize>> {
         let ties = sortie::engine::decision::ties(step.alternatives, step.choice.placement?);
-        (!ties.is_empty()).then(|| ties.iter().map(|&i| step.alternatives[i].name.clone()).collect())
+        (!ties.is_empty()).then_some(ties)
     }
 
     /// The alternative's derived MCDM levels: (variable, figure, value, state).
@@ -193,61 +184,57 @@ impl<'m> Report<'m> {
             .collect()
     }
 
-    fn alternative_json(&self, a: &Alternative) -> Value {
-        let mut o = json!({
-            "placement": assignment_json(a),
-            "name": a.name,
-            "eu": a.eu.filter(|eu| eu.is_finite()),
-            "feasible": a.feasible(),
-            "lut": a.usage[0],
-            "ff": a.usage[1],
-            "dsp": a.usage[2],
-            "bram18": a.usage[3],
-            "latency_ms": a.usage[4],
-        });
-        if let Some(r) = a.fit.infeasible() {
-            o["reason"] = json!(r);
-        }
-        let derived: Map<String, Value> = self
+    fn alternative_json<'a>(&'a self, a: &'a Alternative) -> AlternativeJson<'a> {
+        let derived: Vec<(&str, Level<'_>)> = self
             .derived(a)
             .into_iter()
-            .map(|(var, figure, x, level)| (var.to_string(), json!({"figure": figure, "value": x, "level": level})))
+            .map(|(var, figure, value, level)| (var, Level { figure, value, level }))
             .collect();
-        if !derived.is_empty() {
-            o["derived"] = Value::Object(derived);
+        AlternativeJson {
+            placement: Entries(assignment(a).into_iter().map(|(t, s)| (t, s.name())).collect()),
+            name: &a.name,
+            eu: a.eu.filter(|eu| eu.is_finite()),
+            feasible: a.feasible(),
+            lut: a.usage[0],
+            ff: a.usage[1],
+            dsp: a.usage[2],
+            bram18: a.usage[3],
+            latency_ms: a.usage[4],
+            reason: a.fit.infeasible().map(|r| r.to_string()),
+            derived: (!derived.is_empty()).then_some(Entries(derived)),
         }
-        o
     }
 
-    /// The JSON object of a slice.
-    pub fn json(&self, step: &Step<'_>, fallback: Option<&str>) -> Value {
-        let placement = step.placement().map_or_else(|| json!({}), assignment_json);
-        let mut o = json!({
-            "t": step.t,
-            "posterior": states_obj(self.states, step.posterior),
-            "prediction": states_obj(self.states, step.prediction),
-            "ranking": step.ranking.iter().map(|&k| self.states[k as usize].clone()).collect::<Vec<_>>(),
-            "argmax": step.argmax.map(|k| self.states[k as usize].clone()),
-            "decision": step.decision().map(|k| self.states[k as usize].clone()),
-            "placement": placement,
-            "alternatives": step.alternatives.iter().map(|a| self.alternative_json(a)).collect::<Vec<_>>(),
-            "p_evidence": step.p_evidence,
-            "log_likelihood": if step.log_likelihood.is_finite() { json!(step.log_likelihood) } else { Value::Null },
-        });
-        if let Some(rule) = step.choice.rule {
-            o["rule"] = json!(sortie::engine::decision::describe_rule(&self.model.dbn, rule));
+    /// The JSON of a slice, borrowed from the step (`step_json`); `marginals` when asked.
+    pub fn json<'a>(
+        &'a self,
+        step: &'a Step<'a>,
+        fallback: Option<&'a str>,
+        marginals: Option<Marginals<'a>>,
+    ) -> StepJson<'a> {
+        let state = |k: u16| self.states[k as usize].as_str();
+        let ties = self.ties(step);
+        StepJson {
+            t: step.t,
+            posterior: Pairs(self.states, step.posterior),
+            prediction: Pairs(self.states, step.prediction),
+            ranking: step.ranking.iter().map(|&k| state(k)).collect(),
+            argmax: step.argmax.map(state),
+            decision: step.decision().map(state),
+            placement: Entries(assignment_of(step.placement()).into_iter().map(|(t, s)| (t, s.name())).collect()),
+            alternatives: step.alternatives.iter().map(|a| self.alternative_json(a)).collect(),
+            p_evidence: step.p_evidence,
+            log_likelihood: step.log_likelihood.is_finite().then_some(step.log_likelihood),
+            rule: step.choice.rule.map(|rule| sortie::engine::decision::describe_rule(&self.model.dbn, rule)),
+            tie_rule: ties.as_ref().map(|_| sortie::engine::decision::tie_rule(self.model)),
+            tie_with: ties.map(|t| t.into_iter().map(|k| step.alternatives[k].name.as_str()).collect()),
+            fail_safe: step.fail_safe.map(|r| r.to_string()),
+            fallback: match (step.choice.fallback_from, fallback) {
+                (Some(from), Some(reason)) => Some(Fallback { from: self.name(Some(from)), reason }),
+                _ => None,
+            },
+            marginals,
         }
-        if let Some(ties) = self.ties(step) {
-            o["tie_with"] = json!(ties);
-            o["tie_rule"] = json!(sortie::engine::decision::tie_rule(self.model));
-        }
-        if let Some(reason) = step.fail_safe {
-            o["fail_safe"] = json!(reason.to_string());
-        }
-        if let (Some(from), Some(reason)) = (step.choice.fallback_from, fallback) {
-            o["fallback"] = json!({"from": self.name(Some(from)), "reason": reason});
-        }
-        o
     }
 
     /// The CSV row of a slice, written field by field (no string per number: the row is

@@ -1,14 +1,13 @@
 //! `sortie run` (filter a trace and decide per slice), `sortie trace` (sample a seeded
 //! trace from the spec's own DBN) and `sortie plan` (dump a compiled plan).
 
-use crate::report::{Report, states_obj};
+use crate::report::Report;
 use anyhow::{Context, Result, anyhow};
-use serde_json::{Map, Value};
 use sortie::compile::{SliceKind, compile, compile_prediction};
 use sortie::engine::Engine;
 use sortie::engine::sample::Sampler;
 use sortie::engine::trace::{TraceReader, header};
-use sortie::model::{Model, Network};
+use sortie::model::Model;
 use sortie::spec::render::render_with;
 use std::io::Write;
 use std::path::Path;
@@ -99,12 +98,9 @@ pub fn run(spec: &Path, trace: &Path, opts: &RunOptions) -> Result<ExitCode> {
             RunFormat::Text if opts.explain => report.explain(&mut out, &step, fallback)?,
             RunFormat::Text => report.line(&mut out, &step, fallback)?,
             RunFormat::Json => {
-                let step_t = step.t;
-                let mut js = report.json(&step, fallback);
-                if opts.marginals {
-                    js["marginals"] = marginals_json(net, &engine);
-                }
-                write!(out, "{}\n  {js}", if step_t == 0 { "" } else { "," })?;
+                write!(out, "{}\n  ", if step.t == 0 { "" } else { "," })?;
+                let marginals = opts.marginals.then_some(crate::step_json::Marginals(net, &engine));
+                serde_json::to_writer(&mut out, &report.json(&step, fallback, marginals))?;
             }
             RunFormat::Csv => report.csv(&mut out, &step)?,
         }
@@ -116,16 +112,6 @@ pub fn run(spec: &Path, trace: &Path, opts: &RunOptions) -> Result<ExitCode> {
         crate::plot::draw(plot, &net.vars[d].states, &history)?;
     }
     Ok(ExitCode::SUCCESS)
-}
-
-fn marginals_json(net: &Network, engine: &Engine) -> Value {
-    let m: Map<String, Value> = net
-        .vars
-        .iter()
-        .enumerate()
-        .map(|(v, var)| (var.name.clone(), states_obj(&var.states, engine.marginal(v))))
-        .collect();
-    Value::Object(m)
 }
 
 /// `sortie trace SPEC --slices N --seed S`: a trace sampled from the spec's DBN.
