@@ -122,8 +122,11 @@ impl StaticEngine {
         // The circuit follows the deterministic order; the factor plan the best of a few.
         let chosen = if circuit || small { quick } else { factor::improve(net, quick, max_entries) };
         if chosen.cut_short {
-            let largest = largest_clique(&chosen, &cards);
-            return Err(TooLarge { estimate: chosen.clique_entries, limit: max_entries, largest });
+            return Err(TooLarge {
+                estimate: chosen.clique_entries,
+                limit: max_entries,
+                largest: chosen.largest_clique,
+            });
         }
         let form = if circuit {
             let plan = compile(net, SliceKind::Static);
@@ -147,14 +150,6 @@ impl StaticEngine {
         match &self.form {
             Form::Circuit { plan, .. } => Some(plan),
             Form::Factor(_) => None,
-        }
-    }
-
-    /// The factor plan, when the engine runs one.
-    pub fn factor_plan(&self) -> Option<&FactorPlan> {
-        match &self.form {
-            Form::Factor(f) => Some(f),
-            Form::Circuit { .. } => None,
         }
     }
 
@@ -206,10 +201,4 @@ impl StaticEngine {
             }
         }
     }
-}
-
-/// The largest table a step of `order` iterates.
-fn largest_clique(order: &order::Order, cards: &[usize]) -> u128 {
-    let size = |s: &[usize]| s.iter().map(|&v| cards[v] as u128).product::<u128>();
-    order.steps.iter().map(|s| size(&s.scope).saturating_mul(s.var.map_or(1, |v| cards[v] as u128))).max().unwrap_or(0)
 }

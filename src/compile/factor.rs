@@ -302,11 +302,6 @@ impl FactorPlan {
         let off = self.marginal_offset[v];
         &self.marginals[off..off + self.cards[v]]
     }
-
-    /// Entries the plan stores (CPTs, indicators and messages), each an f64 twice over.
-    pub fn stored_entries(&self) -> usize {
-        self.values.len()
-    }
 }
 
 fn forward(step: &Step, tables: &[Table], values: &mut [f64], w: &mut Window<'_>, obs: &[Option<usize>]) {

@@ -33,8 +33,8 @@ pub struct Order {
     /// The sum, over the steps, of the table each step iterates (its scope with `var`):
     /// the work of one pass, and what a size limit is checked against.
     pub clique_entries: u128,
-    /// The sum of the tables the steps make (what a factor plan stores).
-    pub message_entries: u128,
+    /// The largest table a step iterates.
+    pub largest_clique: u128,
     /// The search stopped once `clique_entries` passed its bound: the steps are a prefix,
     /// and the totals are a lower bound on the whole elimination's.
     pub cut_short: bool,
@@ -88,7 +88,7 @@ pub fn bounded(scopes: &[Vec<usize>], cards: &[usize], keep: &[usize], seed: Opt
         queue.insert((score[v].0, score[v].1, tie(v), v));
     }
     let mut steps = Vec::new();
-    let (mut clique_entries, mut message_entries) = (0u128, 0u128);
+    let (mut clique_entries, mut largest_clique) = (0u128, 0u128);
     while let Some((_, _, _, var)) = queue.pop_first() {
         todo.remove(&var);
         let inputs: Vec<usize> = of_var[var].iter().copied().collect();
@@ -102,8 +102,9 @@ pub fn bounded(scopes: &[Vec<usize>], cards: &[usize], keep: &[usize], seed: Opt
         let scope: Vec<usize> = scope.into_iter().collect();
         graph.eliminate(var, &scope);
         let made = size(&scope, cards);
-        clique_entries = clique_entries.saturating_add(made.saturating_mul(cards[var] as u128));
-        message_entries = message_entries.saturating_add(made);
+        let clique = made.saturating_mul(cards[var] as u128);
+        clique_entries = clique_entries.saturating_add(clique);
+        largest_clique = largest_clique.max(clique);
         let id = slots.len();
         for &v in &scope {
             of_var[v].insert(id);
@@ -123,15 +124,15 @@ pub fn bounded(scopes: &[Vec<usize>], cards: &[usize], keep: &[usize], seed: Opt
         }
         steps.push(Step { inputs, var: Some(var), scope });
         if clique_entries > bound {
-            return Order { steps, n_initial: scopes.len(), clique_entries, message_entries, cut_short: true };
+            return Order { steps, n_initial: scopes.len(), clique_entries, largest_clique, cut_short: true };
         }
     }
     let inputs: Vec<usize> = (0..slots.len()).filter(|&k| slots[k].is_some()).collect();
     let made = size(keep, cards);
     clique_entries = clique_entries.saturating_add(made);
-    message_entries = message_entries.saturating_add(made);
+    largest_clique = largest_clique.max(made);
     steps.push(Step { inputs, var: None, scope: keep.to_vec() });
-    Order { steps, n_initial: scopes.len(), clique_entries, message_entries, cut_short: clique_entries > bound }
+    Order { steps, n_initial: scopes.len(), clique_entries, largest_clique, cut_short: clique_entries > bound }
 }
 
 /// The deterministic order and `tries` seeded ones, each searched only while it can still
