@@ -6,6 +6,8 @@ mod build;
 mod check;
 #[path = "cli/files.rs"]
 mod files;
+#[path = "cli/fly.rs"]
+mod fly;
 #[path = "cli/infer.rs"]
 mod infer;
 #[path = "cli/interop.rs"]
@@ -236,6 +238,39 @@ enum Command {
         #[arg(long)]
         allow_refuted: bool,
     },
+    /// Fly the closed loop over camera frames: per slice, run the tasks of the scenario
+    /// decided at the previous slice on that slice's frames, turn their measures into the
+    /// sensors' evidence through the spec's `above`, filter, decide and place.
+    #[command(
+        after_help = "Examples:\n  sortie fly spec/uav_case_study.mission --camera front=sortie_frames/front --camera bottom=sortie_frames/bottom --sources sortie_frames/sources.csv\n  sortie fly spec/uav_case_study.mission --camera front=sortie_frames/front --camera bottom=sortie_frames/bottom --sources sortie_frames/sources.csv --format json --plot flight.svg\n(the frames: sortie vision synth --mission spec/uav_case_study.mission --timeline spec/traces/case_study_timeline.csv --out sortie_frames)\n"
+    )]
+    Fly {
+        /// The `.mission` file (it must check clean).
+        spec: PathBuf,
+        /// A camera's frames: `NAME=DIR`, DIR holding numbered images (frame000000.png, ...);
+        /// slice t reads frames t*n .. t*n+n-1, n = the camera's rate x the slice.
+        #[arg(long = "camera", value_name = "NAME=DIR")]
+        cameras: Vec<String>,
+        /// The non-vision sources (health monitor, camera link, MCDM external factors): a
+        /// trace as `run` reads, without the sensors the frames give.
+        #[arg(long)]
+        sources: Option<PathBuf>,
+        /// Slices to fly (default: the sources' rows, else as many as the frames cover).
+        #[arg(long)]
+        slices: Option<u64>,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = run::RunFormat::Text)]
+        format: run::RunFormat,
+        /// Text: the `run --explain` block per slice.
+        #[arg(long)]
+        explain: bool,
+        /// Draw the scenario posterior over time with the placement per slice (`.svg` or `.png`).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Fly a spec whose obligations are refuted.
+        #[arg(long)]
+        allow_refuted: bool,
+    },
     /// Sample a seeded evidence trace from the spec's own DBN (CSV on stdout).
     #[command(
         after_help = "Examples:\n  sortie trace spec/uav_case_study.mission --slices 100 --seed 7 > sampled.csv\n"
@@ -423,6 +458,12 @@ fn main() -> ExitCode {
             run::plan(&net, slice, output.as_deref(), max_entries.into())
         }
         Command::Simulate(args) => simulate::simulate(&args),
+        Command::Fly { format, explain, .. } if explain && format != run::RunFormat::Text => {
+            Err(anyhow::anyhow!("--explain is a text report; drop --format or use --format text"))
+        }
+        Command::Fly { spec, cameras, sources, slices, format, explain, plot, allow_refuted } => {
+            fly::fly(&spec, &fly::FlyOptions { cameras, sources, slices, format, explain, plot, allow_refuted })
+        }
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "sortie", &mut std::io::stdout());
             Ok(ExitCode::SUCCESS)

@@ -328,11 +328,13 @@ fn distance_formula_on_constructed_cases() {
 
 #[test]
 fn task_results_become_sensor_evidence_through_the_specs_thresholds() {
-    use sortie::model::Camera;
+    use sortie::model::CameraId;
     use sortie::vision::evidence::{Measure, evidence};
     let src = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/spec/uav_case_study.mission")).unwrap();
     let model = sortie::pipeline::load_model(&src).unwrap().0;
     let var = |name: &str| model.dbn.var_index(name).unwrap();
+    let camera = |name: &str| CameraId(model.cameras.iter().position(|c| c.name == name).unwrap());
+    let (front, bottom) = (camera("front"), camera("bottom"));
     let mut mog = Mog::new(720, 480, Params::default());
     let (with_targets, empty) = (
         generate(&Config { frames: 30, seed: 2, ..Config::default() }),
@@ -343,17 +345,16 @@ fn task_results_become_sensor_evidence_through_the_specs_thresholds() {
         last = Some(mog.apply(&f.image, 100).unwrap());
     }
     // A disc of radius 18 is about 1000 px, above the spec's `above 400`.
-    let seen = evidence(&model, "motion_detection", Some(Camera::Front), Measure::of_detection(last.as_ref().unwrap()));
+    let seen = evidence(&model, "motion_detection", Some(front), Measure::of_detection(last.as_ref().unwrap()));
     assert_eq!(seen, vec![(var("front_motion"), 1)]);
     let mut mog = Mog::new(720, 480, Params::default());
     for f in &empty {
         last = Some(mog.apply(&f.image, 100).unwrap());
     }
-    let quiet =
-        evidence(&model, "motion_detection", Some(Camera::Front), Measure::of_detection(last.as_ref().unwrap()));
+    let quiet = evidence(&model, "motion_detection", Some(front), Measure::of_detection(last.as_ref().unwrap()));
     assert_eq!(quiet, vec![(var("front_motion"), 0)]);
     // The bottom camera's motion detection feeds ground_motion instead.
-    let bottom = evidence(&model, "motion_detection", Some(Camera::Bottom), Measure::Motion(5000.0));
+    let bottom = evidence(&model, "motion_detection", Some(bottom), Measure::Motion(5000.0));
     assert_eq!(bottom, vec![(var("ground_motion"), 1)]);
     assert_eq!(evidence(&model, "distance_measurement", None, Measure::Distance(12.0)), vec![(var("far_object"), 0)]);
 }

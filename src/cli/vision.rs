@@ -107,12 +107,28 @@ pub enum VisionCommand {
         #[arg(long, value_enum, default_value_t = crate::Format::Text)]
         format: crate::Format,
     },
-    /// Writes a seeded synthetic sequence with ground truth (frames and masks).
-    #[command(after_help = "Examples:\n  sortie vision synth --out seq --frames 40 --seed 1\n")]
+    /// Writes a seeded synthetic sequence with ground truth (frames and masks); with
+    /// `--mission` and `--timeline`, a whole sortie for `sortie fly`: each camera's frames,
+    /// the non-vision sources and the truth per slice.
+    #[command(
+        after_help = "Examples:\n  sortie vision synth --out seq --frames 40 --seed 1\n  sortie vision synth --mission spec/uav_case_study.mission --timeline spec/traces/case_study_timeline.csv --out sortie_frames\n"
+    )]
     Synth {
         /// The directory to write.
         #[arg(long)]
         out: PathBuf,
+        /// The spec whose cameras and sources a timeline is rendered for.
+        #[arg(long, requires = "timeline")]
+        mission: Option<PathBuf>,
+        /// The world's events (`start,end,event,what`; spec/LANGUAGE.md, "Timelines").
+        #[arg(long, requires = "mission")]
+        timeline: Option<PathBuf>,
+        /// With --mission: frame width.
+        #[arg(long, default_value_t = 720)]
+        width: u32,
+        /// With --mission: frame height.
+        #[arg(long, default_value_t = 480)]
+        height: u32,
         /// Number of frames.
         #[arg(long, default_value_t = 60)]
         frames: usize,
@@ -179,6 +195,16 @@ fn overlay(frame: &GrayImage, mask: &GrayImage, blobs: &[Region]) -> RgbImage {
 
 fn stem(path: &Path) -> String {
     path.file_stem().map_or_else(|| "frame".into(), |s| s.to_string_lossy().into_owned())
+}
+
+/// Synth writes into a new or empty directory, so no old frame is mistaken for a new one.
+fn ensure_empty(out: &Path) -> Result<()> {
+    anyhow::ensure!(
+        !out.exists() || std::fs::read_dir(out).is_ok_and(|mut d| d.next().is_none()),
+        "{} exists and is not empty; synth writes a new sequence into a new or empty directory",
+        out.display()
+    );
+    Ok(())
 }
 
 /// Runs a vision subcommand.
@@ -343,17 +369,18 @@ pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
                 return Ok(ExitCode::from(1));
             }
         }
-        VisionCommand::Synth { out, frames, seed, jitter, targets, noise, illumination, occlusion, ext } => {
+        VisionCommand::Synth { out, mission: Some(spec), timeline: Some(timeline), width, height, seed, .. } => {
+            ensure_empty(&out)?;
+            let opts = sortie::flight::render::Options { width, height, seed };
+            return crate::fly::synth(&spec, &timeline, &out, &opts);
+        }
+        VisionCommand::Synth { out, frames, seed, jitter, targets, noise, illumination, occlusion, ext, .. } => {
             if ext != "png" && ext != "pgm" {
                 bail!("--ext must be png or pgm, got `{ext}`");
             }
             anyhow::ensure!(jitter.is_finite() && jitter >= 0.0, "--jitter {jitter}: expected a number >= 0");
             anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise {noise}: expected a number >= 0");
-            anyhow::ensure!(
-                !out.exists() || std::fs::read_dir(&out).is_ok_and(|mut d| d.next().is_none()),
-                "{} exists and is not empty; synth writes a new sequence into a new or empty directory",
-                out.display()
-            );
+            ensure_empty(&out)?;
             let numbers = |flag: &str, text: &str, n: usize| -> Result<Vec<f64>> {
                 let xs: Vec<f64> = text
                     .split(',')

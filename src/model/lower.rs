@@ -13,8 +13,11 @@ pub const MISSION_FIELDS: &[&str] = &["slice", "horizon", "tolerance", "interfac
 pub const PLATFORM_FIELDS: &[&str] = &["lut", "ff", "dsp", "bram18", "cpu_cores", "clock", "deadline"];
 /// The fields of a task's `sw` block.
 pub const SW_FIELDS: &[&str] = &["latency", "energy"];
-/// Fields of a task itself, beside its `sw`/`hw` blocks.
-pub const TASK_FIELDS: &[&str] = &["period"];
+/// Fields of a task itself, beside its `sw`/`hw` blocks (`kind` takes a word, which the
+/// parser reads; the numeric fields are the rest).
+pub const TASK_FIELDS: &[&str] = &["kind", "period"];
+/// The fields of a `camera` item.
+pub const CAMERA_FIELDS: &[&str] = &["rate"];
 /// The fields of a task's `hw` block and of the `decision_core` block.
 pub const FABRIC_FIELDS: &[&str] = &["latency", "energy", "lut", "ff", "dsp", "bram18"];
 
@@ -24,6 +27,7 @@ pub const FIELDS: &[(&str, &[&str])] = &[
     ("mission", MISSION_FIELDS),
     ("platform", PLATFORM_FIELDS),
     ("decision_core", FABRIC_FIELDS),
+    ("camera", CAMERA_FIELDS),
     ("task", TASK_FIELDS),
     ("task sw", SW_FIELDS),
     ("task hw", FABRIC_FIELDS),
@@ -72,7 +76,7 @@ pub struct LoweredNetworks {
 /// task or signal, which only a mission declares).
 pub fn lower_networks(ast: &ast::Ast) -> LoweredNetworks {
     let mut cx = Cx { network_file: true, ..Cx::default() };
-    let names = Names { tasks: &[], signals: &[], scenarios: &[] };
+    let names = Names { tasks: &[], signals: &[], scenarios: &[], cameras: &[] };
     let nets: Vec<&ast::NetBlock> =
         ast.items.iter().filter_map(|i| if let Item::Network(n) = i { Some(n) } else { None }).collect();
     let mcdms: Vec<&ast::NetBlock> =
@@ -249,6 +253,7 @@ impl Cx {
         let mut signals: Vec<(Signal, Span)> = Vec::new();
         let mut signal_index: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
         let mut task_items = Vec::new();
+        let mut camera_items = Vec::new();
         let mut scenario_items = Vec::new();
         let mut nets = Vec::new();
         let mut mcdms = Vec::new();
@@ -271,6 +276,7 @@ impl Cx {
                     }
                 }
                 Item::Task(t) => task_items.push(t),
+                Item::Camera(c) => camera_items.push(c),
                 Item::Scenario(s) => scenario_items.push(s),
                 Item::Network(n) => nets.push(n),
                 Item::Mcdm(n) => mcdms.push(n),
@@ -305,14 +311,15 @@ impl Cx {
         };
         let tasks = self.tasks(&task_items);
         let signals_list: Vec<Signal> = signals.into_iter().map(|(s, _)| s).collect();
-        let scenarios = self.scenarios(&scenario_items, &task_items);
+        let cameras = self.cameras(&camera_items, mission.as_ref());
+        let scenarios = self.scenarios(&scenario_items, &task_items, &cameras);
         if nets.len() > 1 {
             self.duplicate_block("network", nets[1].span, nets[0].span);
         }
         if mcdms.len() > 1 {
             self.duplicate_block("mcdm", mcdms[1].span, mcdms[0].span);
         }
-        let names = Names { tasks: &tasks, signals: &signals_list, scenarios: &scenarios };
+        let names = Names { tasks: &tasks, signals: &signals_list, scenarios: &scenarios, cameras: &cameras };
         let dbn = match nets.first() {
             Some(n) => self.network(NetId::Dbn, n, &names, None),
             None => {
@@ -341,6 +348,7 @@ impl Cx {
             decision_core,
             decision_core_source: CoreSource::Spec,
             signals: signals_list,
+            cameras,
             tasks,
             scenarios,
             dbn,
@@ -712,9 +720,21 @@ impl Cx {
                 period_ms =
                     self.ranged(f, UnitKind::Time, Range::Positive).map(|value| Figure { value, assumed: f.assumed });
             }
+            let kind = t.kind.as_ref().and_then(|k| {
+                let kind = TaskKind::from_name(&k.name);
+                if kind.is_none() {
+                    let list = TaskKind::ALL.iter().map(|k| format!("`{}`", k.name())).collect::<Vec<_>>().join(", ");
+                    self.diags.push(
+                        Diagnostic::error("E0117", format!("unknown task kind `{}`", k.name), k.span, "unknown kind")
+                            .with_note(format!("expected one of {list}")),
+                    );
+                }
+                kind
+            });
             out.push(Task {
                 name: t.name.name.clone(),
                 title: t.title.as_ref().map(|s| s.value.clone()),
+                kind,
                 period_ms,
                 sw,
                 hw,
@@ -767,7 +787,7 @@ impl Cx {
         }
     }
 
-    fn scenarios(&mut self, items: &[&ast::Scenario], tasks: &[&ast::Task]) -> Vec<Scenario> {
+    fn scenarios(&mut self, items: &[&ast::Scenario], tasks: &[&ast::Task], cameras: &[Camera]) -> Vec<Scenario> {
         let mut out: Vec<Scenario> = Vec::new();
         let mut emergencies: Vec<Span> = Vec::new();
         let mut first: std::collections::HashMap<&str, Span> = std::collections::HashMap::new();
@@ -782,7 +802,7 @@ impl Cx {
             let mut runs = Vec::new();
             for r in &s.runs {
                 let Some(task) = self.task_ref(&r.task, tasks) else { continue };
-                let camera = r.camera.as_ref().and_then(|c| self.camera(c));
+                let camera = r.camera.as_ref().and_then(|c| self.camera(c, cameras));
                 if runs.iter().any(|x: &TaskRun| x.task == task) {
                     self.error(
                         "E0111",
@@ -900,15 +920,65 @@ impl Cx {
         found
     }
 
-    pub(super) fn camera(&mut self, c: &ast::Ident) -> Option<Camera> {
-        match c.name.as_str() {
-            "front" => Some(Camera::Front),
-            "bottom" => Some(Camera::Bottom),
-            _ => {
-                self.error("E0115", format!("unknown camera `{}`", c.name), c.span, "expected `front` or `bottom`");
-                None
-            }
+    pub(super) fn camera(&mut self, c: &ast::Ident, cameras: &[Camera]) -> Option<CameraId> {
+        let found = cameras.iter().position(|k| k.name == c.name).map(CameraId);
+        if found.is_none() {
+            let names: Vec<&str> = cameras.iter().map(|k| k.name.as_str()).collect();
+            let mut d = unknown("camera", c, &names);
+            d.code = "E0115";
+            d = d.with_note("a camera is declared with `camera NAME { rate .. }`");
+            self.diags.push(d);
         }
+        found
+    }
+
+    /// The `camera` items, or the paper's pair when there are none. A rate must give a
+    /// whole number of frames per slice, so every slice sees the same frames.
+    fn cameras(&mut self, items: &[&ast::Camera], mission: Option<&Mission>) -> Vec<Camera> {
+        let slice_ms = mission.map_or_else(|| Q::from_integer(1000.into()), |m| m.slice_ms.clone());
+        if items.is_empty() {
+            return Camera::paper_pair(&slice_ms);
+        }
+        let mut out: Vec<Camera> = Vec::new();
+        let mut first: std::collections::HashMap<&str, Span> = std::collections::HashMap::new();
+        for c in items {
+            if let Some(&prev) = first.get(c.name.name.as_str()) {
+                self.duplicate("camera", &c.name, prev);
+                continue;
+            }
+            first.insert(c.name.name.as_str(), c.name.span);
+            let what = format!("camera `{}`", c.name.name);
+            let got = self.fields(&c.fields, CAMERA_FIELDS, &what);
+            let block = ast::Block { name: Some(c.name.clone()), ..c.fields.clone() };
+            // A camera in error is still declared (no model is built), so the runs that
+            // name it are not reported as unknown too.
+            let (mut rate_hz, mut frames_per_slice) = (Q::zero(), 1);
+            if self.require(&block, &got, &["rate"], &what)
+                && let Some(rate) = self.ranged(got[0], UnitKind::Freq, Range::Positive)
+            {
+                match super::frames_per_slice(&rate, &slice_ms) {
+                    Some(n) => frames_per_slice = n,
+                    None => self.error(
+                        "E0116",
+                        format!(
+                            "{what}: {} Hz over a slice of {} ms is not a whole number of frames from 1 to {MAX_FRAMES_PER_SLICE}",
+                            show(&rate),
+                            show(&slice_ms)
+                        ),
+                        got[0].span,
+                        "every slice must see the same whole number of frames",
+                    ),
+                }
+                rate_hz = rate;
+            }
+            out.push(Camera {
+                name: c.name.name.clone(),
+                title: c.title.as_ref().map(|s| s.value.clone()),
+                rate_hz,
+                frames_per_slice,
+            });
+        }
+        out
     }
 }
 
@@ -920,6 +990,7 @@ pub(super) struct Names<'a> {
     pub(super) tasks: &'a [Task],
     pub(super) signals: &'a [Signal],
     pub(super) scenarios: &'a [Scenario],
+    pub(super) cameras: &'a [Camera],
 }
 
 /// "unknown X `y`" with the closest candidates.

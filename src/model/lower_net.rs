@@ -174,9 +174,28 @@ impl Cx {
             (None, _) => None,
             // Its `reads` is already reported (E0170); the measure goes with it.
             (Some(_), None) if self.network_file && v.reads.is_some() => None,
-            (Some(x), Some(Reads::Task(..))) if kind == VarKind::Sensor => {
-                let q = self.number(x)?;
-                self.in_range(&q, Range::Magnitude(MAX_MAGNITUDE), "`above`", x.span).then_some(q)
+            (Some(x), Some(Reads::Task(t, _))) if kind == VarKind::Sensor => {
+                let task = &names.tasks[*t];
+                if task.kind.and_then(TaskKind::measure).is_none() {
+                    let why = match task.kind {
+                        Some(k) => format!("a task of kind `{}` has no measure", k.name()),
+                        None => format!("task `{}` declares no `kind`, so it has no measure", task.name),
+                    };
+                    self.diags.push(
+                        Diagnostic::error(
+                            "E0118",
+                            format!("`{}` reads `{}` above a threshold, but {why}", v.name.name, task.name),
+                            x.span,
+                            "nothing to compare with this threshold",
+                        )
+                        .with_note("give the task a `kind` with a measure (spec/LANGUAGE.md, \"Task kinds\")"),
+                    );
+                    // The variable stays, so its CPT is not reported as unknown.
+                    None
+                } else {
+                    let q = self.number(x)?;
+                    self.in_range(&q, Range::Magnitude(MAX_MAGNITUDE), "`above`", x.span).then_some(q)
+                }
             }
             (Some(x), _) => {
                 self.error(
@@ -269,7 +288,7 @@ impl Cx {
 
     fn reads(&mut self, r: &ast::Run, names: &Names) -> Option<Reads> {
         if let Some(t) = names.tasks.iter().position(|t| t.name == r.task.name) {
-            let camera = r.camera.as_ref().and_then(|c| self.camera(c));
+            let camera = r.camera.as_ref().and_then(|c| self.camera(c, names.cameras));
             return Some(Reads::Task(t, camera));
         }
         if let Some(s) = names.signals.iter().position(|s| s.name == r.task.name) {

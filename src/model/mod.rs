@@ -31,6 +31,9 @@ pub struct Model {
     pub decision_core_source: CoreSource,
     /// Health-management signals sensors may read.
     pub signals: Vec<Signal>,
+    /// The cameras the vision tasks read: the spec's `camera` items, or with none the
+    /// paper's pair (`Camera::paper_pair`).
+    pub cameras: Vec<Camera>,
     /// The vision and flight tasks.
     pub tasks: Vec<Task>,
     /// The mission scenarios; exactly one is the emergency.
@@ -64,7 +67,7 @@ impl Model {
     /// What `r` names, as the spec writes a `reads`: `motion_detection(front)`, `health_monitor`.
     pub fn reads_name(&self, r: &Reads) -> String {
         match r {
-            Reads::Task(t, Some(c)) => format!("{}({})", self.tasks[*t].name, c.name()),
+            Reads::Task(t, Some(c)) => format!("{}({})", self.tasks[*t].name, self.cameras[c.0].name),
             Reads::Task(t, None) => self.tasks[*t].name.clone(),
             Reads::Signal(s) => self.signals[*s].name.clone(),
         }
@@ -195,6 +198,8 @@ pub struct Task {
     pub name: String,
     /// Its description.
     pub title: Option<String>,
+    /// What it computes (`kind`); `None`: nothing the vision pipeline runs.
+    pub kind: Option<TaskKind>,
     /// How often it takes a new input (ms), when faster than once a slice: a task that
     /// processes every camera frame must finish one within the frame interval.
     pub period_ms: Option<Figure<Q>>,
@@ -204,21 +209,130 @@ pub struct Task {
     pub hw: Option<Implementation>,
 }
 
-/// A camera.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
-pub enum Camera {
-    /// Aerial targets.
-    Front,
-    /// Ground targets and pose.
-    Bottom,
+/// A camera the vision tasks read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Camera {
+    /// Its name, as `run TASK(name)` and `reads TASK(name)` write it.
+    pub name: String,
+    /// Its description.
+    pub title: Option<String>,
+    /// Frames per second.
+    pub rate_hz: Q,
+    /// Frames per slice: the rate times the slice length, a whole number (lowering
+    /// refuses a rate that does not give one).
+    pub frames_per_slice: u32,
 }
 
 impl Camera {
+    /// The rate of a camera a spec does not declare: 20 frames/s, the paper's motion
+    /// detection period of 50 ms.
+    pub const DEFAULT_RATE_HZ: u32 = 20;
+
+    /// The cameras of a spec with no `camera` item: the paper's `front` (aerial targets)
+    /// and `bottom` (ground targets and pose), at 20 frames/s when that gives a whole
+    /// number of frames per slice of `slice_ms` (any multiple of 50 ms), else at one frame
+    /// per slice.
+    pub fn paper_pair(slice_ms: &Q) -> Vec<Camera> {
+        let twenty = Q::from_integer(Camera::DEFAULT_RATE_HZ.into());
+        let (rate_hz, frames) = match frames_per_slice(&twenty, slice_ms) {
+            Some(n) => (twenty, n),
+            None => (Q::from_integer(1000.into()) / slice_ms, 1),
+        };
+        ["front", "bottom"]
+            .into_iter()
+            .map(|name| Camera { name: name.into(), title: None, rate_hz: rate_hz.clone(), frames_per_slice: frames })
+            .collect()
+    }
+}
+
+/// Frames of a camera at `rate_hz` in a slice of `slice_ms`, when a whole number from 1 to
+/// `MAX_FRAMES_PER_SLICE`.
+pub fn frames_per_slice(rate_hz: &Q, slice_ms: &Q) -> Option<u32> {
+    let n = rate_hz * slice_ms / Q::from_integer(1000.into());
+    if !n.is_integer() {
+        return None;
+    }
+    let n = num_traits::ToPrimitive::to_u32(&n.to_integer())?;
+    (1..=MAX_FRAMES_PER_SLICE).contains(&n).then_some(n)
+}
+
+/// Most frames a camera may deliver per slice (an hour of 720x480 video at 30 frames/s
+/// in one slice would be 10^5 frames: a slice that long is a spec error, not a camera).
+pub const MAX_FRAMES_PER_SLICE: u32 = 10_000;
+
+/// A camera, by its index in `Model::cameras`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct CameraId(pub usize);
+
+/// What a task computes, and so the measure a sensor reading it compares with `above`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum TaskKind {
+    /// Mixture-of-Gaussians background subtraction on every frame.
+    MotionDetection,
+    /// Thresholding and 8-connected labeling of the slice's last frame.
+    RegionLabeling,
+    /// Bottom-up saliency and template matching at the salient region.
+    ObjectRecognition,
+    /// Motion detection feeding a dynamic neural field, every frame.
+    VideoTracking,
+    /// Paper eq. (1) from the largest region's extent in two frames.
+    DistanceMeasurement,
+    /// Corners, descriptors and a RANSAC homography between two frames.
+    PoseEstimation,
+    /// The same homography, applied to compensate the camera's motion.
+    Stabilization,
+    /// Breadth-first search on the occupancy grid of a frame.
+    PathPlanning,
+    /// The landing itself: no vision, no measure.
+    EmergencyLanding,
+}
+
+impl TaskKind {
+    /// Every kind, in the order LANGUAGE.md lists them.
+    pub const ALL: [TaskKind; 9] = [
+        TaskKind::MotionDetection,
+        TaskKind::RegionLabeling,
+        TaskKind::ObjectRecognition,
+        TaskKind::VideoTracking,
+        TaskKind::DistanceMeasurement,
+        TaskKind::PoseEstimation,
+        TaskKind::Stabilization,
+        TaskKind::PathPlanning,
+        TaskKind::EmergencyLanding,
+    ];
+
     /// The spec's word for it.
     pub fn name(self) -> &'static str {
         match self {
-            Camera::Front => "front",
-            Camera::Bottom => "bottom",
+            TaskKind::MotionDetection => "motion_detection",
+            TaskKind::RegionLabeling => "region_labeling",
+            TaskKind::ObjectRecognition => "object_recognition",
+            TaskKind::VideoTracking => "video_tracking",
+            TaskKind::DistanceMeasurement => "distance_measurement",
+            TaskKind::PoseEstimation => "pose_estimation",
+            TaskKind::Stabilization => "stabilization",
+            TaskKind::PathPlanning => "path_planning",
+            TaskKind::EmergencyLanding => "emergency_landing",
+        }
+    }
+
+    /// The kind a word names.
+    pub fn from_name(word: &str) -> Option<TaskKind> {
+        TaskKind::ALL.into_iter().find(|k| k.name() == word)
+    }
+
+    /// The measure its sensors read, in words (`None`: it has none, so nothing can read it).
+    pub fn measure(self) -> Option<&'static str> {
+        match self {
+            TaskKind::MotionDetection => Some("the largest blob's area over the slice's frames, in pixels"),
+            TaskKind::RegionLabeling => Some("the largest region's area in the slice's last frame, in pixels"),
+            TaskKind::ObjectRecognition => Some("the template's normalised cross-correlation at the salient region"),
+            TaskKind::VideoTracking => Some("the field's peak activation at the slice's last frame"),
+            TaskKind::DistanceMeasurement => Some("the distance to the largest region, in metres"),
+            TaskKind::PoseEstimation => Some("the RANSAC inlier count between the slice's last two frames"),
+            TaskKind::Stabilization => Some("the residual camera motion after compensation, in pixels"),
+            TaskKind::PathPlanning => Some("the shortest path's length in cells (0 when there is none)"),
+            TaskKind::EmergencyLanding => None,
         }
     }
 }
@@ -229,7 +343,7 @@ pub struct TaskRun {
     /// Index into `Model::tasks`.
     pub task: usize,
     /// Its camera.
-    pub camera: Option<Camera>,
+    pub camera: Option<CameraId>,
     /// The site the scenario's `pin` holds it to; `None`: any it has.
     pub pin: Option<placement::Site>,
 }
@@ -304,7 +418,7 @@ impl VarKind {
 #[derive(Clone, Debug, PartialEq)]
 pub enum Reads {
     /// A task's output, with its camera.
-    Task(usize, Option<Camera>),
+    Task(usize, Option<CameraId>),
     /// An HM signal.
     Signal(usize),
 }

@@ -69,10 +69,23 @@ pub fn raise(model: &Model) -> Ast {
             span: Span::default(),
         }));
     }
+    // The paper's pair is what a spec without `camera` items means; printing it would
+    // change no model.
+    if model.cameras != super::Camera::paper_pair(&model.mission.slice_ms) {
+        for c in &model.cameras {
+            items.push(Item::Camera(crate::spec::ast::Camera {
+                name: id(&c.name),
+                title: title(&c.title),
+                fields: block(None, vec![field("rate", &c.rate_hz, Some("Hz"), false)]),
+                span: Span::default(),
+            }));
+        }
+    }
     for t in &model.tasks {
         items.push(Item::Task(crate::spec::ast::Task {
             name: id(&t.name),
             title: title(&t.title),
+            kind: t.kind.map(|k| id(k.name())),
             fields: t.period_ms.iter().map(|p| field("period", &p.value, Some("ms"), p.assumed)).collect(),
             sw: t.sw.as_ref().map(|i| block(Some("sw"), implementation(i))),
             hw: t.hw.as_ref().map(|i| block(Some("hw"), implementation(i))),
@@ -88,7 +101,7 @@ pub fn raise(model: &Model) -> Ast {
                 .iter()
                 .map(|r| Run {
                     task: id(&model.tasks[r.task].name),
-                    camera: r.camera.map(|c| id(c.name())),
+                    camera: r.camera.map(|c| id(&model.cameras[c.0].name)),
                     span: Span::default(),
                 })
                 .collect(),
@@ -138,9 +151,11 @@ fn implementation(i: &Implementation) -> Vec<Field> {
 
 fn network(model: &Model, net: &Network) -> NetBlock {
     raise_network(net, &|r| match r {
-        Reads::Task(t, cam) => {
-            Run { task: id(&model.tasks[*t].name), camera: cam.map(|c| id(c.name())), span: Span::default() }
-        }
+        Reads::Task(t, cam) => Run {
+            task: id(&model.tasks[*t].name),
+            camera: cam.map(|c| id(&model.cameras[c.0].name)),
+            span: Span::default(),
+        },
         Reads::Signal(s) => Run { task: id(&model.signals[*s].name), camera: None, span: Span::default() },
     })
 }

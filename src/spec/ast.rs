@@ -49,6 +49,8 @@ pub enum Item {
     DecisionCore(Block),
     /// `signal NAME ["title"]`
     Signal(Signal),
+    /// `camera NAME ["title"] { rate .. }`
+    Camera(Camera),
     /// `task NAME ["title"] { sw {..} hw {..} }`
     Task(Task),
     /// `scenario ID "title" { run .. priority N [emergency] }`
@@ -65,6 +67,7 @@ impl Item {
         match self {
             Item::Mission(b) | Item::Platform(b) | Item::DecisionCore(b) => b.span,
             Item::Signal(s) => s.span,
+            Item::Camera(c) => c.span,
             Item::Task(t) => t.span,
             Item::Scenario(s) => s.span,
             Item::Network(n) | Item::Mcdm(n) => n.span,
@@ -109,13 +112,28 @@ pub struct Signal {
     pub span: Span,
 }
 
-/// `task NAME ["title"] { sw { .. } hw { .. } }`
+/// `camera NAME ["title"] { rate 20 Hz }`: a camera the vision tasks read.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Camera {
+    /// Its name, as scenarios and sensors write it (`run motion_detection(front)`).
+    pub name: Ident,
+    /// Optional description.
+    pub title: Option<Str>,
+    /// Its fields (`rate`).
+    pub fields: Block,
+    /// Where.
+    pub span: Span,
+}
+
+/// `task NAME ["title"] { [kind KIND] [period T] sw { .. } hw { .. } }`
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Task {
     /// Its name.
     pub name: Ident,
     /// Optional description.
     pub title: Option<Str>,
+    /// `kind KIND`: which vision routine it is, and so the measure its sensors read.
+    pub kind: Option<Ident>,
     /// Task-level fields (`period`), in order.
     pub fields: Vec<Field>,
     /// The software implementation's figures.

@@ -14,7 +14,7 @@ pub const MAX_FILE: usize = 4 << 20;
 
 /// Keywords that start a top-level item; recovery resynchronises on them.
 pub const ITEM_KEYWORDS: &[&str] =
-    &["mission", "platform", "decision_core", "signal", "task", "scenario", "network", "mcdm"];
+    &["mission", "platform", "decision_core", "signal", "camera", "task", "scenario", "network", "mcdm"];
 
 /// The clauses a `scenario` block accepts (`spec/LANGUAGE.md` documents each; `tests/docs.rs`
 /// checks the table lists them).
@@ -148,6 +148,14 @@ fn item<'a>(i: In<'a>, errors: &mut Vec<PErr>) -> PResult<'a, Item> {
         let span = Span::new(start, end_of(i));
         return Ok((i, Item::Signal(Signal { name, title, span })));
     }
+    if peek_kw(i, "camera") {
+        let (i, _) = ident(i)?;
+        let (i, name) = cut(ident(i))?;
+        let (i, title) = opt_string(i)?;
+        let (i, fields) = cut(fields_block(i))?;
+        let span = Span::new(start, end_of(i));
+        return Ok((i, Item::Camera(Camera { name, title, fields, span })));
+    }
     if peek_kw(i, "task") {
         return task(i);
     }
@@ -163,8 +171,17 @@ fn item<'a>(i: In<'a>, errors: &mut Vec<PErr>) -> PResult<'a, Item> {
     Err(nom::Err::Error(PErr { offset: start, expected: ITEM_EXPECTED.to_vec(), message: None }))
 }
 
-const ITEM_EXPECTED: &[&str] =
-    &["`mission`", "`platform`", "`decision_core`", "`signal`", "`task`", "`scenario`", "`network`", "`mcdm`"];
+const ITEM_EXPECTED: &[&str] = &[
+    "`mission`",
+    "`platform`",
+    "`decision_core`",
+    "`signal`",
+    "`camera`",
+    "`task`",
+    "`scenario`",
+    "`network`",
+    "`mcdm`",
+];
 
 /// End offset of everything consumed so far (trailing trivia excluded).
 fn end_of(i: In<'_>) -> usize {
@@ -218,12 +235,26 @@ fn task(i: In<'_>) -> PResult<'_, Item> {
     let (i, name) = cut(ident(i))?;
     let (i, title) = opt_string(i)?;
     let (mut i, _) = cut(sym('{', "`{`")(i))?;
-    let (mut sw, mut hw, mut fields) = (None, None, Vec::new());
+    let (mut sw, mut hw, mut fields, mut kind) = (None, None, Vec::new(), None);
     loop {
         if peek_sym(i, '}') {
             let (rest, _) = sym('}', "`}`")(i)?;
             let span = Span::new(start, end_of(rest));
-            return Ok((rest, Item::Task(Task { name, title, fields, sw, hw, span })));
+            return Ok((rest, Item::Task(Task { name, title, kind, fields, sw, hw, span })));
+        }
+        if peek_kw(i, "kind") {
+            let (rest, key) = ident(i)?;
+            let (rest, k) = cut(ident(rest))?;
+            if kind.is_some() {
+                return Err(nom::Err::Failure(PErr {
+                    offset: key.span.start as usize,
+                    expected: vec!["`}`"],
+                    message: Some(format!("task `{}` has two `kind` clauses", name.name)),
+                }));
+            }
+            kind = Some(k);
+            i = rest;
+            continue;
         }
         let is_sw = peek_kw(i, "sw");
         if !is_sw && !peek_kw(i, "hw") {

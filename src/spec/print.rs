@@ -117,10 +117,22 @@ impl Printer<'_> {
                 push_title(&mut text, &s.title);
                 self.line(s.span, &text);
             }
+            Item::Camera(c) => {
+                let mut head = format!("camera {}", c.name.name);
+                push_title(&mut head, &c.title);
+                self.open(c.span, &head);
+                for f in &c.fields.fields {
+                    self.field(f);
+                }
+                self.close(c.span);
+            }
             Item::Task(t) => {
                 let mut head = format!("task {}", t.name.name);
                 push_title(&mut head, &t.title);
                 self.open(t.span, &head);
+                if let Some(k) = &t.kind {
+                    self.line(k.span, &format!("kind {}", k.name));
+                }
                 for f in &t.fields {
                     self.field(f);
                 }

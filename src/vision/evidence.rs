@@ -1,19 +1,14 @@
 //! From a task's result to the evidence the spec's sensors read. Each task reports one
-//! measure; a sensor declared `reads TASK(camera) above X` reads its last state (e.g.
-//! `yes`) when the measure is above X and its first state otherwise. The thresholds live
-//! in the spec, so retuning a detector never means editing code.
-//!
-//! The measures: motion detection, the largest blob's area (pixels); region labeling, the
-//! largest region's area (pixels); object recognition, the template's normalised
-//! cross-correlation at the salient region; video tracking, the field's peak activation;
-//! distance measurement, the distance (metres); pose estimation, the RANSAC inlier count;
-//! path planning, the path length (cells, 0 when there is none).
+//! measure, its kind's (`spec/LANGUAGE.md`, "Task kinds", lists them); a sensor declared
+//! `reads TASK(camera) above X` reads its last state (e.g. `yes`) when the measure is above
+//! X and its first state otherwise. The thresholds live in the spec, so retuning a detector
+//! never means editing code.
 
 use super::dnf::Track;
 use super::labeling::Labels;
 use super::motion::Detection;
 use crate::model::num::to_f64;
-use crate::model::{Camera, Model, Reads, VarKind};
+use crate::model::{CameraId, Model, Reads, VarKind};
 
 /// A task's result, reduced to what its sensors read.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,6 +27,8 @@ pub enum Measure {
     Pose(f64),
     /// Path length, cells.
     Path(f64),
+    /// Mean compensated displacement, pixels.
+    Stabilization(f64),
 }
 
 impl Measure {
@@ -44,7 +41,8 @@ impl Measure {
             | Measure::Tracking(v)
             | Measure::Distance(v)
             | Measure::Pose(v)
-            | Measure::Path(v) => v,
+            | Measure::Path(v)
+            | Measure::Stabilization(v) => v,
         }
     }
 
@@ -66,23 +64,28 @@ impl Measure {
 
 /// The evidence `measure` of task `task` (run on `camera`) gives the DBN: `(variable,
 /// state)` for every sensor on that task with an `above` threshold.
-pub fn evidence(model: &Model, task: &str, camera: Option<Camera>, measure: Measure) -> Vec<(usize, u16)> {
-    let Some(t) = model.tasks.iter().position(|x| x.name == task) else {
-        return Vec::new();
-    };
-    model
-        .dbn
-        .vars
-        .iter()
-        .enumerate()
-        .filter_map(|(v, var)| {
-            let Some(Reads::Task(rt, rcam)) = var.reads else { return None };
-            let above = var.above.as_ref()?;
-            let same_camera = rcam.is_none() || camera.is_none() || rcam == camera;
-            (var.kind == VarKind::Sensor && rt == t && same_camera).then(|| {
-                let state = if measure.value() > to_f64(above) { var.states.len() - 1 } else { 0 };
-                (v, state as u16)
-            })
+pub fn evidence(model: &Model, task: &str, camera: Option<CameraId>, measure: Measure) -> Vec<(usize, u16)> {
+    match model.tasks.iter().position(|x| x.name == task) {
+        Some(t) => evidence_of(model, t, camera, measure).collect(),
+        None => Vec::new(),
+    }
+}
+
+/// `evidence` by task index: a sensor reads the task when it names the task and either
+/// names no camera or the one the task ran on.
+pub fn evidence_of(
+    model: &Model,
+    task: usize,
+    camera: Option<CameraId>,
+    measure: Measure,
+) -> impl Iterator<Item = (usize, u16)> + '_ {
+    model.dbn.vars.iter().enumerate().filter_map(move |(v, var)| {
+        let Some(Reads::Task(rt, rcam)) = var.reads else { return None };
+        let above = var.above.as_ref()?;
+        let same_camera = rcam.is_none() || camera.is_none() || rcam == camera;
+        (var.kind == VarKind::Sensor && rt == task && same_camera).then(|| {
+            let state = if measure.value() > to_f64(above) { var.states.len() - 1 } else { 0 };
+            (v, state as u16)
         })
-        .collect()
+    })
 }

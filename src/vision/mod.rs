@@ -17,6 +17,7 @@ pub mod path;
 pub mod saliency;
 pub mod stabilize;
 pub mod synth;
+pub mod tasks;
 
 pub use image::GrayImage;
 

@@ -84,6 +84,11 @@ impl Mog {
         }
     }
 
+    /// The frame size it models.
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
     /// Frames seen so far.
     pub fn frames(&self) -> u64 {
         self.frames

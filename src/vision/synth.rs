@@ -70,7 +70,7 @@ pub struct Frame {
 }
 
 /// Value noise: a smooth random texture with detail at several scales.
-fn texture(w: usize, h: usize, rng: &mut StdRng) -> Map {
+pub fn texture(w: usize, h: usize, rng: &mut StdRng) -> Map {
     let mut out = Map::new(w, h);
     for (cell, amp) in [(64usize, 60.0f32), (16, 35.0), (4, 20.0)] {
         let (gw, gh) = (w / cell + 2, h / cell + 2);

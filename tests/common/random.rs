@@ -63,6 +63,12 @@ pub fn random_model(seed: u64) -> Model {
             Task {
                 name: format!("task{k}"),
                 title: g.chance(50).then(|| format!("task \"{k}\" \\ title")),
+                // Sensors read task 0, so it has a measure; the others have any kind or none.
+                kind: if k == 0 {
+                    Some(model::TaskKind::MotionDetection)
+                } else {
+                    g.chance(70).then(|| model::TaskKind::ALL[g.below(model::TaskKind::ALL.len() as u64) as usize])
+                },
                 period_ms: g.chance(30).then(|| fig(q(1 + g.below(100)), g.chance(50))),
                 sw: Some(Implementation { latency_ms: Some(fig(q(1 + g.below(300)), false)), ..Default::default() }),
                 hw,
@@ -80,7 +86,7 @@ pub fn random_model(seed: u64) -> Model {
                     .into_iter()
                     .map(|t| TaskRun {
                         task: t,
-                        camera: g.chance(50).then_some(Camera::Front),
+                        camera: g.chance(50).then(|| CameraId(g.below(2) as usize)),
                         pin: g.chance(20).then_some(sortie::model::placement::Site::Sw),
                     })
                     .collect()
@@ -156,10 +162,25 @@ pub fn random_model(seed: u64) -> Model {
         .collect();
     let fallback = g.chance(50).then(|| g.below(n_scenarios as u64) as usize);
     let dbn = Network { vars, cpt, initial, failures, thresholds, fallback };
+    let slice = 1 + g.below(2000);
+    // Two cameras either way, so a run's `CameraId(0 | 1)` names one.
+    let cameras = if g.chance(30) {
+        ["ir", "side"]
+            .into_iter()
+            .map(|name| Camera {
+                name: name.into(),
+                title: Some(format!("{name} camera")),
+                rate_hz: q(1000),
+                frames_per_slice: slice as u32,
+            })
+            .collect()
+    } else {
+        Camera::paper_pair(&q(slice))
+    };
     Model {
         mission: Mission {
             name: "random".into(),
-            slice_ms: q(1 + g.below(2000)),
+            slice_ms: q(slice),
             horizon: 1 + g.below(50) as u32,
             tolerance: g.chance(30).then(|| Q::new(1.into(), 1_000_000.into())),
             interface_limit: g.chance(30).then_some(1 << 16),
@@ -174,6 +195,7 @@ pub fn random_model(seed: u64) -> Model {
         decision_core: Implementation { latency_ms: Some(fig(q(42), false)), ..Default::default() },
         decision_core_source: sortie::model::CoreSource::Spec,
         signals,
+        cameras,
         tasks,
         scenarios,
         dbn,

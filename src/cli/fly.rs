@@ -1,0 +1,446 @@
+//! `sortie fly`: the closed loop over recorded or rendered frames (`flight::Flight`), and
+//! `sortie vision synth --mission`: a timeline rendered into such frames
+//! (`flight::render`).
+
+use crate::report::Report;
+use crate::run::RunFormat;
+use anyhow::{Context, Result, anyhow, bail};
+use serde::Serialize;
+use sortie::engine::trace::{Column, TraceReader};
+use sortie::flight::frames::{Directories, FrameDir};
+use sortie::flight::render::{Options as RenderOptions, render};
+use sortie::flight::timeline::Timeline;
+use sortie::flight::{Flight, SliceReport, WallClock};
+use sortie::model::num::to_f64;
+use sortie::model::{CameraId, Model};
+use sortie::spec::render::render_with;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// What `fly` reads and prints.
+pub struct FlyOptions {
+    /// `NAME=DIR` per camera.
+    pub cameras: Vec<String>,
+    /// The non-vision sources, a trace.
+    pub sources: Option<PathBuf>,
+    /// Slices to fly (default: the sources' rows, else the frames').
+    pub slices: Option<u64>,
+    /// Output format.
+    pub format: RunFormat,
+    /// Text: the `run --explain` block per slice.
+    pub explain: bool,
+    /// Draw the posterior over time.
+    pub plot: Option<PathBuf>,
+    /// Fly a spec whose obligations are refuted.
+    pub allow_refuted: bool,
+}
+
+/// Sources files are traces; the same limit as `run`'s.
+const MAX_SOURCES: u64 = 1 << 30;
+
+/// The camera directories, in the model's camera order.
+fn directories(model: &Model, args: &[String]) -> Result<Vec<Option<FrameDir>>> {
+    let mut dirs: Vec<Option<FrameDir>> = vec![None; model.cameras.len()];
+    let names = || model.cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ");
+    for arg in args {
+        let (name, dir) = arg
+            .split_once('=')
+            .ok_or_else(|| anyhow!("--camera {arg}: expected NAME=DIR (the spec's cameras: {})", names()))?;
+        let c = model
+            .cameras
+            .iter()
+            .position(|c| c.name == name)
+            .ok_or_else(|| anyhow!("--camera {arg}: the spec has no camera `{name}` (it has {})", names()))?;
+        if dirs[c].is_some() {
+            bail!("--camera {name} is given twice");
+        }
+        dirs[c] = Some(FrameDir::open(Path::new(dir)).map_err(|e| anyhow!("--camera {name}: {e}"))?);
+    }
+    Ok(dirs)
+}
+
+/// One sources row: (DBN evidence, MCDM evidence).
+type SourceRow = (Vec<Option<u16>>, Vec<Option<u16>>);
+
+/// The sources trace's rows, checked whole before the flight.
+fn sources(model: &Model, flight: &Flight<'_>, path: &Path) -> Result<Vec<SourceRow>> {
+    let src = crate::files::read_text(path, MAX_SOURCES)?;
+    let name = path.display().to_string();
+    let render = |d| crate::rendered(render_with(&name, &src, &[d], crate::color()));
+    let (net, mcdm) = (&model.dbn, model.mcdm.as_ref());
+    let mut reader = TraceReader::new(net, mcdm, &src).map_err(render)?;
+    for c in reader.columns() {
+        if let Column::Dbn(v) = *c
+            && flight.from_vision(v)
+        {
+            let reads = net.vars[v].reads.as_ref().map_or_else(String::new, |r| model.reads_name(r));
+            bail!(
+                "{name}: `{}` reads {reads}, a vision task: `fly` computes it from the frames, so the sources cannot give it",
+                net.vars[v].name
+            );
+        }
+    }
+    let mut rows = Vec::new();
+    let mut ev = vec![None; net.vars.len()];
+    let mut mcdm_ev = vec![None; mcdm.map_or(0, |m| m.vars.len())];
+    while let Some(row) = reader.next_row(net, mcdm, &mut ev, &mut mcdm_ev) {
+        row.map_err(render)?;
+        rows.push((ev.clone(), mcdm_ev.clone()));
+    }
+    Ok(rows)
+}
+
+/// Per task and site, over the flight: for the closing table.
+#[derive(Default, Serialize)]
+struct TaskTotals {
+    task: String,
+    site: &'static str,
+    runs: u64,
+    /// Slices whose frames failed.
+    failed: u64,
+    #[serde(skip)]
+    walls_ms: Vec<f64>,
+    median_ms: f64,
+    declared_ms: Option<f64>,
+    /// The declared SW latency (the paper's ARM figure), for the ratio.
+    declared_sw_ms: Option<f64>,
+    /// Measured here over declared on the ARM: this machine's speed against the paper's.
+    ratio_to_declared_sw: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct Summary {
+    slices: u64,
+    frame_problems: u64,
+    overruns: u64,
+    vision_ms: f64,
+    decision_ms: f64,
+    peak_rss_mb: Option<f64>,
+    machine: &'static str,
+    tasks: Vec<TaskTotals>,
+}
+
+/// The process's peak resident set (Linux's `VmHWM`), in MB.
+pub fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+fn median(xs: &mut [f64]) -> f64 {
+    if xs.is_empty() {
+        return 0.0;
+    }
+    xs.sort_by(f64::total_cmp);
+    xs[xs.len() / 2]
+}
+
+/// The JSON of one slice: what `run` prints, then the loop's own fields.
+#[derive(Serialize)]
+struct FlySlice<'a, S: Serialize> {
+    #[serde(flatten)]
+    step: S,
+    flown: Option<&'a str>,
+    tasks: Vec<TaskJson<'a>>,
+    vision_ms: f64,
+    decision_ms: f64,
+    measured_ms: f64,
+    overrun: bool,
+}
+
+#[derive(Serialize)]
+struct TaskJson<'a> {
+    task: &'a str,
+    camera: Option<&'a str>,
+    site: &'static str,
+    measure: Option<f64>,
+    evidence: std::collections::BTreeMap<&'a str, &'a str>,
+    wall_ms: f64,
+    declared_ms: Option<f64>,
+    problem: Option<String>,
+}
+
+fn ms(d: std::time::Duration) -> f64 {
+    d.as_secs_f64() * 1000.0
+}
+
+fn task_json<'a>(model: &'a Model, r: &SliceReport) -> Vec<TaskJson<'a>> {
+    r.tasks
+        .iter()
+        .map(|t| TaskJson {
+            task: &model.tasks[t.run.task].name,
+            camera: t.run.camera.map(|c| model.cameras[c.0].name.as_str()),
+            site: t.run.site.name(),
+            measure: t.measure.map(|m| m.value()),
+            evidence: t
+                .evidence
+                .iter()
+                .map(|&(v, s)| (model.dbn.vars[v].name.as_str(), model.dbn.vars[v].states[s as usize].as_str()))
+                .collect(),
+            wall_ms: ms(t.wall),
+            declared_ms: t.declared_ms,
+            problem: t.problem.as_ref().map(|p| p.to_string()),
+        })
+        .collect()
+}
+
+/// `motion_detection(front)=hw`
+fn run_name(model: &Model, t: &sortie::flight::TaskReport) -> String {
+    let task = &model.tasks[t.run.task].name;
+    match t.run.camera {
+        Some(c) => format!("{task}({})={}", model.cameras[c.0].name, t.run.site.name()),
+        None => format!("{task}={}", t.run.site.name()),
+    }
+}
+
+/// The text lines of the loop under `run`'s line.
+fn text_tasks(out: &mut impl Write, model: &Model, r: &SliceReport) -> Result<()> {
+    for t in &r.tasks {
+        let declared = t.declared_ms.map_or_else(String::new, |d| format!(", declared {d} ms {}", t.run.site.name()));
+        let seen = match (&t.problem, t.measure) {
+            (Some(p), _) => format!("no frames ({p}): its sensors are unobserved"),
+            (None, None) => "no measure".into(),
+            (None, Some(m)) => {
+                let ev: Vec<String> = t
+                    .evidence
+                    .iter()
+                    .map(|&(v, s)| format!("{}={}", model.dbn.vars[v].name, model.dbn.vars[v].states[s as usize]))
+                    .collect();
+                format!(
+                    "measure {}{}",
+                    m.value(),
+                    if ev.is_empty() { String::new() } else { format!(" -> {}", ev.join(" ")) }
+                )
+            }
+        };
+        writeln!(out, "       ran {}: {seen}  [{:.1} ms{declared}]", run_name(model, t), ms(t.wall))?;
+    }
+    let over = if r.overrun { "  OVERRUN: the measured slice exceeds the deadline" } else { "" };
+    writeln!(out, "       decision {:.3} ms, slice {:.1} ms measured{over}", ms(r.decision_wall), r.measured_ms)?;
+    Ok(())
+}
+
+/// `sortie fly SPEC --camera NAME=DIR ... [--sources FILE]`.
+pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
+    let model = crate::load(spec, opts.allow_refuted)?;
+    let dirs = directories(&model, &opts.cameras)?;
+    if let Some(plot) = &opts.plot {
+        crate::plot::check_extension(plot)?;
+        crate::files::check_output(plot, &[spec])?;
+    }
+    let mut flight = Flight::new(&model).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
+    let rows = match &opts.sources {
+        Some(p) => Some(sources(&model, &flight, p)?),
+        None => None,
+    };
+    for (c, cam) in model.cameras.iter().enumerate() {
+        if dirs[c].is_none() && model.scenarios.iter().any(|s| s.runs.iter().any(|r| r.camera == Some(CameraId(c)))) {
+            eprintln!(
+                "warning: no --camera {}=DIR: the tasks on it see no frames and their sensors stay unobserved",
+                cam.name
+            );
+        }
+    }
+    let from_frames = model
+        .cameras
+        .iter()
+        .zip(&dirs)
+        .filter_map(|(cam, d)| d.as_ref().map(|d| d.last / cam.frames_per_slice as u64 + 1))
+        .max();
+    let slices = opts
+        .slices
+        .or(rows.as_ref().map(|r| r.len() as u64))
+        .or(from_frames)
+        .ok_or_else(|| anyhow!("nothing gives the flight's length: pass --camera, --sources or --slices"))?;
+    let d = model.dbn.decision().ok_or_else(|| anyhow!("the network has no decision variable"))?;
+    let report = Report::new(&model, d);
+    let states = &model.dbn.vars[d].states;
+    let mut frames = Directories(dirs);
+    let mut clock = WallClock::default();
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let (n_dbn, n_mcdm) = (model.dbn.vars.len(), model.mcdm.as_ref().map_or(0, |m| m.vars.len()));
+    let (none, mcdm_none) = (vec![None; n_dbn], vec![None; n_mcdm]);
+    let mut totals: Vec<TaskTotals> = Vec::new();
+    let (mut problems, mut overruns, mut vision_ms, mut decision_ms) = (0u64, 0u64, 0.0, 0.0);
+    let mut history = Vec::new();
+    match opts.format {
+        RunFormat::Json => write!(out, "{{\"steps\": [")?,
+        RunFormat::Csv => {
+            let mut head = Vec::new();
+            report.begin(&mut head, RunFormat::Csv)?;
+            let head = String::from_utf8(head)?;
+            writeln!(out, "{},flown,ran,vision_ms,decision_ms,measured_ms,overrun", head.trim_end())?;
+        }
+        RunFormat::Text => {}
+    }
+    if rows.as_ref().is_some_and(|r| (r.len() as u64) < slices) {
+        eprintln!("warning: the sources end before slice {slices}: later slices observe no source");
+    }
+    for t in 0..slices {
+        let (ev, mcdm_ev) = rows.as_ref().and_then(|r| r.get(t as usize)).map_or((&none, &mcdm_none), |(a, b)| (a, b));
+        let r = flight.slice(&mut frames, ev, mcdm_ev, &mut clock).map_err(|e| anyhow!("t={t}: {e}"))?;
+        let step = flight.last();
+        for task in &r.tasks {
+            if let Some(p) = &task.problem {
+                problems += 1;
+                eprintln!("warning: t={t}: {}: {p}; its sensors are unobserved", run_name(&model, task));
+            }
+            let name = &model.tasks[task.run.task].name;
+            let site = task.run.site.name();
+            let k = match totals.iter().position(|x| x.task == *name && x.site == site) {
+                Some(k) => k,
+                None => {
+                    let declared_sw = model.tasks[task.run.task]
+                        .sw
+                        .as_ref()
+                        .and_then(|i| i.latency_ms.as_ref())
+                        .map(|l| to_f64(&l.value));
+                    totals.push(TaskTotals {
+                        task: name.clone(),
+                        site,
+                        declared_ms: task.declared_ms,
+                        declared_sw_ms: declared_sw,
+                        ..TaskTotals::default()
+                    });
+                    totals.len() - 1
+                }
+            };
+            totals[k].runs += 1;
+            if task.problem.is_some() {
+                totals[k].failed += 1;
+            } else {
+                totals[k].walls_ms.push(ms(task.wall));
+            }
+            vision_ms += ms(task.wall);
+        }
+        decision_ms += ms(r.decision_wall);
+        overruns += r.overrun as u64;
+        let fallback = flight.engine().decider().and_then(|dec| dec.fallback_reason(&step.choice));
+        if opts.plot.is_some() {
+            history.push(report.record(&step));
+        }
+        let flown = r.flown.map(|k| states[k as usize].as_str());
+        match opts.format {
+            RunFormat::Text => {
+                if opts.explain {
+                    report.explain(&mut out, &step, fallback.as_deref())?;
+                } else {
+                    report.line(&mut out, &step, fallback.as_deref())?;
+                }
+                text_tasks(&mut out, &model, &r)?;
+            }
+            RunFormat::Json => {
+                write!(out, "{}\n  ", if t == 0 { "" } else { "," })?;
+                let slice = FlySlice {
+                    step: report.json(&step, fallback.as_deref(), None),
+                    flown,
+                    tasks: task_json(&model, &r),
+                    vision_ms: r.tasks.iter().map(|x| ms(x.wall)).sum(),
+                    decision_ms: ms(r.decision_wall),
+                    measured_ms: r.measured_ms,
+                    overrun: r.overrun,
+                };
+                serde_json::to_writer(&mut out, &slice)?;
+            }
+            RunFormat::Csv => {
+                let mut row = Vec::new();
+                report.csv(&mut row, &step)?;
+                let ran: Vec<String> = r.tasks.iter().map(|x| run_name(&model, x)).collect();
+                writeln!(
+                    out,
+                    "{},{},{},{:.3},{:.3},{:.3},{}",
+                    String::from_utf8(row)?.trim_end(),
+                    flown.unwrap_or(""),
+                    ran.join(";"),
+                    r.tasks.iter().map(|x| ms(x.wall)).sum::<f64>(),
+                    ms(r.decision_wall),
+                    r.measured_ms,
+                    r.overrun
+                )?;
+            }
+        }
+    }
+    for x in &mut totals {
+        x.median_ms = median(&mut x.walls_ms);
+        x.ratio_to_declared_sw = x.declared_sw_ms.filter(|&d| d > 0.0).map(|d| x.median_ms / d);
+    }
+    let summary = Summary {
+        slices,
+        frame_problems: problems,
+        overruns,
+        vision_ms,
+        decision_ms,
+        peak_rss_mb: peak_rss_mb(),
+        machine: "measured times are this machine's (SW code for every placement; no accelerator here); declared times are the spec's, for the board",
+        tasks: totals,
+    };
+    match opts.format {
+        RunFormat::Json => {
+            write!(out, "\n], \"summary\": ")?;
+            serde_json::to_writer(&mut out, &summary)?;
+            writeln!(out, "}}")?;
+        }
+        RunFormat::Text => text_summary(&mut out, &summary)?,
+        RunFormat::Csv => text_summary(&mut std::io::stderr(), &summary)?,
+    }
+    out.flush()?;
+    if let Some(plot) = &opts.plot {
+        crate::plot::draw(plot, states, &history)?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn text_summary(out: &mut impl Write, s: &Summary) -> Result<()> {
+    writeln!(
+        out,
+        "flight: {} slices, {} frame problem(s), {} overrun(s); vision {:.1} ms, decision {:.2} ms in all; peak RSS {}",
+        s.slices,
+        s.frame_problems,
+        s.overruns,
+        s.vision_ms,
+        s.decision_ms,
+        s.peak_rss_mb.map_or_else(|| "unknown".into(), |m| format!("{m:.1} MB"))
+    )?;
+    writeln!(out, "{}", s.machine)?;
+    writeln!(
+        out,
+        "  {:<22} {:<4} {:>6} {:>11} {:>12} {:>14}",
+        "task", "site", "runs", "median ms", "declared ms", "x declared SW"
+    )?;
+    for t in &s.tasks {
+        let opt = |v: Option<f64>, p: usize| v.map_or_else(|| "-".into(), |v| format!("{v:.p$}"));
+        writeln!(
+            out,
+            "  {:<22} {:<4} {:>6} {:>11.2} {:>12} {:>14}",
+            t.task,
+            t.site,
+            t.runs,
+            t.median_ms,
+            opt(t.declared_ms, 0),
+            opt(t.ratio_to_declared_sw, 3)
+        )?;
+    }
+    Ok(())
+}
+
+/// `sortie vision synth --mission SPEC --timeline FILE --out DIR`.
+pub fn synth(spec: &Path, timeline: &Path, out: &Path, opts: &RenderOptions) -> Result<ExitCode> {
+    crate::files::check_output(out, &[spec, timeline])?;
+    let model = crate::load(spec, true)?;
+    let text = crate::files::read_text(timeline, 1 << 20)?;
+    let tl = Timeline::parse(&text, &model).map_err(|e| anyhow!("{}: {e}", timeline.display()))?;
+    let done = render(&model, &tl, opts, out).with_context(|| format!("cannot render {}", out.display()))?;
+    let per: Vec<String> =
+        model.cameras.iter().zip(&done.frames).map(|(c, n)| format!("{} {n} frames", c.name)).collect();
+    println!(
+        "{}: {} slices of {} x {} ({}), sources.csv, truth.json",
+        out.display(),
+        done.slices,
+        opts.width,
+        opts.height,
+        per.join(", ")
+    );
+    Ok(ExitCode::SUCCESS)
+}
