@@ -404,3 +404,69 @@ proptest! {
         let _ = stabilize::estimate(&img, &img, seed);
     }
 }
+
+/// The homography taking the image centre (cx, cy) through a rotation by `deg` and a
+/// scale `s`.
+fn similarity(deg: f64, s: f64, cx: f64, cy: f64) -> nalgebra::Matrix3<f64> {
+    let (sn, c) = deg.to_radians().sin_cos();
+    let (c, sn) = (c * s, sn * s);
+    nalgebra::Matrix3::new(c, -sn, cx - c * cx + sn * cy, sn, c, cy - sn * cx - c * cy, 0.0, 0.0, 1.0)
+}
+
+/// Mean distance between where `got` and `truth` take the corners of the view both images
+/// see whole: A's corners when B shows all of A (scale at most 1), B's corners taken back
+/// to A when A shows all of B (scale above 1, where A's corners fall outside B).
+fn corner_error(got: &nalgebra::Matrix3<f64>, truth: &nalgebra::Matrix3<f64>, s: f64, w: f64, h: f64) -> f64 {
+    let (g, t) = if s > 1.0 { (got.try_inverse().unwrap(), truth.try_inverse().unwrap()) } else { (*got, *truth) };
+    let corners = [(0.0, 0.0), (w - 1.0, 0.0), (0.0, h - 1.0), (w - 1.0, h - 1.0)];
+    corners
+        .iter()
+        .map(|&p| {
+            let (a, b) = (apply(&g, p), apply(&t, p));
+            ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt()
+        })
+        .sum::<f64>()
+        / 4.0
+}
+
+#[test]
+fn oriented_multiscale_features_register_any_rotation_and_scales_from_half_to_double() {
+    use sortie::vision::register::{Features, homography};
+    use sortie::vision::stabilize::compensate;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    let img = sortie::vision::synth::texture(720, 480, &mut rng).to_gray();
+    // The extremes, then seeded draws: rotation uniform in [-180, 180], scale log-uniform.
+    let mut warps = vec![(180.0, 1.0), (180.0, 0.5), (-180.0, 2.0), (90.0, 2.0), (45.0, 0.5), (30.0, 1.0)];
+    for _ in 0..6 {
+        warps.push((rng.random_range(-180.0..=180.0), 2f64.powf(rng.random_range(-1.0..=1.0))));
+    }
+    for (deg, s) in warps {
+        let truth = similarity(deg, s, 359.5, 239.5);
+        // compensate(frame, h) shows frame(h x): the inverse warps A by `truth`.
+        let b = compensate(&img, &truth.try_inverse().unwrap());
+        let r = homography(&img, &b, 1).unwrap_or_else(|| panic!("{deg} deg, scale {s}: no homography"));
+        assert_eq!(r.features, Features::Orb, "{deg} deg, scale {s}: the fast path cannot register this");
+        let e = corner_error(&r.h, &truth, s, 720.0, 480.0);
+        assert!(
+            e <= 1.0,
+            "{deg:.1} deg, scale {s:.3}: mean corner error {e:.3} px ({} of {} matches agree)",
+            r.inliers,
+            r.matches
+        );
+    }
+}
+
+#[test]
+fn small_motions_keep_the_fast_single_scale_path() {
+    use sortie::vision::register::{Features, homography};
+    let frames = generate(&Config { frames: 2, seed: 1, jitter: 3.0, ..Config::default() });
+    let r = homography(&frames[0].image, &frames[1].image, 0).unwrap();
+    assert_eq!(r.features, Features::Harris);
+    // The jitter is a translation of the scene: H's translation is the jitter's difference.
+    let (j0, j1) = (frames[0].jitter, frames[1].jitter);
+    let (tx, ty) = (r.h[(0, 2)] / r.h[(2, 2)], r.h[(1, 2)] / r.h[(2, 2)]);
+    assert!(
+        (tx - (j0.0 - j1.0) as f64).abs() < 0.3 && (ty - (j0.1 - j1.1) as f64).abs() < 0.3,
+        "{tx} {ty} vs {j0:?} {j1:?}"
+    );
+}

@@ -120,3 +120,85 @@ fn bad_input_is_a_clear_error_with_exit_2() {
     assert_eq!(code, Some(2));
     assert!(err.contains("cannot read the image") || err.contains("is not a cell"), "{err}");
 }
+
+/// A textured frame and its copy shifted by (dx, dy) whole pixels (the scene moves right
+/// and down), in a fresh directory.
+fn shifted_pair(name: &str, dx: i64, dy: i64) -> PathBuf {
+    use rand::SeedableRng;
+    let dir = std::env::temp_dir().join(format!("sortie-vcli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+    let a = sortie::vision::synth::texture(360, 240, &mut rng).to_gray();
+    let b = image::GrayImage::from_fn(360, 240, |x, y| {
+        let (sx, sy) = ((x as i64 - dx).clamp(0, 359), (y as i64 - dy).clamp(0, 239));
+        *a.get_pixel(sx as u32, sy as u32)
+    });
+    a.save(dir.join("frame0.png")).unwrap();
+    b.save(dir.join("frame1.png")).unwrap();
+    dir
+}
+
+#[test]
+fn pose_stabilize_and_distance_answer_in_json() {
+    let dir = shifted_pair("steady", 4, -3);
+    let (a, b) = (dir.join("frame0.png"), dir.join("frame1.png"));
+    let (a, b) = (a.to_str().unwrap(), b.to_str().unwrap());
+    // Stabilisation finds the shift against the first frame and undoes it.
+    let out = dir.with_extension("steady");
+    let v = json(&sortie(&[
+        "vision",
+        "stabilize",
+        "--frames",
+        dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--format",
+        "json",
+    ]));
+    let frames = v["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 2);
+    let affine: Vec<f64> = frames[1]["affine"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    // The affine maps reference pixels to frame pixels: x' = x + 4, y' = y - 3.
+    assert!((affine[2] - 4.0).abs() < 0.1 && (affine[5] + 3.0).abs() < 0.1, "{affine:?}");
+    assert!(out.join("frame1.png").is_file());
+    // The homography says the same, through the fast path.
+    let h = json(&sortie(&["vision", "homography", a, b, "--format", "json"]));
+    assert_eq!(h["features"], "harris");
+    assert!((h["h"][2].as_f64().unwrap() - 4.0).abs() < 0.1 && (h["h"][5].as_f64().unwrap() + 3.0).abs() < 0.1);
+    // A pure image shift is a camera translation parallel to the image plane (for a
+    // plane facing it) or a small rotation: either way the rotation is under a degree.
+    let p = json(&sortie(&["vision", "pose", a, b, "--focal", "500", "--format", "json"]));
+    assert!(p["rotation_deg"].as_f64().unwrap() < 1.0, "{p}");
+    let t: Vec<f64> = p["translation"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert!((t.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-9, "a unit translation: {t:?}");
+    // Distance, paper eq. (1), from numbers and from two images of a disc that grows.
+    let d = json(&sortie(&["vision", "distance", "--baseline", "10", "--x1", "80", "--x2", "100", "--format", "json"]));
+    assert!((d["distance_m"].as_f64().unwrap() - 50.0).abs() < 1e-9);
+    let disc = |r: f32, name: &str| {
+        let img = image::GrayImage::from_fn(200, 200, |x, y| {
+            let inside = (x as f32 - 100.0).powi(2) + (y as f32 - 100.0).powi(2) <= r * r;
+            image::Luma([if inside { 240 } else { 120 }])
+        });
+        let p = dir.join(name);
+        img.save(&p).unwrap();
+        p
+    };
+    let (near, far) = (disc(50.0, "near.png"), disc(40.0, "far.png"));
+    let d = json(&sortie(&[
+        "vision",
+        "distance",
+        far.to_str().unwrap(),
+        near.to_str().unwrap(),
+        "--baseline",
+        "10",
+        "--format",
+        "json",
+    ]));
+    assert_eq!((d["x1"].as_f64().unwrap(), d["x2"].as_f64().unwrap()), (81.0, 101.0));
+    assert!((d["distance_m"].as_f64().unwrap() - 10.0 / (1.0 - 81.0 / 101.0)).abs() < 1e-9);
+    // x1 = x2: no parallax, a clear error.
+    let o = sortie(&["vision", "distance", "--baseline", "10", "--x1", "5", "--x2", "5"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no parallax"));
+}

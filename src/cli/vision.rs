@@ -6,13 +6,13 @@ use clap::Subcommand;
 use image::{Rgb, RgbImage};
 use serde_json::{Value, json};
 use sortie::vision::dnf::{Params as DnfParams, Tracker};
-use sortie::vision::features::{describe, match_ratio};
 use sortie::vision::frames::{for_each_frame, read_gray};
-use sortie::vision::geometry::{Point, Ransac, ransac_homography};
-use sortie::vision::harris::{Params as HarrisParams, corners};
+use sortie::vision::geometry::{Ransac, ransac_motion};
 use sortie::vision::labeling::{Region, label, threshold};
 use sortie::vision::motion::{Mog, Params as MogParams};
 use sortie::vision::path::{Grid, bfs};
+use sortie::vision::register;
+use sortie::vision::stabilize::{Stabilizer, compensate};
 use sortie::vision::synth::{Config, generate};
 use sortie::vision::{GrayImage, saliency};
 use std::path::{Path, PathBuf};
@@ -60,6 +60,68 @@ pub enum VisionCommand {
         /// RANSAC seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = crate::Format::Text)]
+        format: crate::Format,
+    },
+    /// The camera's motion between two views: matched features, the essential matrix by
+    /// RANSAC, and the rotation and unit translation it implies (pinhole camera).
+    #[command(after_help = "Examples:\n  sortie vision pose seq/frame0000.png seq/frame0001.png --focal 700\n")]
+    Pose {
+        /// The first view.
+        a: PathBuf,
+        /// The second view.
+        b: PathBuf,
+        /// Focal length in pixels.
+        #[arg(long)]
+        focal: f64,
+        /// Principal point `x,y` (default: the image centre).
+        #[arg(long)]
+        centre: Option<String>,
+        /// RANSAC seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = crate::Format::Text)]
+        format: crate::Format,
+    },
+    /// Stabilisation: each frame's affine motion against the first by RANSAC, and the frame
+    /// warped back onto it (OUT, same stems, PNG).
+    #[command(after_help = "Examples:\n  sortie vision stabilize --frames seq --out steady\n")]
+    Stabilize {
+        /// The frames, in name order.
+        #[arg(long)]
+        frames: PathBuf,
+        /// Where the compensated frames go.
+        #[arg(long)]
+        out: PathBuf,
+        /// RANSAC seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = crate::Format::Text)]
+        format: crate::Format,
+    },
+    /// Distance to the largest object, paper eq. (1): d = m / (1 - x1/x2), x1 and x2 the
+    /// object's width in two views taken m metres apart (or given with --x1 and --x2).
+    #[command(
+        after_help = "Examples:\n  sortie vision distance seq/frame0000.png seq/frame0019.png --baseline 10\n  sortie vision distance --baseline 10 --x1 80 --x2 100\n"
+    )]
+    Distance {
+        /// The first view (the object's width is its largest region's, pixels more than 80
+        /// gray levels from the median).
+        a: Option<PathBuf>,
+        /// The second, nearer view.
+        b: Option<PathBuf>,
+        /// Metres flown between the views.
+        #[arg(long)]
+        baseline: f64,
+        /// The object's extent in the first view, instead of images.
+        #[arg(long, requires = "x2", conflicts_with_all = ["a", "b"])]
+        x1: Option<f64>,
+        /// The object's extent in the second view.
+        #[arg(long, requires = "x1")]
+        x2: Option<f64>,
         /// Output format.
         #[arg(long, value_enum, default_value_t = crate::Format::Text)]
         format: crate::Format,
@@ -265,24 +327,117 @@ pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
         }
         VisionCommand::Homography { a, b, seed, format } => {
             let (ia, ib) = (read_gray(&a)?, read_gray(&b)?);
-            let p = HarrisParams::default();
-            let (da, db) = (describe(&ia, &corners(&ia, &p)), describe(&ib, &corners(&ib, &p)));
-            let m = match_ratio(&da, &db, 0.8);
-            let src: Vec<Point> = m.iter().map(|&(i, _)| (da[i].0.x as f64, da[i].0.y as f64)).collect();
-            let dst: Vec<Point> = m.iter().map(|&(_, j)| (db[j].0.x as f64, db[j].0.y as f64)).collect();
-            let fit =
-                ransac_homography(&src, &dst, &Ransac { iterations: 1000, threshold: 2.0, seed }).ok_or_else(|| {
-                    anyhow!("no homography: {} matches between {} and {}", m.len(), a.display(), b.display())
-                })?;
-            let h: Vec<f64> = fit.model.transpose().iter().copied().collect();
+            let r = register::homography(&ia, &ib, seed).ok_or_else(|| {
+                anyhow!("no homography between {} and {}: too few matches agree", a.display(), b.display())
+            })?;
+            let h: Vec<f64> = r.h.transpose().iter().copied().collect();
             match format {
-                crate::Format::Json => print_json(&json!({"h": h, "inliers": fit.inliers.len(), "matches": m.len()}))?,
+                crate::Format::Json => print_json(
+                    &json!({"h": h, "inliers": r.inliers, "matches": r.matches, "features": r.features.name()}),
+                )?,
                 crate::Format::Text => {
-                    println!("{} matches, {} inliers; H (maps A to B):", m.len(), fit.inliers.len());
+                    println!("{} matches ({}), {} inliers; H (maps A to B):", r.matches, r.features.name(), r.inliers);
                     for r in h.chunks(3) {
                         println!("  {:>12.6} {:>12.6} {:>12.6}", r[0], r[1], r[2]);
                     }
                 }
+            }
+        }
+        VisionCommand::Pose { a, b, focal, centre, seed, format } => {
+            anyhow::ensure!(focal.is_finite() && focal > 0.0, "--focal {focal}: expected a length in pixels > 0");
+            let (ia, ib) = (read_gray(&a)?, read_gray(&b)?);
+            let centre = match centre.as_deref() {
+                Some(t) => {
+                    let (x, y) = t.split_once(',').ok_or_else(|| anyhow!("--centre {t}: expected `x,y`"))?;
+                    let num = |v: &str| v.trim().parse::<f64>().ok().filter(|v| v.is_finite());
+                    (
+                        num(x).ok_or_else(|| anyhow!("--centre {t}: `{x}` is not a number"))?,
+                        num(y).ok_or_else(|| anyhow!("--centre {t}: `{y}` is not a number"))?,
+                    )
+                }
+                None => ((ia.width() as f64 - 1.0) / 2.0, (ia.height() as f64 - 1.0) / 2.0),
+            };
+            // The rotation-invariant features when the fast ones do not register the views.
+            let features = register::homography(&ia, &ib, seed).map_or(register::Features::Orb, |r| r.features);
+            let (src, dst) = match features {
+                register::Features::Harris => register::harris_matches(&ia, &ib),
+                register::Features::Orb => register::orb_matches(&ia, &ib),
+            };
+            // Sampson distance in normalised units: about one pixel squared over the focal squared.
+            let cfg = Ransac { iterations: 2000, threshold: (1.0 / focal).powi(2), seed };
+            let (m, inliers) = ransac_motion(&src, &dst, focal, centre, &cfg).ok_or_else(|| {
+                anyhow!("no camera motion between {} and {}: {} matches", a.display(), b.display(), src.len())
+            })?;
+            let r: Vec<f64> = m.rotation.transpose().iter().copied().collect();
+            let angle = ((m.rotation.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
+            let t = [m.translation.x, m.translation.y, m.translation.z];
+            match format {
+                crate::Format::Json => print_json(&json!({
+                    "rotation": r, "rotation_deg": angle, "translation": t, "inliers": inliers.len(),
+                    "matches": src.len(), "in_front": m.in_front, "features": features.name()
+                }))?,
+                crate::Format::Text => {
+                    println!(
+                        "{} matches ({}), {} inliers, {} in front of both cameras",
+                        src.len(),
+                        features.name(),
+                        inliers.len(),
+                        m.in_front
+                    );
+                    println!("rotation {angle:.3} degrees; unit translation ({:.4}, {:.4}, {:.4})", t[0], t[1], t[2]);
+                }
+            }
+        }
+        VisionCommand::Stabilize { frames, out, seed, format } => {
+            crate::files::check_output(&out, &[&frames])?;
+            std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+            let mut stab: Option<Stabilizer> = None;
+            let mut report = Vec::new();
+            for_each_frame(&frames, |path, img| -> Result<()> {
+                let stab = stab.get_or_insert_with(|| Stabilizer::new(&img));
+                let (h, inliers) = stab.estimate(&img, seed).unwrap_or((nalgebra::Matrix3::identity(), 0));
+                let steady = compensate(&img, &h);
+                let at = out.join(format!("{}.png", stem(path)));
+                crate::files::write_via_temp(&at, |tmp| {
+                    steady
+                        .save_with_format(tmp, image::ImageFormat::Png)
+                        .with_context(|| format!("cannot write {}", at.display()))
+                })?;
+                let (dx, dy) = (h[(0, 2)], h[(1, 2)]);
+                let rot = h[(1, 0)].atan2(h[(0, 0)]).to_degrees();
+                if format == crate::Format::Text {
+                    println!(
+                        "{}: shift ({dx:.2}, {dy:.2}) px, rotation {rot:.3} degrees, {inliers} inliers",
+                        path.display()
+                    );
+                }
+                report.push(json!({"frame": path.display().to_string(), "affine": [h[(0, 0)], h[(0, 1)], dx, h[(1, 0)], h[(1, 1)], dy], "rotation_deg": rot, "inliers": inliers}));
+                Ok(())
+            })?;
+            if format == crate::Format::Json {
+                print_json(&json!({ "frames": report }))?;
+            }
+        }
+        VisionCommand::Distance { a, b, baseline, x1, x2, format } => {
+            anyhow::ensure!(baseline.is_finite() && baseline > 0.0, "--baseline {baseline}: expected metres > 0");
+            let (x1, x2) = match (a, b, x1, x2) {
+                (_, _, Some(x1), Some(x2)) => (x1, x2),
+                (Some(a), Some(b), _, _) => {
+                    let width = |p: &Path| -> Result<f64> {
+                        let (w, _, _) = sortie::vision::tasks::largest_region(&read_gray(p)?)
+                            .ok_or_else(|| anyhow!("{}: no region stands out from the background", p.display()))?;
+                        Ok(w as f64)
+                    };
+                    (width(&a)?, width(&b)?)
+                }
+                _ => bail!("give two images, or --x1 and --x2"),
+            };
+            let d = sortie::vision::distance::distance(baseline, x1, x2).map_err(|e| anyhow!("no distance: {e}"))?;
+            match format {
+                crate::Format::Json => {
+                    print_json(&json!({"distance_m": d, "x1": x1, "x2": x2, "baseline_m": baseline}))?
+                }
+                crate::Format::Text => println!("distance {d:.3} m (x1 {x1}, x2 {x2}, baseline {baseline} m)"),
             }
         }
         VisionCommand::Track { frames, format } => {

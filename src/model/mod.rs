@@ -329,8 +329,10 @@ impl TaskKind {
             TaskKind::ObjectRecognition => Some("the template's normalised cross-correlation at the salient region"),
             TaskKind::VideoTracking => Some("the field's peak activation at the slice's last frame"),
             TaskKind::DistanceMeasurement => Some("the distance to the largest region, in metres"),
-            TaskKind::PoseEstimation => Some("the RANSAC inlier count between the slice's last two frames"),
-            TaskKind::Stabilization => Some("the residual camera motion after compensation, in pixels"),
+            TaskKind::PoseEstimation => Some("the homography's inlier count between the slice's last two frames"),
+            TaskKind::Stabilization => {
+                Some("the camera's motion between the last two frames at the frame's corners, in pixels")
+            }
             TaskKind::PathPlanning => Some("the shortest path's length in cells (0 when there is none)"),
             TaskKind::EmergencyLanding => None,
         }

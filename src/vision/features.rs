@@ -55,25 +55,31 @@ pub fn distance(a: &Descriptor, b: &Descriptor) -> u32 {
     a.iter().zip(b).map(|(x, y)| (x ^ y).count_ones()).sum()
 }
 
+/// The nearest of `among` to `d` by Hamming distance: (its index, its distance, the
+/// second-nearest's distance); distances are `u32::MAX` when there is none.
+pub fn nearest_two<'a>(d: &Descriptor, among: impl Iterator<Item = &'a Descriptor>) -> (usize, u32, u32) {
+    let (mut best, mut second, mut at) = (u32::MAX, u32::MAX, 0);
+    for (j, db) in among.enumerate() {
+        let dist = distance(d, db);
+        if dist < best {
+            second = best;
+            best = dist;
+            at = j;
+        } else if dist < second {
+            second = dist;
+        }
+    }
+    (at, best, second)
+}
+
 /// Matches `a` to `b`: for each descriptor of `a`, its nearest in `b` when the nearest is
 /// clearly better than the second (distance < ratio * second). Returns index pairs.
 pub fn match_ratio(a: &[(Corner, Descriptor)], b: &[(Corner, Descriptor)], ratio: f32) -> Vec<(usize, usize)> {
-    let mut out = Vec::new();
-    for (i, (_, da)) in a.iter().enumerate() {
-        let (mut best, mut second, mut at) = (u32::MAX, u32::MAX, 0);
-        for (j, (_, db)) in b.iter().enumerate() {
-            let d = distance(da, db);
-            if d < best {
-                second = best;
-                best = d;
-                at = j;
-            } else if d < second {
-                second = d;
-            }
-        }
-        if best != u32::MAX && (best as f32) < ratio * second as f32 {
-            out.push((i, at));
-        }
-    }
-    out
+    a.iter()
+        .enumerate()
+        .filter_map(|(i, (_, da))| {
+            let (at, best, second) = nearest_two(da, b.iter().map(|(_, d)| d));
+            (best != u32::MAX && (best as f32) < ratio * second as f32).then_some((i, at))
+        })
+        .collect()
 }

@@ -93,6 +93,67 @@ pub fn homography(src: &[Point], dst: &[Point]) -> Option<Matrix3<f64>> {
     (h[(2, 2)].abs() > 1e-12).then(|| h / h[(2, 2)])
 }
 
+/// Refines homography `h` (normalised to h33 = 1) by Gauss-Newton on the weighted squared
+/// transfer error sum_i w_i |h(src_i) - dst_i|^2, which the DLT's algebraic error only
+/// approximates; `weights[i]` is the inverse variance of match i. Stops when a step no
+/// longer lowers the error; returns `h` unchanged if the normal equations are singular.
+pub fn refine_homography(h: &Matrix3<f64>, src: &[Point], dst: &[Point], weights: &[f64]) -> Matrix3<f64> {
+    let cost = |h: &Matrix3<f64>| -> f64 {
+        src.iter().zip(dst).zip(weights).map(|((&s, &d), &w)| w * reprojection_error(h, s, d).powi(2)).sum()
+    };
+    let mut h = *h / h[(2, 2)];
+    let mut best = cost(&h);
+    // Gauss-Newton converges in a few steps from a DLT or RANSAC start.
+    for _ in 0..6 {
+        let (mut jtj, mut jtr) = (nalgebra::SMatrix::<f64, 8, 8>::zeros(), nalgebra::SVector::<f64, 8>::zeros());
+        for ((&(x, y), &(u, v)), &w) in src.iter().zip(dst).zip(weights) {
+            let zx = h[(0, 0)] * x + h[(0, 1)] * y + h[(0, 2)];
+            let zy = h[(1, 0)] * x + h[(1, 1)] * y + h[(1, 2)];
+            let z = h[(2, 0)] * x + h[(2, 1)] * y + 1.0;
+            let (px, py) = (zx / z, zy / z);
+            // d(px, py) / d(h11 .. h32), row-major without h33.
+            let jx = nalgebra::SVector::<f64, 8>::from_row_slice(&[
+                x / z,
+                y / z,
+                1.0 / z,
+                0.0,
+                0.0,
+                0.0,
+                -px * x / z,
+                -px * y / z,
+            ]);
+            let jy = nalgebra::SVector::<f64, 8>::from_row_slice(&[
+                0.0,
+                0.0,
+                0.0,
+                x / z,
+                y / z,
+                1.0 / z,
+                -py * x / z,
+                -py * y / z,
+            ]);
+            jtj += w * (jx * jx.transpose() + jy * jy.transpose());
+            jtr += w * (jx * (u - px) + jy * (v - py));
+        }
+        let Some(step) = jtj.cholesky().map(|c| c.solve(&jtr)) else { break };
+        let mut next = h;
+        for k in 0..8 {
+            next[(k / 3, k % 3)] += step[k];
+        }
+        let c = cost(&next);
+        // A step that does not lower the error (or is not a number) ends the descent.
+        if c.is_nan() || c >= best {
+            break;
+        }
+        let done = best - c <= 1e-12 * best;
+        (h, best) = (next, c);
+        if done {
+            break;
+        }
+    }
+    h
+}
+
 /// The affine map (as a homography with last row 0 0 1) from `src` to `dst`, least squares.
 pub fn affine(src: &[Point], dst: &[Point]) -> Option<Matrix3<f64>> {
     if src.len() < 3 || src.len() != dst.len() {

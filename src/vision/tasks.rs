@@ -7,9 +7,7 @@
 //! not scheduled, so a task that resumes starts afresh rather than from a stale model.
 
 use super::evidence::Measure;
-use super::features::{describe, match_ratio};
-use super::geometry::{Point, Ransac, apply, ransac_affine, ransac_homography};
-use super::harris::{Detector, Params as HarrisParams};
+use super::geometry::{Point, Ransac, apply, ransac_affine};
 use super::labeling::label;
 use super::motion::{Mog, Params as MogParams};
 use super::path::{Grid, bfs};
@@ -180,8 +178,10 @@ impl Runner {
             TaskKind::RegionLabeling => Measure::Regions(largest_region(last).map_or(0.0, |r| r.2 as f64)),
             TaskKind::ObjectRecognition => Measure::Recognition(recognition(first, last)),
             TaskKind::DistanceMeasurement => Measure::Distance(self.distance(first, last, fed)),
-            TaskKind::PoseEstimation => Measure::Pose(pair(before_last, last, true).map_or(0.0, |(_, n)| n as f64)),
-            TaskKind::Stabilization => Measure::Stabilization(pair(before_last, last, false).map_or(0.0, |(h, _)| {
+            TaskKind::PoseEstimation => {
+                Measure::Pose(super::register::homography(before_last, last, SEED).map_or(0.0, |r| r.inliers as f64))
+            }
+            TaskKind::Stabilization => Measure::Stabilization(affine(before_last, last).map_or(0.0, |h| {
                 let (w, hgt) = (last.width() as f64 - 1.0, last.height() as f64 - 1.0);
                 let corners = [(0.0, 0.0), (w, 0.0), (0.0, hgt), (w, hgt)];
                 corners.iter().map(|&p| dist(apply(&h, p), p)).sum::<f64>() / 4.0
@@ -213,7 +213,7 @@ fn dist(a: Point, b: Point) -> f64 {
 
 /// The largest region of pixels farther than `REGION_CONTRAST` from the frame's median:
 /// (width, height, area).
-fn largest_region(img: &GrayImage) -> Option<(u32, u32, u32)> {
+pub fn largest_region(img: &GrayImage) -> Option<(u32, u32, u32)> {
     let mut hist = [0u32; 256];
     for &p in img.as_raw() {
         hist[p as usize] += 1;
@@ -249,17 +249,11 @@ fn recognition(first: &GrayImage, last: &GrayImage) -> f64 {
     match_template(last, &template, around, SEARCH_RADIUS).map_or(0.0, |(score, _)| score as f64)
 }
 
-/// Corners, descriptors, ratio-test matches and a RANSAC homography (`homography`) or
-/// affine motion between two frames, with the inlier count.
-pub fn pair(a: &GrayImage, b: &GrayImage, homography: bool) -> Option<(nalgebra::Matrix3<f64>, usize)> {
-    let mut det = Detector::new(a.width() as usize, a.height() as usize, HarrisParams::default());
-    let (da, db) = (describe(a, &det.corners(a)), describe(b, &det.corners(b)));
-    let m = match_ratio(&da, &db, 0.8);
-    let src: Vec<Point> = m.iter().map(|&(i, _)| (da[i].0.x as f64, da[i].0.y as f64)).collect();
-    let dst: Vec<Point> = m.iter().map(|&(_, j)| (db[j].0.x as f64, db[j].0.y as f64)).collect();
-    let cfg = Ransac { iterations: 500, threshold: 1.5, seed: SEED };
-    let fit = if homography { ransac_homography(&src, &dst, &cfg) } else { ransac_affine(&src, &dst, &cfg) }?;
-    Some((fit.model, fit.inliers.len()))
+/// The camera's affine motion between two frames (stabilisation's model), by RANSAC over
+/// Harris matches.
+fn affine(a: &GrayImage, b: &GrayImage) -> Option<nalgebra::Matrix3<f64>> {
+    let (src, dst) = super::register::harris_matches(a, b);
+    ransac_affine(&src, &dst, &Ransac { iterations: 500, threshold: 1.5, seed: SEED }).map(|f| f.model)
 }
 
 /// The shortest path's length in cells from the bottom centre to the top centre of the
