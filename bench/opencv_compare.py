@@ -100,6 +100,28 @@ def opencv_times():
         return cv2.recoverPose(e, a, b, cam, mask=mask)
 
     out["pose_estimation"] = median_time(pose)
+
+    # Registration across a large viewpoint change, as benches/vision.rs: frame 35 turned
+    # by 45 degrees and scaled by 0.75 about the centre (bilinear, border replicated).
+    warp = cv2.getRotationMatrix2D((359.5, 239.5), -45.0, 0.75)
+    turned = cv2.warpAffine(img, warp, (720, 480), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    orb1500 = cv2.ORB_create(nfeatures=1500)
+    out["orb_detect"] = median_time(lambda: orb1500.detectAndCompute(img, None))
+
+    def orb_pair():
+        ka, dsa = orb1500.detectAndCompute(img, None)
+        kb, dsb = orb1500.detectAndCompute(turned, None)
+        ms = [m for m, n in bf.knnMatch(dsa, dsb, k=2) if m.distance < 0.8 * n.distance]
+        a = np.float32([ka[m.queryIdx].pt for m in ms])
+        b = np.float32([kb[m.trainIdx].pt for m in ms])
+        return cv2.findHomography(a, b, cv2.RANSAC, 3.0)
+
+    out["orb_homography_pair"] = median_time(orb_pair)
+    h, _ = orb_pair()
+    truth = np.vstack([warp, [0, 0, 1]])
+    corners = np.float32([[0, 0], [719, 0], [0, 479], [719, 479]]).reshape(-1, 1, 2)
+    err = np.linalg.norm(cv2.perspectiveTransform(corners, h) - cv2.perspectiveTransform(corners, truth), axis=2)
+    print(f"OpenCV ORB + BFMatcher + findHomography on the 45-degree, 0.75 pair: mean corner error {err.mean():.3f} px")
     return out
 
 

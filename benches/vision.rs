@@ -10,9 +10,10 @@ use sortie::vision::geometry::{Point, Ransac, ransac_homography, ransac_motion};
 use sortie::vision::harris::{Detector, Params as HarrisParams, corners};
 use sortie::vision::labeling::label;
 use sortie::vision::motion::{Mog, Params};
+use sortie::vision::orb::{self, Params as OrbParams};
 use sortie::vision::path::{Grid, bfs};
 use sortie::vision::synth::{Config, generate};
-use sortie::vision::{GrayImage, saliency, stabilize};
+use sortie::vision::{GrayImage, register, saliency, stabilize};
 use std::hint::black_box;
 
 fn frames() -> Vec<sortie::vision::synth::Frame> {
@@ -87,6 +88,23 @@ fn tasks(c: &mut Criterion) {
     c.bench_function("dnf_tracker_step", |b| b.iter(|| black_box(tracker.step(black_box(truth)))));
     let grid = Grid::from_image(img, 1, 70);
     c.bench_function("bfs_path_720x480_cells", |b| b.iter(|| black_box(bfs(&grid, (0, 0), (719, 479)))));
+    // Registration across a large viewpoint change: frame 35 and itself turned by 45
+    // degrees and scaled by 0.75 about the centre (bench/opencv_compare.py warps the same
+    // frame the same way with OpenCV).
+    let warp = {
+        let (sn, cs) = 45f64.to_radians().sin_cos();
+        let (c0, s0) = (0.75 * cs, 0.75 * sn);
+        let (cx, cy) = (359.5, 239.5);
+        nalgebra::Matrix3::new(c0, -s0, cx - c0 * cx + s0 * cy, s0, c0, cy - s0 * cx - c0 * cy, 0.0, 0.0, 1.0)
+    };
+    let turned = stabilize::compensate(img, &warp.try_inverse().unwrap());
+    let orb = OrbParams::default();
+    c.bench_function("orb_detect", |b| b.iter(|| black_box(orb::detect(black_box(img), &orb))));
+    c.bench_function("orb_homography_pair", |b| b.iter(|| black_box(orb::homography(img, &turned, &orb, 0))));
+    // The same registration on consecutive frames takes the fast path.
+    c.bench_function("register_small_motion_pair", |b| {
+        b.iter(|| black_box(register::homography(&seq[34].image, black_box(img), 0)))
+    });
 }
 
 criterion_group! {

@@ -395,3 +395,27 @@ fn the_readme_flight_plot_is_fresh() {
         "docs/case_study_flight.svg is stale: run `UPDATE_EXPECT=1 cargo test --test fly`"
     );
 }
+
+#[test]
+fn a_forced_scenario_runs_its_own_tasks_where_the_bundle_places_them() {
+    let model = common::case_study();
+    let d = model.dbn.decision().unwrap();
+    let s6 = model.dbn.vars[d].states.iter().position(|s| s == "S6").unwrap() as u16;
+    let mut flight = sortie::flight::Flight::new(&model).unwrap();
+    flight.force(s6);
+    assert_eq!(flight.flown(), Some(s6));
+    let ran: Vec<(String, Option<String>, &str)> = flight
+        .schedule()
+        .iter()
+        .map(|s| (model.tasks[s.task].name.clone(), s.camera.map(|c| model.cameras[c.0].name.clone()), s.site.name()))
+        .collect();
+    let names: Vec<(&str, Option<&str>)> = ran.iter().map(|(t, c, _)| (t.as_str(), c.as_deref())).collect();
+    assert_eq!(names, [("motion_detection", Some("front")), ("video_tracking", Some("bottom"))]);
+    // The placement is the MCDM's choice for S6 with nothing observed, computed live
+    // (the bundle holds it tabulated).
+    let mut live = sortie::engine::decision::Decider::new(&model);
+    let none = vec![None; model.mcdm.as_ref().unwrap().vars.len()];
+    let k = live.place(s6, &none).unwrap();
+    let want: Vec<&str> = live.alternatives(s6)[k].sites.iter().map(|s| s.name()).collect();
+    assert_eq!(ran.iter().map(|r| r.2).collect::<Vec<_>>(), want);
+}

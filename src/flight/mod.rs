@@ -222,6 +222,20 @@ impl<'m> Flight<'m> {
         self.flown
     }
 
+    /// Flies decision state `scenario` in the next slice whatever the last decision, placed
+    /// as the bundle places it with the external factors unobserved: a ground station's
+    /// command, and how a benchmark times one scenario's slice.
+    pub fn force(&mut self, scenario: u16) {
+        let mission = self.engine.mission();
+        let best = mission.scenarios.and_then(|s| s.placement).and_then(|p| p.best(scenario, 0));
+        let sites = match (self.engine.decider(), best) {
+            (Some(dec), Some(k)) => dec.alternatives(scenario).get(k).map(|a| a.sites.clone()),
+            _ => None,
+        };
+        self.flown = Some(scenario);
+        self.schedule = schedule_for(self.model, scenario, sites.as_deref());
+    }
+
     /// Whether DBN variable `v` is computed from the frames (a sensor on a task), so a
     /// caller's source evidence must not give it.
     pub fn from_vision(&self, v: usize) -> bool {
@@ -358,11 +372,17 @@ impl<'m> Flight<'m> {
 
 /// The tasks a step's decision runs next, where it placed them.
 fn schedule(model: &Model, step: &Step<'_>) -> Vec<Scheduled> {
+    match step.decision() {
+        Some(state) => schedule_for(model, state, step.placement().map(|a| a.sites.as_slice())),
+        None => Vec::new(),
+    }
+}
+
+/// The tasks of decision state `state`, at `sites` (in `run` order).
+fn schedule_for(model: &Model, state: u16, sites: Option<&[Site]>) -> Vec<Scheduled> {
     let Some(d) = model.dbn.decision() else { return Vec::new() };
-    let Some(state) = step.decision() else { return Vec::new() };
     let id = &model.dbn.vars[d].states[state as usize];
     let Some(scenario) = model.scenarios.iter().find(|s| &s.id == id) else { return Vec::new() };
-    let sites = step.placement().map(|a| a.sites.clone()).unwrap_or_default();
     scenario
         .runs
         .iter()
@@ -371,7 +391,11 @@ fn schedule(model: &Model, step: &Step<'_>) -> Vec<Scheduled> {
             task: r.task,
             camera: r.camera,
             // Without a placement (no feasible one), a task runs where it can: SW first.
-            site: sites.get(k).copied().unwrap_or(if model.tasks[r.task].sw.is_some() { Site::Sw } else { Site::Hw }),
+            site: sites.and_then(|s| s.get(k).copied()).unwrap_or(if model.tasks[r.task].sw.is_some() {
+                Site::Sw
+            } else {
+                Site::Hw
+            }),
         })
         .collect()
 }
