@@ -419,3 +419,35 @@ fn a_forced_scenario_runs_its_own_tasks_where_the_bundle_places_them() {
     let want: Vec<&str> = live.alternatives(s6)[k].sites.iter().map(|s| s.name()).collect();
     assert_eq!(ran.iter().map(|r| r.2).collect::<Vec<_>>(), want);
 }
+
+#[test]
+fn a_slice_whose_measured_sw_time_passes_the_deadline_is_flagged() {
+    use sortie::flight::frames::{Directories, FrameDir};
+    use sortie::flight::{Flight, TickClock};
+    use std::time::Duration;
+    let model = common::case_study();
+    let frames = case_study_frames();
+    let dirs = model.cameras.iter().map(|c| Some(FrameDir::open(&frames.join(&c.name)).unwrap())).collect();
+    let mut dirs = Directories(dirs);
+    let none = vec![None; model.dbn.vars.len()];
+    let mcdm_none = vec![None; model.mcdm.as_ref().unwrap().vars.len()];
+    // Each clock reading advances by `step`: a task is measured at one step per frame it is
+    // fed (two readings) and one for its measure.
+    let fly = |step: Duration, dirs: &mut Directories| {
+        let mut flight = Flight::new(&model).unwrap();
+        let mut clock = TickClock { now: Duration::ZERO, step };
+        flight.slice(dirs, &none, &mcdm_none, &mut clock).unwrap()
+    };
+    // S0: motion detection in fabric (35 ms declared), pose estimation in SW, measured at
+    // one step: 1 ms per reading is 1 ms of SW time, far inside the 1000 ms deadline.
+    let fast = fly(Duration::from_millis(1), &mut dirs);
+    let pose = fast.tasks.iter().find(|t| model.tasks[t.run.task].name == "pose_estimation").unwrap();
+    assert_eq!(pose.wall, Duration::from_millis(1) * 21, "20 frames and the measure, one step each");
+    // The slice: max(SW on 2 cores = 21 ms, HW declared 35 ms) + the decision core's 42 ms.
+    assert!((fast.measured_ms - 77.0).abs() < 1e-9, "{}", fast.measured_ms);
+    assert!(!fast.overrun);
+    // At 50 ms a reading, pose estimation alone takes 1050 ms on a core: over the deadline.
+    let slow = fly(Duration::from_millis(50), &mut dirs);
+    assert!((slow.measured_ms - (1050.0 + 42.0)).abs() < 1e-9, "{}", slow.measured_ms);
+    assert!(slow.overrun);
+}
