@@ -89,6 +89,13 @@ fn the_rendered_case_study_flies_the_papers_decisions_and_placements() {
     for (t, (f, r)) in flown.iter().zip(&replayed).enumerate() {
         assert_eq!(f["decision"], r["decision"], "t={t}");
         assert_eq!(placement(f), placement(r), "t={t}");
+        // The hand-written trace observes what the scheduled tasks see, so up to the link
+        // loss at 9 s (which the trace does not have) the posteriors are the same.
+        if t < 9 {
+            for (k, p) in r["posterior"].as_object().unwrap() {
+                assert!((f["posterior"][k].as_f64().unwrap() - p.as_f64().unwrap()).abs() <= 1e-12, "t={t} {k}");
+            }
+        }
     }
     // The paper's figures, as tests/case_study.rs asserts them of the trace.
     let want = ["S0", "S0", "S0", "S0", "S1", "S0", "S0", "S0", "Su", "Su"];
