@@ -255,8 +255,9 @@ enum Command {
         /// trace as `run` reads, without the sensors the frames give.
         #[arg(long)]
         sources: Option<PathBuf>,
-        /// Slices to fly (default: the sources' rows, else as many as the frames cover).
-        #[arg(long)]
+        /// Slices to fly, 1 to 10^8 (default: the sources' rows, else as many as the frames
+        /// cover).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
         slices: Option<u64>,
         /// Output format.
         #[arg(long, value_enum, default_value_t = run::RunFormat::Text)]

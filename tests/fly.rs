@@ -327,6 +327,11 @@ fn bad_flight_inputs_are_clear_errors() {
     let o = common::sortie(&["fly", "spec/uav_case_study.mission", "--camera", "left=/tmp", "--slices", "1"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("the spec has no camera `left` (it has front, bottom)"));
+    for bad in ["0", "100000001"] {
+        let o = common::sortie(&["fly", "spec/uav_case_study.mission", "--camera", &front, "--slices", bad]);
+        assert_eq!(o.status.code(), Some(2), "--slices {bad}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("100000000"), "{}", String::from_utf8_lossy(&o.stderr));
+    }
     let o = common::sortie(&["fly", "spec/uav_case_study.mission", "--camera", &front, "--camera", &front]);
     assert!(String::from_utf8_lossy(&o.stderr).contains("--camera front is given twice"));
     let empty = dir("empty");
