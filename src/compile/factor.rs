@@ -8,7 +8,9 @@
 //! Evidence enters as an indicator table per variable (1 for the states consistent with it,
 //! 0 otherwise), multiplied in like any factor; P(X = s, e) is then the derivative of P(e)
 //! by the indicator of (X, s) times its value, read from the reverse pass, as the circuit's
-//! adjoints give it.
+//! adjoints give it. A query visits only the observed states of observed variables, so
+//! every indicator it reads is 1: the passes never multiply by one, and an indicator's
+//! adjoint is the product of the step's other inputs.
 
 use super::order::{self, Order};
 use crate::model::Network;
@@ -47,6 +49,20 @@ struct Step {
     var: Option<usize>,
     /// The output table's stride for each digit.
     out_strides: Vec<usize>,
+    /// `strides` flattened digit-major (`dstrides[d * inputs + j]`), for the odometer.
+    dstrides: Vec<usize>,
+    /// Per input, its stride for the last digit (0 without digits), and for the one before
+    /// it (0 with fewer than two): the two digits the passes loop over themselves.
+    last_strides: Vec<usize>,
+    second_strides: Vec<usize>,
+    /// The output's stride for the digit before the last (0 with fewer than two).
+    out_second: usize,
+    /// The inputs that are not indicator tables. In a query's window every indicator an
+    /// input reads is 1 (an observed variable's digit takes its observed state, an
+    /// unobserved one's indicators are all 1), so the passes multiply these alone.
+    factors: Vec<usize>,
+    /// The inputs that are indicator tables: their adjoint is the whole product.
+    indicators: Vec<usize>,
 }
 
 /// The part of a clique one query visits: an observed variable's digit takes its observed
@@ -77,25 +93,40 @@ impl Window<'_> {
         self.inner = step.var.and_then(|v| obs[v]).map_or((0, step.inner), |s| (s, s + 1));
     }
 
-    /// Moves the counter on by one visited entry; false past the last.
-    fn advance(&mut self, step: &Step) -> bool {
-        for d in (0..step.dims.len()).rev() {
+    /// Moves the counter on by one visited block of the last two digits (which the passes
+    /// loop over themselves); false past the last.
+    fn advance_outer(&mut self, step: &Step) -> bool {
+        let k = step.inputs.len();
+        for d in (0..step.dims.len().saturating_sub(2)).rev() {
+            let st = &step.dstrides[d * k..(d + 1) * k];
             self.digits[d] += 1;
             if self.digits[d] < self.hi[d] {
-                for (off, st) in self.offsets.iter_mut().zip(&step.strides) {
-                    *off += st[d];
+                for (off, st) in self.offsets.iter_mut().zip(st) {
+                    *off += st;
                 }
                 self.out += step.out_strides[d];
                 return true;
             }
             let span = self.hi[d] - 1 - self.lo[d];
             self.digits[d] = self.lo[d];
-            for (off, st) in self.offsets.iter_mut().zip(&step.strides) {
-                *off -= st[d] * span;
+            for (off, st) in self.offsets.iter_mut().zip(st) {
+                *off -= st * span;
             }
             self.out -= step.out_strides[d] * span;
         }
         false
+    }
+
+    /// How many states the last digit and the one before it visit (1 for a digit that is
+    /// not there).
+    fn spans(&self, step: &Step) -> (usize, usize) {
+        let n = step.dims.len();
+        let count = |d: usize| self.hi[d] - self.lo[d];
+        match n {
+            0 => (1, 1),
+            1 => (1, count(0)),
+            _ => (count(n - 2), count(n - 1)),
+        }
     }
 }
 
@@ -196,6 +227,7 @@ impl FactorPlan {
             values.resize(values.len() + c, 1.0);
         }
         let n_initial = tables.len();
+        let is_indicator = |k: usize| (n_initial - cards.len()..n_initial).contains(&k);
         let mut wants_adj: Vec<bool> = (0..n_initial).map(|k| k >= n_initial - cards.len()).collect();
         let mut steps = Vec::with_capacity(order.steps.len());
         let (mut widest, mut deepest) = (0, 0);
@@ -220,6 +252,16 @@ impl FactorPlan {
             widest = widest.max(s.inputs.len());
             deepest = deepest.max(s.scope.len());
             let wants = s.inputs.iter().map(|&k| wants_adj[k]).collect();
+            let nd = s.scope.len();
+            let dstrides = (0..nd).flat_map(|d| st.iter().map(move |x: &Vec<usize>| x[d])).collect();
+            let digit = |back: usize| -> Vec<usize> {
+                st.iter().map(|x: &Vec<usize>| if nd < back { 0 } else { x[nd - back] }).collect()
+            };
+            let (last_strides, second_strides) = (digit(1), digit(2));
+            let out_strides = strides(&s.scope, &cards);
+            let out_second = if nd < 2 { 0 } else { out_strides[nd - 2] };
+            let (indicators, factors): (Vec<usize>, Vec<usize>) =
+                (0..s.inputs.len()).partition(|&j| is_indicator(s.inputs[j]));
             steps.push(Step {
                 inputs: s.inputs.clone(),
                 out,
@@ -230,7 +272,13 @@ impl FactorPlan {
                 wants,
                 vars: s.scope.clone(),
                 var: s.var,
-                out_strides: strides(&s.scope, &cards),
+                out_strides,
+                dstrides,
+                last_strides,
+                second_strides,
+                out_second,
+                factors,
+                indicators,
             });
         }
         let mut marginal_offset = Vec::with_capacity(cards.len());
@@ -263,11 +311,15 @@ impl FactorPlan {
     /// Answers one query: returns P(e) (0 when the evidence is impossible); `marginal(v)`
     /// then holds P(v | e). Allocates nothing.
     pub fn evaluate(&mut self, evidence: &[Option<usize>]) -> f64 {
+        // A state out of range is possible nowhere (and the passes assume every indicator
+        // they read is 1).
+        if self.cards.iter().zip(evidence).any(|(&card, e)| e.is_some_and(|s| s >= card)) {
+            return 0.0;
+        }
         for (v, &card) in self.cards.iter().enumerate() {
             let t = &self.tables[self.indicator[v]];
             let obs = evidence.get(v).copied().flatten();
-            // A state out of range is possible nowhere: every indicator 0, nothing skipped.
-            self.obs[v] = obs.filter(|&o| o < card);
+            self.obs[v] = obs;
             for s in 0..card {
                 self.values[t.offset + s] = if obs.is_none_or(|o| o == s) { 1.0 } else { 0.0 };
             }
@@ -307,17 +359,33 @@ impl FactorPlan {
 fn forward(step: &Step, tables: &[Table], values: &mut [f64], w: &mut Window<'_>, obs: &[Option<usize>]) {
     let base = tables[step.out].offset;
     w.start(step, tables, obs);
+    let (f, ss, ls, is) = (&step.factors, &step.second_strides, &step.last_strides, &step.inner_strides);
+    let (x0, x1) = w.inner;
     loop {
-        let mut acc = 0.0;
-        for x in w.inner.0..w.inner.1 {
-            let mut p = 1.0;
-            for (off, ist) in w.offsets.iter().zip(&step.inner_strides) {
-                p *= values[off + x * ist];
+        let (count2, count) = w.spans(step);
+        for u in 0..count2 {
+            for t in 0..count {
+                let mut acc = 0.0;
+                // Two factors are the common step (a message and a CPT): no inner loop.
+                if let [a, b] = f[..] {
+                    let (pa, pb) = (w.offsets[a] + u * ss[a] + t * ls[a], w.offsets[b] + u * ss[b] + t * ls[b]);
+                    for x in x0..x1 {
+                        acc += values[pa + x * is[a]] * values[pb + x * is[b]];
+                    }
+                } else {
+                    for x in x0..x1 {
+                        let mut p = 1.0;
+                        for &j in f {
+                            p *= values[w.offsets[j] + u * ss[j] + t * ls[j] + x * is[j]];
+                        }
+                        acc += p;
+                    }
+                }
+                // The output is indexed by the scope, last digit fastest (stride 1).
+                values[base + w.out + u * step.out_second + t] = acc;
             }
-            acc += p;
         }
-        values[base + w.out] = acc;
-        if !w.advance(step) {
+        if !w.advance_outer(step) {
             return;
         }
     }
@@ -333,31 +401,44 @@ fn backward(
     obs: &[Option<usize>],
 ) {
     let base = tables[step.out].offset;
-    let k = step.inputs.len();
     w.start(step, tables, obs);
+    let (f, ss, ls, is) = (&step.factors, &step.second_strides, &step.last_strides, &step.inner_strides);
+    let k = f.len();
     let (vals, prefix) = scratch.split_at_mut(k + 1);
+    let (x0, x1) = w.inner;
     loop {
-        let g = adjoint[base + w.out];
-        if g != 0.0 {
-            for x in w.inner.0..w.inner.1 {
-                for (j, (off, ist)) in w.offsets.iter().zip(&step.inner_strides).enumerate() {
-                    vals[j] = values[off + x * ist];
+        let (count2, count) = w.spans(step);
+        for u in 0..count2 {
+            for t in 0..count {
+                let g = adjoint[base + w.out + u * step.out_second + t];
+                if g == 0.0 {
+                    continue;
                 }
-                // prefix[j] = product of the inputs before j; the suffix runs backwards.
-                prefix[0] = g;
-                for j in 0..k {
-                    prefix[j + 1] = prefix[j] * vals[j];
-                }
-                let mut suffix = 1.0;
-                for j in (0..k).rev() {
-                    if step.wants[j] {
-                        adjoint[w.offsets[j] + x * step.inner_strides[j]] += prefix[j] * suffix;
+                for x in x0..x1 {
+                    let at = |j: usize| w.offsets[j] + u * ss[j] + t * ls[j] + x * is[j];
+                    for (q, &j) in f.iter().enumerate() {
+                        vals[q] = values[at(j)];
                     }
-                    suffix *= vals[j];
+                    // prefix[q] = g times the factors before q; the suffix runs backwards.
+                    prefix[0] = g;
+                    for q in 0..k {
+                        prefix[q + 1] = prefix[q] * vals[q];
+                    }
+                    let mut suffix = 1.0;
+                    for q in (0..k).rev() {
+                        if step.wants[f[q]] {
+                            adjoint[at(f[q])] += prefix[q] * suffix;
+                        }
+                        suffix *= vals[q];
+                    }
+                    // An indicator is 1 here: its adjoint is g times every factor.
+                    for &j in &step.indicators {
+                        adjoint[at(j)] += prefix[k];
+                    }
                 }
             }
         }
-        if !w.advance(step) {
+        if !w.advance_outer(step) {
             return;
         }
     }
