@@ -155,6 +155,12 @@ pub fn spec_hash(source: &str) -> [u8; 32] {
     Sha256::digest(source.as_bytes()).into()
 }
 
+/// A probability computed in f64: a sum of products of probabilities can round an ulp
+/// past 1 (the bundle reader refuses anything outside [0, 1]); exactly it is within.
+fn unit(p: f64) -> f64 {
+    p.clamp(0.0, 1.0)
+}
+
 /// The prediction plan as a matrix: entry (d, i) is d output_d / d belief_i, exact because
 /// the plan is linear in its belief (so the derivative does not depend on the belief, and
 /// the forward values at any belief serve). One adjoint pass per output state, rather than
@@ -178,12 +184,12 @@ pub fn tabulate(plan: &Plan) -> Vec<f64> {
     for d in 0..n_states {
         if plan.n_belief == 0 {
             // No belief: the output is a constant.
-            matrix[d] = values[plan.outputs[d] as usize];
+            matrix[d] = unit(values[plan.outputs[d] as usize]);
             continue;
         }
         backward(&plan.nodes, plan.outputs[d], &values, &mut adjoint).expect("a compiled plan evaluates");
         for (i, node) in belief_node.iter().enumerate() {
-            matrix[d * n + i] = node.map_or(0.0, |k| adjoint[k]);
+            matrix[d * n + i] = unit(node.map_or(0.0, |k| adjoint[k]));
         }
     }
     matrix
