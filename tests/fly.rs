@@ -463,3 +463,50 @@ fn a_slice_whose_measured_sw_time_passes_the_deadline_is_flagged() {
     assert!((slow.measured_ms - (1050.0 + 42.0)).abs() < 1e-9, "{}", slow.measured_ms);
     assert!(slow.overrun);
 }
+
+#[test]
+fn the_new_inputs_refuse_their_bad_values() {
+    let refused = |args: &[&str], want: &str| {
+        let o = common::sortie(args);
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+    };
+    let spec = "spec/uav_case_study.mission";
+    let tl = "spec/traces/case_study_timeline.csv";
+    let out = dir("bad_size");
+    let out = out.to_str().unwrap();
+    refused(
+        &["vision", "synth", "--mission", spec, "--timeline", tl, "--out", out, "--width", "10"],
+        "frames are 32x32 to 4096x4096",
+    );
+    refused(
+        &["vision", "synth", "--mission", spec, "--timeline", tl, "--out", out, "--height", "100000"],
+        "frames are 32x32 to 4096x4096",
+    );
+    // A timeline time that is not a number of seconds in range.
+    for bad in ["nan", "inf", "-1", "90000"] {
+        let t =
+            common::scratch("bad_time.csv", &format!("start,end,event,what\n0,10,flight,\n{bad},5,obstacle,front\n"));
+        refused(
+            &["vision", "synth", "--mission", spec, "--timeline", t.to_str().unwrap(), "--out", out],
+            "is not a time in seconds",
+        );
+    }
+    // The plot may not replace the spec.
+    let frames = case_study_frames();
+    let front = format!("front={}", frames.join("front").display());
+    let copy = common::scratch("plot_over.svg", &std::fs::read_to_string(spec).unwrap());
+    let copy = copy.to_str().unwrap();
+    refused(&["fly", copy, "--camera", &front, "--slices", "1", "--plot", copy], "is the input");
+    // The vision commands' numbers.
+    let a = frames.join("front/frame000000.png");
+    let a = a.to_str().unwrap();
+    refused(&["vision", "pose", a, a, "--focal", "0"], "--focal 0");
+    refused(&["vision", "pose", a, a, "--focal", "NaN"], "--focal NaN");
+    refused(&["vision", "pose", a, a, "--focal", "500", "--centre", "1"], "expected `x,y`");
+    refused(&["vision", "pose", a, a, "--focal", "500", "--centre", "1,y"], "`y` is not a number");
+    refused(&["vision", "distance", "--baseline=-3", "--x1", "1", "--x2", "2"], "--baseline -3");
+    refused(&["vision", "distance", "--baseline", "inf", "--x1", "1", "--x2", "2"], "--baseline inf");
+    refused(&["vision", "distance", "--baseline", "10"], "give two images, or --x1 and --x2");
+}

@@ -95,11 +95,6 @@ impl Runner {
         Runner { kind, frame_interval_s, state }
     }
 
-    /// The task's kind.
-    pub fn kind(&self) -> TaskKind {
-        self.kind
-    }
-
     /// Starts a slice: forgets the last slice's measure, keeps the models.
     pub fn begin_slice(&mut self) {
         match &mut self.state {
