@@ -29,7 +29,13 @@ fn bounded(mut cards: Vec<usize>) -> Vec<usize> {
 }
 
 fn spec() -> impl Strategy<Value = Spec> {
-    (1usize..=10).prop_flat_map(|n| {
+    spec_with(100)
+}
+
+/// As `spec`, with CPT weights below `weight`: a small bound gives many zero entries, so
+/// messages and joints are 0 in places (deterministic CPTs, impossible configurations).
+fn spec_with(weight: u32) -> impl Strategy<Value = Spec> {
+    (1usize..=10).prop_flat_map(move |n| {
         (
             prop::collection::vec(2usize..=4, n).prop_map(bounded),
             prop::collection::vec(prop::collection::vec(any::<bool>(), n), n),
@@ -42,7 +48,7 @@ fn spec() -> impl Strategy<Value = Spec> {
                     (0..n).map(|v| (parents[v].iter().map(|&p| cards[p]).product::<usize>(), cards[v])).collect();
                 let weights = shapes
                     .iter()
-                    .map(|&(rows, k)| prop::collection::vec(prop::collection::vec(0u32..100, k), rows))
+                    .map(|&(rows, k)| prop::collection::vec(prop::collection::vec(0u32..weight, k), rows))
                     .collect::<Vec<_>>();
                 let evidence = cards.iter().map(|&c| prop::option::weighted(0.4, 0..c)).collect::<Vec<_>>();
                 (Just(cards), Just(parents), weights, evidence).prop_map(|(cards, parents, weights, evidence)| Spec {
@@ -134,6 +140,55 @@ proptest! {
                     }
                 }
                 Err(_) => prop_assert!(p_e == 0.0, "{:?} refused evidence with P(e) = {}", form, p_e),
+            }
+        }
+    }
+}
+
+/// Asserts `engine`'s answer to `evidence` is the enumeration's.
+fn agrees(
+    engine: &mut StaticEngine,
+    net: &Network,
+    evidence: &[Option<usize>],
+    form: PlanForm,
+) -> Result<(), TestCaseError> {
+    let (p_e, marg) = enumerate(net, evidence);
+    match engine.query(evidence) {
+        Ok(post) => {
+            prop_assert!((post.p_evidence - p_e).abs() <= 1e-12, "{:?}: P(e) {} vs {}", form, post.p_evidence, p_e);
+            for (v, (got, want)) in post.marginals.iter().zip(&marg).enumerate() {
+                for (g, w) in got.iter().zip(&want[..]) {
+                    prop_assert!((g - w).abs() <= 1e-12, "{:?} x{}: {:?} vs {:?}", form, v, got, want);
+                }
+            }
+        }
+        Err(_) => prop_assert!(p_e == 0.0, "{:?} refused evidence with P(e) = {}", form, p_e),
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(150))]
+
+    /// One engine answers a sequence of queries (what `infer --evidence-file` does): nothing
+    /// of a previous query's evidence may leak into the next, and CPTs with many zeros make
+    /// messages 0 where the factor plan's reverse pass divides by them.
+    #[test]
+    fn a_reused_engine_answers_every_query_of_a_sequence(
+        s in spec_with(3),
+        more in prop::collection::vec(prop::collection::vec(prop::option::weighted(0.3, 0usize..4), 10), 4),
+    ) {
+        let net = network(&s);
+        let mut queries = vec![s.evidence.clone()];
+        for ev in more {
+            let ev: Vec<Option<usize>> = ev.iter().zip(&s.cards).map(|(e, &c)| e.map(|x| x % c)).collect();
+            queries.push(ev);
+        }
+        queries.push(s.evidence.clone());
+        for form in [PlanForm::Circuit, PlanForm::Factor] {
+            let mut engine = StaticEngine::with_form(&net, form, u128::MAX).unwrap();
+            for ev in &queries {
+                agrees(&mut engine, &net, ev, form)?;
             }
         }
     }

@@ -20,137 +20,124 @@ use crate::model::num::to_f64;
 /// How many seeded orders `FactorPlan::new` tries beside the deterministic one.
 pub const ORDER_TRIES: u64 = 4;
 
-/// A table: where its entries live in the value (and adjoint) storage.
-#[derive(Clone, Debug)]
-struct Table {
-    offset: usize,
-}
+/// How many clique entries a step's block covers at least (where its trailing digits
+/// allow): the passes iterate a block through precomputed offsets, so the odometer's index
+/// arithmetic is paid once per block.
+const BLOCK_MIN: usize = 64;
+/// And at most, so that one block's offsets stay small and in cache.
+const BLOCK_MAX: usize = 4096;
 
 /// One step: the clique is the step's scope (mixed radix, last fastest) with the summed
-/// variable innermost; the output table is indexed by the scope alone, so its index is the
-/// clique's outer counter.
+/// variable innermost. Its trailing digits and the summed variable form the block, which the
+/// passes visit whole through per-input offsets; the digits before it are the outer
+/// counter's. The output table is indexed by the scope alone, so within a block it is
+/// contiguous.
 #[derive(Clone, Debug)]
 struct Step {
-    inputs: Vec<usize>,
+    /// Where the output table starts in the storage.
     out: usize,
-    /// Cards of the scope's digits.
-    dims: Vec<usize>,
-    /// Card of the summed variable (1 for the last step).
+    /// Card of the summed variable (1 for the last step) and the variable.
     inner: usize,
-    /// Per input, its stride for each digit of `dims`.
-    strides: Vec<Vec<usize>>,
-    /// Per input, its stride for the summed variable.
-    inner_strides: Vec<usize>,
-    /// Per input, whether the reverse pass needs its adjoint (indicators and messages; a
-    /// CPT's adjoint is never read).
-    wants: Vec<bool>,
-    /// The variable of each digit of `dims`, and the summed one.
-    vars: Vec<usize>,
     var: Option<usize>,
-    /// The output table's stride for each digit.
+    /// The outer digits: their variables, cards, the output's stride for each, and per
+    /// digit the inputs' strides (`dstrides[d * factors + j]`).
+    outer_vars: Vec<usize>,
+    outer_dims: Vec<usize>,
     out_strides: Vec<usize>,
-    /// `strides` flattened digit-major (`dstrides[d * inputs + j]`), for the odometer.
     dstrides: Vec<usize>,
-    /// Per input, its stride for the last digit (0 without digits), and for the one before
-    /// it (0 with fewer than two): the two digits the passes loop over themselves.
-    last_strides: Vec<usize>,
-    second_strides: Vec<usize>,
-    /// The output's stride for the digit before the last (0 with fewer than two).
-    out_second: usize,
-    /// The inputs that are not indicator tables. In a query's window every indicator an
-    /// input reads is 1 (an observed variable's digit takes its observed state, an
-    /// unobserved one's indicators are all 1), so the passes multiply these alone.
+    /// The inputs multiplied: CPTs and earlier steps' messages (an indicator input is the
+    /// window, not a product: see `Window`). Where each starts in the storage.
     factors: Vec<usize>,
-    /// The inputs that are indicator tables: their adjoint is the whole product.
-    indicators: Vec<usize>,
+    /// Which of `factors` are messages, with where each message's table starts and its
+    /// length: the reverse pass gives their adjoints.
+    messages: Vec<usize>,
+    message_tables: Vec<(usize, usize)>,
+    /// Entries in a block (a multiple of `inner`), and per input the offset of each block
+    /// entry from the input's position at the block's start (`offsets[j * block + e]`).
+    block: usize,
+    offsets: Vec<u32>,
 }
 
-/// The part of a clique one query visits: an observed variable's digit takes its observed
-/// state only. Every other entry has a zero indicator below it or above it, so its value
-/// is never read and its adjoint is exactly 0 (the root is multilinear in the indicators):
-/// skipping it is exact, and divides the work by the observed variables' cards.
+/// The part of a clique one query visits: an observed variable's outer digit takes its
+/// observed state only, and so does an observed summed variable. Every other entry has a
+/// zero indicator below it or above it, so its value is never read and its adjoint is
+/// exactly 0 (the root is multilinear in the indicators): skipping it is exact, and divides
+/// the work by the observed variables' cards. Block digits are visited whole (their extra
+/// entries are finite and reach nothing: their adjoints are 0).
 struct Window<'a> {
     lo: &'a mut [usize],
     hi: &'a mut [usize],
     digits: &'a mut [usize],
-    offsets: &'a mut [usize],
+    bases: &'a mut [usize],
     out: usize,
     inner: (usize, usize),
 }
 
 impl Window<'_> {
-    /// Puts the counter at the first visited entry of `step`'s clique.
-    fn start(&mut self, step: &Step, tables: &[Table], obs: &[Option<usize>]) {
-        for (d, &v) in step.vars.iter().enumerate() {
-            (self.lo[d], self.hi[d]) = obs[v].map_or((0, step.dims[d]), |s| (s, s + 1));
+    /// Puts the counter at the first visited block of `step`'s clique.
+    fn start(&mut self, step: &Step, obs: &[Option<usize>]) {
+        for (d, &v) in step.outer_vars.iter().enumerate() {
+            (self.lo[d], self.hi[d]) = obs[v].map_or((0, step.outer_dims[d]), |s| (s, s + 1));
             self.digits[d] = self.lo[d];
         }
-        self.out = step.out_strides.iter().zip(&*self.lo).map(|(st, lo)| st * lo).sum();
-        for (j, &k) in step.inputs.iter().enumerate() {
-            let first: usize = step.strides[j].iter().zip(&*self.lo).map(|(st, lo)| st * lo).sum();
-            self.offsets[j] = tables[k].offset + first;
+        let k = step.factors.len();
+        self.out = step.out;
+        for (b, &f) in self.bases.iter_mut().zip(&step.factors) {
+            *b = f;
+        }
+        for d in 0..step.outer_vars.len() {
+            self.out += step.out_strides[d] * self.lo[d];
+            for (b, st) in self.bases.iter_mut().zip(&step.dstrides[d * k..(d + 1) * k]) {
+                *b += st * self.lo[d];
+            }
         }
         self.inner = step.var.and_then(|v| obs[v]).map_or((0, step.inner), |s| (s, s + 1));
     }
 
-    /// Moves the counter on by one visited block of the last two digits (which the passes
-    /// loop over themselves); false past the last.
-    fn advance_outer(&mut self, step: &Step) -> bool {
-        let k = step.inputs.len();
-        for d in (0..step.dims.len().saturating_sub(2)).rev() {
+    /// Moves the counter on by one visited block; false past the last.
+    fn advance(&mut self, step: &Step) -> bool {
+        let k = step.factors.len();
+        for d in (0..step.outer_vars.len()).rev() {
             let st = &step.dstrides[d * k..(d + 1) * k];
             self.digits[d] += 1;
             if self.digits[d] < self.hi[d] {
-                for (off, st) in self.offsets.iter_mut().zip(st) {
-                    *off += st;
+                for (b, st) in self.bases.iter_mut().zip(st) {
+                    *b += st;
                 }
                 self.out += step.out_strides[d];
                 return true;
             }
             let span = self.hi[d] - 1 - self.lo[d];
             self.digits[d] = self.lo[d];
-            for (off, st) in self.offsets.iter_mut().zip(st) {
-                *off -= st * span;
+            for (b, st) in self.bases.iter_mut().zip(st) {
+                *b -= st * span;
             }
             self.out -= step.out_strides[d] * span;
         }
         false
-    }
-
-    /// How many states the last digit and the one before it visit (1 for a digit that is
-    /// not there).
-    fn spans(&self, step: &Step) -> (usize, usize) {
-        let n = step.dims.len();
-        let count = |d: usize| self.hi[d] - self.lo[d];
-        match n {
-            0 => (1, 1),
-            1 => (1, count(0)),
-            _ => (count(n - 2), count(n - 1)),
-        }
     }
 }
 
 /// A compiled static network in factor form, with its storage.
 pub struct FactorPlan {
     cards: Vec<usize>,
-    tables: Vec<Table>,
     steps: Vec<Step>,
     values: Vec<f64>,
+    /// Per step output, the adjoint of the root by it (the rest of the storage, CPTs, has
+    /// none): `adjoint[k]` belongs to `values[k]`, from `messages_start` on.
     adjoint: Vec<f64>,
-    /// Per variable, the table of its indicators.
-    indicator: Vec<usize>,
+    messages_start: usize,
     marginals: Vec<f64>,
     marginal_offset: Vec<usize>,
     /// The elimination the plan follows.
     pub order: Order,
-    scratch: Vec<f64>,
     counter: Counter,
     obs: Vec<Option<usize>>,
 }
 
 /// The storage of a `Window`, sized for the widest and deepest step.
 struct Counter {
-    offsets: Vec<usize>,
+    bases: Vec<usize>,
     digits: Vec<usize>,
     lo: Vec<usize>,
     hi: Vec<usize>,
@@ -158,12 +145,12 @@ struct Counter {
 
 impl Counter {
     fn window(&mut self, step: &Step) -> Window<'_> {
-        let nd = step.dims.len();
+        let nd = step.outer_vars.len();
         Window {
             lo: &mut self.lo[..nd],
             hi: &mut self.hi[..nd],
             digits: &mut self.digits[..nd],
-            offsets: &mut self.offsets[..step.inputs.len()],
+            bases: &mut self.bases[..step.factors.len()],
             out: 0,
             inner: (0, 0),
         }
@@ -207,10 +194,11 @@ impl FactorPlan {
         let cards: Vec<usize> = net.vars.iter().map(|v| v.states.len()).collect();
         let mut scope_of: Vec<Vec<usize>> = scopes(net);
         let mut values = Vec::new();
-        let mut tables = Vec::new();
+        // Per factor id, where its table starts (`None` for an indicator, which has none).
+        let mut table: Vec<Option<usize>> = Vec::with_capacity(scope_of.len() + order.steps.len());
         for (v, &card) in cards.iter().enumerate() {
             let Some(cpt) = net.cpt_at_start(v) else { continue };
-            let offset = values.len();
+            table.push(Some(values.len()));
             for row in &expand(net, cpt).row_of {
                 match row {
                     Some(r) => values.extend(cpt.rows[*r].probs.iter().map(to_f64)),
@@ -218,68 +206,26 @@ impl FactorPlan {
                     None => values.resize(values.len() + card, 0.0),
                 }
             }
-            tables.push(Table { offset });
         }
-        let mut indicator = Vec::with_capacity(cards.len());
-        for &c in &cards {
-            indicator.push(tables.len());
-            tables.push(Table { offset: values.len() });
-            values.resize(values.len() + c, 1.0);
-        }
-        let n_initial = tables.len();
-        let is_indicator = |k: usize| (n_initial - cards.len()..n_initial).contains(&k);
-        let mut wants_adj: Vec<bool> = (0..n_initial).map(|k| k >= n_initial - cards.len()).collect();
+        table.resize(scope_of.len(), None);
+        let messages_start = values.len();
         let mut steps = Vec::with_capacity(order.steps.len());
         let (mut widest, mut deepest) = (0, 0);
         for s in &order.steps {
-            let dims: Vec<usize> = s.scope.iter().map(|&v| cards[v]).collect();
-            let inner = s.var.map_or(1, |v| cards[v]);
-            let len: usize = dims.iter().product();
-            let out = tables.len();
-            tables.push(Table { offset: values.len() });
-            values.resize(values.len() + len, 0.0);
-            wants_adj.push(true);
+            let out = values.len();
+            let out_len: usize = s.scope.iter().map(|&v| cards[v]).product();
+            values.resize(out + out_len, 0.0);
+            // Messages first: the reverse pass writes the adjoints of a prefix of the inputs.
+            let (mut msgs, cpts): (Vec<usize>, Vec<usize>) =
+                s.inputs.iter().copied().filter(|&k| table[k].is_some()).partition(|&k| k >= order.n_initial);
+            let n_messages = msgs.len();
+            msgs.extend(cpts);
+            let step = Step::new(s, &msgs, n_messages, &scope_of, &table, &cards, out);
+            table.push(Some(out));
             scope_of.push(s.scope.clone());
-            let mut st = Vec::with_capacity(s.inputs.len());
-            let mut inner_st = Vec::with_capacity(s.inputs.len());
-            for &k in &s.inputs {
-                let sc = &scope_of[k];
-                let own = strides(sc, &cards);
-                let at = |v: usize| sc.iter().position(|&x| x == v).map_or(0, |p| own[p]);
-                st.push(s.scope.iter().map(|&v| at(v)).collect());
-                inner_st.push(s.var.map_or(0, at));
-            }
-            widest = widest.max(s.inputs.len());
-            deepest = deepest.max(s.scope.len());
-            let wants = s.inputs.iter().map(|&k| wants_adj[k]).collect();
-            let nd = s.scope.len();
-            let dstrides = (0..nd).flat_map(|d| st.iter().map(move |x: &Vec<usize>| x[d])).collect();
-            let digit = |back: usize| -> Vec<usize> {
-                st.iter().map(|x: &Vec<usize>| if nd < back { 0 } else { x[nd - back] }).collect()
-            };
-            let (last_strides, second_strides) = (digit(1), digit(2));
-            let out_strides = strides(&s.scope, &cards);
-            let out_second = if nd < 2 { 0 } else { out_strides[nd - 2] };
-            let (indicators, factors): (Vec<usize>, Vec<usize>) =
-                (0..s.inputs.len()).partition(|&j| is_indicator(s.inputs[j]));
-            steps.push(Step {
-                inputs: s.inputs.clone(),
-                out,
-                dims,
-                inner,
-                strides: st,
-                inner_strides: inner_st,
-                wants,
-                vars: s.scope.clone(),
-                var: s.var,
-                out_strides,
-                dstrides,
-                last_strides,
-                second_strides,
-                out_second,
-                factors,
-                indicators,
-            });
+            widest = widest.max(step.factors.len());
+            deepest = deepest.max(step.outer_vars.len());
+            steps.push(step);
         }
         let mut marginal_offset = Vec::with_capacity(cards.len());
         let mut n = 0;
@@ -290,15 +236,13 @@ impl FactorPlan {
         FactorPlan {
             adjoint: vec![0.0; values.len()],
             values,
-            tables,
+            messages_start,
             steps,
-            indicator,
             marginals: vec![0.0; n],
             marginal_offset,
             order,
-            scratch: vec![0.0; 2 * widest + 2],
             counter: Counter {
-                offsets: vec![0; widest],
+                bases: vec![0; widest],
                 digits: vec![0; deepest],
                 lo: vec![0; deepest],
                 hi: vec![0; deepest],
@@ -311,39 +255,46 @@ impl FactorPlan {
     /// Answers one query: returns P(e) (0 when the evidence is impossible); `marginal(v)`
     /// then holds P(v | e). Allocates nothing.
     pub fn evaluate(&mut self, evidence: &[Option<usize>]) -> f64 {
-        // A state out of range is possible nowhere (and the passes assume every indicator
-        // they read is 1).
+        // A state out of range is possible nowhere (and the windows assume a state exists).
         if self.cards.iter().zip(evidence).any(|(&card, e)| e.is_some_and(|s| s >= card)) {
             return 0.0;
         }
-        for (v, &card) in self.cards.iter().enumerate() {
-            let t = &self.tables[self.indicator[v]];
-            let obs = evidence.get(v).copied().flatten();
-            self.obs[v] = obs;
-            for s in 0..card {
-                self.values[t.offset + s] = if obs.is_none_or(|o| o == s) { 1.0 } else { 0.0 };
-            }
+        for (v, o) in self.obs.iter_mut().enumerate() {
+            *o = evidence.get(v).copied().flatten();
         }
         for step in &self.steps {
             let mut w = self.counter.window(step);
-            forward(step, &self.tables, &mut self.values, &mut w, &self.obs);
+            w.start(step, &self.obs);
+            forward(step, &mut self.values, &mut w);
         }
-        let root = self.tables[self.steps.last().map_or(0, |s| s.out)].offset;
-        let p_e = self.values[root];
+        let root = self.steps.last().map_or(0, |s| s.out);
+        let p_e = if self.steps.is_empty() { 1.0 } else { self.values[root] };
         if !(p_e > 0.0 && p_e.is_finite()) {
             return 0.0;
         }
-        self.adjoint.iter_mut().for_each(|a| *a = 0.0);
-        self.adjoint[root] = 1.0;
-        for step in self.steps.iter().rev() {
-            let mut w = self.counter.window(step);
-            backward(step, &self.tables, &self.values, &mut self.adjoint, &mut self.scratch, &mut w, &self.obs);
+        self.adjoint[self.messages_start..].iter_mut().for_each(|a| *a = 0.0);
+        self.marginals.iter_mut().for_each(|m| *m = 0.0);
+        if let Some(a) = self.adjoint.get_mut(root) {
+            *a = 1.0;
         }
-        for v in 0..self.cards.len() {
-            let t = &self.tables[self.indicator[v]];
-            for s in 0..self.cards[v] {
-                let k = t.offset + s;
-                self.marginals[self.marginal_offset[v] + s] = self.adjoint[k] * self.values[k] / p_e;
+        let mut root_marginal = [0.0];
+        for step in self.steps.iter().rev() {
+            let marg = match step.var {
+                Some(v) => &mut self.marginals[self.marginal_offset[v]..self.marginal_offset[v] + self.cards[v]],
+                None => &mut root_marginal[..],
+            };
+            let mut w = self.counter.window(step);
+            w.start(step, &self.obs);
+            backward(step, &self.values, &mut self.adjoint, marg, &mut w);
+            marg.iter_mut().for_each(|m| *m /= p_e);
+            // The adjoint of a message is the projection of the clique's joint onto it,
+            // divided by the message (Hugin's update): every joint term has the message as a
+            // factor, and where the message is 0 every term is, so 0 is exact there.
+            for &(off, len) in &step.message_tables {
+                let (vals, adj) = (&self.values[off..off + len], &mut self.adjoint[off..off + len]);
+                for (a, &v) in adj.iter_mut().zip(vals) {
+                    *a = if v != 0.0 { *a / v } else { 0.0 };
+                }
             }
         }
         p_e
@@ -356,89 +307,209 @@ impl FactorPlan {
     }
 }
 
-fn forward(step: &Step, tables: &[Table], values: &mut [f64], w: &mut Window<'_>, obs: &[Option<usize>]) {
-    let base = tables[step.out].offset;
-    w.start(step, tables, obs);
-    let (f, ss, ls, is) = (&step.factors, &step.second_strides, &step.last_strides, &step.inner_strides);
-    let (x0, x1) = w.inner;
-    loop {
-        let (count2, count) = w.spans(step);
-        for u in 0..count2 {
-            for t in 0..count {
-                let mut acc = 0.0;
-                // Two factors are the common step (a message and a CPT): no inner loop.
-                if let [a, b] = f[..] {
-                    let (pa, pb) = (w.offsets[a] + u * ss[a] + t * ls[a], w.offsets[b] + u * ss[b] + t * ls[b]);
-                    for x in x0..x1 {
-                        acc += values[pa + x * is[a]] * values[pb + x * is[b]];
+impl Step {
+    /// The step of `s` over `factors` (ids; the first `n_messages` are messages), its output
+    /// at `out`.
+    fn new(
+        s: &order::Step,
+        factors: &[usize],
+        n_messages: usize,
+        scope_of: &[Vec<usize>],
+        table: &[Option<usize>],
+        cards: &[usize],
+        out: usize,
+    ) -> Step {
+        let dims: Vec<usize> = s.scope.iter().map(|&v| cards[v]).collect();
+        let inner = s.var.map_or(1, |v| cards[v]);
+        // Per input, its stride for each scope digit and for the summed variable.
+        let mut st: Vec<Vec<usize>> = Vec::with_capacity(factors.len());
+        let mut inner_st = Vec::with_capacity(factors.len());
+        for &k in factors {
+            let sc = &scope_of[k];
+            let own = strides(sc, cards);
+            let at = |v: usize| sc.iter().position(|&x| x == v).map_or(0, |p| own[p]);
+            st.push(s.scope.iter().map(|&v| at(v)).collect());
+            inner_st.push(s.var.map_or(0, at));
+        }
+        // The block: the summed variable and as many trailing digits as keep it small.
+        let nd = dims.len();
+        let (mut block, mut nb) = (inner, 0);
+        while nb < nd && block < BLOCK_MIN && block * dims[nd - 1 - nb] <= BLOCK_MAX {
+            block *= dims[nd - 1 - nb];
+            nb += 1;
+        }
+        let outer = nd - nb;
+        let mut offsets = Vec::with_capacity(factors.len() * block);
+        for j in 0..factors.len() {
+            let mut digit = vec![0; nb];
+            for _ in 0..block / inner {
+                let base: usize = (0..nb).map(|d| digit[d] * st[j][outer + d]).sum();
+                offsets.extend((0..inner).map(|x| (base + x * inner_st[j]) as u32));
+                // Next block digit, last fastest.
+                for d in (0..nb).rev() {
+                    digit[d] += 1;
+                    if digit[d] < dims[outer + d] {
+                        break;
                     }
-                } else {
-                    for x in x0..x1 {
-                        let mut p = 1.0;
-                        for &j in f {
-                            p *= values[w.offsets[j] + u * ss[j] + t * ls[j] + x * is[j]];
-                        }
-                        acc += p;
-                    }
+                    digit[d] = 0;
                 }
-                // The output is indexed by the scope, last digit fastest (stride 1).
-                values[base + w.out + u * step.out_second + t] = acc;
             }
         }
-        if !w.advance_outer(step) {
+        let out_strides = strides(&s.scope, cards)[..outer].to_vec();
+        let dstrides = (0..outer).flat_map(|d| st.iter().map(move |x| x[d])).collect();
+        let offset_of = |k: usize| table[k].unwrap_or(0);
+        let message_tables = factors[..n_messages]
+            .iter()
+            .map(|&k| (offset_of(k), scope_of[k].iter().map(|&v| cards[v]).product()))
+            .collect();
+        Step {
+            out,
+            inner,
+            var: s.var,
+            outer_vars: s.scope[..outer].to_vec(),
+            outer_dims: dims[..outer].to_vec(),
+            out_strides,
+            dstrides,
+            factors: factors.iter().map(|&k| offset_of(k)).collect(),
+            messages: (0..n_messages).collect(),
+            message_tables,
+            block,
+            offsets,
+        }
+    }
+}
+
+/// A block's inputs: each block entry's offset from where each input is at the block's
+/// start (`bases`). `Fixed` knows their number at compile time and copies the bases (the
+/// common steps have one to four inputs), so the product over them is unrolled.
+trait Inputs {
+    /// `init` times the inputs' product at block entry `e`.
+    fn product(&self, bases: &[usize], values: &[f64], e: usize, init: f64) -> f64;
+    /// Adds `x` to the entry at `e` of each of the first `m` inputs.
+    fn add(&self, bases: &[usize], adjoint: &mut [f64], e: usize, m: usize, x: f64);
+}
+
+struct Fixed<'a, const K: usize> {
+    bases: [usize; K],
+    offsets: [&'a [u32]; K],
+}
+
+impl<'a, const K: usize> Fixed<'a, K> {
+    fn new(step: &'a Step, bases: &[usize]) -> Self {
+        let b = step.block;
+        Fixed {
+            bases: core::array::from_fn(|j| bases[j]),
+            offsets: core::array::from_fn(|j| &step.offsets[j * b..(j + 1) * b]),
+        }
+    }
+}
+
+impl<const K: usize> Inputs for Fixed<'_, K> {
+    fn product(&self, _: &[usize], values: &[f64], e: usize, init: f64) -> f64 {
+        let mut p = init;
+        for j in 0..K {
+            p *= values[self.bases[j] + self.offsets[j][e] as usize];
+        }
+        p
+    }
+
+    fn add(&self, _: &[usize], adjoint: &mut [f64], e: usize, m: usize, x: f64) {
+        for j in 0..m.min(K) {
+            adjoint[self.bases[j] + self.offsets[j][e] as usize] += x;
+        }
+    }
+}
+
+struct Any<'a> {
+    offsets: &'a [u32],
+    block: usize,
+}
+
+impl Inputs for Any<'_> {
+    fn product(&self, bases: &[usize], values: &[f64], e: usize, init: f64) -> f64 {
+        let mut p = init;
+        for (j, &b) in bases.iter().enumerate() {
+            p *= values[b + self.offsets[j * self.block + e] as usize];
+        }
+        p
+    }
+
+    fn add(&self, bases: &[usize], adjoint: &mut [f64], e: usize, m: usize, x: f64) {
+        for (j, &b) in bases[..m].iter().enumerate() {
+            adjoint[b + self.offsets[j * self.block + e] as usize] += x;
+        }
+    }
+}
+
+/// Makes `step`'s output: per entry, the sum over the summed variable of the inputs'
+/// product.
+fn forward(step: &Step, values: &mut [f64], w: &mut Window<'_>) {
+    match step.factors.len() {
+        1 => forward_with(step, values, w, |b| Fixed::<1>::new(step, b)),
+        2 => forward_with(step, values, w, |b| Fixed::<2>::new(step, b)),
+        3 => forward_with(step, values, w, |b| Fixed::<3>::new(step, b)),
+        4 => forward_with(step, values, w, |b| Fixed::<4>::new(step, b)),
+        _ => forward_with(step, values, w, |_| Any { offsets: &step.offsets, block: step.block }),
+    }
+}
+
+fn forward_with<I: Inputs>(step: &Step, values: &mut [f64], w: &mut Window<'_>, inputs: impl Fn(&[usize]) -> I) {
+    let (b, c) = (step.block, step.inner);
+    let (x0, x1) = w.inner;
+    loop {
+        let at = inputs(w.bases);
+        for o in 0..b / c {
+            let mut acc = 0.0;
+            for e in o * c + x0..o * c + x1 {
+                acc += at.product(w.bases, values, e, 1.0);
+            }
+            values[w.out + o] = acc;
+        }
+        if !w.advance(step) {
             return;
         }
     }
 }
 
-fn backward(
+/// Gives `step`'s inputs their share of the root's adjoint: per visited clique entry the
+/// joint (the output's adjoint times the inputs' product) is added to each message input's
+/// entry and to the summed variable's marginal. The caller divides the messages' sums by
+/// the messages (see `evaluate`).
+fn backward(step: &Step, values: &[f64], adjoint: &mut [f64], marg: &mut [f64], w: &mut Window<'_>) {
+    match step.factors.len() {
+        1 => backward_with(step, values, adjoint, marg, w, |b| Fixed::<1>::new(step, b)),
+        2 => backward_with(step, values, adjoint, marg, w, |b| Fixed::<2>::new(step, b)),
+        3 => backward_with(step, values, adjoint, marg, w, |b| Fixed::<3>::new(step, b)),
+        4 => backward_with(step, values, adjoint, marg, w, |b| Fixed::<4>::new(step, b)),
+        _ => backward_with(step, values, adjoint, marg, w, |_| Any { offsets: &step.offsets, block: step.block }),
+    }
+}
+
+fn backward_with<I: Inputs>(
     step: &Step,
-    tables: &[Table],
     values: &[f64],
     adjoint: &mut [f64],
-    scratch: &mut [f64],
+    marg: &mut [f64],
     w: &mut Window<'_>,
-    obs: &[Option<usize>],
+    inputs: impl Fn(&[usize]) -> I,
 ) {
-    let base = tables[step.out].offset;
-    w.start(step, tables, obs);
-    let (f, ss, ls, is) = (&step.factors, &step.second_strides, &step.last_strides, &step.inner_strides);
-    let k = f.len();
-    let (vals, prefix) = scratch.split_at_mut(k + 1);
+    let (b, c, m) = (step.block, step.inner, step.messages.len());
     let (x0, x1) = w.inner;
     loop {
-        let (count2, count) = w.spans(step);
-        for u in 0..count2 {
-            for t in 0..count {
-                let g = adjoint[base + w.out + u * step.out_second + t];
-                if g == 0.0 {
-                    continue;
-                }
-                for x in x0..x1 {
-                    let at = |j: usize| w.offsets[j] + u * ss[j] + t * ls[j] + x * is[j];
-                    for (q, &j) in f.iter().enumerate() {
-                        vals[q] = values[at(j)];
-                    }
-                    // prefix[q] = g times the factors before q; the suffix runs backwards.
-                    prefix[0] = g;
-                    for q in 0..k {
-                        prefix[q + 1] = prefix[q] * vals[q];
-                    }
-                    let mut suffix = 1.0;
-                    for q in (0..k).rev() {
-                        if step.wants[f[q]] {
-                            adjoint[at(f[q])] += prefix[q] * suffix;
-                        }
-                        suffix *= vals[q];
-                    }
-                    // An indicator is 1 here: its adjoint is g times every factor.
-                    for &j in &step.indicators {
-                        adjoint[at(j)] += prefix[k];
-                    }
-                }
+        let at = inputs(w.bases);
+        for o in 0..b / c {
+            let g = adjoint[w.out + o];
+            if g == 0.0 {
+                continue;
+            }
+            for (x, mx) in (x0..x1).zip(&mut marg[x0..x1]) {
+                let e = o * c + x;
+                let joint = at.product(w.bases, values, e, g);
+                at.add(w.bases, adjoint, e, m, joint);
+                *mx += joint;
             }
         }
-        if !w.advance_outer(step) {
+        if !w.advance(step) {
             return;
         }
     }
