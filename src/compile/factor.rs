@@ -20,10 +20,13 @@ use crate::model::num::to_f64;
 /// How many seeded orders `FactorPlan::new` tries beside the deterministic one.
 pub const ORDER_TRIES: u64 = 4;
 
+/// The most inputs the passes unroll (`Fixed`); steps with more take `Any`.
+const FIXED_MAX: usize = 4;
+
 /// How many clique entries a step's block covers at least (where its trailing digits
 /// allow): the passes iterate a block through precomputed offsets, so the odometer's index
 /// arithmetic is paid once per block.
-const BLOCK_MIN: usize = 64;
+const BLOCK_MIN: usize = 256;
 /// And at most, so that one block's offsets stay small and in cache.
 const BLOCK_MAX: usize = 4096;
 
@@ -34,8 +37,12 @@ const BLOCK_MAX: usize = 4096;
 /// contiguous.
 #[derive(Clone, Debug)]
 struct Step {
-    /// Where the output table starts in the storage.
+    /// Where the output table starts in the storage, and its length.
     out: usize,
+    out_len: usize,
+    /// Per output entry, whether it can be anything but 0 times its adjoint (empty: all
+    /// can; see `FactorPlan::find_live`).
+    live: Vec<bool>,
     /// Card of the summed variable (1 for the last step) and the variable.
     inner: usize,
     var: Option<usize>,
@@ -48,9 +55,11 @@ struct Step {
     /// The inputs multiplied: CPTs and earlier steps' messages (an indicator input is the
     /// window, not a product: see `Window`). Where each starts in the storage.
     factors: Vec<usize>,
-    /// Which of `factors` are messages, with where each message's table starts and its
-    /// length: the reverse pass gives their adjoints.
-    messages: Vec<usize>,
+    /// The steps that made the messages.
+    producers: Vec<usize>,
+    /// How many of `factors` are messages (they come first): the reverse pass gives their
+    /// adjoints. Where each message's table starts, and its length.
+    messages: usize,
     message_tables: Vec<(usize, usize)>,
     /// Entries in a block (a multiple of `inner`), and per input the offset of each block
     /// entry from the input's position at the block's start (`offsets[j * block + e]`).
@@ -133,6 +142,16 @@ pub struct FactorPlan {
     pub order: Order,
     counter: Counter,
     obs: Vec<Option<usize>>,
+    /// No evidence, for the steps that `cached` says to recompute in full.
+    no_evidence: Vec<Option<usize>>,
+    /// Per step, whether its output depends on this query's evidence (an observed variable
+    /// is summed out in it or in a step that made one of its messages), and whether its
+    /// stored output is not the evidence-free one (it depended on the last query's, or has
+    /// not been made yet). A step that depends on neither query keeps its output: the
+    /// forward pass of a warm query recomputes the evidence's ancestors in the elimination
+    /// tree and the steps the last query left behind, no more.
+    depends: Vec<bool>,
+    stale: Vec<bool>,
 }
 
 /// The storage of a `Window`, sized for the widest and deepest step.
@@ -191,6 +210,15 @@ fn strides(scope: &[usize], cards: &[usize]) -> Vec<usize> {
 impl FactorPlan {
     /// Compiles `net`'s static slice along `order` (from `improve`).
     pub fn new(net: &Network, order: Order) -> FactorPlan {
+        let mut plan = FactorPlan::unmarked(net, order);
+        if plan.values[..plan.messages_start].contains(&0.0) {
+            plan.find_live();
+        }
+        plan
+    }
+
+    /// The plan with every entry live.
+    fn unmarked(net: &Network, order: Order) -> FactorPlan {
         let cards: Vec<usize> = net.vars.iter().map(|v| v.states.len()).collect();
         let mut scope_of: Vec<Vec<usize>> = scopes(net);
         let mut values = Vec::new();
@@ -209,7 +237,8 @@ impl FactorPlan {
         }
         table.resize(scope_of.len(), None);
         let messages_start = values.len();
-        let mut steps = Vec::with_capacity(order.steps.len());
+        let n_steps = order.steps.len();
+        let mut steps = Vec::with_capacity(n_steps);
         let (mut widest, mut deepest) = (0, 0);
         for s in &order.steps {
             let out = values.len();
@@ -220,7 +249,8 @@ impl FactorPlan {
                 s.inputs.iter().copied().filter(|&k| table[k].is_some()).partition(|&k| k >= order.n_initial);
             let n_messages = msgs.len();
             msgs.extend(cpts);
-            let step = Step::new(s, &msgs, n_messages, &scope_of, &table, &cards, out);
+            let mut step = Step::new(s, &msgs, n_messages, &scope_of, &table, &cards, out);
+            step.producers = msgs[..n_messages].iter().map(|&k| k - order.n_initial).collect();
             table.push(Some(out));
             scope_of.push(s.scope.clone());
             widest = widest.max(step.factors.len());
@@ -248,8 +278,53 @@ impl FactorPlan {
                 hi: vec![0; deepest],
             },
             obs: vec![None; cards.len()],
+            no_evidence: vec![None; cards.len()],
+            depends: vec![false; n_steps],
+            stale: vec![true; n_steps],
             cards,
         }
+    }
+
+    /// Marks each step's dead output entries: those whose joint with the rest of the network
+    /// (the entry's value times its adjoint) is 0 under every evidence, because a CPT is 0
+    /// somewhere on every path through it. Evidence only lowers values and adjoints (an
+    /// indicator is 0 or 1), so a dead entry stays dead, and the forward pass skips it: its
+    /// value is never multiplied by anything but 0. Exact: one evidence-free pass over the
+    /// CPTs' supports (1 where an entry is not 0), each table clamped back to 0 or 1 as it
+    /// is made, so the counts stay small integers.
+    fn find_live(&mut self) {
+        let cpts = self.values[..self.messages_start].to_vec();
+        let support = |x: &mut f64| *x = if *x != 0.0 { 1.0 } else { 0.0 };
+        self.values[..self.messages_start].iter_mut().for_each(support);
+        for step in &self.steps {
+            let mut w = self.counter.window(step);
+            w.start(step, &self.no_evidence);
+            forward(step, &mut self.values, &mut w);
+            self.values[step.out..step.out + step.out_len].iter_mut().for_each(support);
+        }
+        self.adjoint.iter_mut().for_each(|a| *a = 0.0);
+        if let Some(last) = self.steps.last() {
+            self.adjoint[last.out] = 1.0;
+        }
+        let mut scratch = vec![0.0; self.cards.iter().copied().max().unwrap_or(1)];
+        for step in self.steps.iter().rev() {
+            let mut w = self.counter.window(step);
+            w.start(step, &self.no_evidence);
+            backward(step, &self.values, &mut self.adjoint, &mut scratch[..step.inner], &mut w);
+            divide(step, &self.values, &mut self.adjoint);
+            for &(off, len) in &step.message_tables {
+                self.adjoint[off..off + len].iter_mut().for_each(support);
+            }
+        }
+        for step in &mut self.steps {
+            let (vals, adj) = (&self.values[step.out..][..step.out_len], &self.adjoint[step.out..][..step.out_len]);
+            step.live = vals.iter().zip(adj).map(|(&v, &a)| v != 0.0 && a != 0.0).collect();
+        }
+        // Every message starts at 0 (a dead entry is never written again), and the CPTs are
+        // themselves again.
+        self.values[..self.messages_start].copy_from_slice(&cpts);
+        self.values[self.messages_start..].iter_mut().for_each(|v| *v = 0.0);
+        self.adjoint.iter_mut().for_each(|a| *a = 0.0);
     }
 
     /// Answers one query: returns P(e) (0 when the evidence is impossible); `marginal(v)`
@@ -262,9 +337,19 @@ impl FactorPlan {
         for (v, o) in self.obs.iter_mut().enumerate() {
             *o = evidence.get(v).copied().flatten();
         }
-        for step in &self.steps {
+        for (i, step) in self.steps.iter().enumerate() {
+            let depends =
+                step.var.is_some_and(|v| self.obs[v].is_some()) || step.producers.iter().any(|&p| self.depends[p]);
+            self.depends[i] = depends;
+            // An evidence-free output is made whole: later queries may read any entry of it.
+            let obs = match (depends, self.stale[i]) {
+                (true, _) => &self.obs,
+                (false, true) => &self.no_evidence,
+                (false, false) => continue,
+            };
+            self.stale[i] = depends;
             let mut w = self.counter.window(step);
-            w.start(step, &self.obs);
+            w.start(step, obs);
             forward(step, &mut self.values, &mut w);
         }
         let root = self.steps.last().map_or(0, |s| s.out);
@@ -287,15 +372,7 @@ impl FactorPlan {
             w.start(step, &self.obs);
             backward(step, &self.values, &mut self.adjoint, marg, &mut w);
             marg.iter_mut().for_each(|m| *m /= p_e);
-            // The adjoint of a message is the projection of the clique's joint onto it,
-            // divided by the message (Hugin's update): every joint term has the message as a
-            // factor, and where the message is 0 every term is, so 0 is exact there.
-            for &(off, len) in &step.message_tables {
-                let (vals, adj) = (&self.values[off..off + len], &mut self.adjoint[off..off + len]);
-                for (a, &v) in adj.iter_mut().zip(vals) {
-                    *a = if v != 0.0 { *a / v } else { 0.0 };
-                }
-            }
+            divide(step, &self.values, &mut self.adjoint);
         }
         p_e
     }
@@ -371,7 +448,10 @@ impl Step {
             out_strides,
             dstrides,
             factors: factors.iter().map(|&k| offset_of(k)).collect(),
-            messages: (0..n_messages).collect(),
+            out_len: dims.iter().product(),
+            live: Vec::new(),
+            producers: Vec::new(),
+            messages: n_messages,
             message_tables,
             block,
             offsets,
@@ -381,12 +461,13 @@ impl Step {
 
 /// A block's inputs: each block entry's offset from where each input is at the block's
 /// start (`bases`). `Fixed` knows their number at compile time and copies the bases (the
-/// common steps have one to four inputs), so the product over them is unrolled.
+/// common steps have one to four inputs), so the products over them are unrolled.
 trait Inputs {
     /// `init` times the inputs' product at block entry `e`.
     fn product(&self, bases: &[usize], values: &[f64], e: usize, init: f64) -> f64;
-    /// Adds `x` to the entry at `e` of each of the first `m` inputs.
-    fn add(&self, bases: &[usize], adjoint: &mut [f64], e: usize, m: usize, x: f64);
+    /// Adds to the adjoint of each of the first `m` inputs at block entry `e` its share of
+    /// `g`: `g` times the other inputs' product. Returns `g` times every input's product.
+    fn spread(&self, bases: &[usize], values: &[f64], adjoint: &mut [f64], at: Entry) -> f64;
 }
 
 struct Fixed<'a, const K: usize> {
@@ -413,13 +494,37 @@ impl<const K: usize> Inputs for Fixed<'_, K> {
         p
     }
 
-    fn add(&self, _: &[usize], adjoint: &mut [f64], e: usize, m: usize, x: f64) {
-        for j in 0..m.min(K) {
-            adjoint[self.bases[j] + self.offsets[j][e] as usize] += x;
+    fn spread(&self, _: &[usize], values: &[f64], adjoint: &mut [f64], entry: Entry) -> f64 {
+        let Entry { e, m, g } = entry;
+        let at: [usize; K] = core::array::from_fn(|j| self.bases[j] + self.offsets[j][e] as usize);
+        // before[j] = g times the inputs before j; the inputs after j multiply in backwards.
+        let mut before = [0.0; K];
+        let mut joint = g;
+        for j in 0..K {
+            before[j] = joint;
+            joint *= values[at[j]];
         }
+        let mut after = 1.0;
+        for j in (0..K).rev() {
+            if j < m {
+                adjoint[at[j]] += before[j] * after;
+            }
+            after *= values[at[j]];
+        }
+        joint
     }
 }
 
+/// One clique entry of the reverse pass: the block entry, how many inputs are messages, and
+/// the output's adjoint there.
+#[derive(Clone, Copy)]
+struct Entry {
+    e: usize,
+    m: usize,
+    g: f64,
+}
+
+/// Any number of inputs.
 struct Any<'a> {
     offsets: &'a [u32],
     block: usize,
@@ -434,10 +539,15 @@ impl Inputs for Any<'_> {
         p
     }
 
-    fn add(&self, bases: &[usize], adjoint: &mut [f64], e: usize, m: usize, x: f64) {
+    /// Many inputs: adds the joint itself to each message's entry, and the step divides the
+    /// sums by the messages afterwards (`divide`): fewer products than the prefix and suffix.
+    fn spread(&self, bases: &[usize], values: &[f64], adjoint: &mut [f64], entry: Entry) -> f64 {
+        let Entry { e, m, g } = entry;
+        let joint = self.product(bases, values, e, g);
         for (j, &b) in bases[..m].iter().enumerate() {
-            adjoint[b + self.offsets[j * self.block + e] as usize] += x;
+            adjoint[b + self.offsets[j * self.block + e] as usize] += joint;
         }
+        joint
     }
 }
 
@@ -458,7 +568,11 @@ fn forward_with<I: Inputs>(step: &Step, values: &mut [f64], w: &mut Window<'_>, 
     let (x0, x1) = w.inner;
     loop {
         let at = inputs(w.bases);
+        let live = step.live.get(w.out - step.out..).unwrap_or(&[]);
         for o in 0..b / c {
+            if live.get(o) == Some(&false) {
+                continue;
+            }
             let mut acc = 0.0;
             for e in o * c + x0..o * c + x1 {
                 acc += at.product(w.bases, values, e, 1.0);
@@ -471,29 +585,48 @@ fn forward_with<I: Inputs>(step: &Step, values: &mut [f64], w: &mut Window<'_>, 
     }
 }
 
-/// Gives `step`'s inputs their share of the root's adjoint: per visited clique entry the
-/// joint (the output's adjoint times the inputs' product) is added to each message input's
-/// entry and to the summed variable's marginal. The caller divides the messages' sums by
-/// the messages (see `evaluate`).
+/// Gives `step`'s message inputs their adjoints (per visited clique entry, the output's
+/// adjoint times the other inputs' product) and the summed variable its joint with the
+/// evidence (the output's adjoint times every input's product).
 fn backward(step: &Step, values: &[f64], adjoint: &mut [f64], marg: &mut [f64], w: &mut Window<'_>) {
+    let pass = Pass { step, values, adjoint, marg };
     match step.factors.len() {
-        1 => backward_with(step, values, adjoint, marg, w, |b| Fixed::<1>::new(step, b)),
-        2 => backward_with(step, values, adjoint, marg, w, |b| Fixed::<2>::new(step, b)),
-        3 => backward_with(step, values, adjoint, marg, w, |b| Fixed::<3>::new(step, b)),
-        4 => backward_with(step, values, adjoint, marg, w, |b| Fixed::<4>::new(step, b)),
-        _ => backward_with(step, values, adjoint, marg, w, |_| Any { offsets: &step.offsets, block: step.block }),
+        1 => backward_with(pass, w, |b| Fixed::<1>::new(step, b)),
+        2 => backward_with(pass, w, |b| Fixed::<2>::new(step, b)),
+        3 => backward_with(pass, w, |b| Fixed::<3>::new(step, b)),
+        4 => backward_with(pass, w, |b| Fixed::<4>::new(step, b)),
+        _ => backward_with(pass, w, |_| Any { offsets: &step.offsets, block: step.block }),
     }
 }
 
-fn backward_with<I: Inputs>(
-    step: &Step,
-    values: &[f64],
-    adjoint: &mut [f64],
-    marg: &mut [f64],
-    w: &mut Window<'_>,
-    inputs: impl Fn(&[usize]) -> I,
-) {
-    let (b, c, m) = (step.block, step.inner, step.messages.len());
+/// Finishes the reverse pass of a step with more than `FIXED_MAX` inputs, whose messages
+/// hold the projection of the clique's joint (`Any::spread`): the adjoint is that divided
+/// by the message (Hugin's update). Every joint term has the message as a factor, and where
+/// the message is 0 every term is, so 0 is exact there.
+fn divide(step: &Step, values: &[f64], adjoint: &mut [f64]) {
+    if step.factors.len() <= FIXED_MAX {
+        return;
+    }
+    for &(off, len) in &step.message_tables {
+        for (a, &v) in adjoint[off..off + len].iter_mut().zip(&values[off..off + len]) {
+            if *a != 0.0 {
+                *a /= v;
+            }
+        }
+    }
+}
+
+/// What one step's reverse pass reads and writes.
+struct Pass<'a> {
+    step: &'a Step,
+    values: &'a [f64],
+    adjoint: &'a mut [f64],
+    marg: &'a mut [f64],
+}
+
+fn backward_with<I: Inputs>(pass: Pass<'_>, w: &mut Window<'_>, inputs: impl Fn(&[usize]) -> I) {
+    let Pass { step, values, adjoint, marg } = pass;
+    let (b, c, m) = (step.block, step.inner, step.messages);
     let (x0, x1) = w.inner;
     loop {
         let at = inputs(w.bases);
@@ -504,9 +637,7 @@ fn backward_with<I: Inputs>(
             }
             for (x, mx) in (x0..x1).zip(&mut marg[x0..x1]) {
                 let e = o * c + x;
-                let joint = at.product(w.bases, values, e, g);
-                at.add(w.bases, adjoint, e, m, joint);
-                *mx += joint;
+                *mx += at.spread(w.bases, values, adjoint, Entry { e, m, g });
             }
         }
         if !w.advance(step) {
