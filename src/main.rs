@@ -100,6 +100,10 @@ enum Command {
         /// before anything is allocated).
         #[arg(long, default_value_t = sortie::infer::DEFAULT_MAX_ENTRIES as u64)]
         max_entries: u64,
+        /// Threads answering an `--evidence-file`, each with its own engine (which compiles
+        /// the network once): 0 uses as many as pay for their builds, up to every core.
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
     },
     /// Convert a BIF or GeNIe XDSL network into the spec language: a network file, or with
     /// `--as-network` the `network`/`mcdm` blocks to paste into a mission.
@@ -477,13 +481,14 @@ fn main() -> ExitCode {
         Command::Graph { spec, format, output } => interop::run_graph(&spec, format, output.as_deref()),
         Command::Import { file, as_network, output } => interop::run_import(&file, as_network, output.as_deref()),
         Command::Export { spec, to, output } => interop::run_export(&spec, to, output.as_deref()),
-        Command::Infer { net, evidence, evidence_file, format, plan, max_entries } => {
+        Command::Infer { net, evidence, evidence_file, format, plan, max_entries, threads } => {
             let form = match plan {
                 PlanArg::Auto => sortie::infer::PlanForm::Auto,
                 PlanArg::Circuit => sortie::infer::PlanForm::Circuit,
                 PlanArg::Factor => sortie::infer::PlanForm::Factor,
             };
-            infer::run(&net, &evidence, evidence_file.as_deref(), format == Format::Json, form, max_entries.into())
+            let batch = infer::Batch { file: evidence_file.as_deref(), threads };
+            infer::run(&net, &evidence, batch, format == Format::Json, form, max_entries.into())
         }
     };
     match res {

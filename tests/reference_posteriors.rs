@@ -70,8 +70,9 @@ fn every_reference_network_and_evidence_set_matches() {
     assert!(checked >= 20);
 }
 
-/// A batch large enough to be split across threads comes back in input order: 600 queries
-/// cycling through every reference case of alarm, each line equal to its case's reference.
+/// A batch split across threads comes back in input order: 600 queries cycling through
+/// every reference case of alarm, each line equal to its case's reference, on one thread
+/// and on three (alarm's queries are too quick for `--threads 0` to start a second).
 #[test]
 fn a_large_batch_is_answered_in_input_order() {
     let dir = reference_dir();
@@ -80,11 +81,21 @@ fn a_large_batch_is_answered_in_input_order() {
     let lines: Vec<String> = (0..600).map(|k| cases[k % cases.len()]["evidence"].to_string()).collect();
     let file = std::env::temp_dir().join(format!("sortie-batch-{}.jsonl", std::process::id()));
     std::fs::write(&file, lines.join("\n")).unwrap();
-    let out = infer(&[dir.join("alarm.bif").to_str().unwrap(), "--evidence-file", file.to_str().unwrap()]);
-    let results: Vec<Value> =
-        String::from_utf8(out).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
-    assert_eq!(results.len(), 600);
-    for (k, got) in results.iter().enumerate() {
-        assert_matches("alarm batch", k, &cases[k % cases.len()], got);
+    let alarm = dir.join("alarm.bif");
+    for threads in ["0", "3"] {
+        let args = [alarm.to_str().unwrap(), "--evidence-file", file.to_str().unwrap(), "--threads", threads];
+        let results: Vec<Value> =
+            String::from_utf8(infer(&args)).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+        assert_eq!(results.len(), 600);
+        for (k, got) in results.iter().enumerate() {
+            assert_matches("alarm batch", k, &cases[k % cases.len()], got);
+        }
     }
+    let args = [alarm.to_str().unwrap(), "--evidence-file", file.to_str().unwrap(), "--threads", "257"];
+    let o = Command::new(env!("CARGO_BIN_EXE_sortie")).arg("infer").args(args).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr)
+            .contains("--threads must be 0 (as many as pay for their builds) to 256, got 257")
+    );
 }

@@ -1,6 +1,6 @@
 //! `sortie infer`: loads a `.mission` or `.bif` network, parses evidence, prints posteriors.
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow, bail, ensure};
 use serde_json::{Map, Value, json};
 use sortie::infer::{PlanForm, Posterior, StaticEngine};
 use sortie::model::Network;
@@ -8,6 +8,7 @@ use sortie::model::num::to_f64;
 use std::io::Write;
 use std::path::Path;
 use std::process::ExitCode;
+use std::time::{Duration, Instant};
 
 pub fn load(path: &Path) -> Result<Network> {
     Ok(load_with_kind(path)?.0)
@@ -99,17 +100,24 @@ impl<'de> serde::Deserialize<'de> for Entries {
 pub fn run(
     path: &Path,
     evidence: &str,
-    file: Option<&Path>,
+    batch: Batch<'_>,
     json_out: bool,
     form: PlanForm,
     max_entries: u128,
 ) -> Result<ExitCode> {
     let net = load(path)?;
+    let started = Instant::now();
     let mut engine =
         StaticEngine::with_form(&net, form, max_entries).map_err(|e| anyhow!("{}: {e}", path.display()))?;
-    if let Some(file) = file {
+    let compile = started.elapsed();
+    if let Some(file) = batch.file {
+        ensure!(
+            batch.threads <= MAX_THREADS,
+            "--threads must be 0 (as many as pay for their builds) to {MAX_THREADS}, got {}",
+            batch.threads
+        );
         let queries = read_queries(&net, file)?;
-        answer_all(&net, engine, &queries, form, max_entries)?;
+        answer_all(&net, (engine, compile), &queries, batch.threads, (form, max_entries))?;
         return Ok(ExitCode::SUCCESS);
     }
     let mut pairs = Vec::new();
@@ -141,9 +149,6 @@ pub fn run(
     }
     Ok(ExitCode::SUCCESS)
 }
-
-/// Queries answered on one engine before a second thread is worth its compilation.
-const PARALLEL_MIN: usize = 256;
 
 /// The queries of an evidence file, each checked (located by line) before any is answered.
 fn read_queries(net: &Network, file: &Path) -> Result<Vec<Vec<Option<usize>>>> {
@@ -213,18 +218,49 @@ fn write_answer(buf: &mut Vec<u8>, names: &Names, engine: &mut StaticEngine, ev:
     Ok(())
 }
 
-/// Answers every query in input order: one engine per thread (each compiles the network)
-/// over consecutive chunks, written in order once each chunk is done.
+/// An `--evidence-file` and how many threads answer it (0: `threads_for`).
+pub struct Batch<'a> {
+    pub file: Option<&'a Path>,
+    pub threads: usize,
+}
+
+/// The most threads `--threads` asks for.
+const MAX_THREADS: usize = 256;
+
+/// How many threads answer `rest` more queries of `query` each, when another thread's
+/// engine takes `compile` to build: each one more must save at least twice its build.
+fn threads_for(rest: usize, query: Duration, compile: Duration, cores: usize) -> usize {
+    let work = query.as_secs_f64() * rest as f64;
+    let mut threads = 1;
+    while threads < cores && work / threads as f64 - work / (threads + 1) as f64 > 2.0 * compile.as_secs_f64() {
+        threads += 1;
+    }
+    threads
+}
+
+/// Answers every query in input order: the first on the engine given (built in the time
+/// given), then the rest on as many threads as pay for their engines' builds (`threads_for`,
+/// from the first query's time), each over a consecutive chunk, written in order once each
+/// chunk is done.
 fn answer_all(
     net: &Network,
-    first: StaticEngine,
+    (mut first, compile): (StaticEngine, Duration),
     queries: &[Vec<Option<usize>>],
-    form: PlanForm,
-    max_entries: u128,
+    threads: usize,
+    (form, max_entries): (PlanForm, u128),
 ) -> Result<()> {
     let names = Names::new(net);
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let threads = if queries.len() < PARALLEL_MIN { 1 } else { threads.min(queries.len() / (PARALLEL_MIN / 2)).max(1) };
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let Some((head, queries)) = queries.split_first() else { return Ok(()) };
+    let started = Instant::now();
+    let mut buf = Vec::new();
+    write_answer(&mut buf, &names, &mut first, head)?;
+    out.write_all(&buf)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = match threads {
+        0 => threads_for(queries.len(), started.elapsed(), compile, cores),
+        n => n,
+    };
     let chunk = queries.len().div_ceil(threads).max(1);
     let mut first = Some(first);
     let results: Vec<Result<Vec<u8>>> = std::thread::scope(|scope| {
@@ -248,10 +284,28 @@ fn answer_all(
             .collect();
         handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err(anyhow!("a query thread panicked")))).collect()
     });
-    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     for r in results {
         out.write_all(&r?)?;
     }
     out.flush()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::threads_for;
+    use std::time::Duration;
+
+    #[test]
+    fn a_thread_is_added_only_when_it_saves_twice_its_build() {
+        let ms = Duration::from_millis;
+        // 200 more queries of 4 ms: a second thread saves 400 ms against a 10 ms build.
+        assert_eq!(threads_for(200, ms(4), ms(10), 2), 2);
+        assert_eq!(threads_for(200, ms(4), ms(10), 1), 1);
+        // Alarm-like: 600 queries of 5 us save 1.5 ms, less than twice a 1 ms build.
+        assert_eq!(threads_for(600, Duration::from_micros(5), ms(1), 2), 1);
+        // A third thread saves work/2 - work/3: 800 ms x 1/6 = 133 ms, against 2 x 60 ms.
+        assert_eq!(threads_for(200, ms(4), ms(60), 8), 3);
+        assert_eq!(threads_for(0, ms(4), ms(0), 8), 1);
+    }
 }
