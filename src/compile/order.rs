@@ -66,6 +66,42 @@ pub fn order(scopes: &[Vec<usize>], cards: &[usize], keep: &[usize], seed: Optio
 /// As `order`, but stops as soon as the clique entries pass `bound` (`Order::cut_short`):
 /// an elimination too large to run is known to be so without finishing its search.
 pub fn bounded(scopes: &[Vec<usize>], cards: &[usize], keep: &[usize], seed: Option<u64>, bound: u128) -> Order {
+    bounded_by(Heuristic::MinFill, scopes, cards, keep, seed, bound)
+}
+
+/// What an elimination step minimises first; the other is the tie-break, then the seed's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Heuristic {
+    /// Weighted fill-in: the table sizes of the neighbour pairs that share no factor yet.
+    MinFill,
+    /// The size of the table the elimination makes (the greedy "min-weight" rule).
+    MinSize,
+    /// The variables as declared, first to last: a network written in a spatial or causal
+    /// order often has a good elimination in it that greedy rules miss (on an n x n lattice
+    /// written row by row, cliques of about 2^(n+1) entries where min-fill makes 2^(1.6 n)).
+    Declared,
+    /// Last declared first: children before parents in a network written causally.
+    Reversed,
+}
+
+/// As `bounded`, by `heuristic`.
+pub fn bounded_by(
+    heuristic: Heuristic,
+    scopes: &[Vec<usize>],
+    cards: &[usize],
+    keep: &[usize],
+    seed: Option<u64>,
+    bound: u128,
+) -> Order {
+    let score_of = |graph: &Graph, v: usize| {
+        let (fill, made) = graph.weigh(v, cards);
+        match heuristic {
+            Heuristic::MinFill => (fill, made),
+            Heuristic::MinSize => (made, fill),
+            Heuristic::Declared => (v as u128, 0),
+            Heuristic::Reversed => ((cards.len() - v) as u128, 0),
+        }
+    };
     let keep_set: BTreeSet<usize> = keep.iter().copied().collect();
     let mut slots: Vec<Option<Vec<usize>>> = scopes.iter().cloned().map(Some).collect();
     let mut of_var: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); cards.len()];
@@ -84,7 +120,7 @@ pub fn bounded(scopes: &[Vec<usize>], cards: &[usize], keep: &[usize], seed: Opt
     let mut score: Vec<(u128, u128)> = vec![(0, 0); cards.len()];
     let mut queue: BTreeSet<(u128, u128, u64, usize)> = BTreeSet::new();
     for &v in &todo {
-        score[v] = graph.weigh(v, cards);
+        score[v] = score_of(&graph, v);
         queue.insert((score[v].0, score[v].1, tie(v), v));
     }
     let mut steps = Vec::new();
@@ -119,7 +155,7 @@ pub fn bounded(scopes: &[Vec<usize>], cards: &[usize], keep: &[usize], seed: Opt
         }
         for w in affected.into_iter().filter(|w| todo.contains(w)) {
             queue.remove(&(score[w].0, score[w].1, tie(w), w));
-            score[w] = graph.weigh(w, cards);
+            score[w] = score_of(&graph, w);
             queue.insert((score[w].0, score[w].1, tie(w), w));
         }
         steps.push(Step { inputs, var: Some(var), scope });
@@ -146,9 +182,12 @@ pub fn best(scopes: &[Vec<usize>], cards: &[usize], keep: &[usize], tries: u64, 
 /// As `best`, from the deterministic order already searched (`first`).
 pub fn improve(first: Order, scopes: &[Vec<usize>], cards: &[usize], keep: &[usize], tries: u64, bound: u128) -> Order {
     let mut best = first;
-    for seed in 1..=tries {
+    let others = (1..=tries)
+        .map(|s| (Heuristic::MinFill, Some(s)))
+        .chain([Heuristic::MinSize, Heuristic::Declared, Heuristic::Reversed].map(|h| (h, None)));
+    for (heuristic, seed) in others {
         let limit = if best.cut_short { bound } else { best.clique_entries.min(bound) };
-        let o = bounded(scopes, cards, keep, Some(seed), limit);
+        let o = bounded_by(heuristic, scopes, cards, keep, seed, limit);
         let better = match (o.cut_short, best.cut_short) {
             (false, true) => true,
             (false, false) => o.clique_entries < best.clique_entries,
@@ -255,5 +294,36 @@ mod tests {
             assert!(used[..used.len() - 1].iter().all(|&n| n == 1), "{used:?}");
             assert_eq!(o.steps.last().unwrap().scope, Vec::<usize>::new());
         }
+    }
+
+    /// An n x n lattice written row by row (each variable's CPT over its upper and left
+    /// neighbours, plus one indicator each): min-fill alone makes cliques far above the
+    /// lattice's width, the declared order keeps them near 2^(n + 1), and `best` finds it.
+    #[test]
+    fn a_lattice_written_row_by_row_is_eliminated_near_its_width() {
+        let n = 12;
+        let mut scopes = Vec::new();
+        for r in 0..n {
+            for c in 0..n {
+                let mut s: Vec<usize> =
+                    [(r > 0).then(|| (r - 1) * n + c), (c > 0).then(|| r * n + c - 1)].into_iter().flatten().collect();
+                s.push(r * n + c);
+                scopes.push(s);
+            }
+        }
+        scopes.extend((0..n * n).map(|v| vec![v]));
+        let cards = vec![2; n * n];
+        let greedy = bounded(&scopes, &cards, &[], None, u128::MAX);
+        let declared = bounded_by(Heuristic::Declared, &scopes, &cards, &[], None, u128::MAX);
+        let best = best(&scopes, &cards, &[], 4, u128::MAX);
+        assert!(declared.largest_clique <= 1 << (n + 2), "{}", declared.largest_clique);
+        assert!(
+            greedy.largest_clique > declared.largest_clique,
+            "{} {}",
+            greedy.largest_clique,
+            declared.largest_clique
+        );
+        assert!(best.clique_entries <= declared.clique_entries && best.clique_entries < greedy.clique_entries);
+        assert!(!best.cut_short);
     }
 }
