@@ -28,7 +28,7 @@ REF = os.path.join(ROOT, "tests", "reference", "bnlearn")
 RUNS = 3
 QUERIES = 200
 # Fewer warm queries on the largest grids, whose queries take seconds.
-QUERIES_LARGE = 5
+QUERIES_LARGE = 20
 
 PYAGRUM_JOB = r"""
 import sys, json, pyagrum as gum
@@ -140,8 +140,8 @@ def main():
         with open(path, "w") as f:
             f.write(grid(n, n))
         nets.append((f"grid {n}x{n}", path))
-    print("| network | clique entries (pyAgrum JT) | sortie s | sortie MB | pyAgrum s | pyAgrum MB | sortie us/query | pyAgrum us/query |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| network | clique entries (pyAgrum JT) | sortie s | sortie MB | pyAgrum s | pyAgrum MB | sortie us/query | sortie one thread | pyAgrum us/query |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for name, path in nets:
         entries = int(subprocess.run([py, "-c", CLIQUES, path], capture_output=True, text=True, check=True).stdout)
         s_t, s_m, s_out = median_run([SORTIE, "infer", path, "--format", "json"])
@@ -152,11 +152,11 @@ def main():
         assert abs(pe_s - pe_p) <= 1e-6 * max(pe_p, 1e-300), (name, pe_s, pe_p)
         queries = QUERIES_LARGE if entries > 5e7 else QUERIES
         many, one = evidence_file(path, tmp, queries)
-        t_many = median_run([SORTIE, "infer", path, "--evidence-file", many])[0]
         t_one = median_run([SORTIE, "infer", path, "--evidence-file", one])[0]
-        s_q = max(t_many - t_one, 0.0) / (queries - 1) * 1e6
+        per_query = lambda extra: max(median_run([SORTIE, "infer", path, "--evidence-file", many, *extra])[0] - t_one, 0.0) / (queries - 1) * 1e6
+        s_q, s_q1 = per_query([]), per_query(["--threads", "1"])
         p_q = float(subprocess.run([py, "-c", PYAGRUM_WARM, path, many], capture_output=True, text=True, check=True).stdout) * 1e6
-        print(f"| {name} | {entries:.2e} | {s_t:.2f} | {s_m:.0f} | {p_t:.2f} | {p_m:.0f} | {s_q:.0f} | {p_q:.0f} |", flush=True)
+        print(f"| {name} | {entries:.2e} | {s_t:.2f} | {s_m:.0f} | {p_t:.2f} | {p_m:.0f} | {s_q:.0f} | {s_q1:.0f} | {p_q:.0f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 //! Criterion benchmarks of the compiled engine: static queries on bnlearn networks and
 //! DBN slice updates: filtering alone (marginals, prediction, ranking), and the whole
 //! slice (plus thresholds, MCDM expected utilities and placement).
-//! Static queries on the two plan forms for networks with large cliques (water, pigs).
+//! Static queries on the two plan forms for networks with large cliques (water, pigs), and
+//! warm queries (the evidence changing every query) on the factor plan.
 //! Run: `cargo bench --bench inference`; figures are recorded in BENCHMARKS.md.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -118,7 +119,37 @@ fn large_cliques(c: &mut Criterion) {
                 b.iter(|| black_box(engine.evaluate(black_box(&ev)).unwrap()))
             });
         }
+        // Warm queries on the factor plan: 64 seeded evidence sets of 3 observed variables
+        // in turn, so each query changes the evidence as a batch of queries does.
+        let queries = three_observed(&net, 64);
+        let mut engine = StaticEngine::with_form(&net, PlanForm::Factor, u128::MAX).expect("no limit");
+        let mut k = 0;
+        c.bench_function(&format!("{name}_warm_query_3_observed_factor"), |b| {
+            b.iter(|| {
+                k = (k + 1) % queries.len();
+                black_box(engine.evaluate(black_box(&queries[k])).ok())
+            })
+        });
     }
+}
+
+/// `n` evidence sets of 3 observed variables in uniformly drawn states (a small LCG, seed 2026).
+fn three_observed(net: &sortie::model::Network, n: usize) -> Vec<Vec<Option<usize>>> {
+    let mut seed = 2026u64;
+    let mut next = move || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 33) as usize
+    };
+    (0..n)
+        .map(|_| {
+            let mut ev = vec![None; net.vars.len()];
+            for _ in 0..3 {
+                let v = next() % net.vars.len();
+                ev[v] = Some(next() % net.vars[v].states.len());
+            }
+            ev
+        })
+        .collect()
 }
 
 criterion_group!(benches, alarm_five_evidence, case_study_slice, patrol_30_slice, large_cliques);

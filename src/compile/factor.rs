@@ -5,12 +5,20 @@
 //! cliques; this form stores only the tables each step makes and iterates each clique on
 //! the fly, so its memory is the CPTs plus the messages, and its time the clique entries.
 //!
-//! Evidence enters as an indicator table per variable (1 for the states consistent with it,
-//! 0 otherwise), multiplied in like any factor; P(X = s, e) is then the derivative of P(e)
-//! by the indicator of (X, s) times its value, read from the reverse pass, as the circuit's
-//! adjoints give it. A query visits only the observed states of observed variables, so
-//! every indicator it reads is 1: the passes never multiply by one, and an indicator's
-//! adjoint is the product of the step's other inputs.
+//! A step's clique is walked in blocks (its summed variable and trailing digits, 256 to
+//! 4096 entries) through per-input offsets computed once, so index arithmetic is paid once
+//! per block; steps with up to four inputs have their products unrolled.
+//!
+//! Evidence is a window, not a product: a query visits only the observed states of
+//! observed variables. Every other entry has a zero indicator below or above it, so
+//! skipping it is exact. The reverse pass carries the adjoint of P(e) by each message
+//! (the rest of the network's product summed onto the message's scope); the joint of a
+//! clique entry with the evidence is its inputs' product times its output's adjoint, and
+//! P(X = s | e) is the sum of the joints of X's step at X = s, over P(e).
+//!
+//! Two savings are exact by construction: entries dead under every evidence (0 times their
+//! adjoint, from zeros in the CPTs; `find_live`) are never made, and a step whose output
+//! depends on neither this query's evidence nor the last one's keeps its output.
 
 use super::order::{self, Order};
 use crate::model::Network;
