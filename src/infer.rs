@@ -65,10 +65,23 @@ pub struct TooLarge {
     pub limit: u128,
     /// The largest clique of that order so far, as entries.
     pub largest: u128,
+    /// The limit is `FACTOR_MAX_TABLE`, on one clique, not `--max-entries` on the total.
+    pub per_table: bool,
 }
+
+/// The most entries one clique of the factor plan may have: it indexes a block's entries
+/// within a table in 32 bits (a table that size is already 32 GiB of f64).
+pub const FACTOR_MAX_TABLE: u128 = 1 << 32;
 
 impl std::fmt::Display for TooLarge {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.per_table {
+            return write!(
+                f,
+                "the network's elimination needs a clique of {} entries; the factor plan's limit is {} entries a clique",
+                self.largest, self.limit
+            );
+        }
         write!(
             f,
             "the network's elimination needs more than {} clique entries (a clique of {} so far), \
@@ -106,7 +119,12 @@ pub fn order_within(net: &Network, max_entries: u128) -> Result<order::Order, To
     let cards: Vec<usize> = net.vars.iter().map(|v| v.states.len()).collect();
     let quick = order::bounded(&factor::scopes(net), &cards, &[], None, max_entries);
     if quick.cut_short {
-        return Err(TooLarge { estimate: quick.clique_entries, limit: max_entries, largest: quick.largest_clique });
+        return Err(TooLarge {
+            estimate: quick.clique_entries,
+            limit: max_entries,
+            largest: quick.largest_clique,
+            per_table: false,
+        });
     }
     Ok(quick)
 }
@@ -139,6 +157,15 @@ impl StaticEngine {
                 estimate: chosen.clique_entries,
                 limit: max_entries,
                 largest: chosen.largest_clique,
+                per_table: false,
+            });
+        }
+        if !circuit && chosen.largest_clique > FACTOR_MAX_TABLE {
+            return Err(TooLarge {
+                estimate: chosen.clique_entries,
+                limit: FACTOR_MAX_TABLE,
+                largest: chosen.largest_clique,
+                per_table: true,
             });
         }
         let form = if circuit {

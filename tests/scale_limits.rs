@@ -89,6 +89,12 @@ fn the_cli_refuses_it_with_the_estimate_and_a_raised_limit_admits_a_smaller_grid
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stdout));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("clique entries") && err.contains("the limit is 2147483648"), "{err}");
+    // Raising the total limit past its cliques still refuses it: one clique of the factor
+    // plan holds at most 2^32 entries.
+    let o = common::sortie(&["infer", path.to_str().unwrap(), "--max-entries", "18446744073709551615"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("the factor plan's limit is 4294967296 entries a clique"), "{err}");
     // A 12 x 12 grid needs about 10^5 entries: refused under a limit of 1000, answered
     // under the default, on the factor plan, with P(e) = 1 and normalised marginals.
     let path = common::scratch("grid12.bif", &grid(12));

@@ -429,6 +429,7 @@ impl Step {
             let mut digit = vec![0; nb];
             for _ in 0..block / inner {
                 let base: usize = (0..nb).map(|d| digit[d] * st[j][outer + d]).sum();
+                // Below the input's length, which `infer::FACTOR_MAX_TABLE` keeps within u32.
                 offsets.extend((0..inner).map(|x| (base + x * inner_st[j]) as u32));
                 // Next block digit, last fastest.
                 for d in (0..nb).rev() {
