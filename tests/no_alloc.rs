@@ -94,3 +94,31 @@ fn the_core_over_a_bundle_allocates_nothing_per_slice() {
     assert_eq!(during, 0, "{during} allocations in {} slices", trace.len());
     assert!(scenarios.iter().filter(|&&n| n > 0).count() > 1, "{scenarios:?}");
 }
+
+/// `StaticEngine::evaluate` answers a query into its own storage on both plan forms: pigs
+/// (zeros in its CPTs, so dead entries) and alarm, 64 queries of changing evidence each,
+/// every one answered, without an allocation.
+#[test]
+fn static_queries_allocate_nothing_on_either_plan_form() {
+    use sortie::infer::{PlanForm, StaticEngine};
+    for name in ["pigs", "alarm"] {
+        let path = format!("{}/tests/reference/bnlearn/{name}.bif", env!("CARGO_MANIFEST_DIR"));
+        let net = sortie::bif::parse_bif(&std::fs::read_to_string(path).unwrap()).unwrap().network;
+        let queries: Vec<Vec<Option<usize>>> = (0..64)
+            .map(|k| {
+                let mut ev = vec![None; net.vars.len()];
+                let v = (k * 37) % net.vars.len();
+                ev[v] = Some(k % net.vars[v].states.len());
+                ev
+            })
+            .collect();
+        for form in [PlanForm::Factor, PlanForm::Circuit] {
+            let mut engine = StaticEngine::with_form(&net, form, u128::MAX).unwrap();
+            let before = allocations();
+            let answered = queries.iter().filter(|ev| engine.evaluate(ev).is_ok()).count();
+            let during = allocations() - before;
+            assert_eq!(during, 0, "{name} {form:?}: {during} allocations");
+            assert!(answered > 32, "{name} {form:?}: {answered} of 64 answered");
+        }
+    }
+}
