@@ -103,33 +103,33 @@ fn alarm_five_evidence(c: &mut Criterion) {
     c.bench_function("alarm_all_marginals_5_evidence", |b| b.iter(|| black_box(engine.query(black_box(&ev)).unwrap())));
 }
 
-/// Every marginal of water and of pigs (the two reference networks with large cliques),
-/// empty evidence, on each plan form.
+/// Every marginal of water and of pigs (the two reference networks with large cliques) and
+/// of alarm (a small one, which the size rule gives the circuit), on each plan form: empty
+/// evidence, and warm queries (64 seeded evidence sets of 3 observed variables in turn, so
+/// each query changes the evidence as a batch of queries does).
 fn large_cliques(c: &mut Criterion) {
     use sortie::infer::PlanForm;
     for (name, src) in [
+        ("alarm", include_str!("../tests/reference/bnlearn/alarm.bif")),
         ("water", include_str!("../tests/reference/bnlearn/water.bif")),
         ("pigs", include_str!("../tests/reference/bnlearn/pigs.bif")),
     ] {
         let net = sortie::bif::parse_bif(src).expect("network reads").network;
         let ev = vec![None; net.vars.len()];
+        let queries = three_observed(&net, 64);
         for (form, label) in [(PlanForm::Factor, "factor"), (PlanForm::Circuit, "circuit")] {
             let mut engine = StaticEngine::with_form(&net, form, u128::MAX).expect("no limit");
             c.bench_function(&format!("{name}_all_marginals_{label}"), |b| {
                 b.iter(|| black_box(engine.evaluate(black_box(&ev)).unwrap()))
             });
+            let mut k = 0;
+            c.bench_function(&format!("{name}_warm_query_3_observed_{label}"), |b| {
+                b.iter(|| {
+                    k = (k + 1) % queries.len();
+                    black_box(engine.evaluate(black_box(&queries[k])).ok())
+                })
+            });
         }
-        // Warm queries on the factor plan: 64 seeded evidence sets of 3 observed variables
-        // in turn, so each query changes the evidence as a batch of queries does.
-        let queries = three_observed(&net, 64);
-        let mut engine = StaticEngine::with_form(&net, PlanForm::Factor, u128::MAX).expect("no limit");
-        let mut k = 0;
-        c.bench_function(&format!("{name}_warm_query_3_observed_factor"), |b| {
-            b.iter(|| {
-                k = (k + 1) % queries.len();
-                black_box(engine.evaluate(black_box(&queries[k])).ok())
-            })
-        });
     }
 }
 

@@ -102,7 +102,7 @@ enum Command {
         max_entries: u64,
         /// Threads answering an `--evidence-file`, each with its own engine (which compiles
         /// the network once): 0 uses as many as pay for their builds, up to every core.
-        #[arg(long, default_value_t = 0)]
+        #[arg(long, default_value_t = 0, requires = "evidence_file")]
         threads: usize,
     },
     /// Convert a BIF or GeNIe XDSL network into the spec language: a network file, or with

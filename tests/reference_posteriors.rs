@@ -98,4 +98,11 @@ fn a_large_batch_is_answered_in_input_order() {
         String::from_utf8_lossy(&o.stderr)
             .contains("--threads must be 0 (as many as pay for their builds) to 256, got 257")
     );
+    // Threads without a batch would be ignored: refused instead.
+    let o = Command::new(env!("CARGO_BIN_EXE_sortie"))
+        .args(["infer", alarm.to_str().unwrap(), "--threads", "2"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--evidence-file"));
 }
