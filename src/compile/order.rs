@@ -6,7 +6,8 @@
 //! The order is weighted min-fill (the table sizes of the neighbour pairs that share no
 //! factor yet), then the size of the table the elimination makes, then a tie-break: the
 //! variable index, or with a seed a pseudo-random key, so a few seeded runs explore
-//! other orders among the ties and `best` keeps the smallest total.
+//! other orders among the ties; `improve` and `best` also try min-size, the declared order
+//! and its reverse (`Heuristic`), and keep the smallest total.
 
 use std::collections::BTreeSet;
 
