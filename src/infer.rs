@@ -52,7 +52,7 @@ pub enum PlanForm {
 pub const CIRCUIT_MAX_ENTRIES: u128 = 1 << 16;
 
 /// The default limit on total clique entries (`--max-entries` raises it): about 2 x 10^9,
-/// tens of seconds a query.
+/// seconds a query on the factor plan.
 pub const DEFAULT_MAX_ENTRIES: u128 = 1 << 31;
 
 /// Why a network is not compiled.

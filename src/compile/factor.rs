@@ -63,11 +63,10 @@ struct Step {
     /// The inputs multiplied: CPTs and earlier steps' messages (an indicator input is the
     /// window, not a product: see `Window`). Where each starts in the storage.
     factors: Vec<usize>,
-    /// The steps that made the messages.
+    /// The messages among `factors` (they come first, one per step that made one): the
+    /// steps that made them, and where each message's table starts and its length. The
+    /// reverse pass gives their adjoints.
     producers: Vec<usize>,
-    /// How many of `factors` are messages (they come first): the reverse pass gives their
-    /// adjoints. Where each message's table starts, and its length.
-    messages: usize,
     message_tables: Vec<(usize, usize)>,
     /// Entries in a block (a multiple of `inner`), and per input the offset of each block
     /// entry from the input's position at the block's start (`offsets[j * block + e]`).
@@ -171,16 +170,19 @@ struct Counter {
 }
 
 impl Counter {
-    fn window(&mut self, step: &Step) -> Window<'_> {
+    /// A window over `step`'s clique under `obs`, at its first visited block.
+    fn window(&mut self, step: &Step, obs: &[Option<usize>]) -> Window<'_> {
         let nd = step.outer_vars.len();
-        Window {
+        let mut w = Window {
             lo: &mut self.lo[..nd],
             hi: &mut self.hi[..nd],
             digits: &mut self.digits[..nd],
             bases: &mut self.bases[..step.factors.len()],
             out: 0,
             inner: (0, 0),
-        }
+        };
+        w.start(step, obs);
+        w
     }
 }
 
@@ -257,8 +259,7 @@ impl FactorPlan {
                 s.inputs.iter().copied().filter(|&k| table[k].is_some()).partition(|&k| k >= order.n_initial);
             let n_messages = msgs.len();
             msgs.extend(cpts);
-            let mut step = Step::new(s, &msgs, n_messages, &scope_of, &table, &cards, out);
-            step.producers = msgs[..n_messages].iter().map(|&k| k - order.n_initial).collect();
+            let step = Step::new(s, (&msgs, n_messages, order.n_initial), &scope_of, &table, &cards, out);
             table.push(Some(out));
             scope_of.push(s.scope.clone());
             widest = widest.max(step.factors.len());
@@ -305,8 +306,7 @@ impl FactorPlan {
         let support = |x: &mut f64| *x = if *x != 0.0 { 1.0 } else { 0.0 };
         self.values[..self.messages_start].iter_mut().for_each(support);
         for step in &self.steps {
-            let mut w = self.counter.window(step);
-            w.start(step, &self.no_evidence);
+            let mut w = self.counter.window(step, &self.no_evidence);
             forward(step, &mut self.values, &mut w);
             self.values[step.out..step.out + step.out_len].iter_mut().for_each(support);
         }
@@ -316,8 +316,7 @@ impl FactorPlan {
         }
         let mut scratch = vec![0.0; self.cards.iter().copied().max().unwrap_or(1)];
         for step in self.steps.iter().rev() {
-            let mut w = self.counter.window(step);
-            w.start(step, &self.no_evidence);
+            let mut w = self.counter.window(step, &self.no_evidence);
             backward(step, &self.values, &mut self.adjoint, &mut scratch[..step.inner], &mut w);
             divide(step, &self.values, &mut self.adjoint);
             for &(off, len) in &step.message_tables {
@@ -356,8 +355,7 @@ impl FactorPlan {
                 (false, false) => continue,
             };
             self.stale[i] = depends;
-            let mut w = self.counter.window(step);
-            w.start(step, obs);
+            let mut w = self.counter.window(step, obs);
             forward(step, &mut self.values, &mut w);
         }
         let root = self.steps.last().map_or(0, |s| s.out);
@@ -376,8 +374,7 @@ impl FactorPlan {
                 Some(v) => &mut self.marginals[self.marginal_offset[v]..self.marginal_offset[v] + self.cards[v]],
                 None => &mut root_marginal[..],
             };
-            let mut w = self.counter.window(step);
-            w.start(step, &self.obs);
+            let mut w = self.counter.window(step, &self.obs);
             backward(step, &self.values, &mut self.adjoint, marg, &mut w);
             marg.iter_mut().for_each(|m| *m /= p_e);
             divide(step, &self.values, &mut self.adjoint);
@@ -393,12 +390,11 @@ impl FactorPlan {
 }
 
 impl Step {
-    /// The step of `s` over `factors` (ids; the first `n_messages` are messages), its output
-    /// at `out`.
+    /// The step of `s` over `factors` (ids; the first `n_messages` are messages, the id of
+    /// step k's message being `n_initial + k`), its output at `out`.
     fn new(
         s: &order::Step,
-        factors: &[usize],
-        n_messages: usize,
+        (factors, n_messages, n_initial): (&[usize], usize, usize),
         scope_of: &[Vec<usize>],
         table: &[Option<usize>],
         cards: &[usize],
@@ -459,8 +455,7 @@ impl Step {
             factors: factors.iter().map(|&k| offset_of(k)).collect(),
             out_len: dims.iter().product(),
             live: Vec::new(),
-            producers: Vec::new(),
-            messages: n_messages,
+            producers: factors[..n_messages].iter().map(|&k| k - n_initial).collect(),
             message_tables,
             block,
             offsets,
@@ -635,7 +630,7 @@ struct Pass<'a> {
 
 fn backward_with<I: Inputs>(pass: Pass<'_>, w: &mut Window<'_>, inputs: impl Fn(&[usize]) -> I) {
     let Pass { step, values, adjoint, marg } = pass;
-    let (b, c, m) = (step.block, step.inner, step.messages);
+    let (b, c, m) = (step.block, step.inner, step.producers.len());
     let (x0, x1) = w.inner;
     loop {
         let at = inputs(w.bases);
