@@ -78,8 +78,8 @@ pub enum Heuristic {
     /// The size of the table the elimination makes (the greedy "min-weight" rule).
     MinSize,
     /// The variables as declared, first to last: a network written in a spatial or causal
-    /// order often has a good elimination in it that greedy rules miss (on an n x n lattice
-    /// written row by row, cliques of about 2^(n+1) entries where min-fill makes 2^(1.6 n)).
+    /// order often has a good elimination in it that greedy rules miss (on a 16 x 16 lattice
+    /// written row by row, cliques of 2^17 entries where min-fill makes 2^26).
     Declared,
     /// Last declared first: children before parents in a network written causally.
     Reversed,
@@ -94,13 +94,13 @@ pub fn bounded_by(
     seed: Option<u64>,
     bound: u128,
 ) -> Order {
-    let score_of = |graph: &Graph, v: usize| {
-        let (fill, made) = graph.weigh(v, cards);
-        match heuristic {
-            Heuristic::MinFill => (fill, made),
-            Heuristic::MinSize => (made, fill),
-            Heuristic::Declared => (v as u128, 0),
-            Heuristic::Reversed => ((cards.len() - v) as u128, 0),
+    // The declared orders score by index alone, so rescoring never weighs the graph.
+    let score_of = |graph: &Graph, v: usize| match heuristic {
+        Heuristic::Declared => (v as u128, 0),
+        Heuristic::Reversed => ((cards.len() - v) as u128, 0),
+        Heuristic::MinFill | Heuristic::MinSize => {
+            let (fill, made) = graph.weigh(v, cards);
+            if heuristic == Heuristic::MinFill { (fill, made) } else { (made, fill) }
         }
     };
     let keep_set: BTreeSet<usize> = keep.iter().copied().collect();
