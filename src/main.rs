@@ -18,6 +18,8 @@ mod plot;
 mod report;
 #[path = "cli/run.rs"]
 mod run;
+#[path = "cli/signals.rs"]
+mod signals;
 #[path = "cli/simulate.rs"]
 mod simulate;
 #[path = "cli/step_json.rs"]
@@ -45,7 +47,8 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Parse and validate a mission spec and discharge its obligations.
-    /// Exit 0: all hold; 1: an obligation is refuted; 2: the spec does not parse or validate.
+    /// Exit 0: every obligation proved; 1: an obligation is refuted; 2: the spec does not
+    /// parse or validate; 3: none is refuted but one is unknown (not decided).
     #[command(
         after_help = "Examples:\n  sortie check spec/uav_case_study.mission\n  sortie check spec/uav_case_study.mission --quiet --format junit > check.xml\n  sortie check spec/refuted/false_alarm.mission --witness witnesses/\n"
     )]
@@ -167,6 +170,9 @@ enum Command {
         /// Leave the spec's text out of the bundle (`run` then cannot report from it).
         #[arg(long)]
         no_source: bool,
+        /// Build a spec whose safety claims are unknown (not decided by `check`).
+        #[arg(long)]
+        allow_unknown: bool,
     },
     /// The FPGA decision core in Q1.N from the spec's bundle: HLS-ready C99 and its
     /// testbench (in OUT/hls/); with --simulate, compile it and run it on fresh vectors.
@@ -241,6 +247,9 @@ enum Command {
         /// see the runtime rules (failure rule, fallback) act where the proofs fail.
         #[arg(long)]
         allow_refuted: bool,
+        /// Run a spec whose safety claims are unknown (not decided by `check`).
+        #[arg(long)]
+        allow_unknown: bool,
     },
     /// Fly the closed loop over camera frames: per slice, run the tasks of the scenario
     /// decided at the previous slice on that slice's frames, turn their measures into the
@@ -275,6 +284,9 @@ enum Command {
         /// Fly a spec whose obligations are refuted.
         #[arg(long)]
         allow_refuted: bool,
+        /// Fly a spec whose safety claims are unknown (not decided by `check`).
+        #[arg(long)]
+        allow_unknown: bool,
     },
     /// Sample a seeded evidence trace from the spec's own DBN (CSV on stdout).
     #[command(
@@ -443,8 +455,9 @@ fn main() -> ExitCode {
         Command::Run { format, explain, .. } if explain && format != run::RunFormat::Text => {
             Err(anyhow::anyhow!("--explain is a text report; drop --format or use --format text"))
         }
-        Command::Run { spec, trace, format, marginals, explain, plot, allow_refuted } => {
-            run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot, allow_refuted })
+        Command::Run { spec, trace, format, marginals, explain, plot, allow_refuted, allow_unknown } => {
+            let gate = Gate { refuted: allow_refuted, unknown: allow_unknown };
+            run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot, gate })
         }
         Command::Fpga { spec, out, frac_bits, dsp, simulate, synth, format } => build::fpga(
             &spec,
@@ -453,8 +466,9 @@ fn main() -> ExitCode {
             build::FpgaSteps { lanes: dsp, simulate, synth, json: format == Format::Json },
         ),
         Command::Vectors { spec, out, frac_bits } => build::vectors(&spec, &out, frac_bits),
-        Command::Build { spec, output, emit_c, no_source } => {
-            build::build(&spec, output.as_deref(), emit_c.as_deref(), no_source)
+        Command::Build { spec, output, emit_c, no_source, allow_unknown } => {
+            let gate = Gate { refuted: false, unknown: allow_unknown };
+            build::build(&spec, output.as_deref(), emit_c.as_deref(), no_source, gate)
         }
         Command::Trace { spec, slices, seed, missing, truth } => {
             run::trace(&spec, slices, seed, missing, truth.as_deref())
@@ -466,8 +480,9 @@ fn main() -> ExitCode {
         Command::Fly { format, explain, .. } if explain && format != run::RunFormat::Text => {
             Err(anyhow::anyhow!("--explain is a text report; drop --format or use --format text"))
         }
-        Command::Fly { spec, cameras, sources, slices, format, explain, plot, allow_refuted } => {
-            fly::fly(&spec, &fly::FlyOptions { cameras, sources, slices, format, explain, plot, allow_refuted })
+        Command::Fly { spec, cameras, sources, slices, format, explain, plot, allow_refuted, allow_unknown } => {
+            let gate = Gate { refuted: allow_refuted, unknown: allow_unknown };
+            fly::fly(&spec, &fly::FlyOptions { cameras, sources, slices, format, explain, plot, gate })
         }
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "sortie", &mut std::io::stdout());
@@ -522,12 +537,21 @@ pub(crate) fn rendered(text: String) -> anyhow::Error {
 
 /// Loads a spec that checks clean: the engine runs only what `check` accepts.
 pub(crate) fn load_checked(path: &Path) -> Result<sortie::model::Model> {
-    load(path, false)
+    load(path, Gate::default())
 }
 
-/// Loads a spec that validates; refuted obligations are an error unless `allow_refuted`
-/// (then they are printed as warnings on stderr).
-pub(crate) fn load(path: &Path, allow_refuted: bool) -> Result<sortie::model::Model> {
+/// What a command lets through of a spec whose claims do not all hold.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Gate {
+    /// Run a spec with refuted obligations (`--allow-refuted`).
+    pub refuted: bool,
+    /// Run a spec whose safety claims are unknown (`--allow-unknown`).
+    pub unknown: bool,
+}
+
+/// Loads a spec that validates; refuted obligations and unknown safety claims are an error
+/// unless the gate lets them through (then they are printed as warnings on stderr).
+pub(crate) fn load(path: &Path, gate: Gate) -> Result<sortie::model::Model> {
     let src = crate::read(path)?;
     let name = path.display().to_string();
     let kind = sortie::interop::FileKind::sniff(&src);
@@ -546,13 +570,31 @@ pub(crate) fn load(path: &Path, allow_refuted: bool) -> Result<sortie::model::Mo
         return Err(crate::rendered(render_with(&name, &src, &[sortie::pipeline::no_mission()], crate::color())));
     }
     let report = checked.report.as_ref().expect("no errors, so a report");
-    if report.refuted() && allow_refuted {
+    if report.refuted() && gate.refuted {
         eprint!("{}", render_with(&name, &src, &refutations(report), crate::color()));
         eprintln!("{name}: refuted obligations, running anyway (--allow-refuted)");
     } else if report.refuted() {
         let shown = render_with(&name, &src, &refutations(report), crate::color());
         let why = format!("{name}: refuted obligations; the engine runs only specs that check clean");
         return Err(crate::rendered(format!("{shown}{why}")));
+    }
+    let unknown: Vec<String> = report
+        .unknown_safety()
+        .map(|o| {
+            let (line, col) = sortie::spec::span::line_col(&src, o.span.start);
+            format!("{name}:{line}:{col}: unknown: {}: {}", o.id, o.message)
+        })
+        .collect();
+    if !unknown.is_empty() {
+        let list = unknown.join("\n");
+        if !gate.unknown {
+            let why = format!(
+                "{name}: safety claims are unknown (not proved); the engine runs only specs whose safety claims \
+                 are proved (--allow-unknown runs it anyway)"
+            );
+            return Err(crate::rendered(format!("{list}\n{why}")));
+        }
+        eprintln!("{list}\n{name}: safety claims unknown, running anyway (--allow-unknown)");
     }
     Ok(checked.model.expect("checked clean").0)
 }

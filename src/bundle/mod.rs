@@ -70,6 +70,13 @@ impl AlignedBytes {
         AlignedBytes { words, len: bytes.len() }
     }
 
+    /// Exactly `len` bytes from `reader`, read into aligned storage (no second copy).
+    pub fn read_from(mut reader: impl std::io::Read, len: usize) -> std::io::Result<AlignedBytes> {
+        let mut words = vec![0u64; len.div_ceil(8)];
+        reader.read_exact(&mut bytemuck::cast_slice_mut::<u64, u8>(&mut words)[..len])?;
+        Ok(AlignedBytes { words, len })
+    }
+
     /// Number of bytes.
     pub fn len(&self) -> usize {
         self.len

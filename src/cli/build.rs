@@ -10,7 +10,13 @@ use std::path::Path;
 use std::process::ExitCode;
 
 /// `sortie build SPEC [-o FILE.bin] [--emit-c FILE.h] [--no-source]`.
-pub fn build(spec: &Path, output: Option<&Path>, emit_c: Option<&Path>, no_source: bool) -> Result<ExitCode> {
+pub fn build(
+    spec: &Path,
+    output: Option<&Path>,
+    emit_c: Option<&Path>,
+    no_source: bool,
+    gate: crate::Gate,
+) -> Result<ExitCode> {
     if output.is_none() && emit_c.is_none() {
         bail!("nothing to write: give --output FILE.bin and/or --emit-c FILE.h");
     }
@@ -19,12 +25,10 @@ pub fn build(spec: &Path, output: Option<&Path>, emit_c: Option<&Path>, no_sourc
     for out in [output, emit_c].into_iter().flatten() {
         crate::files::check_output(out, &[spec])?;
     }
-    if let (Some(a), Some(b)) = (output, emit_c)
-        && a == b
-    {
-        bail!("--output and --emit-c name the same file");
+    if let (Some(a), Some(b)) = (output, emit_c) {
+        crate::files::check_distinct(a, b).context("--output and --emit-c name the same file")?;
     }
-    let model = crate::load_checked(spec)?;
+    let model = crate::load(spec, gate)?;
     let hash = spec_hash(&src);
     let with_source = (!no_source).then_some(src.as_str());
     let bytes = sortie::bundle::build(&model, with_source, hash).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
@@ -61,23 +65,16 @@ fn generator_input(spec: &Path, out: &Path, frac_bits: u32) -> Result<Model> {
         range.start(),
         range.end()
     );
-    if out.exists() && !out.is_dir() {
-        bail!("{} exists and is not a folder", out.display());
-    }
+    crate::files::OutputDir::check(out, &[spec])?;
     let model = crate::load_checked(spec)?;
     anyhow::ensure!(model.dbn.decision().is_some(), "{}: the network has no decision variable", spec.display());
     Ok(model)
 }
 
-/// Writes `files` into `dir` (created), refusing to overwrite the spec.
-fn write_files(dir: &Path, spec: &Path, files: &[(&str, &String)]) -> Result<()> {
-    // Every output is checked before any is written, so a refusal leaves nothing half done.
-    for (name, _) in files {
-        crate::files::check_output(&dir.join(name), &[spec])?;
-    }
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+/// Writes `files` under `prefix` of the output folder.
+fn write_files(out: &mut crate::files::OutputDir, prefix: &str, files: &[(&str, &String)]) -> Result<()> {
     for (name, text) in files {
-        crate::files::write_atomic(&dir.join(name), text.as_bytes())?;
+        out.write(&format!("{prefix}{name}"), text.as_bytes())?;
     }
     Ok(())
 }
@@ -88,7 +85,9 @@ pub fn vectors(spec: &Path, out: &Path, frac_bits: u32) -> Result<ExitCode> {
     let v = sortie::vectors::generate_bits(&model, frac_bits).ok_or_else(|| anyhow!("unsupported --frac-bits"))?;
     let files =
         [("inputs.hex", &v.inputs), ("outputs.hex", &v.outputs), ("vectors.json", &v.json), ("README.md", &v.readme)];
-    write_files(out, spec, &files)?;
+    let mut dir = crate::files::OutputDir::begin(out, &[spec])?;
+    write_files(&mut dir, "", &files)?;
+    dir.finish()?;
     eprintln!("{}: {} vectors in Q1.{frac_bits}", out.display(), v.count);
     Ok(ExitCode::SUCCESS)
 }
@@ -121,15 +120,16 @@ pub fn fpga(spec: &Path, out: &Path, frac_bits: u32, steps: FpgaSteps) -> Result
         sortie::fpga::generate(&model, frac_bits, steps.lanes, &command)
             .map_err(|e| anyhow!("{}: {e}", spec.display()))?
             .ok_or_else(|| anyhow!("unsupported --frac-bits"))?;
-    let dir = out.join("hls");
+    let mut folder = crate::files::OutputDir::begin(out, &[spec])?;
+    let dir = folder.path().join("hls");
     write_files(
-        &dir,
-        spec,
+        &mut folder,
+        "hls/",
         &[("decision_core.h", &hls.header), ("decision_core.c", &hls.source), ("tb.c", &hls.testbench)],
     )?;
-    let vdir = out.join("verilog");
+    let vdir = folder.path().join("verilog");
     let vfiles: Vec<(&str, &String)> = rtl.files.iter().map(|(n, t)| (n.as_str(), t)).collect();
-    write_files(&vdir, spec, &vfiles)?;
+    write_files(&mut folder, "verilog/", &vfiles)?;
     eprintln!(
         "{}: HLS C and Verilog in Q1.{frac_bits} ({} operations on {} lanes of {}-bit words, {} microinstructions)",
         out.display(),
@@ -146,7 +146,15 @@ pub fn fpga(spec: &Path, out: &Path, frac_bits: u32, steps: FpgaSteps) -> Result
         "error_bound": v.max_bound, "frac_bits": frac_bits, "lanes": rtl.lanes, "word_bits": rtl.word_bits,
     });
     if steps.synth {
-        let (_, r) = sortie::fpga::synth::synthesise(&vdir).map_err(|e| anyhow!("{e}"))?;
+        let mut pid = None;
+        let res = sortie::fpga::synth::synthesise_watched(&vdir, |p| {
+            crate::signals::kill_on_signal(p);
+            pid = Some(p);
+        });
+        if let Some(p) = pid {
+            crate::signals::release(p);
+        }
+        let (_, r) = res.map_err(|e| anyhow!("{e}"))?;
         let version = std::process::Command::new("yosys")
             .arg("-V")
             .output()
@@ -156,7 +164,7 @@ pub fn fpga(spec: &Path, out: &Path, frac_bits: u32, steps: FpgaSteps) -> Result
             "# Generated by `{command} --synth`; do not edit.\n# {version}, synth_xilinx -family xc7 -top sortie_decision_core\n"
         );
         let report = sortie::fpga::synth::Report { resources: r, cycles: rtl.cycles as u64 }.render(&header, clock_mhz);
-        write_files(out, spec, &[("synth_report.txt", &report)])?;
+        write_files(&mut folder, "", &[("synth_report.txt", &report)])?;
         for (k, x) in [("lut", r.lut), ("ff", r.ff), ("dsp", r.dsp), ("bram18", r.bram18)] {
             figures[k] = serde_json::json!(x);
         }
@@ -174,16 +182,21 @@ pub fn fpga(spec: &Path, out: &Path, frac_bits: u32, steps: FpgaSteps) -> Result
         println!("{figures}");
     }
     if !steps.simulate {
+        folder.finish()?;
         return Ok(ExitCode::SUCCESS);
     }
-    // Fresh vectors beside private builds of the testbenches; nothing is left in `out`.
-    let sim = out.join(format!(".sim-{}", std::process::id()));
+    // Fresh vectors beside private builds of the testbenches, in a folder of their own.
+    let sim = folder.path().join(".sim");
+    std::fs::create_dir_all(&sim).with_context(|| format!("cannot create {}", sim.display()))?;
     let mut files = vec![("inputs.hex", &v.inputs), ("outputs.hex", &v.outputs)];
     files.extend(vfiles);
-    write_files(&sim, spec, &files)?;
+    for (name, text) in &files {
+        std::fs::write(sim.join(name), text.as_bytes()).with_context(|| format!("cannot write {}", sim.display()))?;
+    }
     let res = compile_and_run(&dir, &sim).and_then(|c| Ok((c, simulate_verilog(&sim)?)));
     let _ = std::fs::remove_dir_all(&sim);
     let (c, rtl) = res?;
+    folder.finish()?;
     if !steps.json {
         print!("C testbench: {c}Verilog testbench: {rtl}");
     }
@@ -236,12 +249,33 @@ pub fn is_bundle(path: &Path) -> bool {
     std::fs::File::open(path).and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head)).is_ok() && &head == MAGIC
 }
 
+/// A bundle file's bytes, aligned. The header's declared length must be the file's before
+/// anything is allocated, so a sparse file of gigabytes behind the magic costs nothing.
+fn read_bundle(path: &Path) -> Result<AlignedBytes> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut file = std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut head = [0u8; 20];
+    if file.read_exact(&mut head).is_err() {
+        bail!("{}: invalid bundle at byte {}: the bundle is truncated", path.display(), meta.len());
+    }
+    let declared = u64::from(u32::from_le_bytes([head[16], head[17], head[18], head[19]]));
+    if declared != meta.len() || declared > MAX_BYTES as u64 {
+        bail!(
+            "{}: invalid bundle at byte 16: the header declares {declared} bytes, the file holds {}",
+            path.display(),
+            meta.len()
+        );
+    }
+    let file = std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+    AlignedBytes::read_from(file, declared as usize).with_context(|| format!("cannot read {}", path.display()))
+}
+
 /// Opens a bundle for `run`: validated by the core reader (an invalid one is an error with
 /// the byte offset), its embedded spec lowered for names and reports and checked against
 /// the bundle's hash.
 pub fn open(path: &Path) -> Result<(Model, Engine)> {
-    let raw = crate::files::read_bytes(path, MAX_BYTES as u64)?;
-    let bytes = AlignedBytes::new(&raw);
+    let bytes = read_bundle(path)?;
     let bundle = Bundle::<f64>::from_bytes(bytes.as_bytes()).map_err(|e| anyhow!("{}: {e}", path.display()))?;
     let src = bundle.source();
     if src.is_empty() {

@@ -62,6 +62,8 @@ pub fn check(
         2
     } else if checked.report.as_ref().is_some_and(|r| r.refuted()) {
         1
+    } else if checked.report.as_ref().is_some_and(|r| r.unknown()) {
+        3
     } else {
         0
     };
@@ -145,10 +147,12 @@ fn xml_escape(s: &str) -> String {
 }
 
 /// JUnit XML: one testsuite, one testcase per obligation; refuted = failure (with the
-/// counterexample), unknown = skipped; a spec that does not validate is one error.
+/// counterexample), an unknown safety claim = failure of type `unknown`, any other unknown =
+/// skipped; a spec that does not validate is one error.
 fn junit(name: &str, src: &str, checked: &Checked) -> String {
     let obligations: &[Obligation] = checked.report.as_ref().map_or(&[], |r| &r.obligations);
     let count = |s: Status| obligations.iter().filter(|o| o.status == s).count();
+    let unknown_safety = obligations.iter().filter(|o| o.status == Status::Unknown && o.kind.is_safety()).count();
     let errors: Vec<&Diagnostic> = checked.diagnostics.iter().filter(|d| d.is_error()).collect();
     let time: f64 = obligations.iter().map(|o| o.discharge.elapsed_ms).sum::<f64>() / 1e3;
     let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites>\n");
@@ -156,9 +160,9 @@ fn junit(name: &str, src: &str, checked: &Checked) -> String {
         "  <testsuite name=\"{}\" tests=\"{}\" failures=\"{}\" errors=\"{}\" skipped=\"{}\" time=\"{time:.3}\">\n",
         xml_escape(name),
         obligations.len() + usize::from(!errors.is_empty()),
-        count(Status::Refuted),
+        count(Status::Refuted) + unknown_safety,
         usize::from(!errors.is_empty()),
-        count(Status::Unknown)
+        count(Status::Unknown) - unknown_safety
     );
     if !errors.is_empty() {
         let text = render_with(name, src, &checked.diagnostics, false);
@@ -188,8 +192,18 @@ fn junit(name: &str, src: &str, checked: &Checked) -> String {
                     xml_escape(&cex)
                 );
             }
+            // An undecided safety claim fails the suite (a CI gate must not pass it);
+            // other undecided claims are skipped.
+            Status::Unknown if o.kind.is_safety() => {
+                out += &format!(
+                    ">\n      <failure type=\"unknown\" message=\"unknown: {}\">{name}:{line}:{col}: not decided: {}</failure>\n    </testcase>\n",
+                    xml_escape(&o.message),
+                    xml_escape(&o.message)
+                );
+            }
             Status::Unknown => {
-                out += &format!(">\n      <skipped message=\"{}\"/>\n    </testcase>\n", xml_escape(&o.message));
+                out +=
+                    &format!(">\n      <skipped message=\"unknown: {}\"/>\n    </testcase>\n", xml_escape(&o.message));
             }
         }
     }

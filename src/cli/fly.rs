@@ -33,7 +33,7 @@ pub struct FlyOptions {
     /// Draw the posterior over time.
     pub plot: Option<PathBuf>,
     /// Fly a spec whose obligations are refuted.
-    pub allow_refuted: bool,
+    pub gate: crate::Gate,
 }
 
 /// Sources files are traces; the same limit as `run`'s.
@@ -222,13 +222,22 @@ fn text_tasks(out: &mut impl Write, model: &Model, r: &SliceReport) -> Result<()
     Ok(())
 }
 
+/// Without `--slices`, a camera folder sets the flight's length from its highest frame
+/// number only when at least one frame in this many is present.
+const FRAMES_PER_PRESENT: u64 = 100;
+
 /// `sortie fly SPEC --camera NAME=DIR ... [--sources FILE]`.
 pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
-    let model = crate::load(spec, opts.allow_refuted)?;
+    let model = crate::load(spec, opts.gate)?;
     let dirs = directories(&model, &opts.cameras)?;
     if let Some(plot) = &opts.plot {
         crate::plot::check_extension(plot)?;
-        crate::files::check_output(plot, &[spec])?;
+        // Not over the spec, the sources or any frame: a plot inside a camera folder
+        // would replace a frame.
+        let mut inputs: Vec<&Path> = vec![spec];
+        inputs.extend(opts.sources.as_deref());
+        inputs.extend(dirs.iter().flatten().map(|d| d.dir()));
+        crate::files::check_output(plot, &inputs)?;
     }
     let mut flight = Flight::new(&model).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
     let rows = match &opts.sources {
@@ -243,12 +252,22 @@ pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
             );
         }
     }
-    let from_frames = model
-        .cameras
-        .iter()
-        .zip(&dirs)
-        .filter_map(|(cam, d)| d.as_ref().map(|d| d.last / cam.frames_per_slice as u64 + 1))
-        .max();
+    // The frames give the length only where they are dense enough to mean it: one stray
+    // `frame999999999999999999.png` must not set a flight of 10^17 slices.
+    let mut from_frames = None;
+    for (cam, d) in model.cameras.iter().zip(&dirs) {
+        let Some(d) = d else { continue };
+        if d.last > FRAMES_PER_PRESENT * d.count + 1000 {
+            bail!(
+                "{}: the highest frame number is {} but the folder holds {} frame(s); pass --slices N to fly that \
+                 far through the gaps",
+                d.path(d.last).display(),
+                d.last,
+                d.count
+            );
+        }
+        from_frames = from_frames.max(Some(d.last / cam.frames_per_slice as u64 + 1));
+    }
     let slices = opts
         .slices
         .or(rows.as_ref().map(|r| r.len() as u64))
@@ -427,11 +446,18 @@ fn text_summary(out: &mut impl Write, s: &Summary) -> Result<()> {
 
 /// `sortie vision synth --mission SPEC --timeline FILE --out DIR`.
 pub fn synth(spec: &Path, timeline: &Path, out: &Path, opts: &RenderOptions) -> Result<ExitCode> {
-    crate::files::check_output(out, &[spec, timeline])?;
-    let model = crate::load(spec, true)?;
+    crate::files::OutputDir::check(out, &[spec, timeline])?;
+    let model = crate::load(spec, crate::Gate { refuted: true, unknown: true })?;
     let text = crate::files::read_text(timeline, 1 << 20)?;
     let tl = Timeline::parse(&text, &model).map_err(|e| anyhow!("{}: {e}", timeline.display()))?;
-    let done = render(&model, &tl, opts, out).with_context(|| format!("cannot render {}", out.display()))?;
+    let mut folder = crate::files::OutputDir::begin(out, &[spec, timeline])?;
+    let done = render(&model, &tl, opts, folder.path()).with_context(|| format!("cannot render {}", out.display()))?;
+    for cam in &model.cameras {
+        folder.record(&format!("{}/", cam.name));
+    }
+    folder.record("sources.csv");
+    folder.record("truth.json");
+    folder.finish()?;
     let per: Vec<String> =
         model.cameras.iter().zip(&done.frames).map(|(c, n)| format!("{} {n} frames", c.name)).collect();
     println!(

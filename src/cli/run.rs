@@ -59,7 +59,7 @@ pub struct RunOptions {
     /// Draw the posterior over time (SVG or PNG by extension).
     pub plot: Option<std::path::PathBuf>,
     /// Run even when obligations are refuted.
-    pub allow_refuted: bool,
+    pub gate: crate::Gate,
 }
 
 /// `sortie run SPEC|BUNDLE --trace TRACE`.
@@ -68,7 +68,7 @@ pub fn run(spec: &Path, trace: &Path, opts: &RunOptions) -> Result<ExitCode> {
     let (model, mut engine) = if crate::build::is_bundle(spec) {
         crate::build::open(spec)?
     } else {
-        let model = crate::load(spec, opts.allow_refuted)?;
+        let model = crate::load(spec, opts.gate)?;
         let engine = Engine::new(&model).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
         (model, engine)
     };
@@ -128,9 +128,9 @@ pub fn trace(spec: &Path, slices: u64, seed: u64, missing: f64, truth: Option<&P
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let mut hidden = match truth {
         Some(t) => {
-            let mut w = std::io::BufWriter::new(std::fs::File::create(t).with_context(|| format!("{}", t.display()))?);
+            let mut w = crate::files::Progressive::create(t)?;
             let names: Vec<&str> = net.vars.iter().map(|v| v.name.as_str()).collect();
-            writeln!(w, "t,{}", names.join(","))?;
+            writeln!(w.writer(), "t,{}", names.join(","))?;
             Some(w)
         }
         None => None,
@@ -141,7 +141,7 @@ pub fn trace(spec: &Path, slices: u64, seed: u64, missing: f64, truth: Option<&P
         if let Some(w) = &mut hidden {
             let cells: Vec<&str> =
                 sampler.state().iter().enumerate().map(|(v, &s)| net.vars[v].states[s].as_str()).collect();
-            writeln!(w, "{t},{}", cells.join(","))?;
+            writeln!(w.writer(), "{t},{}", cells.join(","))?;
         }
         write!(out, "{t}")?;
         for &v in &observed {
@@ -151,8 +151,8 @@ pub fn trace(spec: &Path, slices: u64, seed: u64, missing: f64, truth: Option<&P
         writeln!(out)?;
     }
     out.flush()?;
-    if let Some(mut w) = hidden {
-        w.flush()?;
+    if let Some(w) = hidden {
+        w.finish()?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -48,6 +48,9 @@ pub struct SimulateArgs {
     /// Fly a spec whose obligations are refuted.
     #[arg(long)]
     pub allow_refuted: bool,
+    /// Fly a spec whose safety claims are unknown (not decided by `check`).
+    #[arg(long)]
+    pub allow_unknown: bool,
     /// The true failure, `VAR=STATE` of the world (e.g. `health=failed`); by default a
     /// slice whose true scenario is the emergency one.
     #[arg(long)]
@@ -100,7 +103,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<ExitCode> {
         let inputs: Vec<&Path> = std::iter::once(spec_path).chain(a.truth.as_deref()).collect();
         crate::files::check_output(p, &inputs)?;
     }
-    let spec = crate::load(spec_path, a.allow_refuted)?;
+    let spec = crate::load(spec_path, crate::Gate { refuted: a.allow_refuted, unknown: a.allow_unknown })?;
     let world = a.truth.as_deref().map(load_world).transpose()?;
     let (world_model, world_spans) = match &world {
         Some((m, s, _)) => (m, s.clone()),

@@ -249,7 +249,7 @@ impl core::fmt::Display for Problem {
             Problem::NodeTag => write!(f, "a node has an unknown tag"),
             Problem::Operand => write!(f, "a node's operand does not precede it"),
             Problem::Index(s) => write!(f, "an index in `{}` is out of range", name(s)),
-            Problem::Number(s) => write!(f, "a number in `{}` is not finite or not in [0, 1]", name(s)),
+            Problem::Number(s) => write!(f, "a number in `{}` is not finite, not in [0, 1] or subnormal", name(s)),
             Problem::Shape => write!(f, "the plans and tables do not fit together"),
             Problem::Names => write!(f, "the string table is malformed"),
         }
@@ -385,8 +385,41 @@ fn indices(off: usize, xs: &[u32], bound: usize, absent_ok: bool, s: Section) ->
     }
 }
 
+/// Whether node `k` is the balanced sum of `outs` as `compile::builder::Builder::sum`
+/// makes it (zeros folded away, an addition's operands in either order), within `budget`
+/// visits (a compiled plan needs about two per output; a forged one cannot loop).
+fn is_sum(nodes: &[Node], k: u32, outs: &[u32], budget: &mut u64) -> bool {
+    if *budget == 0 {
+        return false;
+    }
+    *budget -= 1;
+    let node = |k: u32| nodes.get(k as usize).copied();
+    let zeros = |xs: &[u32]| xs.iter().all(|&o| node(o) == Some(Node::Zero));
+    match outs {
+        [] => node(k) == Some(Node::Zero),
+        [o] => k == *o,
+        _ => {
+            let (l, r) = outs.split_at(outs.len() / 2);
+            match (zeros(l), zeros(r)) {
+                (true, true) => node(k) == Some(Node::Zero),
+                (true, false) => is_sum(nodes, k, r, budget),
+                (false, true) => is_sum(nodes, k, l, budget),
+                (false, false) => match node(k) {
+                    Some(Node::Add(a, b)) => {
+                        (is_sum(nodes, a, l, budget) && is_sum(nodes, b, r, budget))
+                            || (is_sum(nodes, a, r, budget) && is_sum(nodes, b, l, budget))
+                    }
+                    _ => false,
+                },
+            }
+        }
+    }
+}
+
+/// Probabilities in [0, 1]; a positive one at least the format's smallest normal value
+/// (a subnormal f64 parameter would lose its digits; `unit_interval` refutes the spec).
 fn probabilities<T: Real>(off: usize, xs: &[T], s: Section) -> Result<(), BundleError> {
-    let bad = |x: &T| !x.is_finite() || *x < T::zero() || *x > T::one();
+    let bad = |x: &T| !x.is_finite() || *x < T::zero() || *x > T::one() || (*x > T::zero() && !x.normal());
     match xs.iter().position(bad) {
         Some(k) => err(off + k * core::mem::size_of::<T>(), Problem::Number(s)),
         None => Ok(()),
@@ -618,9 +651,20 @@ impl<'a, T: Real + AnyBitPattern> Bundle<'a, T> {
         indices(o_off, outputs, nodes.len(), false, s.outputs)?;
         let (i_off, indicator_node) = r.exact::<u32>(s.indicator_node, n_ind)?;
         indices(i_off, indicator_node, nodes.len(), true, s.indicator_node)?;
+        for (k, &n) in indicator_node.iter().enumerate() {
+            if n != ABSENT && nodes[n as usize] != Node::Indicator(k as u32) {
+                return err(i_off + 4 * k, Problem::Index(s.indicator_node));
+            }
+        }
         let root = scalars[s.root as usize];
         if root as usize >= nodes.len() {
             return err(scalar_off + 4 * s.root as usize, Problem::Index(Section::Scalars));
+        }
+        // The root is P(e): the sum of the outputs, as the compiler builds it. A root or an
+        // output moved elsewhere would give a P(e) above 1 or a belief that is not one.
+        let mut budget = 16 * (outputs.len() as u64 + 4);
+        if !is_sum(nodes, root, outputs, &mut budget) {
+            return err(scalar_off + 4 * s.root as usize, Problem::Shape);
         }
         Ok(PlanRef { nodes, params, indicator_offset, indicator_node, n_belief, outputs, root })
     }

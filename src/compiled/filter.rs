@@ -228,18 +228,40 @@ impl<'a, T: Real> Filter<'a, T> {
     /// reported as `MalformedPlan`, never a panic, but may leave the belief half written.
     pub fn step(&mut self, evidence: &[Option<u16>]) -> Result<SliceSummary<T>, StepError> {
         let plan = self.plan();
-        let p_e = self.evidence_mass(evidence)?;
-        if p_e <= T::zero() {
-            return Err(StepError::ImpossibleEvidence);
+        match self.evidence_mass(evidence)? {
+            Mass::Linear(p_e) => {
+                backward(plan.nodes, plan.root, self.mem.values, self.mem.adjoint)?;
+                // `conclude` reads the passes through accessors (a batch of lanes passes its own).
+                let values = core::mem::take(&mut self.mem.values);
+                let adjoint = core::mem::take(&mut self.mem.adjoint);
+                let summary = self.conclude(p_e, |n| adjoint.get(n).copied(), |n| values.get(n).copied());
+                self.mem.values = values;
+                self.mem.adjoint = adjoint;
+                summary
+            }
+            Mass::Ln(ln_p) => {
+                // The log passes left ln values and ln adjoints; normalised by ln P(e) they
+                // are the linear pass's quotients, so `conclude` divides by one.
+                let values = core::mem::take(&mut self.mem.values);
+                let adjoint = core::mem::take(&mut self.mem.adjoint);
+                let summary = match (T::as_f64_mut(values), T::as_f64_mut(adjoint)) {
+                    (Some(v), Some(a)) => {
+                        let scaled = |xs: &[f64], n: usize| xs.get(n).map(|&x| T::from_f64(libm::exp(x - ln_p)));
+                        let s = self.conclude(T::one(), |n| scaled(a, n), |n| scaled(v, n));
+                        s.map(|s| {
+                            self.log_likelihood += ln_p;
+                            SliceSummary {
+                                p_evidence: T::from_f64(libm::exp(ln_p)),
+                                log_likelihood: self.log_likelihood,
+                                ..s
+                            }
+                        })
+                    }
+                    _ => Err(MALFORMED),
+                };
+                summary
+            }
         }
-        backward(plan.nodes, plan.root, self.mem.values, self.mem.adjoint)?;
-        // `conclude` reads the passes through accessors (a batch of lanes passes its own).
-        let values = core::mem::take(&mut self.mem.values);
-        let adjoint = core::mem::take(&mut self.mem.adjoint);
-        let summary = self.conclude(p_e, |n| adjoint.get(n).copied(), |n| values.get(n).copied());
-        self.mem.values = values;
-        self.mem.adjoint = adjoint;
-        summary
     }
 
     /// The plan of the next slice (the initial one at slice 0).
@@ -325,11 +347,16 @@ impl<'a, T: Real> Filter<'a, T> {
     /// the belief, the marginals and the slice count are left as they are (the node values
     /// and indicators are scratch). The fail-safe uses it to keep what evidence it can.
     pub fn possible(&mut self, evidence: &[Option<u16>]) -> Result<bool, StepError> {
-        Ok(self.evidence_mass(evidence)? > T::zero())
+        Ok(match self.evidence_mass(evidence)? {
+            Mass::Linear(p) => p > T::zero(),
+            Mass::Ln(_) => true,
+        })
     }
 
     /// Sets the indicators for `evidence` and runs the plan forward: P(e_t | history).
-    fn evidence_mass(&mut self, evidence: &[Option<u16>]) -> Result<T, StepError> {
+    /// Below what the linear pass carries, the slice is run again in the log domain
+    /// (where the number type has one), which leaves the log passes in storage.
+    fn evidence_mass(&mut self, evidence: &[Option<u16>]) -> Result<Mass<T>, StepError> {
         let plan = self.plan();
         self.set_indicators(evidence)?;
         let belief: &[T] =
@@ -340,6 +367,27 @@ impl<'a, T: Real> Filter<'a, T> {
         if !p_e.is_finite() {
             return Err(StepError::NotFinite);
         }
-        Ok(p_e)
+        if p_e.carried() {
+            return Ok(Mass::Linear(p_e));
+        }
+        let n_belief = if self.t == 0 { 0 } else { plan.n_belief as usize };
+        let (Some(values), Some(adjoint)) = (T::as_f64_mut(self.mem.values), T::as_f64_mut(self.mem.adjoint)) else {
+            return Ok(Mass::Linear(p_e));
+        };
+        let params = T::as_f64(plan.params).ok_or(MALFORMED)?;
+        let indicators = T::as_f64(&self.mem.indicators[..]).ok_or(MALFORMED)?;
+        let belief = T::as_f64(self.mem.belief.get(..n_belief).ok_or(MALFORMED)?).ok_or(MALFORMED)?;
+        let ln_p = super::ln::passes(plan.nodes, plan.root, Inputs { params, indicators, belief }, values, adjoint)?;
+        if ln_p.is_nan() || ln_p == f64::INFINITY {
+            return Err(StepError::NotFinite);
+        }
+        Ok(if ln_p == f64::NEG_INFINITY { Mass::Linear(T::zero()) } else { Mass::Ln(ln_p) })
     }
+}
+
+/// P(e_t | history) as the linear pass gave it, or its logarithm from the log domain.
+#[derive(Clone, Copy, Debug)]
+enum Mass<T> {
+    Linear(T),
+    Ln(f64),
 }

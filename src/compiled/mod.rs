@@ -20,6 +20,7 @@ pub mod capi;
 pub mod decide;
 pub mod filter;
 pub mod fixed;
+pub mod ln;
 pub mod mission;
 mod node;
 
@@ -76,6 +77,27 @@ pub trait Real: Num + PartialOrd {
     fn at_most_one(self) -> Self {
         if self > Self::one() { Self::one() } else { self }
     }
+    /// Not subnormal: a positive parameter a bundle may hold (f64 below 2^-1022 has lost
+    /// digits; formats without subnormals are always normal).
+    fn normal(self) -> bool {
+        true
+    }
+    /// Whether a slice's P(e) is carried by the linear pass with full relative precision.
+    /// Below it the filter re-runs the slice in the log domain, where the type has one.
+    fn carried(self) -> bool {
+        self > Self::zero()
+    }
+    /// `xs` as f64 when `Self` is f64: the storage the log-domain fallback reuses. Other
+    /// formats have none (the fixed-point core's range is `fixed_point_sound`'s to prove).
+    fn as_f64_mut(xs: &mut [Self]) -> Option<&mut [f64]> {
+        let _ = xs;
+        None
+    }
+    /// `xs` as f64 when `Self` is f64.
+    fn as_f64(xs: &[Self]) -> Option<&[f64]> {
+        let _ = xs;
+        None
+    }
 }
 
 impl Real for f64 {
@@ -94,6 +116,18 @@ impl Real for f64 {
     }
     fn is_finite(self) -> bool {
         f64::is_finite(self)
+    }
+    fn carried(self) -> bool {
+        self >= ln::LINEAR_FLOOR
+    }
+    fn normal(self) -> bool {
+        self.is_normal()
+    }
+    fn as_f64_mut(xs: &mut [Self]) -> Option<&mut [f64]> {
+        Some(xs)
+    }
+    fn as_f64(xs: &[Self]) -> Option<&[f64]> {
+        Some(xs)
     }
 }
 
@@ -138,6 +172,17 @@ fn operands<T: Copy>(values: &[T], k: usize, a: u32, b: u32) -> Result<(T, T), E
 
 /// Evaluates every node into `values` (which must hold at least `nodes.len()` entries).
 pub fn forward<T: Num>(nodes: &[Node], inputs: Inputs<'_, T>, values: &mut [T]) -> Result<(), EvalError> {
+    forward_mapped(nodes, inputs, |x| x, values)
+}
+
+/// `forward` with every input (parameter, indicator, belief) passed through `input` first:
+/// the log-domain fallback evaluates the same plan over the inputs' logarithms.
+pub fn forward_mapped<U: Copy, T: Num>(
+    nodes: &[Node],
+    inputs: Inputs<'_, U>,
+    input: impl Fn(U) -> T,
+    values: &mut [T],
+) -> Result<(), EvalError> {
     if values.len() < nodes.len() {
         return Err(EvalError::StorageTooSmall);
     }
@@ -165,9 +210,9 @@ pub fn forward<T: Num>(nodes: &[Node], inputs: Inputs<'_, T>, values: &mut [T]) 
                 values[k] = match leaf {
                     Node::Zero => T::zero(),
                     Node::One => T::one(),
-                    Node::Param(i) => get(inputs.params, i)?,
-                    Node::Indicator(i) => get(inputs.indicators, i)?,
-                    Node::Belief(i) => get(inputs.belief, i)?,
+                    Node::Param(i) => input(get(inputs.params, i)?),
+                    Node::Indicator(i) => input(get(inputs.indicators, i)?),
+                    Node::Belief(i) => input(get(inputs.belief, i)?),
                     Node::Add(..) | Node::Mul(..) => return Err(EvalError::MalformedPlan),
                 };
                 k += 1;

@@ -142,7 +142,7 @@ impl<'e> Batch<'e> {
                 return Err(StepError::NotFinite);
             }
             let mut st = lane.storage.storage();
-            let decision = if p_e > 0.0 {
+            let decision = if crate::compiled::Real::carried(p_e) {
                 let mut filter = self.mission.filter(memory(&mut st), &lane.state)?;
                 let (values, adjoint) = (&self.values, &self.adjoint);
                 let summary = filter.conclude(p_e, |n| Some(adjoint.get(n)?.0[l]), |n| Some(values.get(n)?.0[l]))?;

@@ -56,6 +56,8 @@ pub struct FrameDir {
     ext: String,
     /// The highest index present.
     pub last: u64,
+    /// How many numbered frames the folder holds.
+    pub count: u64,
 }
 
 /// `(prefix, digits, index, extension)` of a numbered frame's file name.
@@ -89,6 +91,7 @@ impl FrameDir {
                         digits,
                         ext: ext.into(),
                         last: index,
+                        count: 1,
                     };
                     found = Some((d, name));
                 }
@@ -97,10 +100,16 @@ impl FrameDir {
                         return Err(DirError::Mixed { dir: dir.to_path_buf(), first: first.clone(), other: name });
                     }
                     d.last = d.last.max(index);
+                    d.count += 1;
                 }
             }
         }
         found.map(|(d, _)| d).ok_or_else(|| DirError::Empty(dir.to_path_buf()))
+    }
+
+    /// The folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
     }
 
     /// The file of frame `index`.

@@ -147,10 +147,23 @@ pub fn parse_stat(stat: &str) -> Resources {
 /// Synthesises `dir/decision_core.v` (with its `$readmemh` files beside it) for the
 /// XC7 family: the `stat` report and its figures.
 pub fn synthesise(dir: &Path) -> Result<(String, Resources), SynthError> {
+    synthesise_watched(dir, |_| {})
+}
+
+/// `synthesise`, telling `started` yosys's process id once it runs (so a caller that is
+/// interrupted can end it too).
+pub fn synthesise_watched(dir: &Path, started: impl FnOnce(u32)) -> Result<(String, Resources), SynthError> {
     let script =
         "read_verilog decision_core.v; synth_xilinx -family xc7 -top sortie_decision_core; tee -q -o stat.txt stat";
-    let out =
-        Command::new("yosys").args(["-q", "-p", script]).current_dir(dir).output().map_err(SynthError::Missing)?;
+    let child = Command::new("yosys")
+        .args(["-q", "-p", script])
+        .current_dir(dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .map_err(SynthError::Missing)?;
+    started(child.id());
+    let out = child.wait_with_output().map_err(SynthError::Missing)?;
     let stat = std::fs::read_to_string(dir.join("stat.txt")).unwrap_or_default();
     let _ = std::fs::remove_file(dir.join("stat.txt"));
     if !out.status.success() || stat.is_empty() {

@@ -32,7 +32,8 @@ use serde_json::Value;
 pub enum Kind {
     /// Every CPT row sums to 1 (exactly, or within the declared tolerance).
     Normalized,
-    /// Every CPT entry lies in [0, 1] and every criterion weight is >= 0.
+    /// Every CPT entry lies in [0, 1] (a positive one at least f64's smallest normal) and
+    /// every criterion weight is >= 0.
     UnitInterval,
     /// Every parent configuration is covered by a row.
     RowsCover,
@@ -58,6 +59,13 @@ pub enum Kind {
 }
 
 impl Kind {
+    /// A claim the runtime's safety rests on: the emergency on a failure, that it can be
+    /// reached, and that every decision can be placed. An unknown one blocks the commands
+    /// that fly a spec (`--allow-unknown` overrides).
+    pub fn is_safety(self) -> bool {
+        matches!(self, Kind::SuOnFailure | Kind::SuReachable | Kind::PlacementFits)
+    }
+
     /// The id prefix and JSON `kind`.
     pub fn name(self) -> &'static str {
         match self {
@@ -286,5 +294,16 @@ impl Report {
     /// True when some obligation is refuted.
     pub fn refuted(&self) -> bool {
         self.obligations.iter().any(|o| o.status == Status::Refuted)
+    }
+
+    /// Whether any obligation was left undecided.
+    pub fn unknown(&self) -> bool {
+        self.obligations.iter().any(|o| o.status == Status::Unknown)
+    }
+
+    /// The safety claims left undecided: what `run`, `fly`, `build` and `simulate` refuse
+    /// without `--allow-unknown`.
+    pub fn unknown_safety(&self) -> impl Iterator<Item = &Obligation> {
+        self.obligations.iter().filter(|o| o.status == Status::Unknown && o.kind.is_safety())
     }
 }

@@ -169,10 +169,15 @@ impl CptCx<'_> {
     fn unit_interval(&self) -> Obligation {
         let child = &self.net.vars[self.key.var];
         for (r, row) in self.cpt.rows.iter().enumerate() {
-            if let Some(k) = row.probs.iter().position(|p| p.is_negative() || *p > Q::one()) {
+            if let Some(k) = row.probs.iter().position(|p| p.is_negative() || *p > Q::one() || subnormal(p)) {
                 let p = show(&row.probs[k]);
+                let why = if subnormal(&row.probs[k]) {
+                    "positive but below 2.2e-308, the smallest normal f64 (the engine and the bundle carry no less)"
+                } else {
+                    "outside [0, 1]"
+                };
                 let msg = format!(
-                    "{} of `{}` gives `{}` the probability {p}, outside [0, 1]",
+                    "{} of `{}` gives `{}` the probability {p}, {why}",
                     self.row_name(r),
                     self.title(),
                     child.states[k]
@@ -412,4 +417,12 @@ fn varies_with(net: &Network, cpt: &Cpt, k: usize) -> bool {
             }
         }
     })
+}
+
+/// Positive and below f64's smallest normal: a number the f64 engine would hold with lost
+/// digits, and the bundle reader refuses (a renormalised row can make one from literals
+/// that are each in range).
+fn subnormal(p: &Q) -> bool {
+    static MIN: std::sync::LazyLock<Q> = std::sync::LazyLock::new(|| Q::from_float(f64::MIN_POSITIVE).expect("finite"));
+    p.is_positive() && *p < *MIN
 }
