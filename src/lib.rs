@@ -11,6 +11,8 @@ pub mod compiled;
 #[cfg(feature = "std")]
 pub mod engine;
 #[cfg(feature = "std")]
+pub mod escape;
+#[cfg(feature = "std")]
 pub mod flight;
 #[cfg(feature = "std")]
 pub mod fpga;

@@ -123,6 +123,12 @@ fn word(x: Option<usize>) -> u32 {
 
 /// The vectors of `model` in Q1.N.
 pub fn generate<const N: u32>(model: &Model) -> Vectors {
+    generate_with::<N>(model, false)
+}
+
+/// The vectors of `generate`, or with `lean` only whether their decisions are proved:
+/// nothing is written, and the first unproved vector ends the run (`unproved` = 1).
+fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
     let net = &model.dbn;
     let observed = net.observed();
     let n_vars = net.vars.len();
@@ -201,6 +207,13 @@ pub fn generate<const N: u32>(model: &Model) -> Vectors {
         let mut sorted = pe.clone();
         sorted.sort_by(|a, b| b.total_cmp(a));
         let margin = sorted.first().copied().unwrap_or(0.0) - sorted.get(1).copied().unwrap_or(0.0);
+        // An infinite or NaN bound proves nothing either.
+        let proved = margin.partial_cmp(&(2.0 * bound)) == Some(std::cmp::Ordering::Greater);
+        if lean {
+            out.count += 1;
+            out.unproved += usize::from(!proved);
+            return bq.iter().map(|x| x.to_f64()).collect();
+        }
         let _ = write!(out.inputs, "{:08x}", t);
         for e in &input.evidence {
             let _ = write!(out.inputs, " {:08x}", e.map_or(ABSENT, u32::from));
@@ -234,8 +247,7 @@ pub fn generate<const N: u32>(model: &Model) -> Vectors {
             "bound": if bound.is_finite() { json!(bound) } else { Value::Null }, "margin": margin,
         }));
         out.count += 1;
-        // An infinite or NaN bound proves nothing either.
-        if margin.partial_cmp(&(2.0 * bound)) != Some(std::cmp::Ordering::Greater) {
+        if !proved {
             out.unproved += 1;
         }
         if bound.is_finite() {
@@ -245,6 +257,9 @@ pub fn generate<const N: u32>(model: &Model) -> Vectors {
     };
     for input in &inputs {
         emit(input, &mut out);
+        if lean && out.unproved > 0 {
+            return out;
+        }
     }
     // Whole missions: sampled traces, each slice from the fixed-point core's own belief.
     for seed in [1u64, 2] {
@@ -257,7 +272,13 @@ pub fn generate<const N: u32>(model: &Model) -> Vectors {
             let input =
                 Input { kind, source: format!("trace seed {seed} slice {t}"), evidence: ev, belief: belief.clone() };
             belief = emit(&input, &mut out);
+            if lean && out.unproved > 0 {
+                return out;
+            }
         }
+    }
+    if lean {
+        return out;
     }
     let interface: Vec<&str> = net.interface().iter().map(|&v| net.vars[v].name.as_str()).collect();
     let scenarios = net.decision().map_or_else(Vec::new, |d| net.vars[d].states.clone());
@@ -270,6 +291,19 @@ pub fn generate<const N: u32>(model: &Model) -> Vectors {
     });
     out.json = serde_json::to_string_pretty(&doc).expect("JSON") + "\n";
     out
+}
+
+/// Whether every golden vector's decision in Q1.`frac_bits` is proved equal to the exact
+/// one (`generate_bits(..).unproved == 0`, without writing the vectors).
+pub fn proves_bits(model: &Model, frac_bits: u32) -> Option<bool> {
+    struct Gen<'a>(&'a Model);
+    impl crate::fpga::AtFracBits for Gen<'_> {
+        type Out = bool;
+        fn run<const N: u32>(self) -> bool {
+            generate_with::<N>(self.0, true).unproved == 0
+        }
+    }
+    crate::fpga::at_frac_bits(frac_bits, Gen(model))
 }
 
 /// `generate` for a fraction width chosen at run time (`fpga::FRAC_BITS`).

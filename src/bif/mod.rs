@@ -175,6 +175,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
     let mut name = String::new();
     let mut vars: Vec<Var> = Vec::new();
     let mut tables: Vec<(usize, Cpt, Span)> = Vec::new();
+    let mut total_entries = 0usize;
     while let Some(t) = lx.peek() {
         match t {
             Tok::Word("network") => {
@@ -214,7 +215,16 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                             lx.punct('{')?;
                             let mut st = Vec::new();
                             loop {
-                                st.push(lx.word("a state name")?.0.to_string());
+                                let (state, sspan) = lx.word("a state name")?;
+                                if st.iter().any(|s: &String| s == state) {
+                                    return Err(Diagnostic::error(
+                                        "B0019",
+                                        format!("state `{state}` of `{vname}` is listed twice"),
+                                        sspan,
+                                        "again",
+                                    ));
+                                }
+                                st.push(state.to_string());
                                 if lx.eat('}') {
                                     break;
                                 }
@@ -307,6 +317,18 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                         "too many parent configurations",
                     ));
                 }
+                total_entries += entries.unwrap_or(0);
+                if total_entries > crate::model::lower_net::MAX_NETWORK_ENTRIES {
+                    return Err(Diagnostic::error(
+                        "B0012",
+                        format!(
+                            "with the table of `{cname}` the tables expand to more than {} entries in all",
+                            crate::model::lower_net::MAX_NETWORK_ENTRIES
+                        ),
+                        start,
+                        "too many entries in all",
+                    ));
+                }
                 lx.punct('{')?;
                 let mut rows = Vec::new();
                 while !lx.eat('}') {
@@ -356,7 +378,8 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                     let mut probs = Vec::with_capacity(n_states);
                     loop {
                         let (w, sp) = lx.word("a probability")?;
-                        let p = parse_decimal(w).map_err(|e| Diagnostic::error("B0007", e, sp, "not a number"))?;
+                        let p = parse_decimal(w)
+                            .map_err(|e| Diagnostic::error("B0007", e.to_string(), sp, "not a number"))?;
                         let f = crate::model::num::to_f64(&p);
                         if p < Q::zero() || p > Q::one() || (!p.is_zero() && f < f64::MIN_POSITIVE) {
                             return Err(Diagnostic::error(

@@ -60,6 +60,7 @@ int64_t sortie_alternative_name_index(const sortie_engine *engine, size_t scenar
 /// The header for `bundle`, built from `net` (the DBN, for the index `#define`s);
 /// `origin` names the spec in the comment.
 pub fn header(bundle: &Bundle<'_>, net: &Network, origin: &str) -> String {
+    let origin = crate::escape::c_comment(origin);
     let bytes = bundle.bytes();
     let hash: String = bundle.spec_hash().iter().map(|b| format!("{b:02x}")).collect();
     let mission = bundle.mission();

@@ -143,7 +143,7 @@ fn write_smt(dir: &Path, name: &str, queries: &[sortie::obligations::SmtQuery]) 
 }
 
 fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;").replace('\'', "&apos;")
+    sortie::escape::xml(s)
 }
 
 /// JUnit XML: one testsuite, one testcase per obligation; refuted = failure (with the

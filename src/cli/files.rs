@@ -11,7 +11,60 @@ use std::path::{Path, PathBuf};
 /// the read itself stops past the limit in case the file grows meanwhile.
 pub fn read_text(path: &Path, limit: u64) -> Result<String> {
     let bytes = read_bytes(path, limit)?;
-    String::from_utf8(bytes).with_context(|| format!("{} is not UTF-8 text", path.display()))
+    decode(bytes).with_context(|| format!("cannot read {}", path.display()))
+}
+
+/// Text from a file's bytes: UTF-8 (a byte-order mark dropped), UTF-16 with its byte-order
+/// mark, or an XML file that declares ISO-8859-1 or US-ASCII in its `<?xml ...?>` line (as
+/// GeNIe writes them). Anything else that is not UTF-8 is refused with the first bad byte.
+pub fn decode(bytes: Vec<u8>) -> Result<String> {
+    if let Some(rest) = bytes.strip_prefix(&[0xEF, 0xBB, 0xBF]) {
+        return String::from_utf8(rest.to_vec()).map_err(|e| not_utf8(e.utf8_error().valid_up_to() + 3));
+    }
+    let utf16 = |big: bool, body: &[u8]| -> Result<String> {
+        if body.len() % 2 != 0 {
+            bail!("UTF-16 text with an odd number of bytes");
+        }
+        let units = body
+            .chunks_exact(2)
+            .map(|p| if big { u16::from_be_bytes([p[0], p[1]]) } else { u16::from_le_bytes([p[0], p[1]]) });
+        char::decode_utf16(units).collect::<Result<String, _>>().map_err(|e| anyhow::anyhow!("invalid UTF-16: {e}"))
+    };
+    match bytes.get(..2) {
+        Some([0xFF, 0xFE]) => return utf16(false, &bytes[2..]),
+        Some([0xFE, 0xFF]) => return utf16(true, &bytes[2..]),
+        _ => {}
+    }
+    if let Some(encoding) = xml_encoding(&bytes) {
+        let e = encoding.to_ascii_lowercase();
+        if ["iso-8859-1", "iso8859-1", "latin1", "latin-1", "l1", "us-ascii", "ascii"].contains(&e.as_str()) {
+            // Latin-1 is the first 256 code points, one byte each.
+            return Ok(bytes.iter().map(|&b| char::from(b)).collect());
+        }
+        if !["utf-8", "utf8"].contains(&e.as_str()) {
+            bail!("the XML declares the encoding `{encoding}`; sortie reads UTF-8, UTF-16 and ISO-8859-1");
+        }
+    }
+    String::from_utf8(bytes).map_err(|e| not_utf8(e.utf8_error().valid_up_to()))
+}
+
+fn not_utf8(at: usize) -> anyhow::Error {
+    anyhow::anyhow!("not UTF-8 text (invalid byte at offset {at}; UTF-16 needs a byte-order mark)")
+}
+
+/// The `encoding` of an `<?xml ... ?>` declaration at the start of `bytes`, if any.
+fn xml_encoding(bytes: &[u8]) -> Option<String> {
+    let head = bytes.get(..bytes.len().min(200))?;
+    if !head.starts_with(b"<?xml") {
+        return None;
+    }
+    let end = head.windows(2).position(|w| w == b"?>")?;
+    let decl = std::str::from_utf8(&head[..end]).ok()?;
+    let at = decl.find("encoding")?;
+    let rest = decl[at + "encoding".len()..].trim_start().strip_prefix('=')?.trim_start();
+    let quote = rest.chars().next().filter(|c| *c == '"' || *c == '\'')?;
+    let body = &rest[1..];
+    Some(body[..body.find(quote)?].to_string())
 }
 
 /// As `read_text`, the raw bytes.

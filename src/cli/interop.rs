@@ -92,7 +92,10 @@ pub fn load(path: &Path, checked: bool) -> Result<Loaded> {
         FileKind::Bif => {
             let bif = sortie::bif::parse_bif(&src.text)
                 .map_err(|d| crate::rendered(render_with(&src.name, &src.text, &[d], crate::color())))?;
-            Ok(Loaded::Networks(Box::new(Networks { dbn: bif.network, mcdm: None })))
+            let networks = Networks { dbn: bif.network, mcdm: None };
+            // The BIF reader locates its own errors; what the gate refutes is named.
+            well_formed(&src.name, "", &networks, &sortie::model::SpanTable::default())?;
+            Ok(Loaded::Networks(Box::new(networks)))
         }
         FileKind::Xdsl => {
             let imported = import(&src)?;
@@ -109,8 +112,41 @@ fn lower_network_file(name: &str, text: &str) -> Result<Loaded> {
     if !errors.is_empty() {
         return Err(crate::rendered(render_with(name, text, &errors, crate::color())));
     }
-    let (networks, _) = checked.networks.ok_or_else(|| anyhow!("{name}: the networks do not validate"))?;
+    let (networks, spans) = checked.networks.ok_or_else(|| anyhow!("{name}: the networks do not validate"))?;
+    well_formed(name, text, &networks, &spans)?;
     Ok(Loaded::Networks(Box::new(networks)))
+}
+
+/// How far a row may sum from 1 for `infer`, `graph` and `export` to read a network file
+/// (used as written, with a note): bnlearn's files round to 10^-8.
+const NETWORK_ROW_TOLERANCE: &str = "0.000001";
+
+/// The one well-formedness gate of network files, whatever their language: the same
+/// obligations `check` proves (entries in [0, 1], rows that cover every configuration and
+/// sum to 1 within `NETWORK_ROW_TOLERANCE`, no cycle, lags of one slice). A refuted one is
+/// an error: a cyclic or negative table has no distribution to query.
+fn well_formed(name: &str, text: &str, n: &Networks, spans: &sortie::model::SpanTable) -> Result<()> {
+    use sortie::obligations::{Kind, Status};
+    let tol = sortie::model::num::parse_decimal(NETWORK_ROW_TOLERANCE).expect("a decimal");
+    let limit = sortie::model::Mission::DEFAULT_INTERFACE_LIMIT;
+    let report = sortie::obligations::check_networks(&n.dbn, n.mcdm.as_ref(), &tol, limit, spans);
+    let gate = [Kind::Normalized, Kind::UnitInterval, Kind::RowsCover, Kind::Acyclic, Kind::TemporalLag];
+    let refuted: Vec<_> =
+        report.obligations.iter().filter(|o| o.status == Status::Refuted && gate.contains(&o.kind)).collect();
+    if refuted.is_empty() {
+        return Ok(());
+    }
+    let mut lines = Vec::new();
+    for o in refuted {
+        if text.is_empty() {
+            lines.push(format!("{name}: refuted {}: {}", o.id, o.message));
+        } else {
+            let (line, col) = sortie::spec::span::line_col(text, o.span.start);
+            lines.push(format!("{name}:{line}:{col}: refuted {}: {}", o.id, o.message));
+        }
+    }
+    lines.push(format!("{name}: the network is not well formed (`sortie check {name}` shows every obligation)"));
+    Err(crate::rendered(lines.join("\n")))
 }
 
 /// `sortie import FILE [--as-network] [-o OUT]`.

@@ -166,14 +166,31 @@ pub fn simulate(a: &SimulateArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The largest shard summary read: its tables grow with the slices a mission has (a
+/// 300,000-slice study's shard is tens of megabytes), and `validate` bounds them by it.
+const MAX_SHARD_BYTES: u64 = 1 << 30;
+
 fn merge(files: &[PathBuf], json_out: bool, plot: Option<&Path>) -> Result<ExitCode> {
     let mut total: Option<(Value, Summary)> = None;
+    let mut ranges: Vec<(u64, u64, &Path)> = Vec::new();
     for f in files {
-        let text = crate::read(f)?;
+        let text = crate::files::read_text(f, MAX_SHARD_BYTES)?;
         let v: Value = serde_json::from_str(&text).with_context(|| format!("{}: not JSON", f.display()))?;
         let s = Summary::from_json(&v["summary"])
             .ok_or_else(|| anyhow!("{}: not a `simulate --format json` summary", f.display()))?;
-        let mut study = v["study"].clone();
+        let study = v["study"].clone();
+        let (lo, hi) = match (study["range"][0].as_u64(), study["range"][1].as_u64()) {
+            (Some(lo), Some(hi)) if lo <= hi => (lo, hi),
+            _ => bail!("{}: the study has no mission range", f.display()),
+        };
+        let slices =
+            study["slices"].as_u64().ok_or_else(|| anyhow!("{}: the study has no slice count", f.display()))?;
+        let alternatives: Vec<usize> = study["alternatives"]
+            .as_array()
+            .map(|a| a.iter().map(|x| x.as_array().map_or(0, Vec::len)).collect())
+            .unwrap_or_default();
+        s.validate(hi - lo, slices, &alternatives).map_err(|e| anyhow!("{}: {e}", f.display()))?;
+        ranges.push((lo, hi, f));
         match &mut total {
             None => total = Some((study, s)),
             Some((first, t)) => {
@@ -182,16 +199,23 @@ fn merge(files: &[PathBuf], json_out: bool, plot: Option<&Path>) -> Result<ExitC
                 {
                     ensure!(first[key] == study[key], "{}: a shard of another study (`{key}` differs)", f.display());
                 }
-                t.merge(&s);
-                let (lo, hi) = (first["range"][0].as_u64().unwrap_or(0), study["range"][1].as_u64().unwrap_or(0));
-                study = first.clone();
-                study["range"] = json!([lo, hi]);
-                *first = study;
+                t.checked_merge(&s).map_err(|e| anyhow!("{}: {e}", f.display()))?;
             }
         }
     }
     let (mut study, summary) = total.ok_or_else(|| anyhow!("--merge needs files"))?;
+    // The shards must tile the study's missions exactly: no mission twice, none missing.
+    let missions = study["missions"].as_u64().unwrap_or(0);
+    ranges.sort_by_key(|r| (r.0, r.1));
+    let mut next = 0;
+    for &(lo, hi, f) in &ranges {
+        ensure!(lo >= next, "{}: missions {lo}..{hi} overlap another shard's (the same shard twice?)", f.display());
+        ensure!(lo == next, "missions {next}..{lo} are in no shard: a shard is missing");
+        next = hi;
+    }
+    ensure!(next == missions, "missions {next}..{missions} are in no shard: a shard is missing");
     study["shard"] = Value::Null;
+    study["range"] = json!([0, missions]);
     report(&study, &summary, json_out);
     if let Some(p) = plot {
         draw(p, &study, &summary)?;

@@ -394,6 +394,75 @@ impl Summary {
         })
     }
 
+    /// Adds `other` like `merge`, refusing a count that would overflow.
+    pub fn checked_merge(&mut self, other: &Summary) -> Result<(), String> {
+        let probe = [
+            self.missions.checked_add(other.missions),
+            self.slices.checked_add(other.slices),
+            self.failures.checked_add(other.failures),
+            self.healthy_slices.checked_add(other.healthy_slices),
+        ];
+        if probe.iter().any(Option::is_none) || self.eu_units.checked_add(other.eu_units).is_none() {
+            return Err("the merged counts overflow".into());
+        }
+        self.merge(other);
+        Ok(())
+    }
+
+    /// Whether the counts are those of a study of `missions` missions of `slices` slices over
+    /// `alternatives[s]` placements of each of its scenarios: every table of its shape, and
+    /// the totals that bind them equal (an edited or truncated summary fails here).
+    pub fn validate(&self, missions: u64, slices: u64, alternatives: &[usize]) -> Result<(), String> {
+        let n = alternatives.len();
+        let sum = |xs: &[u64]| xs.iter().try_fold(0u64, |a, &x| a.checked_add(x));
+        let sum2 = |xs: &[Vec<u64>]| xs.iter().try_fold(0u64, |a, r| a.checked_add(sum(r)?));
+        let fail = |what: &str| Err(format!("inconsistent counts: {what}"));
+        if self.missions != missions {
+            return fail(&format!("{} missions, the shard's range holds {missions}", self.missions));
+        }
+        if Some(self.slices) != missions.checked_mul(slices) {
+            return fail(&format!("{} slices for {missions} missions of {slices}", self.slices));
+        }
+        if self.confusion.len() != n + 1 || self.confusion.iter().any(|r| r.len() != n) {
+            return fail(&format!("the confusion table is not {} x {n}", n + 1));
+        }
+        if sum2(&self.confusion) != Some(self.slices) {
+            return fail("the confusion table does not add up to the slices");
+        }
+        if self.latency.len() as u64 > slices
+            || self.dwell.len() != n
+            || self.dwell.iter().any(|r| r.len() as u64 > slices)
+        {
+            return fail("a latency or dwell table is longer than a mission");
+        }
+        if self.failures > self.missions
+            || sum(&self.latency).and_then(|l| l.checked_add(self.never)) != Some(self.failures)
+        {
+            return fail("answered and unanswered failures do not add up to the failures");
+        }
+        if self.false_emergency > self.healthy_slices || self.healthy_slices > self.slices {
+            return fail("more false emergencies than healthy slices, or more healthy slices than slices");
+        }
+        for (s, runs) in self.dwell.iter().enumerate() {
+            let decided = sum(&self.confusion[s]);
+            let in_runs =
+                runs.iter().enumerate().try_fold(0u64, |a, (k, &c)| a.checked_add(c.checked_mul(k as u64 + 1)?));
+            if decided != in_runs {
+                return fail(&format!("scenario {s}'s runs do not add up to the slices that decided it"));
+            }
+        }
+        if self.placements.len() != n || self.placements.iter().zip(alternatives).any(|(r, &a)| r.len() > a) {
+            return fail("a placement count names an alternative the scenario does not have");
+        }
+        if sum2(&self.placements).is_none_or(|p| p > self.slices)
+            || self.eu_slices > self.slices
+            || self.infeasible > self.slices
+        {
+            return fail("more placed slices than slices");
+        }
+        Ok(())
+    }
+
     /// The counts `to_json` wrote; `None` when a key is missing or of the wrong type.
     pub fn from_json(v: &Value) -> Option<Summary> {
         let n = |k: &str| v.get(k)?.as_u64();

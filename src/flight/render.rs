@@ -35,7 +35,19 @@ pub enum RenderError {
     Image(PathBuf, image::ImageError),
     /// The frame size is outside 32x32 to 4096x4096.
     Size(u32, u32),
+    /// The frames would hold more than `MAX_RENDERED_PIXELS` pixels in all.
+    TooMuch {
+        /// Frames over every camera.
+        frames: u64,
+        /// Pixels in all.
+        pixels: u64,
+    },
 }
+
+/// The most pixels one render writes (about 4.3 x 10^9: an hour of 720x480 frames at one
+/// per second on each of three cameras); a timeline of a day at 20 frames a second would
+/// write terabytes of PNG.
+pub const MAX_RENDERED_PIXELS: u64 = 1 << 32;
 
 impl std::fmt::Display for RenderError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -43,6 +55,11 @@ impl std::fmt::Display for RenderError {
             RenderError::Io(p, e) => write!(f, "cannot write {}: {e}", p.display()),
             RenderError::Image(p, e) => write!(f, "cannot write {}: {e}", p.display()),
             RenderError::Size(w, h) => write!(f, "{w}x{h}: frames are 32x32 to 4096x4096"),
+            RenderError::TooMuch { frames, pixels } => write!(
+                f,
+                "the timeline needs {frames} frames ({pixels} pixels), more than the limit of {MAX_RENDERED_PIXELS} \
+                 pixels; shorten it, or lower --width/--height or the cameras' rates"
+            ),
         }
     }
 }
@@ -137,6 +154,11 @@ pub fn render(model: &Model, timeline: &Timeline, opts: &Options, out: &Path) ->
     let slices = (timeline.length_s / slice_s - 1e-9).ceil().max(1.0) as u64;
     let (w, h) = (opts.width as usize, opts.height as usize);
     let scale = opts.width as f32 / 720.0;
+    let total: u64 = model.cameras.iter().map(|c| slices.saturating_mul(c.frames_per_slice as u64)).sum();
+    let pixels = total.saturating_mul(opts.width as u64 * opts.height as u64);
+    if pixels > MAX_RENDERED_PIXELS {
+        return Err(RenderError::TooMuch { frames: total, pixels });
+    }
     let mut frames = Vec::new();
     for (c, cam) in model.cameras.iter().enumerate() {
         let dir = out.join(&cam.name);

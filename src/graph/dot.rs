@@ -6,7 +6,7 @@ use crate::model::{NetId, VarKind};
 use std::fmt::Write;
 
 fn quote(s: &str) -> String {
-    format!("\"{}\"", s.replace('\\', "\\\\").replace('"', "\\\""))
+    crate::escape::dot(s)
 }
 
 fn style(kind: VarKind) -> &'static str {
@@ -46,12 +46,14 @@ pub fn dot(g: &Graph, title: &str) -> String {
         for k in members {
             let n = &g.nodes[k];
             let pen = if n.interface { ", penwidth=2.5" } else { "" };
-            let text = format!("{}\\n{} states", n.name, n.states);
+            // The name escaped as a whole; DOT's `\n` line break added after.
+            let label = quote(&n.name);
+            let text = format!("{}\\n{} states\"", &label[..label.len() - 1], n.states);
             let _ = writeln!(
                 out,
-                "    {} [label=\"{}\", tooltip={}, {}{pen}];",
+                "    {} [label={}, tooltip={}, {}{pen}];",
                 id(k),
-                text.replace('"', "\\\""),
+                text,
                 quote(kind_label(n.kind)),
                 style(n.kind)
             );

@@ -8,7 +8,7 @@ use crate::model::{NetId, VarKind};
 use std::fmt::Write;
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    crate::escape::xml(s)
 }
 
 /// Fill colour per kind.

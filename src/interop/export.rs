@@ -62,27 +62,60 @@ fn written(row: &CptRow) -> Vec<Q> {
     row.probs.iter().map(|p| row.written_sum.as_ref().map_or_else(|| p.clone(), |w| p * w)).collect()
 }
 
-/// The full table of `cpt` over `over` (parents and lags), last fastest, the child's
-/// states fastest of all.
-fn table(net: &Network, var: usize, cpt: &Cpt, over: &[Parent]) -> Result<Vec<Q>, ExportError> {
+/// The full table of `cpt` over `over` (parents and lags), last fastest: the row that
+/// covers each configuration (its entries are the child's states, fastest of all).
+fn table<'c>(net: &Network, var: usize, cpt: &'c Cpt, over: &[Parent]) -> Result<Vec<&'c CptRow>, ExportError> {
+    if over == cpt.parents.as_slice() {
+        // The table's own order: the expansion has each configuration's row.
+        let ex = crate::model::expand::expand(net, cpt);
+        return ex
+            .row_of
+            .iter()
+            .map(|r| r.map(|r| &cpt.rows[r]).ok_or_else(|| ExportError::Uncovered(net.vars[var].name.clone())))
+            .collect();
+    }
     let cards: Vec<usize> = over.iter().map(|p| net.vars[p.var].states.len()).collect();
     let n: usize = cards.iter().product();
-    let mut out = Vec::new();
+    let mut out = Vec::with_capacity(n);
     for cfg in 0..n {
         let states = crate::model::expand::decode(cfg, &cards);
         let state_of = |p: Parent| over.iter().position(|o| *o == p).map_or(0, |k| states[k]);
-        let row = row_at(cpt, &state_of).ok_or_else(|| ExportError::Uncovered(net.vars[var].name.clone()))?;
-        out.extend(written(row));
+        out.push(row_at(cpt, &state_of).ok_or_else(|| ExportError::Uncovered(net.vars[var].name.clone()))?);
     }
     Ok(out)
 }
+
+/// Whether two tables hold the same numbers.
+fn same_table(a: &[&CptRow], b: &[&CptRow]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| std::ptr::eq(*x, *y) || written(x) == written(y))
+}
+
+/// A table's entries, space-separated: each row's text is made once however many
+/// configurations it covers (a `default` row can cover a million).
+fn join_table(rows: &[&CptRow], sep: &str) -> String {
+    let mut shown: std::collections::HashMap<*const CptRow, String> = std::collections::HashMap::new();
+    let mut out = String::new();
+    for (k, &row) in rows.iter().enumerate() {
+        if k > 0 {
+            out.push_str(sep);
+        }
+        let text = shown
+            .entry(row as *const CptRow)
+            .or_insert_with(|| written(row).iter().map(show).collect::<Vec<_>>().join(sep));
+        out.push_str(text);
+    }
+    out
+}
+
+/// Tables of more configurations than this are written with a BIF `default` row.
+const BIF_DEFAULT_FROM: usize = 4096;
 
 fn join(qs: &[Q]) -> String {
     qs.iter().map(show).collect::<Vec<_>>().join(" ")
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+    crate::escape::xml(s)
 }
 
 /// Variables in an order where every same-slice parent comes first.
@@ -158,7 +191,7 @@ pub fn to_xdsl(
         }
         let temporals: Vec<Parent> = cpt.parents.iter().filter(|p| p.lag == 1).copied().collect();
         let first = table(dbn, v, start, &statics)?;
-        if temporals.is_empty() && first != table(dbn, v, cpt, &statics)? {
+        if temporals.is_empty() && !same_table(&first, &table(dbn, v, cpt, &statics)?) {
             return Err(ExportError::InitialWithoutTemporal(var.name.clone()));
         }
         let plate = if dynamic { " dynamic=\"plate\"" } else { "" };
@@ -189,14 +222,18 @@ pub fn to_xdsl(
         }
         properties(&mut out, &props);
         parents_elem(&mut out, &statics, &|p| dbn.vars[p].name.clone());
-        let _ = writeln!(out, "      <probabilities>{}</probabilities>", join(&first));
+        let _ = writeln!(out, "      <probabilities>{}</probabilities>", join_table(&first, " "));
         let _ = writeln!(out, "    </cpt>");
         if !temporals.is_empty() {
             let mut over = statics.clone();
             over.extend(&temporals);
             let _ = writeln!(temporal, "    <cpt id=\"{}\" order=\"1\">", esc(&var.name));
             parents_elem(&mut temporal, &temporals, &|p| dbn.vars[p].name.clone());
-            let _ = writeln!(temporal, "      <probabilities>{}</probabilities>", join(&table(dbn, v, cpt, &over)?));
+            let _ = writeln!(
+                temporal,
+                "      <probabilities>{}</probabilities>",
+                join_table(&table(dbn, v, cpt, &over)?, " ")
+            );
             let _ = writeln!(temporal, "    </cpt>");
         }
     }
@@ -327,7 +364,8 @@ fn mcdm_nodes(out: &mut String, dbn: &Network, m: &Network, reads: ReadsName) ->
         properties(out, &props);
         if let Some(c) = cpt {
             parents_elem(out, &c.parents, &|p| ids[p].clone());
-            let _ = writeln!(out, "      <probabilities>{}</probabilities>", join(&table(m, v, c, &c.parents)?));
+            let _ =
+                writeln!(out, "      <probabilities>{}</probabilities>", join_table(&table(m, v, c, &c.parents)?, " "));
         }
         let _ = writeln!(out, "    </{tag}>");
     }
@@ -373,19 +411,37 @@ pub fn to_bif(name: &str, net: &Network) -> Result<String, ExportError> {
         if ps.is_empty() {
             let _ = writeln!(out, "probability ( {} ) {{", v.name);
             let t = table(net, k, cpt, &[])?;
-            let _ = writeln!(out, "  table {};", t.iter().map(show).collect::<Vec<_>>().join(", "));
+            let _ = writeln!(out, "  table {};", join_table(&t, ", "));
         } else {
             let _ = writeln!(out, "probability ( {} | {} ) {{", v.name, ps.join(", "));
             let cards: Vec<usize> = cpt.parents.iter().map(|p| net.vars[p.var].states.len()).collect();
-            let n: usize = cards.iter().product();
-            for cfg in 0..n {
+            let ex = crate::model::expand::expand(net, cpt);
+            let mut text: Vec<Option<String>> = vec![None; cpt.rows.len()];
+            let mut row_text = |r: usize| -> String {
+                text[r]
+                    .get_or_insert_with(|| written(&cpt.rows[r]).iter().map(show).collect::<Vec<_>>().join(", "))
+                    .clone()
+            };
+            // A large table written config by config would be megabytes for one `default`
+            // row: there the row covering the most configurations is BIF's `default`.
+            let default = (ex.row_of.len() > BIF_DEFAULT_FROM).then(|| {
+                let mut count = vec![0usize; cpt.rows.len()];
+                ex.row_of.iter().flatten().for_each(|&r| count[r] += 1);
+                (0..count.len()).max_by_key(|&r| (count[r], std::cmp::Reverse(r)))
+            });
+            let default = default.flatten();
+            for (cfg, row) in ex.row_of.iter().enumerate() {
+                let row = row.ok_or_else(|| ExportError::Uncovered(v.name.clone()))?;
+                if Some(row) == default {
+                    continue;
+                }
                 let states = crate::model::expand::decode(cfg, &cards);
                 let names: Vec<&str> =
                     cpt.parents.iter().zip(&states).map(|(p, &s)| net.vars[p.var].states[s].as_str()).collect();
-                let state_of = |p: Parent| cpt.parents.iter().position(|o| *o == p).map_or(0, |k| states[k]);
-                let row = written(row_at(cpt, &state_of).ok_or_else(|| ExportError::Uncovered(v.name.clone()))?);
-                let _ =
-                    writeln!(out, "  ({}) {};", names.join(", "), row.iter().map(show).collect::<Vec<_>>().join(", "));
+                let _ = writeln!(out, "  ({}) {};", names.join(", "), row_text(row));
+            }
+            if let Some(r) = default {
+                let _ = writeln!(out, "  default {};", row_text(r));
             }
         }
         let _ = writeln!(out, "}}");

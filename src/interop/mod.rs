@@ -118,14 +118,15 @@ pub fn spec_text(imp: &Imported, source: &str, blocks_only: bool) -> String {
     }
     let mut text = String::new();
     if !blocks_only {
-        text.push_str(&format!("// Imported by `sortie import` from {source} (network `{}`).\n", imp.name));
+        let (source, name) = (crate::escape::comment_line(source), crate::escape::comment_line(&imp.name));
+        text.push_str(&format!("// Imported by `sortie import` from {source} (network `{name}`).\n"));
         text.push_str("// A network file: `sortie infer`, `graph` and `export` read it; paste the blocks into a\n");
         text.push_str("// mission (`sortie import --as-network`) to fly it.\n");
     }
     for line in printed.lines() {
         if let Some(var) = declared_var(line) {
             for n in notes.get(var).into_iter().flatten() {
-                text.push_str(&format!("  // {n}\n"));
+                text.push_str(&format!("  // {}\n", crate::escape::comment_line(n)));
             }
         }
         text.push_str(line);

@@ -60,6 +60,7 @@ pub struct Rename {
 pub struct Namespace {
     taken: BTreeSet<String>,
     assigned: BTreeMap<String, String>,
+    next: BTreeMap<String, usize>,
 }
 
 impl Namespace {
@@ -71,10 +72,19 @@ impl Namespace {
         }
         let base = identifier(name);
         let mut id = base.clone();
-        let mut k = 2;
-        while self.taken.contains(&id) {
-            id = format!("{base}_{k}");
-            k += 1;
+        if self.taken.contains(&id) {
+            // Each base remembers its next suffix, so n names that collide cost n steps,
+            // not n^2; the base is cut so that base and suffix stay within the limit.
+            let k = self.next.entry(base.clone()).or_insert(2);
+            loop {
+                let suffix = format!("_{k}");
+                *k += 1;
+                let keep = base.len().min(crate::spec::lex::MAX_IDENT - suffix.len());
+                id = format!("{}{suffix}", &base[..keep]);
+                if !self.taken.contains(&id) {
+                    break;
+                }
+            }
         }
         self.taken.insert(id.clone());
         self.assigned.insert(name.to_string(), id.clone());
@@ -87,5 +97,27 @@ impl Namespace {
     /// The identifier already given to `name`.
     pub fn get(&self, name: &str) -> Option<&str> {
         self.assigned.get(name).map(String::as_str)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_that_collide_stay_distinct_identifiers_within_the_limit() {
+        let mut ns = Namespace::default();
+        let mut renames = Vec::new();
+        let long = "x".repeat(300);
+        let mut seen = BTreeSet::new();
+        // 30,000 names that differ only in characters that become `_`, so all but the
+        // first collide with one base; the long ones are cut at the limit first.
+        for k in 0..30_000u32 {
+            let code: String = (0..15).map(|b| if k >> b & 1 == 1 { '-' } else { '+' }).collect();
+            let name = if k % 2 == 0 { format!("{long}{code}") } else { format!("a{code}") };
+            let id = ns.assign("variable", &name, &mut renames);
+            assert!(id.len() <= crate::spec::lex::MAX_IDENT, "{} bytes: {id}", id.len());
+            assert!(seen.insert(id));
+        }
     }
 }

@@ -62,6 +62,75 @@ fn id_of<'a>(n: roxmltree::Node<'a, '_>) -> R<&'a str> {
     }
 }
 
+/// The deepest element nesting read: the XML parser recurses per level, so a file of
+/// thousands of nested elements would overflow the stack before it says anything.
+pub const MAX_DEPTH: usize = 256;
+
+/// The byte offset of the first element deeper than `limit`, by a scan that only follows
+/// tags (comments, CDATA, declarations and processing instructions skipped).
+fn too_deep(src: &str, limit: usize) -> Option<usize> {
+    let b = src.as_bytes();
+    let mut depth = 0usize;
+    let mut k = 0;
+    while let Some(off) = b[k..].iter().position(|&c| c == b'<') {
+        let at = k + off;
+        let rest = &src[at..];
+        let skip_to = |end: &str| rest.find(end).map(|e| at + e + end.len());
+        let next = if rest.starts_with("<!--") {
+            skip_to("-->")
+        } else if rest.starts_with("<![CDATA[") {
+            skip_to("]]>")
+        } else if rest.starts_with("<?") {
+            skip_to("?>")
+        } else if rest.starts_with("<!") {
+            skip_to(">")
+        } else if rest.starts_with("</") {
+            depth = depth.saturating_sub(1);
+            skip_to(">")
+        } else {
+            // An opening tag; `>` inside a quoted attribute does not end it.
+            let mut quote = None;
+            let mut end = None;
+            for (j, c) in rest.bytes().enumerate().skip(1) {
+                match (quote, c) {
+                    (Some(q), c) if c == q => quote = None,
+                    (Some(_), _) => {}
+                    (None, b'"' | b'\'') => quote = Some(c),
+                    (None, b'>') => {
+                        end = Some(j);
+                        break;
+                    }
+                    _ => {}
+                }
+            }
+            let end = end?;
+            if rest.as_bytes()[end - 1] != b'/' {
+                depth += 1;
+                if depth > limit {
+                    return Some(at);
+                }
+            }
+            Some(at + end + 1)
+        };
+        k = next?;
+    }
+    None
+}
+
+/// A name a `sortie_` property holds (a task, a camera, a figure): it is written into the
+/// spec as it stands, so it must be an identifier, or it could carry any text.
+fn prop_ident(prop: &str, text: &str, n: &Node) -> R<Ident> {
+    let mut chars = text.chars();
+    let ok = chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && text.len() <= crate::spec::lex::MAX_IDENT;
+    if !ok {
+        let shown = crate::escape::comment_line(text);
+        return err("X0010", n.elem, format!("`{prop}` `{shown}` of `{}` is not an identifier", n.id), "here");
+    }
+    Ok(ident(text))
+}
+
 fn ident(name: &str) -> Ident {
     Ident { name: name.to_string(), span: Span::default() }
 }
@@ -70,7 +139,7 @@ fn ident(name: &str) -> Ident {
 fn number(text: &str, at: roxmltree::Node) -> R<Number> {
     let q = match crate::model::num::parse_decimal(text) {
         Ok(q) => q,
-        Err(_) => return err("X0005", at, format!("`{text}` is not a number"), "expected decimal numbers"),
+        Err(e) => return err("X0005", at, e.to_string(), "expected decimal numbers"),
     };
     let spec_form = text.strip_prefix('-').unwrap_or(text);
     let plain = spec_form.split(['e', 'E']).next().unwrap_or("");
@@ -102,6 +171,10 @@ const UNSUPPORTED: &[(&str, &str)] = &[
 
 /// Reads XDSL text.
 pub fn read(src: &str) -> R<Imported> {
+    if let Some(at) = too_deep(src, MAX_DEPTH) {
+        let msg = format!("elements nested deeper than {MAX_DEPTH} levels (an XDSL file needs five)");
+        return Err(Diagnostic::error("X0001", msg, Span::new(at, at), "too deep"));
+    }
     let doc = roxmltree::Document::parse(src).map_err(|e| {
         let pos = e.pos();
         let offset = line_col_offset(src, pos.row as usize, pos.col as usize);
@@ -495,10 +568,10 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
     fn reads(&self, n: &Node) -> R<Option<Run>> {
         let Some(r) = n.props.get("sortie_reads") else { return Ok(None) };
         let (task, camera) = match r.split_once('(') {
-            Some((t, c)) => (t, Some(ident(c.trim_end_matches(')')))),
+            Some((t, c)) => (t, Some(prop_ident("sortie_reads", c.strip_suffix(')').unwrap_or("("), n)?)),
             None => (*r, None),
         };
-        Ok(Some(Run { task: ident(task), camera, span: Span::default() }))
+        Ok(Some(Run { task: prop_ident("sortie_reads", task, n)?, camera, span: Span::default() }))
     }
 
     fn from(&self, n: &Node) -> R<Option<Box<FromClause>>> {
@@ -513,7 +586,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
             .chunks(2)
             .map(|c| Ok((ident(&self.prop_state(n, c[0])?), number(c[1], n.elem)?)))
             .collect::<R<Vec<_>>>()?;
-        Ok(Some(Box::new(FromClause { figure: ident(figure), cuts, span: Span::default() })))
+        Ok(Some(Box::new(FromClause { figure: prop_ident("sortie_from", figure, n)?, cuts, span: Span::default() })))
     }
 
     /// Failures, thresholds and the fallback, kept by `sortie export` as properties.

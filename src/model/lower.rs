@@ -174,6 +174,8 @@ pub(super) struct Cx {
     pub(super) spans: SpanTable,
     /// Lowering a network file: no mission items to resolve against.
     pub(super) network_file: bool,
+    /// CPT entries so far, every table expanded (bounded by `MAX_NETWORK_ENTRIES`).
+    pub(super) entries: usize,
 }
 
 impl Cx {
@@ -194,7 +196,7 @@ impl Cx {
         let q = match parse_decimal(&n.text) {
             Ok(q) => q,
             Err(e) => {
-                self.error("E0100", e, n.span, "not a usable number");
+                self.error("E0100", e.to_string(), n.span, "not a usable number");
                 return None;
             }
         };

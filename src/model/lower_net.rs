@@ -11,6 +11,10 @@ use num_traits::{One, Zero};
 /// Most entries one CPT may expand to (parent configurations x child states).
 pub const MAX_CPT_ENTRIES: usize = 1 << 20;
 
+/// Most entries all of a spec's CPTs may expand to together: a short `otherwise` row can
+/// stand for a million entries, and thousands of them would take minutes to expand.
+pub const MAX_NETWORK_ENTRIES: usize = 1 << 26;
+
 /// Variables allowed per network.
 pub const MAX_VARS: usize = 4096;
 
@@ -588,13 +592,28 @@ impl Cx {
         }
         let child_states = network.vars[child].states.len();
         let configs = parents.iter().try_fold(1usize, |acc, p| acc.checked_mul(network.vars[p.var].states.len()));
-        if configs.and_then(|n| n.checked_mul(child_states)).is_none_or(|n| n > MAX_CPT_ENTRIES) {
+        let entries = configs.and_then(|n| n.checked_mul(child_states));
+        if entries.is_none_or(|n| n > MAX_CPT_ENTRIES) {
             self.error(
                 "E0147",
                 format!("the CPT of `{}` would have more than {MAX_CPT_ENTRIES} entries", c.child.name),
                 c.child.span,
                 "too large",
             );
+            return;
+        }
+        self.entries = self.entries.saturating_add(entries.unwrap_or(0));
+        if self.entries > MAX_NETWORK_ENTRIES {
+            self.error(
+                "E0147",
+                format!(
+                    "with the CPT of `{}` the tables expand to more than {MAX_NETWORK_ENTRIES} entries in all",
+                    c.child.name
+                ),
+                c.child.span,
+                "too large",
+            );
+            self.entries = 0;
             return;
         }
         let mut rows = Vec::new();

@@ -5,7 +5,7 @@
 
 pub mod expand;
 mod lower;
-mod lower_net;
+pub mod lower_net;
 pub use lower::FIELDS;
 pub use lower_net::{MAX_CPT_ENTRIES, patterns};
 pub mod num;

@@ -10,21 +10,77 @@ pub type Q = BigRational;
 /// Largest decimal exponent accepted in a literal, so `1e999999` cannot exhaust memory.
 pub const MAX_EXPONENT: i64 = 400;
 
-/// Parses a literal accepted by the lexer (`-?d+(.d+)?([eE][+-]?d+)?`) exactly.
-pub fn parse_decimal(text: &str) -> Result<Q, String> {
-    let (mantissa, exp) = match text.find(['e', 'E']) {
-        Some(k) => {
-            let e: i64 = text[k + 1..].parse().map_err(|_| format!("bad exponent in `{text}`"))?;
-            (&text[..k], e)
+/// Longest literal accepted (in bytes): a probability needs a few dozen digits, and a
+/// literal of millions of digits would take seconds of big-integer arithmetic.
+pub const MAX_LITERAL: usize = 1000;
+
+/// Why a decimal literal was refused. Every input language (the spec, BIF, XDSL) reads
+/// numbers through `parse_decimal`, so they all refuse the same things.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DecimalError {
+    /// Not `-?digits(.digits)?([eE][+-]?digits)?` (a `_`, a letter, a second point, ...).
+    Syntax(String),
+    /// Longer than `MAX_LITERAL` bytes.
+    TooLong(usize),
+    /// The exponent (after the point's shift) is beyond +/-`MAX_EXPONENT`, or overflows.
+    Exponent(String),
+}
+
+impl std::fmt::Display for DecimalError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DecimalError::Syntax(t) => {
+                write!(f, "`{t}` is not a number (digits, an optional `.digits` and an optional exponent `e-7`)")
+            }
+            DecimalError::TooLong(n) => write!(f, "numeric literal is {n} bytes long, the limit is {MAX_LITERAL}"),
+            DecimalError::Exponent(t) => write!(f, "`{t}` has an exponent beyond +/-{MAX_EXPONENT}"),
         }
-        None => (text, 0),
+    }
+}
+
+impl std::error::Error for DecimalError {}
+
+/// Parses a decimal literal `-?d+(.d+)?([eE][+-]?d+)?` exactly (ASCII digits only: no `_`,
+/// no `+` before the mantissa, no spaces).
+pub fn parse_decimal(text: &str) -> Result<Q, DecimalError> {
+    if text.len() > MAX_LITERAL {
+        return Err(DecimalError::TooLong(text.len()));
+    }
+    let syntax = || DecimalError::Syntax(text.to_string());
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    let (mantissa, exp) = match text.find(['e', 'E']) {
+        Some(k) => (&text[..k], Some(&text[k + 1..])),
+        None => (text, None),
     };
-    let (int, frac) = mantissa.split_once('.').unwrap_or((mantissa, ""));
-    let digits = format!("{int}{frac}");
-    let num: BigInt = digits.parse().map_err(|_| format!("`{text}` is not a number"))?;
-    let exp10 = exp - frac.len() as i64;
-    if exp10.abs() > MAX_EXPONENT {
-        return Err(format!("`{text}` has an exponent beyond +/-{MAX_EXPONENT}"));
+    let unsigned = mantissa.strip_prefix('-').unwrap_or(mantissa);
+    let (int, frac) = unsigned.split_once('.').unwrap_or((unsigned, ""));
+    if !digits(int) || (unsigned.contains('.') && !digits(frac)) {
+        return Err(syntax());
+    }
+    let exp: i64 = match exp {
+        None => 0,
+        Some(e) => {
+            let body = e.strip_prefix(['+', '-']).unwrap_or(e);
+            if !digits(body) {
+                return Err(syntax());
+            }
+            // Too many digits for i64 is beyond the limit anyway.
+            e.parse().map_err(|_| DecimalError::Exponent(text.to_string()))?
+        }
+    };
+    let exp10 = exp.checked_sub(frac.len() as i64).ok_or_else(|| DecimalError::Exponent(text.to_string()))?;
+    if exp10.checked_abs().is_none_or(|e| e > MAX_EXPONENT + MAX_LITERAL as i64) {
+        return Err(DecimalError::Exponent(text.to_string()));
+    }
+    let num: BigInt = format!("{int}{frac}").parse().map_err(|_| syntax())?;
+    let num = if mantissa.starts_with('-') { -num } else { num };
+    // The value's own exponent (where its leading digit sits) is what the limit is about:
+    // `0.000...0001` with many zeros is a small number, not a huge exponent.
+    let leading = int.trim_start_matches('0').len() as i64;
+    let magnitude =
+        if leading > 0 { leading + exp } else { exp - (frac.len() - frac.trim_start_matches('0').len()) as i64 };
+    if !num.is_zero() && magnitude.abs() > MAX_EXPONENT {
+        return Err(DecimalError::Exponent(text.to_string()));
     }
     let pow = BigInt::from(10).pow(exp10.unsigned_abs() as u32);
     Ok(if exp10 >= 0 { Q::from_integer(num * pow) } else { Q::new(num, pow) })
@@ -83,6 +139,19 @@ mod tests {
         assert_eq!(parse_decimal("1e-9").unwrap(), Q::new(1.into(), BigInt::from(10).pow(9)));
         assert_eq!(parse_decimal("2.5E2").unwrap(), Q::from_integer(250.into()));
         assert!(parse_decimal("1e9999").is_err());
+    }
+
+    #[test]
+    fn one_grammar_refuses_what_it_does_not_define() {
+        for bad in ["0.5_", "1_0e-1", "_1", "+1", "1.", ".5", "1e", "1e+", "0x10", "1.2.3", " 1", "1 ", "", "-", "١"] {
+            assert!(matches!(parse_decimal(bad), Err(DecimalError::Syntax(_))), "{bad:?}");
+        }
+        for wraps in ["1e-9223372036854775808", "1e9223372036854775807", "1e99999999999999999999", "5e-401"] {
+            assert!(matches!(parse_decimal(wraps), Err(DecimalError::Exponent(_))), "{wraps:?}");
+        }
+        assert!(matches!(parse_decimal(&"1".repeat(20_000_000)), Err(DecimalError::TooLong(20_000_000))));
+        assert_eq!(parse_decimal("-0.5e+1").unwrap(), Q::from_integer((-5).into()));
+        assert_eq!(parse_decimal("0.00001e-395").unwrap(), Q::new(1.into(), BigInt::from(10).pow(400)));
     }
 
     #[test]

@@ -305,14 +305,19 @@ impl<'m> Cx<'m> {
         let sp = if belief.is_some() { &self.transition } else { &self.initial };
         let plan = &sp.plan;
         let belief = belief.unwrap_or(&[]);
-        let by_state = (0..self.n_states() as u16)
-            .map(|s| {
-                let ind = self.indicators::<bool>(plan, ev, Some(s));
-                eval_exact(plan, &sp.q, &ind, belief)[plan.root as usize].clone()
+        let ind = self.indicators::<bool>(plan, ev, None);
+        let values = eval_exact(plan, &sp.q, &ind, belief);
+        // The root is linear in each of the decision's indicators (all 1 here), so its
+        // derivative by indicator s is P(s, e): one adjoint pass for every state at once.
+        let adjoint = adjoint_exact(plan, &values);
+        let off = plan.indicator_offset[self.decision] as usize;
+        let by_state = (0..self.n_states())
+            .map(|s| match plan.indicator_node.get(off + s).copied().flatten() {
+                Some(node) => adjoint[node as usize].clone(),
+                None => Q::zero(),
             })
             .collect();
-        let ind = self.indicators::<bool>(plan, ev, None);
-        Joint { by_state, total: eval_exact(plan, &sp.q, &ind, belief)[plan.root as usize].clone() }
+        Joint { by_state, total: values[plan.root as usize].clone() }
     }
 
     /// The next belief exactly (the interface outputs over P(e)), for a slice that starts
@@ -460,6 +465,38 @@ fn bool_params(q: &[Q]) -> Vec<bool> {
 }
 
 /// Every node of `plan` in exact rationals, with 0/1 indicators.
+/// The exact adjoint pass: d root / d node for every node, given `eval_exact`'s values.
+pub fn adjoint_exact(plan: &Plan, values: &[Q]) -> Vec<Q> {
+    let mut adjoint = vec![Q::zero(); plan.nodes.len()];
+    let root = plan.root as usize;
+    adjoint[root] = Q::one();
+    for k in (0..=root).rev() {
+        if adjoint[k].is_zero() {
+            continue;
+        }
+        let d = adjoint[k].clone();
+        match plan.nodes[k] {
+            Node::Add(a, b) => {
+                adjoint[a as usize] += &d;
+                adjoint[b as usize] += &d;
+            }
+            Node::Mul(a, b) => {
+                let (a, b) = (a as usize, b as usize);
+                if !values[b].is_zero() {
+                    let x = &d * &values[b];
+                    adjoint[a] += x;
+                }
+                if !values[a].is_zero() {
+                    let y = &d * &values[a];
+                    adjoint[b] += y;
+                }
+            }
+            _ => {}
+        }
+    }
+    adjoint
+}
+
 pub fn eval_exact(plan: &Plan, params: &[Q], ind: &[bool], belief: &[Q]) -> Vec<Q> {
     let mut values: Vec<Q> = Vec::with_capacity(plan.nodes.len());
     for node in &plan.nodes {

@@ -77,7 +77,7 @@ fn units(x: f64, n: u32) -> u64 {
 
 /// The smallest fraction width whose bound proves every golden vector's decision.
 fn smallest_proving(model: &Model) -> Option<u32> {
-    let proves = |n: u32| crate::vectors::generate_bits(model, n).is_some_and(|v| v.unproved == 0);
+    let proves = |n: u32| crate::vectors::proves_bits(model, n) == Some(true);
     let (mut lo, mut hi) = (*crate::fpga::FRAC_BITS.start(), *crate::fpga::FRAC_BITS.end());
     if !proves(hi) {
         return None;

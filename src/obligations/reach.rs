@@ -77,6 +77,7 @@ pub fn scenario_reachable(
     let dead = structurally_dead(cx);
     let elapsed = start.elapsed().as_secs_f64() * 1e3 / cx.n_states().max(1) as f64;
     let states = &cx.net.vars[cx.decision].states;
+    let unfolded = std::cell::OnceCell::new();
     (0..cx.n_states() as u16)
         .map(|s| {
             let name = &states[s as usize];
@@ -95,7 +96,8 @@ pub fn scenario_reachable(
             let (status, message, counterexample) = match &found[s as usize] {
                 Some(trace) => {
                     if opts.robustness {
-                        discharge.robustness = Some(super::robust::trace_decision(cx, &trace.evidence, s));
+                        let u = unfolded.get_or_init(|| super::robust::Unfolded::new(cx));
+                        discharge.robustness = Some(super::robust::trace_decision(cx, u, &trace.evidence, s));
                     }
                     discharge
                         .witnesses

@@ -45,13 +45,15 @@ impl Num for Iv {
 const OCTAVES: u32 = 40;
 const REFINE: u32 = 6;
 
-struct Unfolded {
+pub struct Unfolded {
     initial: (Plan, Vec<f64>),
     transition: (Plan, Vec<f64>),
 }
 
 impl Unfolded {
-    fn new(cx: &Cx<'_>) -> Unfolded {
+    /// The network's slice plans with one parameter per CPT entry (built once per check:
+    /// every witness trace reads the same plans).
+    pub fn new(cx: &Cx<'_>) -> Unfolded {
         let plan = |kind| {
             let p = compile_unfolded(cx.net, kind);
             let f = p.param_values();
@@ -156,8 +158,7 @@ pub fn su_on_failure(cx: &Cx<'_>) -> Robustness {
 }
 
 /// A witness trace's last decision under perturbation (interval filtering along it).
-pub fn trace_decision(cx: &Cx<'_>, trace: &[Evidence], s: u16) -> Robustness {
-    let u = Unfolded::new(cx);
+pub fn trace_decision(cx: &Cx<'_>, u: &Unfolded, trace: &[Evidence], s: u16) -> Robustness {
     let failure_rule =
         s == cx.emergency && trace.last().is_some_and(|ev| super::decisions::observed_failure(cx, ev).is_some());
     if failure_rule {
