@@ -247,7 +247,8 @@ enum Command {
         /// see the runtime rules (failure rule, fallback) act where the proofs fail.
         #[arg(long)]
         allow_refuted: bool,
-        /// Run a spec whose safety claims are unknown (not decided by `check`).
+        /// Run a spec whose safety claims are unknown (not decided by `check`; implied by
+        /// --allow-refuted).
         #[arg(long)]
         allow_unknown: bool,
     },
@@ -284,7 +285,8 @@ enum Command {
         /// Fly a spec whose obligations are refuted.
         #[arg(long)]
         allow_refuted: bool,
-        /// Fly a spec whose safety claims are unknown (not decided by `check`).
+        /// Fly a spec whose safety claims are unknown (not decided by `check`; implied by
+        /// --allow-refuted).
         #[arg(long)]
         allow_unknown: bool,
     },
@@ -545,7 +547,8 @@ pub(crate) fn load_checked(path: &Path) -> Result<sortie::model::Model> {
 pub(crate) struct Gate {
     /// Run a spec with refuted obligations (`--allow-refuted`).
     pub refuted: bool,
-    /// Run a spec whose safety claims are unknown (`--allow-unknown`).
+    /// Run a spec whose safety claims are unknown (`--allow-unknown`; `--allow-refuted`
+    /// implies it).
     pub unknown: bool,
 }
 
@@ -587,14 +590,17 @@ pub(crate) fn load(path: &Path, gate: Gate) -> Result<sortie::model::Model> {
         .collect();
     if !unknown.is_empty() {
         let list = unknown.join("\n");
-        if !gate.unknown {
+        // `--allow-refuted` already runs a spec whose claims do not all hold.
+        if !gate.unknown && !gate.refuted {
             let why = format!(
                 "{name}: safety claims are unknown (not proved); the engine runs only specs whose safety claims \
                  are proved (--allow-unknown runs it anyway)"
             );
             return Err(crate::rendered(format!("{list}\n{why}")));
         }
-        eprintln!("{list}\n{name}: safety claims unknown, running anyway (--allow-unknown)");
+        if !gate.refuted {
+            eprintln!("{list}\n{name}: safety claims unknown, running anyway (--allow-unknown)");
+        }
     }
     Ok(checked.model.expect("checked clean").0)
 }

@@ -48,7 +48,8 @@ pub struct SimulateArgs {
     /// Fly a spec whose obligations are refuted.
     #[arg(long)]
     pub allow_refuted: bool,
-    /// Fly a spec whose safety claims are unknown (not decided by `check`).
+    /// Fly a spec whose safety claims are unknown (not decided by `check`; implied by
+    /// --allow-refuted).
     #[arg(long)]
     pub allow_unknown: bool,
     /// The true failure, `VAR=STATE` of the world (e.g. `health=failed`); by default a

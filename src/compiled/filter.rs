@@ -229,6 +229,7 @@ impl<'a, T: Real> Filter<'a, T> {
     pub fn step(&mut self, evidence: &[Option<u16>]) -> Result<SliceSummary<T>, StepError> {
         let plan = self.plan();
         match self.evidence_mass(evidence)? {
+            Mass::Linear(p_e) if p_e <= T::zero() => Err(StepError::ImpossibleEvidence),
             Mass::Linear(p_e) => {
                 backward(plan.nodes, plan.root, self.mem.values, self.mem.adjoint)?;
                 // `conclude` reads the passes through accessors (a batch of lanes passes its own).
@@ -244,7 +245,7 @@ impl<'a, T: Real> Filter<'a, T> {
                 // are the linear pass's quotients, so `conclude` divides by one.
                 let values = core::mem::take(&mut self.mem.values);
                 let adjoint = core::mem::take(&mut self.mem.adjoint);
-                let summary = match (T::as_f64_mut(values), T::as_f64_mut(adjoint)) {
+                let summary = match (T::as_f64(&*values), T::as_f64(&*adjoint)) {
                     (Some(v), Some(a)) => {
                         let scaled = |xs: &[f64], n: usize| xs.get(n).map(|&x| T::from_f64(libm::exp(x - ln_p)));
                         let s = self.conclude(T::one(), |n| scaled(a, n), |n| scaled(v, n));
@@ -259,6 +260,8 @@ impl<'a, T: Real> Filter<'a, T> {
                     }
                     _ => Err(MALFORMED),
                 };
+                self.mem.values = values;
+                self.mem.adjoint = adjoint;
                 summary
             }
         }

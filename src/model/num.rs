@@ -69,19 +69,11 @@ pub fn parse_decimal(text: &str) -> Result<Q, DecimalError> {
         }
     };
     let exp10 = exp.checked_sub(frac.len() as i64).ok_or_else(|| DecimalError::Exponent(text.to_string()))?;
-    if exp10.checked_abs().is_none_or(|e| e > MAX_EXPONENT + MAX_LITERAL as i64) {
+    if exp10.checked_abs().is_none_or(|e| e > MAX_EXPONENT) {
         return Err(DecimalError::Exponent(text.to_string()));
     }
     let num: BigInt = format!("{int}{frac}").parse().map_err(|_| syntax())?;
     let num = if mantissa.starts_with('-') { -num } else { num };
-    // The value's own exponent (where its leading digit sits) is what the limit is about:
-    // `0.000...0001` with many zeros is a small number, not a huge exponent.
-    let leading = int.trim_start_matches('0').len() as i64;
-    let magnitude =
-        if leading > 0 { leading + exp } else { exp - (frac.len() - frac.trim_start_matches('0').len()) as i64 };
-    if !num.is_zero() && magnitude.abs() > MAX_EXPONENT {
-        return Err(DecimalError::Exponent(text.to_string()));
-    }
     let pow = BigInt::from(10).pow(exp10.unsigned_abs() as u32);
     Ok(if exp10 >= 0 { Q::from_integer(num * pow) } else { Q::new(num, pow) })
 }

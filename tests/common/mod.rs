@@ -3,7 +3,9 @@
 
 #![allow(dead_code)] // Each test binary uses its own subset.
 
+pub mod bounded;
 pub mod random;
+pub mod scenarios;
 
 use sortie::model::expand::decode;
 use sortie::model::{Cpt, CptRow, Model, Parent, Q, RowMatch};
