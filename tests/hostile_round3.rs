@@ -237,6 +237,9 @@ fn infer_refuses_cyclic_negative_and_duplicate_state_networks_in_every_language(
     let end = at + xdsl[at..].find("<probabilities>").unwrap();
     let mut cyclic = xdsl.clone();
     cyclic.replace_range(end..end, "<parents>tub</parents>\n            ");
+    let table = "0.0100000000000000 0.9900000000000000</probabilities>";
+    let t = end + cyclic[end..].find(table).unwrap();
+    cyclic.replace_range(t..t + table.len(), "0.01 0.99 0.01 0.99</probabilities>");
     let cyc = scratch("r3_cyclic.xdsl", &cyclic);
     refused(&bounded(&["infer", p(&cyc)]), "cyclic XDSL", "cycle");
     let neg = scratch(
@@ -302,18 +305,15 @@ fn xdsl_names_and_properties_cannot_inject_into_the_imported_spec() {
     let inf = bounded(&["infer", p(&f), "--format", "json"]);
     let v: serde_json::Value = serde_json::from_str(&inf.stdout).unwrap();
     assert_eq!(v["marginals"].as_object().unwrap().len(), 8, "{}", inf.stdout);
-    let evil = read("tests/interop/umbrella_dbn.xdsl");
-    if evil.contains("<property") {
-        return;
-    }
-    let with_reads = read("tests/interop/sensors_static.xdsl");
+    // A `sortie_reads` property, as `export` writes them, holding spec text.
+    let with_reads = bounded(&["export", &file("spec/uav_case_study.mission"), "--to", "xdsl"]).stdout;
     let at = with_reads.find("id=\"sortie_reads\">").map(|k| k + "id=\"sortie_reads\">".len());
-    let Some(at) = at else { panic!("the sensors fixture has a sortie_reads property") };
+    let Some(at) = at else { panic!("the exported case study has a sortie_reads property") };
     let end = at + with_reads[at..].find('<').unwrap();
     let mut forged = with_reads.clone();
     forged.replace_range(at..end, "task\n  chance EVIL {e}");
     let f = scratch("r3_reads.xdsl", &forged);
-    refused(&bounded(&["import", p(&f)]), "sortie_reads injection", "X0010");
+    refused(&bounded(&["import", p(&f), "--as-network"]), "sortie_reads injection", "X0010");
 }
 
 // --- 7. Deep XML. ------------------------------------------------------------------------------
@@ -362,11 +362,12 @@ fn small_inputs_with_huge_expansions_end_quickly() {
     for args in [vec!["infer", p(&f)], vec!["import", p(&f)], vec!["export", p(&f), "--to", "xdsl"]] {
         refused(&bounded(&args), &format!("{args:?}"), "entries in all");
     }
-    // 30,000 ids that all become `n_` collide; renaming is linear and stays within 128 bytes.
+    // 4,000 ids that collide after renaming (a network holds at most 4,096 variables;
+    // the library test collides 30,000); renaming is linear and stays within 128 bytes.
     let mut x = String::from("<?xml version=\"1.0\"?>\n<smile version=\"1.0\" id=\"n\">\n<nodes>\n");
-    let long = "x".repeat(300);
-    for k in 0..30_000u32 {
-        let code: String = (0..15).map(|b| if k >> b & 1 == 1 { '-' } else { '+' }).collect();
+    let long = "x".repeat(125);
+    for k in 0..4_000u32 {
+        let code: String = (0..12).map(|b| if k >> b & 1 == 1 { '-' } else { '+' }).collect();
         let id = if k % 2 == 0 { format!("{long}{code}") } else { format!("n{code}") };
         x += &format!(
             "<cpt id=\"{id}\"><state id=\"a\" /><state id=\"b\" /><probabilities>0.5 0.5</probabilities></cpt>\n"
@@ -389,7 +390,7 @@ fn a_stray_frame_number_and_a_day_long_timeline_are_refused_not_flown() {
     let cam = d.join("front");
     std::fs::create_dir_all(&cam).unwrap();
     let frame = image::GrayImage::new(64, 48);
-    frame.save(cam.join("frame000000.png")).unwrap();
+    frame.save(cam.join("frame000000000000000000.png")).unwrap();
     frame.save(cam.join("frame999999999999999999.png")).unwrap();
     let spec = file("spec/uav_case_study.mission");
     let arg = format!("front={}", p(&cam));
@@ -677,7 +678,11 @@ fn forged_bundles_are_refused_with_an_offset_even_with_a_valid_checksum() {
     f.set_len(3 << 30).unwrap();
     use std::io::Write;
     (&f).write_all(b"SRTMISN\0").unwrap();
-    refused(&bounded(&["run", p(&sparse), "--trace", &trace]), "a sparse 3 GB bundle", "invalid bundle at byte 16");
+    refused(
+        &bounded(&["run", p(&sparse), "--trace", &trace]),
+        "a sparse 3 GB bundle",
+        "invalid bundle at byte 16: the bundle declares 0 bytes",
+    );
     std::fs::remove_file(&sparse).unwrap();
 }
 

@@ -92,6 +92,6 @@ fn generator_arguments_out_of_range_are_clear_errors() {
     let o = common::sortie(&["vectors", own.to_str().unwrap(), "--out", inside.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("is the input"), "{err}");
+    assert!(err.contains("holds the input"), "{err}");
     assert!(!inside.join("inputs.hex").exists(), "no output is written when one would overwrite the spec");
 }

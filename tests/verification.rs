@@ -186,7 +186,11 @@ fn junit_output_is_well_formed_with_one_testcase_per_obligation() {
         let cases: Vec<_> = doc.descendants().filter(|n| n.has_tag_name("testcase")).collect();
         assert_eq!(cases.len(), obligations.len(), "{spec}");
         let failures = cases.iter().filter(|c| c.children().any(|n| n.has_tag_name("failure"))).count();
-        let refuted = obligations.iter().filter(|o| o["status"] == "refuted").count();
+        // Refuted claims fail, and so do unknown safety claims (a CI gate must not pass them).
+        let safety =
+            |o: &&Value| ["su_on_failure", "su_reachable", "placement_fits"].contains(&o["kind"].as_str().unwrap());
+        let refuted =
+            obligations.iter().filter(|o| o["status"] == "refuted" || (o["status"] == "unknown" && safety(o))).count();
         assert_eq!(failures, refuted, "{spec}");
         let suite = doc.descendants().find(|n| n.has_tag_name("testsuite")).unwrap();
         assert_eq!(suite.attribute("failures"), Some(refuted.to_string().as_str()));

@@ -260,15 +260,17 @@ fn read_bundle(path: &Path) -> Result<AlignedBytes> {
         bail!("{}: invalid bundle at byte {}: the bundle is truncated", path.display(), meta.len());
     }
     let declared = u64::from(u32::from_le_bytes([head[16], head[17], head[18], head[19]]));
-    if declared != meta.len() || declared > MAX_BYTES as u64 {
+    // A file longer than its header says is refused unread; a shorter one is read (it is
+    // smaller than the header's length) so the core reader says where it is truncated.
+    if meta.len() > declared || meta.len() > MAX_BYTES as u64 {
         bail!(
-            "{}: invalid bundle at byte 16: the header declares {declared} bytes, the file holds {}",
+            "{}: invalid bundle at byte 16: the bundle declares {declared} bytes but the file holds {}",
             path.display(),
             meta.len()
         );
     }
     let file = std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
-    AlignedBytes::read_from(file, declared as usize).with_context(|| format!("cannot read {}", path.display()))
+    AlignedBytes::read_from(file, meta.len() as usize).with_context(|| format!("cannot read {}", path.display()))
 }
 
 /// Opens a bundle for `run`: validated by the core reader (an invalid one is an error with

@@ -275,11 +275,11 @@ pub struct OutputDir {
 impl OutputDir {
     /// Refuses `out` where `begin` would, before any work is done.
     pub fn check(out: &Path, inputs: &[&Path]) -> Result<()> {
+        if out.exists() && !out.is_dir() {
+            bail!("{} exists and is not a folder", out.display());
+        }
         check_output(out, inputs)?;
         if out.exists() {
-            if !out.is_dir() {
-                bail!("{} exists and is not a folder", out.display());
-            }
             let mut entries = std::fs::read_dir(out).with_context(|| format!("cannot read {}", out.display()))?;
             if entries.next().is_some() && !out.join(MANIFEST).is_file() {
                 bail!("{} holds files sortie did not write (no {MANIFEST}); give a new or empty folder", out.display());
