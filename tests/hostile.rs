@@ -6,13 +6,10 @@
 
 mod common;
 
-use common::bounded::{Out, bounded, bounded_with};
+use common::bounded::{bounded, bounded_with};
 use common::scratch;
-use std::io::Read;
-use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::Command;
 
 fn case_study() -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/spec/uav_case_study.mission")).unwrap()

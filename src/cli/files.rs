@@ -22,7 +22,7 @@ pub fn decode(bytes: Vec<u8>) -> Result<String> {
         return String::from_utf8(rest.to_vec()).map_err(|e| not_utf8(e.utf8_error().valid_up_to() + 3));
     }
     let utf16 = |big: bool, body: &[u8]| -> Result<String> {
-        if body.len() % 2 != 0 {
+        if !body.len().is_multiple_of(2) {
             bail!("UTF-16 text with an odd number of bytes");
         }
         let units = body
