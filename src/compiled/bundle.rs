@@ -416,10 +416,21 @@ fn is_sum(nodes: &[Node], k: u32, outs: &[u32], budget: &mut u64) -> bool {
     }
 }
 
-/// Probabilities in [0, 1]; a positive one at least the format's smallest normal value
-/// (a subnormal f64 parameter would lose its digits; `unit_interval` refutes the spec).
+/// Probabilities in [0, 1].
 fn probabilities<T: Real>(off: usize, xs: &[T], s: Section) -> Result<(), BundleError> {
-    let bad = |x: &T| !x.is_finite() || *x < T::zero() || *x > T::one() || (*x > T::zero() && !x.normal());
+    let bad = |x: &T| !x.is_finite() || *x < T::zero() || *x > T::one();
+    match xs.iter().position(bad) {
+        Some(k) => err(off + k * core::mem::size_of::<T>(), Problem::Number(s)),
+        None => Ok(()),
+    }
+}
+
+/// A plan's parameters: probabilities, and a positive one at least the format's smallest
+/// normal value (a subnormal f64 parameter has lost its digits; `unit_interval` refutes
+/// the spec). Tabulated tables such as the prediction may hold products that small.
+fn parameters<T: Real>(off: usize, xs: &[T], s: Section) -> Result<(), BundleError> {
+    probabilities(off, xs, s)?;
+    let bad = |x: &T| *x > T::zero() && !x.normal();
     match xs.iter().position(bad) {
         Some(k) => err(off + k * core::mem::size_of::<T>(), Problem::Number(s)),
         None => Ok(()),
@@ -628,7 +639,7 @@ impl<'a, T: Real + AnyBitPattern> Bundle<'a, T> {
         let n_ind = scalars[Scalar::Indicators as usize] as usize;
         let (n_off, nodes) = r.nodes(s.nodes)?;
         let (p_off, params) = r.array::<T>(s.params)?;
-        probabilities(p_off, params, s.params)?;
+        parameters(p_off, params, s.params)?;
         for (k, node) in nodes.iter().enumerate() {
             let at = n_off + 12 * k;
             let in_range = match *node {

@@ -228,43 +228,38 @@ impl<'a, T: Real> Filter<'a, T> {
     /// reported as `MalformedPlan`, never a panic, but may leave the belief half written.
     pub fn step(&mut self, evidence: &[Option<u16>]) -> Result<SliceSummary<T>, StepError> {
         let plan = self.plan();
-        match self.evidence_mass(evidence)? {
-            Mass::Linear(p_e) if p_e <= T::zero() => Err(StepError::ImpossibleEvidence),
-            Mass::Linear(p_e) => {
-                backward(plan.nodes, plan.root, self.mem.values, self.mem.adjoint)?;
-                // `conclude` reads the passes through accessors (a batch of lanes passes its own).
-                let values = core::mem::take(&mut self.mem.values);
-                let adjoint = core::mem::take(&mut self.mem.adjoint);
-                let summary = self.conclude(p_e, |n| adjoint.get(n).copied(), |n| values.get(n).copied());
-                self.mem.values = values;
-                self.mem.adjoint = adjoint;
-                summary
-            }
-            Mass::Ln(ln_p) => {
-                // The log passes left ln values and ln adjoints; normalised by ln P(e) they
-                // are the linear pass's quotients, so `conclude` divides by one.
-                let values = core::mem::take(&mut self.mem.values);
-                let adjoint = core::mem::take(&mut self.mem.adjoint);
-                let summary = match (T::as_f64(&*values), T::as_f64(&*adjoint)) {
-                    (Some(v), Some(a)) => {
-                        let scaled = |xs: &[f64], n: usize| xs.get(n).map(|&x| T::from_f64(libm::exp(x - ln_p)));
-                        let s = self.conclude(T::one(), |n| scaled(a, n), |n| scaled(v, n));
-                        s.map(|s| {
-                            self.log_likelihood += ln_p;
-                            SliceSummary {
-                                p_evidence: T::from_f64(libm::exp(ln_p)),
-                                log_likelihood: self.log_likelihood,
-                                ..s
-                            }
-                        })
-                    }
-                    _ => Err(MALFORMED),
-                };
-                self.mem.values = values;
-                self.mem.adjoint = adjoint;
-                summary
-            }
+        let mass = self.evidence_mass(evidence)?;
+        match mass {
+            Mass::Linear(p_e) if p_e <= T::zero() => return Err(StepError::ImpossibleEvidence),
+            Mass::Linear(_) => backward(plan.nodes, plan.root, self.mem.values, self.mem.adjoint)?,
+            // The log passes have run already (`evidence_mass`).
+            Mass::Ln(_) => {}
         }
+        // `conclude` reads the passes through accessors (a batch of lanes passes its own).
+        let values = core::mem::take(&mut self.mem.values);
+        let adjoint = core::mem::take(&mut self.mem.adjoint);
+        let summary = match mass {
+            Mass::Linear(p_e) => self.conclude(p_e, |n| adjoint.get(n).copied(), |n| values.get(n).copied()),
+            // Log values and adjoints normalised by ln P(e) are the linear pass's quotients,
+            // so `conclude` divides by one; the likelihood takes ln P(e) itself.
+            Mass::Ln(ln_p) => match (T::as_f64(&*values), T::as_f64(&*adjoint)) {
+                (Some(v), Some(a)) => {
+                    let scaled = |xs: &[f64], n: usize| xs.get(n).map(|&x| T::from_f64(libm::exp(x - ln_p)));
+                    self.conclude(T::one(), |n| scaled(a, n), |n| scaled(v, n)).map(|s| {
+                        self.log_likelihood += ln_p;
+                        SliceSummary {
+                            p_evidence: T::from_f64(libm::exp(ln_p)),
+                            log_likelihood: self.log_likelihood,
+                            ..s
+                        }
+                    })
+                }
+                _ => Err(MALFORMED),
+            },
+        };
+        self.mem.values = values;
+        self.mem.adjoint = adjoint;
+        summary
     }
 
     /// The plan of the next slice (the initial one at slice 0).

@@ -120,11 +120,7 @@ fn too_deep(src: &str, limit: usize) -> Option<usize> {
 /// A name a `sortie_` property holds (a task, a camera, a figure): it is written into the
 /// spec as it stands, so it must be an identifier, or it could carry any text.
 fn prop_ident(prop: &str, text: &str, n: &Node) -> R<Ident> {
-    let mut chars = text.chars();
-    let ok = chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
-        && text.len() <= crate::spec::lex::MAX_IDENT;
-    if !ok {
+    if !crate::spec::lex::is_identifier(text) {
         let shown = crate::escape::comment_line(text);
         return err("X0010", n.elem, format!("`{prop}` `{shown}` of `{}` is not an identifier", n.id), "here");
     }

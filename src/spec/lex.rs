@@ -96,6 +96,11 @@ pub fn skip(mut i: In<'_>) -> In<'_> {
     }
 }
 
+/// Whether `s` as a whole is an identifier the lexer reads (within `MAX_IDENT`).
+pub fn is_identifier(s: &str) -> bool {
+    s.starts_with(is_ident_start) && s.chars().all(is_ident_char) && s.len() <= MAX_IDENT
+}
+
 fn is_ident_start(c: char) -> bool {
     c.is_ascii_alphabetic() || c == '_'
 }
