@@ -23,6 +23,8 @@ pub mod infer;
 #[cfg(feature = "std")]
 pub mod interop;
 #[cfg(feature = "std")]
+pub mod learn;
+#[cfg(feature = "std")]
 pub mod model;
 #[cfg(feature = "std")]
 pub mod obligations;

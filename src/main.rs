@@ -12,6 +12,8 @@ mod fly;
 mod infer;
 #[path = "cli/interop.rs"]
 mod interop;
+#[path = "cli/learn.rs"]
+mod learn;
 #[path = "cli/plot.rs"]
 mod plot;
 #[path = "cli/report.rs"]
@@ -311,6 +313,61 @@ enum Command {
         #[arg(long)]
         truth: Option<PathBuf>,
     },
+    /// Smooth a trace: every variable's posterior in every slice given the whole trace
+    /// (fixed-interval smoothing), and with --viterbi the most probable history of the
+    /// unobserved variables. A trace may hold labels of hidden variables and several
+    /// flights (each from t = 0).
+    #[command(
+        after_help = "Examples:\n  sortie smooth spec/uav_case_study.mission --trace spec/traces/case_study.csv\n  sortie smooth spec/uav_case_study.mission --trace spec/traces/case_study.csv --viterbi --format json\n"
+    )]
+    Smooth {
+        /// A `.mission` spec or network file, a `.bif` or an `.xdsl` network.
+        spec: PathBuf,
+        /// The evidence: `run`'s trace format.
+        #[arg(long)]
+        trace: PathBuf,
+        /// Output format.
+        #[arg(long, value_enum, default_value_t = learn::SmoothFormat::Text)]
+        format: learn::SmoothFormat,
+        /// Also the most probable joint history (max-product) and its log-probability.
+        #[arg(long)]
+        viterbi: bool,
+    },
+    /// Learn a spec's tables from flight logs: exact counts where a table is fully
+    /// observed, EM over hidden and missing values elsewhere (the E-step is the exact
+    /// smoother). Writes the spec with only its table numbers changed, each learned row
+    /// commented with the data it rests on, and a report with 95% credible intervals.
+    #[command(
+        after_help = "Examples:\n  sortie trace spec/uav_case_study.mission --slices 1000 --seed 1 --truth labels.csv > log.csv\n  sortie learn spec/uav_case_study.mission --data labels.csv -o learned.mission --report learned.json\n  sortie learn spec/uav_case_study.mission --data log.csv -o learned.mission --prior dirichlet=1 --fix scenario\n"
+    )]
+    Learn {
+        /// A `.mission` spec or network file, a `.bif` or an `.xdsl` network.
+        spec: PathBuf,
+        /// Flight logs in `run`'s trace format; columns may name hidden variables (labels);
+        /// an empty cell is missing; `t` going back to 0 starts the next flight.
+        #[arg(long, required = true, num_args = 1..)]
+        data: Vec<PathBuf>,
+        /// The learned spec.
+        #[arg(long, short)]
+        output: PathBuf,
+        /// Write the report (JSON): the log-likelihood history and every learned row with
+        /// its count and 95% credible interval.
+        #[arg(long)]
+        report: Option<PathBuf>,
+        /// The prior of every learned row: `none` (maximum likelihood), `dirichlet=A` (A
+        /// pseudo-counts per entry) or `bdeu=ESS`.
+        #[arg(long, default_value = "none", value_parser = learn::parse_prior)]
+        prior: sortie::learn::em::Prior,
+        /// Largest number of EM iterations.
+        #[arg(long, default_value_t = 100)]
+        iterations: u32,
+        /// Stop EM when an iteration gains less log-likelihood than this.
+        #[arg(long, default_value_t = 1e-6)]
+        tolerance: f64,
+        /// Keep these variables' tables as written.
+        #[arg(long, num_args = 1..)]
+        fix: Vec<String>,
+    },
     /// Print a compiled plan: the text dump, or the binary form with `--output FILE.bin`.
     #[command(
         after_help = "Examples:\n  sortie plan spec/uav_case_study.mission --slice initial\n  sortie plan tests/reference/bnlearn/asia.bif -o asia.bin\n"
@@ -479,6 +536,19 @@ fn main() -> ExitCode {
             run::plan(&net, slice, output.as_deref(), max_entries.into())
         }
         Command::Simulate(args) => simulate::simulate(&args),
+        Command::Smooth { spec, trace, format, viterbi } => learn::smooth(&spec, &trace, format, viterbi),
+        Command::Learn { spec, data, output, report, prior, iterations, tolerance, fix } => {
+            learn::learn(&learn::LearnArgs {
+                spec: &spec,
+                data: &data,
+                output: &output,
+                report: report.as_deref(),
+                prior,
+                iterations,
+                tolerance,
+                fix: &fix,
+            })
+        }
         Command::Fly { format, explain, .. } if explain && format != run::RunFormat::Text => {
             Err(anyhow::anyhow!("--explain is a text report; drop --format or use --format text"))
         }

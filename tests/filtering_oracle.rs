@@ -6,6 +6,7 @@ mod common;
 
 use proptest::prelude::*;
 use sortie::engine::Engine;
+use sortie::learn::smooth::Smoother;
 use sortie::model::expand::decode;
 use sortie::model::{Cpt, CptRow, Network, Parent, Q, RowMatch, Var, VarKind};
 
@@ -112,6 +113,21 @@ fn prob(c: &Cpt, v: usize, slice: &[usize], before: Option<&[usize]>) -> f64 {
     sortie::model::num::to_f64(&row.probs[slice[v]])
 }
 
+/// The unrolled network's probability of a joint assignment of slices 0..k.
+fn unrolled(net: &Network, slices: &[&[usize]]) -> f64 {
+    let mut p = 1.0;
+    for (k, slice) in slices.iter().enumerate() {
+        for v in 0..net.vars.len() {
+            p *= if k == 0 {
+                prob(net.initial[v].as_ref().unwrap(), v, slice, None)
+            } else {
+                prob(net.cpt[v].as_ref().unwrap(), v, slice, Some(slices[k - 1]))
+            };
+        }
+    }
+    p
+}
+
 /// The oracle, written for clarity: every assignment of slices 0..=last, weighted by the
 /// unrolled network, evidence applied to slices 0..=t. Returns P(e_0..t), the marginals at
 /// slice t given e_0..t, and (when last = t + 1) the decision variable at t + 1.
@@ -129,16 +145,7 @@ fn enumerate(net: &Network, evidence: &[Vec<Option<usize>>], t: usize, last: usi
         if (0..=t).any(|k| evidence[k].iter().zip(slices[k]).any(|(e, &xv)| e.is_some_and(|e| e != xv))) {
             continue;
         }
-        let mut p = 1.0;
-        for (k, slice) in slices.iter().enumerate() {
-            for v in 0..n {
-                p *= if k == 0 {
-                    prob(net.initial[v].as_ref().unwrap(), v, slice, None)
-                } else {
-                    prob(net.cpt[v].as_ref().unwrap(), v, slice, Some(slices[k - 1]))
-                };
-            }
-        }
+        let p = unrolled(net, &slices);
         p_e += p;
         for v in 0..n {
             marg[v][slices[t][v]] += p;
@@ -215,4 +222,92 @@ fn umbrella_world_matches_the_textbook() {
     let p2 = engine.step(&seen).unwrap().posterior[0];
     assert!((p1 - 0.818).abs() < 5e-4, "day 1: {p1}");
     assert!((p2 - 0.883).abs() < 5e-4, "day 2: {p2}");
+}
+
+/// The smoothing oracle: every assignment of slices 0..T-1 with all the evidence applied.
+/// Returns P(e), per slice the marginals given all the evidence, and the most probable
+/// assignment with its probability and the runner-up's.
+#[allow(clippy::type_complexity)]
+fn enumerate_all(net: &Network, evidence: &[Vec<Option<usize>>]) -> (f64, Vec<Vec<Vec<f64>>>, Vec<usize>, f64, f64) {
+    let cards: Vec<usize> = net.vars.iter().map(|v| v.states.len()).collect();
+    let n = cards.len();
+    let len = evidence.len();
+    let all_cards: Vec<usize> = (0..len).flat_map(|_| cards.iter().copied()).collect();
+    let total: usize = all_cards.iter().product();
+    let mut p_e = 0.0;
+    let mut marg: Vec<Vec<Vec<f64>>> = (0..len).map(|_| cards.iter().map(|&c| vec![0.0; c]).collect()).collect();
+    let (mut best, mut best_p, mut second_p) = (Vec::new(), 0.0, 0.0);
+    for idx in 0..total {
+        let x = decode(idx, &all_cards);
+        let slices: Vec<&[usize]> = x.chunks(n).collect();
+        if (0..len).any(|k| evidence[k].iter().zip(slices[k]).any(|(e, &xv)| e.is_some_and(|e| e != xv))) {
+            continue;
+        }
+        let p = unrolled(net, &slices);
+        p_e += p;
+        for (k, slice) in slices.iter().enumerate() {
+            for v in 0..n {
+                marg[k][v][slice[v]] += p;
+            }
+        }
+        if p > best_p {
+            second_p = best_p;
+            best_p = p;
+            best = x.clone();
+        } else if p > second_p {
+            second_p = p;
+        }
+    }
+    for m in marg.iter_mut().flatten().flatten() {
+        *m /= p_e;
+    }
+    (p_e, marg, best, best_p, second_p)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(150))]
+
+    /// Smoothing and the most probable history against enumeration of the unrolled network;
+    /// the last slice's smoothed marginals are the filter's.
+    #[test]
+    fn smoothing_and_viterbi_equal_unrolled_enumeration(d in dbn()) {
+        let net = network(&d);
+        let n = net.vars.len();
+        let (p_e, marg, best, best_p, second_p) = enumerate_all(&net, &d.evidence);
+        let evidence: Vec<Option<u16>> = d.evidence.iter().flatten().map(|e| e.map(|s| s as u16)).collect();
+        let smoother = Smoother::new(&net);
+        let smoothed = smoother.smooth(&evidence);
+        let Ok(smoothed) = smoothed else {
+            prop_assert!(p_e == 0.0, "smoothing refused evidence of probability {}", p_e);
+            return Ok(());
+        };
+        prop_assert!(p_e > 0.0);
+        prop_assert!((smoothed.log_likelihood - p_e.ln()).abs() <= 1e-12 * p_e.ln().abs().max(1.0));
+        let offsets = &smoother.initial.plan.indicator_offset;
+        for (t, want) in marg.iter().enumerate() {
+            for (v, want) in want.iter().enumerate() {
+                let start = t * smoother.n_indicators() + offsets[v] as usize;
+                let got = &smoothed.marginals[start..start + want.len()];
+                prop_assert!(close(got, want), "t={} x{}: {:?} vs {:?}", t, v, got, want);
+            }
+        }
+        // Checkpointed every other slice, the same numbers.
+        let again = Smoother::new(&net).checkpoint_every(2).smooth(&evidence).unwrap();
+        prop_assert!(close(&again.marginals, &smoothed.marginals));
+        // The last slice: the filter's marginals.
+        let mut engine = Engine::for_network(&net, 1 << 16).unwrap();
+        for ev in evidence.chunks(n) {
+            engine.step(ev).unwrap();
+        }
+        let last = d.evidence.len() - 1;
+        for (v, want) in marg[last].iter().enumerate() {
+            prop_assert!(close(engine.marginal(v), want), "filter at the last slice, x{}", v);
+        }
+        let (states, log_p) = smoother.viterbi(&evidence).unwrap();
+        prop_assert!((log_p - best_p.ln()).abs() <= 1e-12 * best_p.ln().abs().max(1.0), "viterbi {} vs {}", log_p, best_p.ln());
+        if second_p < best_p * (1.0 - 1e-9) {
+            let got: Vec<usize> = states.iter().map(|&s| s as usize).collect();
+            prop_assert_eq!(got, best);
+        }
+    }
 }

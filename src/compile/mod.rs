@@ -16,7 +16,7 @@ mod ve;
 use crate::compiled::{self, EvalError, Inputs, Node};
 use crate::model::expand::expand;
 use crate::model::num::{show, to_f64};
-use crate::model::{Cpt, Network, Q};
+use crate::model::{Cpt, CptKey, NetId, Network, Q};
 use builder::Builder;
 use num_traits::{One, Zero};
 use std::collections::HashMap;
@@ -81,14 +81,41 @@ impl Param {
     }
 }
 
-struct Params {
+struct Params<'a> {
     table: Vec<Param>,
     index: HashMap<String, u32>,
     /// Fold 0 and 1 into constants (the default); off, every CPT entry is a parameter.
     fold: bool,
+    /// Learning plans: the rows whose nonzero entries get a parameter each (see
+    /// `compile_learning`), and per parameter the entry it stands for.
+    own: Option<&'a dyn Fn(EntrySite) -> bool>,
+    sites: Vec<Option<EntrySite>>,
 }
 
-impl Params {
+/// The CPT entry a learning plan's parameter stands for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct EntrySite {
+    /// The table (`CptKey::initial` for a declared slice-0 table).
+    pub table: CptKey,
+    /// The declared row.
+    pub row: usize,
+    /// The child's state.
+    pub state: usize,
+}
+
+impl Params<'_> {
+    /// The node of entry `site` whose value is `q`: a parameter of its own when the
+    /// learning plan's `own` asks for one, else a shared value.
+    fn entry(&mut self, b: &mut Builder, q: &Q, site: EntrySite) -> u32 {
+        if !self.own.is_some_and(|own| own(site)) {
+            return self.node(b, q);
+        }
+        let k = self.table.len() as u32;
+        self.table.push(Param { value: to_f64(q), exact: show(q) });
+        self.sites.push(Some(site));
+        b.node(Node::Param(k))
+    }
+
     fn node(&mut self, b: &mut Builder, q: &Q) -> u32 {
         if self.fold && q.is_zero() {
             return b.zero();
@@ -101,6 +128,7 @@ impl Params {
         let k = *self.index.entry(exact.clone()).or_insert(next);
         if k == next {
             self.table.push(Param { value: to_f64(q), exact });
+            self.sites.push(None);
         }
         b.node(Node::Param(k))
     }
@@ -111,7 +139,21 @@ impl Params {
 pub fn compile(net: &Network, kind: SliceKind) -> Plan {
     let interface = if kind == SliceKind::Static { Vec::new() } else { net.interface() };
     let all = vec![true; net.vars.len()];
-    build(net, kind, &all, true, &interface, true)
+    build(net, kind, &all, true, &interface, true, None).0
+}
+
+/// As `compile`, but each entry `own` names is a parameter of its own, never shared with an
+/// equal value nor folded: the plan learning reads expected counts from (the adjoint of an
+/// entry's parameter times its value is the probability, with the evidence, that the slice
+/// used that entry). Returns the plan and, per parameter, its entry.
+pub fn compile_learning(
+    net: &Network,
+    kind: SliceKind,
+    own: &dyn Fn(EntrySite) -> bool,
+) -> (Plan, Vec<Option<EntrySite>>) {
+    let interface = if kind == SliceKind::Static { Vec::new() } else { net.interface() };
+    let all = vec![true; net.vars.len()];
+    build(net, kind, &all, true, &interface, true, Some(own))
 }
 
 /// As `compile`, but every CPT entry, 0 and 1 included, is a parameter of its own value:
@@ -119,7 +161,7 @@ pub fn compile(net: &Network, kind: SliceKind) -> Plan {
 pub fn compile_unfolded(net: &Network, kind: SliceKind) -> Plan {
     let interface = if kind == SliceKind::Static { Vec::new() } else { net.interface() };
     let all = vec![true; net.vars.len()];
-    build(net, kind, &all, true, &interface, false)
+    build(net, kind, &all, true, &interface, false, None).0
 }
 
 /// Compiles the one-step prediction P(var_t+1 | e_0..t) from the belief over slice t's
@@ -136,10 +178,18 @@ pub fn compile_prediction(net: &Network, var: usize) -> Plan {
             stack.extend(cpt.parents.iter().filter(|p| p.lag == 0).map(|p| p.var));
         }
     }
-    build(net, SliceKind::Prediction, &relevant, false, &[var], true)
+    build(net, SliceKind::Prediction, &relevant, false, &[var], true, None).0
 }
 
-fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, keep: &[usize], fold: bool) -> Plan {
+fn build(
+    net: &Network,
+    kind: SliceKind,
+    relevant: &[bool],
+    indicators: bool,
+    keep: &[usize],
+    fold: bool,
+    own: Option<&dyn Fn(EntrySite) -> bool>,
+) -> (Plan, Vec<Option<EntrySite>>) {
     let n = net.vars.len();
     let temporal = matches!(kind, SliceKind::Transition | SliceKind::Prediction);
     let interface = if temporal { net.interface() } else { Vec::new() };
@@ -149,7 +199,7 @@ fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, ke
     cards.extend(prev_cards);
     let prev_copy = |v: usize| n + interface.iter().position(|&i| i == v).unwrap_or(0);
     let mut b = Builder::default();
-    let mut params = Params { table: Vec::new(), index: HashMap::new(), fold };
+    let mut params = Params { table: Vec::new(), index: HashMap::new(), fold, own, sites: Vec::new() };
     let mut indicator_offset = Vec::with_capacity(n);
     let mut n_ind = 0u32;
     for v in &net.vars {
@@ -160,6 +210,7 @@ fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, ke
     for v in (0..n).filter(|&v| relevant[v]) {
         // A static query reads slice 0, so a DBN answered statically never sees `[t-1]`.
         let cpt = if temporal { net.cpt[v].as_ref() } else { net.cpt_at_start(v) };
+        let table = CptKey { net: NetId::Dbn, var: v, initial: !temporal && net.initial[v].is_some() };
         let Some(cpt): Option<&Cpt> = cpt else {
             // No CPT: an MCDM input or decision, set by evidence (a do(), not an
             // observation), so it contributes its indicators alone.
@@ -174,9 +225,10 @@ fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, ke
         let n_states = cards[v];
         let mut entries = Vec::with_capacity(ex.row_of.len() * n_states);
         for row in &ex.row_of {
-            let row = &cpt.rows[row.expect("covered")];
+            let r = row.expect("covered");
+            let row = &cpt.rows[r];
             for (s, q) in row.probs.iter().enumerate() {
-                let p = params.node(&mut b, q);
+                let p = params.entry(&mut b, q, EntrySite { table, row: r, state: s });
                 let entry = if indicators {
                     let ind = b.node(Node::Indicator(indicator_offset[v] + s as u32));
                     b.mul(p, ind)
@@ -208,7 +260,7 @@ fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, ke
             indicator_node[*i as usize] = Some(k as u32);
         }
     }
-    Plan {
+    let plan = Plan {
         kind,
         nodes,
         params: params.table,
@@ -218,7 +270,8 @@ fn build(net: &Network, kind: SliceKind, relevant: &[bool], indicators: bool, ke
         output_vars: keep.to_vec(),
         outputs,
         root,
-    }
+    };
+    (plan, params.sites)
 }
 
 /// Reorders a circuit by level (longest path from the inputs): inputs first, then every node

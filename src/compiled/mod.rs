@@ -236,8 +236,44 @@ pub fn backward<T: Num>(nodes: &[Node], root: u32, values: &[T], adjoint: &mut [
         *a = T::zero();
     }
     adjoint[root as usize] = T::one();
-    // Runs of one kind, as in `forward`, walked from the root down.
-    let mut k = root as usize + 1;
+    propagate(nodes, root, values, adjoint)
+}
+
+/// The adjoint pass of sum_j weights[j] * outputs[j] rather than of the root: with the
+/// backward message of a smoother as weights, the adjoints are the smoothed joints.
+pub fn backward_weighted<T: Num>(
+    nodes: &[Node],
+    outputs: &[u32],
+    weights: &[T],
+    values: &[T],
+    adjoint: &mut [T],
+) -> Result<(), EvalError> {
+    let n = nodes.len();
+    if adjoint.len() < n || values.len() < n {
+        return Err(EvalError::StorageTooSmall);
+    }
+    if weights.len() < outputs.len() {
+        return Err(EvalError::InputTooShort);
+    }
+    for a in adjoint[..n].iter_mut() {
+        *a = T::zero();
+    }
+    let mut top = 0;
+    for (&k, &w) in outputs.iter().zip(weights) {
+        let slot = adjoint.get_mut(k as usize).filter(|_| (k as usize) < n).ok_or(EvalError::MalformedPlan)?;
+        *slot = slot.add(w);
+        top = top.max(k);
+    }
+    if outputs.is_empty() {
+        return Ok(());
+    }
+    propagate(nodes, top, values, adjoint)
+}
+
+/// Carries the adjoints seeded at `top` and below down to the inputs.
+fn propagate<T: Num>(nodes: &[Node], top: u32, values: &[T], adjoint: &mut [T]) -> Result<(), EvalError> {
+    // Runs of one kind, as in `forward`, walked from the top down.
+    let mut k = top as usize + 1;
     while k > 0 {
         match nodes[k - 1] {
             Node::Add(..) => {

@@ -49,6 +49,9 @@ pub struct TraceReader<'s> {
     columns: Vec<Column>,
     header_end: usize,
     next_t: u64,
+    /// Flight logs for learning: hidden variables may have columns (labels), and `t` may
+    /// go back to 0, which starts the next flight.
+    labelled: bool,
 }
 
 /// Lines with their byte offsets, `\r\n` or `\n` terminated.
@@ -77,6 +80,21 @@ impl<'s> TraceReader<'s> {
     /// Reads and checks the header against `net` (and the MCDM, whose external factors a
     /// trace may observe too).
     pub fn new(net: &Network, mcdm: Option<&Network>, src: &'s str) -> Result<TraceReader<'s>, TraceError> {
+        Self::open(net, mcdm, src, false)
+    }
+
+    /// A flight log for learning: as `new`, but any DBN variable may have a column (a
+    /// hidden variable's column holds labels), and a row with `t` = 0 starts a new flight.
+    pub fn labelled(net: &Network, mcdm: Option<&Network>, src: &'s str) -> Result<TraceReader<'s>, TraceError> {
+        Self::open(net, mcdm, src, true)
+    }
+
+    fn open(
+        net: &Network,
+        mcdm: Option<&Network>,
+        src: &'s str,
+        labelled: bool,
+    ) -> Result<TraceReader<'s>, TraceError> {
         let mut lines = LineIter { src, at: 0 }.peekable();
         let Some((at, header)) = lines.next() else {
             return Err(err(0, 0, "the trace is empty; expected a header `t,<observed variable>,...`".into(), "here"));
@@ -95,7 +113,7 @@ impl<'s> TraceReader<'s> {
             let external = mcdm.and_then(|m| m.var_index(name).filter(|&v| m.vars[v].kind == VarKind::External));
             let column = match (net.var_index(name), external) {
                 (Some(v), _) => {
-                    if !matches!(net.vars[v].kind, VarKind::Sensor | VarKind::Source) {
+                    if !labelled && !matches!(net.vars[v].kind, VarKind::Sensor | VarKind::Source) {
                         let kind = net.vars[v].kind.keyword();
                         let message =
                             format!("`{name}` is not observed (a {kind} variable); a trace holds sensors and sources");
@@ -105,12 +123,17 @@ impl<'s> TraceReader<'s> {
                 }
                 (None, Some(v)) => Column::Mcdm(v),
                 (None, None) => {
-                    let mut observed: Vec<&str> = net.observed().iter().map(|&v| net.vars[v].name.as_str()).collect();
+                    let mut observed: Vec<&str> = if labelled {
+                        net.vars.iter().map(|v| v.name.as_str()).collect()
+                    } else {
+                        net.observed().iter().map(|&v| net.vars[v].name.as_str()).collect()
+                    };
                     if let Some(m) = mcdm {
                         observed.extend(m.vars.iter().filter(|v| v.kind == VarKind::External).map(|v| v.name.as_str()));
                     }
+                    let which = if labelled { "variables" } else { "observed variables" };
                     return Err(err(s, e, format!("unknown variable `{name}`"), "not in the network")
-                        .with_note(format!("observed variables: {}", observed.join(", "))));
+                        .with_note(format!("{which}: {}", observed.join(", "))));
                 }
             };
             if columns.contains(&column) {
@@ -118,7 +141,7 @@ impl<'s> TraceReader<'s> {
             }
             columns.push(column);
         }
-        Ok(TraceReader { src, lines, columns, header_end: at + header.len(), next_t: 0 })
+        Ok(TraceReader { src, lines, columns, header_end: at + header.len(), next_t: 0, labelled })
     }
 
     /// The observed variables, in column order.
@@ -186,8 +209,16 @@ impl<'s> TraceReader<'s> {
         }
         let (t, s, e) = cols[0];
         // Exactly the decimal digits of the slice index: no sign, no leading zeros.
+        if self.labelled && t == "0" {
+            self.next_t = 0;
+        }
         if t != self.next_t.to_string() {
-            return Err(err(s, e, format!("expected t = {}, found `{t}`", self.next_t), "slices count from 0 by 1"));
+            let (expected, label) = if self.labelled {
+                (format!("expected t = {} (or 0 to start the next flight)", self.next_t), "slices count from 0 by 1")
+            } else {
+                (format!("expected t = {}", self.next_t), "slices count from 0 by 1")
+            };
+            return Err(err(s, e, format!("{expected}, found `{t}`"), label));
         }
         ev.iter_mut().chain(mcdm_ev.iter_mut()).for_each(|x| *x = None);
         for (&col, &(cell, s, e)) in self.columns.iter().zip(&cols[1..]) {

@@ -1,0 +1,307 @@
+//! `sortie learn` against independent learners and counts: hmmlearn's Baum-Welch on an HMM,
+//! plain counting and pyAgrum's EM on bnlearn networks (fixtures written by the scripts in
+//! tests/reference/), recovery of a world's tables with calibrated intervals, and located
+//! errors on bad data.
+
+mod common;
+
+use common::{scratch, sortie};
+use serde_json::Value;
+use sortie::engine::sample::Sampler;
+use sortie::learn::data::{Data, Flight};
+use sortie::learn::em::{self, Options, Prior};
+use sortie::learn::write::interval;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+fn json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn root(rel: &str) -> String {
+    format!("{}/{rel}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Runs `sortie learn` and returns the report.
+fn learn(spec: &str, data: &[&str], extra: &[&str], name: &str) -> (Value, String) {
+    let out = scratch(&format!("{name}.mission"), "");
+    let report = scratch(&format!("{name}.json"), "");
+    let mut args = vec!["learn", spec, "--data"];
+    args.extend(data);
+    args.extend(["-o", out.to_str().unwrap(), "--report", report.to_str().unwrap()]);
+    args.extend(extra);
+    let o = sortie(&args);
+    assert!(o.status.success(), "learn failed: {}", String::from_utf8_lossy(&o.stderr));
+    (json(&report), std::fs::read_to_string(&out).unwrap())
+}
+
+#[test]
+fn baum_welch_equals_hmmlearn() {
+    let want = json(Path::new(&root("tests/reference/hmm/hmmlearn.json")));
+    let (got, text) = learn(
+        "tests/reference/hmm/hmm.mission",
+        &["tests/reference/hmm/data.csv"],
+        &["--iterations", "30", "--tolerance", "0"],
+        "hmm",
+    );
+    let history: Vec<f64> = got["history"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let expected: Vec<f64> = want["history"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert_eq!(history.len(), 31);
+    assert_eq!(expected.len(), 31);
+    for (k, (a, b)) in history.iter().zip(&expected).enumerate() {
+        assert!((a - b).abs() <= 1e-6, "history[{k}]: sortie {a}, hmmlearn {b}");
+    }
+    let z = ["calm", "busy", "storm"];
+    let x = ["o0", "o1", "o2", "o3"];
+    let row = |var: &str, slice: &str, parent: Option<(&str, &str)>| -> &Value {
+        got["tables"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| {
+                t["variable"] == var
+                    && t["slice"] == slice
+                    && parent.is_none_or(|(p, s)| t["parents"][p] == s)
+                    && t["method"] == "em"
+            })
+            .unwrap_or_else(|| panic!("no row for {var} {slice} {parent:?}"))
+    };
+    let close = |r: &Value, states: &[&str], want: &Value| {
+        for (k, s) in states.iter().enumerate() {
+            let (a, b) = (r["distribution"][s].as_f64().unwrap(), want[k].as_f64().unwrap());
+            assert!((a - b).abs() <= 1e-6, "{}: {s}: sortie {a}, hmmlearn {b}", r["variable"]);
+        }
+    };
+    close(row("z", "initial", None), &z, &want["startprob"]);
+    for (i, from) in z.iter().enumerate() {
+        close(row("z", "transition", Some(("z[t-1]", from))), &z, &want["transmat"][i]);
+        close(row("x", "transition", Some(("z", from))), &x, &want["emissionprob"][i]);
+    }
+    // The written spec carries the same numbers (to its 9 decimals) and checks.
+    assert!(text.contains("// learned from"), "{text}");
+    let checked = sortie::pipeline::check_source(&text);
+    assert!(!checked.has_errors());
+}
+
+/// Counts in a report row, keyed by the parents' states in name order.
+fn report_counts(report: &Value, var: &str) -> BTreeMap<String, BTreeMap<String, u64>> {
+    let mut out = BTreeMap::new();
+    for t in report["tables"].as_array().unwrap().iter().filter(|t| t["variable"] == var) {
+        assert_eq!(t["method"], "counted", "{var} is fully observed");
+        let parents: BTreeMap<String, String> =
+            t["parents"].as_object().unwrap().iter().map(|(k, v)| (k.clone(), v.as_str().unwrap().into())).collect();
+        let key = parents.values().cloned().collect::<Vec<_>>().join(",");
+        let counts = t["counts"].as_object().unwrap().iter().map(|(s, n)| (s.clone(), n.as_u64().unwrap()));
+        out.insert(key, counts.filter(|(_, n)| *n > 0).collect());
+    }
+    out
+}
+
+#[test]
+fn fully_observed_data_gives_the_counts_and_em_beats_pyagrum() {
+    for name in ["asia", "child"] {
+        let bif = root(&format!("tests/reference/bnlearn/{name}.bif"));
+        let complete = root(&format!("tests/reference/em/{name}_complete.csv"));
+        let (report, _) = learn(&bif, &[&complete], &[], &format!("{name}_counted"));
+        let counts = json(Path::new(&root(&format!("tests/reference/em/{name}_counts.json"))));
+        let mut compared = 0;
+        for (var, table) in counts.as_object().unwrap() {
+            let parents: Vec<String> =
+                table["parents"].as_array().unwrap().iter().map(|p| p.as_str().unwrap().to_string()).collect();
+            let mut order: Vec<usize> = (0..parents.len()).collect();
+            order.sort_by_key(|&k| parents[k].clone());
+            let got = report_counts(&report, var);
+            for (config, by_state) in table["counts"].as_object().unwrap() {
+                let states: Vec<&str> = if config.is_empty() { vec![] } else { config.split(',').collect() };
+                let key = order.iter().map(|&k| states[k]).collect::<Vec<_>>().join(",");
+                let want: BTreeMap<String, u64> =
+                    by_state.as_object().unwrap().iter().map(|(s, n)| (s.clone(), n.as_u64().unwrap())).collect();
+                // A deterministic row (asia's `either`) is kept, not learned.
+                let Some(g) = got.get(&key) else { continue };
+                assert_eq!(g, &want, "{name}: {var} at {key}");
+                compared += 1;
+            }
+        }
+        assert!(compared > 10, "{name}: compared {compared} rows");
+        // EM on the blanked data reaches at least pyAgrum's log-likelihood from the same start.
+        let missing = root(&format!("tests/reference/em/{name}_missing.csv"));
+        let (em, _) = learn(&bif, &[&missing], &["--tolerance", "1e-9", "--iterations", "500"], &format!("{name}_em"));
+        let peer = json(Path::new(&root(&format!("tests/reference/em/{name}_pyagrum.json"))));
+        let history: Vec<f64> = em["history"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let ours = *history.last().unwrap();
+        let theirs = peer["log_likelihood"].as_f64().unwrap();
+        assert!(ours >= theirs - 1e-6, "{name}: sortie {ours} < pyAgrum {theirs}");
+        assert!((history[0] - peer["start_log_likelihood"].as_f64().unwrap()).abs() < 1e-3 * history[0].abs());
+        assert!(history.windows(2).all(|w| w[1] >= w[0] - 1e-9), "{name}: the log-likelihood decreased");
+        assert_eq!(em["decreased"].as_array().unwrap().len(), 0);
+    }
+}
+
+fn load(rel: &str) -> sortie::model::Model {
+    sortie::pipeline::load_model(&std::fs::read_to_string(root(rel)).unwrap()).unwrap().0
+}
+
+/// Samples `flights` x `slices` fully labelled slices of `world`.
+fn labelled(world: &sortie::model::Network, flights: usize, slices: usize, seed: u64) -> Data {
+    let mut data = Data::new(world);
+    for f in 0..flights {
+        let mut s = Sampler::new(world, seed * 1000 + f as u64);
+        let mut evidence = Vec::new();
+        for _ in 0..slices {
+            evidence.extend(s.next_slice().iter().map(|&x| Some(x as u16)));
+        }
+        data.flights.push(Flight { file: 0, rows: vec![0; slices], evidence });
+    }
+    data.has_column.iter_mut().for_each(|c| *c = true);
+    data
+}
+
+/// The largest error of a learned table against the world's, and the share of entries
+/// whose 95% interval holds the world's value.
+fn score(world: &sortie::model::Network, learned: &em::Learned) -> (f64, usize, usize) {
+    let (mut worst, mut inside, mut total) = (0.0f64, 0, 0);
+    for row in &learned.rows {
+        let table = if row.table.initial { &world.initial[row.table.var] } else { &world.cpt[row.table.var] };
+        let truth: Vec<f64> =
+            table.as_ref().unwrap().rows[row.row].probs.iter().map(sortie::model::num::to_f64).collect();
+        if row.count() > 0.0 {
+            worst = worst.max(row.probs.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
+        }
+        for (&(lo, hi), &p) in interval(row, Prior::None).iter().zip(&truth) {
+            total += 1;
+            inside += usize::from(lo <= p && p <= hi);
+        }
+    }
+    (worst, inside, total)
+}
+
+#[test]
+fn labelled_intervals_cover_the_world_at_their_nominal_rate() {
+    let spec = load("spec/uav_case_study.mission").dbn;
+    let world = load("spec/worlds/learning_world.mission").dbn;
+    let (mut inside, mut total) = (0, 0);
+    for seed in 0..50 {
+        let data = labelled(&world, 1, 1000, seed);
+        let learned = em::learn(&spec, &data, &Options::default()).unwrap();
+        assert!(learned.rows.iter().all(|r| r.method == em::Method::Counted));
+        let (_, i, t) = score(&world, &learned);
+        inside += i;
+        total += t;
+    }
+    let rate = inside as f64 / total as f64;
+    eprintln!("coverage {rate:.4}");
+    assert!((0.90..=0.99).contains(&rate), "95% intervals cover the truth in {rate:.3} of {total} entries");
+}
+
+/// The recovery table of BENCHMARKS.md: `cargo test --release --test learning -- --ignored
+/// --nocapture recovery_table`.
+#[test]
+#[ignore]
+fn recovery_table() {
+    let spec = load("spec/uav_case_study.mission").dbn;
+    let world = load("spec/worlds/learning_world.mission").dbn;
+    let observed = spec.observed();
+    println!(
+        "| slices | labelled: largest error | labelled: 95% coverage (50 runs) | observed only (EM): largest error |"
+    );
+    println!("|---:|---:|---:|---:|");
+    for n in [1_000usize, 10_000, 100_000] {
+        let (mut worst, mut inside, mut total) = (Vec::new(), 0, 0);
+        for seed in 0..50 {
+            let data = labelled(&world, 1, n, seed);
+            let learned = em::learn(&spec, &data, &Options::default()).unwrap();
+            let (w, i, t) = score(&world, &learned);
+            worst.push(w);
+            inside += i;
+            total += t;
+        }
+        worst.sort_by(f64::total_cmp);
+        // EM from the observed columns alone (hidden variables blanked), from the spec's tables.
+        let mut data = labelled(&world, 1, n, 99);
+        for slice in data.flights[0].evidence.chunks_mut(spec.vars.len()) {
+            for (v, e) in slice.iter_mut().enumerate() {
+                if !observed.contains(&v) {
+                    *e = None;
+                }
+            }
+        }
+        let opts = Options { iterations: 200, tolerance: 1e-6, threads: 2, ..Options::default() };
+        let em = em::learn(&spec, &data, &opts).unwrap();
+        let (em_worst, _, _) = score(&world, &em);
+        println!(
+            "| {n} | {:.4} (median of 50) | {:.3} | {em_worst:.4} ({} iterations) |",
+            worst[25],
+            inside as f64 / total as f64,
+            em.history.len() - 1
+        );
+    }
+}
+
+/// A data file's error, rendered: (stderr, status).
+fn learn_error(data: &str, name: &str) -> String {
+    let path = scratch(name, data);
+    let out = scratch(&format!("{name}.mission"), "");
+    let o = sortie(&[
+        "learn",
+        "spec/examples/minimal.mission",
+        "--data",
+        path.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{name}: {}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn bad_data_gets_located_errors() {
+    let cases: &[(&str, &str, &[&str])] = &[
+        ("unknown_state.csv", "t,hm_alarm\n0,off\n1,maybe\n", &[":3:3", "`maybe` is not a state of `hm_alarm`"]),
+        ("wrong_cells.csv", "t,hm_alarm\n0,off,on\n", &[":2:1", "3 cells, the header has 2"]),
+        ("unknown_var.csv", "t,altitude\n0,high\n", &[":1:3", "unknown variable `altitude`"]),
+        (
+            "not_monotone.csv",
+            "t,hm_alarm\n0,off\n1,off\n3,off\n",
+            &[":4:1", "expected t = 2 (or 0 to start the next flight)"],
+        ),
+        ("no_rows.csv", "t,hm_alarm\n", &["no_rows.csv:1:", "a header but no slices"]),
+        ("empty.csv", "", &["empty.csv:1:1", "the trace is empty"]),
+        // The alarm sounds while health is labelled ok: the spec's HM raises no false alarm.
+        // (Health is unlabelled at t = 0, so its tables are learned by EM, whose first
+        // E-step meets the impossible slice.)
+        (
+            "impossible.csv",
+            "t,health,hm_alarm\n0,,off\n1,ok,on\n2,ok,off\n",
+            &["impossible.csv:3:1", "slice t = 1", "probability 0 under the spec's tables"],
+        ),
+    ];
+    for (name, data, wants) in cases {
+        let err = learn_error(data, name);
+        for want in *wants {
+            assert!(err.contains(want), "{name}: expected `{want}` in\n{err}");
+        }
+        assert!(!err.contains("NaN") && !err.contains("panicked"), "{name}: {err}");
+    }
+}
+
+#[test]
+fn a_labelled_flight_through_a_structural_zero_needs_a_prior() {
+    // Fully labelled, so `health` is counted: the spec's `failed: {failed 1}` row meets a
+    // recovery. Without a prior that is a located error; with one, the row is learned.
+    let data = "t,health,hm_alarm,scenario\n0,ok,off,S0\n1,failed,on,Su\n2,ok,off,S0\n3,ok,off,S0\n";
+    let err = learn_error(data, "zero.csv");
+    assert!(err.contains("zero.csv:4:1") && err.contains("structural zero"), "{err}");
+    assert!(err.contains("minimal.mission:") && err.contains("--prior dirichlet=1"), "{err}");
+    let path = scratch("zero_prior.csv", data);
+    let (report, text) =
+        learn("spec/examples/minimal.mission", &[path.to_str().unwrap()], &["--prior", "dirichlet=1"], "zero_prior");
+    let failed = report["tables"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["variable"] == "health" && t["parents"]["health[t-1]"] == "failed")
+        .expect("the failed row is learned");
+    assert_eq!(failed["contradicted"], serde_json::json!(["ok"]));
+    assert!(failed["distribution"]["ok"].as_f64().unwrap() > 0.0);
+    assert!(text.contains("failed: ok "), "{text}");
+}
