@@ -50,7 +50,8 @@ struct Cli {
 enum Command {
     /// Parse and validate a mission spec and discharge its obligations.
     /// Exit 0: every obligation proved; 1: an obligation is refuted; 2: the spec does not
-    /// parse or validate; 3: none is refuted but one is unknown (not decided).
+    /// parse or validate; 3: none is refuted but one is unknown (not decided). With
+    /// --uncertainty, the region verdicts count too.
     #[command(
         after_help = "Examples:\n  sortie check spec/uav_case_study.mission\n  sortie check spec/uav_case_study.mission --quiet --format junit > check.xml\n  sortie check spec/refuted/false_alarm.mission --witness witnesses/\n"
     )]
@@ -80,6 +81,11 @@ enum Command {
         /// `sortie fpga --synth`) instead of the spec's `decision_core` block.
         #[arg(long)]
         core_report: Option<PathBuf>,
+        /// A `sortie learn --report` of this spec: every obligation also gets a verdict
+        /// over the credible region (every table whose learned entries lie in their 95%
+        /// intervals); the exit status then covers both verdicts.
+        #[arg(long)]
+        uncertainty: Option<PathBuf>,
     },
     /// Exact marginals and P(evidence) of a network (`.mission` slice 0, or `.bif`).
     #[command(
@@ -491,7 +497,7 @@ fn main() -> ExitCode {
     }
     let cli = Cli::parse();
     let res = match cli.command {
-        Command::Check { spec, format, quiet, engine, witness, emit_smt, no_robustness, core_report } => {
+        Command::Check { spec, format, quiet, engine, witness, emit_smt, no_robustness, core_report, uncertainty } => {
             let backend = match engine {
                 EngineArg::Auto => Choice::Auto,
                 EngineArg::Exact => Choice::Exact,
@@ -504,8 +510,10 @@ fn main() -> ExitCode {
                 decisions: true,
                 core_report: None,
             };
-            check::core_report(core_report.as_deref(), opts)
-                .and_then(|opts| check::check(&spec, format, quiet, &opts, witness.as_deref(), emit_smt.as_deref()))
+            check::core_report(core_report.as_deref(), opts).and_then(|opts| {
+                let outputs = (witness.as_deref(), emit_smt.as_deref());
+                check::check(&spec, format, quiet, &opts, outputs.0, outputs.1, uncertainty.as_deref())
+            })
         }
         Command::Fmt { specs, check, write } => fmt(&specs, check, write),
         Command::Run { format, marginals, .. } if marginals && format != run::RunFormat::Json => {

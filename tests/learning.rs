@@ -305,3 +305,118 @@ fn a_labelled_flight_through_a_structural_zero_needs_a_prior() {
     assert!(failed["distribution"]["ok"].as_f64().unwrap() > 0.0);
     assert!(text.contains("failed: ok "), "{text}");
 }
+
+/// Compares `text` with a golden file (`UPDATE_EXPECT=1 cargo test --test learning` rewrites it).
+fn golden(rel: &str, text: &str) {
+    let path = root(rel);
+    if std::env::var_os("UPDATE_EXPECT").is_some() {
+        std::fs::write(&path, text).unwrap();
+    }
+    let want = std::fs::read_to_string(&path).unwrap_or_default();
+    assert!(want == text, "{rel} is stale: run `UPDATE_EXPECT=1 cargo test --test learning`\n--- got\n{text}");
+}
+
+/// Replaces what varies between runs in `check`'s text: the scratch path and timings.
+fn stable(text: &str, path: &str) -> String {
+    let text = text.replace(path, "LEARNED");
+    let mut out = String::new();
+    for line in text.lines() {
+        // `[exact 0.1 ms, size 3, ...]`: the milliseconds vary.
+        let line = match (line.find(" ms, size"), line.rfind('[')) {
+            (Some(ms), Some(open)) if open < ms => {
+                let engine_end = line[open..].find(' ').map_or(open, |k| open + k);
+                format!("{}[..]{}", &line[..engine_end], &line[ms + 3..])
+            }
+            _ => line.to_string(),
+        };
+        out.push_str(&line);
+        out.push('\n');
+    }
+    out
+}
+
+#[test]
+fn a_failure_row_learned_from_three_slices_is_refuted_over_its_region() {
+    // 5000 healthy slices with 10 false alarms, then three failed ones: the failure row
+    // (on 1, off 2) is learned from three slices and its interval reaches far below its
+    // estimate, where an alarm no longer outweighs the false alarms.
+    let (report, _) = learn(
+        "tests/learning/false_alarms.mission",
+        &["tests/learning/false_alarms.csv"],
+        &["--fix", "health", "scenario"],
+        "false_alarms",
+    );
+    let failed = report["tables"].as_array().unwrap().iter().find(|t| t["parents"]["health"] == "failed").unwrap();
+    assert_eq!(failed["count"].as_f64(), Some(3.0));
+    assert_eq!(failed["little_data"], true);
+    let out_path = std::env::temp_dir().join(format!("sortie-test-{}", std::process::id()));
+    let spec = out_path.join("false_alarms.mission");
+    let rep = out_path.join("false_alarms.json");
+    let (spec, rep) = (spec.to_str().unwrap(), rep.to_str().unwrap());
+    let o = sortie(&["check", spec, "--uncertainty", rep]);
+    assert_eq!(o.status.code(), Some(1), "a region refutation fails the check");
+    let text = stable(&String::from_utf8_lossy(&o.stdout), spec);
+    golden("tests/learning/false_alarms_check.expect", &text);
+    assert!(text.contains("region: refuted") && text.contains("hm_alarm | health=failed (transition)"), "{text}");
+    // JSON: a region verdict on every obligation; the witness names the changed row.
+    let o = sortie(&["check", spec, "--uncertainty", rep, "--format", "json"]);
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let obligations = v["obligations"].as_array().unwrap();
+    assert!(obligations.iter().all(|o| o["region"]["status"].is_string()));
+    let su = obligations.iter().find(|o| o["id"] == "su_on_failure:dbn").unwrap();
+    assert_eq!(su["status"], "proved");
+    assert_eq!(su["region"]["status"], "refuted");
+    assert_eq!(su["region"]["rows"], serde_json::json!(["hm_alarm | health=failed (transition)"]));
+    let on = su["region"]["witness"]["rows"][0]["distribution"]["on"].as_str().unwrap().parse::<f64>().unwrap();
+    let lo = failed["interval"]["on"][0].as_f64().unwrap();
+    assert!(on >= lo - 1e-9 && on < 1.0 / 3.0, "the refuting entry {on} lies in the interval from {lo}");
+    // JUnit: the region verdict is a test case of its own.
+    let o = sortie(&["check", spec, "--uncertainty", rep, "--format", "junit"]);
+    let xml = String::from_utf8_lossy(&o.stdout);
+    assert!(xml.contains("name=\"su_on_failure:dbn (region)\""), "{xml}");
+    // A report of another spec is refused.
+    let o = sortie(&["check", "spec/examples/minimal.mission", "--uncertainty", rep]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("in the report but"), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn the_learned_case_study_gets_region_verdicts() {
+    // Flight logs from a world whose tables differ from the spec's, fully labelled.
+    let labels = scratch("world_labels.csv", "");
+    let o = sortie(&[
+        "trace",
+        "spec/worlds/learning_world.mission",
+        "--slices",
+        "3000",
+        "--seed",
+        "5",
+        "--truth",
+        labels.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let (report, text) =
+        learn("spec/uav_case_study.mission", &[labels.to_str().unwrap()], &["--prior", "dirichlet=1"], "case_learned");
+    assert!(report["tables"].as_array().unwrap().len() > 30);
+    assert!(text.contains("// learned from"));
+    let dir = std::env::temp_dir().join(format!("sortie-test-{}", std::process::id()));
+    let spec = dir.join("case_learned.mission");
+    let rep = dir.join("case_learned.json");
+    let o = sortie(&["check", spec.to_str().unwrap(), "--uncertainty", rep.to_str().unwrap(), "--format", "json"]);
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let obligations = v["obligations"].as_array().unwrap();
+    assert!(obligations.len() > 20);
+    for o in obligations {
+        let status = o["region"]["status"].as_str().unwrap_or_else(|| panic!("{} has no region verdict", o["id"]));
+        assert!(["proved", "refuted", "unknown"].contains(&status));
+        // A refutation at the estimate is one over the region; a region proof needs a point proof.
+        if o["status"] == "refuted" {
+            assert_eq!(status, "refuted");
+        }
+        if status == "proved" {
+            assert_eq!(o["status"], "proved", "{}", o["id"]);
+        }
+    }
+    let su = obligations.iter().find(|o| o["id"] == "su_on_failure:dbn").unwrap();
+    assert_eq!(su["region"]["status"], "proved", "{}", su["region"]);
+}

@@ -4,6 +4,7 @@
 use crate::{CheckFormat as Format, color, read};
 use anyhow::{Context, Result};
 use serde_json::json;
+use sortie::obligations::region::{Region, RegionVerdict};
 use sortie::obligations::{Obligation, Options, Status, Witness};
 use sortie::pipeline::{Checked, check_source_with, refutations};
 use sortie::spec::render::render_with;
@@ -29,10 +30,20 @@ pub fn check(
     opts: &Options,
     witness: Option<&Path>,
     emit_smt: Option<&Path>,
+    uncertainty: Option<&Path>,
 ) -> Result<ExitCode> {
     for dir in witness.iter().chain(emit_smt.iter()) {
         crate::files::check_output(dir, &[path])?;
     }
+    let region_report = match uncertainty {
+        Some(p) => {
+            let text = read(p)?;
+            let v: serde_json::Value =
+                serde_json::from_str(&text).with_context(|| format!("{}: not a JSON report", p.display()))?;
+            Some((p, v))
+        }
+        None => None,
+    };
     let read_any = |path: &Path| -> Result<(String, String)> {
         let source = crate::interop::read_source(path)?;
         if source.kind == sortie::interop::FileKind::Mission {
@@ -58,11 +69,26 @@ pub fn check(
     if let Some(s) = spinner {
         s.finish_and_clear();
     }
+    let region = match (&region_report, &checked.model, &checked.report) {
+        (Some((p, v)), Some((model, spans)), Some(report)) => {
+            let r = Region::from_report(&model.dbn, v).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+            Some(sortie::obligations::region::verdicts(model, spans, report, &r))
+        }
+        (Some(_), None, _) if !checked.has_errors() => {
+            anyhow::bail!("--uncertainty needs a mission spec: a network file has no decision claims")
+        }
+        _ => None,
+    };
+    let region = region.as_deref();
+    let any = |s: Status| {
+        checked.report.as_ref().is_some_and(|r| r.obligations.iter().any(|o| o.status == s))
+            || region.is_some_and(|r| r.iter().any(|v| v.status == s))
+    };
     let code = if checked.has_errors() {
         2
-    } else if checked.report.as_ref().is_some_and(|r| r.refuted()) {
+    } else if any(Status::Refuted) {
         1
-    } else if checked.report.as_ref().is_some_and(|r| r.unknown()) {
+    } else if any(Status::Unknown) {
         3
     } else {
         0
@@ -76,9 +102,9 @@ pub fn check(
         }
     }
     match format {
-        Format::Text => print_text(&name, &src, &checked, quiet),
-        Format::Json => println!("{}", serde_json::to_string_pretty(&check_json(&name, &src, &checked))?),
-        Format::Junit => print!("{}", junit(&name, &src, &checked)),
+        Format::Text => print_text(&name, &src, &checked, quiet, region),
+        Format::Json => println!("{}", serde_json::to_string_pretty(&check_json(&name, &src, &checked, region))?),
+        Format::Junit => print!("{}", junit(&name, &src, &checked, region)),
     }
     Ok(ExitCode::from(code))
 }
@@ -149,8 +175,28 @@ fn xml_escape(s: &str) -> String {
 /// JUnit XML: one testsuite, one testcase per obligation; refuted = failure (with the
 /// counterexample), an unknown safety claim = failure of type `unknown`, any other unknown =
 /// skipped; a spec that does not validate is one error.
-fn junit(name: &str, src: &str, checked: &Checked) -> String {
-    let obligations: &[Obligation] = checked.report.as_ref().map_or(&[], |r| &r.obligations);
+fn junit(name: &str, src: &str, checked: &Checked, region: Option<&[RegionVerdict]>) -> String {
+    let point: &[Obligation] = checked.report.as_ref().map_or(&[], |r| &r.obligations);
+    // With --uncertainty each obligation has a second test case, its verdict over the region.
+    let obligations: Vec<Obligation> = match region {
+        None => point.to_vec(),
+        Some(verdicts) => point
+            .iter()
+            .zip(verdicts)
+            .flat_map(|(o, v)| {
+                let r = Obligation {
+                    id: format!("{} (region)", o.id),
+                    status: v.status,
+                    message: v.message.clone(),
+                    counterexample: v.witness.clone(),
+                    discharge: sortie::obligations::Discharge::default(),
+                    ..o.clone()
+                };
+                [o.clone(), r]
+            })
+            .collect(),
+    };
+    let obligations = obligations.as_slice();
     let count = |s: Status| obligations.iter().filter(|o| o.status == s).count();
     let unknown_safety = obligations.iter().filter(|o| o.status == Status::Unknown && o.kind.is_safety()).count();
     let errors: Vec<&Diagnostic> = checked.diagnostics.iter().filter(|d| d.is_error()).collect();
@@ -211,7 +257,7 @@ fn junit(name: &str, src: &str, checked: &Checked) -> String {
     out
 }
 
-pub(crate) fn print_text(name: &str, src: &str, checked: &Checked, quiet: bool) {
+pub(crate) fn print_text(name: &str, src: &str, checked: &Checked, quiet: bool, region: Option<&[RegionVerdict]>) {
     let color = color();
     if !checked.diagnostics.is_empty() {
         eprint!("{}", render_with(name, src, &checked.diagnostics, color));
@@ -224,7 +270,11 @@ pub(crate) fn print_text(name: &str, src: &str, checked: &Checked, quiet: bool) 
     if !report.warnings.is_empty() {
         eprint!("{}", render_with(name, src, &report.warnings, color));
     }
-    for o in report.obligations.iter().filter(|o| !quiet || o.status != Status::Proved) {
+    for (k, o) in report.obligations.iter().enumerate() {
+        let verdict = region.and_then(|r| r.get(k));
+        if quiet && o.status == Status::Proved && verdict.is_none_or(|v| v.status == Status::Proved) {
+            continue;
+        }
         let (line, col) = line_col(src, o.span.start);
         let how = match o.discharge.backend {
             Some(b) => format!(
@@ -237,6 +287,9 @@ pub(crate) fn print_text(name: &str, src: &str, checked: &Checked, quiet: bool) 
             None => String::new(),
         };
         println!("{:<8} {:<44} {name}:{line}:{col}  {}{how}", o.status.name(), o.id, o.message);
+        if let Some(v) = verdict {
+            println!("{:<8} {:<44} {}", "", format!("region: {}", v.status.name()), v.message);
+        }
     }
     let refuted = refutations(report);
     if !refuted.is_empty() {
@@ -250,9 +303,18 @@ pub(crate) fn print_text(name: &str, src: &str, checked: &Checked, quiet: bool) 
         count(Status::Refuted),
         count(Status::Unknown)
     );
+    if let Some(r) = region {
+        let count = |s: Status| r.iter().filter(|v| v.status == s).count();
+        println!(
+            "{name}: over the credible region: {} proved, {} refuted, {} unknown",
+            count(Status::Proved),
+            count(Status::Refuted),
+            count(Status::Unknown)
+        );
+    }
 }
 
-fn check_json(name: &str, src: &str, checked: &Checked) -> serde_json::Value {
+fn check_json(name: &str, src: &str, checked: &Checked, region: Option<&[RegionVerdict]>) -> serde_json::Value {
     let pos = |start: u32| {
         let (line, col) = line_col(src, start);
         json!({"line": line, "col": col})
@@ -275,7 +337,8 @@ fn check_json(name: &str, src: &str, checked: &Checked) -> serde_json::Value {
             warnings.extend(r.warnings.iter().map(diag));
             r.obligations.iter()
         })
-        .map(|o| {
+        .enumerate()
+        .map(|(k, o)| {
             let mut v = json!({"id": o.id, "kind": o.kind.name(), "status": o.status.name(), "message": o.message, "span": pos(o.span.start)});
             if let Some(c) = &o.counterexample {
                 v["counterexample"] = c.clone();
@@ -287,6 +350,14 @@ fn check_json(name: &str, src: &str, checked: &Checked) -> serde_json::Value {
             }
             if let Some(r) = &o.discharge.robustness {
                 v["robustness"] = json!({"epsilon": r.epsilon, "note": r.note});
+            }
+            if let (Some(r), Some((model, _))) = (region.and_then(|r| r.get(k)), &checked.model) {
+                let rows: Vec<String> =
+                    r.rows.iter().map(|&key| sortie::obligations::region::row_name(&model.dbn, key)).collect();
+                v["region"] = json!({"status": r.status.name(), "message": r.message, "rows": rows});
+                if let Some(w) = &r.witness {
+                    v["region"]["witness"] = w.clone();
+                }
             }
             v
         })

@@ -197,7 +197,7 @@ pub fn check_decisions(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt: &mut
     out
 }
 
-fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt: &mut Vec<SmtQuery>) -> Obligation {
+pub(super) fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt: &mut Vec<SmtQuery>) -> Obligation {
     let start = Instant::now();
     let id = "su_on_failure:dbn".to_string();
     let span = cx

@@ -15,6 +15,7 @@ pub mod explore;
 mod fits;
 pub mod fixed;
 mod reach;
+pub mod region;
 pub mod robust;
 pub mod smt;
 mod wellformed;

@@ -71,7 +71,7 @@ impl Unfolded {
 }
 
 /// Whether the network decides `s` for every joint within the intervals.
-fn robustly_decides(cx: &Cx<'_>, j: &Joint<Iv>, s: u16) -> bool {
+pub(super) fn robustly_decides(cx: &Cx<'_>, j: &Joint<Iv>, s: u16) -> bool {
     let p = &j.by_state;
     let not_fire = |k: usize| {
         let (t, at) = cx.thresholds[k];
@@ -174,22 +174,37 @@ pub fn trace_decision(cx: &Cx<'_>, u: &Unfolded, trace: &[Evidence], s: u16) -> 
             if t + 1 == trace.len() {
                 return robustly_decides(cx, &cx.joint_num(plan, params, ev, &b), s);
             }
-            let ind: Vec<Iv> = cx.indicators(plan, ev, None);
-            let values = cx.values(plan, params, &ind, &b);
-            let root = values[plan.root as usize];
-            if root.lo <= 0.0 {
-                return false;
+            match next_belief(cx, plan, params, ev, &b) {
+                Some(next) => belief = Some(next),
+                None => return false,
             }
-            belief = Some(
-                plan.outputs
-                    .iter()
-                    .map(|&k| {
-                        let o = values[k as usize];
-                        Iv { lo: (o.lo / root.hi).next_down().max(0.0), hi: (o.hi / root.lo).next_up().min(1.0) }
-                    })
-                    .collect(),
-            );
         }
         false
     })
+}
+
+/// One slice of interval filtering: the next belief's bounds, or `None` when the evidence
+/// may be impossible (P(e) may be 0) within the intervals.
+pub(super) fn next_belief(
+    cx: &Cx<'_>,
+    plan: &Plan,
+    params: &[Iv],
+    ev: &[Option<u16>],
+    belief: &[Iv],
+) -> Option<Vec<Iv>> {
+    let ind: Vec<Iv> = cx.indicators(plan, ev, None);
+    let values = cx.values(plan, params, &ind, belief);
+    let root = values[plan.root as usize];
+    if root.lo <= 0.0 {
+        return None;
+    }
+    Some(
+        plan.outputs
+            .iter()
+            .map(|&k| {
+                let o = values[k as usize];
+                Iv { lo: (o.lo / root.hi).next_down().max(0.0), hi: (o.hi / root.lo).next_up().min(1.0) }
+            })
+            .collect(),
+    )
 }
