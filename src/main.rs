@@ -318,6 +318,9 @@ enum Command {
         /// state (the observed ones before any cell is left out).
         #[arg(long)]
         truth: Option<PathBuf>,
+        /// Write the trace here instead of stdout.
+        #[arg(long, short)]
+        output: Option<PathBuf>,
     },
     /// Smooth a trace: every variable's posterior in every slice given the whole trace
     /// (fixed-interval smoothing), and with --viterbi the most probable history of the
@@ -344,7 +347,7 @@ enum Command {
     /// smoother). Writes the spec with only its table numbers changed, each learned row
     /// commented with the data it rests on, and a report with 95% credible intervals.
     #[command(
-        after_help = "Examples:\n  sortie trace spec/uav_case_study.mission --slices 1000 --seed 1 --truth labels.csv > log.csv\n  sortie learn spec/uav_case_study.mission --data labels.csv -o learned.mission --report learned.json\n  sortie learn spec/uav_case_study.mission --data log.csv -o learned.mission --prior dirichlet=1 --fix scenario\n"
+        after_help = "Examples:\n  sortie learn spec/uav_case_study.mission --data labels.csv -o learned.mission --report learned.json\n  sortie learn spec/uav_case_study.mission --data log.csv -o learned.mission --prior dirichlet=1 --fix scenario\n  (sortie trace spec/uav_case_study.mission --slices 1000 --truth labels.csv -o log.csv writes both logs)\n"
     )]
     Learn {
         /// A `.mission` spec or network file, a `.bif` or an `.xdsl` network.
@@ -537,8 +540,8 @@ fn main() -> ExitCode {
             let gate = Gate { refuted: false, unknown: allow_unknown };
             build::build(&spec, output.as_deref(), emit_c.as_deref(), no_source, gate)
         }
-        Command::Trace { spec, slices, seed, missing, truth } => {
-            run::trace(&spec, slices, seed, missing, truth.as_deref())
+        Command::Trace { spec, slices, seed, missing, truth, output } => {
+            run::trace(&spec, slices, seed, missing, truth.as_deref(), output.as_deref())
         }
         Command::Plan { net, slice, output, max_entries } => {
             run::plan(&net, slice, output.as_deref(), max_entries.into())

@@ -115,17 +115,32 @@ pub fn run(spec: &Path, trace: &Path, opts: &RunOptions) -> Result<ExitCode> {
 }
 
 /// `sortie trace SPEC --slices N --seed S`: a trace sampled from the spec's DBN.
-pub fn trace(spec: &Path, slices: u64, seed: u64, missing: f64, truth: Option<&Path>) -> Result<ExitCode> {
+pub fn trace(
+    spec: &Path,
+    slices: u64,
+    seed: u64,
+    missing: f64,
+    truth: Option<&Path>,
+    output: Option<&Path>,
+) -> Result<ExitCode> {
     anyhow::ensure!((0.0..=1.0).contains(&missing), "--missing must be a probability, got {missing}");
-    if let Some(t) = truth {
+    for t in truth.iter().chain(output.iter()) {
         crate::files::check_output(t, &[spec])?;
+    }
+    if let (Some(t), Some(o)) = (truth, output) {
+        crate::files::check_distinct(t, o)?;
     }
     let model = crate::load_checked(spec)?;
     let net = &model.dbn;
     let observed: Vec<usize> = net.observed();
     let mut sampler = Sampler::new(net, seed);
     let mut ev = vec![None; net.vars.len()];
-    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    let mut file = output.map(crate::files::Progressive::create).transpose()?;
+    let mut stdout = std::io::BufWriter::new(std::io::stdout().lock());
+    let out: &mut dyn Write = match &mut file {
+        Some(f) => f.writer(),
+        None => &mut stdout,
+    };
     let mut hidden = match truth {
         Some(t) => {
             let mut w = crate::files::Progressive::create(t)?;
@@ -153,6 +168,9 @@ pub fn trace(spec: &Path, slices: u64, seed: u64, missing: f64, truth: Option<&P
     out.flush()?;
     if let Some(w) = hidden {
         w.finish()?;
+    }
+    if let Some(f) = file {
+        f.finish()?;
     }
     Ok(ExitCode::SUCCESS)
 }
