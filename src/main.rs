@@ -341,6 +341,12 @@ enum Command {
         /// Also the most probable joint history (max-product) and its log-probability.
         #[arg(long)]
         viterbi: bool,
+        /// Draw the first flight's smoothed and filtered posterior of one variable (SVG or PNG).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// The variable `--plot` draws (default: the decision variable, else the first hidden one).
+        #[arg(long)]
+        variable: Option<String>,
     },
     /// Learn a spec's tables from flight logs: exact counts where a table is fully
     /// observed, EM over hidden and missing values elsewhere (the E-step is the exact
@@ -547,7 +553,14 @@ fn main() -> ExitCode {
             run::plan(&net, slice, output.as_deref(), max_entries.into())
         }
         Command::Simulate(args) => simulate::simulate(&args),
-        Command::Smooth { spec, trace, format, viterbi } => learn::smooth(&spec, &trace, format, viterbi),
+        Command::Smooth { spec, trace, format, viterbi, plot, variable } => learn::smooth(&learn::SmoothArgs {
+            spec: &spec,
+            trace: &trace,
+            format,
+            viterbi,
+            plot: plot.as_deref(),
+            variable: variable.as_deref(),
+        }),
         Command::Learn { spec, data, output, report, prior, iterations, tolerance, fix } => {
             learn::learn(&learn::LearnArgs {
                 spec: &spec,

@@ -156,23 +156,48 @@ fn labelled(world: &sortie::model::Network, flights: usize, slices: usize, seed:
     data
 }
 
-/// The largest error of a learned table against the world's, and the share of entries
-/// whose 95% interval holds the world's value.
+/// The largest error of a learned table against the world's (over rows some slice used),
+/// and the share of entries whose 95% interval holds the world's value.
 fn score(world: &sortie::model::Network, learned: &em::Learned) -> (f64, usize, usize) {
-    let (mut worst, mut inside, mut total) = (0.0f64, 0, 0);
+    let (w, _, inside, total) = score_rows(world, learned);
+    (w, inside, total)
+}
+
+/// The count-weighted RMS error of the learned rows, sqrt(sum n_r err_r^2 / sum n_r) over
+/// entries: each row's error shrinks as 1/sqrt(n_r), so this shrinks as 1/sqrt(n) whatever
+/// the rows' shares of the data, where the largest error waits for the rarest row.
+fn weighted_rms(world: &sortie::model::Network, learned: &em::Learned) -> f64 {
+    let (mut sum, mut weight) = (0.0, 0.0);
+    for row in &learned.rows {
+        let table = if row.table.initial { &world.initial[row.table.var] } else { &world.cpt[row.table.var] };
+        let truth = &table.as_ref().unwrap().rows[row.row].probs;
+        let n = row.count();
+        for (p, t) in row.probs.iter().zip(truth) {
+            sum += n * (p - sortie::model::num::to_f64(t)).powi(2);
+            weight += n;
+        }
+    }
+    (sum / weight.max(1.0)).sqrt()
+}
+
+/// As `score`, with the row of the largest error.
+fn score_rows(world: &sortie::model::Network, learned: &em::Learned) -> (f64, String, usize, usize) {
+    let (mut worst, mut at, mut inside, mut total) = (0.0f64, String::new(), 0, 0);
     for row in &learned.rows {
         let table = if row.table.initial { &world.initial[row.table.var] } else { &world.cpt[row.table.var] };
         let truth: Vec<f64> =
             table.as_ref().unwrap().rows[row.row].probs.iter().map(sortie::model::num::to_f64).collect();
-        if row.count() > 0.0 {
-            worst = worst.max(row.probs.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max));
+        let err = row.probs.iter().zip(&truth).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        if row.count() > 0.0 && err > worst {
+            worst = err;
+            at = sortie::obligations::region::row_name(world, (row.table, row.row));
         }
         for (&(lo, hi), &p) in interval(row, Prior::None).iter().zip(&truth) {
             total += 1;
             inside += usize::from(lo <= p && p <= hi);
         }
     }
-    (worst, inside, total)
+    (worst, at, inside, total)
 }
 
 #[test]
@@ -189,12 +214,25 @@ fn labelled_intervals_cover_the_world_at_their_nominal_rate() {
         total += t;
     }
     let rate = inside as f64 / total as f64;
-    eprintln!("coverage {rate:.4}");
     assert!((0.90..=0.99).contains(&rate), "95% intervals cover the truth in {rate:.3} of {total} entries");
+    // Four times the data, half the error (the count-weighted RMS, median of 11 runs).
+    let rms = |slices: usize| {
+        let mut r: Vec<f64> = (0..11)
+            .map(|seed| {
+                let data = labelled(&world, slices / 100, 100, 100 + seed);
+                weighted_rms(&world, &em::learn(&spec, &data, &Options::default()).unwrap())
+            })
+            .collect();
+        r.sort_by(f64::total_cmp);
+        r[5]
+    };
+    let ratio = rms(4000) / rms(1000);
+    assert!((0.35..=0.7).contains(&ratio), "the error shrank by {ratio:.3} for 4x the data");
 }
 
 /// The recovery table of BENCHMARKS.md: `cargo test --release --test learning -- --ignored
-/// --nocapture recovery_table`.
+/// --nocapture recovery_table`. Flights of 100 slices, so the `initial` tables learn too;
+/// labelled columns are medians over 50 seeded repetitions, EM one run (seed 99).
 #[test]
 #[ignore]
 fn recovery_table() {
@@ -202,36 +240,42 @@ fn recovery_table() {
     let world = load("spec/worlds/learning_world.mission").dbn;
     let observed = spec.observed();
     println!(
-        "| slices | labelled: largest error | labelled: 95% coverage (50 runs) | observed only (EM): largest error |"
+        "| slices | labelled: largest error | labelled: weighted RMS error | labelled: 95% coverage | EM: largest error, row | EM: weighted RMS error |"
     );
-    println!("|---:|---:|---:|---:|");
+    println!("|---:|---:|---:|---:|---|---:|");
     for n in [1_000usize, 10_000, 100_000] {
-        let (mut worst, mut inside, mut total) = (Vec::new(), 0, 0);
+        let (mut worst, mut rms, mut inside, mut total) = (Vec::new(), Vec::new(), 0, 0);
         for seed in 0..50 {
-            let data = labelled(&world, 1, n, seed);
+            let data = labelled(&world, n / 100, 100, seed);
             let learned = em::learn(&spec, &data, &Options::default()).unwrap();
             let (w, i, t) = score(&world, &learned);
             worst.push(w);
+            rms.push(weighted_rms(&world, &learned));
             inside += i;
             total += t;
         }
         worst.sort_by(f64::total_cmp);
+        rms.sort_by(f64::total_cmp);
         // EM from the observed columns alone (hidden variables blanked), from the spec's tables.
-        let mut data = labelled(&world, 1, n, 99);
-        for slice in data.flights[0].evidence.chunks_mut(spec.vars.len()) {
-            for (v, e) in slice.iter_mut().enumerate() {
-                if !observed.contains(&v) {
-                    *e = None;
+        let mut data = labelled(&world, n / 100, 100, 99);
+        for flight in &mut data.flights {
+            for slice in flight.evidence.chunks_mut(spec.vars.len()) {
+                for (v, e) in slice.iter_mut().enumerate() {
+                    if !observed.contains(&v) {
+                        *e = None;
+                    }
                 }
             }
         }
-        let opts = Options { iterations: 200, tolerance: 1e-6, threads: 2, ..Options::default() };
+        let opts = Options { iterations: 100, tolerance: 1e-4, threads: 2, ..Options::default() };
         let em = em::learn(&spec, &data, &opts).unwrap();
-        let (em_worst, _, _) = score(&world, &em);
+        let (em_worst, at, _, _) = score_rows(&world, &em);
         println!(
-            "| {n} | {:.4} (median of 50) | {:.3} | {em_worst:.4} ({} iterations) |",
+            "| {n} | {:.4} | {:.4} | {:.3} | {em_worst:.4}, {at} | {:.4} ({} iterations) |",
             worst[25],
+            rms[25],
             inside as f64 / total as f64,
+            weighted_rms(&world, &em),
             em.history.len() - 1
         );
     }
@@ -419,4 +463,44 @@ fn the_learned_case_study_gets_region_verdicts() {
     }
     let su = obligations.iter().find(|o| o["id"] == "su_on_failure:dbn").unwrap();
     assert_eq!(su["region"]["status"], "proved", "{}", su["region"]);
+}
+
+#[test]
+fn smooth_prints_every_slice_in_each_format_and_plots() {
+    let spec = "spec/uav_case_study.mission";
+    let trace = "spec/traces/case_study.csv";
+    let o = sortie(&["smooth", spec, "--trace", trace, "--format", "json", "--viterbi"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let flight = &v["flights"][0];
+    let slices = flight["slices"].as_array().unwrap();
+    let rows = std::fs::read_to_string(root(trace)).unwrap().lines().count() - 1;
+    assert_eq!(slices.len(), rows);
+    for s in slices {
+        for (var, m) in s["marginals"].as_object().unwrap() {
+            let sum: f64 = m.as_object().unwrap().values().map(|p| p.as_f64().unwrap()).sum();
+            assert!((sum - 1.0).abs() < 1e-9, "{var} at t={}: {sum}", s["t"]);
+        }
+        assert!(s["most_probable"]["health"].is_string());
+    }
+    assert_eq!(flight["memory"], "stored");
+    assert!(flight["most_probable_log_probability"].as_f64().unwrap() <= flight["log_likelihood"].as_f64().unwrap());
+    // The last slice's smoothed posterior is `run`'s filtered one.
+    let run = sortie(&["run", spec, "--trace", trace, "--format", "json"]);
+    let run: Value = serde_json::from_slice(&run.stdout).unwrap();
+    let last = run["steps"].as_array().unwrap().last().unwrap();
+    let posterior = last["posterior"].as_object().unwrap();
+    assert_eq!(posterior.len(), 8);
+    for (state, p) in posterior {
+        let q = slices.last().unwrap()["marginals"]["scenario"][state].as_f64().unwrap();
+        assert!((p.as_f64().unwrap() - q).abs() < 1e-9, "{state}");
+    }
+    let o = sortie(&["smooth", spec, "--trace", trace, "--format", "csv"]);
+    let csv = String::from_utf8_lossy(&o.stdout);
+    assert!(csv.starts_with("flight,t,variable,state,probability\n0,0,health,ok,"), "{csv}");
+    let plot = scratch("smoothed.svg", "");
+    let o = sortie(&["smooth", spec, "--trace", trace, "--plot", plot.to_str().unwrap()]);
+    assert!(o.status.success());
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(svg.contains("<svg") && svg.contains("P(scenario | evidence)"), "{}", &svg[..200.min(svg.len())]);
 }

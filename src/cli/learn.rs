@@ -263,11 +263,31 @@ pub enum SmoothFormat {
     Csv,
 }
 
+pub struct SmoothArgs<'a> {
+    pub spec: &'a Path,
+    pub trace: &'a Path,
+    pub format: SmoothFormat,
+    pub viterbi: bool,
+    pub plot: Option<&'a Path>,
+    pub variable: Option<&'a str>,
+}
+
 /// `sortie smooth`.
-pub fn smooth(spec: &Path, trace: &Path, format: SmoothFormat, viterbi: bool) -> Result<ExitCode> {
-    let spec = open(spec)?;
+pub fn smooth(a: &SmoothArgs<'_>) -> Result<ExitCode> {
+    let (format, viterbi) = (a.format, a.viterbi);
+    if let Some(p) = a.plot {
+        crate::plot::check_extension(p)?;
+        crate::files::check_output(p, &[a.spec, a.trace])?;
+    }
+    let spec = open(a.spec)?;
+    let trace = a.trace;
     let (data, texts) = read_data(&spec, std::slice::from_ref(&trace.to_path_buf()))?;
     let net = &spec.net;
+    // The plotted variable: as asked, else the decision variable, else the first hidden one.
+    let plotted = match a.variable {
+        Some(name) => Some(net.var_index(name).ok_or_else(|| anyhow!("--variable {name}: no such variable"))?),
+        None => net.decision().or_else(|| (0..net.vars.len()).find(|&v| !net.vars[v].kind.is_observable())),
+    };
     let smoother = Smoother::new(net);
     let n = net.vars.len();
     let per = smoother.n_indicators();
@@ -384,6 +404,19 @@ pub fn smooth(spec: &Path, trace: &Path, format: SmoothFormat, viterbi: bool) ->
     }
     if format == SmoothFormat::Json {
         writeln!(out, "\n]}}")?;
+    }
+    if let (Some(path), Some(v), Some(flight)) = (a.plot, plotted, data.flights.first()) {
+        let smoothed = smoother.smooth(&flight.evidence).map_err(|e| impossible(0, e.t))?;
+        let mut engine = sortie::engine::Engine::for_network(net, u64::MAX).map_err(|e| anyhow!("{e}"))?;
+        let (start, k) = (offsets[v] as usize, net.vars[v].states.len());
+        let mut filtered = Vec::new();
+        let mut smooth_rows = Vec::new();
+        for t in 0..flight.len() {
+            engine.step(flight.slice(t, n)).map_err(|e| anyhow!("slice {t}: {e:?}"))?;
+            filtered.push(engine.marginal(v).to_vec());
+            smooth_rows.push(smoothed.marginals[t * per + start..t * per + start + k].to_vec());
+        }
+        crate::plot::draw_smoothed(path, &net.vars[v].name, &net.vars[v].states, &smooth_rows, &filtered)?;
     }
     out.flush().context("cannot write to stdout")?;
     Ok(ExitCode::SUCCESS)

@@ -57,19 +57,19 @@ pub fn draw(path: &Path, states: &[String], history: &[Record]) -> Result<()> {
     })
 }
 
-fn render<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    states: &[String],
-    history: &[Record],
-) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
-    root.fill(&WHITE)?;
-    let (upper, _) = root.split_vertically(CHART_HEIGHT);
-    let n = history.len().max(1) as f64;
-    let mut chart = ChartBuilder::on(&upper)
-        .caption(
-            "Scenario posterior P(S | evidence) per slice; filled dots: the scenario flown next",
-            ("sans-serif", 18),
-        )
+/// Axes for posteriors over `slices` slices: t across, probability up.
+#[allow(clippy::type_complexity)]
+fn posterior_chart<'a, DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    caption: &str,
+    slices: usize,
+) -> Result<
+    ChartContext<'a, DB, Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>>,
+    DrawingAreaErrorKind<DB::ErrorType>,
+> {
+    let n = slices.max(1) as f64;
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", 18))
         .margin(12)
         .x_label_area_size(36)
         .y_label_area_size(56)
@@ -78,9 +78,21 @@ fn render<DB: DrawingBackend>(
         .configure_mesh()
         .x_desc("t (slice)")
         .y_desc("posterior")
-        .x_labels(history.len().clamp(2, 30))
+        .x_labels(slices.clamp(2, 30))
         .x_label_formatter(&|x| format!("{x:.0}"))
         .draw()?;
+    Ok(chart)
+}
+
+fn render<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    states: &[String],
+    history: &[Record],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    root.fill(&WHITE)?;
+    let (upper, _) = root.split_vertically(CHART_HEIGHT);
+    let caption = "Scenario posterior P(S | evidence) per slice; filled dots: the scenario flown next";
+    let mut chart = posterior_chart(&upper, caption, history.len())?;
     for (k, name) in states.iter().enumerate() {
         let color = Palette99::pick(k).to_rgba();
         let points: Vec<(f64, f64)> =
@@ -123,5 +135,52 @@ fn render<DB: DrawingBackend>(
     let legend: Vec<String> = tasks.iter().map(|t| format!("{} = {t}", abbreviation(t))).collect();
     let bottom = root.dim_in_pixel().1 as i32 - 22;
     root.draw(&Text::new(legend.join("   "), (8, bottom), ("sans-serif", 12)))?;
+    root.present()
+}
+
+/// `sortie smooth --plot`: one variable's posterior per slice, smoothed (given the whole
+/// trace, solid) beside filtered (given the slices so far, dashed), one colour per state.
+pub fn draw_smoothed(
+    path: &Path,
+    var: &str,
+    states: &[String],
+    smoothed: &[Vec<f64>],
+    filtered: &[Vec<f64>],
+) -> Result<()> {
+    register_font()?;
+    crate::files::write_via_temp(path, |tmp| {
+        let caption = format!("P({var} | evidence) per slice: smoothed (solid) and filtered (dashed)");
+        let res = if path.extension().is_some_and(|x| x == "png") {
+            let root = BitMapBackend::new(tmp, (WIDTH, CHART_HEIGHT)).into_drawing_area();
+            render_smoothed(&root, &caption, states, smoothed, filtered).map_err(|e| anyhow!("{e}"))
+        } else {
+            let root = SVGBackend::new(tmp, (WIDTH, CHART_HEIGHT)).into_drawing_area();
+            render_smoothed(&root, &caption, states, smoothed, filtered).map_err(|e| anyhow!("{e}"))
+        };
+        res.with_context(|| format!("cannot draw {}", path.display()))
+    })
+}
+
+fn render_smoothed<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    caption: &str,
+    states: &[String],
+    smoothed: &[Vec<f64>],
+    filtered: &[Vec<f64>],
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    root.fill(&WHITE)?;
+    let mut chart = posterior_chart(root, caption, smoothed.len())?;
+    for (k, name) in states.iter().enumerate() {
+        let color = Palette99::pick(k).to_rgba();
+        let line = |rows: &[Vec<f64>]| -> Vec<(f64, f64)> {
+            rows.iter().enumerate().map(|(t, p)| (t as f64, p.get(k).copied().unwrap_or(0.0))).collect()
+        };
+        chart
+            .draw_series(LineSeries::new(line(smoothed), color.stroke_width(2)))?
+            .label(format!("{name} (smoothed)"))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+        chart.draw_series(DashedLineSeries::new(line(filtered), 6, 4, color.stroke_width(1)))?;
+    }
+    chart.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).draw()?;
     root.present()
 }
