@@ -40,7 +40,7 @@ fn bv(x: u64, w: u32) -> BV {
 /// Products `(a * b + half) >> N` with a <= `amax`, b <= `bmax`: do they fit `w` bits?
 fn product_wraps(what: &'static str, amax: u64, bmax: u64, n: u32, w: u32) -> Wrap {
     let wide = 2 * w + 2;
-    let solver = Solver::new();
+    let solver = super::smt::solver();
     let (a, b) = (BV::new_const(format!("{what}_a"), w), BV::new_const(format!("{what}_b"), w));
     solver.assert(a.bvule(bv(amax, w)));
     solver.assert(b.bvule(bv(bmax, w)));
@@ -53,7 +53,7 @@ fn product_wraps(what: &'static str, amax: u64, bmax: u64, n: u32, w: u32) -> Wr
 /// Sums a + b with a + b <= `max` (a node's value or adjoint, or a partial sum of one):
 /// does the W-bit adder carry out?
 fn sum_wraps(max: u64, w: u32) -> Wrap {
-    let solver = Solver::new();
+    let solver = super::smt::solver();
     let (a, b) = (BV::new_const("sum_a", w), BV::new_const("sum_b", w));
     let s = a.zero_ext(1).bvadd(b.zero_ext(1));
     solver.assert(s.bvule(bv(max, w + 1)));

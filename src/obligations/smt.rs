@@ -75,10 +75,21 @@ pub struct Answer {
     pub size: usize,
 }
 
+/// A solver that leaves SIGINT to sortie: z3 by default installs its own handler while it
+/// solves, which would swallow a Ctrl-C (the query returns `unknown` and the run goes on,
+/// leaving the outputs the interrupt should have removed).
+pub fn solver() -> Solver {
+    let solver = Solver::new();
+    let mut params = z3::Params::new();
+    params.set_bool("ctrl_c", false);
+    solver.set_params(&params);
+    solver
+}
+
 /// Whether the network decides `target` (`wanted = true`) or something else
 /// (`wanted = false`) at some belief of slice kind `at` with evidence `ev` and P(e) > 0.
 pub fn query(cx: &Cx<'_>, at: Vertex, ev: &[Option<u16>], target: u16, wanted: bool) -> Answer {
-    let solver = Solver::new();
+    let solver = solver();
     let sp = cx.slice(at);
     let plan = &sp.plan;
     let mut belief: Vec<Term> = vec![Term::Const(Q::zero()); plan.n_belief as usize];
