@@ -29,6 +29,9 @@ fn logs(world: &sortie::model::Network, flights: usize, slices: usize) -> Data {
         }
         data.flights.push(Flight { file: 0, rows: vec![0; slices], evidence });
     }
+    for &v in &observed {
+        data.has_column[v] = true;
+    }
     data
 }
 

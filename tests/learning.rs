@@ -152,6 +152,7 @@ fn labelled(world: &sortie::model::Network, flights: usize, slices: usize, seed:
         }
         data.flights.push(Flight { file: 0, rows: vec![0; slices], evidence });
     }
+    data.has_column.iter_mut().for_each(|c| *c = true);
     data
 }
 

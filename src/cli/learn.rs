@@ -152,6 +152,14 @@ pub fn learn(a: &LearnArgs<'_>) -> Result<ExitCode> {
         bytes.push(b'\n');
         crate::files::write_atomic(r, &bytes)?;
     }
+    let informative = em::informative(&spec.net, &data.has_column);
+    let kept: Vec<&str> = (0..spec.net.vars.len())
+        .filter(|&v| !informative[v] && spec.net.cpt[v].is_some())
+        .map(|v| spec.net.vars[v].name.as_str())
+        .collect();
+    if !kept.is_empty() {
+        eprintln!("note: kept as written, since no column of the data bears on them: {}", kept.join(", "));
+    }
     summary(&spec, &data, &learned, a.output, &text);
     Ok(ExitCode::SUCCESS)
 }

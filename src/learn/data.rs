@@ -39,6 +39,8 @@ impl Flight {
 pub struct Data {
     /// Variables per slice.
     pub n_vars: usize,
+    /// Per variable, whether some file has a column for it.
+    pub has_column: Vec<bool>,
     /// The flights, in file order.
     pub flights: Vec<Flight>,
 }
@@ -46,13 +48,18 @@ pub struct Data {
 impl Data {
     /// An empty data set for `net`.
     pub fn new(net: &Network) -> Data {
-        Data { n_vars: net.vars.len(), flights: Vec::new() }
+        Data { n_vars: net.vars.len(), has_column: vec![false; net.vars.len()], flights: Vec::new() }
     }
 
     /// Reads one file's flights (`file` is its index, for errors). MCDM external columns are
     /// accepted (a `run` trace may hold them) and not used.
     pub fn read(&mut self, net: &Network, mcdm: Option<&Network>, file: usize, src: &str) -> Result<(), TraceError> {
         let mut reader = TraceReader::labelled(net, mcdm, src)?;
+        for c in reader.columns() {
+            if let crate::engine::trace::Column::Dbn(v) = *c {
+                self.has_column[v] = true;
+            }
+        }
         let mut ev = vec![None; self.n_vars];
         let mut mcdm_ev = vec![None; mcdm.map_or(0, |m| m.vars.len())];
         let mut at = row_offsets(src);

@@ -12,7 +12,8 @@
 //! Structural zeros stay zero (a zero entry's prior is 0 and EM cannot move it) unless the
 //! prior is positive and a fully observed slice uses the entry: then its row is learned
 //! from its counts and the outcome says so. Deterministic rows are kept likewise, and so
-//! are the tables of `fixed` variables and rows no slice uses.
+//! are the tables of `fixed` variables, of variables the data does not bear on (neither
+//! they nor a descendant have a column), and rows no slice uses.
 
 use super::data::Data;
 use super::smooth::{Impossible, SliceView, Smoother};
@@ -256,11 +257,12 @@ pub fn learn(net: &Network, data: &Data, opts: &Options) -> Result<Learned, Lear
         Prior::None => false,
         Prior::Dirichlet(a) | Prior::Bdeu(a) => a > 0.0,
     };
-    // The rows to learn, with their priors.
+    // The rows to learn, with their priors: of the variables the data bears on.
+    let informative = informative(net, &data.has_column);
     let mut rows: Vec<Row> = Vec::new();
     for table in &tables {
         let key = table.key;
-        if opts.fixed.contains(&key.var) {
+        if opts.fixed.contains(&key.var) || !informative[key.var] {
             continue;
         }
         let cpt = cpt_of(net, key);
@@ -384,9 +386,31 @@ pub fn learn(net: &Network, data: &Data, opts: &Options) -> Result<Learned, Lear
     Ok(Learned { rows, history, decreased, converged, checkpointed })
 }
 
-/// The posterior mean of a row from its counts (a row with no count and no prior keeps
-/// its values).
+/// Per variable, whether the data bears on its tables: it or a descendant (through arcs
+/// within and across slices) has a column. The tables of the others are kept: EM would
+/// leave them unchanged without a prior, and with one would only move them to the prior.
+pub fn informative(net: &Network, has_column: &[bool]) -> Vec<bool> {
+    let n = net.vars.len();
+    let mut out: Vec<bool> = (0..n).map(|v| has_column.get(v).copied().unwrap_or(false)).collect();
+    let mut stack: Vec<usize> = (0..n).filter(|&v| out[v]).collect();
+    while let Some(child) = stack.pop() {
+        for cpt in [&net.cpt[child], &net.initial[child]].into_iter().flatten() {
+            for p in &cpt.parents {
+                if !std::mem::replace(&mut out[p.var], true) {
+                    stack.push(p.var);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The posterior mean of a row from its counts. A row no slice used keeps the spec's
+/// values: the prior alone is no reason to change them.
 fn estimate(row: &mut Row, counts: &[f64]) {
+    if counts.iter().sum::<f64>() <= 0.0 {
+        return;
+    }
     let total: f64 = counts.iter().zip(&row.prior).map(|(c, a)| c + a).sum();
     if total > 0.0 {
         row.probs = counts.iter().zip(&row.prior).map(|(c, a)| (c + a) / total).collect();

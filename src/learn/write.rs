@@ -49,8 +49,8 @@ fn show(units: u128, digits: u32) -> String {
     format!("0.{}", frac.trim_end_matches('0'))
 }
 
-/// The text of a learned spec: `src` (already parsed as `parsed`) with each learned row's
-/// numbers replaced and a comment added, printed canonically.
+/// The text of a learned spec: `src` (already parsed as `parsed`) with the numbers of each
+/// row some slice used replaced and a comment added, printed canonically.
 pub fn learned_text(src: &str, parsed: &Parsed, net: &Network, learned: &Learned) -> String {
     let mut ast = parsed.ast.clone();
     let mut comments: Vec<Comment> = parsed.comments.clone();
@@ -61,7 +61,9 @@ pub fn learned_text(src: &str, parsed: &Parsed, net: &Network, learned: &Learned
         for decl in &mut block.decls {
             let Decl::Cpt(c) = decl else { continue };
             let Some(var) = net.var_index(&c.child.name) else { continue };
-            for row in learned.rows.iter().filter(|r| r.table.var == var && r.table.initial == c.initial) {
+            // A row no slice used is left as written, without a comment.
+            let used = |r: &&Row| r.table.var == var && r.table.initial == c.initial && r.count() > 0.0;
+            for row in learned.rows.iter().filter(used) {
                 let at = comment_site(c, row.row);
                 let text = format!("{COMMENT_MARK} from {}", describe(row));
                 if let Some(old) = comments.iter().find(|k| k.span.start >= at && trails(src, at, k) && is_mark(k)) {
