@@ -243,6 +243,7 @@ fn recovery_table() {
         "| slices | labelled: largest error | labelled: weighted RMS error | labelled: 95% coverage | EM: largest error, row | EM: weighted RMS error |"
     );
     println!("|---:|---:|---:|---:|---|---:|");
+    let mut previous = f64::INFINITY;
     for n in [1_000usize, 10_000, 100_000] {
         let (mut worst, mut rms, mut inside, mut total) = (Vec::new(), Vec::new(), 0, 0);
         for seed in 0..50 {
@@ -256,6 +257,9 @@ fn recovery_table() {
         }
         worst.sort_by(f64::total_cmp);
         rms.sort_by(f64::total_cmp);
+        // Ten times the data: about 1/sqrt(10) = 0.32 of the error.
+        assert!(rms[25] < 0.5 * previous, "{n} slices: {} after {previous}", rms[25]);
+        previous = rms[25];
         // EM from the observed columns alone (hidden variables blanked), from the spec's tables.
         let mut data = labelled(&world, n / 100, 100, 99);
         for flight in &mut data.flights {
