@@ -213,7 +213,7 @@ impl<'s> TraceReader<'s> {
             self.next_t = 0;
         }
         if t != self.next_t.to_string() {
-            let (expected, label) = if self.labelled {
+            let (expected, label) = if self.labelled && self.next_t > 0 {
                 (format!("expected t = {} (or 0 to start the next flight)", self.next_t), "slices count from 0 by 1")
             } else {
                 (format!("expected t = {}", self.next_t), "slices count from 0 by 1")
