@@ -336,8 +336,8 @@ enum Command {
         #[arg(long)]
         trace: PathBuf,
         /// Output format.
-        #[arg(long, value_enum, default_value_t = learn::SmoothFormat::Text)]
-        format: learn::SmoothFormat,
+        #[arg(long, value_enum, default_value_t = run::RunFormat::Text)]
+        format: run::RunFormat,
         /// Also the most probable joint history (max-product) and its log-probability.
         #[arg(long)]
         viterbi: bool,

@@ -508,3 +508,51 @@ fn smooth_prints_every_slice_in_each_format_and_plots() {
     let svg = std::fs::read_to_string(&plot).unwrap();
     assert!(svg.contains("<svg") && svg.contains("P(scenario | evidence)"), "{}", &svg[..200.min(svg.len())]);
 }
+
+#[test]
+fn learn_smooth_and_check_refuse_bad_arguments() {
+    let spec = "spec/examples/minimal.mission";
+    let data = scratch("args.csv", "t,health,hm_alarm\n0,ok,off\n1,ok,off\n2,failed,on\n");
+    let data = data.to_str().unwrap();
+    let out = scratch("args_out.mission", "");
+    let out = out.to_str().unwrap();
+    let refused = |args: &[&str], want: &str| {
+        let o = sortie(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: expected `{want}` in\n{err}");
+    };
+    for (prior, want) in [
+        ("dirichlet=-1", "at least 0"),
+        ("dirichlet=inf", "finite"),
+        ("dirichlet=NaN", "finite"),
+        ("bdeu=x", "must be a number"),
+        ("laplace", "expected `none`, `dirichlet=A` or `bdeu=ESS`"),
+    ] {
+        refused(&["learn", spec, "--data", data, "-o", out, "--prior", prior], want);
+    }
+    for tol in ["-1", "NaN", "inf"] {
+        refused(&["learn", spec, "--data", data, "-o", out, &format!("--tolerance={tol}")], "--tolerance");
+    }
+    refused(&["learn", spec, "--data", data, "-o", out, "--iterations=-3"], "--iterations");
+    refused(&["learn", spec, "--data", data, "-o", out, "--fix", "altitude"], "--fix altitude: no such variable");
+    refused(&["learn", spec, "--data", data, "-o", spec], "is the input");
+    refused(&["learn", spec, "--data", data, "-o", data], "is the input");
+    refused(&["learn", spec, "--data", data, "-o", out, "--report", out], "");
+    refused(&["smooth", spec, "--trace", data, "--plot", "x.txt"], "must end in .svg or .png");
+    let svg_trace = scratch("args_trace.svg", &std::fs::read_to_string(data).unwrap());
+    let svg_trace = svg_trace.to_str().unwrap();
+    refused(&["smooth", spec, "--trace", svg_trace, "--plot", svg_trace], "is the input");
+    refused(&["smooth", spec, "--trace", data, "--variable", "altitude"], "--variable altitude");
+    refused(&["trace", spec, "--slices", "3", "-o", spec], "is the input");
+    refused(&["check", spec, "--uncertainty", data], "not a JSON report");
+    refused(&["check", spec, "--uncertainty", "tests/reference/hmm/hmmlearn.json"], "no `tables` array");
+    // --fix keeps a table as written; bdeu=4 on two one-parent rows of two states is one
+    // pseudo-count per entry: (n + 1) / (N + 2).
+    let (report, text) = learn(spec, &[data], &["--fix", "health", "--prior", "bdeu=4"], "args_bdeu");
+    let tables = report["tables"].as_array().unwrap();
+    assert!(tables.iter().all(|t| t["variable"] != "health"), "{tables:?}");
+    assert!(text.contains("ok: ok 0.995 failed 0.005"), "{text}");
+    let failed = tables.iter().find(|t| t["variable"] == "hm_alarm" && t["parents"]["health"] == "failed").unwrap();
+    assert!((failed["distribution"]["on"].as_f64().unwrap() - 2.0 / 3.0).abs() < 1e-12, "{failed}");
+}

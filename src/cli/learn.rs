@@ -1,6 +1,7 @@
 //! `sortie smooth` and `sortie learn`: flight logs in, smoothed histories and learned
 //! tables out.
 
+use crate::run::RunFormat;
 use anyhow::{Context, Result, anyhow, bail};
 use sortie::interop::FileKind;
 use sortie::learn::data::Data;
@@ -264,17 +265,10 @@ fn located(spec: &Spec, data: &Data, texts: &[(String, String)], e: &LearnError)
     }
 }
 
-#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum SmoothFormat {
-    Text,
-    Json,
-    Csv,
-}
-
 pub struct SmoothArgs<'a> {
     pub spec: &'a Path,
     pub trace: &'a Path,
-    pub format: SmoothFormat,
+    pub format: RunFormat,
     pub viterbi: bool,
     pub plot: Option<&'a Path>,
     pub variable: Option<&'a str>,
@@ -313,10 +307,10 @@ pub fn smooth(a: &SmoothArgs<'_>) -> Result<ExitCode> {
         .with_note("smoothing conditions on every slice, so evidence the model rules out has no smoothed history");
         fail(name, text, &[d])
     };
-    if format == SmoothFormat::Json {
+    if format == RunFormat::Json {
         write!(out, "{{\"flights\": [")?;
     }
-    if format == SmoothFormat::Csv {
+    if format == RunFormat::Csv {
         writeln!(out, "flight,t,variable,state,probability{}", if viterbi { ",most_probable" } else { "" })?;
     }
     for (fi, flight) in data.flights.iter().enumerate() {
@@ -329,7 +323,7 @@ pub fn smooth(a: &SmoothArgs<'_>) -> Result<ExitCode> {
         };
         let memory = if smoothed.checkpointed { "checkpointed" } else { "stored" };
         match format {
-            SmoothFormat::Text => {
+            RunFormat::Text => {
                 for t in 0..flight.len() {
                     let ev = flight.slice(t, n);
                     write!(out, "t={t}")?;
@@ -354,7 +348,7 @@ pub fn smooth(a: &SmoothArgs<'_>) -> Result<ExitCode> {
                 }
                 writeln!(out, " (forward beliefs {memory})")?;
             }
-            SmoothFormat::Csv => {
+            RunFormat::Csv => {
                 for t in 0..flight.len() {
                     for v in 0..n {
                         for (s, p) in marginal(t, v).iter().enumerate() {
@@ -367,7 +361,7 @@ pub fn smooth(a: &SmoothArgs<'_>) -> Result<ExitCode> {
                     }
                 }
             }
-            SmoothFormat::Json => {
+            RunFormat::Json => {
                 let slices: Vec<serde_json::Value> = (0..flight.len())
                     .map(|t| {
                         let marginals: serde_json::Map<String, serde_json::Value> = (0..n)
@@ -410,7 +404,7 @@ pub fn smooth(a: &SmoothArgs<'_>) -> Result<ExitCode> {
             }
         }
     }
-    if format == SmoothFormat::Json {
+    if format == RunFormat::Json {
         writeln!(out, "\n]}}")?;
     }
     if let (Some(path), Some(v), Some(flight)) = (a.plot, plotted, data.flights.first()) {

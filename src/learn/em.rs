@@ -470,6 +470,7 @@ fn e_step(
                 let add = &add;
                 scope.spawn(move || {
                     let mut expected = vec![0.0; n_entries];
+                    let mut scratch = smoother.scratch();
                     let mut ll = 0.0;
                     let mut cp = false;
                     for job in (w * chunk)..((w + 1) * chunk).min(jobs) {
@@ -477,7 +478,8 @@ fn e_step(
                             Some(p) => {
                                 let (first, ev, weight) = &p[job];
                                 let t = usize::from(!first);
-                                let pass = smoother.slice_pass(t, ev, &mut |view| add(&mut expected, t, view, *weight));
+                                let pass = smoother
+                                    .slice_pass(t, ev, &mut scratch, &mut |view| add(&mut expected, t, view, *weight));
                                 let lnp = pass.map_err(|_| first_flight_with(data, *first, ev))?;
                                 ll += weight * lnp;
                             }

@@ -118,11 +118,12 @@ pub struct Smoother {
     stride: Option<usize>,
 }
 
-/// Scratch storage of a pass.
-struct Work {
+/// Scratch storage of a pass (`Smoother::scratch`), reused across slices and calls.
+pub struct Work {
     values: Vec<f64>,
     adjoint: Vec<f64>,
     indicators: Vec<f64>,
+    ones: Vec<f64>,
 }
 
 impl Smoother {
@@ -168,9 +169,16 @@ impl Smoother {
         self.initial.plan.indicator_node.len()
     }
 
-    fn work(&self) -> Work {
+    /// Storage for `slice_pass` (and what `pass` allocates once per flight).
+    pub fn scratch(&self) -> Work {
         let n = self.initial.plan.nodes.len().max(self.transition.plan.nodes.len());
-        Work { values: vec![0.0; n], adjoint: vec![0.0; n], indicators: vec![0.0; self.n_indicators()] }
+        let outputs = self.initial.plan.outputs.len().max(self.transition.plan.outputs.len());
+        Work {
+            values: vec![0.0; n],
+            adjoint: vec![0.0; n],
+            indicators: vec![0.0; self.n_indicators()],
+            ones: vec![1.0; outputs],
+        }
     }
 
     fn set_indicators(&self, sp: &SlicePlan, ev: &[Option<u16>], ind: &mut [f64]) {
@@ -219,7 +227,7 @@ impl Smoother {
             None if len.saturating_mul(nb) <= MAX_STORED_BELIEF => 1,
             None => (len as f64).sqrt().ceil() as usize,
         };
-        let mut w = self.work();
+        let mut w = self.scratch();
         // Forward: the log-likelihood, and the belief entering each slice (every slice, or
         // every stride-th one).
         let mut kept: Vec<Vec<f64>> = Vec::new();
@@ -244,18 +252,22 @@ impl Smoother {
         let mut seg_start = len.div_ceil(stride).saturating_sub(1) * stride;
         loop {
             let seg_end = (seg_start + stride).min(len);
+            // With every belief kept (stride 1) the segment is one slice and reads it there.
             segment.clear();
-            let mut b = kept[seg_start / stride].clone();
-            for t in seg_start..seg_end {
-                segment.push(b.clone());
-                if t + 1 < seg_end {
-                    let root = self.eval(t, &evidence[t * n..(t + 1) * n], &b, &mut w).map_err(|_| Impossible { t })?;
-                    self.next_belief(t, &w, root, &mut next);
-                    std::mem::swap(&mut b, &mut next);
+            if stride > 1 {
+                let mut b = kept[seg_start / stride].clone();
+                for t in seg_start..seg_end {
+                    segment.push(b.clone());
+                    if t + 1 < seg_end {
+                        let ev = &evidence[t * n..(t + 1) * n];
+                        let root = self.eval(t, ev, &b, &mut w).map_err(|_| Impossible { t })?;
+                        self.next_belief(t, &w, root, &mut next);
+                        std::mem::swap(&mut b, &mut next);
+                    }
                 }
             }
             for t in (seg_start..seg_end).rev() {
-                let b = &segment[t - seg_start];
+                let b = if stride > 1 { &segment[t - seg_start] } else { &kept[t] };
                 let ev = &evidence[t * n..(t + 1) * n];
                 self.eval(t, ev, b, &mut w).map_err(|_| Impossible { t })?;
                 let sp = self.plan(t);
@@ -300,16 +312,15 @@ impl Smoother {
         &self,
         t: usize,
         ev: &[Option<u16>],
+        w: &mut Work,
         visit: &mut dyn FnMut(&SliceView<'_>),
     ) -> Result<f64, Impossible> {
-        let mut w = self.work();
-        let root = self.eval(t, ev, &[], &mut w).map_err(|_| Impossible { t })?;
+        let root = self.eval(t, ev, &[], w).map_err(|_| Impossible { t })?;
         if !(root > 0.0 && root.is_finite()) {
             return Err(Impossible { t });
         }
         let sp = self.plan(t);
-        let ones = vec![1.0; sp.plan.outputs.len()];
-        backward_weighted(&sp.plan.nodes, &sp.plan.outputs, &ones, &w.values, &mut w.adjoint)
+        backward_weighted(&sp.plan.nodes, &sp.plan.outputs, &w.ones, &w.values, &mut w.adjoint)
             .map_err(|_| Impossible { t })?;
         visit(&SliceView { plan: sp, values: &w.values, adjoint: &w.adjoint, mass: root, indicators: &w.indicators });
         Ok(root.ln())
@@ -320,22 +331,24 @@ impl Smoother {
     pub fn viterbi(&self, evidence: &[Option<u16>]) -> Result<(Vec<u16>, f64), Impossible> {
         let n = self.n_vars;
         let len = evidence.len() / n.max(1);
-        let mut values = vec![MaxP(0.0); self.work().values.len()];
+        let mut values = vec![MaxP(0.0); self.initial.plan.nodes.len().max(self.transition.plan.nodes.len())];
         let mut ind = vec![0.0; self.n_indicators()];
+        let mut ind_max = vec![MaxP(0.0); ind.len()];
+        let params: [Vec<MaxP>; 2] =
+            [&self.initial, &self.transition].map(|sp| sp.params.iter().map(|&p| MaxP(p)).collect());
         // delta entering each slice, normalised to a maximum of 1.
         let mut deltas: Vec<Vec<MaxP>> = vec![Vec::new()];
         let mut log_p = 0.0;
-        let max_eval = |t: usize, b: &[MaxP], values: &mut [MaxP], ind: &mut [f64]| -> Result<MaxP, Impossible> {
+        let mut max_eval = |t: usize, b: &[MaxP], values: &mut [MaxP]| -> Result<MaxP, Impossible> {
             let sp = self.plan(t);
-            self.set_indicators(sp, &evidence[t * n..(t + 1) * n], ind);
-            let params: Vec<MaxP> = sp.params.iter().map(|&p| MaxP(p)).collect();
-            let ind: Vec<MaxP> = ind.iter().map(|&x| MaxP(x)).collect();
-            forward(&sp.plan.nodes, Inputs { params: &params, indicators: &ind, belief: b }, values)
-                .map_err(|_| Impossible { t })?;
+            self.set_indicators(sp, &evidence[t * n..(t + 1) * n], &mut ind);
+            ind_max.iter_mut().zip(&ind).for_each(|(m, &x)| *m = MaxP(x));
+            let inputs = Inputs { params: &params[usize::from(t > 0)], indicators: &ind_max, belief: b };
+            forward(&sp.plan.nodes, inputs, values).map_err(|_| Impossible { t })?;
             Ok(values[sp.plan.root as usize])
         };
         for t in 0..len {
-            let root = max_eval(t, &deltas[t], &mut values, &mut ind)?;
+            let root = max_eval(t, &deltas[t], &mut values)?;
             if !(root.0 > 0.0 && root.0.is_finite()) {
                 return Err(Impossible { t });
             }
@@ -350,7 +363,7 @@ impl Smoother {
         let mut states = vec![0u16; len * n];
         let mut from: Option<u32> = None;
         for t in (0..len).rev() {
-            max_eval(t, &deltas[t], &mut values, &mut ind)?;
+            max_eval(t, &deltas[t], &mut values)?;
             let sp = self.plan(t);
             let top = match from {
                 Some(j) if !self.independent() => sp.plan.outputs[j as usize],

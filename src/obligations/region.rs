@@ -286,9 +286,10 @@ fn su_failing(cx: &Cx<'_>, boxed: &Boxed, region: &Region, evidence: &[Evidence]
     let mut params: [Option<Vec<Iv>>; 2] = [None, None];
     for v in vertices {
         let slot = usize::from(v != Vertex::Initial);
-        let p = params[slot].get_or_insert_with(|| boxed.params(v, region, None)).clone();
+        let p = params[slot].get_or_insert_with(|| boxed.params(v, region, None));
+        let mass = cx.point_mass::<Iv>(v);
         for ev in evidence {
-            let j = cx.joint_num(&boxed.plan(v).0, &p, ev, &cx.point_mass::<Iv>(v));
+            let j = cx.joint_num(&boxed.plan(v).0, p, ev, &mass);
             if !su_decided(cx, &j) {
                 return Some((v, ev.clone()));
             }
