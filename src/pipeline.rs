@@ -56,8 +56,21 @@ pub fn check_source_with(src: &str, opts: &Options) -> Checked {
     if let (Some((m, _)), Some((report, path))) = (&mut model, &opts.core_report) {
         m.reserve_synthesized(report, path);
     }
-    let report = model.as_ref().map(|(m, s)| check_all(m, s, opts));
+    let report = model.as_ref().map(|(m, s)| check_mission(m, s, opts));
     Checked { parsed, diagnostics, model, report }
+}
+
+/// Every obligation of a validated mission: `obligations::check_all`, and when its decision
+/// claims were checked, the backends' own (the FPGA core's `fixed_point_sound`, which
+/// needs z3 and the vector generator, hence the features).
+pub fn check_mission(model: &Model, spans: &SpanTable, opts: &Options) -> Report {
+    #[allow(unused_mut)]
+    let mut report = check_all(model, spans, opts);
+    #[cfg(all(feature = "fpga", feature = "verify"))]
+    if report.obligations.iter().any(|o| o.kind == crate::obligations::Kind::PlacementFits) {
+        report.obligations.extend(crate::fpga::sound::fixed_point_sound(model, spans));
+    }
+    report
 }
 
 /// What `sortie check` needs from a network file (`model::is_network_file`).

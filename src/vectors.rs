@@ -297,23 +297,23 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
 /// one (`generate_bits(..).unproved == 0`, without writing the vectors).
 pub fn proves_bits(model: &Model, frac_bits: u32) -> Option<bool> {
     struct Gen<'a>(&'a Model);
-    impl crate::fpga::AtFracBits for Gen<'_> {
+    impl crate::compiled::fixed::AtFracBits for Gen<'_> {
         type Out = bool;
         fn run<const N: u32>(self) -> bool {
             generate_with::<N>(self.0, true).unproved == 0
         }
     }
-    crate::fpga::at_frac_bits(frac_bits, Gen(model))
+    crate::compiled::fixed::at_frac_bits(frac_bits, Gen(model))
 }
 
 /// `generate` for a fraction width chosen at run time (`fpga::FRAC_BITS`).
 pub fn generate_bits(model: &Model, frac_bits: u32) -> Option<Vectors> {
     struct Gen<'a>(&'a Model);
-    impl crate::fpga::AtFracBits for Gen<'_> {
+    impl crate::compiled::fixed::AtFracBits for Gen<'_> {
         type Out = Vectors;
         fn run<const N: u32>(self) -> Vectors {
             generate::<N>(self.0)
         }
     }
-    crate::fpga::at_frac_bits(frac_bits, Gen(model))
+    crate::compiled::fixed::at_frac_bits(frac_bits, Gen(model))
 }

@@ -14,8 +14,8 @@ use sortie::bundle::OwnedStorage;
 use sortie::compiled::bundle::{Bundle, checksum};
 use sortie::compiled::decide::Rule;
 use sortie::compiled::mission::State;
+use sortie::decide::Decider;
 use sortie::engine::Engine;
-use sortie::engine::decision::Decider;
 use sortie::engine::sample::Sampler;
 use sortie::model::Model;
 

@@ -145,8 +145,8 @@ fn q_arithmetic_rounds_to_nearest() {
 #[test]
 fn the_range_analysis_bounds_every_node_and_sizes_the_words() {
     use rand::{Rng, SeedableRng};
+    use sortie::compile::range::{maxima, plan_range};
     use sortie::compiled::{Inputs, backward, forward};
-    use sortie::fpga::range::{maxima, plan_range};
     let model = common::case_study();
     let bytes = sortie::bundle::build(&model, None, [0; 32]).unwrap();
     let mission = Bundle::<f64>::from_bytes(bytes.as_bytes()).unwrap().mission();

@@ -425,7 +425,7 @@ fn a_forced_scenario_runs_its_own_tasks_where_the_bundle_places_them() {
     assert_eq!(names, [("motion_detection", Some("front")), ("video_tracking", Some("bottom"))]);
     // The placement is the MCDM's choice for S6 with nothing observed, computed live
     // (the bundle holds it tabulated).
-    let mut live = sortie::engine::decision::Decider::new(&model);
+    let mut live = sortie::decide::Decider::new(&model);
     let none = vec![None; model.mcdm.as_ref().unwrap().vars.len()];
     let k = live.place(s6, &none).unwrap();
     let want: Vec<&str> = live.alternatives(s6)[k].sites.iter().map(|s| s.name()).collect();

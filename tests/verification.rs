@@ -138,7 +138,7 @@ fn the_failure_rule_through_the_library_api() {
     let su = model.dbn.vars[model.dbn.decision().unwrap()].states.iter().position(|s| s == "Su").unwrap() as u16;
     assert_ne!(step.argmax, Some(su));
     assert_eq!(step.decision(), Some(su));
-    assert_eq!(step.choice.rule, Some(sortie::engine::decision::Rule::Failure(0)));
+    assert_eq!(step.choice.rule, Some(sortie::decide::Rule::Failure(0)));
 }
 
 fn z3_binary() -> std::path::PathBuf {

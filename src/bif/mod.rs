@@ -455,7 +455,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
     }
     let parents: Vec<Vec<usize>> =
         cpt.iter().map(|c| c.as_ref().map_or(Vec::new(), |c| c.parents.iter().map(|p| p.var).collect())).collect();
-    if let Some(cycle) = crate::obligations::find_cycle(&parents) {
+    if let Some(cycle) = crate::model::acyclic::find_cycle(&parents) {
         let names: Vec<&str> = cycle.iter().map(|&v| vars[v].name.as_str()).collect();
         let span = spans[cycle[0]];
         return Err(Diagnostic::error(

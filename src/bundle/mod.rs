@@ -14,7 +14,7 @@ use crate::compiled::bundle::{
 };
 use crate::compiled::mission::{Mission, Storage};
 use crate::compiled::{ABSENT, Inputs, Node, Real, backward, forward};
-use crate::engine::decision::Decider;
+use crate::decide::Decider;
 use crate::model::num::to_f64;
 use crate::model::{InterfaceTooLarge, Model, Network, VarKind};
 use sha2::{Digest, Sha256};

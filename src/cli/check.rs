@@ -19,7 +19,7 @@ pub fn core_report(path: Option<&Path>, opts: Options) -> Result<Options> {
     let Some(path) = path else { return Ok(opts) };
     let text = read(path)?;
     let report = sortie::fpga::synth::Report::parse(&text).with_context(|| format!("{}", path.display()))?;
-    Ok(Options { core_report: Some((report, path.display().to_string())), ..opts })
+    Ok(Options { core_report: Some((report.figures(), path.display().to_string())), ..opts })
 }
 
 /// `sortie check SPEC`.

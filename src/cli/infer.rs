@@ -127,7 +127,7 @@ pub fn run(
     }
     let ev = parse_pairs(&net, pairs.into_iter())?;
     let post = engine.query(&ev).map_err(|e| anyhow!("{e}"))?;
-    let utilities = sortie::engine::mcdm::decision_utilities(&net, &ev).transpose().map_err(|e| anyhow!("{e}"))?;
+    let utilities = sortie::decide::mcdm::decision_utilities(&net, &ev).transpose().map_err(|e| anyhow!("{e}"))?;
     if json_out {
         let mut doc = to_json(&net, &post);
         if let (Some(eu), Some(d)) = (&utilities, net.decision()) {

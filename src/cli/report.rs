@@ -3,8 +3,8 @@
 
 use crate::step_json::{AlternativeJson, Entries, Fallback, Level, Marginals, Pairs, StepJson};
 use anyhow::Result;
+use sortie::decide::{Alternative, assignment, describe};
 use sortie::engine::Step;
-use sortie::engine::decision::{Alternative, assignment, describe};
 use sortie::model::Model;
 use std::io::Write;
 
@@ -59,7 +59,7 @@ impl<'m> Report<'m> {
     fn notes(&self, step: &Step<'_>, fallback: Option<&str>) -> Vec<String> {
         let mut notes = Vec::new();
         if let Some(rule) = step.choice.rule {
-            notes.push(format!("rule: {}", sortie::engine::decision::describe_rule(&self.model.dbn, rule)));
+            notes.push(format!("rule: {}", sortie::decide::describe_rule(&self.model.dbn, rule)));
         }
         if let Some(reason) = step.fail_safe {
             notes.push(format!("FAIL-SAFE: {reason}"));
@@ -158,8 +158,8 @@ impl<'m> Report<'m> {
                 "  tie         {} has the EU of {} (within {:e}): the first in {} is chosen",
                 step.placement().map_or("-", |a| a.name.as_str()),
                 names.join(", "),
-                sortie::engine::decision::TIE_EU,
-                sortie::engine::decision::tie_rule(self.model)
+                sortie::decide::TIE_EU,
+                sortie::decide::tie_rule(self.model)
             )?;
         }
         Ok(())
@@ -167,7 +167,7 @@ impl<'m> Report<'m> {
 
     /// The alternatives tied with the chosen placement, if any.
     fn ties(&self, step: &Step<'_>) -> Option<Vec<usize>> {
-        let ties = sortie::engine::decision::ties(step.alternatives, step.choice.placement?);
+        let ties = sortie::decide::ties(step.alternatives, step.choice.placement?);
         (!ties.is_empty()).then_some(ties)
     }
 
@@ -225,8 +225,8 @@ impl<'m> Report<'m> {
             alternatives: step.alternatives.iter().map(|a| self.alternative_json(a)).collect(),
             p_evidence: step.p_evidence,
             log_likelihood: step.log_likelihood.is_finite().then_some(step.log_likelihood),
-            rule: step.choice.rule.map(|rule| sortie::engine::decision::describe_rule(&self.model.dbn, rule)),
-            tie_rule: ties.as_ref().map(|_| sortie::engine::decision::tie_rule(self.model)),
+            rule: step.choice.rule.map(|rule| sortie::decide::describe_rule(&self.model.dbn, rule)),
+            tie_rule: ties.as_ref().map(|_| sortie::decide::tie_rule(self.model)),
             tie_with: ties.map(|t| t.into_iter().map(|k| step.alternatives[k].name.as_str()).collect()),
             fail_safe: step.fail_safe.map(|r| r.to_string()),
             fallback: match (step.choice.fallback_from, fallback) {

@@ -11,6 +11,7 @@ mod builder;
 pub mod dump;
 pub mod factor;
 pub mod order;
+pub mod range;
 mod ve;
 
 use crate::compiled::{self, EvalError, Inputs, Node};

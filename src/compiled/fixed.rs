@@ -3,7 +3,7 @@
 //! `Q<N>` is unsigned fixed point with N fraction bits in a `u64` (value = raw / 2^N,
 //! N <= 60): node values lie in [0, 1] (a sum of probabilities of disjoint events), so one
 //! integer bit holds them and the rounding excess; adjoints reach about 7 on the case study
-//! (`fpga::range` bounds them exactly), so the u64 keeps 4 integer bits. Addition is exact
+//! (`compile::range` bounds them exactly), so the u64 keeps 4 integer bits. Addition is exact
 //! (no rounding, saturating only beyond what the range analysis allows). Multiplication
 //! and division round to nearest, ties
 //! up: `(a * b + 2^(N-1)) >> N` and `((a << N) + b / 2) / b`, in u128. A constant is the
@@ -164,4 +164,29 @@ impl<const N: u32> Real for Tracked<N> {
         // The exact value is a probability, so the clamp keeps the error bound.
         Tracked { x: self.x.min(1.0), e: self.e }
     }
+}
+
+/// Something to run at a fraction width chosen at run time (`Q<N>` needs it at compile time).
+pub trait AtFracBits {
+    /// What it returns.
+    type Out;
+    /// Runs in Q1.N.
+    fn run<const N: u32>(self) -> Self::Out;
+}
+
+/// The widths the generators support: 8 to 30 fraction bits, so a value in [0, 4) is one
+/// 32-bit word in the vectors and the hardware.
+pub const FRAC_BITS: core::ops::RangeInclusive<u32> = 8..=30;
+
+/// Runs `f` in Q1.`frac_bits`; `None` outside `FRAC_BITS`.
+pub fn at_frac_bits<F: AtFracBits>(frac_bits: u32, f: F) -> Option<F::Out> {
+    macro_rules! dispatch {
+        ($($n:literal)*) => {
+            match frac_bits {
+                $($n => Some(f.run::<$n>()),)*
+                _ => None,
+            }
+        };
+    }
+    dispatch!(8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30)
 }

@@ -14,8 +14,6 @@
 #![deny(missing_docs)]
 
 pub mod batch;
-pub mod decision;
-pub mod mcdm;
 pub mod sample;
 pub mod simulate;
 pub mod trace;
@@ -24,8 +22,8 @@ use crate::bundle::{AlignedBytes, BuildError, OwnedStorage};
 use crate::compiled::bundle::{Bundle, BundleError};
 use crate::compiled::filter::StepError;
 use crate::compiled::mission::{Decision, Mission, State};
+use crate::decide::{Alternative, Choice, Decider};
 use crate::model::{Model, Network};
-use decision::{Alternative, Choice, Decider};
 
 /// Why an engine could not be built.
 #[derive(Clone, Debug, PartialEq)]

@@ -199,7 +199,7 @@ impl<'m> Runner<'m> {
 
     /// Per scenario, the names of its placement alternatives, in `Summary::placements` order.
     pub fn alternative_names(&self) -> Vec<Vec<String>> {
-        let decider = crate::engine::decision::Decider::new(self.study.spec);
+        let decider = crate::decide::Decider::new(self.study.spec);
         (0..self.n_states as u16).map(|s| decider.alternatives(s).iter().map(|a| a.name.clone()).collect()).collect()
     }
 

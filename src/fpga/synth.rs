@@ -51,6 +51,12 @@ impl std::fmt::Display for ReportError {
 impl std::error::Error for ReportError {}
 
 impl Report {
+    /// The figures the model reserves.
+    pub fn figures(&self) -> crate::model::CoreSynthesis {
+        let r = &self.resources;
+        crate::model::CoreSynthesis { lut: r.lut, ff: r.ff, dsp: r.dsp, bram18: r.bram18, cycles: self.cycles }
+    }
+
     /// Reads a report: `#` comments, then `key value` lines (`lut`, `ff`, `dsp`, `bram18`,
     /// `cycles` are needed; others, like `clock_mhz`, are read past).
     pub fn parse(text: &str) -> Result<Report, ReportError> {

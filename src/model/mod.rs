@@ -3,6 +3,7 @@
 //! `lower` builds it from the syntax tree and reports every error it finds. Spans live in
 //! a side table (`SpanTable`), so two specs that mean the same compare equal.
 
+pub mod acyclic;
 pub mod expand;
 mod lower;
 pub mod lower_net;
@@ -63,6 +64,23 @@ impl std::fmt::Display for CoreSource {
     }
 }
 
+/// What synthesis says the generated decision core uses (`fpga::synth::Report` reads
+/// it from a report file): the figures `check --core-report` reserves in place of the
+/// spec's `decision_core` block.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CoreSynthesis {
+    /// LUTs, flip-flops, DSP48E1 slices and 18 Kb block RAMs.
+    pub lut: u64,
+    /// Flip-flops.
+    pub ff: u64,
+    /// DSP48E1 slices.
+    pub dsp: u64,
+    /// 18 Kb block RAMs.
+    pub bram18: u64,
+    /// Cycles a slice.
+    pub cycles: u64,
+}
+
 impl Model {
     /// What `r` names, as the spec writes a `reads`: `motion_detection(front)`, `health_monitor`.
     pub fn reads_name(&self, r: &Reads) -> String {
@@ -76,12 +94,11 @@ impl Model {
     /// Reserves what the generated core uses, from its synthesis report at `path`: its
     /// LUT, FF, DSP and BRAM counts, and its cycles a slice at the platform's clock as
     /// the latency. The spec's `energy` figure, if any, stays.
-    pub fn reserve_synthesized(&mut self, report: &crate::fpga::synth::Report, path: &str) {
+    pub fn reserve_synthesized(&mut self, r: &CoreSynthesis, path: &str) {
         let count = |x: u64| Some(Figure { value: Amount::Count(Q::from_integer(x.into())), assumed: false });
-        let r = &report.resources;
         self.decision_core.fabric =
             Resources { lut: count(r.lut), ff: count(r.ff), dsp: count(r.dsp), bram18: count(r.bram18) };
-        let ms = Q::from_integer(report.cycles.into()) * Q::from_integer(1000.into()) / &self.platform.clock_hz;
+        let ms = Q::from_integer(r.cycles.into()) * Q::from_integer(1000.into()) / &self.platform.clock_hz;
         self.decision_core.latency_ms = Some(Figure { value: ms, assumed: false });
         self.decision_core_source = CoreSource::Synthesis(path.to_string());
     }

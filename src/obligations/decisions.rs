@@ -18,46 +18,16 @@
 //! from slice 0 (`explore`).
 
 use super::context::{Cx, Evidence, Joint, Vertex};
+use super::evidence::MAX_EVIDENCE;
+use super::evidence::{describe, failure_evidence, observed_failure};
 use super::explore::{Explorer, Trace};
+#[cfg(feature = "verify")]
 use super::smt;
 use super::{Backend, Discharge, Kind, Obligation, Options, SmtQuery, Status, Witness};
 use crate::model::num::show;
 use crate::model::{Site, SpanTable};
 use serde_json::{Value, json};
 use std::time::Instant;
-
-/// The most evidence vectors a claim enumerates before it answers `unknown`.
-pub const MAX_EVIDENCE: usize = 1 << 16;
-
-/// Every assignment of the observed variables, each in one of its states (`partial`:
-/// or unobserved), as full evidence vectors; `None` above `MAX_EVIDENCE`.
-pub fn evidence_space(cx: &Cx<'_>, partial: bool) -> Option<Vec<Evidence>> {
-    let extra = usize::from(partial);
-    let cards: Vec<usize> = cx.observed.iter().map(|&v| cx.net.vars[v].states.len() + extra).collect();
-    let total = cards.iter().try_fold(1usize, |a, &c| a.checked_mul(c).filter(|&n| n <= MAX_EVIDENCE))?;
-    let mut out = Vec::with_capacity(total);
-    for mut code in 0..total {
-        let mut ev = vec![None; cx.net.vars.len()];
-        for (k, &v) in cx.observed.iter().enumerate().rev() {
-            let digit = code % cards[k];
-            code /= cards[k];
-            ev[v] = if partial { digit.checked_sub(1).map(|s| s as u16) } else { Some(digit as u16) };
-        }
-        out.push(ev);
-    }
-    Some(out)
-}
-
-/// The evidence vectors that observe some declared failure.
-fn failure_evidence(cx: &Cx<'_>, partial: bool) -> Option<Vec<Evidence>> {
-    let all = evidence_space(cx, partial)?;
-    Some(all.into_iter().filter(|ev| observed_failure(cx, ev).is_some()).collect())
-}
-
-/// The first declared failure that `ev` observes (the engine's own test of it).
-pub fn observed_failure(cx: &Cx<'_>, ev: &[Option<u16>]) -> Option<usize> {
-    crate::compiled::decide::observed_failure(ev, &cx.failures[..])
-}
 
 fn state_name<'a>(cx: &'a Cx<'_>, s: u16) -> &'a str {
     &cx.net.vars[cx.decision].states[s as usize]
@@ -150,6 +120,7 @@ fn exact(cx: &Cx<'_>, evidence: &[Evidence]) -> (Option<Counter>, u64) {
 
 /// z3: one query per slice kind and evidence. `Err` when z3 could not decide a query or
 /// its belief does not re-check in exact rationals (then the claim is `unknown`).
+#[cfg(feature = "verify")]
 fn z3(
     cx: &Cx<'_>,
     evidence: &[Evidence],
@@ -182,6 +153,12 @@ fn z3(
         }
     }
     Ok((None, n))
+}
+
+/// A build without the `verify` feature has no z3: the claims it would decide stay `unknown`.
+#[cfg(not(feature = "verify"))]
+fn z3(_: &Cx<'_>, _: &[Evidence], _: &mut Vec<SmtQuery>, _: &str, _: bool) -> Result<(Option<Counter>, u64), String> {
+    Err("not decided: this build of sortie has no z3 (the `verify` feature)".into())
 }
 
 /// Discharges every decision claim of the model.
@@ -311,13 +288,6 @@ pub(super) fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt:
             mk(Status::Unknown, msg, Some(cex), d)
         }
     }
-}
-
-/// `a=x, b=y` of the observed part of `ev`.
-pub fn describe(cx: &Cx<'_>, ev: &[Option<u16>]) -> String {
-    let m = cx.describe_evidence(ev);
-    let parts: Vec<String> = m.iter().map(|(k, v)| format!("{k}={}", v.as_str().unwrap_or("?"))).collect();
-    if parts.is_empty() { "no evidence".into() } else { parts.join(", ") }
 }
 
 /// A trace as JSON: one object of observations per slice.

@@ -86,7 +86,7 @@ impl<'c, 'm> Explorer<'c, 'm> {
         if joint.total <= 0.0 {
             return None;
         }
-        if failure_rule && trace.last().is_some_and(|ev| super::decisions::observed_failure(cx, ev).is_some()) {
+        if failure_rule && trace.last().is_some_and(|ev| super::evidence::observed_failure(cx, ev).is_some()) {
             return Some(cx.emergency);
         }
         match cx.decide_f64(joint) {
@@ -222,7 +222,7 @@ impl<'c, 'm> Explorer<'c, 'm> {
 /// The transition alphabet of `find`: every completion of the observed variables and the
 /// empty evidence.
 fn transitions(cx: &Cx<'_>) -> Vec<Evidence> {
-    let mut a = super::decisions::evidence_space(cx, false).unwrap_or_default();
+    let mut a = super::evidence::evidence_space(cx, false).unwrap_or_default();
     a.push(vec![None; cx.net.vars.len()]);
     a
 }
@@ -244,7 +244,7 @@ pub fn replay_exact(cx: &Cx<'_>, trace: &[Evidence], failure_rule: bool) -> Opti
     let belief = replay_belief(cx, prefix)?;
     let joint = cx.joint_exact(belief.as_deref(), last);
     let d = cx.decide_exact(&joint)?;
-    if failure_rule && super::decisions::observed_failure(cx, last).is_some() {
+    if failure_rule && super::evidence::observed_failure(cx, last).is_some() {
         return Some(cx.emergency);
     }
     Some(d)

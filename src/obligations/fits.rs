@@ -6,7 +6,7 @@
 //! LPT), the same function the engine decides with; the choice is the engine's `Decider`.
 
 use super::{Backend, Discharge, Kind, Obligation, Status};
-use crate::engine::decision::Decider;
+use crate::decide::Decider;
 use crate::model::num::show;
 use crate::model::placement::Infeasible;
 use crate::model::{Model, Site, SpanTable, VarKind};

@@ -11,16 +11,17 @@
 
 pub mod context;
 pub mod decisions;
+pub mod evidence;
 pub mod explore;
 mod fits;
-pub mod fixed;
 mod reach;
 pub mod region;
 pub mod robust;
+#[cfg(feature = "verify")]
 pub mod smt;
 mod wellformed;
 
-pub use wellformed::{check_networks, check_wellformed, find_cycle};
+pub use wellformed::{check_networks, check_wellformed};
 
 use crate::model::{Model, SpanTable};
 use std::time::Instant;
@@ -187,7 +188,7 @@ pub struct Options {
     pub decisions: bool,
     /// Reserve the generated core's synthesised figures (the report and its path) instead
     /// of the spec's `decision_core` block.
-    pub core_report: Option<(crate::fpga::synth::Report, String)>,
+    pub core_report: Option<(crate::model::CoreSynthesis, String)>,
 }
 
 impl Default for Options {
@@ -286,7 +287,6 @@ pub fn check_all(model: &Model, spans: &SpanTable, opts: &Options) -> Report {
         .collect();
     report.obligations.extend(decisions);
     report.obligations.push(fits::placement_fits(model, spans, &decidable));
-    report.obligations.extend(fixed::fixed_point_sound(model, spans));
     report.smt = smt;
     report
 }

@@ -7,7 +7,7 @@
 //! (so with any evidence), and no zero threshold can pick it. Otherwise unknown.
 
 use super::context::Cx;
-use super::decisions::evidence_space;
+use super::evidence::evidence_space;
 use super::explore::Explorer;
 use super::{Backend, Discharge, Kind, Obligation, Options, Status, Witness};
 use crate::model::{Site, SpanTable};
@@ -105,7 +105,7 @@ pub fn scenario_reachable(
                     let msg = format!(
                         "decided at slice {} of a witness trace ({})",
                         trace.evidence.len() - 1,
-                        super::decisions::describe(cx, trace.evidence.last().map_or(&[][..], |e| e.as_slice()))
+                        super::evidence::describe(cx, trace.evidence.last().map_or(&[][..], |e| e.as_slice()))
                     );
                     (Status::Proved, msg, None)
                 }

@@ -304,11 +304,11 @@ fn su_on_failure(cx: &Cx<'_>, model: &Model, spans: &SpanTable, boxed: &Boxed, r
         return mk(Status::Proved, "no `failure` is declared (vacuous)".into(), Vec::new(), None);
     }
     let partial = !cx.thresholds.is_empty();
-    let Some(evidence) = super::decisions::evidence_space(cx, partial) else {
+    let Some(evidence) = super::evidence::evidence_space(cx, partial) else {
         return mk(Status::Unknown, "too many evidence combinations".into(), Vec::new(), None);
     };
     let evidence: Vec<Evidence> =
-        evidence.into_iter().filter(|ev| super::decisions::observed_failure(cx, ev).is_some()).collect();
+        evidence.into_iter().filter(|ev| super::evidence::observed_failure(cx, ev).is_some()).collect();
     let n_iface = boxed.transition.0.n_belief as u64;
     let work =
         (n_iface + 1).saturating_mul(evidence.len() as u64).saturating_mul(2 * boxed.transition.0.nodes.len() as u64);
@@ -325,7 +325,7 @@ fn su_on_failure(cx: &Cx<'_>, model: &Model, spans: &SpanTable, boxed: &Boxed, r
         return mk(Status::Proved, msg, Vec::new(), None);
     };
     let at = describe_vertex(cx, v);
-    let seen = super::decisions::describe(cx, &ev);
+    let seen = super::evidence::describe(cx, &ev);
     if let Some(w) = refute(cx, model, spans, boxed, region, v, &ev) {
         return w;
     }
@@ -515,7 +515,7 @@ fn scenario_reachable(cx: &Cx<'_>, o: &Obligation, boxed: &Boxed, region: &Regio
     let Some(s) = cx.net.vars[cx.decision].states.iter().position(|x| x == name) else { return point(o) };
     let s = s as u16;
     let rule =
-        s == cx.emergency && w.trace.last().is_some_and(|ev| super::decisions::observed_failure(cx, ev).is_some());
+        s == cx.emergency && w.trace.last().is_some_and(|ev| super::evidence::observed_failure(cx, ev).is_some());
     if rule {
         return RegionVerdict::same(o, "its witness ends in a failure, which the failure rule decides");
     }

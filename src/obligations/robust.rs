@@ -121,8 +121,8 @@ pub fn su_on_failure(cx: &Cx<'_>) -> Robustness {
     }
     let u = Unfolded::new(cx);
     let partial = !cx.thresholds.is_empty();
-    let evidence: Vec<Evidence> = match super::decisions::evidence_space(cx, partial) {
-        Some(all) => all.into_iter().filter(|ev| super::decisions::observed_failure(cx, ev).is_some()).collect(),
+    let evidence: Vec<Evidence> = match super::evidence::evidence_space(cx, partial) {
+        Some(all) => all.into_iter().filter(|ev| super::evidence::observed_failure(cx, ev).is_some()).collect(),
         None => return Robustness { epsilon: 0.0, note: Some("too many evidence combinations".into()) },
     };
     let n_iface = u.transition.0.n_belief;
@@ -160,7 +160,7 @@ pub fn su_on_failure(cx: &Cx<'_>) -> Robustness {
 /// A witness trace's last decision under perturbation (interval filtering along it).
 pub fn trace_decision(cx: &Cx<'_>, u: &Unfolded, trace: &[Evidence], s: u16) -> Robustness {
     let failure_rule =
-        s == cx.emergency && trace.last().is_some_and(|ev| super::decisions::observed_failure(cx, ev).is_some());
+        s == cx.emergency && trace.last().is_some_and(|ev| super::evidence::observed_failure(cx, ev).is_some());
     if failure_rule {
         return Robustness { epsilon: 1.0, note: Some("decided by the failure rule".into()) };
     }

@@ -1,6 +1,7 @@
 //! Well-formedness obligations, decided by exhaustive exact checks over the model.
 
 use super::{Kind, Obligation, Report, Status};
+use crate::model::acyclic::find_cycle;
 use crate::model::expand::{describe_config, expand};
 use crate::model::num::{Q, show};
 use crate::model::{Cpt, CptKey, Model, NetId, Network, RowMatch, Site, SpanTable, VarKind};
@@ -268,44 +269,6 @@ fn acyclic(net_id: NetId, net: &Network, spans: &SpanTable) -> Vec<Obligation> {
             }
         })
         .collect()
-}
-
-/// A cycle as a vertex path whose last element is a parent of... the first repeated; None for a DAG.
-pub fn find_cycle(parents: &[Vec<usize>]) -> Option<Vec<usize>> {
-    // Iterative DFS over child -> parent edges; colour 1 = on the stack, 2 = done.
-    let n = parents.len();
-    let mut colour = vec![0u8; n];
-    for root in 0..n {
-        if colour[root] != 0 {
-            continue;
-        }
-        let mut stack: Vec<(usize, usize)> = vec![(root, 0)];
-        colour[root] = 1;
-        while let Some(&mut (v, ref mut next)) = stack.last_mut() {
-            if let Some(&p) = parents[v].get(*next) {
-                *next += 1;
-                match colour[p] {
-                    0 => {
-                        colour[p] = 1;
-                        stack.push((p, 0));
-                    }
-                    1 => {
-                        let from = stack.iter().position(|&(x, _)| x == p).unwrap_or(0);
-                        // The stack runs child -> parent; print it parent -> child, the arc direction.
-                        let mut cycle: Vec<usize> = stack[from..].iter().map(|&(x, _)| x).collect();
-                        cycle.reverse();
-                        cycle.push(cycle[0]);
-                        return Some(cycle);
-                    }
-                    _ => {}
-                }
-            } else {
-                colour[v] = 2;
-                stack.pop();
-            }
-        }
-    }
-    None
 }
 
 fn temporal_lag(net_id: NetId, net: &Network, spans: &SpanTable) -> Obligation {

@@ -19,12 +19,14 @@
 //! `compiled::mission::Mission::step` (through `compiled::decide::fly`). The `Decider`
 //! keeps the alternatives with their exact fits for reports.
 
-use super::mcdm::Mcdm;
+pub mod mcdm;
+
 pub use crate::compiled::decide::{Choice, Rule};
 use crate::model::num::Q;
 use crate::model::num::to_f64;
 use crate::model::placement::{Fit, Site, figure, fit, parse_pattern, show_amount};
 use crate::model::{Model, Network};
+use mcdm::Mcdm;
 
 /// One placement alternative of a scenario.
 #[derive(Clone, Debug)]

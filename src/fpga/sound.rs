@@ -1,7 +1,7 @@
 //! fixed_point_sound: the FPGA decision core's fixed-point words never overflow, so the
 //! narrow datapath computes exactly what `Mission::<Q<N>>::step` computes.
 //!
-//! The argument: the range analysis (`fpga::range`) gives, exactly, the largest node value
+//! The argument: the range analysis (`compile::range`) gives, exactly, the largest node value
 //! V and adjoint T of both plans for every input in range, plus the global rounding error;
 //! the word is W = N + I bits with V, T and T x V below 2^I. z3 then checks, in bit-vector
 //! arithmetic as the datapath computes it, that no operation class wraps in W bits for any
@@ -14,10 +14,10 @@
 //! decision equal to the exact one (margin between the top two scenarios above twice the
 //! bound), searched by bisection (the bound shrinks as N grows).
 
-use super::{Backend, Discharge, Kind, Obligation, Status};
+use crate::compile::range::{Word, word_bits};
 use crate::compiled::bundle::Bundle;
-use crate::fpga::range::{Word, word_bits};
 use crate::model::{Model, Site, SpanTable};
+use crate::obligations::{Backend, Discharge, Kind, Obligation, Status};
 use serde_json::json;
 use std::time::Instant;
 use z3::ast::BV;
@@ -40,7 +40,7 @@ fn bv(x: u64, w: u32) -> BV {
 /// Products `(a * b + half) >> N` with a <= `amax`, b <= `bmax`: do they fit `w` bits?
 fn product_wraps(what: &'static str, amax: u64, bmax: u64, n: u32, w: u32) -> Wrap {
     let wide = 2 * w + 2;
-    let solver = super::smt::solver();
+    let solver = crate::obligations::smt::solver();
     let (a, b) = (BV::new_const(format!("{what}_a"), w), BV::new_const(format!("{what}_b"), w));
     solver.assert(a.bvule(bv(amax, w)));
     solver.assert(b.bvule(bv(bmax, w)));
@@ -53,7 +53,7 @@ fn product_wraps(what: &'static str, amax: u64, bmax: u64, n: u32, w: u32) -> Wr
 /// Sums a + b with a + b <= `max` (a node's value or adjoint, or a partial sum of one):
 /// does the W-bit adder carry out?
 fn sum_wraps(max: u64, w: u32) -> Wrap {
-    let solver = super::smt::solver();
+    let solver = crate::obligations::smt::solver();
     let (a, b) = (BV::new_const("sum_a", w), BV::new_const("sum_b", w));
     let s = a.zero_ext(1).bvadd(b.zero_ext(1));
     solver.assert(s.bvule(bv(max, w + 1)));
@@ -78,7 +78,7 @@ fn units(x: f64, n: u32) -> u64 {
 /// The smallest fraction width whose bound proves every golden vector's decision.
 fn smallest_proving(model: &Model) -> Option<u32> {
     let proves = |n: u32| crate::vectors::proves_bits(model, n) == Some(true);
-    let (mut lo, mut hi) = (*crate::fpga::FRAC_BITS.start(), *crate::fpga::FRAC_BITS.end());
+    let (mut lo, mut hi) = (*crate::compiled::fixed::FRAC_BITS.start(), *crate::compiled::fixed::FRAC_BITS.end());
     if !proves(hi) {
         return None;
     }
@@ -100,15 +100,15 @@ pub fn fixed_point_sound(model: &Model, spans: &SpanTable) -> Option<Obligation>
     // The `decision_core` block, or the platform the core runs on when the spec has none.
     let span = spans.0.get(&Site::DecisionCore).copied().unwrap_or_else(|| spans.get(Site::Platform));
     let plans = [&m.initial, &m.transition];
-    let work = crate::fpga::range::work(&plans);
-    if work > crate::fpga::range::MAX_WORK {
+    let work = crate::compile::range::work(&plans);
+    if work > crate::compile::range::MAX_WORK {
         return Some(Obligation {
             id: "fixed_point_sound:decision_core".into(),
             kind: Kind::FixedPointSound,
             status: Status::Unknown,
             message: format!(
                 "not decided: the range analysis needs {work} node evaluations (one pass per interface state), over the budget of {}; `sortie fpga` refuses this spec too",
-                crate::fpga::range::MAX_WORK
+                crate::compile::range::MAX_WORK
             ),
             span,
             counterexample: None,
@@ -139,7 +139,10 @@ pub fn fixed_point_sound(model: &Model, spans: &SpanTable) -> Option<Obligation>
     }
     let proving = match smallest {
         Some(s) => format!("every golden vector's decision is proved equal to the exact one from Q1.{s}"),
-        None => format!("no width up to Q1.{} proves every golden vector's decision", crate::fpga::FRAC_BITS.end()),
+        None => format!(
+            "no width up to Q1.{} proves every golden vector's decision",
+            crate::compiled::fixed::FRAC_BITS.end()
+        ),
     };
     Some(Obligation {
         id: "fixed_point_sound:decision_core".into(),

@@ -1,0 +1,394 @@
+//! The house's shape, read from src/ as syntax (syn): the layer rule (every module imports
+//! only modules below it; sibling files of a module import each other without a circle),
+//! the size rule (few long functions), and the lean build (the `std` library without the
+//! CLI's or the verifier's crates). ARCHITECTURE.md draws the same layers.
+
+use proc_macro2::{TokenStream, TokenTree};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use syn::visit::Visit;
+
+/// The library's top-level modules, lowest first. A module may import modules of lower
+/// layers only; modules of one layer are independent of each other. The binary
+/// (`main.rs`, `cli/`) sits above them all.
+const LAYERS: &[&[&str]] = &[
+    &["compiled"],
+    &["escape", "spec"],
+    &["model"],
+    &["compile"],
+    &["infer"],
+    &["decide"],
+    &["bundle"],
+    &["engine"],
+    &["bif", "graph"],
+    &["interop"],
+    &["learn"],
+    &["obligations"],
+    &["vectors"],
+    &["fpga"],
+    &["pipeline"],
+    &["vision"],
+    &["flight"],
+];
+
+/// Functions allowed over `MAX_LINES`, each clearer whole (a table, or a match over a
+/// grammar or a command set); the reason is in a comment at each.
+const LONG_ALLOWED: usize = 5;
+const MAX_LINES: usize = 80;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+/// Every library source file (not the binary) with its module path under `src/`:
+/// `obligations/decisions.rs` -> ["obligations", "decisions"].
+fn library_files() -> Vec<(Vec<String>, syn::File)> {
+    let mut files = Vec::new();
+    rust_files(&root().join("src"), &mut files);
+    files.sort();
+    let mut out = Vec::new();
+    for p in files {
+        let rel = p.strip_prefix(root().join("src")).unwrap();
+        let mut path: Vec<String> =
+            rel.iter().map(|c| c.to_string_lossy().trim_end_matches(".rs").to_string()).collect();
+        if path.last().is_some_and(|l| l == "mod") {
+            path.pop();
+        }
+        if matches!(path[0].as_str(), "main" | "cli" | "lib" | "bin") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&p).unwrap();
+        let file = syn::parse_file(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        out.push((path, file));
+    }
+    out
+}
+
+fn is_test_only(attrs: &[syn::Attribute]) -> bool {
+    attrs.iter().any(|a| a.path().is_ident("cfg") && a.meta.to_token_stream_string().contains("test"))
+}
+
+trait TokenString {
+    fn to_token_stream_string(&self) -> String;
+}
+
+impl TokenString for syn::Meta {
+    fn to_token_stream_string(&self) -> String {
+        quote_tokens(self)
+    }
+}
+
+fn quote_tokens(m: &syn::Meta) -> String {
+    use syn::__private::ToTokens;
+    m.to_token_stream().to_string()
+}
+
+/// The paths a file names, as segment lists (`crate::model::Model`, `super::context::Cx`),
+/// from `use` trees, expressions and types, and the tokens of macro calls; test-only
+/// items are skipped (a test may reach any layer).
+#[derive(Default)]
+struct Paths(Vec<Vec<String>>);
+
+impl Paths {
+    fn use_tree(&mut self, prefix: &mut Vec<String>, tree: &syn::UseTree) {
+        match tree {
+            syn::UseTree::Path(p) => {
+                prefix.push(p.ident.to_string());
+                self.use_tree(prefix, &p.tree);
+                prefix.pop();
+            }
+            syn::UseTree::Name(n) => self.push_with(prefix, &n.ident.to_string()),
+            syn::UseTree::Rename(r) => self.push_with(prefix, &r.ident.to_string()),
+            syn::UseTree::Glob(_) => self.0.push(prefix.clone()),
+            syn::UseTree::Group(g) => g.items.iter().for_each(|t| self.use_tree(prefix, t)),
+        }
+    }
+
+    fn push_with(&mut self, prefix: &[String], last: &str) {
+        let mut p = prefix.to_vec();
+        if last != "self" {
+            p.push(last.to_string());
+        }
+        self.0.push(p);
+    }
+
+    fn tokens(&mut self, tokens: TokenStream) {
+        let list: Vec<TokenTree> = tokens.into_iter().collect();
+        let mut i = 0;
+        while i < list.len() {
+            match &list[i] {
+                TokenTree::Group(g) => self.tokens(g.stream()),
+                TokenTree::Ident(id) if id == "crate" || id == "super" => {
+                    let mut path = vec![id.to_string()];
+                    let mut j = i + 1;
+                    while j + 2 < list.len() + 1 {
+                        let colons = matches!((&list.get(j), &list.get(j + 1)), (Some(TokenTree::Punct(a)), Some(TokenTree::Punct(b))) if a.as_char() == ':' && b.as_char() == ':');
+                        match (colons, list.get(j + 2)) {
+                            (true, Some(TokenTree::Ident(next))) => {
+                                path.push(next.to_string());
+                                j += 3;
+                            }
+                            _ => break,
+                        }
+                    }
+                    self.0.push(path);
+                    i = j;
+                    continue;
+                }
+                _ => {}
+            }
+            i += 1;
+        }
+    }
+}
+
+impl<'a> Visit<'a> for Paths {
+    fn visit_item(&mut self, item: &'a syn::Item) {
+        let attrs: &[syn::Attribute] = match item {
+            syn::Item::Mod(m) => &m.attrs,
+            syn::Item::Fn(f) => &f.attrs,
+            syn::Item::Use(u) => &u.attrs,
+            syn::Item::Impl(i) => &i.attrs,
+            _ => &[],
+        };
+        if is_test_only(attrs) {
+            return;
+        }
+        if let syn::Item::Use(u) = item {
+            self.use_tree(&mut Vec::new(), &u.tree);
+            return;
+        }
+        syn::visit::visit_item(self, item);
+    }
+
+    fn visit_path(&mut self, p: &'a syn::Path) {
+        self.0.push(p.segments.iter().map(|s| s.ident.to_string()).collect());
+        syn::visit::visit_path(self, p);
+    }
+
+    fn visit_macro(&mut self, m: &'a syn::Macro) {
+        self.tokens(m.tokens.clone());
+        syn::visit::visit_macro(self, m);
+    }
+}
+
+fn layer_of(module: &str) -> Option<usize> {
+    LAYERS.iter().position(|l| l.contains(&module))
+}
+
+/// The imports between top-level modules: (from, to) -> a file that does it.
+fn module_imports(files: &[(Vec<String>, syn::File)]) -> BTreeMap<(String, String), String> {
+    let mut edges = BTreeMap::new();
+    for (path, file) in files {
+        let mut paths = Paths::default();
+        paths.visit_file(file);
+        for p in &paths.0 {
+            if p.len() >= 2 && p[0] == "crate" && p[1] != path[0] {
+                edges.entry((path[0].clone(), p[1].clone())).or_insert_with(|| path.join("/"));
+            }
+        }
+    }
+    edges
+}
+
+#[test]
+fn every_module_imports_only_lower_layers() {
+    let files = library_files();
+    let tops: BTreeSet<&str> = files.iter().map(|(p, _)| p[0].as_str()).collect();
+    let unplaced: Vec<_> = tops.iter().filter(|m| layer_of(m).is_none()).collect();
+    assert!(unplaced.is_empty(), "modules missing from LAYERS (and ARCHITECTURE.md): {unplaced:?}");
+    let edges = module_imports(&files);
+    for known in [("engine", "bundle"), ("bundle", "decide"), ("pipeline", "obligations"), ("fpga", "vectors")] {
+        assert!(edges.contains_key(&(known.0.into(), known.1.into())), "the scan sees {known:?}");
+    }
+    let wrong: Vec<String> = edges
+        .into_iter()
+        .filter_map(|((from, to), file)| {
+            let (lf, lt) = (layer_of(&from)?, layer_of(&to)?);
+            (lt >= lf).then(|| format!("{file}.rs imports {to} (layer {lt}) from layer {lf}"))
+        })
+        .collect();
+    assert!(wrong.is_empty(), "imports that do not run downward:\n{}", wrong.join("\n"));
+}
+
+/// A cycle among `graph`'s vertices, if any (depth-first search, colour 1 = on the path).
+fn cycle(graph: &BTreeMap<String, BTreeSet<String>>) -> Option<Vec<String>> {
+    fn dfs(
+        v: &str,
+        g: &BTreeMap<String, BTreeSet<String>>,
+        colour: &mut BTreeMap<String, u8>,
+        stack: &mut Vec<String>,
+    ) -> Option<Vec<String>> {
+        colour.insert(v.to_string(), 1);
+        stack.push(v.to_string());
+        for w in g.get(v).into_iter().flatten() {
+            match colour.get(w.as_str()).copied().unwrap_or(0) {
+                0 => {
+                    if let Some(c) = dfs(w, g, colour, stack) {
+                        return Some(c);
+                    }
+                }
+                1 => {
+                    let from = stack.iter().position(|x| x == w).unwrap();
+                    let mut c = stack[from..].to_vec();
+                    c.push(w.clone());
+                    return Some(c);
+                }
+                _ => {}
+            }
+        }
+        stack.pop();
+        colour.insert(v.to_string(), 2);
+        None
+    }
+    let mut colour = BTreeMap::new();
+    for v in graph.keys() {
+        if colour.get(v.as_str()).copied().unwrap_or(0) == 0 {
+            if let Some(c) = dfs(v, graph, &mut colour, &mut Vec::new()) {
+                return Some(c);
+            }
+        }
+    }
+    None
+}
+
+#[test]
+fn sibling_files_import_each_other_without_a_circle() {
+    let files = library_files();
+    let mut per_module: BTreeMap<String, BTreeMap<String, BTreeSet<String>>> = BTreeMap::new();
+    let siblings: BTreeSet<(String, String)> =
+        files.iter().filter(|(p, _)| p.len() == 2).map(|(p, _)| (p[0].clone(), p[1].clone())).collect();
+    for (path, file) in files.iter().filter(|(p, _)| p.len() == 2) {
+        let mut paths = Paths::default();
+        paths.visit_file(file);
+        let graph = per_module.entry(path[0].clone()).or_default();
+        let out = graph.entry(path[1].clone()).or_default();
+        for p in &paths.0 {
+            let target = match p.as_slice() {
+                [s, x, ..] if s == "super" => Some(x),
+                [c, m, x, ..] if c == "crate" && *m == path[0] => Some(x),
+                _ => None,
+            };
+            if let Some(x) = target.filter(|x| **x != path[1] && siblings.contains(&(path[0].clone(), (*x).clone()))) {
+                out.insert(x.clone());
+            }
+        }
+    }
+    let circles: Vec<String> =
+        per_module.iter().filter_map(|(m, g)| cycle(g).map(|c| format!("{m}: {}", c.join(" -> ")))).collect();
+    assert!(circles.is_empty(), "import circles among a module's files:\n{}", circles.join("\n"));
+}
+
+/// Every function of `src/` (the binary too) with its length in lines.
+fn function_lengths() -> Vec<(String, usize)> {
+    struct Fns<'f>(&'f str, Vec<(String, usize)>);
+    impl Fns<'_> {
+        fn add(&mut self, name: &syn::Ident, span: proc_macro2::Span) {
+            let lines = span.end().line - span.start().line + 1;
+            self.1.push((format!("{}:{} {name}", self.0, span.start().line), lines));
+        }
+    }
+    impl<'a> Visit<'a> for Fns<'_> {
+        fn visit_item_fn(&mut self, f: &'a syn::ItemFn) {
+            self.add(&f.sig.ident, syn::spanned::Spanned::span(f));
+            syn::visit::visit_item_fn(self, f);
+        }
+        fn visit_impl_item_fn(&mut self, f: &'a syn::ImplItemFn) {
+            self.add(&f.sig.ident, syn::spanned::Spanned::span(f));
+            syn::visit::visit_impl_item_fn(self, f);
+        }
+        fn visit_trait_item_fn(&mut self, f: &'a syn::TraitItemFn) {
+            if f.default.is_some() {
+                self.add(&f.sig.ident, syn::spanned::Spanned::span(f));
+            }
+            syn::visit::visit_trait_item_fn(self, f);
+        }
+    }
+    let mut files = Vec::new();
+    rust_files(&root().join("src"), &mut files);
+    files.sort();
+    let mut out = Vec::new();
+    for p in files {
+        let text = std::fs::read_to_string(&p).unwrap();
+        let file = syn::parse_file(&text).unwrap();
+        let rel = p.strip_prefix(root()).unwrap().display().to_string();
+        let mut v = Fns(&rel, Vec::new());
+        v.visit_file(&file);
+        out.extend(v.1);
+    }
+    out
+}
+
+#[test]
+fn at_most_five_functions_are_long() {
+    let mut long: Vec<(String, usize)> = function_lengths().into_iter().filter(|(_, n)| *n > MAX_LINES).collect();
+    long.sort_by_key(|(_, n)| std::cmp::Reverse(*n));
+    let shown: Vec<String> = long.iter().map(|(f, n)| format!("{n:5} {f}")).collect();
+    assert!(
+        long.len() <= LONG_ALLOWED,
+        "{} functions over {MAX_LINES} lines (at most {LONG_ALLOWED}):\n{}",
+        long.len(),
+        shown.join("\n")
+    );
+}
+
+/// The test's own parts work: a circle is found, a chain is not.
+#[test]
+fn the_cycle_search_finds_a_circle() {
+    let g = |edges: &[(&str, &str)]| {
+        let mut m: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+        for (a, b) in edges {
+            m.entry(a.to_string()).or_default().insert(b.to_string());
+            m.entry(b.to_string()).or_default();
+        }
+        m
+    };
+    assert_eq!(cycle(&g(&[("a", "b"), ("b", "c")])), None);
+    let c = cycle(&g(&[("a", "b"), ("b", "c"), ("c", "a")])).unwrap();
+    assert_eq!(c.first(), c.last());
+    assert_eq!(c.len(), 4);
+    let mut p = Paths::default();
+    p.tokens("x(crate::model::Model, super::evidence::describe(y))".parse().unwrap());
+    assert_eq!(p.0, vec![vec!["crate", "model", "Model"], vec!["super", "evidence", "describe"]]);
+}
+
+/// The `std` library alone (what an onboard computer links) pulls in none of the heavy
+/// crates: no z3, no CLI, plotting or progress crates, no image or XML readers.
+#[test]
+fn the_lean_build_has_no_heavy_crates() {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = std::process::Command::new(cargo)
+        .args([
+            "tree",
+            "-e",
+            "normal",
+            "--no-default-features",
+            "--features",
+            "std",
+            "--prefix",
+            "none",
+            "-p",
+            "sortie",
+        ])
+        .current_dir(root())
+        .output()
+        .expect("cargo tree runs");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let tree = String::from_utf8_lossy(&out.stdout);
+    let names: BTreeSet<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
+    assert!(names.contains("nom") && names.contains("serde"), "the tree lists the std crates:\n{tree}");
+    for heavy in ["z3", "z3-sys", "clap", "plotters", "indicatif", "image", "nalgebra", "roxmltree", "anyhow"] {
+        assert!(!names.contains(heavy), "the lean build pulls {heavy}:\n{tree}");
+    }
+}
