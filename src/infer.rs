@@ -14,11 +14,13 @@ pub enum QueryError {
     Eval(crate::compiled::EvalError),
 }
 
+impl std::error::Error for QueryError {}
+
 impl std::fmt::Display for QueryError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             QueryError::ImpossibleEvidence => write!(f, "the evidence has probability 0 under the network"),
-            QueryError::Eval(e) => write!(f, "evaluation failed: {e:?}"),
+            QueryError::Eval(e) => write!(f, "evaluation failed: {e}"),
         }
     }
 }
@@ -68,6 +70,8 @@ pub struct TooLarge {
     /// The limit is `FACTOR_MAX_TABLE`, on one clique, not `--max-entries` on the total.
     pub per_table: bool,
 }
+
+impl std::error::Error for TooLarge {}
 
 /// The most entries one clique of the factor plan may have: it indexes a block's entries
 /// within a table in 32 bits (a table that size is already 32 GiB of f64).

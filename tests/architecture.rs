@@ -392,3 +392,113 @@ fn the_lean_build_has_no_heavy_crates() {
         assert!(!names.contains(heavy), "the lean build pulls {heavy}:\n{tree}");
     }
 }
+
+/// What the library's error types implement, read from its impls: type -> trait names.
+fn trait_impls(files: &[(Vec<String>, syn::File)]) -> BTreeMap<String, BTreeSet<String>> {
+    struct Impls(BTreeMap<String, BTreeSet<String>>);
+    impl<'a> Visit<'a> for Impls {
+        fn visit_item_impl(&mut self, i: &'a syn::ItemImpl) {
+            if let (Some((_, tr, _)), syn::Type::Path(ty)) = (&i.trait_, &*i.self_ty) {
+                let (Some(t), Some(s)) = (tr.segments.last(), ty.path.segments.last()) else { return };
+                self.0.entry(s.ident.to_string()).or_default().insert(t.ident.to_string());
+            }
+        }
+    }
+    let mut v = Impls(BTreeMap::new());
+    for (_, f) in files {
+        v.visit_file(f);
+    }
+    v.0
+}
+
+/// The error type of every public function returning `Result<_, E>`: (E, where).
+fn public_error_types(files: &[(Vec<String>, syn::File)]) -> Vec<(String, String)> {
+    struct Errs<'p>(&'p str, Vec<(String, String)>, BTreeMap<String, String>);
+    impl Errs<'_> {
+        fn sig(&mut self, vis: &syn::Visibility, sig: &syn::Signature) {
+            let (syn::Visibility::Public(_), syn::ReturnType::Type(_, ty)) = (vis, &sig.output) else { return };
+            let syn::Type::Path(p) = &**ty else { return };
+            let Some(last) = p.path.segments.last().filter(|s| s.ident == "Result") else { return };
+            let syn::PathArguments::AngleBracketed(args) = &last.arguments else { return };
+            let Some(syn::GenericArgument::Type(syn::Type::Path(e))) = args.args.iter().nth(1) else { return };
+            let mut last = e.path.segments.last().unwrap();
+            // `Vec<Diagnostic>`: every error found, each an error type of its own.
+            if let (true, syn::PathArguments::AngleBracketed(a)) = (last.ident == "Vec", &last.arguments) {
+                if let Some(syn::GenericArgument::Type(syn::Type::Path(inner))) = a.args.first() {
+                    last = inner.path.segments.last().unwrap();
+                }
+            }
+            // A single capital letter is the function's own type parameter.
+            let name = last.ident.to_string();
+            if !(name.len() == 1 && sig.generics.type_params().any(|p| p.ident == name)) {
+                self.1.push((name, format!("{} {}", self.0, sig.ident)));
+            }
+        }
+    }
+    impl<'a> Visit<'a> for Errs<'_> {
+        fn visit_item(&mut self, item: &'a syn::Item) {
+            match item {
+                syn::Item::Mod(m) if is_test_only(&m.attrs) => return,
+                syn::Item::Type(t) => {
+                    if let syn::Type::Path(p) = &*t.ty {
+                        self.2.insert(t.ident.to_string(), p.path.segments.last().unwrap().ident.to_string());
+                    }
+                }
+                _ => {}
+            }
+            syn::visit::visit_item(self, item);
+        }
+        fn visit_item_fn(&mut self, f: &'a syn::ItemFn) {
+            self.sig(&f.vis, &f.sig);
+        }
+        fn visit_impl_item_fn(&mut self, f: &'a syn::ImplItemFn) {
+            self.sig(&f.vis, &f.sig);
+        }
+    }
+    let mut out = Vec::new();
+    let mut aliases = BTreeMap::new();
+    for (path, f) in files {
+        let at = path.join("/");
+        let mut v = Errs(&at, Vec::new(), BTreeMap::new());
+        v.visit_file(f);
+        out.extend(v.1);
+        aliases.extend(v.2);
+    }
+    out.into_iter().map(|(e, at)| (aliases.get(&e).cloned().unwrap_or(e), at)).collect()
+}
+
+#[test]
+fn every_error_type_displays_and_is_an_error() {
+    let files = library_files();
+    let impls = trait_impls(&files);
+    let mut types: BTreeSet<String> = BTreeSet::new();
+    for (_, f) in &files {
+        for item in &f.items {
+            let (syn::Item::Enum(syn::ItemEnum { ident, vis: syn::Visibility::Public(_), .. })
+            | syn::Item::Struct(syn::ItemStruct { ident, vis: syn::Visibility::Public(_), .. })) = item
+            else {
+                continue;
+            };
+            if ident.to_string().ends_with("Error") {
+                types.insert(ident.to_string());
+            }
+        }
+    }
+    let returned = public_error_types(&files);
+    let strings: Vec<&String> =
+        returned.iter().filter(|(e, _)| e == "String" || e == "str").map(|(_, at)| at).collect();
+    assert!(strings.is_empty(), "public functions with String errors: {strings:?}");
+    // Errors of other crates (io, fmt) are theirs to implement.
+    let foreign = ["Error", "io", "Infallible"];
+    types.extend(returned.iter().map(|(e, _)| e.clone()).filter(|e| !foreign.contains(&e.as_str())));
+    assert!(types.len() >= 25, "the scan finds the error types: {types:?}");
+    let lacking: Vec<String> = types
+        .iter()
+        .filter(|t| {
+            let i = impls.get(*t);
+            !(i.is_some_and(|i| i.contains("Display") && i.contains("Error")))
+        })
+        .cloned()
+        .collect();
+    assert!(lacking.is_empty(), "error types without Display and Error: {lacking:?}");
+}

@@ -4,6 +4,7 @@
 //! [0, 1] (what justifies a Q1.n fixed-point core).
 
 use proptest::prelude::*;
+use sortie::compile::dump::DecodeProblem;
 use sortie::compile::{Plan, SliceKind, compile, compile_prediction};
 use sortie::model::Network;
 
@@ -58,11 +59,11 @@ fn compiling_twice_gives_the_same_bytes_and_binary_round_trips() {
 fn corrupt_binary_plans_are_errors() {
     let plan = compile(&load("spec/examples/minimal.mission"), SliceKind::Transition);
     let bytes = plan.to_bytes();
-    assert!(Plan::from_bytes(&bytes[..bytes.len() - 1]).unwrap_err().message.contains("truncated"));
-    assert!(Plan::from_bytes(b"not a plan at all").unwrap_err().message.contains("magic"));
+    assert_eq!(Plan::from_bytes(&bytes[..bytes.len() - 1]).unwrap_err().problem, DecodeProblem::Truncated);
+    assert_eq!(Plan::from_bytes(b"not a plan at all").unwrap_err().problem, DecodeProblem::Magic);
     let mut extra = bytes.clone();
     extra.push(0);
-    assert!(Plan::from_bytes(&extra).unwrap_err().message.contains("trailing"));
+    assert_eq!(Plan::from_bytes(&extra).unwrap_err().problem, DecodeProblem::Trailing);
 }
 
 proptest! {

@@ -414,7 +414,7 @@ pub fn smooth(a: &SmoothArgs<'_>) -> Result<ExitCode> {
         let mut filtered = Vec::new();
         let mut smooth_rows = Vec::new();
         for t in 0..flight.len() {
-            engine.step(flight.slice(t, n)).map_err(|e| anyhow!("slice {t}: {e:?}"))?;
+            engine.step(flight.slice(t, n)).map_err(|e| anyhow!("slice {t}: {e}"))?;
             filtered.push(engine.marginal(v).to_vec());
             smooth_rows.push(smoothed.marginals[t * per + start..t * per + start + k].to_vec());
         }

@@ -87,7 +87,7 @@ pub fn run(spec: &Path, trace: &Path, opts: &RunOptions) -> Result<ExitCode> {
     report.begin(&mut out, opts.format)?;
     let mut history = Vec::new();
     for_each_row(&model, &name, &src, |ev, mcdm_ev| {
-        engine.advance(ev, mcdm_ev).map_err(|e| anyhow!("slice rejected: {e:?}"))?;
+        engine.advance(ev, mcdm_ev).map_err(|e| anyhow!("slice rejected: {e}"))?;
         let step = engine.last();
         let reason = engine.decider().and_then(|dec| dec.fallback_reason(&step.choice));
         let fallback = reason.as_deref();

@@ -29,20 +29,79 @@ fn kind_name(kind: SliceKind) -> &'static str {
     }
 }
 
-/// Why a binary plan could not be read.
+/// Why a binary plan could not be read: where, and what was wrong there.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct DecodeError {
     /// Byte offset where reading failed.
     pub offset: usize,
     /// What was wrong there.
-    pub message: String,
+    pub problem: DecodeProblem,
+}
+
+/// What was wrong in a binary plan.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DecodeProblem {
+    /// The first bytes are not the plan magic.
+    Magic,
+    /// A format version this build does not read.
+    Version(u32),
+    /// An unknown slice kind code.
+    Kind(u8),
+    /// A parameter's text is not UTF-8.
+    ParameterText,
+    /// Node `k` reads a node after it.
+    ForwardReference(u32),
+    /// An unknown node tag.
+    NodeTag(u8),
+    /// Bytes after the plan.
+    Trailing,
+    /// The bytes end inside the plan.
+    Truncated,
+    /// The plan read whole, but an index in it is out of range.
+    Invalid(PlanError),
 }
 
 impl std::fmt::Display for DecodeError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "invalid plan at byte {}: {}", self.offset, self.message)
+        write!(f, "invalid plan at byte {}: ", self.offset)?;
+        match &self.problem {
+            DecodeProblem::Magic => f.write_str("not a sortie plan (bad magic)"),
+            DecodeProblem::Version(v) => write!(f, "version {v}, this build reads {VERSION}"),
+            DecodeProblem::Kind(k) => write!(f, "unknown kind {k}"),
+            DecodeProblem::ParameterText => f.write_str("parameter text is not UTF-8"),
+            DecodeProblem::ForwardReference(k) => write!(f, "node {k} reads a later node"),
+            DecodeProblem::NodeTag(t) => write!(f, "unknown node tag {t}"),
+            DecodeProblem::Trailing => f.write_str("trailing bytes"),
+            DecodeProblem::Truncated => f.write_str("truncated"),
+            DecodeProblem::Invalid(e) => write!(f, "{e}"),
+        }
     }
 }
+
+impl std::error::Error for DecodeError {}
+
+/// An index of a plan out of range (`Plan::validate`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum PlanError {
+    /// Node `k` reads a parameter, indicator, belief entry or node that does not exist.
+    NodeOutOfRange(usize),
+    /// The root, an output or an indicator's node does not exist.
+    DanglingOutput,
+    /// The indicator offsets decrease or run past the indicators.
+    IndicatorOffsets,
+}
+
+impl std::fmt::Display for PlanError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PlanError::NodeOutOfRange(k) => write!(f, "node {k} is out of range"),
+            PlanError::DanglingOutput => f.write_str("an output refers to a node that does not exist"),
+            PlanError::IndicatorOffsets => f.write_str("indicator offsets are not increasing"),
+        }
+    }
+}
+
+impl std::error::Error for PlanError {}
 
 impl Plan {
     /// The text dump, with the names of `net` (the network the plan was compiled from).
@@ -160,18 +219,18 @@ impl Plan {
     pub fn from_bytes(bytes: &[u8]) -> Result<Plan, DecodeError> {
         let mut r = Reader { bytes, at: 0 };
         if r.take(8)? != MAGIC {
-            return r.fail(0, "not a sortie plan (bad magic)");
+            return r.fail(0, DecodeProblem::Magic);
         }
         let version = r.u32()?;
         if version != VERSION {
-            return r.fail(8, &format!("version {version}, this build reads {VERSION}"));
+            return r.fail(8, DecodeProblem::Version(version));
         }
         let kind = match r.take(1)?[0] {
             0 => SliceKind::Static,
             1 => SliceKind::Initial,
             2 => SliceKind::Transition,
             3 => SliceKind::Prediction,
-            k => return r.fail(12, &format!("unknown kind {k}")),
+            k => return r.fail(12, DecodeProblem::Kind(k)),
         };
         let mut c = [0usize; 8];
         for x in &mut c {
@@ -184,7 +243,7 @@ impl Plan {
             let len = r.u32()? as usize;
             let at = r.at;
             let exact = std::str::from_utf8(r.take(len)?)
-                .map_err(|_| DecodeError { offset: at, message: "parameter text is not UTF-8".into() })?;
+                .map_err(|_| DecodeError { offset: at, problem: DecodeProblem::ParameterText })?;
             params.push(Param { value, exact: exact.to_string() });
         }
         let indicator_offset = r.u32s(n_vars)?;
@@ -203,16 +262,16 @@ impl Plan {
                 t @ (5 | 6) => {
                     let (a, b) = (r.u32()?, r.u32()?);
                     if a >= k || b >= k {
-                        return r.fail(at, &format!("node {k} reads a later node"));
+                        return r.fail(at, DecodeProblem::ForwardReference(k));
                     }
                     if t == 5 { Node::Add(a, b) } else { Node::Mul(a, b) }
                 }
-                t => return r.fail(at, &format!("unknown node tag {t}")),
+                t => return r.fail(at, DecodeProblem::NodeTag(t)),
             };
             nodes.push(node);
         }
         if r.at != bytes.len() {
-            return r.fail(r.at, "trailing bytes");
+            return r.fail(r.at, DecodeProblem::Trailing);
         }
         let plan = Plan {
             kind,
@@ -225,12 +284,12 @@ impl Plan {
             outputs,
             root: root as u32,
         };
-        plan.validate().map_err(|message| DecodeError { offset: bytes.len(), message })?;
+        plan.validate().map_err(|e| DecodeError { offset: bytes.len(), problem: DecodeProblem::Invalid(e) })?;
         Ok(plan)
     }
 
     /// Every index in range: what the core evaluator relies on to report rather than panic.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), PlanError> {
         let n = self.nodes.len() as u32;
         for (k, node) in self.nodes.iter().enumerate() {
             let ok = match *node {
@@ -241,16 +300,16 @@ impl Plan {
                 Node::Zero | Node::One => true,
             };
             if !ok {
-                return Err(format!("node {k} ({node:?}) is out of range"));
+                return Err(PlanError::NodeOutOfRange(k));
             }
         }
         if self.root >= n || self.outputs.iter().chain(self.indicator_node.iter().flatten()).any(|&o| o >= n) {
-            return Err("an output refers to a node that does not exist".into());
+            return Err(PlanError::DanglingOutput);
         }
         if self.indicator_offset.windows(2).any(|w| w[0] > w[1])
             || self.indicator_offset.last().is_some_and(|&o| o as usize > self.indicator_node.len())
         {
-            return Err("indicator offsets are not increasing".into());
+            return Err(PlanError::IndicatorOffsets);
         }
         Ok(())
     }
@@ -262,8 +321,8 @@ struct Reader<'a> {
 }
 
 impl<'a> Reader<'a> {
-    fn fail<T>(&self, offset: usize, message: &str) -> Result<T, DecodeError> {
-        Err(DecodeError { offset, message: message.to_string() })
+    fn fail<T>(&self, offset: usize, problem: DecodeProblem) -> Result<T, DecodeError> {
+        Err(DecodeError { offset, problem })
     }
 
     fn take(&mut self, len: usize) -> Result<&'a [u8], DecodeError> {
@@ -274,7 +333,7 @@ impl<'a> Reader<'a> {
                 self.at = end;
                 Ok(s)
             }
-            None => self.fail(self.at, "truncated"),
+            None => self.fail(self.at, DecodeProblem::Truncated),
         }
     }
 
@@ -285,7 +344,7 @@ impl<'a> Reader<'a> {
     fn u32s(&mut self, n: usize) -> Result<Vec<u32>, DecodeError> {
         // Bound the allocation by what the input can hold, so a corrupt count cannot exhaust memory.
         if n > (self.bytes.len() - self.at) / 4 {
-            return self.fail(self.at, "truncated");
+            return self.fail(self.at, DecodeProblem::Truncated);
         }
         (0..n).map(|_| self.u32()).collect()
     }

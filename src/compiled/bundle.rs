@@ -265,6 +265,8 @@ pub struct BundleError {
     pub problem: Problem,
 }
 
+impl core::error::Error for BundleError {}
+
 impl core::fmt::Display for BundleError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         write!(f, "invalid bundle at byte {}: {}", self.offset, self.problem)

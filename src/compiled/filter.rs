@@ -77,6 +77,20 @@ pub enum StepError {
     NotFinite,
 }
 
+impl core::fmt::Display for StepError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            StepError::Eval(e) => write!(f, "the slice could not be evaluated: {e}"),
+            StepError::EvidenceLength => f.write_str("the evidence does not have one entry per variable"),
+            StepError::NoSuchState { var } => write!(f, "variable {var} was given a state it does not have"),
+            StepError::ImpossibleEvidence => f.write_str("the evidence has probability 0 given the history"),
+            StepError::NotFinite => f.write_str("a value became NaN or infinite (a corrupt parameter table)"),
+        }
+    }
+}
+
+impl core::error::Error for StepError {}
+
 impl From<EvalError> for StepError {
     fn from(e: EvalError) -> StepError {
         StepError::Eval(e)

@@ -142,6 +142,18 @@ pub enum EvalError {
     MalformedPlan,
 }
 
+impl core::fmt::Display for EvalError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            EvalError::StorageTooSmall => "a storage slice is shorter than the plan needs",
+            EvalError::InputTooShort => "an input slice is shorter than the plan needs",
+            EvalError::MalformedPlan => "a node refers to a later node or an input out of range (a corrupt plan)",
+        })
+    }
+}
+
+impl core::error::Error for EvalError {}
+
 /// The inputs of one evaluation.
 #[derive(Clone, Copy, Debug)]
 pub struct Inputs<'a, T> {

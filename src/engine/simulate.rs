@@ -96,6 +96,8 @@ pub enum StudyError {
     Step(crate::compiled::filter::StepError),
 }
 
+impl std::error::Error for StudyError {}
+
 impl std::fmt::Display for StudyError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
@@ -108,7 +110,7 @@ impl std::fmt::Display for StudyError {
                 write!(f, "--missions {n} is more than the counters hold (at most {MAX_MISSIONS})")
             }
             StudyError::Engine(e) => write!(f, "{e}"),
-            StudyError::Step(e) => write!(f, "the engine refused a sampled slice: {e:?}"),
+            StudyError::Step(e) => write!(f, "the engine refused a sampled slice: {e}"),
         }
     }
 }
@@ -353,6 +355,26 @@ impl Tally {
     }
 }
 
+/// Why a study summary (a shard's, or a merge of shards) cannot be used.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SummaryError {
+    /// Merging would overflow a count.
+    Overflow,
+    /// The counts do not bind together as a study's do: which totals disagree.
+    Inconsistent(String),
+}
+
+impl std::fmt::Display for SummaryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SummaryError::Overflow => f.write_str("the merged counts overflow"),
+            SummaryError::Inconsistent(what) => write!(f, "inconsistent counts: {what}"),
+        }
+    }
+}
+
+impl std::error::Error for SummaryError {}
+
 impl Summary {
     /// Adds `other` (a summary of the same study's shape).
     pub fn merge(&mut self, other: &Summary) {
@@ -395,7 +417,7 @@ impl Summary {
     }
 
     /// Adds `other` like `merge`, refusing a count that would overflow.
-    pub fn checked_merge(&mut self, other: &Summary) -> Result<(), String> {
+    pub fn checked_merge(&mut self, other: &Summary) -> Result<(), SummaryError> {
         let probe = [
             self.missions.checked_add(other.missions),
             self.slices.checked_add(other.slices),
@@ -403,7 +425,7 @@ impl Summary {
             self.healthy_slices.checked_add(other.healthy_slices),
         ];
         if probe.iter().any(Option::is_none) || self.eu_units.checked_add(other.eu_units).is_none() {
-            return Err("the merged counts overflow".into());
+            return Err(SummaryError::Overflow);
         }
         self.merge(other);
         Ok(())
@@ -412,11 +434,11 @@ impl Summary {
     /// Whether the counts are those of a study of `missions` missions of `slices` slices over
     /// `alternatives[s]` placements of each of its scenarios: every table of its shape, and
     /// the totals that bind them equal (an edited or truncated summary fails here).
-    pub fn validate(&self, missions: u64, slices: u64, alternatives: &[usize]) -> Result<(), String> {
+    pub fn validate(&self, missions: u64, slices: u64, alternatives: &[usize]) -> Result<(), SummaryError> {
         let n = alternatives.len();
         let sum = |xs: &[u64]| xs.iter().try_fold(0u64, |a, &x| a.checked_add(x));
         let sum2 = |xs: &[Vec<u64>]| xs.iter().try_fold(0u64, |a, r| a.checked_add(sum(r)?));
-        let fail = |what: &str| Err(format!("inconsistent counts: {what}"));
+        let fail = |what: &str| Err(SummaryError::Inconsistent(what.to_string()));
         if self.missions != missions {
             return fail(&format!("{} missions, the shard's range holds {missions}", self.missions));
         }

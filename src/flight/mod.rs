@@ -167,7 +167,7 @@ impl std::fmt::Display for FlyError {
         match self {
             FlyError::Engine(e) => e.fmt(f),
             FlyError::NoDecision => write!(f, "the network has no decision variable"),
-            FlyError::Step(e) => write!(f, "slice rejected: {e:?}"),
+            FlyError::Step(e) => write!(f, "slice rejected: {e}"),
         }
     }
 }

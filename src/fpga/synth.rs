@@ -106,6 +106,8 @@ pub enum SynthError {
     Failed(String),
 }
 
+impl std::error::Error for SynthError {}
+
 impl std::fmt::Display for SynthError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {

@@ -59,6 +59,14 @@ pub struct Impossible {
     pub t: usize,
 }
 
+impl std::fmt::Display for Impossible {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "slice {}: the model rules the evidence out (P(e_t | e_0..t-1) = 0)", self.t)
+    }
+}
+
+impl std::error::Error for Impossible {}
+
 /// What a smoothing pass measured besides what it visited.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pass {

@@ -667,6 +667,8 @@ pub struct InterfaceTooLarge {
     pub vars: Vec<String>,
 }
 
+impl std::error::Error for InterfaceTooLarge {}
+
 impl std::fmt::Display for InterfaceTooLarge {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(

@@ -143,6 +143,8 @@ pub enum CxError {
     NoEmergency,
 }
 
+impl std::error::Error for CxError {}
+
 impl std::fmt::Display for CxError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {

@@ -19,7 +19,7 @@
 
 use super::context::{Cx, Evidence, Joint, Vertex};
 use super::evidence::MAX_EVIDENCE;
-use super::evidence::{describe, failure_evidence, observed_failure};
+use super::evidence::{describe, failure_evidence};
 use super::explore::{Explorer, Trace};
 #[cfg(feature = "verify")]
 use super::smt;

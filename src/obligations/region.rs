@@ -27,13 +27,56 @@ pub struct Region {
     pub rows: BTreeMap<(CptKey, usize), Vec<(f64, f64)>>,
 }
 
-/// Why a report does not describe a spec.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct RegionError(pub String);
+/// Why a report does not describe a spec. `table` is the index in the report's `tables`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RegionError {
+    /// No `tables` array: not a `sortie learn --report` file.
+    NoTables,
+    /// A table names a variable the spec's network lacks.
+    UnknownVariable { table: usize, name: String },
+    /// A table's `slice` is neither `initial` nor `transition`.
+    Slice { table: usize, got: Option<String> },
+    /// The variable has no table of that slice.
+    NoTable { table: usize, name: String, initial: bool },
+    /// The table has no such row.
+    NoRow { table: usize, name: String, row: usize },
+    /// A state lacks its probability or interval.
+    Lacks { table: usize, name: String, row: usize, state: String },
+    /// The report's probability is not the spec's: the report is of another spec.
+    Differs { table: usize, name: String, row: usize, state: String, report: f64, spec: f64 },
+    /// An interval outside [0, 1] or upside down.
+    Interval { table: usize, name: String, row: usize, state: String },
+}
 
 impl std::fmt::Display for RegionError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
+        match self {
+            RegionError::NoTables => {
+                f.write_str("the report has no `tables` array (is it a `sortie learn --report` file?)")
+            }
+            RegionError::UnknownVariable { table, name } => {
+                write!(f, "tables[{table}]: `{name}` is not a variable of the spec's network")
+            }
+            RegionError::Slice { table, got } => {
+                write!(f, "tables[{table}]: `slice` must be \"initial\" or \"transition\", got {got:?}")
+            }
+            RegionError::NoTable { table, name, initial } => {
+                let slice = if *initial { "initial" } else { "transition" };
+                write!(f, "tables[{table}]: `{name}` has no {slice} table")
+            }
+            RegionError::NoRow { table, name, row } => write!(f, "tables[{table}]: `{name}` has no row {row}"),
+            RegionError::Lacks { table, name, row, state } => {
+                write!(f, "tables[{table}]: `{name}` row {row} lacks `{state}` in its distribution or interval")
+            }
+            RegionError::Differs { table, name, row, state, report, spec } => write!(
+                f,
+                "tables[{table}]: `{name}` row {row} has {state} {report} in the report but {spec} in the spec \
+                 (is the report of another spec, or the spec edited since?)"
+            ),
+            RegionError::Interval { table, name, row, state } => {
+                write!(f, "tables[{table}]: `{name}` row {row}: the interval of {state} is not within [0, 1]")
+            }
+        }
     }
 }
 
@@ -48,33 +91,29 @@ impl Region {
     /// names exists, and the spec holds the report's distribution there (else the report
     /// is of another spec, or stale).
     pub fn from_report(net: &Network, report: &Value) -> Result<Region, RegionError> {
-        let err = |m: String| Err(RegionError(m));
         let Some(tables) = report.get("tables").and_then(Value::as_array) else {
-            return err("the report has no `tables` array (is it a `sortie learn --report` file?)".into());
+            return Err(RegionError::NoTables);
         };
         let mut region = Region::default();
         for (k, t) in tables.iter().enumerate() {
             let name = t.get("variable").and_then(Value::as_str).unwrap_or("");
             let Some(var) = net.var_index(name) else {
-                return err(format!("tables[{k}]: `{name}` is not a variable of the spec's network"));
+                return Err(RegionError::UnknownVariable { table: k, name: name.into() });
             };
             let initial = match t.get("slice").and_then(Value::as_str) {
                 Some("initial") => true,
                 Some("transition") => false,
                 other => {
-                    return err(format!("tables[{k}]: `slice` must be \"initial\" or \"transition\", got {other:?}"));
+                    return Err(RegionError::Slice { table: k, got: other.map(str::to_string) });
                 }
             };
             let cpt = if initial { &net.initial[var] } else { &net.cpt[var] };
             let Some(cpt) = cpt else {
-                return err(format!(
-                    "tables[{k}]: `{name}` has no {} table",
-                    if initial { "initial" } else { "transition" }
-                ));
+                return Err(RegionError::NoTable { table: k, name: name.into(), initial });
             };
             let row = t.get("row").and_then(Value::as_u64).unwrap_or(u64::MAX) as usize;
             let Some(spec_row) = cpt.rows.get(row) else {
-                return err(format!("tables[{k}]: `{name}` has no row {row}"));
+                return Err(RegionError::NoRow { table: k, name: name.into(), row });
             };
             let states = &net.vars[var].states;
             let mut boxes = Vec::with_capacity(states.len());
@@ -84,20 +123,14 @@ impl Region {
                 let iv =
                     t["interval"][state].as_array().and_then(|a| Some((a.first()?.as_f64()?, a.get(1)?.as_f64()?)));
                 let (Some(p), Some((lo, hi))) = (p, iv) else {
-                    return err(format!(
-                        "tables[{k}]: `{name}` row {row} lacks `{state}` in its distribution or interval"
-                    ));
+                    return Err(RegionError::Lacks { table: k, name: name.into(), row, state: state.clone() });
                 };
                 if (p - written).abs() > SAME_ROW {
-                    return err(format!(
-                        "tables[{k}]: `{name}` row {row} has {state} {p} in the report but {written} in the spec \
-                         (is the report of another spec, or the spec edited since?)"
-                    ));
+                    let (name, state) = (name.into(), state.clone());
+                    return Err(RegionError::Differs { table: k, name, row, state, report: p, spec: written });
                 }
                 if !(0.0 <= lo && lo <= hi && hi <= 1.0) {
-                    return err(format!(
-                        "tables[{k}]: `{name}` row {row}: the interval of {state} is not within [0, 1]"
-                    ));
+                    return Err(RegionError::Interval { table: k, name: name.into(), row, state: state.clone() });
                 }
                 boxes.push((lo.min(written), hi.max(written)));
             }

@@ -37,6 +37,16 @@ pub struct Diagnostic {
     pub notes: Vec<String>,
 }
 
+/// One line: `error[E0102]: unknown variable` (the located, rendered form is `spec::render`).
+impl std::fmt::Display for Diagnostic {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let kind = if self.is_error() { "error" } else { "warning" };
+        write!(f, "{kind}[{}]: {}", self.code, self.message)
+    }
+}
+
+impl std::error::Error for Diagnostic {}
+
 impl Diagnostic {
     /// An error with a primary label.
     pub fn error(code: &'static str, message: impl Into<String>, span: Span, label: impl Into<String>) -> Self {

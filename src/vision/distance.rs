@@ -14,6 +14,8 @@ pub enum DistanceError {
     NotFinite,
 }
 
+impl std::error::Error for DistanceError {}
+
 impl std::fmt::Display for DistanceError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {

@@ -96,11 +96,10 @@ impl Mog {
 
     /// Updates the model with `frame` and writes its foreground mask into `mask`; both
     /// must have the model's size (else an error and nothing changes).
-    pub fn apply_into(&mut self, frame: &GrayImage, mask: &mut GrayImage) -> Result<(), String> {
+    pub fn apply_into(&mut self, frame: &GrayImage, mask: &mut GrayImage) -> Result<(), SizeError> {
         for (what, img) in [("frame", frame), ("mask", &*mask)] {
             if img.dimensions() != (self.width, self.height) {
-                let (w, h) = img.dimensions();
-                return Err(format!("the {what} is {w}x{h}, the model is {}x{}", self.width, self.height));
+                return Err(SizeError { what, got: img.dimensions(), model: (self.width, self.height) });
             }
         }
         let p = self.params;
@@ -186,7 +185,7 @@ impl Mog {
     }
 
     /// Updates the model and returns the mask and the blobs of at least `min_area` pixels.
-    pub fn apply(&mut self, frame: &GrayImage, min_area: u32) -> Result<Detection, String> {
+    pub fn apply(&mut self, frame: &GrayImage, min_area: u32) -> Result<Detection, SizeError> {
         let mut mask = GrayImage::new(self.width, self.height);
         self.apply_into(frame, &mut mask)?;
         let mut blobs: Vec<Region> = label(&mask).regions.into_iter().filter(|r| r.area >= min_area).collect();
@@ -194,6 +193,26 @@ impl Mog {
         Ok(Detection { mask, blobs })
     }
 }
+
+/// A frame or mask whose size is not the background model's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SizeError {
+    /// `frame` or `mask`.
+    pub what: &'static str,
+    /// Its width and height.
+    pub got: (u32, u32),
+    /// The model's.
+    pub model: (u32, u32),
+}
+
+impl std::fmt::Display for SizeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let SizeError { what, got: (w, h), model: (mw, mh) } = *self;
+        write!(f, "the {what} is {w}x{h}, the model is {mw}x{mh}")
+    }
+}
+
+impl std::error::Error for SizeError {}
 
 /// Precision, recall and F-measure of `mask` against the truth (255 = foreground).
 pub fn f_measure(mask: &GrayImage, truth: &GrayImage) -> (f64, f64, f64) {
