@@ -2,11 +2,8 @@
 
 use crate::model::{Model, Networks, SpanTable, lower, lower_networks};
 use crate::obligations::{Options, Report, check_all};
+use crate::spec::codes;
 use crate::spec::{Diagnostic, Parsed, parse};
-
-/// Lowering errors about something absent or unknown. After a syntax error they are
-/// usually caused by the item that failed to parse, so they are not reported then.
-const CASCADE_CODES: &[&str] = &["E0102", "E0106", "E0114", "E0120", "E0139", "E0140", "E0143", "E0153", "E0154"];
 
 /// Everything `sortie check` needs from one spec.
 #[derive(Debug)]
@@ -48,7 +45,7 @@ pub fn check_source_with(src: &str, opts: &Options) -> Checked {
     if diagnostics.is_empty() {
         diagnostics.extend(lowered.diagnostics);
     } else {
-        diagnostics.extend(lowered.diagnostics.into_iter().filter(|d| !CASCADE_CODES.contains(&d.code)));
+        diagnostics.extend(lowered.diagnostics.into_iter().filter(|d| !codes::CASCADE.contains(&d.code)));
     }
     diagnostics.sort_by_key(|d| d.primary_span().start);
     let mut model =
@@ -115,7 +112,7 @@ pub fn load_model(src: &str) -> Result<(Model, SpanTable), Vec<Diagnostic>> {
 /// The error for a network file given where a mission is needed.
 pub fn no_mission() -> Diagnostic {
     Diagnostic::error(
-        "E0171",
+        codes::E0171,
         "this is a network file (only `network` and `mcdm` blocks): there is no mission to fly",
         crate::spec::Span::new(0, 0),
         "expected `mission NAME { .. }`, `platform`, tasks and scenarios",

@@ -107,3 +107,29 @@ fn check_quiet_prints_only_what_needs_attention_and_the_summary() {
     assert!(out.lines().any(|l| l.starts_with("refuted")), "{out}");
     assert!(!out.lines().any(|l| l.starts_with("proved")), "{out}");
 }
+
+/// Errors of whole commands, not of one file's text, against golden files under
+/// tests/cli/err/ (`UPDATE_EXPECT=1 cargo test --test cli` rewrites them): a network file
+/// given to a mission command (E0171), and `check --format json` of a file it cannot read
+/// (E0000, the JSON that tools parse).
+#[test]
+fn command_errors_match_their_golden_files() {
+    let cases: &[(&str, &[&str], bool)] = &[
+        (
+            "network_file_run",
+            &["run", "tests/cli/err/network_file.mission", "--trace", "spec/traces/nominal.csv"],
+            false,
+        ),
+        ("unreadable_json", &["check", "tests/cli/err/no_such_spec.mission", "--format", "json"], true),
+    ];
+    for (name, args, stdout) in cases {
+        let o = sortie(args);
+        assert_eq!(code(&o), 2, "{name}");
+        let got = String::from_utf8_lossy(if *stdout { &o.stdout } else { &o.stderr }).into_owned();
+        let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(format!("tests/cli/err/{name}.expect"));
+        if std::env::var_os("UPDATE_EXPECT").is_some() {
+            std::fs::write(&path, &got).unwrap();
+        }
+        assert_eq!(std::fs::read_to_string(&path).unwrap_or_default(), got, "{name} (UPDATE_EXPECT=1 rewrites it)");
+    }
+}

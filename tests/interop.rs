@@ -485,15 +485,15 @@ fn deterministic_nodes_and_foreign_names_import() {
 }
 
 #[test]
-fn unsupported_xdsl_constructs_give_located_errors() {
+fn unsupported_xdsl_constructs_and_malformed_bif_give_located_errors() {
     let dir = root().join("tests/interop/err");
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "xdsl"))
+        .filter(|p| p.extension().is_some_and(|x| x == "xdsl" || x == "bif"))
         .collect();
     files.sort();
-    assert!(files.len() >= 8);
+    assert!(files.len() >= 26);
     for f in files {
         let rel = f.strip_prefix(root()).unwrap().to_str().unwrap().to_string();
         let out = sortie(&["import", &rel]);

@@ -354,6 +354,19 @@ fn a_labelled_flight_through_a_structural_zero_needs_a_prior() {
     assert!(text.contains("failed: ok "), "{text}");
 }
 
+/// The data errors a flight log meets only while learning (an impossible slice, L0001; a
+/// labelled slice through a structural zero, L0002), rendered as in their golden files.
+#[test]
+fn learning_data_errors_match_their_golden_files() {
+    for case in ["impossible", "structural_zero"] {
+        let data = format!("tests/learning/err/{case}.csv");
+        let out = scratch(&format!("{case}_learned.mission"), "");
+        let o = sortie(&["learn", "spec/examples/minimal.mission", "--data", &data, "-o", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{case}");
+        golden(&format!("tests/learning/err/{case}.expect"), &String::from_utf8_lossy(&o.stderr));
+    }
+}
+
 /// Compares `text` with a golden file (`UPDATE_EXPECT=1 cargo test --test learning` rewrites it).
 fn golden(rel: &str, text: &str) {
     let path = root(rel);

@@ -130,3 +130,39 @@ fn sortie_plan_refuses_a_circuit_over_the_limit() {
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(String::from_utf8_lossy(&o.stdout).contains("\nkind static\n"));
 }
+
+/// The size limits' diagnostics, rendered as in their golden files under tests/limits/
+/// (the inputs are generated: megabytes no one should check in). `UPDATE_EXPECT=1 cargo
+/// test --test scale_limits` rewrites them.
+#[test]
+fn the_size_limits_render_as_their_golden_files() {
+    let minimal =
+        std::fs::read_to_string(format!("{}/spec/examples/minimal.mission", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let too_large = format!("{minimal}//{}\n", "x".repeat(4 << 20));
+    let vars: String = (0..4097).map(|i| format!("  chance v{i} {{a, b}}\n")).collect();
+    let many = minimal.replacen("network {\n", &format!("network {{\n{vars}"), 1);
+    let bif: String = std::iter::once("network big {\n}\n".to_string())
+        .chain((0..4097).map(|i| format!("variable v{i} {{\n  type discrete [ 1 ] {{ s }};\n}}\n")))
+        .collect();
+    let spec = |name: &str, src: &str| {
+        let c = sortie::pipeline::check_source(src);
+        assert!(c.has_errors(), "{name}");
+        sortie::spec::render::render(name, src, &c.diagnostics)
+    };
+    let cases = [
+        ("too_large", spec("too_large.mission", &too_large)),
+        ("too_many_variables", spec("too_many_variables.mission", &many)),
+        ("too_many_bif_variables", {
+            let d = sortie::bif::parse_bif(&bif).expect_err("refused");
+            sortie::spec::render::render("too_many_variables.bif", &bif, &[d])
+        }),
+    ];
+    for (name, got) in cases {
+        let path = format!("{}/tests/limits/{name}.expect", env!("CARGO_MANIFEST_DIR"));
+        if std::env::var_os("UPDATE_EXPECT").is_some() {
+            std::fs::create_dir_all(format!("{}/tests/limits", env!("CARGO_MANIFEST_DIR"))).unwrap();
+            std::fs::write(&path, &got).unwrap();
+        }
+        assert_eq!(std::fs::read_to_string(&path).unwrap_or_default(), got, "{name} (UPDATE_EXPECT=1 rewrites it)");
+    }
+}

@@ -91,6 +91,21 @@ fn merged_shards_report_the_whole_run() {
     assert_eq!(merged["study"]["range"], serde_json::json!([0, 500]));
 }
 
+/// A world that differs from the spec where a study needs them alike (S0001), rendered as
+/// in its golden file (`UPDATE_EXPECT=1 cargo test --test simulate` rewrites it).
+#[test]
+fn a_mismatched_world_matches_its_golden_file() {
+    let world = "tests/simulate/err/world_states.mission";
+    let out = sortie(&["simulate", HMM, "--truth", world, "--missions", "2"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let expect = format!("{}/tests/simulate/err/world_states.expect", env!("CARGO_MANIFEST_DIR"));
+    if std::env::var_os("UPDATE_EXPECT").is_some() {
+        std::fs::write(&expect, err.as_bytes()).unwrap();
+    }
+    assert_eq!(std::fs::read_to_string(&expect).unwrap_or_default(), err, "(UPDATE_EXPECT=1 rewrites it)");
+}
+
 #[test]
 fn a_world_that_observes_otherwise_is_a_located_error_and_sizes_are_bounded() {
     let src = std::fs::read_to_string(format!("{}/{HMM}", env!("CARGO_MANIFEST_DIR"))).unwrap();

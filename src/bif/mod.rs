@@ -5,6 +5,7 @@
 use crate::model::MAX_CPT_ENTRIES;
 use crate::model::num::{Q, parse_decimal};
 use crate::model::{Cpt, CptRow, Network, Parent, RowMatch, Var, VarKind};
+use crate::spec::codes;
 use crate::spec::{Diagnostic, Span};
 use num_traits::{One, Zero};
 
@@ -82,7 +83,7 @@ impl<'a> Lexer<'a> {
             Some(Tok::Punct(c)) => format!("`{c}`"),
         };
         Err(Diagnostic::error(
-            "B0001",
+            codes::B0001,
             format!("expected {expected}, found {found}"),
             self.span(),
             format!("expected {expected}"),
@@ -188,7 +189,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                 let (vname, vspan) = lx.word("a variable name")?;
                 if vars.len() >= MAX_BIF_VARS {
                     return Err(Diagnostic::error(
-                        "B0014",
+                        codes::B0014,
                         format!("more than {MAX_BIF_VARS} variables"),
                         vspan,
                         "too many variables",
@@ -196,7 +197,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                 }
                 if vars.iter().any(|v| v.name == vname) {
                     return Err(Diagnostic::error(
-                        "B0002",
+                        codes::B0002,
                         format!("variable `{vname}` is declared twice"),
                         vspan,
                         "again",
@@ -218,7 +219,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                                 let (state, sspan) = lx.word("a state name")?;
                                 if st.iter().any(|s: &String| s == state) {
                                     return Err(Diagnostic::error(
-                                        "B0019",
+                                        codes::B0019,
                                         format!("state `{state}` of `{vname}` is listed twice"),
                                         sspan,
                                         "again",
@@ -233,7 +234,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                             lx.punct(';')?;
                             if n.parse::<usize>().ok() != Some(st.len()) {
                                 return Err(Diagnostic::error(
-                                    "B0003",
+                                    codes::B0003,
                                     format!("`[{n}]` but {} states are listed", st.len()),
                                     nspan,
                                     "state count mismatch",
@@ -247,7 +248,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                 }
                 let Some(states) = states else {
                     return Err(Diagnostic::error(
-                        "B0004",
+                        codes::B0004,
                         format!("variable `{vname}` has no `type discrete` clause"),
                         vspan,
                         "no states",
@@ -271,7 +272,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                 let var_of = |vars: &[Var], w: &str, sp: Span| {
                     vars.iter().position(|v| v.name == w).ok_or_else(|| {
                         Diagnostic::error(
-                            "B0005",
+                            codes::B0005,
                             format!("unknown variable `{w}`"),
                             sp,
                             "not declared before this table",
@@ -287,11 +288,16 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                         let var = var_of(&vars, p, ps)?;
                         if parents.iter().any(|q: &Parent| q.var == var) || var == child {
                             let what = if var == child { "its own parent" } else { "a parent twice" };
-                            return Err(Diagnostic::error("B0015", format!("`{p}` is {what}"), ps, "duplicate parent"));
+                            return Err(Diagnostic::error(
+                                codes::B0015,
+                                format!("`{p}` is {what}"),
+                                ps,
+                                "duplicate parent",
+                            ));
                         }
                         if parents.len() >= MAX_BIF_PARENTS {
                             return Err(Diagnostic::error(
-                                "B0016",
+                                codes::B0016,
                                 format!("more than {MAX_BIF_PARENTS} parents"),
                                 ps,
                                 "too many parents",
@@ -311,7 +317,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                     .filter(|&n| n <= MAX_CPT_ENTRIES);
                 if entries.is_none() {
                     return Err(Diagnostic::error(
-                        "B0012",
+                        codes::B0012,
                         format!("the table of `{cname}` would have more than {MAX_CPT_ENTRIES} entries"),
                         start,
                         "too many parent configurations",
@@ -320,7 +326,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                 total_entries += entries.unwrap_or(0);
                 if total_entries > crate::model::lower_net::MAX_NETWORK_ENTRIES {
                     return Err(Diagnostic::error(
-                        "B0012",
+                        codes::B0012,
                         format!(
                             "with the table of `{cname}` the tables expand to more than {} entries in all",
                             crate::model::lower_net::MAX_NETWORK_ENTRIES
@@ -356,7 +362,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                                 let pv = &vars[p.var];
                                 let idx = pv.states.iter().position(|x| x == s).ok_or_else(|| {
                                     Diagnostic::error(
-                                        "B0006",
+                                        codes::B0006,
                                         format!("`{s}` is not a state of `{}`", pv.name),
                                         sp,
                                         "unknown state",
@@ -379,11 +385,11 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                     loop {
                         let (w, sp) = lx.word("a probability")?;
                         let p = parse_decimal(w)
-                            .map_err(|e| Diagnostic::error("B0007", e.to_string(), sp, "not a number"))?;
+                            .map_err(|e| Diagnostic::error(codes::B0007, e.to_string(), sp, "not a number"))?;
                         let f = crate::model::num::to_f64(&p);
                         if p < Q::zero() || p > Q::one() || (!p.is_zero() && f < f64::MIN_POSITIVE) {
                             return Err(Diagnostic::error(
-                                "B0017",
+                                codes::B0017,
                                 format!("`{w}` is not a probability in [0, 1] that f64 can hold"),
                                 sp,
                                 "out of range",
@@ -399,7 +405,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
                     }
                     if probs.len() != n_states {
                         return Err(Diagnostic::error(
-                            "B0008",
+                            codes::B0008,
                             format!("{} probabilities for the {n_states} states of `{cname}`", probs.len()),
                             start,
                             "wrong row length",
@@ -416,7 +422,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
     }
     let n = vars.len();
     if n == 0 {
-        return Err(Diagnostic::error("B0018", "the network has no variables", lx.span(), "empty network"));
+        return Err(Diagnostic::error(codes::B0018, "the network has no variables", lx.span(), "empty network"));
     }
     let mut cpt: Vec<Option<Cpt>> = vec![None; n];
     let mut spans = vec![Span::new(0, 0); n];
@@ -427,7 +433,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
         spans[child] = span;
         if cpt[child].is_some() {
             return Err(Diagnostic::error(
-                "B0009",
+                codes::B0009,
                 format!("a second table for `{}`", vars[child].name),
                 span,
                 "duplicate",
@@ -437,7 +443,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
         if let Some(cfg) = crate::model::expand::expand(&probe, &table).first_uncovered() {
             let config = crate::model::expand::describe_config(&probe, &table, cfg);
             return Err(Diagnostic::error(
-                "B0011",
+                codes::B0011,
                 format!("the table of `{}` has no row for {config}", vars[child].name),
                 span,
                 "incomplete table",
@@ -447,7 +453,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
     }
     if let Some(v) = cpt.iter().position(Option::is_none) {
         return Err(Diagnostic::error(
-            "B0010",
+            codes::B0010,
             format!("variable `{}` has no probability table", vars[v].name),
             Span::new(0, 0),
             "missing table",
@@ -459,7 +465,7 @@ pub fn parse_bif(src: &str) -> R<Bif> {
         let names: Vec<&str> = cycle.iter().map(|&v| vars[v].name.as_str()).collect();
         let span = spans[cycle[0]];
         return Err(Diagnostic::error(
-            "B0013",
+            codes::B0013,
             format!("the network has the cycle {}", names.join(" -> ")),
             span,
             "in this table",

@@ -7,6 +7,7 @@ use serde_json::json;
 use sortie::obligations::region::{Region, RegionVerdict};
 use sortie::obligations::{Obligation, Options, Status, Witness};
 use sortie::pipeline::{Checked, check_source_with, refutations};
+use sortie::spec::codes;
 use sortie::spec::render::render_with;
 use sortie::spec::{Diagnostic, Severity, span::line_col};
 use std::io::IsTerminal;
@@ -58,7 +59,7 @@ pub fn check(
         // JSON readers get JSON even when the file cannot be read.
         Err(e) if format == Format::Json => {
             let v = json!({"spec": path.display().to_string(), "obligations": [], "warnings": [],
-                "errors": [{"severity": "error", "code": "E0000", "message": format!("{e:#}"), "span": null, "notes": []}]});
+                "errors": [{"severity": "error", "code": codes::E0000, "message": format!("{e:#}"), "span": null, "notes": []}]});
             println!("{}", serde_json::to_string_pretty(&v)?);
             return Ok(ExitCode::from(2));
         }

@@ -4,6 +4,7 @@
 use anyhow::{Result, anyhow, bail};
 use sortie::interop::{FileKind, Imported, export, xdsl};
 use sortie::model::{Model, Network, Networks};
+use sortie::spec::codes;
 use sortie::spec::render::render_with;
 use std::path::Path;
 use std::process::ExitCode;
@@ -158,8 +159,12 @@ pub fn run_import(path: &Path, as_network: bool, output: Option<&Path>) -> Resul
     // tasks only the mission declares, so their `reads` are left to the mission's check).
     let parsed = sortie::spec::parse(&text);
     let checked = sortie::pipeline::check_networks(&parsed);
-    let errors: Vec<_> =
-        checked.diagnostics.iter().filter(|d| d.is_error() && !(as_network && d.code == "E0170")).cloned().collect();
+    let errors: Vec<_> = checked
+        .diagnostics
+        .iter()
+        .filter(|d| d.is_error() && !(as_network && d.code == codes::E0170))
+        .cloned()
+        .collect();
     if !errors.is_empty() {
         let shown = render_with(&format!("{} (as imported)", src.name), &text, &errors, crate::color());
         return Err(crate::rendered(format!("{shown}\nthe imported network does not validate")));

@@ -8,6 +8,7 @@ use sortie::learn::data::Data;
 use sortie::learn::em::{self, LearnError, Options, Prior};
 use sortie::learn::smooth::Smoother;
 use sortie::model::{Network, SpanTable};
+use sortie::spec::codes;
 use sortie::spec::diag::Diagnostic;
 use sortie::spec::render::render_with;
 use sortie::spec::span::Span;
@@ -243,7 +244,7 @@ fn located(spec: &Spec, data: &Data, texts: &[(String, String)], e: &LearnError)
         LearnError::Impossible { flight, t, at_start } => {
             let (name, text, span) = at(flight, t);
             let label = if at_start { "probability 0 under the spec's tables" } else { "probability 0" };
-            let d = Diagnostic::error("L0001", e.to_string(), span, label).with_note(
+            let d = Diagnostic::error(codes::L0001, e.to_string(), span, label).with_note(
                 "a flight the tables rule out cannot be learned from: check the labels and evidence of this slice, \
                  or the spec's zeros it contradicts",
             );
@@ -252,14 +253,19 @@ fn located(spec: &Spec, data: &Data, texts: &[(String, String)], e: &LearnError)
         LearnError::Contradiction { table, row, state, flight, t } => {
             let (name, text, span) = at(flight, t);
             let var = &spec.net.vars[table.var];
-            let d = Diagnostic::error("L0002", e.to_string(), span, "this slice").with_note(format!(
+            let d = Diagnostic::error(codes::L0002, e.to_string(), span, "this slice").with_note(format!(
                 "`{}` = {} has probability 0 in the spec's row; a positive prior (--prior dirichlet=1) lets the data \
                  move it",
                 var.name, var.states[state]
             ));
             let site = sortie::model::Site::Row(table, row);
-            let s = Diagnostic::error("L0002", "the structural zero", spec.spans.get(site), "this row");
-            anyhow!("{}\n{}", fail(name, text, &[d]), fail(&spec.name, &spec.text, &[s]))
+            let s = Diagnostic::error(codes::L0002, "the structural zero", spec.spans.get(site), "this row");
+            // Two files, one rendered error: the data slice and the spec row it contradicts.
+            let (data, row) = (
+                render_with(name, text, &[d], crate::color()),
+                render_with(&spec.name, &spec.text, &[s], crate::color()),
+            );
+            crate::rendered(format!("{}\n{row}", data.trim_end()))
         }
         LearnError::NoData => anyhow!("the data files hold no slices"),
     }
@@ -299,7 +305,7 @@ pub fn smooth(a: &SmoothArgs<'_>) -> Result<ExitCode> {
         let f = &data.flights[flight];
         let (name, text) = &texts[f.file];
         let d = Diagnostic::error(
-            "L0001",
+            codes::L0001,
             format!("slice t = {t} has probability 0 given the slices before it"),
             row_span(text, f.rows[t]),
             "impossible evidence",

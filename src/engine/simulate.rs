@@ -14,6 +14,7 @@ use super::Engine;
 use super::batch::{Batch, LANES};
 use super::sample::Sampler;
 use crate::model::{Model, VarKind};
+use crate::spec::codes;
 use crate::spec::{Diagnostic, Span};
 use serde_json::{Value, json};
 
@@ -155,7 +156,7 @@ fn observed_map(
 }
 
 fn mismatch(span: Span, message: String) -> StudyError {
-    StudyError::Mismatch(Diagnostic::error("S0001", message, span, "differs from the spec"))
+    StudyError::Mismatch(Diagnostic::error(codes::S0001, message, span, "differs from the spec"))
 }
 
 /// A mission's seed: the study's seed and the mission's index, mixed (splitmix64).

@@ -9,6 +9,7 @@
 //! external factors) may appear.
 
 use crate::model::{Network, VarKind};
+use crate::spec::codes;
 use crate::spec::diag::Diagnostic;
 use crate::spec::span::Span;
 
@@ -16,7 +17,7 @@ use crate::spec::span::Span;
 pub type TraceError = Diagnostic;
 
 fn err(start: usize, end: usize, message: String, label: &str) -> TraceError {
-    Diagnostic::error("T0001", message, Span { start: start as u32, end: end.max(start) as u32 }, label)
+    Diagnostic::error(codes::T0001, message, Span { start: start as u32, end: end.max(start) as u32 }, label)
 }
 
 /// Splits a line (starting at byte `at` of the file) into trimmed cells with their spans.

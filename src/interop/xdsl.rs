@@ -20,6 +20,7 @@
 use super::names::{Namespace, Rename};
 use crate::spec::Span;
 use crate::spec::ast::*;
+use crate::spec::codes;
 use crate::spec::diag::Diagnostic;
 use std::collections::BTreeMap;
 
@@ -58,7 +59,7 @@ fn words<'a>(n: Option<roxmltree::Node<'a, '_>>) -> Vec<&'a str> {
 fn id_of<'a>(n: roxmltree::Node<'a, '_>) -> R<&'a str> {
     match n.attribute("id") {
         Some(id) => Ok(id),
-        None => err("X0002", n, format!("`<{}>` has no `id`", n.tag_name().name()), "expected an `id` attribute"),
+        None => err(codes::X0002, n, format!("`<{}>` has no `id`", n.tag_name().name()), "expected an `id` attribute"),
     }
 }
 
@@ -122,7 +123,7 @@ fn too_deep(src: &str, limit: usize) -> Option<usize> {
 fn prop_ident(prop: &str, text: &str, n: &Node) -> R<Ident> {
     if !crate::spec::lex::is_identifier(text) {
         let shown = crate::escape::comment_line(text);
-        return err("X0010", n.elem, format!("`{prop}` `{shown}` of `{}` is not an identifier", n.id), "here");
+        return err(codes::X0010, n.elem, format!("`{prop}` `{shown}` of `{}` is not an identifier", n.id), "here");
     }
     Ok(ident(text))
 }
@@ -135,7 +136,7 @@ fn ident(name: &str) -> Ident {
 fn number(text: &str, at: roxmltree::Node) -> R<Number> {
     let q = match crate::model::num::parse_decimal(text) {
         Ok(q) => q,
-        Err(e) => return err("X0005", at, e.to_string(), "expected decimal numbers"),
+        Err(e) => return err(codes::X0005, at, e.to_string(), "expected decimal numbers"),
     };
     let spec_form = text.strip_prefix('-').unwrap_or(text);
     let plain = spec_form.split(['e', 'E']).next().unwrap_or("");
@@ -169,19 +170,19 @@ const UNSUPPORTED: &[(&str, &str)] = &[
 pub fn read(src: &str) -> R<Imported> {
     if let Some(at) = too_deep(src, MAX_DEPTH) {
         let msg = format!("elements nested deeper than {MAX_DEPTH} levels (an XDSL file needs five)");
-        return Err(Diagnostic::error("X0001", msg, Span::new(at, at), "too deep"));
+        return Err(Diagnostic::error(codes::X0001, msg, Span::new(at, at), "too deep"));
     }
     let doc = roxmltree::Document::parse(src).map_err(|e| {
         let pos = e.pos();
         let offset = line_col_offset(src, pos.row as usize, pos.col as usize);
-        Diagnostic::error("X0001", format!("not well-formed XML: {e}"), Span::new(offset, offset), "here")
+        Diagnostic::error(codes::X0001, format!("not well-formed XML: {e}"), Span::new(offset, offset), "here")
     })?;
     let root = doc.root_element();
     if !root.has_tag_name("smile") {
-        return err("X0001", root, "an XDSL file's root element is `<smile>`", "expected `<smile>`");
+        return err(codes::X0001, root, "an XDSL file's root element is `<smile>`", "expected `<smile>`");
     }
     let Some(nodes_elem) = child(root, "nodes") else {
-        return err("X0001", root, "`<smile>` has no `<nodes>`", "expected `<nodes>`");
+        return err(codes::X0001, root, "`<smile>` has no `<nodes>`", "expected `<nodes>`");
     };
     let mut nodes: Vec<Node> = Vec::new();
     let mut ids: BTreeMap<&str, usize> = BTreeMap::new();
@@ -189,14 +190,14 @@ pub fn read(src: &str) -> R<Imported> {
         let tag = e.tag_name().name();
         if let Some((_, why)) = UNSUPPORTED.iter().find(|(t, _)| *t == tag) {
             let id = e.attribute("id").unwrap_or("?");
-            return err("X0003", e, format!("node `{id}` is {why}"), "not supported");
+            return err(codes::X0003, e, format!("node `{id}` is {why}"), "not supported");
         }
         if !matches!(tag, "cpt" | "deterministic" | "decision" | "utility" | "mau") {
-            return err("X0003", e, format!("unknown node type `<{tag}>`"), "not supported");
+            return err(codes::X0003, e, format!("unknown node type `<{tag}>`"), "not supported");
         }
         let id = id_of(e)?;
         if ids.insert(id, nodes.len()).is_some() {
-            return err("X0004", e, format!("node `{id}` is declared twice"), "duplicate id");
+            return err(codes::X0004, e, format!("node `{id}` is declared twice"), "duplicate id");
         }
         let states = e.children().filter(|c| c.has_tag_name("state")).map(id_of).collect::<R<Vec<_>>>()?;
         let parents = words(child(e, "parents"));
@@ -208,7 +209,7 @@ pub fn read(src: &str) -> R<Imported> {
         }
         if let Some(kind) = e.attribute("dynamic").filter(|d| *d != "plate") {
             return err(
-                "X0003",
+                codes::X0003,
                 e,
                 format!("node `{id}` is a dynamic `{kind}` node (the spec's variables live in every slice)"),
                 "only `plate` nodes are supported",
@@ -220,7 +221,7 @@ pub fn read(src: &str) -> R<Imported> {
     for n in &nodes {
         if let Some(p) = n.parents.iter().find(|p| !ids.contains_key(**p)) {
             return err(
-                "X0004",
+                codes::X0004,
                 n.elem,
                 format!("parent `{p}` of `{}` is not a node of the file", n.id),
                 "unknown parent",
@@ -263,7 +264,12 @@ fn read_dynamic<'a, 'i>(
     let mut out = BTreeMap::new();
     let Some(dynamic) = child(root, "dynamic") else {
         if let Some(n) = nodes.iter().find(|n| n.elem.attribute("dynamic").is_some()) {
-            return err("X0006", n.elem, format!("`{}` is a plate node but the file has no `<dynamic>`", n.id), "here");
+            return err(
+                codes::X0006,
+                n.elem,
+                format!("`{}` is a plate node but the file has no `<dynamic>`", n.id),
+                "here",
+            );
         }
         return Ok(out);
     };
@@ -271,7 +277,7 @@ fn read_dynamic<'a, 'i>(
         let id = id_of(e)?;
         if !e.has_tag_name("cpt") {
             return err(
-                "X0003",
+                codes::X0003,
                 e,
                 format!("temporal `<{}>` for `{id}`", e.tag_name().name()),
                 "only `cpt` tables are supported",
@@ -280,7 +286,7 @@ fn read_dynamic<'a, 'i>(
         let order = e.attribute("order").unwrap_or("1");
         if order != "1" {
             return err(
-                "X0007",
+                codes::X0007,
                 e,
                 format!(
                     "`{id}` has temporal arcs of order {order}; the spec's parents reach back one slice (`x[t-1]`)"
@@ -289,17 +295,17 @@ fn read_dynamic<'a, 'i>(
             );
         }
         let Some(node) = nodes.iter().find(|n| n.id == id) else {
-            return err("X0004", e, format!("temporal table for unknown node `{id}`"), "no such node");
+            return err(codes::X0004, e, format!("temporal table for unknown node `{id}`"), "no such node");
         };
         if node.elem.attribute("dynamic") != Some("plate") || node.tag != "cpt" {
-            return err("X0006", e, format!("`{id}` has a temporal table but is not a plate `cpt` node"), "here");
+            return err(codes::X0006, e, format!("`{id}` has a temporal table but is not a plate `cpt` node"), "here");
         }
         let parents = words(child(e, "parents"));
         for p in &parents {
             let plate = nodes.iter().any(|n| n.id == *p && n.elem.attribute("dynamic") == Some("plate"));
             if !plate {
                 return err(
-                    "X0004",
+                    codes::X0004,
                     e,
                     format!("temporal parent `{p}` of `{id}` is not a plate node"),
                     "unknown parent",
@@ -307,7 +313,7 @@ fn read_dynamic<'a, 'i>(
             }
         }
         if out.insert(id, Temporal { elem: e, parents }).is_some() {
-            return err("X0004", e, format!("`{id}` has two temporal tables"), "duplicate");
+            return err(codes::X0004, e, format!("`{id}` has two temporal tables"), "duplicate");
         }
     }
     Ok(out)
@@ -350,9 +356,12 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
     fn prop_state(&self, n: &Node, state: &str) -> R<String> {
         match self.states[n.id].get(state) {
             Some(s) => Ok(s.to_string()),
-            None => {
-                err("X0009", n.elem, format!("a `sortie_` property names `{state}`, not a state of `{}`", n.id), "here")
-            }
+            None => err(
+                codes::X0009,
+                n.elem,
+                format!("a `sortie_` property names `{state}`, not a state of `{}`", n.id),
+                "here",
+            ),
         }
     }
 
@@ -382,7 +391,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
         if any_mcdm && !temporal.is_empty() && !self.marked {
             let n = self.nodes.iter().find(|n| matches!(n.tag, "decision" | "utility" | "mau")).expect("one");
             return err(
-                "X0008",
+                codes::X0008,
                 n.elem,
                 format!("`{}`: a dynamic influence diagram; the spec's placement network is static", n.id),
                 "decision and utility nodes need a static network",
@@ -400,7 +409,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
             }
             let states: Vec<Ident> = n.states.iter().map(|s| ident(&self.state_name(n.id, s))).collect();
             if states.is_empty() {
-                return err("X0005", n.elem, format!("node `{}` has no states", n.id), "expected `<state id>`s");
+                return err(codes::X0005, n.elem, format!("node `{}` has no states", n.id), "expected `<state id>`s");
             }
             let (utility, weight) = match criteria.get(n.id) {
                 Some((us, w, _)) => (
@@ -426,7 +435,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
                 "decision" => {
                     if !n.parents.is_empty() && !n.props.contains_key("sortie_kind") {
                         return err(
-                            "X0008",
+                            codes::X0008,
                             n.elem,
                             format!(
                                 "decision `{}` has informational arcs; the spec's decision is chosen before anything is observed",
@@ -447,7 +456,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
         for (id, (_, _, at)) in &criteria {
             if self.node(id).tag == "decision" && !self.node(id).props.contains_key("sortie_from") {
                 return err(
-                    "X0008",
+                    codes::X0008,
                     *at,
                     format!("utility over decision `{id}`: the spec scores a placement through its criteria' states"),
                     "a utility's parent must be a chance node",
@@ -471,7 +480,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
         let maus: Vec<&Node> = self.nodes.iter().filter(|n| n.tag == "mau").collect();
         if let [_, second, ..] = maus[..] {
             return err(
-                "X0008",
+                codes::X0008,
                 second.elem,
                 "a second `<mau>` node; the spec has one expected utility",
                 "not supported",
@@ -481,7 +490,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
             let ws = words(child(m.elem, "weights"));
             if ws.len() != m.parents.len() {
                 return err(
-                    "X0005",
+                    codes::X0005,
                     m.elem,
                     format!("`{}` has {} weight(s) for {} parent(s)", m.id, ws.len(), m.parents.len()),
                     "one weight per parent utility node",
@@ -490,7 +499,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
             for (p, w) in m.parents.iter().zip(ws) {
                 if self.node(p).tag != "utility" {
                     return err(
-                        "X0008",
+                        codes::X0008,
                         m.elem,
                         format!("`{}` combines `{p}`, which is not a utility node", m.id),
                         "here",
@@ -502,7 +511,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
         for u in self.nodes.iter().filter(|n| n.tag == "utility") {
             let [parent] = u.parents[..] else {
                 return err(
-                    "X0008",
+                    codes::X0008,
                     u.elem,
                     format!(
                         "utility `{}` has {} parents; the spec's criterion has a utility per state of one variable",
@@ -516,7 +525,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
             let us = words(child(u.elem, "utilities"));
             if us.len() != p.states.len() {
                 return err(
-                    "X0005",
+                    codes::X0005,
                     u.elem,
                     format!("`{}` has {} utilities for the {} states of `{parent}`", u.id, us.len(), p.states.len()),
                     "one utility per parent state",
@@ -524,7 +533,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
             }
             if criteria.contains_key(parent) {
                 return err(
-                    "X0008",
+                    codes::X0008,
                     u.elem,
                     format!("`{parent}` has a second utility node `{}`", u.id),
                     "one per criterion",
@@ -532,7 +541,12 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
             }
             let us = us.into_iter().map(|x| number(x, u.elem)).collect::<R<Vec<_>>>()?;
             if !maus.is_empty() && !weights.contains_key(u.id) {
-                return err("X0008", u.elem, format!("utility `{}` is not combined by the `<mau>` node", u.id), "here");
+                return err(
+                    codes::X0008,
+                    u.elem,
+                    format!("utility `{}` is not combined by the `<mau>` node", u.id),
+                    "here",
+                );
             }
             criteria.insert(parent, (us, weights.get(u.id).cloned(), u.elem));
             if !self.marked {
@@ -549,7 +563,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
         if let Some(k) = n.props.get("sortie_kind") {
             return match KINDS.iter().find(|x| *x == k) {
                 Some(k) => Ok(k),
-                None => err("X0009", n.elem, format!("`sortie_kind` `{k}` is not a variable kind"), "here"),
+                None => err(codes::X0009, n.elem, format!("`sortie_kind` `{k}` is not a variable kind"), "here"),
             };
         }
         Ok(match (mcdm, n.tag) {
@@ -576,7 +590,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
         let figure = w.next().unwrap_or("");
         let rest: Vec<&str> = w.collect();
         if !rest.len().is_multiple_of(2) {
-            return err("X0009", n.elem, format!("`sortie_from` `{f}` is not FIGURE STATE CUT ..."), "here");
+            return err(codes::X0009, n.elem, format!("`sortie_from` `{f}` is not FIGURE STATE CUT ..."), "here");
         }
         let cuts = rest
             .chunks(2)
@@ -599,7 +613,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
         let ts: Vec<&str> =
             n.props.get("sortie_threshold").map(|t| t.split_ascii_whitespace().collect()).unwrap_or_default();
         for c in ts.chunks(2) {
-            let [s, p] = c else { return err("X0009", n.elem, "`sortie_threshold` is STATE P ...", "here") };
+            let [s, p] = c else { return err(codes::X0009, n.elem, "`sortie_threshold` is STATE P ...", "here") };
             out.push(Decl::Threshold(ThresholdDecl {
                 state: ident(&self.prop_state(n, s)?),
                 at_least: number(p, n.elem)?,
@@ -629,7 +643,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
         let configs =
             cards.iter().try_fold(1usize, |a, &c| a.checked_mul(c)).filter(|&c| c <= crate::model::MAX_CPT_ENTRIES);
         let Some(configs) = configs else {
-            return err("X0005", at, format!("`{}`'s table is too large", n.id), "too many parent configurations");
+            return err(codes::X0005, at, format!("`{}`'s table is too large", n.id), "too many parent configurations");
         };
         let child_name = self.var_name(n.id);
         let states: Vec<String> = n.states.iter().map(|s| self.state_name(n.id, s)).collect();
@@ -641,7 +655,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
         if values.len() != configs * per_row {
             let what = if deterministic { "resulting states" } else { "probabilities" };
             return err(
-                "X0005",
+                codes::X0005,
                 child(at, if deterministic { "resultingstates" } else { "probabilities" }).unwrap_or(at),
                 format!("`{}` has {} {what}, its table needs {}", n.id, values.len(), configs * per_row),
                 format!("{} parent configuration(s) x {per_row}", configs),
@@ -658,7 +672,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
             let dist = if deterministic {
                 let Some(s) = n.states.iter().position(|s| *s == chunk[0]) else {
                     return err(
-                        "X0005",
+                        codes::X0005,
                         at,
                         format!("`{}` is not a state of `{}`", chunk[0], n.id),
                         "unknown resulting state",

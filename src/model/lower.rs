@@ -4,6 +4,7 @@
 use super::num::{Q, parse_decimal, show, to_u64};
 use super::*;
 use crate::spec::ast::{self, Item};
+use crate::spec::codes;
 use crate::spec::{Diagnostic, Span};
 use num_traits::Zero;
 
@@ -196,18 +197,18 @@ impl Cx {
         let q = match parse_decimal(&n.text) {
             Ok(q) => q,
             Err(e) => {
-                self.error("E0100", e.to_string(), n.span, "not a usable number");
+                self.error(codes::E0100, e.to_string(), n.span, "not a usable number");
                 return None;
             }
         };
         let f = super::num::to_f64(&q).abs();
         if !f.is_finite() {
-            self.error("E0160", format!("`{}` is beyond the range of f64", n.text), n.span, "too large");
+            self.error(codes::E0160, format!("`{}` is beyond the range of f64", n.text), n.span, "too large");
             return None;
         }
         if !q.is_zero() && f < f64::MIN_POSITIVE {
             self.error(
-                "E0161",
+                codes::E0161,
                 format!("`{}` underflows f64 (non-zero values need a magnitude of at least 2.2e-308)", n.text),
                 n.span,
                 "too small",
@@ -224,7 +225,7 @@ impl Cx {
         let above = hi.as_ref().is_some_and(|h| q > h || (hi_open && q == h));
         if below || above {
             self.error(
-                "E0162",
+                codes::E0162,
                 format!("{what} must be {}, found {}", range.describe(), super::num::show(q)),
                 span,
                 "out of range",
@@ -239,7 +240,7 @@ impl Cx {
         let v = to_u64(&q);
         if v.is_none() {
             self.error(
-                "E0101",
+                codes::E0101,
                 format!("{what} must be a whole number >= 0, found {}", n.text),
                 n.span,
                 "expected a whole number",
@@ -289,7 +290,7 @@ impl Cx {
             Some(b) => self.mission(b),
             None => {
                 self.error(
-                    "E0102",
+                    codes::E0102,
                     "the spec has no `mission` header",
                     end,
                     "expected `mission NAME { slice .. horizon .. }`",
@@ -300,7 +301,12 @@ impl Cx {
         let platform = match platform {
             Some(b) => self.platform(b),
             None => {
-                self.error("E0102", "the spec has no `platform` block", end, "expected `platform NAME { lut .. }`");
+                self.error(
+                    codes::E0102,
+                    "the spec has no `platform` block",
+                    end,
+                    "expected `platform NAME { lut .. }`",
+                );
                 None
             }
         };
@@ -325,7 +331,7 @@ impl Cx {
         let dbn = match nets.first() {
             Some(n) => self.network(NetId::Dbn, n, &names, None),
             None => {
-                self.error("E0102", "the spec has no `network` block", end, "expected `network { .. }`");
+                self.error(codes::E0102, "the spec has no `network` block", end, "expected `network { .. }`");
                 None
             }
         };
@@ -380,7 +386,7 @@ impl Cx {
                 .collect();
             let Some(&first) = uses.iter().min_by_key(|s| s.start) else { continue };
             let mut d = Diagnostic::warning(
-                "W0004",
+                codes::W0004,
                 format!("`{key}` is read by nothing: no MCDM criterion is derived `from {}`", figure.name()),
                 first,
                 "unread",
@@ -415,7 +421,7 @@ impl Cx {
                 let what = if initial { format!("initial `{name}`") } else { format!("`{name}`") };
                 self.diags.push(
                     Diagnostic::warning(
-                        "W0002",
+                        codes::W0002,
                         format!(
                             "this row of {what} sums to {}, within the tolerance {}: it is used renormalised \
                              (each entry divided by {})",
@@ -446,7 +452,7 @@ impl Cx {
     fn duplicate_block(&mut self, what: &str, span: Span, prev: Span) {
         self.diags.push(
             Diagnostic::error(
-                "E0103",
+                codes::E0103,
                 format!("a second `{what}` block"),
                 Span::new(span.start as usize, span.start as usize + what.len()),
                 "not allowed",
@@ -458,7 +464,7 @@ impl Cx {
     pub(super) fn duplicate(&mut self, what: &str, name: &ast::Ident, prev: Span) {
         self.diags.push(
             Diagnostic::error(
-                "E0104",
+                codes::E0104,
                 format!("{what} `{}` is declared twice", name.name),
                 name.span,
                 "declared again here",
@@ -476,7 +482,7 @@ impl Cx {
                 let list = allowed.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
                 self.diags.push(
                     Diagnostic::error(
-                        "E0105",
+                        codes::E0105,
                         format!("unknown field `{}` in {what}", f.key.name),
                         f.key.span,
                         "unknown field",
@@ -503,7 +509,7 @@ impl Cx {
                 let span =
                     b.name.as_ref().map_or(Span::new(b.span.start as usize, b.span.start as usize + 1), |n| n.span);
                 self.error(
-                    "E0106",
+                    codes::E0106,
                     format!("{what} lacks the field `{k}`"),
                     span,
                     format!("expected a `{k}` field in this block"),
@@ -537,7 +543,7 @@ impl Cx {
             let span = f.unit.as_ref().map_or(f.value.span, |u| u.span);
             self.diags.push(
                 Diagnostic::error(
-                    "E0107",
+                    codes::E0107,
                     format!("`{}` needs {}", f.key.name, kind.expected()),
                     span,
                     "wrong or missing unit",
@@ -559,7 +565,7 @@ impl Cx {
     fn no_assumed(&mut self, f: &ast::Field) {
         if f.assumed {
             self.error(
-                "E0108",
+                codes::E0108,
                 format!("`{}` cannot be marked `assumed`", f.key.name),
                 f.span,
                 "only task and decision-core figures can be assumed",
@@ -606,7 +612,7 @@ impl Cx {
 
     fn count_field(&mut self, f: &ast::Field) -> Option<u64> {
         if let Some(u) = &f.unit {
-            self.error("E0107", format!("`{}` is a plain count", f.key.name), u.span, "unexpected unit");
+            self.error(codes::E0107, format!("`{}` is a plain count", f.key.name), u.span, "unexpected unit");
             return None;
         }
         self.whole(&f.value, &format!("`{}`", f.key.name))
@@ -639,10 +645,6 @@ impl Cx {
             };
             good &= v.is_some();
         }
-        if good && p.cpu_cores == 0 {
-            self.error("E0109", "the platform needs at least one CPU core", b.span, "`cpu_cores 0`");
-            good = false;
-        }
         good.then_some(p)
     }
 
@@ -664,7 +666,7 @@ impl Cx {
                         Some("%") | None => continue,
                         Some(_) => {
                             self.error(
-                                "E0107",
+                                codes::E0107,
                                 format!("`{key}` is a count or a percentage"),
                                 f.span,
                                 "expected a count or `N%`",
@@ -685,7 +687,7 @@ impl Cx {
         if imp.latency_ms.is_none() && !b.fields.iter().any(|f| f.key.name == "latency") {
             let span = b.name.as_ref().map_or(b.span, |n| n.span);
             self.error(
-                "E0106",
+                codes::E0106,
                 format!("{what} lacks the field `latency`"),
                 span,
                 "expected a `latency` field in this block",
@@ -709,7 +711,7 @@ impl Cx {
             let hw = t.hw.as_ref().map(|b| self.implementation(b, true, &format!("the hw block of `{}`", t.name.name)));
             if sw.is_none() && hw.is_none() {
                 self.error(
-                    "E0110",
+                    codes::E0110,
                     format!("task `{}` has neither a `sw` nor a `hw` block", t.name.name),
                     t.name.span,
                     "it cannot run anywhere",
@@ -727,8 +729,13 @@ impl Cx {
                 if kind.is_none() {
                     let list = TaskKind::ALL.iter().map(|k| format!("`{}`", k.name())).collect::<Vec<_>>().join(", ");
                     self.diags.push(
-                        Diagnostic::error("E0117", format!("unknown task kind `{}`", k.name), k.span, "unknown kind")
-                            .with_note(format!("expected one of {list}")),
+                        Diagnostic::error(
+                            codes::E0117,
+                            format!("unknown task kind `{}`", k.name),
+                            k.span,
+                            "unknown kind",
+                        )
+                        .with_note(format!("expected one of {list}")),
                     );
                 }
                 kind
@@ -753,7 +760,7 @@ impl Cx {
                 "hw" => super::placement::Site::Hw,
                 "sw" => super::placement::Site::Sw,
                 other => {
-                    self.error("E0163", format!("`{other}` is not a site"), p.site.span, "expected `hw` or `sw`");
+                    self.error(codes::E0163, format!("`{other}` is not a site"), p.site.span, "expected `hw` or `sw`");
                     continue;
                 }
             };
@@ -763,7 +770,7 @@ impl Cx {
             };
             let Some(run) = runs.iter_mut().find(|r| r.task == k) else {
                 self.error(
-                    "E0164",
+                    codes::E0164,
                     format!("scenario `{}` does not run `{}`", s.id.name, p.task.name),
                     p.task.span,
                     "only a task in the `run` list can be pinned",
@@ -776,13 +783,13 @@ impl Cx {
             };
             if !has {
                 self.error(
-                    "E0165",
+                    codes::E0165,
                     format!("`{}` has no {} implementation to pin it to", p.task.name, site.name().to_uppercase()),
                     p.span,
                     format!("no `{}` block in task `{}`", site.name(), p.task.name),
                 );
             } else if run.pin.is_some() {
-                self.error("E0164", format!("`{}` is pinned twice", p.task.name), p.span, "already pinned");
+                self.error(codes::E0164, format!("`{}` is pinned twice", p.task.name), p.span, "already pinned");
             } else {
                 run.pin = Some(site);
             }
@@ -807,7 +814,7 @@ impl Cx {
                 let camera = r.camera.as_ref().and_then(|c| self.camera(c, cameras));
                 if runs.iter().any(|x: &TaskRun| x.task == task) {
                     self.error(
-                        "E0111",
+                        codes::E0111,
                         format!("scenario `{}` runs `{}` twice", s.id.name, r.task.name),
                         r.span,
                         "already listed",
@@ -818,7 +825,7 @@ impl Cx {
             self.pins(s, &mut runs, tasks);
             if runs.len() > MAX_RUNS {
                 self.error(
-                    "E0112",
+                    codes::E0112,
                     format!("scenario `{}` runs {} tasks, the limit is {MAX_RUNS}", s.id.name, runs.len()),
                     s.id.span,
                     "too many tasks",
@@ -827,7 +834,7 @@ impl Cx {
             let priority = match &s.priority {
                 Some(p) => self.whole(p, "a priority").filter(|&n| n >= 1).unwrap_or_else(|| {
                     self.error(
-                        "E0113",
+                        codes::E0113,
                         "a priority is a whole number >= 1 (1 = most urgent)",
                         p.span,
                         "expected 1, 2, ...",
@@ -836,7 +843,7 @@ impl Cx {
                 }),
                 None => {
                     self.error(
-                        "E0106",
+                        codes::E0106,
                         format!("scenario `{}` lacks a `priority`", s.id.name),
                         s.id.span,
                         "expected `priority N` in this block",
@@ -848,7 +855,7 @@ impl Cx {
                 match by_priority.get(&priority) {
                     Some(&(other, at)) => self.diags.push(
                         Diagnostic::warning(
-                            "W0003",
+                            codes::W0003,
                             format!("scenarios `{other}` and `{}` share priority {priority}", s.id.name),
                             p.span,
                             "the same priority again",
@@ -878,14 +885,14 @@ impl Cx {
         match emergencies.as_slice() {
             [] if !items.is_empty() => {
                 self.error(
-                    "E0114",
+                    codes::E0114,
                     "no scenario is marked `emergency`",
                     items[0].id.span,
                     "one scenario (Su) must be the emergency landing",
                 );
             }
             [] => self.error(
-                "E0114",
+                codes::E0114,
                 "the spec declares no scenarios",
                 Span::new(0, 0),
                 "expected `scenario ID \"title\" { .. }`",
@@ -895,7 +902,7 @@ impl Cx {
                 for sp in rest {
                     self.diags.push(
                         Diagnostic::error(
-                            "E0114",
+                            codes::E0114,
                             "more than one scenario is marked `emergency`",
                             *sp,
                             "second emergency",
@@ -927,7 +934,7 @@ impl Cx {
         if found.is_none() {
             let names: Vec<&str> = cameras.iter().map(|k| k.name.as_str()).collect();
             let mut d = unknown("camera", c, &names);
-            d.code = "E0115";
+            d.code = codes::E0115;
             d = d.with_note("a camera is declared with `camera NAME { rate .. }`");
             self.diags.push(d);
         }
@@ -961,7 +968,7 @@ impl Cx {
                 match super::frames_per_slice(&rate, &slice_ms) {
                     Some(n) => frames_per_slice = n,
                     None => self.error(
-                        "E0116",
+                        codes::E0116,
                         format!(
                             "{what}: {} Hz over a slice of {} ms is not a whole number of frames from 1 to {MAX_FRAMES_PER_SLICE}",
                             show(&rate),
@@ -998,7 +1005,7 @@ pub(super) struct Names<'a> {
 /// "unknown X `y`" with the closest candidates.
 pub(super) fn unknown(what: &str, name: &ast::Ident, candidates: &[&str]) -> Diagnostic {
     let mut d = Diagnostic::error(
-        "E0120",
+        codes::E0120,
         format!("unknown {what} `{}`", name.name),
         name.span,
         format!("no {what} of this name"),

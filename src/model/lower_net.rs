@@ -5,6 +5,7 @@ use super::num::Q;
 use super::placement::parse_pattern;
 use super::*;
 use crate::spec::ast::{self, Decl, Dist, Pat, RowKey};
+use crate::spec::codes;
 use crate::spec::{Diagnostic, Span};
 use num_traits::{One, Zero};
 
@@ -46,7 +47,12 @@ impl Cx {
                 }
                 Decl::Input(name, span) => {
                     if net == NetId::Dbn {
-                        self.error("E0130", "`input` belongs in the `mcdm` block", *span, "not allowed in `network`");
+                        self.error(
+                            codes::E0130,
+                            "`input` belongs in the `mcdm` block",
+                            *span,
+                            "not allowed in `network`",
+                        );
                         continue;
                     }
                     let Some(dbn) = dbn else { continue };
@@ -69,7 +75,7 @@ impl Cx {
         }
         if vars.len() > MAX_VARS {
             self.error(
-                "E0131",
+                codes::E0131,
                 format!("{} variables, the limit is {MAX_VARS}", vars.len()),
                 block.span,
                 "too many variables",
@@ -105,7 +111,7 @@ impl Cx {
             (NetId::Mcdm, "criterion") => VarKind::Criterion,
             (NetId::Dbn, k) => {
                 self.error(
-                    "E0132",
+                    codes::E0132,
                     format!("`{k}` variables belong in the `mcdm` block"),
                     v.kind.span,
                     "expected `chance`, `sensor`, `source` or `decision`",
@@ -114,7 +120,7 @@ impl Cx {
             }
             (NetId::Mcdm, k) => {
                 self.error(
-                    "E0132",
+                    codes::E0132,
                     format!("`{k}` variables belong in the `network` block"),
                     v.kind.span,
                     "expected `decision`, `external`, `subcriterion` or `criterion`",
@@ -134,7 +140,7 @@ impl Cx {
         let reads = match (&v.reads, kind) {
             (Some(r), _) if self.network_file => {
                 self.error(
-                    "E0170",
+                    codes::E0170,
                     "a network file declares no tasks or signals to read",
                     r.span,
                     "`reads` needs a mission; paste the block into one (`sortie import --as-network`)",
@@ -145,7 +151,7 @@ impl Cx {
             (Some(r), VarKind::Sensor | VarKind::Source | VarKind::External) => self.reads(r, names),
             (Some(r), _) => {
                 self.error(
-                    "E0133",
+                    codes::E0133,
                     format!("a `{}` variable reads nothing", kind.keyword()),
                     r.span,
                     "only sensors, sources and external factors read a task or signal",
@@ -154,7 +160,7 @@ impl Cx {
             }
             (None, VarKind::Sensor) => {
                 self.error(
-                    "E0133",
+                    codes::E0133,
                     format!("sensor `{}` does not say what it reads", v.name.name),
                     v.name.span,
                     "expected `reads TASK[(camera)]` or `reads SIGNAL`",
@@ -167,10 +173,10 @@ impl Cx {
             self.criterion(v)
         } else {
             if let Some(w) = &v.weight {
-                self.error("E0134", "only a `criterion` has a weight", w.span, "unexpected `weight`");
+                self.error(codes::E0134, "only a `criterion` has a weight", w.span, "unexpected `weight`");
             }
             if let Some((s, _)) = v.utility.first() {
-                self.error("E0134", "only a `criterion` has utilities", s.span, "unexpected `utility`");
+                self.error(codes::E0134, "only a `criterion` has utilities", s.span, "unexpected `utility`");
             }
             (None, Vec::new())
         };
@@ -187,7 +193,7 @@ impl Cx {
                     };
                     self.diags.push(
                         Diagnostic::error(
-                            "E0118",
+                            codes::E0118,
                             format!("`{}` reads `{}` above a threshold, but {why}", v.name.name, task.name),
                             x.span,
                             "nothing to compare with this threshold",
@@ -203,7 +209,7 @@ impl Cx {
             }
             (Some(x), _) => {
                 self.error(
-                    "E0157",
+                    codes::E0157,
                     "`above` gives the measure at which a sensor on a task reads its last state",
                     x.span,
                     "only for `sensor ... reads TASK`",
@@ -220,7 +226,7 @@ impl Cx {
                 .or(Some(Derived { figure: FigureKind::Latency, cuts: Vec::new(), otherwise: 0 })),
             Some(f) => {
                 self.error(
-                    "E0158",
+                    codes::E0158,
                     format!("a `{}` variable is not derived from a figure", kind.keyword()),
                     f.span,
                     "only an mcdm `criterion` or `subcriterion` takes `from FIGURE {..}`",
@@ -247,7 +253,7 @@ impl Cx {
                 return None;
             };
             if cuts.iter().any(|&(c, _)| c == k) {
-                self.error("E0159", format!("state `{}` has two cuts", st.name), st.span, "listed again");
+                self.error(codes::E0159, format!("state `{}` has two cuts", st.name), st.span, "listed again");
                 return None;
             }
             let q = self.number(n)?;
@@ -259,7 +265,7 @@ impl Cx {
         let rest: Vec<usize> = (0..states.len()).filter(|k| !cuts.iter().any(|(c, _)| c == k)).collect();
         let [otherwise] = rest[..] else {
             self.error(
-                "E0159",
+                codes::E0159,
                 format!(
                     "`from {}` must leave exactly one state without a cut, for when no cut is reached",
                     figure.name()
@@ -274,7 +280,7 @@ impl Cx {
                 for (side, imp) in [("sw", &t.sw), ("hw", &t.hw)] {
                     if imp.as_ref().is_some_and(|i| i.energy_mj.is_none()) {
                         self.error(
-                            "E0159",
+                            codes::E0159,
                             format!(
                                 "`from energy` needs every implementation's energy; `{}`'s {side} has none",
                                 t.name
@@ -297,7 +303,7 @@ impl Cx {
         }
         if let Some(s) = names.signals.iter().position(|s| s.name == r.task.name) {
             if let Some(c) = &r.camera {
-                self.error("E0135", "a signal has no camera", c.span, "remove the camera");
+                self.error(codes::E0135, "a signal has no camera", c.span, "remove the camera");
             }
             return Some(Reads::Signal(s));
         }
@@ -315,7 +321,7 @@ impl Cx {
             }
             None => {
                 self.error(
-                    "E0136",
+                    codes::E0136,
                     format!("criterion `{}` has no weight", v.name.name),
                     v.name.span,
                     "expected `weight W`",
@@ -325,7 +331,7 @@ impl Cx {
         };
         if v.utility.is_empty() {
             self.error(
-                "E0136",
+                codes::E0136,
                 format!("criterion `{}` has no utilities", v.name.name),
                 v.name.span,
                 "expected `utility { STATE U ... }`",
@@ -358,7 +364,7 @@ impl Cx {
             };
             if out[k].is_some() {
                 self.error(
-                    "E0137",
+                    codes::E0137,
                     format!("state `{}` is given twice", s.name),
                     s.span,
                     format!("a second {what} for it"),
@@ -373,7 +379,7 @@ impl Cx {
             let list = missing.iter().map(|s| format!("`{s}`")).collect::<Vec<_>>().join(", ");
             self.diags.push(
                 Diagnostic::error(
-                    "E0138",
+                    codes::E0138,
                     format!("no {what} for {list}"),
                     at,
                     format!("expected a {what} for every state"),
@@ -388,7 +394,7 @@ impl Cx {
     fn check_input(&mut self, start: Span, vars: &[Var]) {
         if vars.iter().filter(|v| v.kind == VarKind::Input).count() != 1 {
             self.error(
-                "E0141",
+                codes::E0141,
                 "the mcdm block needs exactly one `input` (the scenario variable)",
                 start,
                 "expected `input scenario`",
@@ -407,10 +413,10 @@ impl Cx {
             // No scenarios or tasks: at most one decision with free states, at most one input.
             if let [_, second, ..] = decisions[..] {
                 let sp = self.spans.get(Site::Var(net, second));
-                self.error("E0139", "a second `decision` variable", sp, "a network has exactly one");
+                self.error(codes::E0139, "a second `decision` variable", sp, "a network has exactly one");
             }
             if vars.iter().filter(|v| v.kind == VarKind::Input).count() > 1 {
-                self.error("E0141", "the mcdm block has more than one `input`", start, "expected at most one");
+                self.error(codes::E0141, "the mcdm block has more than one `input`", start, "expected at most one");
             }
             return;
         }
@@ -423,7 +429,7 @@ impl Cx {
             [] => {
                 let what = if net == NetId::Dbn { "the scenario node" } else { "the placement decision" };
                 self.error(
-                    "E0139",
+                    codes::E0139,
                     format!("no `decision` variable ({what})"),
                     start,
                     if net == NetId::Dbn {
@@ -437,7 +443,7 @@ impl Cx {
             [_] => {}
             [_, second, ..] => {
                 let sp = self.spans.get(Site::Var(net, *second));
-                self.error("E0139", "a second `decision` variable", sp, "a network has exactly one");
+                self.error(codes::E0139, "a second `decision` variable", sp, "a network has exactly one");
                 return;
             }
         }
@@ -447,7 +453,7 @@ impl Cx {
             for s in names.scenarios {
                 if !d.states.contains(&s.id) {
                     self.error(
-                        "E0140",
+                        codes::E0140,
                         format!("scenario `{}` is not a state of `{}`", s.id, d.name),
                         dspan,
                         "every scenario must be a state of the decision variable",
@@ -457,7 +463,7 @@ impl Cx {
             for st in &d.states {
                 if !names.scenarios.iter().any(|s| &s.id == st) {
                     self.error(
-                        "E0140",
+                        codes::E0140,
                         format!("state `{st}` of `{}` is not a declared scenario", d.name),
                         dspan,
                         "every state must be a scenario",
@@ -470,7 +476,7 @@ impl Cx {
         for st in &d.states {
             if parse_pattern(st).is_none() {
                 self.error(
-                    "E0142",
+                    codes::E0142,
                     format!("placement `{st}` is not a pattern like `hw_sw`"),
                     dspan,
                     "states are `hw`/`sw` per task, joined by `_`",
@@ -481,7 +487,7 @@ impl Cx {
             for pat in patterns(s.runs.len()) {
                 if !d.states.contains(&pat) {
                     self.error(
-                        "E0143",
+                        codes::E0143,
                         format!("placement `{pat}` is missing, scenario `{}` runs {} task(s)", s.id, s.runs.len()),
                         dspan,
                         "every hw/sw assignment needs a state",
@@ -508,7 +514,7 @@ impl Cx {
             return;
         };
         let mut w = Diagnostic::warning(
-            "W0005",
+            codes::W0005,
             format!("placement patterns such as `{}` are positional and deprecated", pat.0),
             dspan,
             "positional placements",
@@ -545,7 +551,7 @@ impl Cx {
         let kind = network.vars[child].kind;
         if net == NetId::Mcdm && matches!(kind, VarKind::Input | VarKind::Decision) {
             self.error(
-                "E0144",
+                codes::E0144,
                 format!("`{}` is a {} and has no CPT", c.child.name, kind.keyword()),
                 c.child.span,
                 "remove this table",
@@ -554,7 +560,7 @@ impl Cx {
         }
         if let Some(d) = &network.vars[child].derived {
             self.error(
-                "E0144",
+                codes::E0144,
                 format!("`{}` is derived from `{}` and has no CPT", c.child.name, d.figure.name()),
                 c.child.span,
                 "remove this table, or the `from` clause",
@@ -572,16 +578,26 @@ impl Cx {
                 continue;
             };
             if net == NetId::Mcdm && p.lag > 0 {
-                self.error("E0145", "the mcdm network is static", p.span, "no `[t-k]` parents here");
+                self.error(codes::E0145, "the mcdm network is static", p.span, "no `[t-k]` parents here");
                 ok = false;
             }
             if c.initial && p.lag > 0 {
-                self.error("E0145", "slice 0 has no previous slice", p.span, "an `initial` CPT has no `[t-k]` parents");
+                self.error(
+                    codes::E0145,
+                    "slice 0 has no previous slice",
+                    p.span,
+                    "an `initial` CPT has no `[t-k]` parents",
+                );
                 ok = false;
             }
             let parent = Parent { var, lag: p.lag };
             if parents.contains(&parent) {
-                self.error("E0146", format!("parent `{}` is listed twice", p.name.name), p.span, "duplicate parent");
+                self.error(
+                    codes::E0146,
+                    format!("parent `{}` is listed twice", p.name.name),
+                    p.span,
+                    "duplicate parent",
+                );
                 ok = false;
             }
             self.spans.0.insert(Site::Parent(key, k), p.span);
@@ -595,7 +611,7 @@ impl Cx {
         let entries = configs.and_then(|n| n.checked_mul(child_states));
         if entries.is_none_or(|n| n > MAX_CPT_ENTRIES) {
             self.error(
-                "E0147",
+                codes::E0147,
                 format!("the CPT of `{}` would have more than {MAX_CPT_ENTRIES} entries", c.child.name),
                 c.child.span,
                 "too large",
@@ -605,7 +621,7 @@ impl Cx {
         self.entries = self.entries.saturating_add(entries.unwrap_or(0));
         if self.entries > MAX_NETWORK_ENTRIES {
             self.error(
-                "E0147",
+                codes::E0147,
                 format!(
                     "with the CPT of `{}` the tables expand to more than {MAX_NETWORK_ENTRIES} entries in all",
                     c.child.name
@@ -625,7 +641,7 @@ impl Cx {
                     if pats.len() != parents.len() {
                         let sp = pat_span(pats);
                         self.error(
-                            "E0148",
+                            codes::E0148,
                             format!(
                                 "this row has {} pattern(s) but `{}` has {} parent(s)",
                                 pats.len(),
@@ -685,7 +701,7 @@ impl Cx {
                     };
                     if seen[k] {
                         self.error(
-                            "E0137",
+                            codes::E0137,
                             format!("state `{}` is given twice", s.name),
                             s.span,
                             "a second probability for it",
@@ -700,7 +716,7 @@ impl Cx {
             Dist::Positional(ps, span) => {
                 if ps.len() != states.len() {
                     self.error(
-                        "E0149",
+                        codes::E0149,
                         format!("{} probabilities for {} states", ps.len(), states.len()),
                         *span,
                         format!("expected {} numbers, in state order", states.len()),
@@ -714,7 +730,7 @@ impl Cx {
 
     fn failure(&mut self, net: NetId, f: &ast::FailureDecl, network: &mut Network) {
         if net == NetId::Mcdm {
-            self.error("E0150", "failures are declared in the `network` block", f.span, "not allowed in `mcdm`");
+            self.error(codes::E0150, "failures are declared in the `network` block", f.span, "not allowed in `mcdm`");
             return;
         }
         let names: Vec<&str> = network.vars.iter().map(|v| v.name.as_str()).collect();
@@ -725,7 +741,7 @@ impl Cx {
         let v = &network.vars[var];
         if !v.kind.is_observable() {
             self.error(
-                "E0151",
+                codes::E0151,
                 format!("`{}` is a {} variable and is never observed", v.name, v.kind.keyword()),
                 f.var.span,
                 "a failure is evidence on a sensor or source",
@@ -738,7 +754,7 @@ impl Cx {
             return;
         };
         if network.failures.contains(&(var, state)) {
-            self.error("E0152", "this failure is declared twice", f.span, "duplicate");
+            self.error(codes::E0152, "this failure is declared twice", f.span, "duplicate");
             return;
         }
         self.spans.0.insert(Site::Failure(network.failures.len()), f.span);
@@ -756,7 +772,7 @@ impl Cx {
     ) -> Option<usize> {
         if net == NetId::Mcdm {
             self.error(
-                "E0153",
+                codes::E0153,
                 format!("{what} rules are declared in the `network` block"),
                 span,
                 "not allowed in `mcdm`",
@@ -765,7 +781,7 @@ impl Cx {
         }
         let Some(d) = network.decision() else {
             self.error(
-                "E0154",
+                codes::E0154,
                 format!("a {what} rule needs the network's `decision` variable"),
                 span,
                 "no decision variable",
@@ -789,7 +805,7 @@ impl Cx {
             return;
         };
         if at_least < Q::zero() || at_least > Q::one() {
-            self.error("E0155", "a threshold is a probability, in [0, 1]", t.at_least.span, "out of range");
+            self.error(codes::E0155, "a threshold is a probability, in [0, 1]", t.at_least.span, "out of range");
             return;
         }
         self.spans.0.insert(Site::Threshold(network.thresholds.len()), t.span);
@@ -801,7 +817,7 @@ impl Cx {
             return;
         };
         if network.fallback.is_some() {
-            self.error("E0156", "a second `fallback`", span, "duplicate");
+            self.error(codes::E0156, "a second `fallback`", span, "duplicate");
             return;
         }
         self.spans.0.insert(Site::Fallback, span);
@@ -836,7 +852,7 @@ impl Cx {
             match &network.cpt[k] {
                 None if needs && declared[2 * k].is_none() => {
                     self.error(
-                        "E0153",
+                        codes::E0153,
                         format!("`{}` has no CPT", v.name),
                         span,
                         format!("expected `{} | PARENTS {{ .. }}` or `{} {{ .. }}`", v.name, v.name),
@@ -844,7 +860,7 @@ impl Cx {
                 }
                 Some(c) if c.parents.iter().any(|p| p.lag > 0) && network.initial[k].is_none() => {
                     self.error(
-                        "E0154",
+                        codes::E0154,
                         format!("`{}` depends on the previous slice but has no `initial` CPT", v.name),
                         span,
                         format!("expected `initial {} {{ .. }}` for slice 0", v.name),

@@ -6,6 +6,7 @@ use crate::model::expand::{describe_config, expand};
 use crate::model::num::{Q, show};
 use crate::model::{Cpt, CptKey, Model, NetId, Network, RowMatch, Site, SpanTable, VarKind};
 use crate::spec::Diagnostic;
+use crate::spec::codes;
 use num_traits::{One, Signed, Zero};
 use serde_json::json;
 
@@ -198,7 +199,7 @@ impl CptCx<'_> {
             let span = self.spans.get(Site::Row(self.key, r));
             warnings.push(
                 Diagnostic::warning(
-                    "W0001",
+                    codes::W0001,
                     format!("{} of `{}` is never used", self.row_name(r), self.title()),
                     span,
                     "earlier rows cover every configuration it matches",

@@ -1,6 +1,7 @@
 //! The DSL's syntax: spans, tree, parser, formatter and diagnostics. Nothing here knows probability.
 
 pub mod ast;
+pub mod codes;
 pub mod diag;
 pub mod lex;
 pub mod parse;

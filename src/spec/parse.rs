@@ -4,6 +4,7 @@
 //! reported and skipped to the next line that starts with an item keyword.
 
 use super::ast::*;
+use super::codes;
 use super::diag::Diagnostic;
 use super::lex::*;
 use super::span::Span;
@@ -42,7 +43,7 @@ pub fn parse(src: &str) -> Parsed {
     let mut out = Parsed::default();
     if src.len() > MAX_FILE {
         out.diagnostics.push(Diagnostic::error(
-            "E0002",
+            codes::E0002,
             format!("spec is {} bytes, the limit is {MAX_FILE}", src.len()),
             Span::new(0, 0),
             "file too large",
@@ -52,7 +53,12 @@ pub fn parse(src: &str) -> Parsed {
     let (comments, unterminated) = scan_comments(src);
     out.comments = comments;
     if let Some(sp) = unterminated {
-        out.diagnostics.push(Diagnostic::error("E0001", "unterminated block comment", sp, "expected `*/` after this"));
+        out.diagnostics.push(Diagnostic::error(
+            codes::E0001,
+            "unterminated block comment",
+            sp,
+            "expected `*/` after this",
+        ));
         return out;
     }
     let mut i = In::new(src);
@@ -90,7 +96,7 @@ fn syntax_error(src: &str, e: &PErr) -> Diagnostic {
         Some(m) => (m.clone(), "limit exceeded here".to_string()),
         None => (format!("expected {expected}, found {found}"), format!("expected {expected}")),
     };
-    Diagnostic::error("E0001", message, Span::new(e.offset, e.offset + len), label)
+    Diagnostic::error(codes::E0001, message, Span::new(e.offset, e.offset + len), label)
 }
 
 fn join_alternatives(xs: &[&str]) -> String {
