@@ -321,8 +321,6 @@ fn function_lengths() -> Vec<(String, usize)> {
 /// Long functions still to split (file and name): the list only shrinks. The goal is at
 /// most `LONG_ALLOWED` long functions, each kept whole with a comment saying why.
 const STILL_LONG: &[&str] = &[
-    "src/cli/vision.rs run",
-    "src/bif/mod.rs parse_bif",
     "src/cli/fly.rs fly",
     "src/vectors.rs generate_with",
     "src/compiled/bundle.rs from_bytes",
@@ -347,14 +345,6 @@ const STILL_LONG: &[&str] = &[
     "src/compile/mod.rs build",
     "src/cli/simulate.rs report",
     "src/obligations/reach.rs scenario_reachable",
-    "src/interop/xdsl.rs build",
-    "src/cli/check.rs check",
-    "src/compile/order.rs bounded_by",
-    "src/cli/check.rs junit",
-    "src/vision/labeling.rs label",
-    "src/learn/smooth.rs pass",
-    "src/vision/synth.rs generate",
-    "src/interop/xdsl.rs utilities",
 ];
 
 /// The functions that are clearer whole, each with a comment at it saying why.

@@ -186,243 +186,263 @@ pub fn parse_bif(src: &str) -> R<Bif> {
             }
             Tok::Word("variable") => {
                 lx.bump();
-                let (vname, vspan) = lx.word("a variable name")?;
-                if vars.len() >= MAX_BIF_VARS {
-                    return Err(Diagnostic::error(
-                        codes::B0014,
-                        format!("more than {MAX_BIF_VARS} variables"),
-                        vspan,
-                        "too many variables",
-                    ));
-                }
-                if vars.iter().any(|v| v.name == vname) {
-                    return Err(Diagnostic::error(
-                        codes::B0002,
-                        format!("variable `{vname}` is declared twice"),
-                        vspan,
-                        "again",
-                    ));
-                }
-                lx.punct('{')?;
-                let mut states = None;
-                while !lx.eat('}') {
-                    match lx.peek() {
-                        Some(Tok::Word("type")) => {
-                            lx.bump();
-                            lx.keyword("discrete")?;
-                            lx.punct('[')?;
-                            let (n, nspan) = lx.word("the number of states")?;
-                            lx.punct(']')?;
-                            lx.punct('{')?;
-                            let mut st = Vec::new();
-                            loop {
-                                let (state, sspan) = lx.word("a state name")?;
-                                if st.iter().any(|s: &String| s == state) {
-                                    return Err(Diagnostic::error(
-                                        codes::B0019,
-                                        format!("state `{state}` of `{vname}` is listed twice"),
-                                        sspan,
-                                        "again",
-                                    ));
-                                }
-                                st.push(state.to_string());
-                                if lx.eat('}') {
-                                    break;
-                                }
-                                lx.punct(',')?;
-                            }
-                            lx.punct(';')?;
-                            if n.parse::<usize>().ok() != Some(st.len()) {
-                                return Err(Diagnostic::error(
-                                    codes::B0003,
-                                    format!("`[{n}]` but {} states are listed", st.len()),
-                                    nspan,
-                                    "state count mismatch",
-                                ));
-                            }
-                            states = Some(st);
-                        }
-                        Some(Tok::Word("property")) => lx.skip_to_semicolon()?,
-                        _ => return lx.err("`type`, `property` or `}`"),
-                    }
-                }
-                let Some(states) = states else {
-                    return Err(Diagnostic::error(
-                        codes::B0004,
-                        format!("variable `{vname}` has no `type discrete` clause"),
-                        vspan,
-                        "no states",
-                    ));
-                };
-                vars.push(Var {
-                    name: vname.to_string(),
-                    kind: VarKind::Chance,
-                    states,
-                    reads: None,
-                    weight: None,
-                    utility: vec![],
-                    above: None,
-                    derived: None,
-                });
+                let var = variable(&mut lx, &vars)?;
+                vars.push(var);
             }
-            Tok::Word("probability") => {
-                let start = lx.span();
-                lx.bump();
-                lx.punct('(')?;
-                let var_of = |vars: &[Var], w: &str, sp: Span| {
-                    vars.iter().position(|v| v.name == w).ok_or_else(|| {
-                        Diagnostic::error(
-                            codes::B0005,
-                            format!("unknown variable `{w}`"),
-                            sp,
-                            "not declared before this table",
-                        )
-                    })
-                };
-                let (cname, cspan) = lx.word("a variable name")?;
-                let child = var_of(&vars, cname, cspan)?;
-                let mut parents = Vec::new();
-                if lx.eat('|') {
-                    loop {
-                        let (p, ps) = lx.word("a parent name")?;
-                        let var = var_of(&vars, p, ps)?;
-                        if parents.iter().any(|q: &Parent| q.var == var) || var == child {
-                            let what = if var == child { "its own parent" } else { "a parent twice" };
-                            return Err(Diagnostic::error(
-                                codes::B0015,
-                                format!("`{p}` is {what}"),
-                                ps,
-                                "duplicate parent",
-                            ));
-                        }
-                        if parents.len() >= MAX_BIF_PARENTS {
-                            return Err(Diagnostic::error(
-                                codes::B0016,
-                                format!("more than {MAX_BIF_PARENTS} parents"),
-                                ps,
-                                "too many parents",
-                            ));
-                        }
-                        parents.push(Parent { var, lag: 0 });
-                        if !lx.eat(',') {
-                            break;
-                        }
-                    }
-                }
-                lx.punct(')')?;
-                let n_states = vars[child].states.len();
-                let entries = parents
-                    .iter()
-                    .try_fold(n_states, |acc, p| acc.checked_mul(vars[p.var].states.len()))
-                    .filter(|&n| n <= MAX_CPT_ENTRIES);
-                if entries.is_none() {
-                    return Err(Diagnostic::error(
-                        codes::B0012,
-                        format!("the table of `{cname}` would have more than {MAX_CPT_ENTRIES} entries"),
-                        start,
-                        "too many parent configurations",
-                    ));
-                }
-                total_entries += entries.unwrap_or(0);
-                if total_entries > crate::model::lower_net::MAX_NETWORK_ENTRIES {
-                    return Err(Diagnostic::error(
-                        codes::B0012,
-                        format!(
-                            "with the table of `{cname}` the tables expand to more than {} entries in all",
-                            crate::model::lower_net::MAX_NETWORK_ENTRIES
-                        ),
-                        start,
-                        "too many entries in all",
-                    ));
-                }
-                lx.punct('{')?;
-                let mut rows = Vec::new();
-                while !lx.eat('}') {
-                    let key = match lx.peek() {
-                        Some(Tok::Word("table")) if parents.is_empty() => {
-                            lx.bump();
-                            RowMatch::Pattern(vec![])
-                        }
-                        Some(Tok::Word("default")) => {
-                            lx.bump();
-                            RowMatch::Otherwise
-                        }
-                        Some(Tok::Word("property")) => {
-                            lx.skip_to_semicolon()?;
-                            continue;
-                        }
-                        Some(Tok::Punct('(')) if !parents.is_empty() => {
-                            lx.bump();
-                            let mut pat = Vec::new();
-                            for (k, p) in parents.iter().enumerate() {
-                                if k > 0 {
-                                    lx.punct(',')?;
-                                }
-                                let (s, sp) = lx.word("a parent state")?;
-                                let pv = &vars[p.var];
-                                let idx = pv.states.iter().position(|x| x == s).ok_or_else(|| {
-                                    Diagnostic::error(
-                                        codes::B0006,
-                                        format!("`{s}` is not a state of `{}`", pv.name),
-                                        sp,
-                                        "unknown state",
-                                    )
-                                })?;
-                                pat.push(Some(idx));
-                            }
-                            lx.punct(')')?;
-                            RowMatch::Pattern(pat)
-                        }
-                        _ => {
-                            return lx.err(if parents.is_empty() {
-                                "`table` or `}`"
-                            } else {
-                                "`(` parent states `)`, `default` or `}`"
-                            });
-                        }
-                    };
-                    let mut probs = Vec::with_capacity(n_states);
-                    loop {
-                        let (w, sp) = lx.word("a probability")?;
-                        let p = parse_decimal(w)
-                            .map_err(|e| Diagnostic::error(codes::B0007, e.to_string(), sp, "not a number"))?;
-                        let f = crate::model::num::to_f64(&p);
-                        if p < Q::zero() || p > Q::one() || (!p.is_zero() && f < f64::MIN_POSITIVE) {
-                            return Err(Diagnostic::error(
-                                codes::B0017,
-                                format!("`{w}` is not a probability in [0, 1] that f64 can hold"),
-                                sp,
-                                "out of range",
-                            ));
-                        }
-                        probs.push(p);
-                        if lx.eat(';') {
-                            break;
-                        }
-                        if !lx.eat(',') {
-                            return lx.err("`,` or `;`");
-                        }
-                    }
-                    if probs.len() != n_states {
-                        return Err(Diagnostic::error(
-                            codes::B0008,
-                            format!("{} probabilities for the {n_states} states of `{cname}`", probs.len()),
-                            start,
-                            "wrong row length",
-                        ));
-                    }
-                    rows.push(CptRow { key, probs, written_sum: None });
-                }
-                // `default` rows apply to whatever the explicit rows leave; move them last.
-                rows.sort_by_key(|r| r.key == RowMatch::Otherwise);
-                tables.push((child, Cpt { parents, rows }, start));
-            }
+            Tok::Word("probability") => tables.push(probability(&mut lx, &vars, &mut total_entries)?),
             _ => return lx.err("`network`, `variable` or `probability`"),
         }
     }
+    let end = lx.span();
+    network(name, vars, tables, end)
+}
+
+/// `NAME { type discrete [N] { s, .. }; property ..; }`, after `variable`.
+fn variable(lx: &mut Lexer<'_>, vars: &[Var]) -> R<Var> {
+    let (vname, vspan) = lx.word("a variable name")?;
+    if vars.len() >= MAX_BIF_VARS {
+        return Err(Diagnostic::error(
+            codes::B0014,
+            format!("more than {MAX_BIF_VARS} variables"),
+            vspan,
+            "too many variables",
+        ));
+    }
+    if vars.iter().any(|v| v.name == vname) {
+        return Err(Diagnostic::error(codes::B0002, format!("variable `{vname}` is declared twice"), vspan, "again"));
+    }
+    lx.punct('{')?;
+    let mut states = None;
+    while !lx.eat('}') {
+        match lx.peek() {
+            Some(Tok::Word("type")) => {
+                lx.bump();
+                states = Some(type_clause(lx, vname)?);
+            }
+            Some(Tok::Word("property")) => lx.skip_to_semicolon()?,
+            _ => return lx.err("`type`, `property` or `}`"),
+        }
+    }
+    let Some(states) = states else {
+        return Err(Diagnostic::error(
+            codes::B0004,
+            format!("variable `{vname}` has no `type discrete` clause"),
+            vspan,
+            "no states",
+        ));
+    };
+    Ok(Var {
+        name: vname.to_string(),
+        kind: VarKind::Chance,
+        states,
+        reads: None,
+        weight: None,
+        utility: vec![],
+        above: None,
+        derived: None,
+    })
+}
+
+/// `discrete [N] { s, .. };` after `type`: the states, each once, N of them.
+fn type_clause(lx: &mut Lexer<'_>, vname: &str) -> R<Vec<String>> {
+    lx.keyword("discrete")?;
+    lx.punct('[')?;
+    let (n, nspan) = lx.word("the number of states")?;
+    lx.punct(']')?;
+    lx.punct('{')?;
+    let mut st = Vec::new();
+    loop {
+        let (state, sspan) = lx.word("a state name")?;
+        if st.iter().any(|s: &String| s == state) {
+            return Err(Diagnostic::error(
+                codes::B0019,
+                format!("state `{state}` of `{vname}` is listed twice"),
+                sspan,
+                "again",
+            ));
+        }
+        st.push(state.to_string());
+        if lx.eat('}') {
+            break;
+        }
+        lx.punct(',')?;
+    }
+    lx.punct(';')?;
+    if n.parse::<usize>().ok() != Some(st.len()) {
+        return Err(Diagnostic::error(
+            codes::B0003,
+            format!("`[{n}]` but {} states are listed", st.len()),
+            nspan,
+            "state count mismatch",
+        ));
+    }
+    Ok(st)
+}
+
+fn var_of(vars: &[Var], w: &str, sp: Span) -> R<usize> {
+    vars.iter().position(|v| v.name == w).ok_or_else(|| {
+        Diagnostic::error(codes::B0005, format!("unknown variable `{w}`"), sp, "not declared before this table")
+    })
+}
+
+/// `( CHILD | PARENTS ) { rows }` after `probability` (at `start`): the child, its table
+/// and the table's span. `total_entries` counts the network's entries so far.
+fn probability(lx: &mut Lexer<'_>, vars: &[Var], total_entries: &mut usize) -> R<(usize, Cpt, Span)> {
+    let start = lx.span();
+    lx.bump();
+    lx.punct('(')?;
+    let (cname, cspan) = lx.word("a variable name")?;
+    let child = var_of(vars, cname, cspan)?;
+    let parents = if lx.eat('|') { parent_list(lx, vars, child)? } else { Vec::new() };
+    lx.punct(')')?;
+    let n_states = vars[child].states.len();
+    let entries = parents
+        .iter()
+        .try_fold(n_states, |acc, p| acc.checked_mul(vars[p.var].states.len()))
+        .filter(|&n| n <= MAX_CPT_ENTRIES);
+    if entries.is_none() {
+        return Err(Diagnostic::error(
+            codes::B0012,
+            format!("the table of `{cname}` would have more than {MAX_CPT_ENTRIES} entries"),
+            start,
+            "too many parent configurations",
+        ));
+    }
+    *total_entries += entries.unwrap_or(0);
+    if *total_entries > crate::model::lower_net::MAX_NETWORK_ENTRIES {
+        return Err(Diagnostic::error(
+            codes::B0012,
+            format!(
+                "with the table of `{cname}` the tables expand to more than {} entries in all",
+                crate::model::lower_net::MAX_NETWORK_ENTRIES
+            ),
+            start,
+            "too many entries in all",
+        ));
+    }
+    lx.punct('{')?;
+    let mut rows = Vec::new();
+    while !lx.eat('}') {
+        let Some(key) = row_key(lx, vars, &parents)? else { continue };
+        let probs = row_probs(lx)?;
+        if probs.len() != n_states {
+            return Err(Diagnostic::error(
+                codes::B0008,
+                format!("{} probabilities for the {n_states} states of `{cname}`", probs.len()),
+                start,
+                "wrong row length",
+            ));
+        }
+        rows.push(CptRow { key, probs, written_sum: None });
+    }
+    // `default` rows apply to whatever the explicit rows leave; move them last.
+    rows.sort_by_key(|r| r.key == RowMatch::Otherwise);
+    Ok((child, Cpt { parents, rows }, start))
+}
+
+/// `a, b, ..` after `|`: declared variables, none twice nor the child, at most `MAX_BIF_PARENTS`.
+fn parent_list(lx: &mut Lexer<'_>, vars: &[Var], child: usize) -> R<Vec<Parent>> {
+    let mut parents = Vec::new();
+    loop {
+        let (p, ps) = lx.word("a parent name")?;
+        let var = var_of(vars, p, ps)?;
+        if parents.iter().any(|q: &Parent| q.var == var) || var == child {
+            let what = if var == child { "its own parent" } else { "a parent twice" };
+            return Err(Diagnostic::error(codes::B0015, format!("`{p}` is {what}"), ps, "duplicate parent"));
+        }
+        if parents.len() >= MAX_BIF_PARENTS {
+            return Err(Diagnostic::error(
+                codes::B0016,
+                format!("more than {MAX_BIF_PARENTS} parents"),
+                ps,
+                "too many parents",
+            ));
+        }
+        parents.push(Parent { var, lag: 0 });
+        if !lx.eat(',') {
+            return Ok(parents);
+        }
+    }
+}
+
+/// A row's key: `table`, `default` or `(parent states)`; `None` after a skipped `property`.
+fn row_key(lx: &mut Lexer<'_>, vars: &[Var], parents: &[Parent]) -> R<Option<RowMatch>> {
+    Ok(Some(match lx.peek() {
+        Some(Tok::Word("table")) if parents.is_empty() => {
+            lx.bump();
+            RowMatch::Pattern(vec![])
+        }
+        Some(Tok::Word("default")) => {
+            lx.bump();
+            RowMatch::Otherwise
+        }
+        Some(Tok::Word("property")) => {
+            lx.skip_to_semicolon()?;
+            return Ok(None);
+        }
+        Some(Tok::Punct('(')) if !parents.is_empty() => {
+            lx.bump();
+            let mut pat = Vec::new();
+            for (k, p) in parents.iter().enumerate() {
+                if k > 0 {
+                    lx.punct(',')?;
+                }
+                let (s, sp) = lx.word("a parent state")?;
+                let pv = &vars[p.var];
+                let idx = pv.states.iter().position(|x| x == s).ok_or_else(|| {
+                    Diagnostic::error(
+                        codes::B0006,
+                        format!("`{s}` is not a state of `{}`", pv.name),
+                        sp,
+                        "unknown state",
+                    )
+                })?;
+                pat.push(Some(idx));
+            }
+            lx.punct(')')?;
+            RowMatch::Pattern(pat)
+        }
+        _ => {
+            return lx.err(if parents.is_empty() {
+                "`table` or `}`"
+            } else {
+                "`(` parent states `)`, `default` or `}`"
+            });
+        }
+    }))
+}
+
+/// `p, p, .. ;`: probabilities in [0, 1] that f64 can hold.
+fn row_probs(lx: &mut Lexer<'_>) -> R<Vec<Q>> {
+    let mut probs = Vec::new();
+    loop {
+        let (w, sp) = lx.word("a probability")?;
+        let p = parse_decimal(w).map_err(|e| Diagnostic::error(codes::B0007, e.to_string(), sp, "not a number"))?;
+        let f = crate::model::num::to_f64(&p);
+        if p < Q::zero() || p > Q::one() || (!p.is_zero() && f < f64::MIN_POSITIVE) {
+            return Err(Diagnostic::error(
+                codes::B0017,
+                format!("`{w}` is not a probability in [0, 1] that f64 can hold"),
+                sp,
+                "out of range",
+            ));
+        }
+        probs.push(p);
+        if lx.eat(';') {
+            return Ok(probs);
+        }
+        if !lx.eat(',') {
+            return lx.err("`,` or `;`");
+        }
+    }
+}
+
+/// The parsed variables and tables as a network: one complete table per variable and no
+/// cycle. `end` is where an empty file's error points.
+fn network(name: String, vars: Vec<Var>, tables: Vec<(usize, Cpt, Span)>, end: Span) -> R<Bif> {
     let n = vars.len();
     if n == 0 {
-        return Err(Diagnostic::error(codes::B0018, "the network has no variables", lx.span(), "empty network"));
+        return Err(Diagnostic::error(codes::B0018, "the network has no variables", end, "empty network"));
     }
     let mut cpt: Vec<Option<Cpt>> = vec![None; n];
     let mut spans = vec![Span::new(0, 0); n];

@@ -45,15 +45,6 @@ pub fn check(
         }
         None => None,
     };
-    let read_any = |path: &Path| -> Result<(String, String)> {
-        let source = crate::interop::read_source(path)?;
-        if source.kind == sortie::interop::FileKind::Mission {
-            return Ok((source.text, path.display().to_string()));
-        }
-        // A BIF or XDSL network is checked as the network file `sortie import` writes.
-        let imported = crate::interop::import(&source)?;
-        Ok((sortie::interop::spec_text(&imported, &source.name, false), format!("{} (as imported)", source.name)))
-    };
     let (src, name) = match read_any(path) {
         Ok(src) => src,
         // JSON readers get JSON even when the file cannot be read.
@@ -81,19 +72,7 @@ pub fn check(
         _ => None,
     };
     let region = region.as_deref();
-    let any = |s: Status| {
-        checked.report.as_ref().is_some_and(|r| r.obligations.iter().any(|o| o.status == s))
-            || region.is_some_and(|r| r.iter().any(|v| v.status == s))
-    };
-    let code = if checked.has_errors() {
-        2
-    } else if any(Status::Refuted) {
-        1
-    } else if any(Status::Unknown) {
-        3
-    } else {
-        0
-    };
+    let code = exit_code(&checked, region);
     if let Some(report) = &checked.report {
         if let (Some(dir), Some((model, _))) = (witness, &checked.model) {
             write_witnesses(dir, model, report.obligations.iter().flat_map(|o| &o.discharge.witnesses))?;
@@ -108,6 +87,34 @@ pub fn check(
         Format::Junit => print!("{}", junit(&name, &src, &checked, region)),
     }
     Ok(ExitCode::from(code))
+}
+
+/// A spec, or a BIF or XDSL network as the network file `sortie import` writes: (text, name).
+fn read_any(path: &Path) -> Result<(String, String)> {
+    let source = crate::interop::read_source(path)?;
+    if source.kind == sortie::interop::FileKind::Mission {
+        return Ok((source.text, path.display().to_string()));
+    }
+    let imported = crate::interop::import(&source)?;
+    Ok((sortie::interop::spec_text(&imported, &source.name, false), format!("{} (as imported)", source.name)))
+}
+
+/// 2: the spec does not validate; 1: a claim (or its region verdict) is refuted; 3: one is
+/// unknown; 0: every one proved.
+fn exit_code(checked: &Checked, region: Option<&[RegionVerdict]>) -> u8 {
+    let any = |s: Status| {
+        checked.report.as_ref().is_some_and(|r| r.obligations.iter().any(|o| o.status == s))
+            || region.is_some_and(|r| r.iter().any(|v| v.status == s))
+    };
+    if checked.has_errors() {
+        2
+    } else if any(Status::Refuted) {
+        1
+    } else if any(Status::Unknown) {
+        3
+    } else {
+        0
+    }
 }
 
 /// A spinner on a terminal once the run passes one second.
@@ -173,30 +180,33 @@ fn xml_escape(s: &str) -> String {
     sortie::escape::xml(s)
 }
 
+/// The obligations, each followed by its verdict over the region with --uncertainty (a
+/// test case `ID (region)`).
+fn with_region(checked: &Checked, region: Option<&[RegionVerdict]>) -> Vec<Obligation> {
+    let point: &[Obligation] = checked.report.as_ref().map_or(&[], |r| &r.obligations);
+    let Some(verdicts) = region else { return point.to_vec() };
+    point
+        .iter()
+        .zip(verdicts)
+        .flat_map(|(o, v)| {
+            let r = Obligation {
+                id: format!("{} (region)", o.id),
+                status: v.status,
+                message: v.message.clone(),
+                counterexample: v.witness.clone(),
+                discharge: sortie::obligations::Discharge::default(),
+                ..o.clone()
+            };
+            [o.clone(), r]
+        })
+        .collect()
+}
+
 /// JUnit XML: one testsuite, one testcase per obligation; refuted = failure (with the
 /// counterexample), an unknown safety claim = failure of type `unknown`, any other unknown =
 /// skipped; a spec that does not validate is one error.
 fn junit(name: &str, src: &str, checked: &Checked, region: Option<&[RegionVerdict]>) -> String {
-    let point: &[Obligation] = checked.report.as_ref().map_or(&[], |r| &r.obligations);
-    // With --uncertainty each obligation has a second test case, its verdict over the region.
-    let obligations: Vec<Obligation> = match region {
-        None => point.to_vec(),
-        Some(verdicts) => point
-            .iter()
-            .zip(verdicts)
-            .flat_map(|(o, v)| {
-                let r = Obligation {
-                    id: format!("{} (region)", o.id),
-                    status: v.status,
-                    message: v.message.clone(),
-                    counterexample: v.witness.clone(),
-                    discharge: sortie::obligations::Discharge::default(),
-                    ..o.clone()
-                };
-                [o.clone(), r]
-            })
-            .collect(),
-    };
+    let obligations = with_region(checked, region);
     let obligations = obligations.as_slice();
     let count = |s: Status| obligations.iter().filter(|o| o.status == s).count();
     let unknown_safety = obligations.iter().filter(|o| o.status == Status::Unknown && o.kind.is_safety()).count();

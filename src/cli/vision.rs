@@ -272,317 +272,361 @@ fn ensure_empty(out: &Path) -> Result<()> {
 /// Runs a vision subcommand.
 pub fn run(cmd: VisionCommand) -> Result<ExitCode> {
     match cmd {
-        VisionCommand::Motion { frames, out, min_area, format } => {
-            crate::files::check_output(&out, &[&frames])?;
-            std::fs::create_dir_all(out.join("overlay")).with_context(|| format!("cannot create {}", out.display()))?;
-            let mut mog: Option<Mog> = None;
-            let mut report = Vec::new();
-            for_each_frame(&frames, |path, img| -> Result<()> {
-                let mog = mog.get_or_insert_with(|| Mog::new(img.width(), img.height(), MogParams::default()));
-                let d = mog.apply(&img, min_area).map_err(|e| anyhow!("{}: {e}", path.display()))?;
-                let name = format!("{}.png", stem(path));
-                let save = |img: &dyn Fn(&Path) -> image::ImageResult<()>, at: PathBuf| {
-                    crate::files::write_via_temp(&at, |tmp| {
-                        img(tmp).with_context(|| format!("cannot write {}", at.display()))
-                    })
-                };
-                save(&|p| d.mask.save(p), out.join(&name))?;
-                let shown = overlay(&img, &d.mask, &d.blobs);
-                save(&|p| shown.save(p), out.join("overlay").join(&name))?;
-                let fg = d.mask.as_raw().iter().filter(|&&p| p > 0).count();
-                if format == crate::Format::Text {
-                    let largest =
-                        d.blobs.first().map_or("none".to_string(), |b| format!("{} px at {:?}", b.area, b.bbox));
-                    println!("{}: {fg} foreground px, {} blob(s), largest {largest}", path.display(), d.blobs.len());
-                }
-                report.push(json!({"frame": path.display().to_string(), "mask": out.join(&name).display().to_string(),
-                    "foreground": fg, "blobs": d.blobs.iter().map(region_json).collect::<Vec<_>>()}));
-                Ok(())
-            })?;
-            if format == crate::Format::Json {
-                print_json(&json!({"frames": report}))?;
-            }
-        }
-        VisionCommand::Labels { image, threshold: t, format } => {
-            let img = read_gray(&image)?;
-            let labels = label(&threshold(&img, t));
-            let largest = labels.largest().map(|r| r.label);
-            match format {
-                crate::Format::Json => print_json(&json!({
-                    "regions": labels.regions.iter().map(region_json).collect::<Vec<_>>(), "largest": largest}))?,
-                crate::Format::Text => {
-                    println!(
-                        "{} region(s) at threshold {t}; largest: {}",
-                        labels.regions.len(),
-                        largest.map_or("-".into(), |l| l.to_string())
-                    );
-                    for r in &labels.regions {
-                        println!(
-                            "  {:>5}  area {:>7}  bbox {:?}  centroid ({:.1}, {:.1})",
-                            r.label, r.area, r.bbox, r.centroid.0, r.centroid.1
-                        );
-                    }
-                }
-            }
-        }
-        VisionCommand::Homography { a, b, seed, format } => {
-            let (ia, ib) = (read_gray(&a)?, read_gray(&b)?);
-            let r = register::homography(&ia, &ib, seed).ok_or_else(|| {
-                anyhow!("no homography between {} and {}: too few matches agree", a.display(), b.display())
-            })?;
-            let h: Vec<f64> = r.h.transpose().iter().copied().collect();
-            match format {
-                crate::Format::Json => print_json(
-                    &json!({"h": h, "inliers": r.inliers, "matches": r.matches, "features": r.features.name()}),
-                )?,
-                crate::Format::Text => {
-                    println!("{} matches ({}), {} inliers; H (maps A to B):", r.matches, r.features.name(), r.inliers);
-                    for r in h.chunks(3) {
-                        println!("  {:>12.6} {:>12.6} {:>12.6}", r[0], r[1], r[2]);
-                    }
-                }
-            }
-        }
-        VisionCommand::Pose { a, b, focal, centre, seed, format } => {
-            anyhow::ensure!(focal.is_finite() && focal > 0.0, "--focal {focal}: expected a length in pixels > 0");
-            let (ia, ib) = (read_gray(&a)?, read_gray(&b)?);
-            let centre = match centre.as_deref() {
-                Some(t) => {
-                    let (x, y) = t.split_once(',').ok_or_else(|| anyhow!("--centre {t}: expected `x,y`"))?;
-                    let num = |v: &str| v.trim().parse::<f64>().ok().filter(|v| v.is_finite());
-                    (
-                        num(x).ok_or_else(|| anyhow!("--centre {t}: `{x}` is not a number"))?,
-                        num(y).ok_or_else(|| anyhow!("--centre {t}: `{y}` is not a number"))?,
-                    )
-                }
-                None => ((ia.width() as f64 - 1.0) / 2.0, (ia.height() as f64 - 1.0) / 2.0),
-            };
-            // The rotation-invariant features when the fast ones do not register the views.
-            let features = register::homography(&ia, &ib, seed).map_or(register::Features::Orb, |r| r.features);
-            let (src, dst) = match features {
-                register::Features::Harris => register::harris_matches(&ia, &ib),
-                register::Features::Orb => register::orb_matches(&ia, &ib),
-            };
-            // Sampson distance in normalised units: about one pixel squared over the focal squared.
-            let cfg = Ransac { iterations: 2000, threshold: (1.0 / focal).powi(2), seed };
-            let (m, inliers) = ransac_motion(&src, &dst, focal, centre, &cfg).ok_or_else(|| {
-                anyhow!("no camera motion between {} and {}: {} matches", a.display(), b.display(), src.len())
-            })?;
-            let r: Vec<f64> = m.rotation.transpose().iter().copied().collect();
-            let angle = ((m.rotation.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
-            let t = [m.translation.x, m.translation.y, m.translation.z];
-            match format {
-                crate::Format::Json => print_json(&json!({
-                    "rotation": r, "rotation_deg": angle, "translation": t, "inliers": inliers.len(),
-                    "matches": src.len(), "in_front": m.in_front, "features": features.name()
-                }))?,
-                crate::Format::Text => {
-                    println!(
-                        "{} matches ({}), {} inliers, {} in front of both cameras",
-                        src.len(),
-                        features.name(),
-                        inliers.len(),
-                        m.in_front
-                    );
-                    println!("rotation {angle:.3} degrees; unit translation ({:.4}, {:.4}, {:.4})", t[0], t[1], t[2]);
-                }
-            }
-        }
-        VisionCommand::Stabilize { frames, out, seed, format } => {
-            crate::files::check_output(&out, &[&frames])?;
-            std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-            let mut stab: Option<Stabilizer> = None;
-            let mut report = Vec::new();
-            for_each_frame(&frames, |path, img| -> Result<()> {
-                let stab = stab.get_or_insert_with(|| Stabilizer::new(&img));
-                let (h, inliers) = stab.estimate(&img, seed).unwrap_or((nalgebra::Matrix3::identity(), 0));
-                let steady = compensate(&img, &h);
-                let at = out.join(format!("{}.png", stem(path)));
-                crate::files::write_via_temp(&at, |tmp| {
-                    steady
-                        .save_with_format(tmp, image::ImageFormat::Png)
-                        .with_context(|| format!("cannot write {}", at.display()))
-                })?;
-                let (dx, dy) = (h[(0, 2)], h[(1, 2)]);
-                let rot = h[(1, 0)].atan2(h[(0, 0)]).to_degrees();
-                if format == crate::Format::Text {
-                    println!(
-                        "{}: shift ({dx:.2}, {dy:.2}) px, rotation {rot:.3} degrees, {inliers} inliers",
-                        path.display()
-                    );
-                }
-                report.push(json!({"frame": path.display().to_string(), "affine": [h[(0, 0)], h[(0, 1)], dx, h[(1, 0)], h[(1, 1)], dy], "rotation_deg": rot, "inliers": inliers}));
-                Ok(())
-            })?;
-            if format == crate::Format::Json {
-                print_json(&json!({ "frames": report }))?;
-            }
-        }
-        VisionCommand::Distance { a, b, baseline, x1, x2, format } => {
-            anyhow::ensure!(baseline.is_finite() && baseline > 0.0, "--baseline {baseline}: expected metres > 0");
-            let (x1, x2) = match (a, b, x1, x2) {
-                (_, _, Some(x1), Some(x2)) => (x1, x2),
-                (Some(a), Some(b), _, _) => {
-                    let width = |p: &Path| -> Result<f64> {
-                        let (w, _, _) = sortie::vision::tasks::largest_region(&read_gray(p)?)
-                            .ok_or_else(|| anyhow!("{}: no region stands out from the background", p.display()))?;
-                        Ok(w as f64)
-                    };
-                    (width(&a)?, width(&b)?)
-                }
-                _ => bail!("give two images, or --x1 and --x2"),
-            };
-            let d = sortie::vision::distance::distance(baseline, x1, x2).map_err(|e| anyhow!("no distance: {e}"))?;
-            match format {
-                crate::Format::Json => {
-                    print_json(&json!({"distance_m": d, "x1": x1, "x2": x2, "baseline_m": baseline}))?
-                }
-                crate::Format::Text => println!("distance {d:.3} m (x1 {x1}, x2 {x2}, baseline {baseline} m)"),
-            }
-        }
-        VisionCommand::Track { frames, format } => {
-            let mut state: Option<(Mog, Tracker)> = None;
-            let mut report = Vec::new();
-            for_each_frame(&frames, |path, img| -> Result<()> {
-                let (mog, tracker) = state.get_or_insert_with(|| {
-                    let (w, h) = img.dimensions();
-                    (Mog::new(w, h, MogParams::default()), Tracker::new(w, h, DnfParams::default()))
-                });
-                let d = mog.apply(&img, 0).map_err(|e| anyhow!("{}: {e}", path.display()))?;
-                let t = tracker.step(&d.mask);
-                if format == crate::Format::Text {
-                    println!(
-                        "{}: peak ({:.0}, {:.0}) activation {:.3} {}",
-                        path.display(),
-                        t.peak.0,
-                        t.peak.1,
-                        t.activation,
-                        if t.holds { "holds" } else { "lost" }
-                    );
-                }
-                report.push(json!({"frame": path.display().to_string(), "peak": [t.peak.0, t.peak.1], "activation": t.activation, "holds": t.holds}));
-                Ok(())
-            })?;
-            if format == crate::Format::Json {
-                print_json(&json!({"frames": report}))?;
-            }
-        }
-        VisionCommand::Saliency { image, template, format } => {
-            let img = read_gray(&image)?;
-            let s = saliency::most_salient(&img);
-            let matched = match &template {
-                Some(t) => {
-                    let t = read_gray(t)?;
-                    let radius = (s.bbox[2] - s.bbox[0]).max(s.bbox[3] - s.bbox[1]).max(16);
-                    Some(saliency::match_template(&img, &t, s.peak, radius))
-                }
-                None => None,
-            };
-            let mut v = json!({"peak": [s.peak.0, s.peak.1], "bbox": s.bbox, "value": s.value});
-            match matched {
-                Some(Some((score, at))) => v["match"] = json!({"score": score, "at": [at.0, at.1]}),
-                Some(None) => v["match"] = Value::Null,
-                None => {}
-            }
-            match format {
-                crate::Format::Json => print_json(&v)?,
-                crate::Format::Text => {
-                    println!(
-                        "most salient at ({}, {}), region {:?}, saliency {:.3}",
-                        s.peak.0, s.peak.1, s.bbox, s.value
-                    );
-                    match matched {
-                        Some(Some((score, at))) => println!("template: NCC {score:.3} at ({}, {})", at.0, at.1),
-                        Some(None) => println!("template: no match (it fits nowhere near the salient region)"),
-                        None => {}
-                    }
-                }
-            }
-        }
+        VisionCommand::Motion { frames, out, min_area, format } => motion_cmd(frames, out, min_area, format),
+        VisionCommand::Labels { image, threshold: t, format } => labels_cmd(image, t, format),
+        VisionCommand::Homography { a, b, seed, format } => homography_cmd(a, b, seed, format),
+        VisionCommand::Pose { a, b, focal, centre, seed, format } => pose_cmd(a, b, focal, centre, seed, format),
+        VisionCommand::Stabilize { frames, out, seed, format } => stabilize_cmd(frames, out, seed, format),
+        VisionCommand::Distance { a, b, baseline, x1, x2, format } => distance_cmd(a, b, baseline, x1, x2, format),
+        VisionCommand::Track { frames, format } => track_cmd(frames, format),
+        VisionCommand::Saliency { image, template, format } => saliency_cmd(image, template, format),
         VisionCommand::Path { grid, from, to, cell: size, threshold: t, format } => {
-            let img = read_gray(&grid)?;
-            let g = Grid::from_image(&img, size, t);
-            let (f, goal) = (cell(&from)?, cell(&to)?);
-            for (name, c) in [("--from", f), ("--to", goal)] {
-                if c.0 >= g.width || c.1 >= g.height {
-                    bail!("{name} {},{} is outside the {}x{} grid", c.0, c.1, g.width, g.height);
-                }
-            }
-            let path = bfs(&g, f, goal);
-            match (format, &path) {
-                (crate::Format::Json, p) => print_json(&json!({
-                    "length": p.as_ref().map(|p| p.len() - 1),
-                    "path": p.as_ref().map(|p| p.iter().map(|c| [c.0, c.1]).collect::<Vec<_>>()),
-                }))?,
-                (crate::Format::Text, Some(p)) => {
-                    let cells: Vec<String> = p.iter().map(|c| format!("({},{})", c.0, c.1)).collect();
-                    println!("path of {} steps: {}", p.len() - 1, cells.join(" "));
-                }
-                (crate::Format::Text, None) => println!("no path from {from} to {to}"),
-            }
-            if path.is_none() {
-                return Ok(ExitCode::from(1));
-            }
+            path_cmd(grid, from, to, size, t, format)
         }
         VisionCommand::Synth { out, mission: Some(spec), timeline: Some(timeline), width, height, seed, .. } => {
             ensure_empty(&out)?;
             let opts = sortie::flight::render::Options { width, height, seed };
-            return crate::fly::synth(&spec, &timeline, &out, &opts);
+            crate::fly::synth(&spec, &timeline, &out, &opts)
         }
         VisionCommand::Synth { out, frames, seed, jitter, targets, noise, illumination, occlusion, ext, .. } => {
-            if ext != "png" && ext != "pgm" {
-                bail!("--ext must be png or pgm, got `{ext}`");
-            }
-            anyhow::ensure!(jitter.is_finite() && jitter >= 0.0, "--jitter {jitter}: expected a number >= 0");
-            anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise {noise}: expected a number >= 0");
-            ensure_empty(&out)?;
-            let numbers = |flag: &str, text: &str, n: usize| -> Result<Vec<f64>> {
-                let xs: Vec<f64> = text
-                    .split(',')
-                    .map(|x| x.trim().parse::<f64>())
-                    .collect::<Result<_, _>>()
-                    .map_err(|_| anyhow!("{flag} {text}: expected {n} comma-separated numbers"))?;
-                anyhow::ensure!(
-                    xs.len() == n && xs.iter().all(|x| x.is_finite() && *x >= 0.0),
-                    "{flag} {text}: expected {n} comma-separated numbers >= 0"
-                );
-                Ok(xs)
-            };
-            let illumination = match illumination.as_deref() {
-                Some(t) => {
-                    let v = numbers("--illumination", t, 3)?;
-                    Some((v[0] as usize, v[1] as usize, v[2] as f32))
-                }
-                None => None,
-            };
-            let occlusion = match occlusion.as_deref() {
-                Some(t) => {
-                    let v = numbers("--occlusion", t, 2)?;
-                    Some((v[0] as usize, v[1] as usize))
-                }
-                None => None,
-            };
-            std::fs::create_dir_all(out.join("truth")).with_context(|| format!("cannot create {}", out.display()))?;
-            let cfg = Config { frames, seed, jitter, targets, noise, illumination, occlusion, ..Config::default() };
-            let seq = generate(&cfg);
-            let mut truth = Vec::new();
-            for (k, f) in seq.iter().enumerate() {
-                f.image.save(out.join(format!("frame{k:04}.{ext}")))?;
-                f.mask.save(out.join("truth").join(format!("frame{k:04}.png")))?;
-                truth.push(json!({"frame": format!("frame{k:04}.{ext}"), "targets": f.targets.iter().map(|t| [t.0, t.1]).collect::<Vec<_>>(),
-                    "jitter": [f.jitter.0, f.jitter.1], "occluded": f.occluded}));
-            }
-            std::fs::write(
-                out.join("truth").join("truth.json"),
-                serde_json::to_string_pretty(&json!({"frames": truth}))?,
-            )?;
-            println!(
-                "{} frames in {}; truth masks and truth.json in {}",
-                seq.len(),
-                out.display(),
-                out.join("truth").display()
-            );
+            synth_frames(out, frames, seed, jitter, targets, noise, illumination, occlusion, ext)
         }
     }
+}
+
+fn motion_cmd(frames: PathBuf, out: PathBuf, min_area: u32, format: crate::Format) -> Result<ExitCode> {
+    crate::files::check_output(&out, &[&frames])?;
+    std::fs::create_dir_all(out.join("overlay")).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut mog: Option<Mog> = None;
+    let mut report = Vec::new();
+    for_each_frame(&frames, |path, img| -> Result<()> {
+        let mog = mog.get_or_insert_with(|| Mog::new(img.width(), img.height(), MogParams::default()));
+        let d = mog.apply(&img, min_area).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let name = format!("{}.png", stem(path));
+        let save = |img: &dyn Fn(&Path) -> image::ImageResult<()>, at: PathBuf| {
+            crate::files::write_via_temp(&at, |tmp| img(tmp).with_context(|| format!("cannot write {}", at.display())))
+        };
+        save(&|p| d.mask.save(p), out.join(&name))?;
+        let shown = overlay(&img, &d.mask, &d.blobs);
+        save(&|p| shown.save(p), out.join("overlay").join(&name))?;
+        let fg = d.mask.as_raw().iter().filter(|&&p| p > 0).count();
+        if format == crate::Format::Text {
+            let largest = d.blobs.first().map_or("none".to_string(), |b| format!("{} px at {:?}", b.area, b.bbox));
+            println!("{}: {fg} foreground px, {} blob(s), largest {largest}", path.display(), d.blobs.len());
+        }
+        report.push(json!({"frame": path.display().to_string(), "mask": out.join(&name).display().to_string(),
+            "foreground": fg, "blobs": d.blobs.iter().map(region_json).collect::<Vec<_>>()}));
+        Ok(())
+    })?;
+    if format == crate::Format::Json {
+        print_json(&json!({"frames": report}))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn labels_cmd(image: PathBuf, t: u8, format: crate::Format) -> Result<ExitCode> {
+    let img = read_gray(&image)?;
+    let labels = label(&threshold(&img, t));
+    let largest = labels.largest().map(|r| r.label);
+    match format {
+        crate::Format::Json => print_json(&json!({
+            "regions": labels.regions.iter().map(region_json).collect::<Vec<_>>(), "largest": largest}))?,
+        crate::Format::Text => {
+            println!(
+                "{} region(s) at threshold {t}; largest: {}",
+                labels.regions.len(),
+                largest.map_or("-".into(), |l| l.to_string())
+            );
+            for r in &labels.regions {
+                println!(
+                    "  {:>5}  area {:>7}  bbox {:?}  centroid ({:.1}, {:.1})",
+                    r.label, r.area, r.bbox, r.centroid.0, r.centroid.1
+                );
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn homography_cmd(a: PathBuf, b: PathBuf, seed: u64, format: crate::Format) -> Result<ExitCode> {
+    let (ia, ib) = (read_gray(&a)?, read_gray(&b)?);
+    let r = register::homography(&ia, &ib, seed)
+        .ok_or_else(|| anyhow!("no homography between {} and {}: too few matches agree", a.display(), b.display()))?;
+    let h: Vec<f64> = r.h.transpose().iter().copied().collect();
+    match format {
+        crate::Format::Json => {
+            print_json(&json!({"h": h, "inliers": r.inliers, "matches": r.matches, "features": r.features.name()}))?
+        }
+        crate::Format::Text => {
+            println!("{} matches ({}), {} inliers; H (maps A to B):", r.matches, r.features.name(), r.inliers);
+            for r in h.chunks(3) {
+                println!("  {:>12.6} {:>12.6} {:>12.6}", r[0], r[1], r[2]);
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn pose_cmd(
+    a: PathBuf,
+    b: PathBuf,
+    focal: f64,
+    centre: Option<String>,
+    seed: u64,
+    format: crate::Format,
+) -> Result<ExitCode> {
+    anyhow::ensure!(focal.is_finite() && focal > 0.0, "--focal {focal}: expected a length in pixels > 0");
+    let (ia, ib) = (read_gray(&a)?, read_gray(&b)?);
+    let centre = match centre.as_deref() {
+        Some(t) => {
+            let (x, y) = t.split_once(',').ok_or_else(|| anyhow!("--centre {t}: expected `x,y`"))?;
+            let num = |v: &str| v.trim().parse::<f64>().ok().filter(|v| v.is_finite());
+            (
+                num(x).ok_or_else(|| anyhow!("--centre {t}: `{x}` is not a number"))?,
+                num(y).ok_or_else(|| anyhow!("--centre {t}: `{y}` is not a number"))?,
+            )
+        }
+        None => ((ia.width() as f64 - 1.0) / 2.0, (ia.height() as f64 - 1.0) / 2.0),
+    };
+    // The rotation-invariant features when the fast ones do not register the views.
+    let features = register::homography(&ia, &ib, seed).map_or(register::Features::Orb, |r| r.features);
+    let (src, dst) = match features {
+        register::Features::Harris => register::harris_matches(&ia, &ib),
+        register::Features::Orb => register::orb_matches(&ia, &ib),
+    };
+    // Sampson distance in normalised units: about one pixel squared over the focal squared.
+    let cfg = Ransac { iterations: 2000, threshold: (1.0 / focal).powi(2), seed };
+    let (m, inliers) = ransac_motion(&src, &dst, focal, centre, &cfg).ok_or_else(|| {
+        anyhow!("no camera motion between {} and {}: {} matches", a.display(), b.display(), src.len())
+    })?;
+    let r: Vec<f64> = m.rotation.transpose().iter().copied().collect();
+    let angle = ((m.rotation.trace() - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
+    let t = [m.translation.x, m.translation.y, m.translation.z];
+    match format {
+        crate::Format::Json => print_json(&json!({
+            "rotation": r, "rotation_deg": angle, "translation": t, "inliers": inliers.len(),
+            "matches": src.len(), "in_front": m.in_front, "features": features.name()
+        }))?,
+        crate::Format::Text => {
+            println!(
+                "{} matches ({}), {} inliers, {} in front of both cameras",
+                src.len(),
+                features.name(),
+                inliers.len(),
+                m.in_front
+            );
+            println!("rotation {angle:.3} degrees; unit translation ({:.4}, {:.4}, {:.4})", t[0], t[1], t[2]);
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn stabilize_cmd(frames: PathBuf, out: PathBuf, seed: u64, format: crate::Format) -> Result<ExitCode> {
+    crate::files::check_output(&out, &[&frames])?;
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut stab: Option<Stabilizer> = None;
+    let mut report = Vec::new();
+    for_each_frame(&frames, |path, img| -> Result<()> {
+        let stab = stab.get_or_insert_with(|| Stabilizer::new(&img));
+        let (h, inliers) = stab.estimate(&img, seed).unwrap_or((nalgebra::Matrix3::identity(), 0));
+        let steady = compensate(&img, &h);
+        let at = out.join(format!("{}.png", stem(path)));
+        crate::files::write_via_temp(&at, |tmp| {
+            steady
+                .save_with_format(tmp, image::ImageFormat::Png)
+                .with_context(|| format!("cannot write {}", at.display()))
+        })?;
+        let (dx, dy) = (h[(0, 2)], h[(1, 2)]);
+        let rot = h[(1, 0)].atan2(h[(0, 0)]).to_degrees();
+        if format == crate::Format::Text {
+            println!("{}: shift ({dx:.2}, {dy:.2}) px, rotation {rot:.3} degrees, {inliers} inliers", path.display());
+        }
+        report.push(json!({"frame": path.display().to_string(), "affine": [h[(0, 0)], h[(0, 1)], dx, h[(1, 0)], h[(1, 1)], dy], "rotation_deg": rot, "inliers": inliers}));
+        Ok(())
+    })?;
+    if format == crate::Format::Json {
+        print_json(&json!({ "frames": report }))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn distance_cmd(
+    a: Option<PathBuf>,
+    b: Option<PathBuf>,
+    baseline: f64,
+    x1: Option<f64>,
+    x2: Option<f64>,
+    format: crate::Format,
+) -> Result<ExitCode> {
+    anyhow::ensure!(baseline.is_finite() && baseline > 0.0, "--baseline {baseline}: expected metres > 0");
+    let (x1, x2) = match (a, b, x1, x2) {
+        (_, _, Some(x1), Some(x2)) => (x1, x2),
+        (Some(a), Some(b), _, _) => {
+            let width = |p: &Path| -> Result<f64> {
+                let (w, _, _) = sortie::vision::tasks::largest_region(&read_gray(p)?)
+                    .ok_or_else(|| anyhow!("{}: no region stands out from the background", p.display()))?;
+                Ok(w as f64)
+            };
+            (width(&a)?, width(&b)?)
+        }
+        _ => bail!("give two images, or --x1 and --x2"),
+    };
+    let d = sortie::vision::distance::distance(baseline, x1, x2).map_err(|e| anyhow!("no distance: {e}"))?;
+    match format {
+        crate::Format::Json => print_json(&json!({"distance_m": d, "x1": x1, "x2": x2, "baseline_m": baseline}))?,
+        crate::Format::Text => println!("distance {d:.3} m (x1 {x1}, x2 {x2}, baseline {baseline} m)"),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn track_cmd(frames: PathBuf, format: crate::Format) -> Result<ExitCode> {
+    let mut state: Option<(Mog, Tracker)> = None;
+    let mut report = Vec::new();
+    for_each_frame(&frames, |path, img| -> Result<()> {
+        let (mog, tracker) = state.get_or_insert_with(|| {
+            let (w, h) = img.dimensions();
+            (Mog::new(w, h, MogParams::default()), Tracker::new(w, h, DnfParams::default()))
+        });
+        let d = mog.apply(&img, 0).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let t = tracker.step(&d.mask);
+        if format == crate::Format::Text {
+            println!(
+                "{}: peak ({:.0}, {:.0}) activation {:.3} {}",
+                path.display(),
+                t.peak.0,
+                t.peak.1,
+                t.activation,
+                if t.holds { "holds" } else { "lost" }
+            );
+        }
+        report.push(json!({"frame": path.display().to_string(), "peak": [t.peak.0, t.peak.1], "activation": t.activation, "holds": t.holds}));
+        Ok(())
+    })?;
+    if format == crate::Format::Json {
+        print_json(&json!({"frames": report}))?;
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn saliency_cmd(image: PathBuf, template: Option<PathBuf>, format: crate::Format) -> Result<ExitCode> {
+    let img = read_gray(&image)?;
+    let s = saliency::most_salient(&img);
+    let matched = match &template {
+        Some(t) => {
+            let t = read_gray(t)?;
+            let radius = (s.bbox[2] - s.bbox[0]).max(s.bbox[3] - s.bbox[1]).max(16);
+            Some(saliency::match_template(&img, &t, s.peak, radius))
+        }
+        None => None,
+    };
+    let mut v = json!({"peak": [s.peak.0, s.peak.1], "bbox": s.bbox, "value": s.value});
+    match matched {
+        Some(Some((score, at))) => v["match"] = json!({"score": score, "at": [at.0, at.1]}),
+        Some(None) => v["match"] = Value::Null,
+        None => {}
+    }
+    match format {
+        crate::Format::Json => print_json(&v)?,
+        crate::Format::Text => {
+            println!("most salient at ({}, {}), region {:?}, saliency {:.3}", s.peak.0, s.peak.1, s.bbox, s.value);
+            match matched {
+                Some(Some((score, at))) => println!("template: NCC {score:.3} at ({}, {})", at.0, at.1),
+                Some(None) => println!("template: no match (it fits nowhere near the salient region)"),
+                None => {}
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn path_cmd(grid: PathBuf, from: String, to: String, size: u32, t: u8, format: crate::Format) -> Result<ExitCode> {
+    let img = read_gray(&grid)?;
+    let g = Grid::from_image(&img, size, t);
+    let (f, goal) = (cell(&from)?, cell(&to)?);
+    for (name, c) in [("--from", f), ("--to", goal)] {
+        if c.0 >= g.width || c.1 >= g.height {
+            bail!("{name} {},{} is outside the {}x{} grid", c.0, c.1, g.width, g.height);
+        }
+    }
+    let path = bfs(&g, f, goal);
+    match (format, &path) {
+        (crate::Format::Json, p) => print_json(&json!({
+            "length": p.as_ref().map(|p| p.len() - 1),
+            "path": p.as_ref().map(|p| p.iter().map(|c| [c.0, c.1]).collect::<Vec<_>>()),
+        }))?,
+        (crate::Format::Text, Some(p)) => {
+            let cells: Vec<String> = p.iter().map(|c| format!("({},{})", c.0, c.1)).collect();
+            println!("path of {} steps: {}", p.len() - 1, cells.join(" "));
+        }
+        (crate::Format::Text, None) => println!("no path from {from} to {to}"),
+    }
+    if path.is_none() {
+        return Ok(ExitCode::from(1));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+// One parameter per flag of `vision synth`.
+#[allow(clippy::too_many_arguments)]
+fn synth_frames(
+    out: PathBuf,
+    frames: usize,
+    seed: u64,
+    jitter: f32,
+    targets: usize,
+    noise: f32,
+    illumination: Option<String>,
+    occlusion: Option<String>,
+    ext: String,
+) -> Result<ExitCode> {
+    if ext != "png" && ext != "pgm" {
+        bail!("--ext must be png or pgm, got `{ext}`");
+    }
+    anyhow::ensure!(jitter.is_finite() && jitter >= 0.0, "--jitter {jitter}: expected a number >= 0");
+    anyhow::ensure!(noise.is_finite() && noise >= 0.0, "--noise {noise}: expected a number >= 0");
+    ensure_empty(&out)?;
+    let numbers = |flag: &str, text: &str, n: usize| -> Result<Vec<f64>> {
+        let xs: Vec<f64> = text
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| anyhow!("{flag} {text}: expected {n} comma-separated numbers"))?;
+        anyhow::ensure!(
+            xs.len() == n && xs.iter().all(|x| x.is_finite() && *x >= 0.0),
+            "{flag} {text}: expected {n} comma-separated numbers >= 0"
+        );
+        Ok(xs)
+    };
+    let illumination = match illumination.as_deref() {
+        Some(t) => {
+            let v = numbers("--illumination", t, 3)?;
+            Some((v[0] as usize, v[1] as usize, v[2] as f32))
+        }
+        None => None,
+    };
+    let occlusion = match occlusion.as_deref() {
+        Some(t) => {
+            let v = numbers("--occlusion", t, 2)?;
+            Some((v[0] as usize, v[1] as usize))
+        }
+        None => None,
+    };
+    std::fs::create_dir_all(out.join("truth")).with_context(|| format!("cannot create {}", out.display()))?;
+    let cfg = Config { frames, seed, jitter, targets, noise, illumination, occlusion, ..Config::default() };
+    let seq = generate(&cfg);
+    let mut truth = Vec::new();
+    for (k, f) in seq.iter().enumerate() {
+        f.image.save(out.join(format!("frame{k:04}.{ext}")))?;
+        f.mask.save(out.join("truth").join(format!("frame{k:04}.png")))?;
+        truth.push(json!({"frame": format!("frame{k:04}.{ext}"), "targets": f.targets.iter().map(|t| [t.0, t.1]).collect::<Vec<_>>(),
+            "jitter": [f.jitter.0, f.jitter.1], "occluded": f.occluded}));
+    }
+    std::fs::write(out.join("truth").join("truth.json"), serde_json::to_string_pretty(&json!({"frames": truth}))?)?;
+    println!(
+        "{} frames in {}; truth masks and truth.json in {}",
+        seq.len(),
+        out.display(),
+        out.join("truth").display()
+    );
     Ok(ExitCode::SUCCESS)
 }

@@ -85,6 +85,30 @@ pub enum Heuristic {
     Reversed,
 }
 
+/// For each variable, the scopes (by index) it is in.
+fn scopes_of_vars(scopes: &[Vec<usize>], n_vars: usize) -> Vec<BTreeSet<usize>> {
+    let mut of_var: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); n_vars];
+    for (k, s) in scopes.iter().enumerate() {
+        for &v in s {
+            of_var[v].insert(k);
+        }
+    }
+    of_var
+}
+
+/// The variables whose score an elimination that made `scope` may change: those in it and
+/// those sharing a live factor with one of them.
+fn neighbourhood(scope: &[usize], of_var: &[BTreeSet<usize>], slots: &[Option<Vec<usize>>]) -> BTreeSet<usize> {
+    let mut affected = BTreeSet::new();
+    for &u in scope {
+        affected.insert(u);
+        for &k in &of_var[u] {
+            affected.extend(slots[k].iter().flatten().copied());
+        }
+    }
+    affected
+}
+
 /// As `bounded`, by `heuristic`.
 pub fn bounded_by(
     heuristic: Heuristic,
@@ -105,12 +129,7 @@ pub fn bounded_by(
     };
     let keep_set: BTreeSet<usize> = keep.iter().copied().collect();
     let mut slots: Vec<Option<Vec<usize>>> = scopes.iter().cloned().map(Some).collect();
-    let mut of_var: Vec<BTreeSet<usize>> = vec![BTreeSet::new(); cards.len()];
-    for (k, s) in scopes.iter().enumerate() {
-        for &v in s {
-            of_var[v].insert(k);
-        }
-    }
+    let mut of_var = scopes_of_vars(scopes, cards.len());
     let tie = |v: usize| seed.map_or(0, |s| mix(s, v));
     let mut graph = Graph::new(cards.len());
     for s in scopes {
@@ -147,14 +166,7 @@ pub fn bounded_by(
             of_var[v].insert(id);
         }
         slots.push(Some(scope.clone()));
-        let mut affected = BTreeSet::new();
-        for &u in &scope {
-            affected.insert(u);
-            for &k in &of_var[u] {
-                affected.extend(slots[k].iter().flatten().copied());
-            }
-        }
-        for w in affected.into_iter().filter(|w| todo.contains(w)) {
+        for w in neighbourhood(&scope, &of_var, &slots).into_iter().filter(|w| todo.contains(w)) {
             queue.remove(&(score[w].0, score[w].1, tie(w), w));
             score[w] = score_of(&graph, w);
             queue.insert((score[w].0, score[w].1, tie(w), w));

@@ -431,26 +431,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
             };
             let decls = if mcdm_node { &mut mcdm } else { &mut dbn };
             decls.push(Decl::Var(var));
-            match n.tag {
-                "decision" => {
-                    if !n.parents.is_empty() && !n.props.contains_key("sortie_kind") {
-                        return err(
-                            codes::X0008,
-                            n.elem,
-                            format!(
-                                "decision `{}` has informational arcs; the spec's decision is chosen before anything is observed",
-                                n.id
-                            ),
-                            "a decision with parents is not supported",
-                        );
-                    }
-                }
-                _ => {
-                    let tables = self.tables(n, temporal.get(n.id))?;
-                    let decls = if mcdm_node { &mut mcdm } else { &mut dbn };
-                    decls.extend(tables.into_iter().map(Decl::Cpt));
-                }
-            }
+            decls.extend(self.node_tables(n, temporal)?.into_iter().map(Decl::Cpt));
             self.rules(n, &name, &mut rules)?;
         }
         for (id, (_, _, at)) in &criteria {
@@ -470,14 +451,31 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
         Ok(())
     }
 
+    /// A node's tables; a decision has none, and no informational arcs either.
+    fn node_tables(&self, n: &Node<'a, 'i>, temporal: &BTreeMap<&'a str, Temporal<'a, 'i>>) -> R<Vec<CptDecl>> {
+        if n.tag != "decision" {
+            return self.tables(n, temporal.get(n.id));
+        }
+        if !n.parents.is_empty() && !n.props.contains_key("sortie_kind") {
+            return err(
+                codes::X0008,
+                n.elem,
+                format!(
+                    "decision `{}` has informational arcs; the spec's decision is chosen before anything is observed",
+                    n.id
+                ),
+                "a decision with parents is not supported",
+            );
+        }
+        Ok(Vec::new())
+    }
+
     /// Utility nodes fold into their one chance parent, which becomes a criterion; a
     /// `<mau>` gives each its weight.
-    fn utilities(
-        &mut self,
-        criteria: &mut BTreeMap<&'a str, (Vec<Number>, Option<Number>, roxmltree::Node<'a, 'i>)>,
-    ) -> R<()> {
-        let mut weights: BTreeMap<&str, Number> = BTreeMap::new();
-        let maus: Vec<&Node> = self.nodes.iter().filter(|n| n.tag == "mau").collect();
+    /// The one `<mau>` node's weight of each utility node it combines (none without one).
+    fn mau_weights(&self) -> R<(usize, BTreeMap<&'a str, Number>)> {
+        let mut weights: BTreeMap<&'a str, Number> = BTreeMap::new();
+        let maus: Vec<&Node<'a, 'i>> = self.nodes.iter().filter(|n| n.tag == "mau").collect();
         if let [_, second, ..] = maus[..] {
             return err(
                 codes::X0008,
@@ -508,6 +506,14 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
                 weights.insert(p, number(w, m.elem)?);
             }
         }
+        Ok((maus.len(), weights))
+    }
+
+    fn utilities(
+        &mut self,
+        criteria: &mut BTreeMap<&'a str, (Vec<Number>, Option<Number>, roxmltree::Node<'a, 'i>)>,
+    ) -> R<()> {
+        let (maus, weights) = self.mau_weights()?;
         for u in self.nodes.iter().filter(|n| n.tag == "utility") {
             let [parent] = u.parents[..] else {
                 return err(
@@ -540,7 +546,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
                 );
             }
             let us = us.into_iter().map(|x| number(x, u.elem)).collect::<R<Vec<_>>>()?;
-            if !maus.is_empty() && !weights.contains_key(u.id) {
+            if maus > 0 && !weights.contains_key(u.id) {
                 return err(
                     codes::X0008,
                     u.elem,

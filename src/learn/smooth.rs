@@ -236,24 +236,8 @@ impl Smoother {
             None => (len as f64).sqrt().ceil() as usize,
         };
         let mut w = self.scratch();
-        // Forward: the log-likelihood, and the belief entering each slice (every slice, or
-        // every stride-th one).
-        let mut kept: Vec<Vec<f64>> = Vec::new();
-        let mut belief = Vec::new();
+        let (kept, log_likelihood) = self.forward_kept(evidence, stride, &mut w)?;
         let mut next = Vec::new();
-        let mut log_likelihood = 0.0;
-        for t in 0..len {
-            if t % stride == 0 {
-                kept.push(belief.clone());
-            }
-            let root = self.eval(t, &evidence[t * n..(t + 1) * n], &belief, &mut w).map_err(|_| Impossible { t })?;
-            if !(root > 0.0 && root.is_finite()) {
-                return Err(Impossible { t });
-            }
-            log_likelihood += root.ln();
-            self.next_belief(t, &w, root, &mut next);
-            std::mem::swap(&mut belief, &mut next);
-        }
         // Backward, segment by segment from the end.
         let mut beta: Vec<f64> = Vec::new();
         let mut segment: Vec<Vec<f64>> = Vec::new();
@@ -302,6 +286,35 @@ impl Smoother {
             seg_start -= stride;
         }
         Ok(Pass { log_likelihood, checkpointed: stride > 1 })
+    }
+
+    /// The forward pass: the belief entering each slice (every slice, or every `stride`-th
+    /// one) and the log-likelihood.
+    fn forward_kept(
+        &self,
+        evidence: &[Option<u16>],
+        stride: usize,
+        w: &mut Work,
+    ) -> Result<(Vec<Vec<f64>>, f64), Impossible> {
+        let n = self.n_vars;
+        let len = evidence.len() / n.max(1);
+        let mut kept: Vec<Vec<f64>> = Vec::new();
+        let mut belief = Vec::new();
+        let mut next = Vec::new();
+        let mut log_likelihood = 0.0;
+        for t in 0..len {
+            if t % stride == 0 {
+                kept.push(belief.clone());
+            }
+            let root = self.eval(t, &evidence[t * n..(t + 1) * n], &belief, w).map_err(|_| Impossible { t })?;
+            if !(root > 0.0 && root.is_finite()) {
+                return Err(Impossible { t });
+            }
+            log_likelihood += root.ln();
+            self.next_belief(t, w, root, &mut next);
+            std::mem::swap(&mut belief, &mut next);
+        }
+        Ok((kept, log_likelihood))
     }
 
     /// Every slice's smoothed marginals (memory: the marginals, T x states, plus the

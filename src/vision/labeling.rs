@@ -64,6 +64,23 @@ fn union(parent: &mut [u32], a: u32, b: u32) -> u32 {
     lo
 }
 
+/// Final labels of the provisional ones: roots numbered in increasing order (= order of
+/// first appearance), every other label its root's number; and how many there are.
+fn final_labels(parent: &mut [u32]) -> (Vec<u32>, u32) {
+    let mut final_of = vec![0u32; parent.len()];
+    let mut n = 0u32;
+    for k in 1..parent.len() as u32 {
+        let r = find(parent, k);
+        if r == k {
+            n += 1;
+            final_of[k as usize] = n;
+        } else {
+            final_of[k as usize] = final_of[r as usize];
+        }
+    }
+    (final_of, n)
+}
+
 /// Labels the nonzero pixels of `binary` (8-connectivity).
 pub fn label(binary: &GrayImage) -> Labels {
     let (w, h) = (binary.width() as usize, binary.height() as usize);
@@ -106,18 +123,7 @@ pub fn label(binary: &GrayImage) -> Labels {
             labels[i] = l;
         }
     }
-    // Final labels: roots numbered in increasing order (= order of first appearance).
-    let mut final_of = vec![0u32; parent.len()];
-    let mut n = 0u32;
-    for k in 1..parent.len() as u32 {
-        let r = find(&mut parent, k);
-        if r == k {
-            n += 1;
-            final_of[k as usize] = n;
-        } else {
-            final_of[k as usize] = final_of[r as usize];
-        }
-    }
+    let (final_of, n) = final_labels(&mut parent);
     let mut acc = vec![(0u32, [u32::MAX, u32::MAX, 0u32, 0u32], 0u64, 0u64); n as usize];
     for y in 0..h {
         for x in 0..w {

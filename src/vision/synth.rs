@@ -166,20 +166,25 @@ pub fn generate(cfg: &Config) -> Vec<Frame> {
             jitter,
             occluded,
         });
-        for (p, v) in pos.iter_mut().zip(vel.iter_mut()) {
-            p.0 += v.0;
-            p.1 += v.1;
-            if p.0 < cfg.radius || p.0 > w - cfg.radius {
-                v.0 = -v.0;
-                p.0 = p.0.clamp(cfg.radius, w - cfg.radius);
-            }
-            if p.1 < cfg.radius || p.1 > h - cfg.radius {
-                v.1 = -v.1;
-                p.1 = p.1.clamp(cfg.radius, h - cfg.radius);
-            }
-        }
+        bounce(&mut pos, &mut vel, cfg.radius, (w, h));
     }
     frames
+}
+
+/// Moves each target by its velocity, reflecting it off the frame's edges (`size`).
+fn bounce(pos: &mut [(f32, f32)], vel: &mut [(f32, f32)], radius: f32, (w, h): (f32, f32)) {
+    for (p, v) in pos.iter_mut().zip(vel.iter_mut()) {
+        p.0 += v.0;
+        p.1 += v.1;
+        if p.0 < radius || p.0 > w - radius {
+            v.0 = -v.0;
+            p.0 = p.0.clamp(radius, w - radius);
+        }
+        if p.1 < radius || p.1 > h - radius {
+            v.1 = -v.1;
+            p.1 = p.1.clamp(radius, h - radius);
+        }
+    }
 }
 
 /// A standard normal sample (Box-Muller).
