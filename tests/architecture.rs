@@ -337,14 +337,6 @@ const STILL_LONG: &[&str] = &[
     "src/model/lower.rs model",
     "src/flight/mod.rs slice",
     "src/interop/export.rs to_xdsl",
-    "src/cli/build.rs fpga",
-    "src/model/raise.rs raise",
-    "src/cli/simulate.rs draw",
-    "src/model/lower_net.rs check_roles",
-    "src/obligations/fits.rs placement_fits",
-    "src/compile/mod.rs build",
-    "src/cli/simulate.rs report",
-    "src/obligations/reach.rs scenario_reachable",
 ];
 
 /// The functions that are clearer whole, each with a comment at it saying why.

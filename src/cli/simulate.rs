@@ -224,19 +224,9 @@ fn merge(files: &[PathBuf], json_out: bool, plot: Option<&Path>) -> Result<ExitC
     Ok(ExitCode::SUCCESS)
 }
 
-/// The figures with their 95% intervals, as text or JSON (with the mergeable counts).
-fn report(study: &Value, s: &Summary, json_out: bool) {
-    let states: Vec<String> = study["scenarios"]
-        .as_array()
-        .map(|a| a.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
-        .unwrap_or_default();
-    let agree: u64 = (0..states.len()).map(|k| s.confusion.get(k).and_then(|r| r.get(k)).copied().unwrap_or(0)).sum();
-    let (acc, acc_lo, acc_hi) = proportion(agree, s.slices);
-    let (fe, fe_lo, fe_hi) = proportion(s.false_emergency, s.healthy_slices);
-    let (nv, nv_lo, nv_hi) = proportion(s.never, s.failures);
-    let lat = s.latency_mean();
-    let eu = (s.eu_slices > 0).then(|| s.eu_units as f64 / 1e9 / s.eu_slices as f64);
-    let dwell: serde_json::Map<String, Value> = states
+/// Per scenario, its runs and their mean length in slices.
+fn dwell_json(states: &[String], s: &Summary) -> serde_json::Map<String, Value> {
+    states
         .iter()
         .zip(&s.dwell)
         .map(|(name, h)| {
@@ -244,8 +234,12 @@ fn report(study: &Value, s: &Summary, json_out: bool) {
             let mean = h.iter().enumerate().map(|(k, &c)| (k + 1) as f64 * c as f64).sum::<f64>() / runs.max(1) as f64;
             (name.clone(), json!({"runs": runs, "mean_slices": mean}))
         })
-        .collect();
-    let placements: serde_json::Map<String, Value> = states
+        .collect()
+}
+
+/// Per scenario, how often each of its placements was flown (those flown at all).
+fn placements_json(states: &[String], study: &Value, s: &Summary) -> serde_json::Map<String, Value> {
+    states
         .iter()
         .enumerate()
         .map(|(k, name)| {
@@ -263,7 +257,22 @@ fn report(study: &Value, s: &Summary, json_out: bool) {
                 .unwrap_or_default();
             (name.clone(), Value::Object(counts))
         })
-        .collect();
+        .collect()
+}
+
+/// The figures with their 95% intervals, as text or JSON (with the mergeable counts).
+fn report(study: &Value, s: &Summary, json_out: bool) {
+    let states: Vec<String> = study["scenarios"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
+        .unwrap_or_default();
+    let agree: u64 = (0..states.len()).map(|k| s.confusion.get(k).and_then(|r| r.get(k)).copied().unwrap_or(0)).sum();
+    let (acc, acc_lo, acc_hi) = proportion(agree, s.slices);
+    let (fe, fe_lo, fe_hi) = proportion(s.false_emergency, s.healthy_slices);
+    let (nv, nv_lo, nv_hi) = proportion(s.never, s.failures);
+    let lat = s.latency_mean();
+    let eu = (s.eu_slices > 0).then(|| s.eu_units as f64 / 1e9 / s.eu_slices as f64);
+    let (dwell, placements) = (dwell_json(&states, s), placements_json(&states, study, s));
     let figures = json!({
         "agreement": {"p": acc, "ci95": [acc_lo, acc_hi]},
         "false_emergency_rate": {"p": fe, "ci95": [fe_lo, fe_hi], "slices": s.healthy_slices},
@@ -314,6 +323,90 @@ fn report(study: &Value, s: &Summary, json_out: bool) {
     }
 }
 
+/// The confusion matrix (left) and the latency histogram (right) on `root`.
+fn render_study<DB: plotters::prelude::DrawingBackend>(
+    root: plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    states: &[String],
+    s: &Summary,
+    title: &str,
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    let n = states.len();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let (left, right) = root.split_horizontally(560);
+    let mut chart = ChartBuilder::on(&left)
+        .caption(format!("P(decided | true), {title}"), ("sans-serif", 16))
+        .margin(12)
+        .x_label_area_size(30)
+        .y_label_area_size(50)
+        .build_cartesian_2d(-0.5f64..n as f64 - 0.5, -0.5f64..n as f64 - 0.5)
+        .map_err(|e| e.to_string())?;
+    // Cells are centred on the integers, so every tick names one scenario.
+    let name = |x: &f64| {
+        if x.fract() == 0.0 && *x >= 0.0 { states.get(*x as usize).cloned().unwrap_or_default() } else { String::new() }
+    };
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_labels(2 * n)
+        .y_labels(2 * n)
+        .x_label_formatter(&name)
+        .y_label_formatter(&name)
+        .x_desc("true")
+        .y_desc("decided")
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for t in 0..n {
+        let col: u64 = (0..s.confusion.len()).map(|d| s.confusion[d].get(t).copied().unwrap_or(0)).sum();
+        for d in 0..n {
+            let p = s.confusion.get(d).and_then(|r| r.get(t)).copied().unwrap_or(0) as f64 / col.max(1) as f64;
+            let shade = (255.0 * (1.0 - p)) as u8;
+            let (x, y) = (t as f64 - 0.5, d as f64 - 0.5);
+            chart
+                .draw_series([Rectangle::new([(x, y), (x + 1.0, y + 1.0)], RGBColor(shade, shade, 255).filled())])
+                .map_err(|e| e.to_string())?;
+            let ink = if p > 0.5 { WHITE } else { BLACK };
+            chart
+                .draw_series([Text::new(
+                    format!("{p:.2}"),
+                    (x + 0.2, y + 0.6),
+                    ("sans-serif", 11).into_font().color(&ink),
+                )])
+                .map_err(|e| e.to_string())?;
+        }
+    }
+    latency_histogram(&right, s)?;
+    root.present().map_err(|e| e.to_string())
+}
+
+/// The histogram of failure -> emergency latencies, in slices.
+fn latency_histogram<DB: plotters::prelude::DrawingBackend>(
+    right: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    s: &Summary,
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    let answered: u64 = s.latency.iter().sum();
+    let shown = s.latency_quantile(0.999).unwrap_or(0).max(5) + 1;
+    let top = s.latency.iter().take(shown).map(|&c| c as f64 / answered.max(1) as f64).fold(0.0, f64::max).max(0.01);
+    let mut hist = ChartBuilder::on(&right)
+        .caption(
+            format!("failure -> emergency latency ({} of {} failures answered)", answered, s.failures),
+            ("sans-serif", 16),
+        )
+        .margin(12)
+        .x_label_area_size(30)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0f64..shown as f64, 0f64..top * 1.1)
+        .map_err(|e| e.to_string())?;
+    hist.configure_mesh().x_desc("slices").y_desc("fraction").draw().map_err(|e| e.to_string())?;
+    hist.draw_series((0..shown).map(|k| {
+        let f = s.latency.get(k).copied().unwrap_or(0) as f64 / answered.max(1) as f64;
+        Rectangle::new([(k as f64 + 0.1, 0.0), (k as f64 + 0.9, f)], BLUE.mix(0.6).filled())
+    }))
+    .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
 /// The plot: P(decided | true scenario) as a matrix (darker is likelier) and the histogram
 /// of failure -> emergency latencies.
 fn draw(path: &Path, study: &Value, s: &Summary) -> Result<()> {
@@ -323,88 +416,12 @@ fn draw(path: &Path, study: &Value, s: &Summary) -> Result<()> {
         .map(|a| a.iter().filter_map(|x| x.as_str().map(str::to_string)).collect())
         .unwrap_or_default();
     let title = format!("{} missions x {} slices", s.missions, study["slices"]);
-    fn render<DB: DrawingBackend>(
-        root: DrawingArea<DB, plotters::coord::Shift>,
-        states: &[String],
-        s: &Summary,
-        title: &str,
-    ) -> Result<(), String> {
-        let n = states.len();
-        root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let (left, right) = root.split_horizontally(560);
-        let mut chart = ChartBuilder::on(&left)
-            .caption(format!("P(decided | true), {title}"), ("sans-serif", 16))
-            .margin(12)
-            .x_label_area_size(30)
-            .y_label_area_size(50)
-            .build_cartesian_2d(-0.5f64..n as f64 - 0.5, -0.5f64..n as f64 - 0.5)
-            .map_err(|e| e.to_string())?;
-        // Cells are centred on the integers, so every tick names one scenario.
-        let name = |x: &f64| {
-            if x.fract() == 0.0 && *x >= 0.0 {
-                states.get(*x as usize).cloned().unwrap_or_default()
-            } else {
-                String::new()
-            }
-        };
-        chart
-            .configure_mesh()
-            .disable_mesh()
-            .x_labels(2 * n)
-            .y_labels(2 * n)
-            .x_label_formatter(&name)
-            .y_label_formatter(&name)
-            .x_desc("true")
-            .y_desc("decided")
-            .draw()
-            .map_err(|e| e.to_string())?;
-        for t in 0..n {
-            let col: u64 = (0..s.confusion.len()).map(|d| s.confusion[d].get(t).copied().unwrap_or(0)).sum();
-            for d in 0..n {
-                let p = s.confusion.get(d).and_then(|r| r.get(t)).copied().unwrap_or(0) as f64 / col.max(1) as f64;
-                let shade = (255.0 * (1.0 - p)) as u8;
-                let (x, y) = (t as f64 - 0.5, d as f64 - 0.5);
-                chart
-                    .draw_series([Rectangle::new([(x, y), (x + 1.0, y + 1.0)], RGBColor(shade, shade, 255).filled())])
-                    .map_err(|e| e.to_string())?;
-                let ink = if p > 0.5 { WHITE } else { BLACK };
-                chart
-                    .draw_series([Text::new(
-                        format!("{p:.2}"),
-                        (x + 0.2, y + 0.6),
-                        ("sans-serif", 11).into_font().color(&ink),
-                    )])
-                    .map_err(|e| e.to_string())?;
-            }
-        }
-        let answered: u64 = s.latency.iter().sum();
-        let shown = s.latency_quantile(0.999).unwrap_or(0).max(5) + 1;
-        let top =
-            s.latency.iter().take(shown).map(|&c| c as f64 / answered.max(1) as f64).fold(0.0, f64::max).max(0.01);
-        let mut hist = ChartBuilder::on(&right)
-            .caption(
-                format!("failure -> emergency latency ({} of {} failures answered)", answered, s.failures),
-                ("sans-serif", 16),
-            )
-            .margin(12)
-            .x_label_area_size(30)
-            .y_label_area_size(50)
-            .build_cartesian_2d(0f64..shown as f64, 0f64..top * 1.1)
-            .map_err(|e| e.to_string())?;
-        hist.configure_mesh().x_desc("slices").y_desc("fraction").draw().map_err(|e| e.to_string())?;
-        hist.draw_series((0..shown).map(|k| {
-            let f = s.latency.get(k).copied().unwrap_or(0) as f64 / answered.max(1) as f64;
-            Rectangle::new([(k as f64 + 0.1, 0.0), (k as f64 + 0.9, f)], BLUE.mix(0.6).filled())
-        }))
-        .map_err(|e| e.to_string())?;
-        root.present().map_err(|e| e.to_string())
-    }
     crate::plot::register_font()?;
     crate::files::write_via_temp(path, |tmp| {
         let res = if path.extension().is_some_and(|x| x == "png") {
-            render(BitMapBackend::new(tmp, (1100, 520)).into_drawing_area(), &states, s, &title)
+            render_study(BitMapBackend::new(tmp, (1100, 520)).into_drawing_area(), &states, s, &title)
         } else {
-            render(SVGBackend::new(tmp, (1100, 520)).into_drawing_area(), &states, s, &title)
+            render_study(SVGBackend::new(tmp, (1100, 520)).into_drawing_area(), &states, s, &title)
         };
         res.map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))
     })

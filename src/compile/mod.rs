@@ -222,23 +222,8 @@ fn build(
         let mut scope: Vec<usize> =
             cpt.parents.iter().map(|p| if p.lag == 0 { p.var } else { prev_copy(p.var) }).collect();
         scope.push(v);
-        let ex = expand(net, cpt);
-        let n_states = cards[v];
-        let mut entries = Vec::with_capacity(ex.row_of.len() * n_states);
-        for row in &ex.row_of {
-            let r = row.expect("covered");
-            let row = &cpt.rows[r];
-            for (s, q) in row.probs.iter().enumerate() {
-                let p = params.entry(&mut b, q, EntrySite { table, row: r, state: s });
-                let entry = if indicators {
-                    let ind = b.node(Node::Indicator(indicator_offset[v] + s as u32));
-                    b.mul(p, ind)
-                } else {
-                    p
-                };
-                entries.push(entry);
-            }
-        }
+        let ind = indicators.then_some(indicator_offset[v]);
+        let entries = cpt_entries(net, cpt, table, ind, &mut b, &mut params);
         factors.push(Factor { scope, entries });
     }
     let n_belief = if temporal && !interface.is_empty() {
@@ -273,6 +258,35 @@ fn build(
         root,
     };
     (plan, params.sites)
+}
+
+/// A table's factor entries, in the order of its expanded rows: each a parameter, times the
+/// child state's indicator when `indicator_offset` is given (the child's first indicator).
+fn cpt_entries(
+    net: &Network,
+    cpt: &Cpt,
+    table: CptKey,
+    indicator_offset: Option<u32>,
+    b: &mut Builder,
+    params: &mut Params<'_>,
+) -> Vec<u32> {
+    let ex = expand(net, cpt);
+    let mut entries = Vec::with_capacity(ex.row_of.len() * cpt.rows.first().map_or(0, |r| r.probs.len()));
+    for row in &ex.row_of {
+        let r = row.expect("covered");
+        for (s, q) in cpt.rows[r].probs.iter().enumerate() {
+            let p = params.entry(b, q, EntrySite { table, row: r, state: s });
+            let entry = match indicator_offset {
+                Some(first) => {
+                    let ind = b.node(Node::Indicator(first + s as u32));
+                    b.mul(p, ind)
+                }
+                None => p,
+            };
+            entries.push(entry);
+        }
+    }
+    entries
 }
 
 /// Reorders a circuit by level (longest path from the inputs): inputs first, then every node

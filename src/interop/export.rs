@@ -197,29 +197,7 @@ pub fn to_xdsl(
         let plate = if dynamic { " dynamic=\"plate\"" } else { "" };
         let _ = writeln!(out, "    <cpt id=\"{}\"{plate}>", esc(&var.name));
         states(&mut out, &var.states);
-        let mut props: Vec<(&str, String)> = Vec::new();
-        if var.kind != VarKind::Chance {
-            props.push(("sortie_kind", var.kind.keyword().to_string()));
-        }
-        if let Some(r) = &var.reads {
-            props.push(("sortie_reads", reads(r)));
-        }
-        if let Some(a) = &var.above {
-            props.push(("sortie_above", show(a)));
-        }
-        if let Some(ss) = failures.get(&v) {
-            props.push(("sortie_failure", ss.iter().map(|&s| var.states[s].as_str()).collect::<Vec<_>>().join(" ")));
-        }
-        if var.kind == VarKind::Decision {
-            if !dbn.thresholds.is_empty() {
-                let ts: Vec<String> =
-                    dbn.thresholds.iter().map(|t| format!("{} {}", var.states[t.state], show(&t.at_least))).collect();
-                props.push(("sortie_threshold", ts.join(" ")));
-            }
-            if let Some(s) = dbn.fallback {
-                props.push(("sortie_fallback", var.states[s].clone()));
-            }
-        }
+        let props = dbn_properties(dbn, v, failures.get(&v), reads);
         properties(&mut out, &props);
         parents_elem(&mut out, &statics, &|p| dbn.vars[p].name.clone());
         let _ = writeln!(out, "      <probabilities>{}</probabilities>", join_table(&first, " "));
@@ -253,6 +231,41 @@ pub fn to_xdsl(
     genie_extension(&mut out, name, dbn, mcdm, &ids, &extra, dynamic);
     let _ = writeln!(out, "</smile>");
     Ok(out)
+}
+
+/// The `sortie_*` properties of DBN node `v`: what XDSL has no element for (its kind,
+/// what a sensor reads, the failures and decision rules), so an import restores them.
+fn dbn_properties(
+    dbn: &Network,
+    v: usize,
+    failures: Option<&Vec<usize>>,
+    reads: ReadsName,
+) -> Vec<(&'static str, String)> {
+    let var = &dbn.vars[v];
+    let mut props: Vec<(&'static str, String)> = Vec::new();
+    if var.kind != VarKind::Chance {
+        props.push(("sortie_kind", var.kind.keyword().to_string()));
+    }
+    if let Some(r) = &var.reads {
+        props.push(("sortie_reads", reads(r)));
+    }
+    if let Some(a) = &var.above {
+        props.push(("sortie_above", show(a)));
+    }
+    if let Some(ss) = failures {
+        props.push(("sortie_failure", ss.iter().map(|&s| var.states[s].as_str()).collect::<Vec<_>>().join(" ")));
+    }
+    if var.kind == VarKind::Decision {
+        if !dbn.thresholds.is_empty() {
+            let ts: Vec<String> =
+                dbn.thresholds.iter().map(|t| format!("{} {}", var.states[t.state], show(&t.at_least))).collect();
+            props.push(("sortie_threshold", ts.join(" ")));
+        }
+        if let Some(s) = dbn.fallback {
+            props.push(("sortie_fallback", var.states[s].clone()));
+        }
+    }
+    props
 }
 
 fn states(out: &mut String, states: &[String]) {

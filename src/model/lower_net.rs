@@ -450,26 +450,7 @@ impl Cx {
         let d = &vars[decisions[0]];
         let dspan = self.spans.get(Site::Var(net, decisions[0]));
         if net == NetId::Dbn {
-            for s in names.scenarios {
-                if !d.states.contains(&s.id) {
-                    self.error(
-                        codes::E0140,
-                        format!("scenario `{}` is not a state of `{}`", s.id, d.name),
-                        dspan,
-                        "every scenario must be a state of the decision variable",
-                    );
-                }
-            }
-            for st in &d.states {
-                if !names.scenarios.iter().any(|s| &s.id == st) {
-                    self.error(
-                        codes::E0140,
-                        format!("state `{st}` of `{}` is not a declared scenario", d.name),
-                        dspan,
-                        "every state must be a scenario",
-                    );
-                }
-            }
+            self.check_scenario_states(d, dspan, names);
             return;
         }
         self.check_input(start, vars);
@@ -496,6 +477,30 @@ impl Cx {
             }
         }
         self.deprecated_patterns(d, dspan, names);
+    }
+
+    /// The scenario node's states are the declared scenarios, each once.
+    fn check_scenario_states(&mut self, d: &Var, dspan: Span, names: &Names) {
+        for s in names.scenarios {
+            if !d.states.contains(&s.id) {
+                self.error(
+                    codes::E0140,
+                    format!("scenario `{}` is not a state of `{}`", s.id, d.name),
+                    dspan,
+                    "every scenario must be a state of the decision variable",
+                );
+            }
+        }
+        for st in &d.states {
+            if !names.scenarios.iter().any(|s| &s.id == st) {
+                self.error(
+                    codes::E0140,
+                    format!("state `{st}` of `{}` is not a declared scenario", d.name),
+                    dspan,
+                    "every state must be a scenario",
+                );
+            }
+        }
     }
 
     /// Positional patterns still work, with a warning (`W0005`) that shows what one of them

@@ -92,41 +92,44 @@ pub fn raise(model: &Model) -> Ast {
             span: Span::default(),
         }));
     }
-    for s in &model.scenarios {
-        items.push(Item::Scenario(crate::spec::ast::Scenario {
-            id: id(&s.id),
-            title: title(&s.title),
-            runs: s
-                .runs
-                .iter()
-                .map(|r| Run {
-                    task: id(&model.tasks[r.task].name),
-                    camera: r.camera.map(|c| id(&model.cameras[c.0].name)),
-                    span: Span::default(),
-                })
-                .collect(),
-            priority: Some(num(&count(s.priority.into()))),
-            emergency: s.emergency.then_some(Span::default()),
-            pins: s
-                .runs
-                .iter()
-                .filter_map(|r| {
-                    let site = r.pin?;
-                    Some(crate::spec::ast::Pin {
-                        task: id(&model.tasks[r.task].name),
-                        site: id(site.name()),
-                        span: Span::default(),
-                    })
-                })
-                .collect(),
-            span: Span::default(),
-        }));
-    }
+    items.extend(model.scenarios.iter().map(|s| Item::Scenario(scenario(model, s))));
     items.push(Item::Network(network(model, &model.dbn)));
     if let Some(mcdm) = &model.mcdm {
         items.push(Item::Mcdm(network(model, mcdm)));
     }
     Ast { items }
+}
+
+/// A scenario as the spec writes it: its runs, priority, emergency flag and pins.
+fn scenario(model: &Model, s: &super::Scenario) -> crate::spec::ast::Scenario {
+    crate::spec::ast::Scenario {
+        id: id(&s.id),
+        title: title(&s.title),
+        runs: s
+            .runs
+            .iter()
+            .map(|r| Run {
+                task: id(&model.tasks[r.task].name),
+                camera: r.camera.map(|c| id(&model.cameras[c.0].name)),
+                span: Span::default(),
+            })
+            .collect(),
+        priority: Some(num(&count(s.priority.into()))),
+        emergency: s.emergency.then_some(Span::default()),
+        pins: s
+            .runs
+            .iter()
+            .filter_map(|r| {
+                let site = r.pin?;
+                Some(crate::spec::ast::Pin {
+                    task: id(&model.tasks[r.task].name),
+                    site: id(site.name()),
+                    span: Span::default(),
+                })
+            })
+            .collect(),
+        span: Span::default(),
+    }
 }
 
 fn implementation(i: &Implementation) -> Vec<Field> {

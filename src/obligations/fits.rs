@@ -45,6 +45,63 @@ fn reason_json(r: &Infeasible) -> Value {
     }
 }
 
+/// The refutation: scenario `name` (index `s`) has no feasible placement under the
+/// external evidence `ev`; why each alternative fails.
+fn no_placement(
+    model: &Model,
+    spans: &SpanTable,
+    dec: &Decider,
+    (name, s): (&str, u16),
+    emergency: Option<usize>,
+    ev: &[Option<u16>],
+    discharge: Discharge,
+) -> Obligation {
+    let dbn = &model.dbn;
+    let factors: serde_json::Map<String, Value> = model
+        .mcdm
+        .iter()
+        .flat_map(|m| {
+            ev.iter()
+                .enumerate()
+                .filter_map(|(v, o)| o.map(|o| (m.vars[v].name.clone(), json!(m.vars[v].states[o as usize]))))
+        })
+        .collect();
+    let alternatives: Vec<Value> = dec
+        .alternatives(s)
+        .iter()
+        .map(|a| json!({"placement": a.name, "reasons": a.fit.reasons.iter().map(reason_json).collect::<Vec<_>>(), "eu": a.eu}))
+        .collect();
+    let why = dec
+        .alternatives(s)
+        .iter()
+        .map(|a| {
+            format!("{}: {}", a.name, a.fit.infeasible().unwrap_or_else(|| "the MCDM rules the factors out".into()))
+        })
+        .collect::<Vec<_>>();
+    let role = if Some(s as usize) == emergency {
+        " (the emergency scenario)"
+    } else if dbn.fallback == Some(s as usize) {
+        " (the fallback)"
+    } else {
+        ""
+    };
+    let site = model.scenarios.iter().position(|sc| sc.id == *name).map_or(Site::Platform, Site::Scenario);
+    Obligation {
+        id: "placement_fits:mission".into(),
+        kind: Kind::PlacementFits,
+        status: Status::Refuted,
+        message: format!(
+            "`{name}`{role} has no feasible placement{}: {} (the decision core's reservation is {})",
+            if factors.is_empty() { String::new() } else { " with the factors observed as given".into() },
+            if why.is_empty() { "it has no placement alternatives".into() } else { why.join("; ") },
+            model.decision_core_source
+        ),
+        span: spans.get(site),
+        counterexample: Some(json!({"scenario": name, "factors": factors, "alternatives": alternatives})),
+        discharge,
+    }
+}
+
 /// The obligation over `scenarios` (indices into the decision states: the decidable ones).
 pub fn placement_fits(model: &Model, spans: &SpanTable, decidable: &[u16]) -> Obligation {
     let start = Instant::now();
@@ -70,54 +127,8 @@ pub fn placement_fits(model: &Model, spans: &SpanTable, decidable: &[u16]) -> Ob
             if dec.place(s, ev).is_some() {
                 continue;
             }
-            let name = &states[s as usize];
-            let factors: serde_json::Map<String, Value> = model
-                .mcdm
-                .iter()
-                .flat_map(|m| {
-                    ev.iter()
-                        .enumerate()
-                        .filter_map(|(v, o)| o.map(|o| (m.vars[v].name.clone(), json!(m.vars[v].states[o as usize]))))
-                })
-                .collect();
-            let alternatives: Vec<Value> = dec
-                .alternatives(s)
-                .iter()
-                .map(|a| json!({"placement": a.name, "reasons": a.fit.reasons.iter().map(reason_json).collect::<Vec<_>>(), "eu": a.eu}))
-                .collect();
-            let why = dec
-                .alternatives(s)
-                .iter()
-                .map(|a| {
-                    format!(
-                        "{}: {}",
-                        a.name,
-                        a.fit.infeasible().unwrap_or_else(|| "the MCDM rules the factors out".into())
-                    )
-                })
-                .collect::<Vec<_>>();
-            let role = if Some(s as usize) == emergency {
-                " (the emergency scenario)"
-            } else if dbn.fallback == Some(s as usize) {
-                " (the fallback)"
-            } else {
-                ""
-            };
-            let site = model.scenarios.iter().position(|sc| sc.id == *name).map_or(Site::Platform, Site::Scenario);
-            return Obligation {
-                id: "placement_fits:mission".into(),
-                kind: Kind::PlacementFits,
-                status: Status::Refuted,
-                message: format!(
-                    "`{name}`{role} has no feasible placement{}: {} (the decision core's reservation is {})",
-                    if factors.is_empty() { String::new() } else { " with the factors observed as given".into() },
-                    if why.is_empty() { "it has no placement alternatives".into() } else { why.join("; ") },
-                    model.decision_core_source
-                ),
-                span: spans.get(site),
-                counterexample: Some(json!({"scenario": name, "factors": factors, "alternatives": alternatives})),
-                discharge: Discharge { backend: Some(Backend::Exact), query_size: checked, ..Discharge::timed(start) },
-            };
+            let discharge = Discharge { backend: Some(Backend::Exact), query_size: checked, ..Discharge::timed(start) };
+            return no_placement(model, spans, &dec, (&states[s as usize], s), emergency, ev, discharge);
         }
     }
     let note = if lpt_differs.is_empty() {

@@ -60,6 +60,37 @@ fn structurally_dead(cx: &Cx<'_>) -> Vec<bool> {
         .collect()
 }
 
+/// The verdict on a scenario no trace reached: refuted when it is structurally dead or the
+/// search was exhaustive, else unknown.
+fn unreached(
+    name: &str,
+    dead: bool,
+    explorer: &Explorer<'_, '_>,
+    horizon: u32,
+    discharge: &mut Discharge,
+) -> (Status, String, Option<serde_json::Value>) {
+    if dead {
+        discharge.backend = Some(Backend::Structural);
+        let msg = format!("`{name}` has probability 0 at every belief, so no evidence makes it the decision");
+        return (
+            Status::Refuted,
+            msg,
+            Some(json!({"scenario": name, "reason": "probability 0 at every reachable belief"})),
+        );
+    }
+    if !explorer.beam {
+        let msg =
+            format!("no trace within the horizon of {horizon} slice(s) decides `{name}` ({})", explorer.summary());
+        return (
+            Status::Refuted,
+            msg,
+            Some(json!({"scenario": name, "horizon": horizon, "search": explorer.summary()})),
+        );
+    }
+    let msg = format!("no witness found for `{name}` ({}); the search is not exhaustive", explorer.summary());
+    (Status::Unknown, msg, None)
+}
+
 /// One obligation per decision state.
 pub fn scenario_reachable(
     cx: &Cx<'_>,
@@ -109,32 +140,7 @@ pub fn scenario_reachable(
                     );
                     (Status::Proved, msg, None)
                 }
-                None if dead[s as usize] => {
-                    discharge.backend = Some(Backend::Structural);
-                    let msg =
-                        format!("`{name}` has probability 0 at every belief, so no evidence makes it the decision");
-                    (
-                        Status::Refuted,
-                        msg,
-                        Some(json!({"scenario": name, "reason": "probability 0 at every reachable belief"})),
-                    )
-                }
-                None if !explorer.beam => {
-                    let msg = format!(
-                        "no trace within the horizon of {horizon} slice(s) decides `{name}` ({})",
-                        explorer.summary()
-                    );
-                    (
-                        Status::Refuted,
-                        msg,
-                        Some(json!({"scenario": name, "horizon": horizon, "search": explorer.summary()})),
-                    )
-                }
-                None => {
-                    let msg =
-                        format!("no witness found for `{name}` ({}); the search is not exhaustive", explorer.summary());
-                    (Status::Unknown, msg, None)
-                }
+                None => unreached(name, dead[s as usize], explorer, horizon, &mut discharge),
             };
             Obligation {
                 id: format!("scenario_reachable:{name}"),
