@@ -169,7 +169,7 @@ enum Command {
     Build {
         /// The `.mission` file (it must check clean).
         spec: PathBuf,
-        /// The bundle (binary, little-endian; layout in ARCHITECTURE.md).
+        /// The bundle (binary, little-endian; layout in docs/FORMATS.md).
         #[arg(long, short)]
         output: Option<PathBuf>,
         /// Also (or only) write the bundle as a C header: a const array and the C API.
@@ -495,6 +495,8 @@ fn version_text() -> &'static str {
     &TEXT
 }
 
+// Kept whole (tests/architecture.rs, CLEARER_WHOLE): one arm per subcommand, each only
+// turning its arguments into a library call, so the command grammar reads in one place.
 fn main() -> ExitCode {
     // Rust ignores SIGPIPE, so a closed stdout becomes a panic in `println!`. Like other
     // Unix tools, a `sortie ... | head` should just end (killed by SIGPIPE, status 141).

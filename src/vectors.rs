@@ -16,7 +16,7 @@ use crate::compiled::fixed::{Q, Tracked};
 use crate::compiled::mission::{Decision, Mission, State};
 use crate::compiled::{ABSENT, Real};
 use crate::engine::sample::Sampler;
-use crate::model::Model;
+use crate::model::{Model, Network};
 use rand::{Rng, SeedableRng};
 use serde_json::{Value, json};
 use std::fmt::Write;
@@ -133,59 +133,19 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
     let observed = net.observed();
     let n_vars = net.vars.len();
     let (be, bq, bt) = (bytes_of::<f64>(model), bytes_of::<Q<N>>(model), bytes_of::<Tracked<N>>(model));
-    let mut exact = Slices::<f64>::new(&be).expect("built here");
-    let mut fixed = Slices::<Q<N>>::new(&bq).expect("built here");
-    let mut tracked = Slices::<Tracked<N>>::new(&bt).expect("built here");
-    let n_interface = exact.mission.ram().belief;
+    let mut cores = Cores::<N> {
+        net,
+        lean,
+        exact: Slices::new(&be).expect("built here"),
+        fixed: Slices::new(&bq).expect("built here"),
+        tracked: Slices::new(&bt).expect("built here"),
+        list: Vec::new(),
+    };
+    let n_interface = cores.exact.mission.ram().belief;
     let mut rng = rand::rngs::StdRng::seed_from_u64(2026);
-    // Evidence: none, each single observation, seeded full observations.
-    let mut evidences: Vec<(String, Vec<Option<u16>>)> = vec![("nothing observed".into(), vec![None; n_vars])];
-    for &v in &observed {
-        for s in 0..net.vars[v].states.len() {
-            let mut ev = vec![None; n_vars];
-            ev[v] = Some(s as u16);
-            evidences.push((format!("{}={}", net.vars[v].name, net.vars[v].states[s]), ev));
-        }
-    }
-    for k in 0..4 {
-        let mut ev = vec![None; n_vars];
-        for &v in &observed {
-            ev[v] = Some(rng.random_range(0..net.vars[v].states.len()) as u16);
-        }
-        evidences.push((format!("random full observation {k}"), ev));
-    }
-    // Beliefs: uniform, point masses on every fourth interface state, seeded random ones.
-    let q = |x: f64| Q::<N>::from_f64(x).to_f64();
-    let mut beliefs: Vec<(String, Vec<f64>)> = vec![("uniform".into(), vec![q(1.0 / n_interface as f64); n_interface])];
-    for i in (0..n_interface).step_by(4.max(n_interface / 8)) {
-        let mut b = vec![0.0; n_interface];
-        b[i] = 1.0;
-        beliefs.push((format!("point mass on interface state {i}"), b));
-    }
-    for k in 0..2 {
-        let w: Vec<f64> = (0..n_interface).map(|_| rng.random::<f64>()).collect();
-        let total: f64 = w.iter().sum();
-        beliefs.push((format!("random belief {k}"), w.iter().map(|x| q(x / total)).collect()));
-    }
-    let mut inputs: Vec<Input> = Vec::new();
-    for (what, ev) in &evidences {
-        inputs.push(Input {
-            kind: "initial",
-            source: format!("slice 0, {what}"),
-            evidence: ev.clone(),
-            belief: vec![0.0; n_interface],
-        });
-    }
-    for (bw, b) in &beliefs {
-        for (what, ev) in &evidences {
-            inputs.push(Input {
-                kind: "transition",
-                source: format!("{bw}, {what}"),
-                evidence: ev.clone(),
-                belief: b.clone(),
-            });
-        }
-    }
+    // The evidences draw from the generator first, then the beliefs: the order is the files'.
+    let evidences = evidences(net, &observed, &mut rng);
+    let beliefs = beliefs::<N>(n_interface, &mut rng);
     let mut out = Vectors {
         inputs: String::new(),
         outputs: String::new(),
@@ -195,68 +155,8 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
         max_bound: 0.0,
         unproved: 0,
     };
-    let mut list = Vec::new();
-    let mut emit = |input: &Input, out: &mut Vectors| -> Vec<f64> {
-        let t = u64::from(input.kind != "initial");
-        let qb: Vec<Q<N>> = input.belief.iter().map(|&x| Q::<N>::from_f64(x)).collect();
-        let tb: Vec<Tracked<N>> = input.belief.iter().map(|&x| Tracked { x, e: 0.0 }).collect();
-        let (de, pe, _) = exact.slice(t, &input.belief, &input.evidence);
-        let (dq, pq, bq) = fixed.slice(t, &qb, &input.evidence);
-        let (_, pt, _) = tracked.slice(t, &tb, &input.evidence);
-        let bound = pt.iter().map(|x| x.e).fold(0.0, f64::max);
-        let mut sorted = pe.clone();
-        sorted.sort_by(|a, b| b.total_cmp(a));
-        let margin = sorted.first().copied().unwrap_or(0.0) - sorted.get(1).copied().unwrap_or(0.0);
-        // An infinite or NaN bound proves nothing either.
-        let proved = margin.partial_cmp(&(2.0 * bound)) == Some(std::cmp::Ordering::Greater);
-        if lean {
-            out.count += 1;
-            out.unproved += usize::from(!proved);
-            return bq.iter().map(|x| x.to_f64()).collect();
-        }
-        let _ = write!(out.inputs, "{:08x}", t);
-        for e in &input.evidence {
-            let _ = write!(out.inputs, " {:08x}", e.map_or(ABSENT, u32::from));
-        }
-        for b in &qb {
-            let _ = write!(out.inputs, " {:08x}", b.0);
-        }
-        out.inputs.push('\n');
-        let _ = write!(out.outputs, "{:08x}", dq.p_evidence.0);
-        for x in bq.iter().chain(&pq) {
-            let _ = write!(out.outputs, " {:08x}", x.0);
-        }
-        let (dec, pl) = (dq.choice.scenario.map(usize::from), dq.choice.placement);
-        let _ = writeln!(out.outputs, " {:08x} {:08x} {:08x}", word(dec), word(pl), u32::from(dq.fail_safe));
-        let names = |ev: &[Option<u16>]| -> Value {
-            Value::Object(
-                ev.iter()
-                    .enumerate()
-                    .filter_map(|(v, s)| s.map(|s| (net.vars[v].name.clone(), json!(net.vars[v].states[s as usize]))))
-                    .collect(),
-            )
-        };
-        let side = |d: &Decision<f64>, post: &[f64]| json!({"p_evidence": d.p_evidence, "posterior": post, "decision": d.choice.scenario, "placement": d.choice.placement, "fail_safe": d.fail_safe});
-        let fixed_side = json!({
-            "p_evidence": dq.p_evidence.to_f64(), "posterior": pq.iter().map(|x| x.to_f64()).collect::<Vec<_>>(),
-            "decision": dq.choice.scenario, "placement": dq.choice.placement, "fail_safe": dq.fail_safe,
-        });
-        list.push(json!({
-            "kind": input.kind, "source": input.source, "evidence": names(&input.evidence), "belief": input.belief,
-            "exact": side(&de, &pe), "fixed": fixed_side,
-            "bound": if bound.is_finite() { json!(bound) } else { Value::Null }, "margin": margin,
-        }));
-        out.count += 1;
-        if !proved {
-            out.unproved += 1;
-        }
-        if bound.is_finite() {
-            out.max_bound = out.max_bound.max(bound);
-        }
-        bq.iter().map(|x| x.to_f64()).collect()
-    };
-    for input in &inputs {
-        emit(input, &mut out);
+    for input in &inputs(&evidences, &beliefs, n_interface) {
+        cores.emit(input, &mut out);
         if lean && out.unproved > 0 {
             return out;
         }
@@ -271,26 +171,174 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
             let kind = if t == 0 { "initial" } else { "transition" };
             let input =
                 Input { kind, source: format!("trace seed {seed} slice {t}"), evidence: ev, belief: belief.clone() };
-            belief = emit(&input, &mut out);
+            belief = cores.emit(&input, &mut out);
             if lean && out.unproved > 0 {
                 return out;
             }
         }
     }
-    if lean {
-        return out;
+    if !lean {
+        out.json = document::<N>(net, n_interface, cores.list);
     }
+    out
+}
+
+/// The evidence set: none, each single observation, seeded full observations.
+fn evidences(net: &Network, observed: &[usize], rng: &mut impl Rng) -> Vec<(String, Vec<Option<u16>>)> {
+    let n_vars = net.vars.len();
+    let mut evidences: Vec<(String, Vec<Option<u16>>)> = vec![("nothing observed".into(), vec![None; n_vars])];
+    for &v in observed {
+        for s in 0..net.vars[v].states.len() {
+            let mut ev = vec![None; n_vars];
+            ev[v] = Some(s as u16);
+            evidences.push((format!("{}={}", net.vars[v].name, net.vars[v].states[s]), ev));
+        }
+    }
+    for k in 0..4 {
+        let mut ev = vec![None; n_vars];
+        for &v in observed {
+            ev[v] = Some(rng.random_range(0..net.vars[v].states.len()) as u16);
+        }
+        evidences.push((format!("random full observation {k}"), ev));
+    }
+    evidences
+}
+
+/// The beliefs, each value on the Q1.N grid: uniform, point masses on every fourth
+/// interface state, seeded random ones.
+fn beliefs<const N: u32>(n_interface: usize, rng: &mut impl Rng) -> Vec<(String, Vec<f64>)> {
+    let q = |x: f64| Q::<N>::from_f64(x).to_f64();
+    let mut beliefs: Vec<(String, Vec<f64>)> = vec![("uniform".into(), vec![q(1.0 / n_interface as f64); n_interface])];
+    for i in (0..n_interface).step_by(4.max(n_interface / 8)) {
+        let mut b = vec![0.0; n_interface];
+        b[i] = 1.0;
+        beliefs.push((format!("point mass on interface state {i}"), b));
+    }
+    for k in 0..2 {
+        let w: Vec<f64> = (0..n_interface).map(|_| rng.random::<f64>()).collect();
+        let total: f64 = w.iter().sum();
+        beliefs.push((format!("random belief {k}"), w.iter().map(|x| q(x / total)).collect()));
+    }
+    beliefs
+}
+
+/// Slice 0 under each evidence, then every belief under every evidence.
+fn inputs(evidences: &[(String, Vec<Option<u16>>)], beliefs: &[(String, Vec<f64>)], n_interface: usize) -> Vec<Input> {
+    let initial = evidences.iter().map(|(what, ev)| Input {
+        kind: "initial",
+        source: format!("slice 0, {what}"),
+        evidence: ev.clone(),
+        belief: vec![0.0; n_interface],
+    });
+    let transitions = beliefs.iter().flat_map(|(bw, b)| {
+        evidences.iter().map(move |(what, ev)| Input {
+            kind: "transition",
+            source: format!("{bw}, {what}"),
+            evidence: ev.clone(),
+            belief: b.clone(),
+        })
+    });
+    initial.chain(transitions).collect()
+}
+
+/// The three cores a vector runs on (exact, fixed point, fixed point with its error
+/// tracked) and the JSON records so far.
+struct Cores<'a, const N: u32> {
+    net: &'a Network,
+    /// Count and prove only; write nothing.
+    lean: bool,
+    exact: Slices<'a, f64>,
+    fixed: Slices<'a, Q<N>>,
+    tracked: Slices<'a, Tracked<N>>,
+    list: Vec<Value>,
+}
+
+impl<const N: u32> Cores<'_, N> {
+    /// Runs `input` on the three cores, adds its lines and record to `out`, and returns the
+    /// fixed-point core's next belief.
+    fn emit(&mut self, input: &Input, out: &mut Vectors) -> Vec<f64> {
+        let t = u64::from(input.kind != "initial");
+        let qb: Vec<Q<N>> = input.belief.iter().map(|&x| Q::<N>::from_f64(x)).collect();
+        let tb: Vec<Tracked<N>> = input.belief.iter().map(|&x| Tracked { x, e: 0.0 }).collect();
+        let (de, pe, _) = self.exact.slice(t, &input.belief, &input.evidence);
+        let (dq, pq, bq) = self.fixed.slice(t, &qb, &input.evidence);
+        let (_, pt, _) = self.tracked.slice(t, &tb, &input.evidence);
+        let bound = pt.iter().map(|x| x.e).fold(0.0, f64::max);
+        let mut sorted = pe.clone();
+        sorted.sort_by(|a, b| b.total_cmp(a));
+        let margin = sorted.first().copied().unwrap_or(0.0) - sorted.get(1).copied().unwrap_or(0.0);
+        // An infinite or NaN bound proves nothing either.
+        let proved = margin.partial_cmp(&(2.0 * bound)) == Some(std::cmp::Ordering::Greater);
+        out.count += 1;
+        out.unproved += usize::from(!proved);
+        let next = bq.iter().map(|x| x.to_f64()).collect();
+        if self.lean {
+            return next;
+        }
+        write_words(out, t, input, &qb, (&dq, &pq, &bq));
+        let side = |d: &Decision<f64>, post: &[f64]| json!({"p_evidence": d.p_evidence, "posterior": post, "decision": d.choice.scenario, "placement": d.choice.placement, "fail_safe": d.fail_safe});
+        let fixed_side = json!({
+            "p_evidence": dq.p_evidence.to_f64(), "posterior": pq.iter().map(|x| x.to_f64()).collect::<Vec<_>>(),
+            "decision": dq.choice.scenario, "placement": dq.choice.placement, "fail_safe": dq.fail_safe,
+        });
+        self.list.push(json!({
+            "kind": input.kind, "source": input.source, "evidence": names(self.net, &input.evidence),
+            "belief": input.belief, "exact": side(&de, &pe), "fixed": fixed_side,
+            "bound": if bound.is_finite() { json!(bound) } else { Value::Null }, "margin": margin,
+        }));
+        if bound.is_finite() {
+            out.max_bound = out.max_bound.max(bound);
+        }
+        next
+    }
+}
+
+/// One vector's `inputs.hex` and `outputs.hex` lines.
+fn write_words<const N: u32>(
+    out: &mut Vectors,
+    t: u64,
+    input: &Input,
+    belief: &[Q<N>],
+    (d, posterior, next): (&Decision<Q<N>>, &[Q<N>], &[Q<N>]),
+) {
+    let _ = write!(out.inputs, "{:08x}", t);
+    for e in &input.evidence {
+        let _ = write!(out.inputs, " {:08x}", e.map_or(ABSENT, u32::from));
+    }
+    for b in belief {
+        let _ = write!(out.inputs, " {:08x}", b.0);
+    }
+    out.inputs.push('\n');
+    let _ = write!(out.outputs, "{:08x}", d.p_evidence.0);
+    for x in next.iter().chain(posterior) {
+        let _ = write!(out.outputs, " {:08x}", x.0);
+    }
+    let (dec, pl) = (d.choice.scenario.map(usize::from), d.choice.placement);
+    let _ = writeln!(out.outputs, " {:08x} {:08x} {:08x}", word(dec), word(pl), u32::from(d.fail_safe));
+}
+
+/// Evidence by name: `{variable: state}` for the observed ones.
+fn names(net: &Network, ev: &[Option<u16>]) -> Value {
+    Value::Object(
+        ev.iter()
+            .enumerate()
+            .filter_map(|(v, s)| s.map(|s| (net.vars[v].name.clone(), json!(net.vars[v].states[s as usize]))))
+            .collect(),
+    )
+}
+
+/// `vectors.json`: the counts, the names and the vectors' records.
+fn document<const N: u32>(net: &Network, n_interface: usize, list: Vec<Value>) -> String {
     let interface: Vec<&str> = net.interface().iter().map(|&v| net.vars[v].name.as_str()).collect();
     let scenarios = net.decision().map_or_else(Vec::new, |d| net.vars[d].states.clone());
     let doc = json!({
         "frac_bits": N,
-        "n_vars": n_vars, "n_interface": n_interface, "n_states": scenarios.len(),
+        "n_vars": net.vars.len(), "n_interface": n_interface, "n_states": scenarios.len(),
         "variables": net.vars.iter().map(|v| json!({"name": v.name, "states": v.states})).collect::<Vec<_>>(),
         "interface": interface, "scenarios": scenarios,
         "vectors": list,
     });
-    out.json = serde_json::to_string_pretty(&doc).expect("JSON") + "\n";
-    out
+    serde_json::to_string_pretty(&doc).expect("JSON") + "\n"
 }
 
 /// Whether every golden vector's decision in Q1.`frac_bits` is proved equal to the exact

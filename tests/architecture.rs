@@ -318,29 +318,9 @@ fn function_lengths() -> Vec<(String, usize)> {
     out
 }
 
-/// Long functions still to split (file and name): the list only shrinks. The goal is at
-/// most `LONG_ALLOWED` long functions, each kept whole with a comment saying why.
-const STILL_LONG: &[&str] = &[
-    "src/cli/fly.rs fly",
-    "src/vectors.rs generate_with",
-    "src/compiled/bundle.rs from_bytes",
-    "src/cli/learn.rs smooth",
-    "src/model/lower_net.rs cpt",
-    "src/learn/em.rs learn",
-    "src/model/lower_net.rs var",
-    "src/graph/svg.rs svg",
-    "src/fpga/schedule.rs plan_program",
-    "src/fpga/verilog.rs generate",
-    "src/main.rs main",
-    "src/model/lower.rs scenarios",
-    "src/obligations/decisions.rs su_on_failure",
-    "src/model/lower.rs model",
-    "src/flight/mod.rs slice",
-    "src/interop/export.rs to_xdsl",
-];
-
-/// The functions that are clearer whole, each with a comment at it saying why.
-const CLEARER_WHOLE: &[&str] = &[];
+/// The functions kept whole (file and name), at most `LONG_ALLOWED`, each with a
+/// `// Kept whole (tests/architecture.rs ...)` comment at it saying why.
+const CLEARER_WHOLE: &[&str] = &["src/main.rs main", "src/fpga/verilog.rs generate"];
 
 #[test]
 fn at_most_five_functions_are_long() {
@@ -353,14 +333,44 @@ fn at_most_five_functions_are_long() {
     };
     let fresh: Vec<String> = long
         .iter()
-        .filter(|(f, _)| !STILL_LONG.contains(&key(f).as_str()) && !CLEARER_WHOLE.contains(&key(f).as_str()))
+        .filter(|(f, _)| !CLEARER_WHOLE.contains(&key(f).as_str()))
         .map(|(f, n)| format!("{n:5} {f}"))
         .collect();
     assert!(fresh.is_empty(), "functions over {MAX_LINES} lines (split them):\n{}", fresh.join("\n"));
     let keys: Vec<String> = long.iter().map(|(f, _)| key(f)).collect();
-    let split: Vec<&&str> = STILL_LONG.iter().chain(CLEARER_WHOLE).filter(|k| !keys.contains(&k.to_string())).collect();
-    assert!(split.is_empty(), "no longer long; drop them from the lists: {split:?}");
+    let split: Vec<&&str> = CLEARER_WHOLE.iter().filter(|k| !keys.contains(&k.to_string())).collect();
+    assert!(split.is_empty(), "no longer long; drop them from CLEARER_WHOLE: {split:?}");
     assert!(CLEARER_WHOLE.len() <= LONG_ALLOWED);
+    // Each says why, just above its `fn` line (inside or after its doc comment).
+    for (f, _) in &long {
+        let (file, line) = f.split_once(' ').unwrap().0.rsplit_once(':').unwrap();
+        let text = std::fs::read_to_string(root().join(file)).unwrap();
+        let start: usize = line.parse().unwrap();
+        let near: Vec<&str> = text.lines().skip(start.saturating_sub(4)).take(12).collect();
+        assert!(
+            near.iter().any(|l| l.contains("// Kept whole (tests/architecture.rs")),
+            "{f}: no comment says why it is kept whole"
+        );
+    }
+}
+
+/// ARCHITECTURE.md stays short and draws the layers of `LAYERS`, in order.
+#[test]
+fn the_architecture_document_lists_the_layers() {
+    let doc = std::fs::read_to_string(root().join("ARCHITECTURE.md")).unwrap();
+    let words = doc.split_whitespace().count();
+    assert!(words < 2500, "ARCHITECTURE.md has {words} words; keep it under 2,500");
+    let section = doc.split("## Layers").nth(1).expect("a Layers section").split("\n## ").next().unwrap();
+    let listed: Vec<Vec<String>> = section
+        .lines()
+        .filter(|l| l.split_once(". ").is_some_and(|(n, _)| n.parse::<usize>().is_ok()))
+        .map(|l| {
+            let names = l.split_once(". ").unwrap().1.split(':').next().unwrap();
+            names.split(", ").map(|n| n.trim_matches('`').to_string()).collect()
+        })
+        .collect();
+    let layers: Vec<Vec<String>> = LAYERS.iter().map(|l| l.iter().map(|m| m.to_string()).collect()).collect();
+    assert_eq!(listed, layers, "ARCHITECTURE.md's layer list differs from LAYERS");
 }
 
 /// The test's own parts work: a circle is found, a chain is not.

@@ -6,6 +6,7 @@
 
 mod common;
 
+use approx::assert_abs_diff_eq;
 use serde_json::Value;
 
 fn replay() -> Vec<Value> {
@@ -112,21 +113,21 @@ fn the_placement_rests_on_levels_derived_from_the_task_figures() {
     let sw_hw = by_name("motion_detection=sw pose_estimation=hw");
     let (fig, x, lvl) = level(hw_sw, "temporal");
     assert_eq!((fig.as_str(), lvl.as_str()), ("headroom", "met"));
-    assert!((x - 50.0 / 35.0).abs() < 1e-12, "{x}");
+    assert_abs_diff_eq!(x, 50.0 / 35.0, epsilon = 1e-12);
     let (_, x, lvl) = level(sw_hw, "temporal");
     assert_eq!(lvl, "tight");
-    assert!((x - 50.0 / 78.0).abs() < 1e-12, "{x}");
+    assert_abs_diff_eq!(x, 50.0 / 78.0, epsilon = 1e-12);
     // Speed-up over all-SW: two cores run 78 ms and 252 ms side by side, plus the core's 42 ms.
     let (fig, x, lvl) = level(sw_hw, "gain");
     assert_eq!((fig.as_str(), lvl.as_str()), ("speedup", "high"));
-    assert!((x - 294.0 / 169.0).abs() < 1e-12, "{x}");
+    assert_abs_diff_eq!(x, 294.0 / 169.0, epsilon = 1e-12);
     let (_, x, lvl) = level(hw_sw, "gain");
     assert_eq!((x, lvl.as_str()), (1.0, "low"));
     // Both in fabric: 79 + 87 of the 244 BRAM18 the core leaves is the largest share.
     let both = by_name("motion_detection=hw pose_estimation=hw");
     let (fig, x, lvl) = level(both, "architecture");
     assert_eq!((fig.as_str(), lvl.as_str()), ("area", "strained"));
-    assert!((x - 166.0 / 244.0).abs() < 1e-12, "{x}");
+    assert_abs_diff_eq!(x, 166.0 / 244.0, epsilon = 1e-12);
     let (fig, x, lvl) = level(by_name("motion_detection=sw pose_estimation=sw"), "draw");
     assert_eq!((fig.as_str(), x, lvl.as_str()), ("energy", 300.0, "over"));
 

@@ -3,6 +3,7 @@
 
 mod common;
 
+use approx::assert_abs_diff_eq;
 use common::{scratch, sortie};
 use serde_json::Value;
 
@@ -168,7 +169,7 @@ fn a_task_figure_moves_the_derived_criterion_and_past_its_cut_the_placement() {
         let hw = &steps[0]["alternatives"][0];
         assert_eq!(hw["name"], "motion_detection=hw");
         let speedup = hw["derived"]["speedup"]["value"].as_f64().unwrap();
-        assert!((speedup - 78.0 / f64::from(hw_ms)).abs() < 1e-12, "{hw}");
+        assert_abs_diff_eq!(speedup, 78.0 / f64::from(hw_ms), epsilon = 1e-12);
         (
             hw["derived"]["speedup"]["level"].as_str().unwrap().to_string(),
             steps[0]["placement"]["motion_detection"].as_str().unwrap().to_string(),
@@ -197,8 +198,8 @@ fn a_criterion_can_depend_on_a_derived_subcriterion_through_its_cpt() {
     let alts = steps[0]["alternatives"].as_array().unwrap();
     // HW: fast = yes, so 0.6 * 0.9, and area high (utility 0); SW: 0.6 * 0.2 + 0.4 (area low).
     let eu = |k: usize| alts[k]["eu"].as_f64().unwrap();
-    assert!((eu(0) - 0.6 * 0.9).abs() < 1e-12, "{}", alts[0]);
-    assert!((eu(1) - (0.6 * 0.2 + 0.4)).abs() < 1e-12, "{}", alts[1]);
+    assert_abs_diff_eq!(eu(0), 0.6 * 0.9, epsilon = 1e-12);
+    assert_abs_diff_eq!(eu(1), 0.6 * 0.2 + 0.4, epsilon = 1e-12);
     assert_eq!(alts[0]["derived"]["fast"]["level"], "yes");
     assert_eq!(steps[0]["placement"]["motion_detection"], "hw");
 }
@@ -218,8 +219,8 @@ fn an_mcdm_without_a_decision_scores_generated_placements_by_their_figures() {
         steps[0]["placement"],
         serde_json::json!({"motion_detection": "sw", "pose_estimation": "hw", "region_labeling": "sw"})
     );
-    assert!((alts[2]["derived"]["speedup"]["value"].as_f64().unwrap() - 252.0 / 127.0).abs() < 1e-12);
-    assert!((alts[2]["derived"]["area"]["value"].as_f64().unwrap() - 87.0 / 280.0).abs() < 1e-12);
+    assert_abs_diff_eq!(alts[2]["derived"]["speedup"]["value"].as_f64().unwrap(), 252.0 / 127.0, epsilon = 1e-12);
+    assert_abs_diff_eq!(alts[2]["derived"]["area"]["value"].as_f64().unwrap(), 87.0 / 280.0, epsilon = 1e-12);
 }
 
 /// `--explain` prints each alternative's derived levels with the figure they came from.

@@ -7,6 +7,7 @@
 
 mod common;
 
+use approx::assert_abs_diff_eq;
 use sortie::bundle::build_as;
 use sortie::compiled::bundle::Bundle;
 use sortie::compiled::fixed::{Q, Tracked};
@@ -134,7 +135,7 @@ fn q_arithmetic_rounds_to_nearest() {
     assert_eq!(Q::<8>(2).div(Q::<8>(3)).0, 171); // 170.67
     assert_eq!(F::from_f64(1.0), F::one());
     assert_eq!(F::from_f64(-0.1), F::zero());
-    assert!((F::from_f64(0.3).to_f64() - 0.30078125).abs() < 1e-15);
+    assert_abs_diff_eq!(F::from_f64(0.3).to_f64(), 0.30078125, epsilon = 1e-15);
 }
 
 /// The range analysis' maxima (one pass per interface point mass, nothing observed) bound

@@ -7,6 +7,7 @@
 
 mod common;
 
+use approx::assert_abs_diff_eq;
 use serde_json::Value;
 use sortie::model::{Model, Reads, VarKind};
 use std::collections::BTreeSet;
@@ -456,11 +457,11 @@ fn a_slice_whose_measured_sw_time_passes_the_deadline_is_flagged() {
     let pose = fast.tasks.iter().find(|t| model.tasks[t.run.task].name == "pose_estimation").unwrap();
     assert_eq!(pose.wall, Duration::from_millis(1) * 21, "20 frames and the measure, one step each");
     // The slice: max(SW on 2 cores = 21 ms, HW declared 35 ms) + the decision core's 42 ms.
-    assert!((fast.measured_ms - 77.0).abs() < 1e-9, "{}", fast.measured_ms);
+    assert_abs_diff_eq!(fast.measured_ms, 77.0, epsilon = 1e-9);
     assert!(!fast.overrun);
     // At 50 ms a reading, pose estimation alone takes 1050 ms on a core: over the deadline.
     let slow = fly(Duration::from_millis(50), &mut dirs);
-    assert!((slow.measured_ms - (1050.0 + 42.0)).abs() < 1e-9, "{}", slow.measured_ms);
+    assert_abs_diff_eq!(slow.measured_ms, 1050.0 + 42.0, epsilon = 1e-9);
     assert!(slow.overrun);
 }
 

@@ -8,6 +8,7 @@
 
 mod common;
 
+use approx::assert_abs_diff_eq;
 use common::random::random_model;
 use common::{scratch, scratch_dir, sortie};
 use proptest::prelude::*;
@@ -430,7 +431,7 @@ fn a_genie_dynamic_network_filters_like_the_textbook() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let p = v["marginals"]["Rain"]["yes"].as_f64().unwrap();
-    assert!((p - 0.45 / 0.55).abs() < 1e-12, "{p}");
+    assert_abs_diff_eq!(p, 0.45 / 0.55, epsilon = 1e-12);
 }
 
 /// A hand-written influence diagram: the decision, the utility nodes and the MAU become
@@ -459,7 +460,7 @@ fn a_genie_influence_diagram_imports_to_weighted_criteria() {
         "Load=high",
     ]);
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
-    assert!((v["expected_utility"]["by_state"]["hw"].as_f64().unwrap() - 3.36).abs() < 1e-12, "{v}");
+    assert_abs_diff_eq!(v["expected_utility"]["by_state"]["hw"].as_f64().unwrap(), 3.36, epsilon = 1e-12);
 }
 
 /// Deterministic nodes become 0/1 rows; ids that are no identifiers are renamed, each
@@ -480,8 +481,8 @@ fn deterministic_nodes_and_foreign_names_import() {
     let post = e.query(&vec![None; nets.dbn.vars.len()]).unwrap();
     let degraded = post.marginals[nets.dbn.var_index("otherwise_").unwrap()][1];
     let agree = post.marginals[nets.dbn.var_index("_2nd_opinion").unwrap()][0];
-    assert!((degraded - (1.0 - 0.95 * 0.9)).abs() < 1e-12);
-    assert!((agree - (0.855 * 0.99 + 0.145 * 0.4)).abs() < 1e-12);
+    assert_abs_diff_eq!(degraded, 1.0 - 0.95 * 0.9, epsilon = 1e-12);
+    assert_abs_diff_eq!(agree, 0.855 * 0.99 + 0.145 * 0.4, epsilon = 1e-12);
 }
 
 #[test]

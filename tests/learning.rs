@@ -5,6 +5,7 @@
 
 mod common;
 
+use approx::assert_abs_diff_eq;
 use common::{scratch, sortie};
 use serde_json::Value;
 use sortie::engine::sample::Sampler;
@@ -567,5 +568,5 @@ fn learn_smooth_and_check_refuse_bad_arguments() {
     assert!(tables.iter().all(|t| t["variable"] != "health"), "{tables:?}");
     assert!(text.contains("ok: ok 0.995 failed 0.005"), "{text}");
     let failed = tables.iter().find(|t| t["variable"] == "hm_alarm" && t["parents"]["health"] == "failed").unwrap();
-    assert!((failed["distribution"]["on"].as_f64().unwrap() - 2.0 / 3.0).abs() < 1e-12, "{failed}");
+    assert_abs_diff_eq!(failed["distribution"]["on"].as_f64().unwrap(), 2.0 / 3.0, epsilon = 1e-12);
 }

@@ -5,6 +5,7 @@
 
 mod common;
 
+use approx::assert_abs_diff_eq;
 use common::{scratch, sortie};
 use serde_json::Value;
 use std::path::Path;
@@ -107,7 +108,7 @@ fn impossible_evidence_fails_safe_to_su_and_says_why() {
     assert!(steps[2]["log_likelihood"].is_null(), "the likelihood of an impossible trace is 0");
     // The belief moved on without the evidence: the failure is still known.
     assert!(steps[3]["posterior"]["Su"].as_f64().unwrap() > 0.99);
-    assert!((sum(&steps[3]["posterior"]) - 1.0).abs() <= 1e-12);
+    assert_abs_diff_eq!(sum(&steps[3]["posterior"]), 1.0, epsilon = 1e-12);
 }
 
 #[test]

@@ -5,6 +5,7 @@
 
 mod common;
 
+use approx::assert_abs_diff_eq;
 use sortie::infer::{DEFAULT_MAX_ENTRIES, PlanForm, StaticEngine};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -105,11 +106,11 @@ fn the_cli_refuses_it_with_the_estimate_and_a_raised_limit_admits_a_smaller_grid
     let o = common::sortie(&["infer", p, "--format", "json"]);
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert!((v["p_evidence"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    assert_abs_diff_eq!(v["p_evidence"].as_f64().unwrap(), 1.0, epsilon = 1e-12);
     let m = &v["marginals"]["g11_11"];
-    assert!((m["lo"].as_f64().unwrap() + m["hi"].as_f64().unwrap() - 1.0).abs() < 1e-12, "{m}");
+    assert_abs_diff_eq!(m["lo"].as_f64().unwrap() + m["hi"].as_f64().unwrap(), 1.0, epsilon = 1e-12);
     // Every variable but the corner has the row 0.3 / 0.7 whatever its parents.
-    assert!((m["lo"].as_f64().unwrap() - 0.3).abs() < 1e-12, "{m}");
+    assert_abs_diff_eq!(m["lo"].as_f64().unwrap(), 0.3, epsilon = 1e-12);
 }
 
 /// `sortie plan` builds the whole scalar circuit, so it checks the estimate first: a

@@ -3,6 +3,7 @@
 
 mod common;
 
+use approx::assert_abs_diff_eq;
 use common::sortie;
 use serde_json::Value;
 use std::path::PathBuf;
@@ -174,7 +175,7 @@ fn pose_stabilize_and_distance_answer_in_json() {
     assert!((t.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-9, "a unit translation: {t:?}");
     // Distance, paper eq. (1), from numbers and from two images of a disc that grows.
     let d = json(&sortie(&["vision", "distance", "--baseline", "10", "--x1", "80", "--x2", "100", "--format", "json"]));
-    assert!((d["distance_m"].as_f64().unwrap() - 50.0).abs() < 1e-9);
+    assert_abs_diff_eq!(d["distance_m"].as_f64().unwrap(), 50.0, epsilon = 1e-9);
     let disc = |r: f32, name: &str| {
         let img = image::GrayImage::from_fn(200, 200, |x, y| {
             let inside = (x as f32 - 100.0).powi(2) + (y as f32 - 100.0).powi(2) <= r * r;

@@ -6,6 +6,7 @@ use crate::report::Report;
 use crate::run::RunFormat;
 use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
+use sortie::engine::Step;
 use sortie::engine::trace::{Column, TraceReader};
 use sortie::flight::frames::{Directories, FrameDir};
 use sortie::flight::render::{Options as RenderOptions, render};
@@ -231,48 +232,15 @@ pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
     let model = crate::load(spec, opts.gate)?;
     let dirs = directories(&model, &opts.cameras)?;
     if let Some(plot) = &opts.plot {
-        crate::plot::check_extension(plot)?;
-        // Not over the spec, the sources or any frame: a plot inside a camera folder
-        // would replace a frame.
-        let mut inputs: Vec<&Path> = vec![spec];
-        inputs.extend(opts.sources.as_deref());
-        inputs.extend(dirs.iter().flatten().map(|d| d.dir()));
-        crate::files::check_output(plot, &inputs)?;
+        check_plot(spec, opts, plot, &dirs)?;
     }
     let mut flight = Flight::new(&model).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
     let rows = match &opts.sources {
         Some(p) => Some(sources(&model, &flight, p)?),
         None => None,
     };
-    for (c, cam) in model.cameras.iter().enumerate() {
-        if dirs[c].is_none() && model.scenarios.iter().any(|s| s.runs.iter().any(|r| r.camera == Some(CameraId(c)))) {
-            eprintln!(
-                "warning: no --camera {}=DIR: the tasks on it see no frames and their sensors stay unobserved",
-                cam.name
-            );
-        }
-    }
-    // The frames give the length only where they are dense enough to mean it: one stray
-    // `frame999999999999999999.png` must not set a flight of 10^17 slices.
-    let mut from_frames = None;
-    for (cam, d) in model.cameras.iter().zip(&dirs) {
-        let Some(d) = d else { continue };
-        if d.last > FRAMES_PER_PRESENT * d.count + 1000 {
-            bail!(
-                "{}: the highest frame number is {} but the folder holds {} frame(s); pass --slices N to fly that \
-                 far through the gaps",
-                d.path(d.last).display(),
-                d.last,
-                d.count
-            );
-        }
-        from_frames = from_frames.max(Some(d.last / cam.frames_per_slice as u64 + 1));
-    }
-    let slices = opts
-        .slices
-        .or(rows.as_ref().map(|r| r.len() as u64))
-        .or(from_frames)
-        .ok_or_else(|| anyhow!("nothing gives the flight's length: pass --camera, --sources or --slices"))?;
+    warn_unwatched(&model, &dirs);
+    let slices = flight_length(&model, opts, rows.as_ref().map(Vec::len), &dirs)?;
     let d = model.dbn.decision().ok_or_else(|| anyhow!("the network has no decision variable"))?;
     let report = Report::new(&model, d);
     let states = &model.dbn.vars[d].states;
@@ -281,120 +249,25 @@ pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let (n_dbn, n_mcdm) = (model.dbn.vars.len(), model.mcdm.as_ref().map_or(0, |m| m.vars.len()));
     let (none, mcdm_none) = (vec![None; n_dbn], vec![None; n_mcdm]);
-    let mut totals: Vec<TaskTotals> = Vec::new();
-    let (mut problems, mut overruns, mut vision_ms, mut decision_ms) = (0u64, 0u64, 0.0, 0.0);
+    let mut summary = Summary::new(slices);
     let mut history = Vec::new();
-    match opts.format {
-        RunFormat::Json => write!(out, "{{\"steps\": [")?,
-        RunFormat::Csv => {
-            let mut head = Vec::new();
-            report.begin(&mut head, RunFormat::Csv)?;
-            let head = String::from_utf8(head)?;
-            writeln!(out, "{},flown,ran,vision_ms,decision_ms,measured_ms,overrun", head.trim_end())?;
-        }
-        RunFormat::Text => {}
-    }
+    write_head(&mut out, &report, opts.format)?;
     if rows.as_ref().is_some_and(|r| (r.len() as u64) < slices) {
         eprintln!("warning: the sources end before slice {slices}: later slices observe no source");
     }
     for t in 0..slices {
         let (ev, mcdm_ev) = rows.as_ref().and_then(|r| r.get(t as usize)).map_or((&none, &mcdm_none), |(a, b)| (a, b));
         let r = flight.slice(&mut frames, ev, mcdm_ev, &mut clock).map_err(|e| anyhow!("t={t}: {e}"))?;
+        summary.tally(&model, t, &r);
         let step = flight.last();
-        for task in &r.tasks {
-            if let Some(p) = &task.problem {
-                problems += 1;
-                eprintln!("warning: t={t}: {}: {p}; its sensors are unobserved", run_name(&model, task));
-            }
-            let name = &model.tasks[task.run.task].name;
-            let site = task.run.site.name();
-            let k = match totals.iter().position(|x| x.task == *name && x.site == site) {
-                Some(k) => k,
-                None => {
-                    let declared_sw = model.tasks[task.run.task]
-                        .sw
-                        .as_ref()
-                        .and_then(|i| i.latency_ms.as_ref())
-                        .map(|l| to_f64(&l.value));
-                    totals.push(TaskTotals {
-                        task: name.clone(),
-                        site,
-                        declared_ms: task.declared_ms,
-                        declared_sw_ms: declared_sw,
-                        ..TaskTotals::default()
-                    });
-                    totals.len() - 1
-                }
-            };
-            totals[k].runs += 1;
-            if task.problem.is_some() {
-                totals[k].failed += 1;
-            } else {
-                totals[k].walls_ms.push(ms(task.wall));
-            }
-            vision_ms += ms(task.wall);
-        }
-        decision_ms += ms(r.decision_wall);
-        overruns += r.overrun as u64;
         let fallback = flight.engine().decider().and_then(|dec| dec.fallback_reason(&step.choice));
         if opts.plot.is_some() {
             history.push(report.record(&step));
         }
-        let flown = r.flown.map(|k| states[k as usize].as_str());
-        match opts.format {
-            RunFormat::Text => {
-                if opts.explain {
-                    report.explain(&mut out, &step, fallback.as_deref())?;
-                } else {
-                    report.line(&mut out, &step, fallback.as_deref())?;
-                }
-                text_tasks(&mut out, &model, &r)?;
-            }
-            RunFormat::Json => {
-                write!(out, "{}\n  ", if t == 0 { "" } else { "," })?;
-                let slice = FlySlice {
-                    step: report.json(&step, fallback.as_deref(), None),
-                    flown,
-                    tasks: task_json(&model, &r),
-                    vision_ms: r.tasks.iter().map(|x| ms(x.wall)).sum(),
-                    decision_ms: ms(r.decision_wall),
-                    measured_ms: r.measured_ms,
-                    overrun: r.overrun,
-                };
-                serde_json::to_writer(&mut out, &slice)?;
-            }
-            RunFormat::Csv => {
-                let mut row = Vec::new();
-                report.csv(&mut row, &step)?;
-                let ran: Vec<String> = r.tasks.iter().map(|x| run_name(&model, x)).collect();
-                writeln!(
-                    out,
-                    "{},{},{},{:.3},{:.3},{:.3},{}",
-                    String::from_utf8(row)?.trim_end(),
-                    flown.unwrap_or(""),
-                    ran.join(";"),
-                    r.tasks.iter().map(|x| ms(x.wall)).sum::<f64>(),
-                    ms(r.decision_wall),
-                    r.measured_ms,
-                    r.overrun
-                )?;
-            }
-        }
+        let slice = Slice { t, report: &r, step: &step, fallback: fallback.as_deref() };
+        write_slice(&mut out, &model, &report, opts, &slice)?;
     }
-    for x in &mut totals {
-        x.median_ms = median(&mut x.walls_ms);
-        x.ratio_to_declared_sw = x.declared_sw_ms.filter(|&d| d > 0.0).map(|d| x.median_ms / d);
-    }
-    let summary = Summary {
-        slices,
-        frame_problems: problems,
-        overruns,
-        vision_ms,
-        decision_ms,
-        peak_rss_mb: peak_rss_mb(),
-        machine: "measured times are this machine's (SW code for every placement; no accelerator here); declared times are the spec's, for the board",
-        tasks: totals,
-    };
+    summary.finish();
     match opts.format {
         RunFormat::Json => {
             write!(out, "\n], \"summary\": ")?;
@@ -409,6 +282,185 @@ pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
         crate::plot::draw(plot, states, &history)?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The plot is not written over the spec, the sources or any frame: a plot inside a camera
+/// folder would replace a frame.
+fn check_plot(spec: &Path, opts: &FlyOptions, plot: &Path, dirs: &[Option<FrameDir>]) -> Result<()> {
+    crate::plot::check_extension(plot)?;
+    let mut inputs: Vec<&Path> = vec![spec];
+    inputs.extend(opts.sources.as_deref());
+    inputs.extend(dirs.iter().flatten().map(|d| d.dir()));
+    crate::files::check_output(plot, &inputs)
+}
+
+/// A camera some task watches but no `--camera` names: its tasks' sensors stay unobserved.
+fn warn_unwatched(model: &Model, dirs: &[Option<FrameDir>]) {
+    for (c, cam) in model.cameras.iter().enumerate() {
+        if dirs[c].is_none() && model.scenarios.iter().any(|s| s.runs.iter().any(|r| r.camera == Some(CameraId(c)))) {
+            eprintln!(
+                "warning: no --camera {}=DIR: the tasks on it see no frames and their sensors stay unobserved",
+                cam.name
+            );
+        }
+    }
+}
+
+/// The number of slices: `--slices`, else the sources' rows, else the frames'.
+fn flight_length(model: &Model, opts: &FlyOptions, rows: Option<usize>, dirs: &[Option<FrameDir>]) -> Result<u64> {
+    // The frames give the length only where they are dense enough to mean it: one stray
+    // `frame999999999999999999.png` must not set a flight of 10^17 slices.
+    let mut from_frames = None;
+    for (cam, d) in model.cameras.iter().zip(dirs) {
+        let Some(d) = d else { continue };
+        if d.last > FRAMES_PER_PRESENT * d.count + 1000 {
+            bail!(
+                "{}: the highest frame number is {} but the folder holds {} frame(s); pass --slices N to fly that \
+                 far through the gaps",
+                d.path(d.last).display(),
+                d.last,
+                d.count
+            );
+        }
+        from_frames = from_frames.max(Some(d.last / cam.frames_per_slice as u64 + 1));
+    }
+    opts.slices
+        .or(rows.map(|r| r as u64))
+        .or(from_frames)
+        .ok_or_else(|| anyhow!("nothing gives the flight's length: pass --camera, --sources or --slices"))
+}
+
+/// What comes before the first slice: JSON's opening, CSV's header.
+fn write_head(out: &mut impl Write, report: &Report, format: RunFormat) -> Result<()> {
+    match format {
+        RunFormat::Json => write!(out, "{{\"steps\": [")?,
+        RunFormat::Csv => {
+            let mut head = Vec::new();
+            report.begin(&mut head, RunFormat::Csv)?;
+            let head = String::from_utf8(head)?;
+            writeln!(out, "{},flown,ran,vision_ms,decision_ms,measured_ms,overrun", head.trim_end())?;
+        }
+        RunFormat::Text => {}
+    }
+    Ok(())
+}
+
+/// One flown slice, as `write_slice` prints it.
+struct Slice<'a> {
+    t: u64,
+    report: &'a SliceReport,
+    step: &'a Step<'a>,
+    fallback: Option<&'a str>,
+}
+
+fn write_slice(out: &mut impl Write, model: &Model, report: &Report, opts: &FlyOptions, s: &Slice) -> Result<()> {
+    let (r, step) = (s.report, s.step);
+    let d = model.dbn.decision().expect("fly found the decision variable");
+    let flown = r.flown.map(|k| model.dbn.vars[d].states[k as usize].as_str());
+    match opts.format {
+        RunFormat::Text => {
+            if opts.explain {
+                report.explain(out, step, s.fallback)?;
+            } else {
+                report.line(out, step, s.fallback)?;
+            }
+            text_tasks(out, model, r)?;
+        }
+        RunFormat::Json => {
+            write!(out, "{}\n  ", if s.t == 0 { "" } else { "," })?;
+            let slice = FlySlice {
+                step: report.json(step, s.fallback, None),
+                flown,
+                tasks: task_json(model, r),
+                vision_ms: r.tasks.iter().map(|x| ms(x.wall)).sum(),
+                decision_ms: ms(r.decision_wall),
+                measured_ms: r.measured_ms,
+                overrun: r.overrun,
+            };
+            serde_json::to_writer(&mut *out, &slice)?;
+        }
+        RunFormat::Csv => {
+            let mut row = Vec::new();
+            report.csv(&mut row, step)?;
+            let ran: Vec<String> = r.tasks.iter().map(|x| run_name(model, x)).collect();
+            writeln!(
+                out,
+                "{},{},{},{:.3},{:.3},{:.3},{}",
+                String::from_utf8(row)?.trim_end(),
+                flown.unwrap_or(""),
+                ran.join(";"),
+                r.tasks.iter().map(|x| ms(x.wall)).sum::<f64>(),
+                ms(r.decision_wall),
+                r.measured_ms,
+                r.overrun
+            )?;
+        }
+    }
+    Ok(())
+}
+
+impl Summary {
+    fn new(slices: u64) -> Self {
+        Summary {
+            slices,
+            frame_problems: 0,
+            overruns: 0,
+            vision_ms: 0.0,
+            decision_ms: 0.0,
+            peak_rss_mb: None,
+            machine: "measured times are this machine's (SW code for every placement; no accelerator here); declared times are the spec's, for the board",
+            tasks: Vec::new(),
+        }
+    }
+
+    /// Adds slice `t`'s task runs and times (and warns of its frame problems).
+    fn tally(&mut self, model: &Model, t: u64, r: &SliceReport) {
+        for task in &r.tasks {
+            if let Some(p) = &task.problem {
+                self.frame_problems += 1;
+                eprintln!("warning: t={t}: {}: {p}; its sensors are unobserved", run_name(model, task));
+            }
+            let name = &model.tasks[task.run.task].name;
+            let site = task.run.site.name();
+            let k = match self.tasks.iter().position(|x| x.task == *name && x.site == site) {
+                Some(k) => k,
+                None => {
+                    let declared_sw = model.tasks[task.run.task]
+                        .sw
+                        .as_ref()
+                        .and_then(|i| i.latency_ms.as_ref())
+                        .map(|l| to_f64(&l.value));
+                    self.tasks.push(TaskTotals {
+                        task: name.clone(),
+                        site,
+                        declared_ms: task.declared_ms,
+                        declared_sw_ms: declared_sw,
+                        ..TaskTotals::default()
+                    });
+                    self.tasks.len() - 1
+                }
+            };
+            let totals = &mut self.tasks[k];
+            totals.runs += 1;
+            if task.problem.is_some() {
+                totals.failed += 1;
+            } else {
+                totals.walls_ms.push(ms(task.wall));
+            }
+            self.vision_ms += ms(task.wall);
+        }
+        self.decision_ms += ms(r.decision_wall);
+        self.overruns += r.overrun as u64;
+    }
+
+    /// The medians, ratios and peak memory, once the flight is over.
+    fn finish(&mut self) {
+        for x in &mut self.tasks {
+            x.median_ms = median(&mut x.walls_ms);
+            x.ratio_to_declared_sw = x.declared_sw_ms.filter(|&d| d > 0.0).map(|d| x.median_ms / d);
+        }
+        self.peak_rss_mb = peak_rss_mb();
+    }
 }
 
 fn text_summary(out: &mut impl Write, s: &Summary) -> Result<()> {

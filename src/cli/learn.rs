@@ -4,9 +4,9 @@
 use crate::run::RunFormat;
 use anyhow::{Context, Result, anyhow, bail};
 use sortie::interop::FileKind;
-use sortie::learn::data::Data;
+use sortie::learn::data::{Data, Flight};
 use sortie::learn::em::{self, LearnError, Options, Prior};
-use sortie::learn::smooth::Smoother;
+use sortie::learn::smooth::{Smoothed, Smoother};
 use sortie::model::{Network, SpanTable};
 use sortie::spec::codes;
 use sortie::spec::diag::Diagnostic;
@@ -323,90 +323,13 @@ pub fn smooth(a: &SmoothArgs<'_>) -> Result<ExitCode> {
         let smoothed = smoother.smooth(&flight.evidence).map_err(|e| impossible(fi, e.t))?;
         let best =
             if viterbi { Some(smoother.viterbi(&flight.evidence).map_err(|e| impossible(fi, e.t))?) } else { None };
-        let marginal = |t: usize, v: usize| {
-            let start = t * per + offsets[v] as usize;
-            &smoothed.marginals[start..start + net.vars[v].states.len()]
-        };
-        let memory = if smoothed.checkpointed { "checkpointed" } else { "stored" };
+        let h = History { net, per, offsets: &offsets, smoothed: &smoothed, best: best.as_ref(), len: flight.len() };
         match format {
-            RunFormat::Text => {
-                for t in 0..flight.len() {
-                    let ev = flight.slice(t, n);
-                    write!(out, "t={t}")?;
-                    for v in (0..n).filter(|&v| ev[v].is_none()) {
-                        let var = &net.vars[v];
-                        let cells: Vec<String> =
-                            var.states.iter().zip(marginal(t, v)).map(|(s, p)| format!("{s} {p:.4}")).collect();
-                        write!(out, "  {}: {}", var.name, cells.join(" "))?;
-                    }
-                    if let Some((states, _)) = &best {
-                        let cells: Vec<String> = (0..n)
-                            .filter(|&v| ev[v].is_none())
-                            .map(|v| format!("{}={}", net.vars[v].name, net.vars[v].states[states[t * n + v] as usize]))
-                            .collect();
-                        write!(out, "  | most probable: {}", cells.join(" "))?;
-                    }
-                    writeln!(out)?;
-                }
-                write!(out, "flight {fi}: {} slices, log-likelihood {:.6}", flight.len(), smoothed.log_likelihood)?;
-                if let Some((_, lp)) = &best {
-                    write!(out, ", most probable history ln P = {lp:.6}")?;
-                }
-                writeln!(out, " (forward beliefs {memory})")?;
-            }
-            RunFormat::Csv => {
-                for t in 0..flight.len() {
-                    for v in 0..n {
-                        for (s, p) in marginal(t, v).iter().enumerate() {
-                            write!(out, "{fi},{t},{},{},{p}", net.vars[v].name, net.vars[v].states[s])?;
-                            if let Some((states, _)) = &best {
-                                write!(out, ",{}", u8::from(states[t * n + v] as usize == s))?;
-                            }
-                            writeln!(out)?;
-                        }
-                    }
-                }
-            }
+            RunFormat::Text => h.text(&mut out, fi, |t| flight.slice(t, n))?,
+            RunFormat::Csv => h.csv(&mut out, fi)?,
             RunFormat::Json => {
-                let slices: Vec<serde_json::Value> = (0..flight.len())
-                    .map(|t| {
-                        let marginals: serde_json::Map<String, serde_json::Value> = (0..n)
-                            .map(|v| {
-                                let var = &net.vars[v];
-                                let m = var
-                                    .states
-                                    .iter()
-                                    .zip(marginal(t, v))
-                                    .map(|(s, &p)| (s.clone(), p.into()))
-                                    .collect();
-                                (var.name.clone(), serde_json::Value::Object(m))
-                            })
-                            .collect();
-                        let mut slice = serde_json::json!({ "t": t, "marginals": marginals });
-                        if let Some((states, _)) = &best {
-                            let path: serde_json::Map<String, serde_json::Value> = (0..n)
-                                .map(|v| {
-                                    (
-                                        net.vars[v].name.clone(),
-                                        net.vars[v].states[states[t * n + v] as usize].clone().into(),
-                                    )
-                                })
-                                .collect();
-                            slice["most_probable"] = serde_json::Value::Object(path);
-                        }
-                        slice
-                    })
-                    .collect();
-                let mut f = serde_json::json!({
-                    "slices": slices,
-                    "log_likelihood": smoothed.log_likelihood,
-                    "memory": memory,
-                });
-                if let Some((_, lp)) = &best {
-                    f["most_probable_log_probability"] = (*lp).into();
-                }
                 write!(out, "{}\n  ", if fi == 0 { "" } else { "," })?;
-                serde_json::to_writer(&mut out, &f)?;
+                serde_json::to_writer(&mut out, &h.json())?;
             }
         }
     }
@@ -415,17 +338,145 @@ pub fn smooth(a: &SmoothArgs<'_>) -> Result<ExitCode> {
     }
     if let (Some(path), Some(v), Some(flight)) = (a.plot, plotted, data.flights.first()) {
         let smoothed = smoother.smooth(&flight.evidence).map_err(|e| impossible(0, e.t))?;
-        let mut engine = sortie::engine::Engine::for_network(net, u64::MAX).map_err(|e| anyhow!("{e}"))?;
-        let (start, k) = (offsets[v] as usize, net.vars[v].states.len());
-        let mut filtered = Vec::new();
-        let mut smooth_rows = Vec::new();
-        for t in 0..flight.len() {
-            engine.step(flight.slice(t, n)).map_err(|e| anyhow!("slice {t}: {e}"))?;
-            filtered.push(engine.marginal(v).to_vec());
-            smooth_rows.push(smoothed.marginals[t * per + start..t * per + start + k].to_vec());
-        }
-        crate::plot::draw_smoothed(path, &net.vars[v].name, &net.vars[v].states, &smooth_rows, &filtered)?;
+        plot_smoothed(path, net, v, flight, &smoothed, (per, &offsets))?;
     }
     out.flush().context("cannot write to stdout")?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// The filtered and smoothed marginals of variable `v` over the first flight, drawn.
+fn plot_smoothed(
+    path: &Path,
+    net: &Network,
+    v: usize,
+    flight: &Flight,
+    smoothed: &Smoothed,
+    (per, offsets): (usize, &[u32]),
+) -> Result<()> {
+    let n = net.vars.len();
+    let mut engine = sortie::engine::Engine::for_network(net, u64::MAX).map_err(|e| anyhow!("{e}"))?;
+    let (start, k) = (offsets[v] as usize, net.vars[v].states.len());
+    let mut filtered = Vec::new();
+    let mut smooth_rows = Vec::new();
+    for t in 0..flight.len() {
+        engine.step(flight.slice(t, n)).map_err(|e| anyhow!("slice {t}: {e}"))?;
+        filtered.push(engine.marginal(v).to_vec());
+        smooth_rows.push(smoothed.marginals[t * per + start..t * per + start + k].to_vec());
+    }
+    crate::plot::draw_smoothed(path, &net.vars[v].name, &net.vars[v].states, &smooth_rows, &filtered)
+}
+
+/// One flight's smoothing, as `smooth` prints it.
+struct History<'a> {
+    net: &'a Network,
+    /// Indicators per slice in `smoothed.marginals`.
+    per: usize,
+    offsets: &'a [u32],
+    smoothed: &'a Smoothed,
+    /// The most probable history (slice-major states) and its ln P, with `--viterbi`.
+    best: Option<&'a (Vec<u16>, f64)>,
+    len: usize,
+}
+
+impl History<'_> {
+    fn marginal(&self, t: usize, v: usize) -> &[f64] {
+        let start = t * self.per + self.offsets[v] as usize;
+        &self.smoothed.marginals[start..start + self.net.vars[v].states.len()]
+    }
+
+    /// The most probable history's state of `v` at `t`.
+    fn best_state(&self, t: usize, v: usize) -> Option<usize> {
+        self.best.map(|(states, _)| states[t * self.net.vars.len() + v] as usize)
+    }
+
+    fn memory(&self) -> &'static str {
+        if self.smoothed.checkpointed { "checkpointed" } else { "stored" }
+    }
+
+    /// Per slice the hidden variables' marginals (and the most probable states), then the
+    /// flight's line.
+    fn text<'e>(&self, out: &mut impl Write, fi: usize, slice: impl Fn(usize) -> &'e [Option<u16>]) -> Result<()> {
+        let net = self.net;
+        let n = net.vars.len();
+        for t in 0..self.len {
+            let ev = slice(t);
+            write!(out, "t={t}")?;
+            for v in (0..n).filter(|&v| ev[v].is_none()) {
+                let var = &net.vars[v];
+                let cells: Vec<String> =
+                    var.states.iter().zip(self.marginal(t, v)).map(|(s, p)| format!("{s} {p:.4}")).collect();
+                write!(out, "  {}: {}", var.name, cells.join(" "))?;
+            }
+            if self.best.is_some() {
+                let cells: Vec<String> = (0..n)
+                    .filter(|&v| ev[v].is_none())
+                    .filter_map(|v| {
+                        self.best_state(t, v).map(|s| format!("{}={}", net.vars[v].name, net.vars[v].states[s]))
+                    })
+                    .collect();
+                write!(out, "  | most probable: {}", cells.join(" "))?;
+            }
+            writeln!(out)?;
+        }
+        write!(out, "flight {fi}: {} slices, log-likelihood {:.6}", self.len, self.smoothed.log_likelihood)?;
+        if let Some((_, lp)) = self.best {
+            write!(out, ", most probable history ln P = {lp:.6}")?;
+        }
+        writeln!(out, " (forward beliefs {})", self.memory())?;
+        Ok(())
+    }
+
+    /// One row per slice, variable and state.
+    fn csv(&self, out: &mut impl Write, fi: usize) -> Result<()> {
+        let net = self.net;
+        for t in 0..self.len {
+            for v in 0..net.vars.len() {
+                for (s, p) in self.marginal(t, v).iter().enumerate() {
+                    write!(out, "{fi},{t},{},{},{p}", net.vars[v].name, net.vars[v].states[s])?;
+                    if let Some(b) = self.best_state(t, v) {
+                        write!(out, ",{}", u8::from(b == s))?;
+                    }
+                    writeln!(out)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn json(&self) -> serde_json::Value {
+        let net = self.net;
+        let n = net.vars.len();
+        let slices: Vec<serde_json::Value> = (0..self.len)
+            .map(|t| {
+                let marginals: serde_json::Map<String, serde_json::Value> = (0..n)
+                    .map(|v| {
+                        let var = &net.vars[v];
+                        let m =
+                            var.states.iter().zip(self.marginal(t, v)).map(|(s, &p)| (s.clone(), p.into())).collect();
+                        (var.name.clone(), serde_json::Value::Object(m))
+                    })
+                    .collect();
+                let mut slice = serde_json::json!({ "t": t, "marginals": marginals });
+                if self.best.is_some() {
+                    let path: serde_json::Map<String, serde_json::Value> = (0..n)
+                        .filter_map(|v| {
+                            self.best_state(t, v)
+                                .map(|s| (net.vars[v].name.clone(), net.vars[v].states[s].clone().into()))
+                        })
+                        .collect();
+                    slice["most_probable"] = serde_json::Value::Object(path);
+                }
+                slice
+            })
+            .collect();
+        let mut f = serde_json::json!({
+            "slices": slices,
+            "log_likelihood": self.smoothed.log_likelihood,
+            "memory": self.memory(),
+        });
+        if let Some((_, lp)) = self.best {
+            f["most_probable_log_probability"] = (*lp).into();
+        }
+        f
+    }
 }

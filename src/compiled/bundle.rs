@@ -447,9 +447,91 @@ struct PlanSections {
     root: Scalar,
 }
 
+const INITIAL_PLAN: PlanSections = PlanSections {
+    nodes: Section::InitialNodes,
+    params: Section::InitialParams,
+    outputs: Section::InitialOutputs,
+    indicator_node: Section::InitialIndicatorNode,
+    root: Scalar::InitialRoot,
+};
+
+const TRANSITION_PLAN: PlanSections = PlanSections {
+    nodes: Section::TransitionNodes,
+    params: Section::TransitionParams,
+    outputs: Section::TransitionOutputs,
+    indicator_node: Section::TransitionIndicatorNode,
+    root: Scalar::TransitionRoot,
+};
+
 impl<'a, T: Real + AnyBitPattern> Bundle<'a, T> {
     /// Validates `bytes` and borrows the mission from them.
     pub fn from_bytes(bytes: &'a [u8]) -> Result<Bundle<'a, T>, BundleError> {
+        Self::header(bytes)?;
+        let sections = Self::directory(bytes)?;
+        let stored = word(bytes, 20)?;
+        let computed = checksum(bytes);
+        if stored != computed {
+            return err(20, Problem::Checksum { stored, computed });
+        }
+        let r = Reader { bytes, sections };
+        let (scalar_off, scalars) = r.exact::<u32>(Section::Scalars, N_SCALARS)?;
+        let sc = |k: Scalar| scalars[k as usize];
+        let at = |k: Scalar| scalar_off + 4 * k as usize;
+        let (n_vars, n_ind, n_interface) =
+            (sc(Scalar::Vars) as usize, sc(Scalar::Indicators) as usize, sc(Scalar::Interface) as usize);
+        let indicator_offset = Self::indicator_offsets(&r, n_vars, n_ind)?;
+        if n_vars == 0 && n_ind != 0 {
+            return err(at(Scalar::Indicators), Problem::Shape);
+        }
+        let initial = Self::plan(&r, &INITIAL_PLAN, scalars, scalar_off, indicator_offset, 0)?;
+        let n_belief = sc(Scalar::TransitionBelief);
+        if !(n_belief as usize == n_interface || (n_belief == 0 && n_interface == 1)) {
+            return err(at(Scalar::TransitionBelief), Problem::Shape);
+        }
+        let transition = Self::plan(&r, &TRANSITION_PLAN, scalars, scalar_off, indicator_offset, n_belief)?;
+        for (p, s) in [(&initial, Section::InitialOutputs), (&transition, Section::TransitionOutputs)] {
+            if p.outputs.len() != n_interface || n_interface == 0 {
+                return err(sections[s as usize].0, Problem::SectionLength(s));
+            }
+        }
+        let flag = sc(Scalar::Flags);
+        if flag & !(flags::PREDICTION | flags::SCENARIOS | flags::PLACEMENT) != 0 {
+            return err(at(Scalar::Flags), Problem::Shape);
+        }
+        let has = |f: u32| flag & f != 0;
+        let n_states = sc(Scalar::States) as usize;
+        let scenarios = if has(flags::SCENARIOS) {
+            Some(Self::scenarios(&r, scalars, scalar_off, indicator_offset, has(flags::PLACEMENT))?)
+        } else if has(flags::PLACEMENT) || has(flags::PREDICTION) {
+            return err(at(Scalar::Flags), Problem::Shape);
+        } else {
+            None
+        };
+        let prediction = if has(flags::PREDICTION) {
+            let n = n_states
+                .checked_mul(n_interface)
+                .ok_or(BundleError { offset: at(Scalar::States), problem: Problem::Shape })?;
+            let (p_off, matrix) = r.exact::<T>(Section::Prediction, n)?;
+            probabilities(p_off, matrix, Section::Prediction)?;
+            Some(Prediction { matrix, n_states })
+        } else {
+            None
+        };
+        let mission = Mission { initial, transition, prediction, scenarios };
+        let n_alts =
+            scenarios.and_then(|s| s.placement).map_or(0, |p| p.alt_base.last().copied().unwrap_or(0) as usize);
+        let externals = scenarios.and_then(|s| s.placement).map_or(&[][..], |p| p.externals);
+        let n_names = n_vars + n_ind + n_alts + externals.iter().map(|&[_, c]| 1 + c as usize).sum::<usize>();
+        let names = Self::string_table(&r, n_names)?;
+        let (src_off, src) = r.raw(Section::Source);
+        if core::str::from_utf8(src).is_err() {
+            return err(src_off, Problem::Names);
+        }
+        Ok(Bundle { bytes, sections, mission, names })
+    }
+
+    /// The fixed header: magic, version, number format, length, alignment, directory size.
+    fn header(bytes: &[u8]) -> Result<(), BundleError> {
         if cfg!(target_endian = "big") {
             return err(0, Problem::BigEndianHost);
         }
@@ -477,138 +559,72 @@ impl<'a, T: Real + AnyBitPattern> Bundle<'a, T> {
         if word(bytes, 56)? as usize != N_SECTIONS || word(bytes, 60)? != 0 {
             return err(56, Problem::Directory);
         }
-        let sections = Self::directory(bytes)?;
-        let stored = word(bytes, 20)?;
-        let computed = checksum(bytes);
-        if stored != computed {
-            return err(20, Problem::Checksum { stored, computed });
-        }
-        let r = Reader { bytes, sections };
-        let (scalar_off, scalars) = r.exact::<u32>(Section::Scalars, N_SCALARS)?;
-        let sc = |k: Scalar| scalars[k as usize];
-        let at = |k: Scalar| scalar_off + 4 * k as usize;
-        let (n_vars, n_ind, n_interface) =
-            (sc(Scalar::Vars) as usize, sc(Scalar::Indicators) as usize, sc(Scalar::Interface) as usize);
+        Ok(())
+    }
+
+    /// Each variable's first indicator: they start at 0, rise strictly (every variable has a
+    /// state) and stay within the indicators.
+    fn indicator_offsets(r: &Reader<'a>, n_vars: usize, n_ind: usize) -> Result<&'a [u32], BundleError> {
         let (off_at, indicator_offset) = r.exact::<u32>(Section::IndicatorOffset, n_vars)?;
-        // Offsets start at 0, never decrease and stay within the indicators; every variable has a state.
         for (v, &o) in indicator_offset.iter().enumerate() {
             let next = indicator_offset.get(v + 1).map_or(n_ind, |&x| x as usize);
             if (v == 0 && o != 0) || o as usize >= next {
                 return err(off_at + 4 * v, Problem::Index(Section::IndicatorOffset));
             }
         }
-        if n_vars == 0 && n_ind != 0 {
-            return err(at(Scalar::Indicators), Problem::Shape);
-        }
-        let initial = Self::plan(
-            &r,
-            &PlanSections {
-                nodes: Section::InitialNodes,
-                params: Section::InitialParams,
-                outputs: Section::InitialOutputs,
-                indicator_node: Section::InitialIndicatorNode,
-                root: Scalar::InitialRoot,
-            },
-            scalars,
-            scalar_off,
-            indicator_offset,
-            0,
-        )?;
-        let n_belief = sc(Scalar::TransitionBelief);
-        if !(n_belief as usize == n_interface || (n_belief == 0 && n_interface == 1)) {
-            return err(at(Scalar::TransitionBelief), Problem::Shape);
-        }
-        let transition = Self::plan(
-            &r,
-            &PlanSections {
-                nodes: Section::TransitionNodes,
-                params: Section::TransitionParams,
-                outputs: Section::TransitionOutputs,
-                indicator_node: Section::TransitionIndicatorNode,
-                root: Scalar::TransitionRoot,
-            },
-            scalars,
-            scalar_off,
-            indicator_offset,
-            n_belief,
-        )?;
-        for (p, s) in [(&initial, Section::InitialOutputs), (&transition, Section::TransitionOutputs)] {
-            if p.outputs.len() != n_interface || n_interface == 0 {
-                return err(sections[s as usize].0, Problem::SectionLength(s));
-            }
-        }
-        let flag = sc(Scalar::Flags);
-        if flag & !(flags::PREDICTION | flags::SCENARIOS | flags::PLACEMENT) != 0 {
-            return err(at(Scalar::Flags), Problem::Shape);
-        }
-        let has = |f: u32| flag & f != 0;
-        let n_states = sc(Scalar::States) as usize;
-        let scenarios = if has(flags::SCENARIOS) {
-            let var = sc(Scalar::DecisionVar);
-            let card = |v: usize| {
-                let start = indicator_offset[v] as usize;
-                indicator_offset.get(v + 1).map_or(n_ind, |&x| x as usize) - start
-            };
-            if var as usize >= n_vars {
-                return err(at(Scalar::DecisionVar), Problem::Index(Section::Scalars));
-            }
-            if n_states != card(var as usize) || n_states > u16::MAX as usize {
-                return err(at(Scalar::States), Problem::Shape);
-            }
-            let (_, priority) = r.exact::<u32>(Section::Priority, n_states)?;
-            let (ts_off, state) = r.array::<u32>(Section::ThresholdState)?;
-            indices(ts_off, state, n_states, false, Section::ThresholdState)?;
-            let (ta_off, at_least) = r.exact::<T>(Section::ThresholdAt, state.len())?;
-            probabilities(ta_off, at_least, Section::ThresholdAt)?;
-            let (f_off, failures) = r.array::<[u32; 2]>(Section::Failures)?;
-            for (k, &[v, s]) in failures.iter().enumerate() {
-                if v as usize >= n_vars || s as usize >= card(v as usize) {
-                    return err(f_off + 8 * k, Problem::Index(Section::Failures));
-                }
-            }
-            for k in [Scalar::Emergency, Scalar::Fallback] {
-                if sc(k) != ABSENT && sc(k) as usize >= n_states {
-                    return err(at(k), Problem::Index(Section::Scalars));
-                }
-            }
-            let placement =
-                if has(flags::PLACEMENT) { Some(Self::placement(&r, scalars, scalar_off, n_states)?) } else { None };
-            Some(Scenarios {
-                var,
-                priority,
-                thresholds: Thresholds { state, at_least },
-                failures,
-                emergency: sc(Scalar::Emergency),
-                fallback: sc(Scalar::Fallback),
-                placement,
-            })
-        } else {
-            if has(flags::PLACEMENT) || has(flags::PREDICTION) {
-                return err(at(Scalar::Flags), Problem::Shape);
-            }
-            None
+        Ok(indicator_offset)
+    }
+
+    /// The decision tables: the decision variable, priorities, thresholds, failures, the
+    /// emergency and fallback scenarios, and the placement tables when `placement`.
+    fn scenarios(
+        r: &Reader<'a>,
+        scalars: &'a [u32],
+        scalar_off: usize,
+        indicator_offset: &'a [u32],
+        placement: bool,
+    ) -> Result<Scenarios<'a, T>, BundleError> {
+        let sc = |k: Scalar| scalars[k as usize];
+        let at = |k: Scalar| scalar_off + 4 * k as usize;
+        let (n_vars, n_ind, n_states) =
+            (indicator_offset.len(), sc(Scalar::Indicators) as usize, sc(Scalar::States) as usize);
+        let card = |v: usize| {
+            let start = indicator_offset[v] as usize;
+            indicator_offset.get(v + 1).map_or(n_ind, |&x| x as usize) - start
         };
-        let prediction = if has(flags::PREDICTION) {
-            let n = n_states
-                .checked_mul(n_interface)
-                .ok_or(BundleError { offset: at(Scalar::States), problem: Problem::Shape })?;
-            let (p_off, matrix) = r.exact::<T>(Section::Prediction, n)?;
-            probabilities(p_off, matrix, Section::Prediction)?;
-            Some(Prediction { matrix, n_states })
-        } else {
-            None
-        };
-        let mission = Mission { initial, transition, prediction, scenarios };
-        let n_alts =
-            scenarios.and_then(|s| s.placement).map_or(0, |p| p.alt_base.last().copied().unwrap_or(0) as usize);
-        let externals = scenarios.and_then(|s| s.placement).map_or(&[][..], |p| p.externals);
-        let n_names = n_vars + n_ind + n_alts + externals.iter().map(|&[_, c]| 1 + c as usize).sum::<usize>();
-        let names = Self::string_table(&r, n_names)?;
-        let (src_off, src) = r.raw(Section::Source);
-        if core::str::from_utf8(src).is_err() {
-            return err(src_off, Problem::Names);
+        let var = sc(Scalar::DecisionVar);
+        if var as usize >= n_vars {
+            return err(at(Scalar::DecisionVar), Problem::Index(Section::Scalars));
         }
-        Ok(Bundle { bytes, sections, mission, names })
+        if n_states != card(var as usize) || n_states > u16::MAX as usize {
+            return err(at(Scalar::States), Problem::Shape);
+        }
+        let (_, priority) = r.exact::<u32>(Section::Priority, n_states)?;
+        let (ts_off, state) = r.array::<u32>(Section::ThresholdState)?;
+        indices(ts_off, state, n_states, false, Section::ThresholdState)?;
+        let (ta_off, at_least) = r.exact::<T>(Section::ThresholdAt, state.len())?;
+        probabilities(ta_off, at_least, Section::ThresholdAt)?;
+        let (f_off, failures) = r.array::<[u32; 2]>(Section::Failures)?;
+        for (k, &[v, s]) in failures.iter().enumerate() {
+            if v as usize >= n_vars || s as usize >= card(v as usize) {
+                return err(f_off + 8 * k, Problem::Index(Section::Failures));
+            }
+        }
+        for k in [Scalar::Emergency, Scalar::Fallback] {
+            if sc(k) != ABSENT && sc(k) as usize >= n_states {
+                return err(at(k), Problem::Index(Section::Scalars));
+            }
+        }
+        let placement = if placement { Some(Self::placement(r, scalars, scalar_off, n_states)?) } else { None };
+        Ok(Scenarios {
+            var,
+            priority,
+            thresholds: Thresholds { state, at_least },
+            failures,
+            emergency: sc(Scalar::Emergency),
+            fallback: sc(Scalar::Fallback),
+            placement,
+        })
     }
 
     fn directory(bytes: &[u8]) -> Result<[(usize, usize); N_SECTIONS], BundleError> {

@@ -274,17 +274,8 @@ impl<'m> Flight<'m> {
     ) -> Result<SliceReport, FlyError> {
         let model = self.model;
         let t = self.t;
-        // Keep the runners of tasks that run again; a task that stopped starts afresh.
         let schedule = self.schedule.clone();
-        self.runners.retain(|(task, cam, _)| schedule.iter().any(|s| s.task == *task && s.camera == *cam));
-        for s in &schedule {
-            if !self.runners.iter().any(|(task, cam, _)| *task == s.task && *cam == s.camera)
-                && let Some(kind) = model.tasks[s.task].kind
-            {
-                let interval = self.camera_of(s).map_or(0.0, |c| 1.0 / to_f64(&model.cameras[c.0].rate_hz));
-                self.runners.push((s.task, s.camera, Runner::new(kind, interval)));
-            }
-        }
+        self.keep_runners(&schedule);
         for (v, e) in self.evidence.iter_mut().enumerate() {
             *e = if self.from_vision[v] { None } else { sources.get(v).copied().flatten() };
         }
@@ -302,7 +293,53 @@ impl<'m> Flight<'m> {
                 problem: None,
             })
             .collect();
-        // Each camera's frames are read once and fed to every task on it.
+        self.run_on_frames(frames, clock, &schedule, &mut reports);
+        self.measure(clock, &schedule, &mut reports);
+        let start = clock.now();
+        self.engine.advance(&self.evidence, mcdm).map_err(FlyError::Step)?;
+        let decision_wall = clock.now().saturating_sub(start);
+        let measured_ms = slice_latency(model, &reports);
+        let report = SliceReport {
+            t,
+            flown: self.flown,
+            tasks: reports,
+            decision_wall,
+            measured_ms,
+            overrun: measured_ms > to_f64(&model.platform.deadline_ms),
+        };
+        let step = self.engine.last();
+        self.flown = step.decision();
+        self.schedule = self::schedule(model, &step);
+        self.t += 1;
+        Ok(report)
+    }
+
+    /// Keeps the runners of tasks that run again (a task that stopped starts afresh) and
+    /// starts those of tasks new to `schedule`.
+    fn keep_runners(&mut self, schedule: &[Scheduled]) {
+        let model = self.model;
+        // Keep the runners of tasks that run again; a task that stopped starts afresh.
+        self.runners.retain(|(task, cam, _)| schedule.iter().any(|s| s.task == *task && s.camera == *cam));
+        for s in schedule {
+            if !self.runners.iter().any(|(task, cam, _)| *task == s.task && *cam == s.camera)
+                && let Some(kind) = model.tasks[s.task].kind
+            {
+                let interval = self.camera_of(s).map_or(0.0, |c| 1.0 / to_f64(&model.cameras[c.0].rate_hz));
+                self.runners.push((s.task, s.camera, Runner::new(kind, interval)));
+            }
+        }
+    }
+
+    /// Reads each camera's frames once and feeds them to every task on it; a camera whose
+    /// frames fail marks its tasks' reports, and their runners start afresh.
+    fn run_on_frames(
+        &mut self,
+        frames: &mut dyn Frames,
+        clock: &mut dyn Clock,
+        schedule: &[Scheduled],
+        reports: &mut [TaskReport],
+    ) {
+        let (model, t) = (self.model, self.t);
         let mut cameras: Vec<CameraId> = schedule.iter().filter_map(|s| self.camera_of(s)).collect();
         cameras.sort();
         cameras.dedup();
@@ -334,6 +371,11 @@ impl<'m> Flight<'m> {
                 self.runners.retain(|r| !failed.iter().any(|s| s.task == r.0 && s.camera == r.1));
             }
         }
+    }
+
+    /// Each task's measure of the slice, and the evidence it gives.
+    fn measure(&mut self, clock: &mut dyn Clock, schedule: &[Scheduled], reports: &mut [TaskReport]) {
+        let model = self.model;
         for (k, s) in schedule.iter().enumerate() {
             if reports[k].problem.is_some() {
                 continue;
@@ -350,23 +392,6 @@ impl<'m> Flight<'m> {
             }
             reports[k].measure = measure;
         }
-        let start = clock.now();
-        self.engine.advance(&self.evidence, mcdm).map_err(FlyError::Step)?;
-        let decision_wall = clock.now().saturating_sub(start);
-        let measured_ms = slice_latency(model, &reports);
-        let report = SliceReport {
-            t,
-            flown: self.flown,
-            tasks: reports,
-            decision_wall,
-            measured_ms,
-            overrun: measured_ms > to_f64(&model.platform.deadline_ms),
-        };
-        let step = self.engine.last();
-        self.flown = step.decision();
-        self.schedule = self::schedule(model, &step);
-        self.t += 1;
-        Ok(report)
     }
 }
 

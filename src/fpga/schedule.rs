@@ -164,112 +164,10 @@ pub fn plan_program<T>(p: &PlanRef<'_, T>, params: usize, l: &Layout, lanes: usi
     let mut b = Builder { homes: Vec::new(), instrs: Vec::new() };
     let zero = b.value(Some(Home::Everywhere(l.consts)));
     let one = b.value(Some(Home::Everywhere(l.consts + 1)));
-    let n = p.nodes.len();
-    let mut src = Vec::with_capacity(n);
-    let mut ind_of_node = vec![None; n];
-    for (k, node) in p.nodes.iter().enumerate() {
-        let s = match *node {
-            Node::Zero => Src::Val(zero),
-            Node::One => Src::Val(one),
-            Node::Param(i) => Src::Val(b.value(Some(Home::Everywhere(params + i as usize)))),
-            Node::Belief(i) => Src::Val(b.value(Some(Home::At(0, l.belief + i as usize)))),
-            Node::Indicator(i) => {
-                ind_of_node[k] = Some(i);
-                Src::Ind(i)
-            }
-            Node::Add(..) | Node::Mul(..) => Src::Val(usize::MAX),
-        };
-        src.push(s);
-    }
-    let root = p.root as usize;
-    // The forward pass; an indicator outside a product becomes a word first.
-    let word = |b: &mut Builder, s: Src| match s {
-        Src::Val(v) => v,
-        Src::Ind(j) => b.emit(Op::Gate, one, one, j, None),
-    };
-    for (k, node) in p.nodes.iter().enumerate() {
-        let fixed = (k == root).then_some(l.root);
-        let (x, y) = match *node {
-            Node::Add(x, y) | Node::Mul(x, y) => (x as usize, y as usize),
-            _ => continue,
-        };
-        let v = match (*node, src[x], src[y]) {
-            (Node::Mul(..), Src::Val(a), Src::Ind(j)) | (Node::Mul(..), Src::Ind(j), Src::Val(a)) => {
-                b.emit(Op::Gate, a, a, j, fixed)
-            }
-            (Node::Mul(..), sa, Src::Ind(j)) => {
-                let a = word(&mut b, sa);
-                b.emit(Op::Gate, a, a, j, fixed)
-            }
-            (node, sa, sb) => {
-                let (a, c) = (word(&mut b, sa), word(&mut b, sb));
-                let op = if matches!(node, Node::Add(..)) { Op::Add } else { Op::Mul };
-                b.emit(op, a, c, 0, fixed)
-            }
-        };
-        src[k] = Src::Val(v);
-    }
-    if !matches!(p.nodes.get(root), Some(Node::Add(..) | Node::Mul(..))) {
-        let r = match src.get(root) {
-            Some(&s) => word(&mut b, s),
-            None => zero,
-        };
-        b.emit(Op::Add, r, zero, 0, Some(l.root));
-    }
-    // An output that is a belief leaf is read after the normalisation overwrites it: copy.
-    let outputs: Vec<usize> = p
-        .outputs
-        .iter()
-        .map(|&o| match p.nodes.get(o as usize) {
-            Some(Node::Belief(_)) => {
-                let v = word(&mut b, src[o as usize]);
-                b.emit(Op::Add, v, zero, 0, None)
-            }
-            _ => src.get(o as usize).map_or(zero, |&s| word(&mut b, s)),
-        })
-        .collect();
+    let mut src = b.leaves(p, params, l, (zero, one));
+    let outputs = b.forward(p, l, &mut src, (zero, one));
     let forward_end = b.instrs.len();
-    // The adjoint pass over the nodes an indicator lies under.
-    let mut need = vec![false; n];
-    for k in 0..n {
-        need[k] = match p.nodes[k] {
-            Node::Indicator(_) => true,
-            Node::Add(x, y) | Node::Mul(x, y) => need[x as usize] || need[y as usize],
-            _ => false,
-        };
-    }
-    let mut terms: Vec<Vec<usize>> = vec![Vec::new(); n];
-    let mut adjoint = vec![zero; n];
-    for k in (0..n).rev() {
-        if !need[k] || k > root {
-            continue;
-        }
-        let d = if k == root { one } else { b.sum(std::mem::take(&mut terms[k]), zero) };
-        adjoint[k] = d;
-        match p.nodes[k] {
-            Node::Add(x, y) => {
-                for c in [x as usize, y as usize] {
-                    if need[c] {
-                        terms[c].push(d);
-                    }
-                }
-            }
-            Node::Mul(x, y) => {
-                let (x, y) = (x as usize, y as usize);
-                for (c, other) in [(x, y), (y, x)] {
-                    if !need[c] {
-                        continue;
-                    }
-                    let t = match src[other] {
-                        Src::Val(v) => b.emit(Op::Mul, d, v, 0, None),
-                        Src::Ind(j) => b.emit(Op::Gate, d, d, j, None),
-                    };
-                    terms[c].push(t);
-                }
-            }
-            _ => {}
-        }
-    }
+    let adjoint = b.adjoint(p, &src, (zero, one));
     let backward_end = b.instrs.len();
     // The normalisation: marginal k = min(1, adjoint * indicator / P(e)), belief = output / P(e).
     for (k, &node) in p.indicator_node.iter().enumerate() {
@@ -292,6 +190,130 @@ pub fn plan_program<T>(p: &PlanRef<'_, T>, params: usize, l: &Layout, lanes: usi
     let backward = schedule(&b.instrs[forward_end..backward_end], &mut homes, &mut next);
     let normalise = schedule(&b.instrs[backward_end..], &mut homes, &mut next);
     PlanProgram { forward, backward, normalise, depth: next.into_iter().max().unwrap_or(l.free), operations }
+}
+
+impl Builder {
+    /// The leaves' values where they live (constants, parameters, the belief); indicators
+    /// stay indicators; sums and products are filled by `forward`.
+    fn leaves<T>(&mut self, p: &PlanRef<'_, T>, params: usize, l: &Layout, (zero, one): (usize, usize)) -> Vec<Src> {
+        p.nodes
+            .iter()
+            .map(|node| match *node {
+                Node::Zero => Src::Val(zero),
+                Node::One => Src::Val(one),
+                Node::Param(i) => Src::Val(self.value(Some(Home::Everywhere(params + i as usize)))),
+                Node::Belief(i) => Src::Val(self.value(Some(Home::At(0, l.belief + i as usize)))),
+                Node::Indicator(i) => Src::Ind(i),
+                Node::Add(..) | Node::Mul(..) => Src::Val(usize::MAX),
+            })
+            .collect()
+    }
+
+    /// An indicator outside a product becomes a word first.
+    fn word(&mut self, s: Src, one: usize) -> usize {
+        match s {
+            Src::Val(v) => v,
+            Src::Ind(j) => self.emit(Op::Gate, one, one, j, None),
+        }
+    }
+
+    /// The forward pass: every sum and product (the root into its fixed address); returns
+    /// the outputs' values.
+    fn forward<T>(
+        &mut self,
+        p: &PlanRef<'_, T>,
+        l: &Layout,
+        src: &mut [Src],
+        (zero, one): (usize, usize),
+    ) -> Vec<usize> {
+        let root = p.root as usize;
+        for (k, node) in p.nodes.iter().enumerate() {
+            let fixed = (k == root).then_some(l.root);
+            let (x, y) = match *node {
+                Node::Add(x, y) | Node::Mul(x, y) => (x as usize, y as usize),
+                _ => continue,
+            };
+            let v = match (*node, src[x], src[y]) {
+                (Node::Mul(..), Src::Val(a), Src::Ind(j)) | (Node::Mul(..), Src::Ind(j), Src::Val(a)) => {
+                    self.emit(Op::Gate, a, a, j, fixed)
+                }
+                (Node::Mul(..), sa, Src::Ind(j)) => {
+                    let a = self.word(sa, one);
+                    self.emit(Op::Gate, a, a, j, fixed)
+                }
+                (node, sa, sb) => {
+                    let (a, c) = (self.word(sa, one), self.word(sb, one));
+                    let op = if matches!(node, Node::Add(..)) { Op::Add } else { Op::Mul };
+                    self.emit(op, a, c, 0, fixed)
+                }
+            };
+            src[k] = Src::Val(v);
+        }
+        if !matches!(p.nodes.get(root), Some(Node::Add(..) | Node::Mul(..))) {
+            let r = match src.get(root) {
+                Some(&s) => self.word(s, one),
+                None => zero,
+            };
+            self.emit(Op::Add, r, zero, 0, Some(l.root));
+        }
+        // An output that is a belief leaf is read after the normalisation overwrites it: copy.
+        p.outputs
+            .iter()
+            .map(|&o| match p.nodes.get(o as usize) {
+                Some(Node::Belief(_)) => {
+                    let v = self.word(src[o as usize], one);
+                    self.emit(Op::Add, v, zero, 0, None)
+                }
+                _ => src.get(o as usize).map_or(zero, |&s| self.word(s, one)),
+            })
+            .collect()
+    }
+
+    /// The adjoint pass over the nodes an indicator lies under: each node's adjoint.
+    fn adjoint<T>(&mut self, p: &PlanRef<'_, T>, src: &[Src], (zero, one): (usize, usize)) -> Vec<usize> {
+        let (n, root) = (p.nodes.len(), p.root as usize);
+        let mut need = vec![false; n];
+        for k in 0..n {
+            need[k] = match p.nodes[k] {
+                Node::Indicator(_) => true,
+                Node::Add(x, y) | Node::Mul(x, y) => need[x as usize] || need[y as usize],
+                _ => false,
+            };
+        }
+        let mut terms: Vec<Vec<usize>> = vec![Vec::new(); n];
+        let mut adjoint = vec![zero; n];
+        for k in (0..n).rev() {
+            if !need[k] || k > root {
+                continue;
+            }
+            let d = if k == root { one } else { self.sum(std::mem::take(&mut terms[k]), zero) };
+            adjoint[k] = d;
+            match p.nodes[k] {
+                Node::Add(x, y) => {
+                    for c in [x as usize, y as usize] {
+                        if need[c] {
+                            terms[c].push(d);
+                        }
+                    }
+                }
+                Node::Mul(x, y) => {
+                    let (x, y) = (x as usize, y as usize);
+                    for (c, other) in [(x, y), (y, x)] {
+                        if !need[c] {
+                            continue;
+                        }
+                        let t = match src[other] {
+                            Src::Val(v) => self.emit(Op::Mul, d, v, 0, None),
+                            Src::Ind(j) => self.emit(Op::Gate, d, d, j, None),
+                        };
+                        terms[c].push(t);
+                    }
+                }
+                _ => {}
+            }
+        }
+        adjoint
+    }
 }
 
 /// Per bank, the address each read port reads this cycle.

@@ -115,6 +115,8 @@ impl Fields {
 
 /// The Verilog of `bundle` (a mission in Q1.N) on `lanes` lanes with `word_bits`-bit words
 /// (at least N + 1; `compile::range::word_bits` sizes them); `command` regenerates it.
+// Kept whole (tests/architecture.rs, CLEARER_WHOLE): a template whose localparams, ROMs
+// and cycle count are read together against `CORE_HEAD` and `CONTROLLER`.
 pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits: u32, command: &str) -> Verilog {
     let m = bundle.mission();
     let ram = m.ram();

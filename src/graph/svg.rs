@@ -3,7 +3,7 @@
 //! reads, and a legend of the kinds drawn. Plain SVG 1.1 text, deterministic.
 
 use super::layout::{CHAR_WIDTH, Layout, Rect, layout};
-use super::{Graph, kind_label};
+use super::{Edge, Graph, kind_label};
 use crate::model::{NetId, VarKind};
 use std::fmt::Write;
 
@@ -107,6 +107,18 @@ pub fn svg(g: &Graph, title: &str) -> String {
         "  </defs>\n",
     ));
     let _ = writeln!(out, "  <rect width=\"100%\" height=\"100%\" fill=\"#ffffff\"/>");
+    bands(&mut out, &lay, w);
+    for e in &g.edges {
+        edge(&mut out, g, &lay, e);
+    }
+    nodes(&mut out, g, &lay);
+    legend(&mut out, g, &lay);
+    let _ = writeln!(out, "</svg>");
+    out
+}
+
+/// The background band of each network, with its caption.
+fn bands(out: &mut String, lay: &Layout, w: f64) {
     for b in &lay.bands {
         let what = match b.net {
             NetId::Dbn => {
@@ -129,60 +141,64 @@ pub fn svg(g: &Graph, title: &str) -> String {
             esc(what)
         );
     }
-    for e in &g.edges {
-        let (a, b) = (&lay.boxes[e.from], &lay.boxes[e.to]);
-        let (ka, kb) = (g.nodes[e.from].kind, g.nodes[e.to].kind);
-        match e.lag {
-            Some(l) if l > 0 && e.from == e.to => {
-                // x[t-1] -> x: a loop on the right of the node.
-                let (x, y) = (a.x + a.w / 2.0, a.y);
-                let _ = writeln!(
-                    out,
-                    "  <path d=\"M{:.1},{:.1} C{:.1},{:.1} {:.1},{:.1} {:.1},{:.1}\" fill=\"none\" stroke=\"#b45309\" stroke-width=\"1.4\" stroke-dasharray=\"5 3\" marker-end=\"url(#arrow)\"/>",
-                    x - 6.0,
-                    y - a.h / 2.0 + 2.0,
-                    x + 30.0,
-                    y - a.h / 2.0 - 22.0,
-                    x + 34.0,
-                    y + a.h / 2.0 + 18.0,
-                    x - 4.0,
-                    y + a.h / 2.0 - 2.0
-                );
-                let _ = writeln!(
-                    out,
-                    "  <text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" fill=\"#b45309\">t-1</text>",
-                    x + 22.0,
-                    y + 4.0
-                );
-            }
-            Some(l) if l > 0 => {
-                let (x1, y1) = exit(a, ka, b.x, b.y);
-                let (x2, y2) = exit(b, kb, a.x, a.y);
-                let (mx, my) = ((x1 + x2) / 2.0 + 24.0, (y1 + y2) / 2.0 - 24.0);
-                let _ = writeln!(
-                    out,
-                    "  <path d=\"M{x1:.1},{y1:.1} Q{mx:.1},{my:.1} {x2:.1},{y2:.1}\" fill=\"none\" stroke=\"#b45309\" stroke-width=\"1.4\" stroke-dasharray=\"5 3\" marker-end=\"url(#arrow)\"/>"
-                );
-                let _ = writeln!(
-                    out,
-                    "  <text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" fill=\"#b45309\">t-1</text>",
-                    mx, my
-                );
-            }
-            lag => {
-                let (x1, y1) = exit(a, ka, b.x, b.y);
-                let (x2, y2) = exit(b, kb, a.x, a.y);
-                let style = if lag.is_none() { " stroke-dasharray=\"2 3\"" } else { "" };
-                let _ = writeln!(
-                    out,
-                    "  <line x1=\"{x1:.1}\" y1=\"{y1:.1}\" x2=\"{x2:.1}\" y2=\"{y2:.1}\" stroke=\"#374151\" stroke-width=\"1.2\"{style} marker-end=\"url(#arrow)\"/>"
-                );
-            }
+}
+
+/// One arc: a loop for `x[t-1] -> x`, a dashed curve from the previous slice, else a line
+/// (dotted for the MCDM's arcs, which have no lag).
+fn edge(out: &mut String, g: &Graph, lay: &Layout, e: &Edge) {
+    let (a, b) = (&lay.boxes[e.from], &lay.boxes[e.to]);
+    let (ka, kb) = (g.nodes[e.from].kind, g.nodes[e.to].kind);
+    match e.lag {
+        Some(l) if l > 0 && e.from == e.to => {
+            // x[t-1] -> x: a loop on the right of the node.
+            let (x, y) = (a.x + a.w / 2.0, a.y);
+            let _ = writeln!(
+                out,
+                "  <path d=\"M{:.1},{:.1} C{:.1},{:.1} {:.1},{:.1} {:.1},{:.1}\" fill=\"none\" stroke=\"#b45309\" stroke-width=\"1.4\" stroke-dasharray=\"5 3\" marker-end=\"url(#arrow)\"/>",
+                x - 6.0,
+                y - a.h / 2.0 + 2.0,
+                x + 30.0,
+                y - a.h / 2.0 - 22.0,
+                x + 34.0,
+                y + a.h / 2.0 + 18.0,
+                x - 4.0,
+                y + a.h / 2.0 - 2.0
+            );
+            let _ = writeln!(
+                out,
+                "  <text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" fill=\"#b45309\">t-1</text>",
+                x + 22.0,
+                y + 4.0
+            );
+        }
+        Some(l) if l > 0 => {
+            let (x1, y1) = exit(a, ka, b.x, b.y);
+            let (x2, y2) = exit(b, kb, a.x, a.y);
+            let (mx, my) = ((x1 + x2) / 2.0 + 24.0, (y1 + y2) / 2.0 - 24.0);
+            let _ = writeln!(
+                out,
+                "  <path d=\"M{x1:.1},{y1:.1} Q{mx:.1},{my:.1} {x2:.1},{y2:.1}\" fill=\"none\" stroke=\"#b45309\" stroke-width=\"1.4\" stroke-dasharray=\"5 3\" marker-end=\"url(#arrow)\"/>"
+            );
+            let _ =
+                writeln!(out, "  <text x=\"{:.1}\" y=\"{:.1}\" font-size=\"10\" fill=\"#b45309\">t-1</text>", mx, my);
+        }
+        lag => {
+            let (x1, y1) = exit(a, ka, b.x, b.y);
+            let (x2, y2) = exit(b, kb, a.x, a.y);
+            let style = if lag.is_none() { " stroke-dasharray=\"2 3\"" } else { "" };
+            let _ = writeln!(
+                out,
+                "  <line x1=\"{x1:.1}\" y1=\"{y1:.1}\" x2=\"{x2:.1}\" y2=\"{y2:.1}\" stroke=\"#374151\" stroke-width=\"1.2\"{style} marker-end=\"url(#arrow)\"/>"
+            );
         }
     }
+}
+
+/// Each variable's shape, name and number of states.
+fn nodes(out: &mut String, g: &Graph, lay: &Layout) {
     for (k, n) in g.nodes.iter().enumerate() {
         let r = &lay.boxes[k];
-        shape(&mut out, n.kind, r, n.interface);
+        shape(out, n.kind, r, n.interface);
         let _ = writeln!(
             out,
             "  <text x=\"{:.1}\" y=\"{:.1}\" font-size=\"12\" text-anchor=\"middle\" fill=\"#111827\">{}</text>",
@@ -198,7 +214,10 @@ pub fn svg(g: &Graph, title: &str) -> String {
             n.states
         );
     }
-    // The legend: the kinds drawn, left to right.
+}
+
+/// The legend: the kinds drawn, left to right.
+fn legend(out: &mut String, g: &Graph, lay: &Layout) {
     let mut x = 16.0;
     let y = lay.height + 8.0;
     let mut kinds: Vec<VarKind> = Vec::new();
@@ -210,7 +229,7 @@ pub fn svg(g: &Graph, title: &str) -> String {
     for kind in kinds {
         let text = kind_label(kind);
         let r = Rect { x: x + 14.0, y: y + 8.0, w: 28.0, h: 14.0 };
-        shape(&mut out, kind, &r, false);
+        shape(out, kind, &r, false);
         let _ = writeln!(
             out,
             "  <text x=\"{:.1}\" y=\"{:.1}\" font-size=\"11\" fill=\"#374151\">{}</text>",
@@ -220,6 +239,4 @@ pub fn svg(g: &Graph, title: &str) -> String {
         );
         x += 44.0 + text.len() as f64 * CHAR_WIDTH * 0.9;
     }
-    let _ = writeln!(out, "</svg>");
-    out
 }

@@ -203,16 +203,7 @@ pub fn to_xdsl(
         let _ = writeln!(out, "      <probabilities>{}</probabilities>", join_table(&first, " "));
         let _ = writeln!(out, "    </cpt>");
         if !temporals.is_empty() {
-            let mut over = statics.clone();
-            over.extend(&temporals);
-            let _ = writeln!(temporal, "    <cpt id=\"{}\" order=\"1\">", esc(&var.name));
-            parents_elem(&mut temporal, &temporals, &|p| dbn.vars[p].name.clone());
-            let _ = writeln!(
-                temporal,
-                "      <probabilities>{}</probabilities>",
-                join_table(&table(dbn, v, cpt, &over)?, " ")
-            );
-            let _ = writeln!(temporal, "    </cpt>");
+            temporal_cpt(&mut temporal, dbn, v, &statics, &temporals)?;
         }
     }
     let mut ids: Vec<String> = dbn.vars.iter().map(|v| v.name.clone()).collect();
@@ -231,6 +222,24 @@ pub fn to_xdsl(
     genie_extension(&mut out, name, dbn, mcdm, &ids, &extra, dynamic);
     let _ = writeln!(out, "</smile>");
     Ok(out)
+}
+
+/// Node `v`'s order-1 table in `<dynamic>`: its slice-to-slice parents after the static ones.
+fn temporal_cpt(
+    out: &mut String,
+    dbn: &Network,
+    v: usize,
+    statics: &[Parent],
+    temporals: &[Parent],
+) -> Result<(), ExportError> {
+    let cpt = dbn.cpt[v].as_ref().expect("a DBN variable has a CPT");
+    let mut over = statics.to_vec();
+    over.extend(temporals);
+    let _ = writeln!(out, "    <cpt id=\"{}\" order=\"1\">", esc(&dbn.vars[v].name));
+    parents_elem(out, temporals, &|p| dbn.vars[p].name.clone());
+    let _ = writeln!(out, "      <probabilities>{}</probabilities>", join_table(&table(dbn, v, cpt, &over)?, " "));
+    let _ = writeln!(out, "    </cpt>");
+    Ok(())
 }
 
 /// The `sortie_*` properties of DBN node `v`: what XDSL has no element for (its kind,

@@ -246,21 +246,22 @@ fn f64_of(q: &crate::model::Q) -> f64 {
     q.to_f64().unwrap_or(0.0)
 }
 
-/// Learns the tables of `net` from `data`.
-pub fn learn(net: &Network, data: &Data, opts: &Options) -> Result<Learned, LearnError> {
-    if data.slices() == 0 {
-        return Err(LearnError::NoData);
-    }
-    let tables = tables(net);
-    let counts = count(net, &tables, data);
+/// The rows to learn, with their priors: of the variables the data bears on
+/// (`informative`), not fixed, and not deterministic unless the data contradicts a zero;
+/// an observed count on a zero without a positive prior is an error.
+fn learned_rows(
+    net: &Network,
+    tables: &[Table],
+    counts: &Counts,
+    informative: &[bool],
+    opts: &Options,
+) -> Result<Vec<Row>, LearnError> {
     let positive = match opts.prior {
         Prior::None => false,
         Prior::Dirichlet(a) | Prior::Bdeu(a) => a > 0.0,
     };
-    // The rows to learn, with their priors: of the variables the data bears on.
-    let informative = informative(net, &data.has_column);
     let mut rows: Vec<Row> = Vec::new();
-    for table in &tables {
+    for table in tables {
         let key = table.key;
         if opts.fixed.contains(&key.var) || !informative[key.var] {
             continue;
@@ -310,13 +311,28 @@ pub fn learn(net: &Network, data: &Data, opts: &Options) -> Result<Learned, Lear
             });
         }
     }
-    // Counted rows: their estimates once, before EM starts.
+    Ok(rows)
+}
+
+/// Counted rows: their estimates once, before EM starts.
+fn estimate_counted(rows: &mut [Row]) {
     for row in rows.iter_mut().filter(|r| r.method == Method::Counted) {
         let exact = row.exact.clone().unwrap_or_default();
         row.counts = exact.iter().map(|&c| c as f64).collect();
         let counts = row.counts.clone();
         estimate(row, &counts);
     }
+}
+
+/// Learns the tables of `net` from `data`.
+pub fn learn(net: &Network, data: &Data, opts: &Options) -> Result<Learned, LearnError> {
+    if data.slices() == 0 {
+        return Err(LearnError::NoData);
+    }
+    let tables = tables(net);
+    let counts = count(net, &tables, data);
+    let mut rows = learned_rows(net, &tables, &counts, &informative(net, &data.has_column), opts)?;
+    estimate_counted(&mut rows);
     let index: HashMap<(CptKey, usize), usize> = rows.iter().enumerate().map(|(i, r)| ((r.table, r.row), i)).collect();
     let own = |site: EntrySite| {
         index

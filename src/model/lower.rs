@@ -250,65 +250,24 @@ impl Cx {
     }
 
     fn model(&mut self, ast: &ast::Ast) -> Option<Model> {
-        let mut mission = None;
-        let mut platform = None;
-        let mut core = None;
-        let mut signals: Vec<(Signal, Span)> = Vec::new();
-        let mut signal_index: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
-        let mut task_items = Vec::new();
-        let mut camera_items = Vec::new();
-        let mut scenario_items = Vec::new();
-        let mut nets = Vec::new();
-        let mut mcdms = Vec::new();
-        for item in &ast.items {
-            let span = item.span();
-            match item {
-                Item::Mission(b) => self.once(&mut mission, b, span, "mission"),
-                Item::Platform(b) => self.once(&mut platform, b, span, "platform"),
-                Item::DecisionCore(b) => self.once(&mut core, b, span, "decision_core"),
-                Item::Signal(s) => {
-                    if let Some(&k) = signal_index.get(s.name.name.as_str()) {
-                        let prev = signals[k].1;
-                        self.duplicate("signal", &s.name, prev);
-                    } else {
-                        signal_index.insert(s.name.name.as_str(), signals.len());
-                        signals.push((
-                            Signal { name: s.name.name.clone(), title: s.title.as_ref().map(|t| t.value.clone()) },
-                            s.name.span,
-                        ));
-                    }
-                }
-                Item::Task(t) => task_items.push(t),
-                Item::Camera(c) => camera_items.push(c),
-                Item::Scenario(s) => scenario_items.push(s),
-                Item::Network(n) => nets.push(n),
-                Item::Mcdm(n) => mcdms.push(n),
-            }
-        }
-        let end = Span::new(0, 0);
+        let Items {
+            mission,
+            platform,
+            core,
+            signals,
+            tasks: task_items,
+            cameras: camera_items,
+            scenarios: scenario_items,
+            nets,
+            mcdms,
+        } = self.items(ast);
         let mission = match mission {
             Some(b) => self.mission(b),
-            None => {
-                self.error(
-                    codes::E0102,
-                    "the spec has no `mission` header",
-                    end,
-                    "expected `mission NAME { slice .. horizon .. }`",
-                );
-                None
-            }
+            None => self.missing("the spec has no `mission` header", "expected `mission NAME { slice .. horizon .. }`"),
         };
         let platform = match platform {
             Some(b) => self.platform(b),
-            None => {
-                self.error(
-                    codes::E0102,
-                    "the spec has no `platform` block",
-                    end,
-                    "expected `platform NAME { lut .. }`",
-                );
-                None
-            }
+            None => self.missing("the spec has no `platform` block", "expected `platform NAME { lut .. }`"),
         };
         let decision_core = match core {
             Some(b) => {
@@ -318,7 +277,7 @@ impl Cx {
             None => Implementation::default(),
         };
         let tasks = self.tasks(&task_items);
-        let signals_list: Vec<Signal> = signals.into_iter().map(|(s, _)| s).collect();
+        let signals_list = signals;
         let cameras = self.cameras(&camera_items, mission.as_ref());
         let scenarios = self.scenarios(&scenario_items, &task_items, &cameras);
         if nets.len() > 1 {
@@ -330,10 +289,7 @@ impl Cx {
         let names = Names { tasks: &tasks, signals: &signals_list, scenarios: &scenarios, cameras: &cameras };
         let dbn = match nets.first() {
             Some(n) => self.network(NetId::Dbn, n, &names, None),
-            None => {
-                self.error(codes::E0102, "the spec has no `network` block", end, "expected `network { .. }`");
-                None
-            }
+            None => self.missing("the spec has no `network` block", "expected `network { .. }`"),
         };
         let mcdm = match (mcdms.first(), &dbn) {
             (Some(n), Some(d)) => self.network(NetId::Mcdm, n, &names, Some(d)),
@@ -362,6 +318,46 @@ impl Cx {
             dbn,
             mcdm,
         })
+    }
+
+    /// A required block the spec lacks (`E0102`, at the file's start).
+    fn missing<T>(&mut self, message: &str, label: &str) -> Option<T> {
+        self.error(codes::E0102, message, Span::new(0, 0), label);
+        None
+    }
+
+    /// The spec's items by kind: the single blocks (each reported when given twice), the
+    /// signals (once each) and the lists.
+    fn items<'a>(&mut self, ast: &'a ast::Ast) -> Items<'a> {
+        let mut it = Items::default();
+        let mut signal_spans: Vec<Span> = Vec::new();
+        let mut signal_index: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+        for item in &ast.items {
+            let span = item.span();
+            match item {
+                Item::Mission(b) => self.once(&mut it.mission, b, span, "mission"),
+                Item::Platform(b) => self.once(&mut it.platform, b, span, "platform"),
+                Item::DecisionCore(b) => self.once(&mut it.core, b, span, "decision_core"),
+                Item::Signal(s) => {
+                    if let Some(&k) = signal_index.get(s.name.name.as_str()) {
+                        self.duplicate("signal", &s.name, signal_spans[k]);
+                    } else {
+                        signal_index.insert(s.name.name.as_str(), it.signals.len());
+                        it.signals.push(Signal {
+                            name: s.name.name.clone(),
+                            title: s.title.as_ref().map(|t| t.value.clone()),
+                        });
+                        signal_spans.push(s.name.span);
+                    }
+                }
+                Item::Task(t) => it.tasks.push(t),
+                Item::Camera(c) => it.cameras.push(c),
+                Item::Scenario(s) => it.scenarios.push(s),
+                Item::Network(n) => it.nets.push(n),
+                Item::Mcdm(n) => it.mcdms.push(n),
+            }
+        }
+        it
     }
 
     /// Warns (`W0004`) at a figure that only a derived criterion reads when none is derived
@@ -808,69 +804,8 @@ impl Cx {
             }
             first.insert(s.id.name.as_str(), s.id.span);
             self.spans.0.insert(Site::Scenario(out.len()), s.id.span);
-            let mut runs = Vec::new();
-            for r in &s.runs {
-                let Some(task) = self.task_ref(&r.task, tasks) else { continue };
-                let camera = r.camera.as_ref().and_then(|c| self.camera(c, cameras));
-                if runs.iter().any(|x: &TaskRun| x.task == task) {
-                    self.error(
-                        codes::E0111,
-                        format!("scenario `{}` runs `{}` twice", s.id.name, r.task.name),
-                        r.span,
-                        "already listed",
-                    );
-                }
-                runs.push(TaskRun { task, camera, pin: None });
-            }
-            self.pins(s, &mut runs, tasks);
-            if runs.len() > MAX_RUNS {
-                self.error(
-                    codes::E0112,
-                    format!("scenario `{}` runs {} tasks, the limit is {MAX_RUNS}", s.id.name, runs.len()),
-                    s.id.span,
-                    "too many tasks",
-                );
-            }
-            let priority = match &s.priority {
-                Some(p) => self.whole(p, "a priority").filter(|&n| n >= 1).unwrap_or_else(|| {
-                    self.error(
-                        codes::E0113,
-                        "a priority is a whole number >= 1 (1 = most urgent)",
-                        p.span,
-                        "expected 1, 2, ...",
-                    );
-                    1
-                }),
-                None => {
-                    self.error(
-                        codes::E0106,
-                        format!("scenario `{}` lacks a `priority`", s.id.name),
-                        s.id.span,
-                        "expected `priority N` in this block",
-                    );
-                    1
-                }
-            };
-            if let Some(p) = &s.priority {
-                match by_priority.get(&priority) {
-                    Some(&(other, at)) => self.diags.push(
-                        Diagnostic::warning(
-                            codes::W0003,
-                            format!("scenarios `{other}` and `{}` share priority {priority}", s.id.name),
-                            p.span,
-                            "the same priority again",
-                        )
-                        .with_label(at, format!("`{other}` has it"))
-                        .with_note(
-                            "when their posteriors tie, the decision variable's state order decides between \
-                             them; give each scenario its own priority to say which is more urgent",
-                        ),
-                    ),
-                    None => {
-                        by_priority.insert(priority, (s.id.name.as_str(), p.span));
-                    }
-                }
-            }
+            let runs = self.scenario_runs(s, tasks, cameras);
+            let priority = self.priority(s, &mut by_priority);
             if let Some(sp) = s.emergency {
                 emergencies.push(sp);
             }
@@ -882,7 +817,92 @@ impl Cx {
                 emergency: s.emergency.is_some(),
             });
         }
-        match emergencies.as_slice() {
+        self.check_emergencies(items, &emergencies);
+        out
+    }
+
+    /// A scenario's task runs: known tasks on known cameras, each once, pinned where the
+    /// scenario says, at most `MAX_RUNS`.
+    fn scenario_runs(&mut self, s: &ast::Scenario, tasks: &[&ast::Task], cameras: &[Camera]) -> Vec<TaskRun> {
+        let mut runs = Vec::new();
+        for r in &s.runs {
+            let Some(task) = self.task_ref(&r.task, tasks) else { continue };
+            let camera = r.camera.as_ref().and_then(|c| self.camera(c, cameras));
+            if runs.iter().any(|x: &TaskRun| x.task == task) {
+                self.error(
+                    codes::E0111,
+                    format!("scenario `{}` runs `{}` twice", s.id.name, r.task.name),
+                    r.span,
+                    "already listed",
+                );
+            }
+            runs.push(TaskRun { task, camera, pin: None });
+        }
+        self.pins(s, &mut runs, tasks);
+        if runs.len() > MAX_RUNS {
+            self.error(
+                codes::E0112,
+                format!("scenario `{}` runs {} tasks, the limit is {MAX_RUNS}", s.id.name, runs.len()),
+                s.id.span,
+                "too many tasks",
+            );
+        }
+        runs
+    }
+
+    /// A scenario's priority (1 when missing or bad, after the error); a warning when
+    /// another scenario has the same one.
+    fn priority<'a>(
+        &mut self,
+        s: &'a ast::Scenario,
+        by_priority: &mut std::collections::HashMap<u64, (&'a str, Span)>,
+    ) -> u64 {
+        let priority = match &s.priority {
+            Some(p) => self.whole(p, "a priority").filter(|&n| n >= 1).unwrap_or_else(|| {
+                self.error(
+                    codes::E0113,
+                    "a priority is a whole number >= 1 (1 = most urgent)",
+                    p.span,
+                    "expected 1, 2, ...",
+                );
+                1
+            }),
+            None => {
+                self.error(
+                    codes::E0106,
+                    format!("scenario `{}` lacks a `priority`", s.id.name),
+                    s.id.span,
+                    "expected `priority N` in this block",
+                );
+                1
+            }
+        };
+        if let Some(p) = &s.priority {
+            match by_priority.get(&priority) {
+                Some(&(other, at)) => self.diags.push(
+                    Diagnostic::warning(
+                        codes::W0003,
+                        format!("scenarios `{other}` and `{}` share priority {priority}", s.id.name),
+                        p.span,
+                        "the same priority again",
+                    )
+                    .with_label(at, format!("`{other}` has it"))
+                    .with_note(
+                        "when their posteriors tie, the decision variable's state order decides between \
+                         them; give each scenario its own priority to say which is more urgent",
+                    ),
+                ),
+                None => {
+                    by_priority.insert(priority, (s.id.name.as_str(), p.span));
+                }
+            }
+        }
+        priority
+    }
+
+    /// Exactly one scenario is the emergency landing.
+    fn check_emergencies(&mut self, items: &[&ast::Scenario], emergencies: &[Span]) {
+        match emergencies {
             [] if !items.is_empty() => {
                 self.error(
                     codes::E0114,
@@ -912,7 +932,6 @@ impl Cx {
                 }
             }
         }
-        out
     }
 
     pub(super) fn task_ref(&mut self, name: &ast::Ident, tasks: &[&ast::Task]) -> Option<usize> {
@@ -1017,6 +1036,20 @@ pub(super) fn unknown(what: &str, name: &ast::Ident, candidates: &[&str]) -> Dia
         d = d.with_note(format!("expected one of {list}"));
     }
     d
+}
+
+/// A spec's items sorted by kind (`Cx::items`).
+#[derive(Default)]
+struct Items<'a> {
+    mission: Option<&'a ast::Block>,
+    platform: Option<&'a ast::Block>,
+    core: Option<&'a ast::Block>,
+    signals: Vec<Signal>,
+    tasks: Vec<&'a ast::Task>,
+    cameras: Vec<&'a ast::Camera>,
+    scenarios: Vec<&'a ast::Scenario>,
+    nets: Vec<&'a ast::NetBlock>,
+    mcdms: Vec<&'a ast::NetBlock>,
 }
 
 fn closest<'a>(name: &str, candidates: &[&'a str]) -> Option<&'a str> {

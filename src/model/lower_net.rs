@@ -101,6 +101,35 @@ impl Cx {
     }
 
     fn var(&mut self, net: NetId, v: &ast::VarDecl, names: &Names) -> Option<Var> {
+        let kind = self.var_kind(net, v)?;
+        let mut states: Vec<String> = Vec::new();
+        for (k, s) in v.states.iter().enumerate() {
+            if let Some(prev) = v.states[..k].iter().find(|p| p.name == s.name) {
+                // Reported once; the first occurrence stands so later rows still resolve.
+                self.duplicate("state", s, prev.span);
+                continue;
+            }
+            states.push(s.name.clone());
+        }
+        let reads = self.var_reads(v, kind, names);
+        let (weight, utility) = if kind == VarKind::Criterion {
+            self.criterion(v)
+        } else {
+            if let Some(w) = &v.weight {
+                self.error(codes::E0134, "only a `criterion` has a weight", w.span, "unexpected `weight`");
+            }
+            if let Some((s, _)) = v.utility.first() {
+                self.error(codes::E0134, "only a `criterion` has utilities", s.span, "unexpected `utility`");
+            }
+            (None, Vec::new())
+        };
+        let above = self.var_above(v, kind, &reads, names)?;
+        let derived = self.var_derived(v, kind, &states, names);
+        Some(Var { name: v.name.name.clone(), kind, states, reads, weight, utility, above, derived })
+    }
+
+    /// The variable's kind, one its network has.
+    fn var_kind(&mut self, net: NetId, v: &ast::VarDecl) -> Option<VarKind> {
         let kind = match (net, v.kind.name.as_str()) {
             (NetId::Dbn, "chance") => VarKind::Chance,
             (NetId::Dbn, "sensor") => VarKind::Sensor,
@@ -128,15 +157,11 @@ impl Cx {
                 return None;
             }
         };
-        let mut states: Vec<String> = Vec::new();
-        for (k, s) in v.states.iter().enumerate() {
-            if let Some(prev) = v.states[..k].iter().find(|p| p.name == s.name) {
-                // Reported once; the first occurrence stands so later rows still resolve.
-                self.duplicate("state", s, prev.span);
-                continue;
-            }
-            states.push(s.name.clone());
-        }
+        Some(kind)
+    }
+
+    /// What a sensor, source or external factor reads (reported where it must not read).
+    fn var_reads(&mut self, v: &ast::VarDecl, kind: VarKind, names: &Names) -> Option<Reads> {
         let reads = match (&v.reads, kind) {
             (Some(r), _) if self.network_file => {
                 self.error(
@@ -169,18 +194,19 @@ impl Cx {
             }
             (None, _) => None,
         };
-        let (weight, utility) = if kind == VarKind::Criterion {
-            self.criterion(v)
-        } else {
-            if let Some(w) = &v.weight {
-                self.error(codes::E0134, "only a `criterion` has a weight", w.span, "unexpected `weight`");
-            }
-            if let Some((s, _)) = v.utility.first() {
-                self.error(codes::E0134, "only a `criterion` has utilities", s.span, "unexpected `utility`");
-            }
-            (None, Vec::new())
-        };
-        let above = match (&v.above, &reads) {
+        reads
+    }
+
+    /// A sensor's `above` threshold: `Some(None)` without one (or after reporting a task
+    /// with no measure, so the variable stays), `None` when the variable is dropped.
+    fn var_above(
+        &mut self,
+        v: &ast::VarDecl,
+        kind: VarKind,
+        reads: &Option<Reads>,
+        names: &Names,
+    ) -> Option<Option<Q>> {
+        let above = match (&v.above, reads) {
             (None, _) => None,
             // Its `reads` is already reported (E0170); the measure goes with it.
             (Some(_), None) if self.network_file && v.reads.is_some() => None,
@@ -217,12 +243,17 @@ impl Cx {
                 return None;
             }
         };
+        Some(above)
+    }
+
+    /// A criterion's `from FIGURE` clause.
+    fn var_derived(&mut self, v: &ast::VarDecl, kind: VarKind, states: &[String], names: &Names) -> Option<Derived> {
         let derived = match &v.from {
             None => None,
             // On an error in the clause no model is built; the stand-in only keeps a `has
             // no CPT` error from following it.
             Some(f) if matches!(kind, VarKind::Criterion | VarKind::Subcriterion) => self
-                .derived(f, &states, names)
+                .derived(f, states, names)
                 .or(Some(Derived { figure: FigureKind::Latency, cuts: Vec::new(), otherwise: 0 })),
             Some(f) => {
                 self.error(
@@ -234,7 +265,7 @@ impl Cx {
                 None
             }
         };
-        Some(Var { name: v.name.name.clone(), kind, states, reads, weight, utility, above, derived })
+        derived
     }
 
     /// `from FIGURE {STATE AT_LEAST ...}`: a known figure, listed states that exist, once
@@ -574,6 +605,30 @@ impl Cx {
         }
         let key = CptKey { net, var: child, initial: c.initial };
         self.spans.0.insert(Site::Cpt(key), c.span);
+        let Some(parents) = self.cpt_parents(net, c, network, key) else { return };
+        if !self.cpt_fits(c, network, child, &parents) {
+            return;
+        }
+        let mut rows = Vec::new();
+        for (r_idx, row) in c.rows.iter().enumerate() {
+            let Some(matcher) = self.row_match(c, &row.key, &parents, network) else { continue };
+            let states: Vec<&str> = network.vars[child].states.iter().map(String::as_str).collect();
+            let Some(probs) = self.dist(&row.dist, &states) else { continue };
+            self.spans.0.insert(Site::Row(key, r_idx), row.span);
+            rows.push(CptRow { key: matcher, probs, written_sum: None });
+        }
+        let cpt = Cpt { parents, rows };
+        if c.initial {
+            network.initial[child] = Some(cpt);
+        } else {
+            network.cpt[child] = Some(cpt);
+        }
+    }
+
+    /// The CPT's parents, each a variable of the network listed once (with no lag in the
+    /// mcdm network or an `initial` table); `None` after reporting any that is not.
+    fn cpt_parents(&mut self, net: NetId, c: &ast::CptDecl, network: &Network, key: CptKey) -> Option<Vec<Parent>> {
+        let names: Vec<&str> = network.vars.iter().map(|v| v.name.as_str()).collect();
         let mut parents = Vec::new();
         let mut ok = true;
         for (k, p) in c.parents.iter().enumerate() {
@@ -608,9 +663,12 @@ impl Cx {
             self.spans.0.insert(Site::Parent(key, k), p.span);
             parents.push(parent);
         }
-        if !ok {
-            return;
-        }
+        ok.then_some(parents)
+    }
+
+    /// Whether the table, and the network's tables with it, stay within the size limits
+    /// (reported when not).
+    fn cpt_fits(&mut self, c: &ast::CptDecl, network: &Network, child: usize, parents: &[Parent]) -> bool {
         let child_states = network.vars[child].states.len();
         let configs = parents.iter().try_fold(1usize, |acc, p| acc.checked_mul(network.vars[p.var].states.len()));
         let entries = configs.and_then(|n| n.checked_mul(child_states));
@@ -621,7 +679,7 @@ impl Cx {
                 c.child.span,
                 "too large",
             );
-            return;
+            return false;
         }
         self.entries = self.entries.saturating_add(entries.unwrap_or(0));
         if self.entries > MAX_NETWORK_ENTRIES {
@@ -635,60 +693,53 @@ impl Cx {
                 "too large",
             );
             self.entries = 0;
-            return;
+            return false;
         }
-        let mut rows = Vec::new();
-        for (r_idx, row) in c.rows.iter().enumerate() {
-            let matcher = match &row.key {
-                RowKey::Unconditional => RowMatch::Pattern(Vec::new()),
-                RowKey::Otherwise(_) => RowMatch::Otherwise,
-                RowKey::Pattern(pats) => {
-                    if pats.len() != parents.len() {
-                        let sp = pat_span(pats);
-                        self.error(
-                            codes::E0148,
-                            format!(
-                                "this row has {} pattern(s) but `{}` has {} parent(s)",
-                                pats.len(),
-                                c.child.name,
-                                parents.len()
-                            ),
-                            sp,
-                            format!("expected {} comma-separated states or `*`", parents.len()),
-                        );
-                        continue;
-                    }
-                    let mut m = Vec::new();
-                    for (p, parent) in pats.iter().zip(&parents) {
-                        match p {
-                            Pat::Any(_) => m.push(None),
-                            Pat::State(s) => {
-                                let pv = &network.vars[parent.var];
-                                match pv.states.iter().position(|x| *x == s.name) {
-                                    Some(k) => m.push(Some(k)),
-                                    None => {
-                                        let cands: Vec<&str> = pv.states.iter().map(String::as_str).collect();
-                                        self.diags.push(unknown(&format!("state of `{}`", pv.name), s, &cands));
-                                        m.push(None);
-                                    }
+        true
+    }
+
+    /// A row's key against the parents: `None` after reporting a pattern of the wrong length.
+    fn row_match(&mut self, c: &ast::CptDecl, key: &RowKey, parents: &[Parent], network: &Network) -> Option<RowMatch> {
+        let matcher = match key {
+            RowKey::Unconditional => RowMatch::Pattern(Vec::new()),
+            RowKey::Otherwise(_) => RowMatch::Otherwise,
+            RowKey::Pattern(pats) => {
+                if pats.len() != parents.len() {
+                    let sp = pat_span(pats);
+                    self.error(
+                        codes::E0148,
+                        format!(
+                            "this row has {} pattern(s) but `{}` has {} parent(s)",
+                            pats.len(),
+                            c.child.name,
+                            parents.len()
+                        ),
+                        sp,
+                        format!("expected {} comma-separated states or `*`", parents.len()),
+                    );
+                    return None;
+                }
+                let mut m = Vec::new();
+                for (p, parent) in pats.iter().zip(parents) {
+                    match p {
+                        Pat::Any(_) => m.push(None),
+                        Pat::State(s) => {
+                            let pv = &network.vars[parent.var];
+                            match pv.states.iter().position(|x| *x == s.name) {
+                                Some(k) => m.push(Some(k)),
+                                None => {
+                                    let cands: Vec<&str> = pv.states.iter().map(String::as_str).collect();
+                                    self.diags.push(unknown(&format!("state of `{}`", pv.name), s, &cands));
+                                    m.push(None);
                                 }
                             }
                         }
                     }
-                    RowMatch::Pattern(m)
                 }
-            };
-            let states: Vec<&str> = network.vars[child].states.iter().map(String::as_str).collect();
-            let Some(probs) = self.dist(&row.dist, &states) else { continue };
-            self.spans.0.insert(Site::Row(key, r_idx), row.span);
-            rows.push(CptRow { key: matcher, probs, written_sum: None });
-        }
-        let cpt = Cpt { parents, rows };
-        if c.initial {
-            network.initial[child] = Some(cpt);
-        } else {
-            network.cpt[child] = Some(cpt);
-        }
+                RowMatch::Pattern(m)
+            }
+        };
+        Some(matcher)
     }
 
     fn dist(&mut self, d: &Dist, states: &[&str]) -> Option<Vec<Q>> {

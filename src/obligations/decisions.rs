@@ -214,14 +214,7 @@ pub(super) fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt:
     };
     if !cx.affordable(passes.saturating_mul(2 * cx.vertices().len() as u64)) {
         let d = Discharge { backend: Some(backend), ..Discharge::timed(start) };
-        let msg = format!(
-            "too large to decide here: {} belief vertices x {} evidence combination(s) over a plan of {} nodes exceeds the budget of {} node evaluations",
-            cx.vertices().len(),
-            evidence.len().max(cx.net.failures.len()),
-            cx.transition.plan.nodes.len(),
-            super::context::MAX_WORK
-        );
-        return mk(Status::Unknown, msg, None, d);
+        return mk(Status::Unknown, too_large(cx, evidence.len()), None, d);
     }
     let (counter, size) = match backend {
         Backend::Structural => {
@@ -252,8 +245,34 @@ pub(super) fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt:
         let d = Discharge { backend: Some(backend), query_size: size, robustness, ..Discharge::timed(start) };
         return mk(Status::Proved, format!("an observed failure makes the network decide {su} ({what})"), None, d);
     };
+    let base = || Discharge { backend: Some(backend), query_size: size, ..Discharge::timed(start) };
+    su_counterexample(cx, &counter, rules, &id, &base, &mk)
+}
+
+/// Why su_on_failure is unknown when its passes exceed the work budget.
+fn too_large(cx: &Cx<'_>, n_evidence: usize) -> String {
+    format!(
+        "too large to decide here: {} belief vertices x {} evidence combination(s) over a plan of {} nodes exceeds the budget of {} node evaluations",
+        cx.vertices().len(),
+        n_evidence.max(cx.net.failures.len()),
+        cx.transition.plan.nodes.len(),
+        super::context::MAX_WORK
+    )
+}
+
+/// A belief that decides other than Su on a failure: refuted when a trace from slice 0
+/// reaches it (the witness), unknown when none within the horizon does.
+fn su_counterexample(
+    cx: &Cx<'_>,
+    counter: &Counter,
+    rules: bool,
+    id: &str,
+    base: &dyn Fn() -> Discharge,
+    mk: &dyn Fn(Status, String, Option<Value>, Discharge) -> Obligation,
+) -> Obligation {
+    let su = state_name(cx, cx.emergency);
     // A counterexample belief; is it reachable? Search a trace from slice 0.
-    let mut cex = counter_json(cx, &counter);
+    let mut cex = counter_json(cx, counter);
     let failure_sets = failure_evidence(cx, rules).or_else(|| failure_evidence(cx, false)).unwrap_or_default();
     let mut explorer = Explorer::new(cx);
     let found = explorer.find(cx.model.mission.horizon, &failure_sets, |d| d != cx.emergency);
@@ -262,10 +281,8 @@ pub(super) fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt:
         Some(trace) => {
             cex["trace"] = trace_json(cx, &trace);
             let d = Discharge {
-                backend: Some(backend),
-                query_size: size,
-                witnesses: vec![Witness { name: id.clone(), trace: trace.evidence.clone() }],
-                ..Discharge::timed(start)
+                witnesses: vec![Witness { name: id.to_string(), trace: trace.evidence.clone() }],
+                ..base()
             };
             let msg = format!(
                 "with {} the network decides {} at slice {}, not {su} (witness trace of {} slice(s))",
@@ -277,7 +294,7 @@ pub(super) fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt:
             mk(Status::Refuted, msg, Some(cex), d)
         }
         None => {
-            let d = Discharge { backend: Some(backend), query_size: size, ..Discharge::timed(start) };
+            let d = base();
             let msg = format!(
                 "a belief over the reachable support decides {decided} on a failure, but no trace within the horizon \
                  of {} slice(s) reaches it ({}); over-approximation: every belief over the interface states that can \
