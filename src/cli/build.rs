@@ -186,7 +186,7 @@ fn synth(
 ) -> Result<()> {
     let us = cycles as f64 / clock_mhz;
     let mut pid = None;
-    let res = sortie::fpga::synth::synthesise_watched(&vdir, |p| {
+    let res = sortie::fpga::synth::synthesise_watched(vdir, |p| {
         crate::signals::kill_on_signal(p);
         pid = Some(p);
     });

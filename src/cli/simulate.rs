@@ -388,7 +388,7 @@ fn latency_histogram<DB: plotters::prelude::DrawingBackend>(
     let answered: u64 = s.latency.iter().sum();
     let shown = s.latency_quantile(0.999).unwrap_or(0).max(5) + 1;
     let top = s.latency.iter().take(shown).map(|&c| c as f64 / answered.max(1) as f64).fold(0.0, f64::max).max(0.01);
-    let mut hist = ChartBuilder::on(&right)
+    let mut hist = ChartBuilder::on(right)
         .caption(
             format!("failure -> emergency latency ({} of {} failures answered)", answered, s.failures),
             ("sans-serif", 16),

@@ -162,7 +162,7 @@ impl Cx {
 
     /// What a sensor, source or external factor reads (reported where it must not read).
     fn var_reads(&mut self, v: &ast::VarDecl, kind: VarKind, names: &Names) -> Option<Reads> {
-        let reads = match (&v.reads, kind) {
+        match (&v.reads, kind) {
             (Some(r), _) if self.network_file => {
                 self.error(
                     codes::E0170,
@@ -193,8 +193,7 @@ impl Cx {
                 None
             }
             (None, _) => None,
-        };
-        reads
+        }
     }
 
     /// A sensor's `above` threshold: `Some(None)` without one (or after reporting a task
@@ -248,7 +247,7 @@ impl Cx {
 
     /// A criterion's `from FIGURE` clause.
     fn var_derived(&mut self, v: &ast::VarDecl, kind: VarKind, states: &[String], names: &Names) -> Option<Derived> {
-        let derived = match &v.from {
+        match &v.from {
             None => None,
             // On an error in the clause no model is built; the stand-in only keeps a `has
             // no CPT` error from following it.
@@ -264,8 +263,7 @@ impl Cx {
                 );
                 None
             }
-        };
-        derived
+        }
     }
 
     /// `from FIGURE {STATE AT_LEAST ...}`: a known figure, listed states that exist, once
