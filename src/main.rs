@@ -26,6 +26,8 @@ mod signals;
 mod simulate;
 #[path = "cli/step_json.rs"]
 mod step_json;
+#[path = "cli/verdicts.rs"]
+mod verdicts;
 #[path = "cli/vision.rs"]
 mod vision;
 
@@ -44,6 +46,10 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Check a spec again even when this build checked the same bytes clean before (the
+    /// verdict cache: `SORTIE_CACHE_DIR`, else `$XDG_CACHE_HOME/sortie` or `~/.cache/sortie`).
+    #[arg(long, global = true)]
+    no_cache: bool,
 }
 
 #[derive(Subcommand)]
@@ -507,6 +513,7 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     let cli = Cli::parse();
+    let cache = !cli.no_cache;
     let res = match cli.command {
         Command::Check { spec, format, quiet, engine, witness, emit_smt, no_robustness, core_report, uncertainty } => {
             let backend = match engine {
@@ -534,7 +541,7 @@ fn main() -> ExitCode {
             Err(anyhow::anyhow!("--explain is a text report; drop --format or use --format text"))
         }
         Command::Run { spec, trace, format, marginals, explain, plot, allow_refuted, allow_unknown } => {
-            let gate = Gate { refuted: allow_refuted, unknown: allow_unknown };
+            let gate = Gate { refuted: allow_refuted, unknown: allow_unknown, cache };
             run::run(&spec, &trace, &run::RunOptions { format, marginals, explain, plot, gate })
         }
         Command::Fpga { spec, out, frac_bits, dsp, simulate, synth, format } => build::fpga(
@@ -545,7 +552,7 @@ fn main() -> ExitCode {
         ),
         Command::Vectors { spec, out, frac_bits } => build::vectors(&spec, &out, frac_bits),
         Command::Build { spec, output, emit_c, no_source, allow_unknown } => {
-            let gate = Gate { refuted: false, unknown: allow_unknown };
+            let gate = Gate { refuted: false, unknown: allow_unknown, cache };
             build::build(&spec, output.as_deref(), emit_c.as_deref(), no_source, gate)
         }
         Command::Trace { spec, slices, seed, missing, truth, output } => {
@@ -554,7 +561,7 @@ fn main() -> ExitCode {
         Command::Plan { net, slice, output, max_entries } => {
             run::plan(&net, slice, output.as_deref(), max_entries.into())
         }
-        Command::Simulate(args) => simulate::simulate(&args),
+        Command::Simulate(args) => simulate::simulate(&args, cache),
         Command::Smooth { spec, trace, format, viterbi, plot, variable } => learn::smooth(&learn::SmoothArgs {
             spec: &spec,
             trace: &trace,
@@ -579,7 +586,7 @@ fn main() -> ExitCode {
             Err(anyhow::anyhow!("--explain is a text report; drop --format or use --format text"))
         }
         Command::Fly { spec, cameras, sources, slices, format, explain, plot, allow_refuted, allow_unknown } => {
-            let gate = Gate { refuted: allow_refuted, unknown: allow_unknown };
+            let gate = Gate { refuted: allow_refuted, unknown: allow_unknown, cache };
             fly::fly(&spec, &fly::FlyOptions { cameras, sources, slices, format, explain, plot, gate })
         }
         Command::Completions { shell } => {
@@ -646,6 +653,8 @@ pub(crate) struct Gate {
     /// Run a spec whose safety claims are unknown (`--allow-unknown`; `--allow-refuted`
     /// implies it).
     pub unknown: bool,
+    /// Reuse a clean verdict of the same spec by the same build (off with `--no-cache`).
+    pub cache: bool,
 }
 
 /// Loads a spec that validates; refuted obligations and unknown safety claims are an error
@@ -659,6 +668,15 @@ pub(crate) fn load(path: &Path, gate: Gate) -> Result<sortie::model::Model> {
             "{name} is {kind}, not a mission spec; this command needs a mission \
              (`sortie import {name} --as-network` gives the blocks to paste into one)"
         );
+    }
+    // A clean verdict of these bytes by this build is not re-checked (`cli/verdicts.rs`).
+    let cache = verdicts::dir(gate.cache);
+    let key = verdicts::key(&src, "load: default options, no robustness");
+    if let Some(dir) = &cache
+        && verdicts::is_clean_in(dir, &key)
+        && let Some(model) = sortie::pipeline::lower_source(&src)
+    {
+        return Ok(model);
     }
     let opts = Options { robustness: false, ..Options::default() };
     let checked = sortie::pipeline::check_source_with(&src, &opts);
@@ -697,6 +715,12 @@ pub(crate) fn load(path: &Path, gate: Gate) -> Result<sortie::model::Model> {
         if !gate.refuted {
             eprintln!("{list}\n{name}: safety claims unknown, running anyway (--allow-unknown)");
         }
+    }
+    if let Some(dir) = &cache
+        && !report.refuted()
+        && report.unknown_safety().next().is_none()
+    {
+        verdicts::remember_in(dir, &key);
     }
     Ok(checked.model.expect("checked clean").0)
 }

@@ -57,6 +57,18 @@ pub fn check_source_with(src: &str, opts: &Options) -> Checked {
     Checked { parsed, diagnostics, model, report }
 }
 
+/// Parses and lowers a mission without checking it: the model of a spec whose verdict is
+/// already known (the CLI's verdict cache). `None` when it does not validate or is not a
+/// mission; then the caller checks it to say why.
+pub fn lower_source(src: &str) -> Option<Model> {
+    let parsed = parse(src);
+    if !parsed.diagnostics.is_empty() || crate::model::is_network_file(&parsed.ast) {
+        return None;
+    }
+    let lowered = lower(&parsed.ast);
+    if lowered.diagnostics.iter().any(Diagnostic::is_error) { None } else { lowered.model }
+}
+
 /// Every obligation of a validated mission: `obligations::check_all`, and when its decision
 /// claims were checked, the backends' own (the FPGA core's `fixed_point_sound`, which
 /// needs z3 and the vector generator, hence the features).

@@ -499,7 +499,7 @@ fn text_summary(out: &mut impl Write, s: &Summary) -> Result<()> {
 /// `sortie vision synth --mission SPEC --timeline FILE --out DIR`.
 pub fn synth(spec: &Path, timeline: &Path, out: &Path, opts: &RenderOptions) -> Result<ExitCode> {
     crate::files::OutputDir::check(out, &[spec, timeline])?;
-    let model = crate::load(spec, crate::Gate { refuted: true, unknown: true })?;
+    let model = crate::load(spec, crate::Gate { refuted: true, unknown: true, cache: false })?;
     let text = crate::files::read_text(timeline, 1 << 20)?;
     let tl = Timeline::parse(&text, &model).map_err(|e| anyhow!("{}: {e}", timeline.display()))?;
     let mut folder = crate::files::OutputDir::begin(out, &[spec, timeline])?;

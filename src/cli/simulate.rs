@@ -89,7 +89,7 @@ fn shard(spec: &str, missions: u64) -> Result<std::ops::Range<u64>> {
 }
 
 /// `sortie simulate ...`.
-pub fn simulate(a: &SimulateArgs) -> Result<ExitCode> {
+pub fn simulate(a: &SimulateArgs, cache: bool) -> Result<ExitCode> {
     if !a.merge.is_empty() {
         return merge(&a.merge, a.format == crate::Format::Json, a.plot.as_deref());
     }
@@ -104,7 +104,7 @@ pub fn simulate(a: &SimulateArgs) -> Result<ExitCode> {
         let inputs: Vec<&Path> = std::iter::once(spec_path).chain(a.truth.as_deref()).collect();
         crate::files::check_output(p, &inputs)?;
     }
-    let spec = crate::load(spec_path, crate::Gate { refuted: a.allow_refuted, unknown: a.allow_unknown })?;
+    let spec = crate::load(spec_path, crate::Gate { refuted: a.allow_refuted, unknown: a.allow_unknown, cache })?;
     let world = a.truth.as_deref().map(load_world).transpose()?;
     let (world_model, world_spans) = match &world {
         Some((m, s, _)) => (m, s.clone()),
