@@ -79,3 +79,24 @@ fn a_damaged_entry_is_ignored_and_replaced() {
     assert!(entries(&dir).is_empty());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_cache_that_cannot_be_used_is_no_error() {
+    let dir = workdir("unusable");
+    let spec = root().join("spec/uav_case_study.mission");
+    // `SORTIE_CACHE_DIR` names a regular file: nothing can be stored under it.
+    std::fs::write(dir.join("cache"), "not a folder").unwrap();
+    let (code, out) = run(&dir, &spec, &[]);
+    assert_eq!(code, 0, "{out}");
+    assert_eq!(std::fs::read_to_string(dir.join("cache")).unwrap(), "not a folder");
+    // An oversized file where an entry would be is not read, and is replaced.
+    std::fs::remove_file(dir.join("cache")).unwrap();
+    run(&dir, &spec, &[]);
+    let entry = entries(&dir).pop().expect("an entry");
+    let good = std::fs::read_to_string(&entry).unwrap();
+    std::fs::write(&entry, good.repeat(100)).unwrap();
+    let (code, _) = run(&dir, &spec, &[]);
+    assert_eq!(code, 0);
+    assert_eq!(std::fs::read_to_string(&entry).unwrap(), good);
+    let _ = std::fs::remove_dir_all(&dir);
+}

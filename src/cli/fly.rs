@@ -264,7 +264,8 @@ pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
         if opts.plot.is_some() {
             history.push(report.record(&step));
         }
-        let slice = Slice { t, report: &r, step: &step, fallback: fallback.as_deref() };
+        let flown = r.flown.map(|k| states[k as usize].as_str());
+        let slice = Slice { t, report: &r, step: &step, fallback: fallback.as_deref(), flown };
         write_slice(&mut out, &model, &report, opts, &slice)?;
     }
     summary.finish();
@@ -351,12 +352,12 @@ struct Slice<'a> {
     report: &'a SliceReport,
     step: &'a Step<'a>,
     fallback: Option<&'a str>,
+    /// The scenario flown this slice (decided by the last one).
+    flown: Option<&'a str>,
 }
 
 fn write_slice(out: &mut impl Write, model: &Model, report: &Report, opts: &FlyOptions, s: &Slice) -> Result<()> {
-    let (r, step) = (s.report, s.step);
-    let d = model.dbn.decision().expect("fly found the decision variable");
-    let flown = r.flown.map(|k| model.dbn.vars[d].states[k as usize].as_str());
+    let (r, step, flown) = (s.report, s.step, s.flown);
     match opts.format {
         RunFormat::Text => {
             if opts.explain {

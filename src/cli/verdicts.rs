@@ -28,16 +28,12 @@ fn directory() -> Option<PathBuf> {
         .map(|d| d.join("verdicts"))
 }
 
-/// This executable's identity: a rebuilt sortie has another.
-fn build_identity() -> String {
-    let meta = std::env::current_exe().and_then(std::fs::metadata);
-    match meta {
-        Ok(m) => {
-            let mtime = m.modified().ok().and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok());
-            format!("{} {}", m.len(), mtime.map_or(0, |d| d.as_nanos()))
-        }
-        Err(_) => "unknown".into(),
-    }
+/// This executable's identity: a rebuilt sortie has another. `None` when it cannot be
+/// read; then nothing is cached, since an old build's verdict could not be told apart.
+fn build_identity() -> Option<String> {
+    let m = std::env::current_exe().and_then(std::fs::metadata).ok()?;
+    let mtime = m.modified().ok()?.duration_since(std::time::UNIX_EPOCH).ok()?;
+    Some(format!("{} {}", m.len(), mtime.as_nanos()))
 }
 
 fn hex(bytes: &[u8]) -> String {
@@ -46,8 +42,12 @@ fn hex(bytes: &[u8]) -> String {
 
 /// The key of a check of `src` with `options` (a description of what changes verdicts).
 pub fn key(src: &str, options: &str) -> String {
+    key_of(src, options, &build_identity().unwrap_or_default())
+}
+
+fn key_of(src: &str, options: &str, build: &str) -> String {
     let mut h = Sha256::new();
-    for part in [FORMAT, env!("CARGO_PKG_VERSION"), &build_identity(), options] {
+    for part in [FORMAT, env!("CARGO_PKG_VERSION"), build, options] {
         h.update(part.as_bytes());
         h.update([0]);
     }
@@ -64,7 +64,10 @@ fn entry(key: &str) -> String {
 
 /// Whether the cache in `dir` holds a clean verdict for `key` (an entry that reads back whole).
 pub fn is_clean_in(dir: &Path, key: &str) -> bool {
-    std::fs::read_to_string(dir.join(key)).is_ok_and(|text| text == entry(key))
+    let path = dir.join(key);
+    // An entry is a few hundred bytes: anything larger is not read.
+    let small = std::fs::metadata(&path).is_ok_and(|m| m.is_file() && m.len() <= 1024);
+    small && std::fs::read_to_string(path).is_ok_and(|text| text == entry(key))
 }
 
 /// Remembers a clean verdict for `key` in `dir`; a cache that cannot be written is no error.
@@ -80,7 +83,7 @@ pub fn remember_in(dir: &Path, key: &str) {
 
 /// The cache's directory when caching is on.
 pub fn dir(enabled: bool) -> Option<PathBuf> {
-    if enabled { directory() } else { None }
+    if enabled && build_identity().is_some() { directory() } else { None }
 }
 
 #[cfg(test)]
@@ -97,6 +100,8 @@ mod tests {
         // Another spec, other options: other keys.
         assert_ne!(k, key("mission m { }", "opts"));
         assert_ne!(k, key("mission m {}", "other"));
+        // Another build of sortie.
+        assert_ne!(key_of("mission m {}", "opts", "1 2"), key_of("mission m {}", "opts", "1 3"));
         assert!(!is_clean_in(&dir, &key("mission m { }", "opts")));
         // A flipped character, a truncated file, another key's entry under this name.
         let path = dir.join(&k);
