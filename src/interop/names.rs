@@ -1,6 +1,7 @@
-//! Foreign names -> spec identifiers: BIF and XDSL allow names (`12+`, `0-3_days`) and
+//! Foreign names -> spec identifiers: BIF and XDSL allow names (`12+`, `0-3 days`) and
 //! keywords (`otherwise`) the spec does not, so each is rewritten once, collisions are
-//! resolved by a numeric suffix, and every rename is reported.
+//! resolved by a numeric suffix, and every rename is reported. Names in any script that
+//! are identifiers (`燃油油滤1_1`, `défaut`) are kept as written.
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -28,19 +29,27 @@ const KEYWORDS: &[&str] = &[
     "mcdm",
 ];
 
-/// The identifier closest to `name`: every character outside `[A-Za-z0-9_]` becomes `_`, a
-/// leading digit (or an empty name) gets a leading `_`, a keyword gets a trailing `_`, and
-/// the result is cut to the spec's identifier limit.
+/// The identifier closest to `name` (in NFC): every character that cannot continue an
+/// identifier (UAX #31 `XID_Continue`) becomes `_`, a name that cannot start one (a digit,
+/// a combining mark, an empty name) gets a leading `_`, a keyword gets a trailing `_`, and
+/// the result is cut, on a character boundary, to the spec's identifier limit.
 pub fn identifier(name: &str) -> String {
-    let mut out: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
-    if out.is_empty() || out.starts_with(|c: char| c.is_ascii_digit()) {
+    use crate::spec::lex::{is_ident_char, is_ident_start};
+    use unicode_normalization::UnicodeNormalization;
+    let mut out: String = name.nfc().map(|c| if is_ident_char(c) { c } else { '_' }).collect();
+    if !out.starts_with(is_ident_start) {
         out.insert(0, '_');
     }
     if KEYWORDS.contains(&out.as_str()) {
         out.push('_');
     }
-    out.truncate(crate::spec::lex::MAX_IDENT - 4);
+    out.truncate(floor_char_boundary(&out, crate::spec::lex::MAX_IDENT - 4));
     out
+}
+
+/// The largest character boundary of `s` at or below `at`.
+fn floor_char_boundary(s: &str, at: usize) -> usize {
+    (0..=at.min(s.len())).rev().find(|&k| s.is_char_boundary(k)).unwrap_or(0)
 }
 
 /// One rename, reported to the user and kept as a comment in the spec.
@@ -79,7 +88,7 @@ impl Namespace {
             loop {
                 let suffix = format!("_{k}");
                 *k += 1;
-                let keep = base.len().min(crate::spec::lex::MAX_IDENT - suffix.len());
+                let keep = floor_char_boundary(&base, crate::spec::lex::MAX_IDENT - suffix.len());
                 id = format!("{}{suffix}", &base[..keep]);
                 if !self.taken.contains(&id) {
                     break;
@@ -103,6 +112,23 @@ impl Namespace {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn identifiers_in_any_script_are_kept_and_others_renamed_on_character_boundaries() {
+        for kept in ["燃油油滤1_1", "阻塞", "défaut", "Störung", "ошибка", "故障_あり", "_1"] {
+            assert_eq!(identifier(kept), kept);
+        }
+        assert_eq!(identifier("1.1 燃油油滤"), "_1_1_燃油油滤");
+        assert_eq!(identifier("e\u{301}tat"), "\u{e9}tat", "NFC first");
+        assert_eq!(identifier("otherwise"), "otherwise_");
+        let long = identifier(&"燃".repeat(100));
+        assert!(long.len() <= crate::spec::lex::MAX_IDENT && crate::spec::lex::is_identifier(&long), "{long}");
+        let mut ns = Namespace::default();
+        let mut renames = Vec::new();
+        let a = ns.assign("variable", &format!("{}+", "燃".repeat(60)), &mut renames);
+        let b = ns.assign("variable", &format!("{}-", "燃".repeat(60)), &mut renames);
+        assert!(a != b && crate::spec::lex::is_identifier(&a) && crate::spec::lex::is_identifier(&b), "{a} {b}");
+    }
 
     #[test]
     fn names_that_collide_stay_distinct_identifiers_within_the_limit() {

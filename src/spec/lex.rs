@@ -96,17 +96,23 @@ pub fn skip(mut i: In<'_>) -> In<'_> {
     }
 }
 
-/// Whether `s` as a whole is an identifier the lexer reads (within `MAX_IDENT`).
+/// Whether `s` as a whole is an identifier the lexer reads as written: within
+/// `MAX_IDENT`, and in NFC (the lexer normalises, so another form would not survive).
 pub fn is_identifier(s: &str) -> bool {
-    s.starts_with(is_ident_start) && s.chars().all(is_ident_char) && s.len() <= MAX_IDENT
+    s.starts_with(is_ident_start)
+        && s.chars().all(is_ident_char)
+        && s.len() <= MAX_IDENT
+        && unicode_normalization::is_nfc(s)
 }
 
-fn is_ident_start(c: char) -> bool {
-    c.is_ascii_alphabetic() || c == '_'
+/// UAX #31 as Rust has it: `XID_Start` or `_` first, then `XID_Continue`.
+pub fn is_ident_start(c: char) -> bool {
+    c == '_' || unicode_ident::is_xid_start(c)
 }
 
-fn is_ident_char(c: char) -> bool {
-    c.is_ascii_alphanumeric() || c == '_'
+/// A character an identifier may continue with (`XID_Continue`, which includes `_` and digits).
+pub fn is_ident_char(c: char) -> bool {
+    unicode_ident::is_xid_continue(c)
 }
 
 /// Span of `n` bytes at `i`.
@@ -151,7 +157,8 @@ pub fn sym<'a>(c: char, label: &'static str) -> impl Fn(In<'a>) -> PResult<'a, S
     }
 }
 
-/// An identifier: `[A-Za-z_][A-Za-z0-9_]*`, at most `MAX_IDENT` bytes.
+/// An identifier: `XID_Start` or `_`, then `XID_Continue` characters, at most `MAX_IDENT`
+/// bytes as written; its name is the NFC form, so names that look alike compare equal.
 pub fn ident(i: In<'_>) -> PResult<'_, Ident> {
     let i = skip(i);
     let s = *i.fragment();
@@ -166,7 +173,14 @@ pub fn ident(i: In<'_>) -> PResult<'_, Ident> {
             message: Some(format!("identifier is {n} bytes long, the limit is {MAX_IDENT}")),
         }));
     }
-    Ok((advance(i, n), Ident { name: s[..n].to_string(), span: span_at(i, n) }))
+    let written = &s[..n];
+    let name = if unicode_normalization::is_nfc(written) {
+        written.to_string()
+    } else {
+        use unicode_normalization::UnicodeNormalization;
+        written.nfc().collect()
+    };
+    Ok((advance(i, n), Ident { name, span: span_at(i, n) }))
 }
 
 /// A decimal literal: `-?digits(.digits)?([eE][+-]?digits)?`.
@@ -194,7 +208,7 @@ pub fn number(i: In<'_>) -> PResult<'_, Number> {
             n += 1 + sign + exp;
         }
     }
-    if b.get(n).is_some_and(|c| c.is_ascii_alphabetic() || *c == b'_') && !starts_unit(&i.fragment()[n..]) {
+    if i.fragment()[n..].starts_with(is_ident_char) && !starts_unit(&i.fragment()[n..]) {
         // `12ab` is neither a number nor a number followed by a unit.
         return fail(advance(i, n), "a separator after the number");
     }
@@ -261,7 +275,8 @@ pub fn describe_at(src: &str, offset: usize) -> (String, usize) {
         return ("end of file".into(), 0);
     };
     if is_ident_char(c) || c == '-' || c == '.' {
-        let n = rest[1..].find(|c: char| !(is_ident_char(c) || c == '.')).map_or(rest.len(), |k| k + 1);
+        let first = c.len_utf8();
+        let n = rest[first..].find(|c: char| !(is_ident_char(c) || c == '.')).map_or(rest.len(), |k| k + first);
         (format!("`{}`", &rest[..n]), n)
     } else if c == '\n' || c == '\r' {
         ("end of line".into(), 0)

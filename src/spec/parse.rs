@@ -410,7 +410,7 @@ fn skip_decl(i: In<'_>) -> In<'_> {
         let indent = line.len() - line.trim_start().len();
         let t = line.trim_start();
         // A declaration starts with a name; a `}` indented less closes the enclosing block.
-        let starts_decl = t.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_');
+        let starts_decl = t.starts_with(is_ident_start);
         if (starts_decl && indent <= col) || (t.starts_with('}') && indent < col) {
             return i.take_from(pos);
         }
