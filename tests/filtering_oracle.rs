@@ -83,6 +83,7 @@ fn network(d: &Dbn) -> Network {
             utility: vec![],
             above: None,
             derived: None,
+            meta: Default::default(),
         })
         .collect();
     let now = |v: usize| d.now[v].iter().map(|&p| Parent { var: p, lag: 0 }).collect::<Vec<_>>();

@@ -74,6 +74,7 @@ fn network(s: &Spec) -> Network {
             utility: vec![],
             above: None,
             derived: None,
+            meta: Default::default(),
         })
         .collect();
     let cpt = (0..n)

@@ -407,8 +407,12 @@ fn import_fixture(name: &str) -> (String, Networks) {
 fn a_genie_dynamic_network_filters_like_the_textbook() {
     let (text, mut nets) = import_fixture("umbrella_dbn.xdsl");
     assert!(text.contains("Rain | Rain[t-1]") && text.contains("initial Rain"), "{text}");
-    assert!(text.contains("// GeNIe name: Rain today") && text.contains("// Does it rain at the secret"), "{text}");
+    assert!(
+        text.contains("chance Rain \"Rain today\" {yes, no}") && text.contains("// Does it rain at the secret"),
+        "{text}"
+    );
     let rain = nets.dbn.var_index("Rain").unwrap();
+    assert_eq!(nets.dbn.vars[rain].meta.title.as_deref(), Some("Rain today"), "GeNIe's display name is the title");
     let umbrella = nets.dbn.var_index("Umbrella").unwrap();
     // Filter on rain: make it the network's decision variable.
     nets.dbn.vars[rain].kind = VarKind::Decision;

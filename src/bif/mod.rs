@@ -240,6 +240,7 @@ fn variable(lx: &mut Lexer<'_>, vars: &[Var]) -> R<Var> {
         utility: vec![],
         above: None,
         derived: None,
+        meta: Default::default(),
     })
 }
 

@@ -49,8 +49,8 @@ fn warn_unnormalised(name: &str, net: &Network) {
 fn parse_pairs<'a>(net: &Network, pairs: impl Iterator<Item = (&'a str, &'a str)>) -> Result<Vec<Option<usize>>> {
     let mut ev = vec![None; net.vars.len()];
     for (var, state) in pairs {
-        let v = net.var_index(var).ok_or_else(|| anyhow!("unknown variable `{var}`"))?;
-        let s = net.vars[v].states.iter().position(|x| x == state).ok_or_else(|| {
+        let v = net.var_named(var).ok_or_else(|| anyhow!("unknown variable `{var}`"))?;
+        let s = net.vars[v].state_named(state).ok_or_else(|| {
             anyhow!("`{state}` is not a state of `{var}` (states: {})", net.vars[v].states.join(", "))
         })?;
         if ev[v].is_some_and(|old| old != s) {
@@ -61,13 +61,33 @@ fn parse_pairs<'a>(net: &Network, pairs: impl Iterator<Item = (&'a str, &'a str)
     Ok(ev)
 }
 
+/// The answer under the names of the file the network came from (the spec's where they are
+/// the same); `renamed` gives the spec's name of each that differs.
 fn to_json(net: &Network, post: &Posterior) -> Value {
     let mut marg = Map::new();
+    let mut renamed = Map::new();
     for (v, ps) in net.vars.iter().zip(&post.marginals) {
-        let m: Map<String, Value> = v.states.iter().zip(ps).map(|(s, p)| (s.clone(), json!(p))).collect();
-        marg.insert(v.name.clone(), Value::Object(m));
+        let m: Map<String, Value> =
+            (0..v.states.len()).zip(ps).map(|(k, p)| (v.file_state(k).to_string(), json!(p))).collect();
+        marg.insert(v.file_name().to_string(), Value::Object(m));
+        let states: Map<String, Value> = (0..v.states.len())
+            .filter(|&k| v.file_state(k) != v.states[k])
+            .map(|k| (v.file_state(k).to_string(), json!(v.states[k])))
+            .collect();
+        if v.file_name() != v.name || !states.is_empty() {
+            renamed.insert(v.file_name().to_string(), json!({"spec": v.name, "states": states}));
+        }
     }
-    json!({"p_evidence": post.p_evidence, "marginals": marg})
+    let mut doc = json!({"p_evidence": post.p_evidence, "marginals": marg});
+    if !renamed.is_empty() {
+        doc["renamed"] = Value::Object(renamed);
+    }
+    doc
+}
+
+/// `NAME` as the file has it, with the spec's name after it where they differ.
+fn shown_name(file: &str, spec: &str) -> String {
+    if file == spec { file.to_string() } else { format!("{file} ({spec})") }
 }
 
 /// The largest `--evidence-file`.
@@ -131,20 +151,24 @@ pub fn run(
     if json_out {
         let mut doc = to_json(&net, &post);
         if let (Some(eu), Some(d)) = (&utilities, net.decision()) {
-            let m: Map<String, Value> = net.vars[d].states.iter().zip(eu).map(|(s, u)| (s.clone(), json!(u))).collect();
-            doc["expected_utility"] = json!({"decision": net.vars[d].name, "by_state": m});
+            let v = &net.vars[d];
+            let m: Map<String, Value> =
+                (0..v.states.len()).zip(eu).map(|(k, u)| (v.file_state(k).into(), json!(u))).collect();
+            doc["expected_utility"] = json!({"decision": v.file_name(), "by_state": m});
         }
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
         println!("P(e) = {:.12e}", post.p_evidence);
         for (v, ps) in net.vars.iter().zip(&post.marginals) {
-            let cells: Vec<String> = v.states.iter().zip(ps).map(|(s, p)| format!("{s} {p:.9}")).collect();
-            println!("{:<24} {}", v.name, cells.join("  "));
+            let cells: Vec<String> =
+                (0..v.states.len()).zip(ps).map(|(k, p)| format!("{} {p:.9}", v.file_state(k))).collect();
+            println!("{:<24} {}", shown_name(v.file_name(), &v.name), cells.join("  "));
         }
         if let (Some(eu), Some(d)) = (&utilities, net.decision()) {
             let v = &net.vars[d];
-            let cells: Vec<String> = v.states.iter().zip(eu).map(|(s, u)| format!("{s} {u:.9}")).collect();
-            println!("{:<24} {}", format!("EU({})", v.name), cells.join("  "));
+            let cells: Vec<String> =
+                (0..v.states.len()).zip(eu).map(|(k, u)| format!("{} {u:.9}", v.file_state(k))).collect();
+            println!("{:<24} {}", format!("EU({})", v.file_name()), cells.join("  "));
         }
     }
     Ok(ExitCode::SUCCESS)
@@ -180,7 +204,8 @@ struct Names(Vec<(String, Vec<String>)>);
 impl Names {
     fn new(net: &Network) -> Names {
         let quote = |s: &str| serde_json::to_string(s).unwrap_or_else(|_| "\"?\"".into());
-        Names(net.vars.iter().map(|v| (quote(&v.name), v.states.iter().map(|s| quote(s)).collect())).collect())
+        let states = |v: &sortie::model::Var| (0..v.states.len()).map(|k| quote(v.file_state(k))).collect();
+        Names(net.vars.iter().map(|v| (quote(v.file_name()), states(v))).collect())
     }
 }
 

@@ -93,7 +93,9 @@ pub fn load(path: &Path, checked: bool) -> Result<Loaded> {
         FileKind::Bif => {
             let bif = sortie::bif::parse_bif(&src.text)
                 .map_err(|d| crate::rendered(render_with(&src.name, &src.text, &[d], crate::color())))?;
-            let networks = Networks { dbn: bif.network, mcdm: None };
+            // Named as `import` names it: answers give the file's names back (`id`).
+            let dbn = sortie::interop::spec_named(bif.network, &mut Vec::new());
+            let networks = Networks { dbn, mcdm: None };
             // The BIF reader locates its own errors; what the gate refutes is named.
             well_formed(&src.name, "", &networks, &sortie::model::SpanTable::default())?;
             Ok(Loaded::Networks(Box::new(networks)))

@@ -47,7 +47,8 @@ pub fn dot(g: &Graph, title: &str) -> String {
             let n = &g.nodes[k];
             let pen = if n.interface { ", penwidth=2.5" } else { "" };
             // The name escaped as a whole; DOT's `\n` line break added after.
-            let label = quote(&n.name);
+            let shown = n.title.as_ref().map_or(n.name.clone(), |t| format!("{}\n{t}", n.name));
+            let label = quote(&shown);
             let text = format!("{}\\n{} states\"", &label[..label.len() - 1], n.states);
             let _ = writeln!(
                 out,

@@ -56,6 +56,18 @@ pub fn node_width(label_len: usize) -> f64 {
     (label_len as f64 * CHAR_WIDTH + 28.0).max(76.0)
 }
 
+/// How many columns `text` takes when drawn (a CJK character two, a combining mark none).
+pub fn columns(text: &str) -> usize {
+    unicode_width::UnicodeWidthStr::width(text)
+}
+
+/// The columns of a node's labels: its name, and the smaller line under it (its title and
+/// state count), which is drawn at three quarters of the size.
+fn label_columns(n: &super::Node) -> usize {
+    let sub = n.title.as_ref().map_or(0, |t| columns(t) + 3) + 9;
+    columns(&n.name).max(sub * 3 / 4)
+}
+
 /// Lays `g` out.
 pub fn layout(g: &Graph) -> Layout {
     let mut boxes = vec![Rect { x: 0.0, y: 0.0, w: 0.0, h: NODE_HEIGHT }; g.nodes.len()];
@@ -72,7 +84,7 @@ pub fn layout(g: &Graph) -> Layout {
         let y0 = top + BAND_PAD;
         for (l, layer) in layers.iter().enumerate() {
             for &k in layer {
-                boxes[k].w = node_width(g.nodes[k].name.len());
+                boxes[k].w = node_width(label_columns(&g.nodes[k]));
                 boxes[k].y = y0 + l as f64 * (NODE_HEIGHT + LAYER_GAP) + NODE_HEIGHT / 2.0;
             }
             width = width.max(row_width(&boxes, layer));

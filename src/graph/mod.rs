@@ -13,6 +13,8 @@ use crate::model::{NetId, Network, VarKind};
 pub struct Node {
     /// Its name.
     pub name: String,
+    /// Its title, when it has one.
+    pub title: Option<String>,
     /// Its role.
     pub kind: VarKind,
     /// Which block it is declared in.
@@ -67,6 +69,7 @@ impl Graph {
         for (k, v) in n.vars.iter().enumerate() {
             self.nodes.push(Node {
                 name: v.name.clone(),
+                title: v.meta.title.clone(),
                 kind: v.kind,
                 net,
                 states: v.states.len(),

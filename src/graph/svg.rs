@@ -208,9 +208,10 @@ fn nodes(out: &mut String, g: &Graph, lay: &Layout) {
         );
         let _ = writeln!(
             out,
-            "  <text x=\"{:.1}\" y=\"{:.1}\" font-size=\"9\" text-anchor=\"middle\" fill=\"#6b7280\">{} states</text>",
+            "  <text x=\"{:.1}\" y=\"{:.1}\" font-size=\"9\" text-anchor=\"middle\" fill=\"#6b7280\">{}{} states</text>",
             r.x,
             r.y + 13.0,
+            n.title.as_ref().map_or(String::new(), |t| format!("{} · ", esc(t))),
             n.states
         );
     }

@@ -147,6 +147,60 @@ fn topological(net: &Network) -> Result<Vec<usize>, ExportError> {
     Ok(order)
 }
 
+/// The networks under the names of the files they came from (each `id` attribute), where
+/// `fits` accepts every one and they stay distinct; else under the spec's names. The MCDM's
+/// inputs follow the DBN variables they are.
+fn file_named(dbn: &Network, mcdm: Option<&Network>, fits: fn(&str) -> bool) -> (Network, Option<Network>) {
+    let rename = |net: &Network| -> Option<Network> {
+        let mut out = net.clone();
+        for v in &mut out.vars {
+            let states: Vec<String> = (0..v.states.len()).map(|k| v.file_state(k).to_string()).collect();
+            let distinct = states.iter().enumerate().all(|(k, s)| !states[..k].contains(s));
+            if !distinct || !states.iter().all(|s| fits(s)) {
+                return None;
+            }
+            v.name = v.file_name().to_string();
+            v.states = states;
+            v.meta.attributes.retain(|(_, k, _)| k != crate::model::ID_ATTRIBUTE);
+        }
+        let names: Vec<&str> = out.vars.iter().map(|v| v.name.as_str()).collect();
+        let distinct = names.iter().enumerate().all(|(k, n)| !names[..k].contains(n));
+        (distinct && names.iter().all(|n| fits(n))).then_some(out)
+    };
+    let Some(d) = rename(dbn) else { return (dbn.clone(), mcdm.cloned()) };
+    let m = mcdm.map(|m| {
+        let mut m = rename(m).unwrap_or_else(|| m.clone());
+        for v in m.vars.iter_mut().filter(|v| v.kind == VarKind::Input) {
+            if let Some(k) = dbn.var_index(&v.name).or_else(|| dbn.vars.iter().position(|x| x.file_name() == v.name)) {
+                v.name = d.vars[k].name.clone();
+                v.states = d.vars[k].states.clone();
+            }
+        }
+        m
+    });
+    (d, m)
+}
+
+/// A name XDSL can hold as an id: its parent lists are split on whitespace.
+fn fits_xdsl(name: &str) -> bool {
+    !name.is_empty() && !name.contains(char::is_whitespace)
+}
+
+/// A name BIF reads as one word.
+fn fits_bif(name: &str) -> bool {
+    !name.is_empty() && !name.contains(|c: char| c.is_whitespace() || "{}()[],;|\"".contains(c))
+}
+
+/// A variable's (or state `state`'s) attributes as XML attributes, the `id` aside (it is
+/// the element's id).
+fn xml_attributes(var: &crate::model::Var, state: Option<usize>) -> String {
+    let mut out = String::new();
+    for (_, k, v) in var.meta.attributes.iter().filter(|(s, k, _)| *s == state && k != crate::model::ID_ATTRIBUTE) {
+        let _ = write!(out, " {k}=\"{}\"", esc(v));
+    }
+    out
+}
+
 /// What `reads` names, for the `sortie_reads` property.
 pub type ReadsName<'a> = &'a dyn Fn(&crate::model::Reads) -> String;
 
@@ -159,6 +213,8 @@ pub fn to_xdsl(
     numslices: u64,
     reads: ReadsName,
 ) -> Result<String, ExportError> {
+    let (dbn, mcdm) = file_named(dbn, mcdm, fits_xdsl);
+    let (dbn, mcdm) = (&dbn, mcdm.as_ref());
     if let Some((v, _, p)) = dbn.long_lag() {
         return Err(ExportError::LongLag {
             var: dbn.vars[v].name.clone(),
@@ -195,8 +251,8 @@ pub fn to_xdsl(
             return Err(ExportError::InitialWithoutTemporal(var.name.clone()));
         }
         let plate = if dynamic { " dynamic=\"plate\"" } else { "" };
-        let _ = writeln!(out, "    <cpt id=\"{}\"{plate}>", esc(&var.name));
-        states(&mut out, &var.states);
+        let _ = writeln!(out, "    <cpt id=\"{}\"{plate}{}>", esc(&var.name), xml_attributes(var, None));
+        states(&mut out, var);
         let props = dbn_properties(dbn, v, failures.get(&v), reads);
         properties(&mut out, &props);
         parents_elem(&mut out, &statics, &|p| dbn.vars[p].name.clone());
@@ -277,9 +333,9 @@ fn dbn_properties(
     props
 }
 
-fn states(out: &mut String, states: &[String]) {
-    for s in states {
-        let _ = writeln!(out, "      <state id=\"{}\" />", esc(s));
+fn states(out: &mut String, var: &crate::model::Var) {
+    for (k, s) in var.states.iter().enumerate() {
+        let _ = writeln!(out, "      <state id=\"{}\"{} />", esc(s), xml_attributes(var, Some(k)));
     }
 }
 
@@ -324,9 +380,11 @@ fn genie_extension(
             band.top + band.height
         );
     }
-    let mut node = |id: &str, r: crate::graph::layout::Rect| {
+    let titles: Vec<Option<&str>> =
+        dbn.vars.iter().chain(mcdm.iter().flat_map(|m| &m.vars)).map(|v| v.meta.title.as_deref()).collect();
+    let mut node = |id: &str, title: Option<&str>, r: crate::graph::layout::Rect| {
         let _ = writeln!(out, "      <node id=\"{}\">", esc(id));
-        let _ = writeln!(out, "        <name>{}</name>", esc(id));
+        let _ = writeln!(out, "        <name>{}</name>", esc(title.unwrap_or(id)));
         let _ = writeln!(out, "        <interior color=\"e5f6f7\" />\n        <outline color=\"000080\" />");
         let _ = writeln!(out, "        <font color=\"000000\" name=\"Arial\" size=\"8\" />");
         let (x0, y0) = (r.x - r.w / 2.0, r.y - r.h / 2.0);
@@ -334,7 +392,7 @@ fn genie_extension(
         let _ = writeln!(out, "      </node>");
     };
     for (k, b) in lay.boxes.iter().enumerate() {
-        node(&ids[k], *b);
+        node(&ids[k], titles.get(k).copied().flatten(), *b);
     }
     for (id, criterion) in utilities {
         let r = match criterion {
@@ -344,7 +402,7 @@ fn genie_extension(
             }
             None => crate::graph::layout::Rect { x: lay.width / 2.0, y: lay.height + 110.0, w: 140.0, h: 40.0 },
         };
-        node(id, r);
+        node(id, None, r);
     }
     let _ = writeln!(out, "    </genie>");
     let _ = writeln!(out, "  </extensions>");
@@ -381,8 +439,8 @@ fn mcdm_nodes(out: &mut String, dbn: &Network, m: &Network, reads: ReadsName) ->
         }
         let cpt = m.cpt[v].as_ref().filter(|_| var.derived.is_none());
         let tag = if cpt.is_some() { "cpt" } else { "decision" };
-        let _ = writeln!(out, "    <{tag} id=\"{}\">", esc(&ids[v]));
-        states(out, &var.states);
+        let _ = writeln!(out, "    <{tag} id=\"{}\"{}>", esc(&ids[v]), xml_attributes(var, None));
+        states(out, var);
         properties(out, &props);
         if let Some(c) = cpt {
             parents_elem(out, &c.parents, &|p| ids[p].clone());
@@ -419,6 +477,8 @@ fn mcdm_nodes(out: &mut String, dbn: &Network, m: &Network, reads: ReadsName) ->
 
 /// The static slice-0 network as BIF (the bnlearn dialect `sortie infer` and pgmpy read).
 pub fn to_bif(name: &str, net: &Network) -> Result<String, ExportError> {
+    let (net, _) = file_named(net, None, fits_bif);
+    let net = &net;
     topological(net)?;
     let mut out = String::new();
     let _ = writeln!(out, "network {name} {{\n}}");

@@ -7,7 +7,7 @@ pub mod names;
 pub mod xdsl;
 
 use crate::model::raise::raise_network;
-use crate::model::{Network, VarKind};
+use crate::model::{ID_ATTRIBUTE, Network, VarKind};
 use crate::spec::ast::{Ast, Item};
 pub use names::Rename;
 pub use xdsl::Imported;
@@ -82,19 +82,31 @@ impl FileKind {
 /// A BIF network as blocks to print: every name made an identifier (renames reported).
 pub fn from_bif(bif: &crate::bif::Bif) -> Imported {
     let mut out = Imported { name: bif.name.clone(), ..Imported::default() };
-    let mut net: Network = bif.network.clone();
+    let net = spec_named(bif.network.clone(), &mut out.renames);
+    out.dbn = raise_network(&net, &|_| unreachable!("a BIF variable reads nothing"));
+    out
+}
+
+/// `net` with every name made an identifier, as `import` names it: a name the spec cannot
+/// hold keeps its spelling as the `id` attribute, so answers give it back.
+pub fn spec_named(mut net: Network, renames: &mut Vec<Rename>) -> Network {
     let mut vars = names::Namespace::default();
     for v in &mut net.vars {
-        let name = vars.assign("variable", &v.name, &mut out.renames);
+        let name = vars.assign("variable", &v.name, renames);
+        if name != v.name {
+            v.meta.attributes.push((None, ID_ATTRIBUTE.to_string(), v.name.clone()));
+        }
         let mut states = names::Namespace::default();
-        for s in &mut v.states {
-            *s = states.assign(&format!("state of `{name}`"), s, &mut out.renames);
+        for (k, s) in v.states.iter_mut().enumerate() {
+            let id = states.assign(&format!("state of `{name}`"), s, renames);
+            if id != *s {
+                v.meta.attributes.push((Some(k), ID_ATTRIBUTE.to_string(), std::mem::replace(s, id)));
+            }
         }
         v.name = name;
         v.kind = VarKind::Chance;
     }
-    out.dbn = raise_network(&net, &|_| unreachable!("a BIF variable reads nothing"));
-    out
+    net
 }
 
 /// The canonical spec text of an import: a network file, or with `blocks_only` the same

@@ -18,6 +18,7 @@
 //! spec has and GeNIe does not: variable kinds, `reads`, failures, rules, derived levels.
 
 use super::names::{Namespace, Rename};
+use crate::model::ID_ATTRIBUTE;
 use crate::spec::Span;
 use crate::spec::ast::*;
 use crate::spec::codes;
@@ -236,6 +237,7 @@ pub fn read(src: &str) -> R<Imported> {
         influence: nodes.iter().any(|m| matches!(m.tag, "decision" | "utility" | "mau")),
         vars: Namespace::default(),
         states: BTreeMap::new(),
+        titles: genie_titles(root),
         out: Imported::default(),
     };
     cx.out.name = root.attribute("id").unwrap_or("network").to_string();
@@ -243,6 +245,21 @@ pub fn read(src: &str) -> R<Imported> {
     cx.build(&temporal)?;
     cx.genie_notes(root);
     Ok(cx.out)
+}
+
+/// GeNIe's display name of each node that has one other than its id (on one line, as a
+/// spec string is).
+fn genie_titles<'a>(root: roxmltree::Node<'a, '_>) -> BTreeMap<&'a str, String> {
+    let mut out = BTreeMap::new();
+    let Some(genie) = child(root, "extensions").and_then(|e| child(e, "genie")) else { return out };
+    for n in genie.descendants().filter(|d| d.has_tag_name("node")) {
+        let (Some(id), Some(name)) = (n.attribute("id"), child(n, "name").and_then(|x| x.text())) else { continue };
+        let title: String = name.trim().chars().map(|c| if c.is_control() { ' ' } else { c }).collect();
+        if !title.is_empty() && title != id {
+            out.insert(id, title);
+        }
+    }
+    out
 }
 
 /// The byte offset of a 1-based row and column.
@@ -329,8 +346,13 @@ struct Builder<'n, 'a, 'i> {
     influence: bool,
     vars: Namespace,
     states: BTreeMap<&'a str, Namespace>,
+    /// GeNIe's display names (`<extensions><genie><node id><name>`), by node id.
+    titles: BTreeMap<&'a str, String>,
     out: Imported,
 }
+
+/// XML attributes the importer reads itself (the rest are kept as the variable's).
+const READ_ATTRIBUTES: &[&str] = &["id", "dynamic"];
 
 impl<'a, 'i> Builder<'_, 'a, 'i> {
     /// Identifiers for every node and state, in file order (so renames are stable).
@@ -418,10 +440,14 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
                 ),
                 None => (Vec::new(), None),
             };
+            let title = self.titles.get(n.id).map(|t| Str { value: t.clone(), span: Span::default() });
+            let attributes = self.attributes(n, &name, &states);
             let var = VarDecl {
                 kind: ident(kind),
                 name: ident(&name),
+                title,
                 states,
+                attributes,
                 reads: self.reads(n)?,
                 above: n.props.get("sortie_above").map(|a| number(a, n.elem)).transpose()?,
                 weight,
@@ -703,7 +729,40 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
         Ok(CptDecl { initial: false, child: ident(&child_name), parents, rows, span: Span::default() })
     }
 
-    /// GeNIe's display names and comments, kept as comment lines on the variable.
+    /// What the spec keeps of a node beyond its structure: the XML attributes sortie does not
+    /// read (GeNIe's `diagtype`, a state's `fault`, ...), and the file's name of the node and
+    /// of each state that had to be renamed (`id`), so answers and exports use it again.
+    fn attributes(&mut self, n: &Node, name: &str, states: &[Ident]) -> Vec<Attribute> {
+        let wanted = n.props.get("sortie_name").copied().unwrap_or(n.id);
+        let mut out = Vec::new();
+        let mut keep = |state: Option<&Ident>, key: &str, value: &str, out: &mut Vec<Attribute>| {
+            if crate::spec::lex::is_identifier(key) {
+                let value = Str { value: value.to_string(), span: Span::default() };
+                out.push(Attribute { state: state.cloned(), key: ident(key), value });
+            } else {
+                let shown = crate::escape::comment_line(&format!("{key}=\"{value}\""));
+                self.out.notes.entry(name.to_string()).or_default().push(format!("attribute {shown} not kept"));
+            }
+        };
+        if name != wanted {
+            keep(None, ID_ATTRIBUTE, wanted, &mut out);
+        }
+        for a in n.elem.attributes().filter(|a| a.namespace().is_none() && !READ_ATTRIBUTES.contains(&a.name())) {
+            keep(None, a.name(), a.value(), &mut out);
+        }
+        let elems = n.elem.children().filter(|c| c.has_tag_name("state"));
+        for ((written, state), elem) in n.states.iter().zip(states).zip(elems) {
+            if state.name != *written {
+                keep(Some(state), ID_ATTRIBUTE, written, &mut out);
+            }
+            for a in elem.attributes().filter(|a| a.namespace().is_none() && a.name() != "id") {
+                keep(Some(state), a.name(), a.value(), &mut out);
+            }
+        }
+        out
+    }
+
+    /// GeNIe's comments, kept as comment lines on the variable.
     fn genie_notes(&mut self, root: roxmltree::Node) {
         let Some(genie) = child(root, "extensions").and_then(|e| child(e, "genie")) else { return };
         for n in genie.descendants().filter(|d| d.has_tag_name("node")) {
@@ -712,11 +771,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
                 continue;
             }
             let name = self.var_name(id);
-            let display = child(n, "name").and_then(|x| x.text()).map(str::trim).filter(|t| !t.is_empty());
             let notes = self.out.notes.entry(name.clone()).or_default();
-            if let Some(d) = display.filter(|d| *d != id) {
-                notes.insert(0, format!("GeNIe name: {d}"));
-            }
             if let Some(c) = child(n, "comment").and_then(|x| x.text()).map(str::trim).filter(|t| !t.is_empty()) {
                 notes.extend(c.lines().map(|l| l.trim().to_string()).filter(|l| !l.is_empty()));
             }

@@ -35,14 +35,7 @@ impl Cx {
             match d {
                 Decl::Var(v) => {
                     if let Some(var) = self.var(net, v, names) {
-                        if let Some(prev) = var_spans.iter().find(|p| p.name == v.name.name) {
-                            let prev = prev.span;
-                            self.duplicate("variable", &v.name, prev);
-                            continue;
-                        }
-                        self.spans.0.insert(Site::Var(net, vars.len()), v.name.span);
-                        vars.push(var);
-                        var_spans.push(&v.name);
+                        self.add_var(net, v, var, (&mut vars, &mut var_spans));
                     }
                 }
                 Decl::Input(name, span) => {
@@ -100,6 +93,29 @@ impl Cx {
         (errors_after == errors_before).then_some(network)
     }
 
+    /// Adds a lowered variable unless its name is taken; two variables may not answer to one
+    /// name of the file they came from either.
+    fn add_var<'a>(
+        &mut self,
+        net: NetId,
+        v: &'a ast::VarDecl,
+        var: Var,
+        (vars, spans): (&mut Vec<Var>, &mut Vec<&'a ast::Ident>),
+    ) {
+        if let Some(prev) = spans.iter().find(|p| p.name == v.name.name) {
+            let prev = prev.span;
+            self.duplicate("variable", &v.name, prev);
+            return;
+        }
+        if let Some(other) = vars.iter().find(|o| o.file_name() == var.file_name()) {
+            let msg = format!("variables `{}` and `{}` both answer to `{}`", other.name, var.name, var.file_name());
+            self.error(codes::E0167, msg, v.name.span, "a second variable under this name");
+        }
+        self.spans.0.insert(Site::Var(net, vars.len()), v.name.span);
+        vars.push(var);
+        spans.push(&v.name);
+    }
+
     fn var(&mut self, net: NetId, v: &ast::VarDecl, names: &Names) -> Option<Var> {
         let kind = self.var_kind(net, v)?;
         let mut states: Vec<String> = Vec::new();
@@ -125,7 +141,52 @@ impl Cx {
         };
         let above = self.var_above(v, kind, &reads, names)?;
         let derived = self.var_derived(v, kind, &states, names);
-        Some(Var { name: v.name.name.clone(), kind, states, reads, weight, utility, above, derived })
+        let meta = self.var_meta(v, &states);
+        Some(Var { name: v.name.name.clone(), kind, states, reads, weight, utility, above, derived, meta })
+    }
+
+    /// The title and attributes: each key once per state (or for the variable), on a state
+    /// it has; an `id` is a name, so it is not empty and not shared by two states.
+    fn var_meta(&mut self, v: &ast::VarDecl, states: &[String]) -> VarMeta {
+        let mut meta = VarMeta { title: v.title.as_ref().map(|t| t.value.clone()), attributes: Vec::new() };
+        let mut seen: Vec<(Option<usize>, &str, Span)> = Vec::new();
+        for a in &v.attributes {
+            let state = match &a.state {
+                None => None,
+                Some(s) => match states.iter().position(|x| *x == s.name) {
+                    Some(k) => Some(k),
+                    None => {
+                        let cands: Vec<&str> = states.iter().map(String::as_str).collect();
+                        self.diags.push(unknown("state", s, &cands));
+                        continue;
+                    }
+                },
+            };
+            if let Some((_, _, prev)) = seen.iter().find(|(s, k, _)| *s == state && *k == a.key.name) {
+                let prev = *prev;
+                let msg = format!("attribute `{}` is given twice", a.key.name);
+                self.diags.push(
+                    Diagnostic::error(codes::E0166, msg, a.key.span, "given again here").with_label(prev, "first here"),
+                );
+                continue;
+            }
+            if a.key.name == ID_ATTRIBUTE && a.value.value.is_empty() {
+                self.error(codes::E0166, "an `id` is a name and cannot be empty", a.value.span, "empty");
+                continue;
+            }
+            seen.push((state, &a.key.name, a.key.span));
+            meta.attributes.push((state, a.key.name.clone(), a.value.value.clone()));
+        }
+        let answers: Vec<&str> =
+            (0..states.len()).map(|k| meta.get(Some(k), ID_ATTRIBUTE).unwrap_or(&states[k])).collect();
+        for k in 0..states.len() {
+            if let Some(j) = (0..k).find(|&j| answers[j] == answers[k]) {
+                let (a, b, name) = (&states[j], &states[k], answers[k]);
+                let msg = format!("states `{a}` and `{b}` of `{}` both answer to `{name}`", v.name.name);
+                self.error(codes::E0167, msg, v.name.span, "two states under one name");
+            }
+        }
+        meta
     }
 
     /// The variable's kind, one its network has.

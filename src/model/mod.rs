@@ -463,6 +463,46 @@ pub struct Var {
     /// An MCDM criterion or subcriterion whose state is computed from the placement's
     /// figures (`from FIGURE {...}`) rather than drawn from a CPT.
     pub derived: Option<Derived>,
+    /// Its title and attributes: what other tools know it by.
+    pub meta: VarMeta,
+}
+
+/// What a variable is called outside the spec: a display title and other tools'
+/// attributes (`id` among them: the name it has in the file it was imported from).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct VarMeta {
+    /// The display name (`chance NAME "title" {...}`; GeNIe's `<name>`).
+    pub title: Option<String>,
+    /// `(state, key, value)` in written order; `state` is `None` for the variable's own.
+    pub attributes: Vec<(Option<usize>, String, String)>,
+}
+
+/// The attribute that records a name's spelling in the file it was imported from, where
+/// the spec could not hold it as written.
+pub const ID_ATTRIBUTE: &str = "id";
+
+impl VarMeta {
+    /// The value of the variable's (`state` = `None`) or a state's attribute `key`.
+    pub fn get(&self, state: Option<usize>, key: &str) -> Option<&str> {
+        self.attributes.iter().find(|(s, k, _)| *s == state && k == key).map(|(_, _, v)| v.as_str())
+    }
+}
+
+impl Var {
+    /// The variable's name in the file it came from (its `id` attribute), else its name.
+    pub fn file_name(&self) -> &str {
+        self.meta.get(None, ID_ATTRIBUTE).unwrap_or(&self.name)
+    }
+
+    /// State `k`'s name in the file it came from, else its name.
+    pub fn file_state(&self, k: usize) -> &str {
+        self.meta.get(Some(k), ID_ATTRIBUTE).unwrap_or(&self.states[k])
+    }
+
+    /// The state called `name` in the spec or in the file it came from.
+    pub fn state_named(&self, name: &str) -> Option<usize> {
+        (0..self.states.len()).find(|&k| self.states[k] == name || self.file_state(k) == name)
+    }
 }
 
 /// A placement figure an MCDM variable can be derived from (LANGUAGE.md defines each).
@@ -599,6 +639,11 @@ impl Network {
     /// The variable named `name`.
     pub fn var_index(&self, name: &str) -> Option<usize> {
         self.vars.iter().position(|v| v.name == name)
+    }
+
+    /// The variable called `name` in the spec or, failing that, in the file it came from.
+    pub fn var_named(&self, name: &str) -> Option<usize> {
+        self.var_index(name).or_else(|| self.vars.iter().position(|v| v.file_name() == name))
     }
 
     /// The DBN's observed variables (sensors and sources), in variable order: what a trace

@@ -12,6 +12,10 @@ fn id(name: &str) -> Ident {
     Ident { name: name.to_string(), span: Span::default() }
 }
 
+fn text(value: &str) -> Str {
+    Str { value: value.to_string(), span: Span::default() }
+}
+
 fn num(q: &Q) -> Number {
     Number { text: show(q), span: Span::default() }
 }
@@ -176,7 +180,14 @@ pub fn raise_network(net: &Network, reads: &dyn Fn(&Reads) -> Run) -> NetBlock {
         decls.push(Decl::Var(VarDecl {
             kind: id(v.kind.keyword()),
             name: id(&v.name),
+            title: v.meta.title.as_ref().map(|t| text(t)),
             states: v.states.iter().map(|s| id(s)).collect(),
+            attributes: v
+                .meta
+                .attributes
+                .iter()
+                .map(|(s, k, x)| Attribute { state: s.map(|s| id(&v.states[s])), key: id(k), value: text(x) })
+                .collect(),
             reads,
             above: v.above.as_ref().map(num),
             weight: v.weight.as_ref().map(num),

@@ -231,8 +231,13 @@ pub struct VarDecl {
     pub kind: Ident,
     /// The variable.
     pub name: Ident,
+    /// `"title"`: a display name (GeNIe's `<name>`), shown where titles are shown.
+    pub title: Option<Str>,
     /// Its states in order.
     pub states: Vec<Ident>,
+    /// `[KEY = "VALUE", STATE.KEY = "VALUE", ...]`: properties other tools give the variable
+    /// or its states, kept through import and export.
+    pub attributes: Vec<Attribute>,
     /// What a sensor or external factor reads.
     pub reads: Option<Run>,
     /// `above X`: the measure at which a task sensor reads its last state.
@@ -245,6 +250,17 @@ pub struct VarDecl {
     pub from: Option<Box<FromClause>>,
     /// Where.
     pub span: Span,
+}
+
+/// `KEY = "VALUE"` or `STATE.KEY = "VALUE"` in a variable's attribute list.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Attribute {
+    /// The state it belongs to, or none for the variable's own.
+    pub state: Option<Ident>,
+    /// The key (`id`, `diagtype`, `fault`, ...).
+    pub key: Ident,
+    /// The value.
+    pub value: Str,
 }
 
 /// `from FIGURE {STATE AT_LEAST ...}` on an MCDM criterion or subcriterion.

@@ -486,6 +486,7 @@ pub const MAX_STATES: usize = 256;
 fn var_decl(i: In<'_>) -> PResult<'_, VarDecl> {
     let (i, kind) = ident(i)?;
     let (i, name) = cut(ident(i))?;
+    let (i, title) = opt_string(i)?;
     let (mut i, _) = cut(sym('{', "`{`")(i))?;
     let mut states = Vec::new();
     loop {
@@ -506,10 +507,13 @@ fn var_decl(i: In<'_>) -> PResult<'_, VarDecl> {
         i = r;
         break;
     }
+    let (mut i, attributes) = if peek_sym(i, '[') { cut(attribute_list(i))? } else { (i, Vec::new()) };
     let mut v = VarDecl {
         kind,
         name,
+        title,
         states,
+        attributes,
         reads: None,
         above: None,
         weight: None,
@@ -551,6 +555,29 @@ fn var_decl(i: In<'_>) -> PResult<'_, VarDecl> {
     }
     v.span = Span::new(v.kind.span.start as usize, end_of(i));
     Ok((i, v))
+}
+
+/// `[KEY = "VALUE", STATE.KEY = "VALUE", ...]` (the commas are optional, as in a positional row).
+fn attribute_list(i: In<'_>) -> PResult<'_, Vec<Attribute>> {
+    let (mut i, _) = sym('[', "`[`")(i)?;
+    let mut out = Vec::new();
+    loop {
+        if let Ok((r, _)) = sym(']', "`]`")(i) {
+            return Ok((r, out));
+        }
+        let (r, first) = ident(i).map_err(|_| expect_err(i, &["an attribute key", "`]`"]))?;
+        let (r, state, key) = match sym('.', "`.`")(r) {
+            Ok((r, _)) => {
+                let (r, key) = ident(r)?;
+                (r, Some(first), key)
+            }
+            Err(_) => (r, None, first),
+        };
+        let (r, _) = sym('=', "`=`")(r).map_err(|_| expect_err(r, &["`=`", "`.` and a key"]))?;
+        let (r, value) = string(r)?;
+        out.push(Attribute { state, key, value });
+        i = sym(',', "`,`")(r).map_or(r, |(r, _)| r);
+    }
 }
 
 /// `{ name number ... }`

@@ -247,10 +247,14 @@ impl Printer<'_> {
 
 fn push_title(text: &mut String, title: &Option<Str>) {
     if let Some(t) = title {
-        text.push_str(" \"");
-        text.push_str(&t.value.replace('\\', "\\\\").replace('"', "\\\""));
-        text.push('"');
+        text.push(' ');
+        text.push_str(&quoted(&t.value));
     }
+}
+
+/// A string literal of `value`, with its escapes.
+fn quoted(value: &str) -> String {
+    format!("\"{}\"", value.replace('\\', "\\\\").replace('"', "\\\""))
 }
 
 fn run_text(r: &Run) -> String {
@@ -282,7 +286,20 @@ pub fn dist_text(d: &Dist) -> String {
 
 fn var_text(v: &VarDecl) -> String {
     let states: Vec<&str> = v.states.iter().map(|s| s.name.as_str()).collect();
-    let mut text = format!("{} {} {{{}}}", v.kind.name, v.name.name, states.join(", "));
+    let mut text = format!("{} {}", v.kind.name, v.name.name);
+    push_title(&mut text, &v.title);
+    text.push_str(&format!(" {{{}}}", states.join(", ")));
+    if !v.attributes.is_empty() {
+        let attrs: Vec<String> = v
+            .attributes
+            .iter()
+            .map(|a| {
+                let key = a.state.as_ref().map_or(a.key.name.clone(), |s| format!("{}.{}", s.name, a.key.name));
+                format!("{key} = {}", quoted(&a.value.value))
+            })
+            .collect();
+        text.push_str(&format!(" [{}]", attrs.join(", ")));
+    }
     if let Some(r) = &v.reads {
         text.push_str(" reads ");
         text.push_str(&run_text(r));

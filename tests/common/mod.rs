@@ -144,5 +144,6 @@ pub fn plain_var(name: &str, kind: sortie::model::VarKind, states: &[&str]) -> s
         utility: vec![],
         above: None,
         derived: None,
+        meta: Default::default(),
     }
 }

@@ -117,6 +117,7 @@ pub fn random_model(seed: u64) -> Model {
                 utility: vec![],
                 above: (kind == VarKind::Sensor && g.chance(50)).then(|| Q::new(g.below(10_000).into(), 100.into())),
                 derived: None,
+                meta: Default::default(),
             }
         })
         .collect();
@@ -129,6 +130,7 @@ pub fn random_model(seed: u64) -> Model {
         utility: vec![],
         above: None,
         derived: None,
+        meta: Default::default(),
     });
     let n = vars.len();
     let mut cpt = Vec::new();
