@@ -85,9 +85,15 @@ fn to_json(net: &Network, post: &Posterior) -> Value {
     doc
 }
 
-/// `NAME` as the file has it, with the spec's name after it where they differ.
+/// `NAME` as the file has it, with the spec's name after it where they differ, padded.
 fn shown_name(file: &str, spec: &str) -> String {
-    if file == spec { file.to_string() } else { format!("{file} ({spec})") }
+    padded(&if file == spec { file.to_string() } else { format!("{file} ({spec})") })
+}
+
+/// `text` padded to 24 columns as drawn (a CJK character takes two).
+fn padded(text: &str) -> String {
+    let pad = 24usize.saturating_sub(sortie::graph::layout::columns(text));
+    format!("{text}{}", " ".repeat(pad))
 }
 
 /// The largest `--evidence-file`.
@@ -162,13 +168,13 @@ pub fn run(
         for (v, ps) in net.vars.iter().zip(&post.marginals) {
             let cells: Vec<String> =
                 (0..v.states.len()).zip(ps).map(|(k, p)| format!("{} {p:.9}", v.file_state(k))).collect();
-            println!("{:<24} {}", shown_name(v.file_name(), &v.name), cells.join("  "));
+            println!("{} {}", shown_name(v.file_name(), &v.name), cells.join("  "));
         }
         if let (Some(eu), Some(d)) = (&utilities, net.decision()) {
             let v = &net.vars[d];
             let cells: Vec<String> =
                 (0..v.states.len()).zip(eu).map(|(k, u)| format!("{} {u:.9}", v.file_state(k))).collect();
-            println!("{:<24} {}", format!("EU({})", v.file_name()), cells.join("  "));
+            println!("{} {}", padded(&format!("EU({})", v.file_name())), cells.join("  "));
         }
     }
     Ok(ExitCode::SUCCESS)
