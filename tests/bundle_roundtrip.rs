@@ -299,3 +299,36 @@ fn a_bundle_and_a_model_that_differ_are_refused() {
     assert_eq!(e, sortie::engine::EngineError::Mismatch);
     assert!(Engine::from_bundle(bytes, Some(&other)).is_ok());
 }
+
+/// A mission named in five scripts keeps its names in the bundle as UTF-8, byte for byte;
+/// a name table whose bytes are not UTF-8 (a multi-byte character broken, the checksum
+/// repaired) is refused at an offset inside the table.
+#[test]
+fn names_in_any_script_are_carried_as_validated_utf8() {
+    use sortie::compiled::bundle::{Problem, Section};
+    let src =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/spec/examples/rescue_unicode.mission")).unwrap();
+    let model = sortie::pipeline::load_model(&src).unwrap().0;
+    let engine = Engine::new(&model).unwrap();
+    let good = engine.bundle().to_vec();
+    let bytes = AlignedBytes::new(&good);
+    let bundle = Bundle::<f64>::from_bytes(bytes.as_bytes()).unwrap();
+    let names = bundle.names();
+    let all: Vec<&str> = (0..names.len()).map(|k| names.get(k)).collect();
+    for v in &model.dbn.vars {
+        assert!(all.contains(&v.name.as_str()), "`{}` in {all:?}", v.name);
+        for s in &v.states {
+            assert!(all.contains(&s.as_str()), "`{s}` in {all:?}");
+        }
+    }
+    let (off, len) = bundle.section(Section::Names);
+    let lead = (off..off + len).rev().find(|&i| good[i] >= 0xe0).expect("a three-byte character in the names");
+    let mut bad = good.clone();
+    bad[lead + 1] = b'A';
+    let sum = checksum(&bad);
+    bad[20..24].copy_from_slice(&sum.to_le_bytes());
+    let repaired = AlignedBytes::new(&bad);
+    let e = Bundle::<f64>::from_bytes(repaired.as_bytes()).unwrap_err();
+    assert_eq!(e.problem, Problem::Names, "{e}");
+    assert!((off..off + len).contains(&e.offset), "{e} outside {off}..{}", off + len);
+}

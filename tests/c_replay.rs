@@ -126,6 +126,37 @@ fn the_c_replay_of_the_bundle_agrees_with_sortie_run_on_every_slice() {
     assert_same("golden vectors/case_study_decisions.csv (UPDATE_EXPECT=1 cargo test --test c_replay)", &golden, &want);
 }
 
+/// A mission named in five scripts (`spec/examples/rescue_unicode.mission`): the header's
+/// `#define`s escape the names into portable C (compiled with `-Wall -Wextra -Werror`, so a
+/// macro defined twice fails), and the replay prints the bundle's UTF-8 names as `run` does.
+#[test]
+fn the_c_replay_of_a_mission_named_in_any_script_prints_its_names() {
+    let dir = std::env::temp_dir().join(format!("sortie-c-replay-unicode-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (bin, header) = (dir.join("mission.bin"), dir.join("mission.h"));
+    let (spec, trace) = ("spec/examples/rescue_unicode.mission", "spec/traces/rescue_unicode.csv");
+    sortie_ok(&["build", spec, "-o", bin.to_str().unwrap(), "--emit-c", header.to_str().unwrap()]);
+    let h = std::fs::read_to_string(&header).unwrap();
+    for define in [
+        "#define SORTIE_SCENARIO__u635c_u7d22 0 /* 捜索 */",
+        "#define SORTIE_SCENARIO_suivre 1",
+        "#define SORTIE_VAR_Person 1",
+    ] {
+        assert!(h.contains(define), "`{define}` in the header:\n{h}");
+    }
+    let macros: Vec<&str> =
+        h.lines().filter_map(|l| l.strip_prefix("#define ")).filter_map(|l| l.split(' ').next()).collect();
+    assert!(macros.iter().all(|m| m.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')), "{macros:?}");
+    let replay = replay_binary(&dir, None, "cc", &[]);
+    let from_spec = sortie_ok(&["run", spec, "--trace", trace, "--format", "csv"]);
+    let from_c = run(Command::new(&replay).arg(Path::new(ROOT).join(trace)));
+    for name in ["捜索", "посадка", "動き検出=hw"] {
+        assert!(from_c.contains(name), "the replay prints `{name}`:\n{from_c}");
+    }
+    let from_c = per_task(&from_c, from_spec.lines().next().unwrap_or_default());
+    assert_same("rescue_unicode: C replay vs sortie run", &from_c, &from_spec);
+}
+
 #[test]
 fn a_corrupt_bundle_is_exit_2_with_the_byte_offset_and_a_refuted_spec_is_not_built() {
     let dir = std::env::temp_dir().join(format!("sortie-bad-bundle-{}", std::process::id()));

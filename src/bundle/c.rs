@@ -6,9 +6,35 @@ use crate::compiled::bundle::{Bundle, SECTIONS};
 use crate::model::Network;
 use std::fmt::Write;
 
-/// A C identifier from a spec name (letters, digits and `_`; anything else becomes `_`).
+/// A C identifier from a spec name: ASCII letters, digits and `_` as they are, any other
+/// character as `_u` and its code point in hex (`健` is `_u5065`), so names in any script give
+/// portable C (no compiler needs to accept UTF-8 identifiers).
 fn ident(name: &str) -> String {
-    name.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect()
+    let mut out = String::new();
+    for c in name.chars() {
+        if c.is_ascii_alphanumeric() || c == '_' {
+            out.push(c);
+        } else {
+            let _ = write!(out, "_u{:04x}", c as u32);
+        }
+    }
+    out
+}
+
+/// `#define PREFIX<name> <index>` for each name, with the name in a comment where it is
+/// not the identifier; a spelling that two names escape to (`a_u5065` and `a健`) gets the
+/// later one's index appended, so no macro is defined twice.
+fn defines<'a>(out: &mut String, prefix: &str, names: impl Iterator<Item = &'a str>) {
+    let mut taken: Vec<String> = Vec::new();
+    for (k, name) in names.enumerate() {
+        let mut id = ident(name);
+        if taken.contains(&id) {
+            id = format!("{id}_{k}");
+        }
+        let note = if id == name { String::new() } else { format!(" /* {} */", crate::escape::c_comment(name)) };
+        let _ = writeln!(out, "#define {prefix}{id} {k}{note}");
+        taken.push(id);
+    }
 }
 
 /// The C API's declarations (kept in step with `compiled::capi`).
@@ -93,13 +119,9 @@ pub fn header(bundle: &Bundle<'_>, net: &Network, origin: &str) -> String {
     let _ = writeln!(out, "#define SORTIE_N_SCENARIOS {}", ram.states);
     if let Some(d) = net.decision() {
         let _ = writeln!(out, "#define SORTIE_DECISION_VAR {d}");
-        for (k, s) in net.vars[d].states.iter().enumerate() {
-            let _ = writeln!(out, "#define SORTIE_SCENARIO_{} {k}", ident(s));
-        }
+        defines(&mut out, "SORTIE_SCENARIO_", net.vars[d].states.iter().map(String::as_str));
     }
-    for (v, var) in net.vars.iter().enumerate() {
-        let _ = writeln!(out, "#define SORTIE_VAR_{} {v}", ident(&var.name));
-    }
+    defines(&mut out, "SORTIE_VAR_", net.vars.iter().map(|v| v.name.as_str()));
     let _ = writeln!(out, "\nstatic const _Alignas(8) uint8_t sortie_mission[SORTIE_MISSION_BYTES] = {{");
     for chunk in bytes.chunks(16) {
         let row: Vec<String> = chunk.iter().map(|b| format!("0x{b:02x}")).collect();
