@@ -41,6 +41,9 @@ fn fig(v: Q, assumed: bool) -> model::Figure<Q> {
     model::Figure { value: v, assumed }
 }
 
+/// Prefixes of the random names: ASCII, CJK, kana, Cyrillic, accented Latin.
+const SCRIPTS: [&str; 5] = ["", "変数", "ねこ", "узел", "é"];
+
 pub fn random_model(seed: u64) -> Model {
     use model::*;
     let mut g = Gen(seed);
@@ -108,10 +111,13 @@ pub fn random_model(seed: u64) -> Model {
                 VarKind::Source if g.chance(50) => Some(Reads::Signal(0)),
                 _ => None,
             };
+            // Names in several scripts, so every round trip carries them (NFC, as the lexer keeps them).
+            let script = SCRIPTS[g.below(SCRIPTS.len() as u64) as usize];
+            let state = SCRIPTS[g.below(SCRIPTS.len() as u64) as usize];
             Var {
-                name: format!("v{k}"),
+                name: format!("{script}v{k}"),
                 kind,
-                states: (0..n_states).map(|s| format!("s{s}")).collect(),
+                states: (0..n_states).map(|s| format!("{state}s{s}")).collect(),
                 reads,
                 weight: None,
                 utility: vec![],

@@ -7,7 +7,8 @@ For every reference network in tests/reference/bnlearn/:
    pyAgrum's LazyPropagation, exact and as written, as the references were made);
 2. pgmpy's XDSLWriter writes the network (read from the BIF by pgmpy), `sortie import`
    makes a spec of it, and `sortie infer` on that spec answers every reference case as the
-   reference posteriors say, to 1e-9.
+   reference posteriors say, to 1e-9, under the file's own names (a name the spec renamed
+   keeps its spelling as the `id` attribute, and evidence is given under it).
 
 Run from the repository root after `cargo build --release`:
     python3 tests/reference/pgmpy_xdsl.py
@@ -16,7 +17,6 @@ Run from the repository root after `cargo build --release`:
 
 import json
 import os
-import re
 import subprocess
 import sys
 import tempfile
@@ -77,35 +77,11 @@ def posteriors_of(bn, evidence):
     return {bn.variable(n).name(): dict(zip(bn.variable(n).labels(), ie.posterior(n).tolist())) for n in bn.nodes()}
 
 
-def renames(spec_text):
-    """Identifier each XDSL name became, from `sortie import`'s comments."""
-    var_of, state_of, pending, pending_states = {}, {}, None, []
-    for line in spec_text.splitlines():
-        m = re.match(r"\s*// renamed from `(.*)`$", line)
-        if m:
-            pending = m.group(1)
-            continue
-        m = re.match(r"\s*// state `(.*)` renamed from `(.*)`$", line)
-        if m:
-            pending_states.append((m.group(2), m.group(1)))
-            continue
-        m = re.match(r"\s*chance (\S+) \{", line)
-        if m:
-            name = m.group(1)
-            original = pending or name
-            var_of[original] = name
-            state_of[original] = dict(pending_states)
-            pending, pending_states = None, []
-    return var_of, state_of
-
-
-def worst(a, b, var_map=None, state_map=None):
+def worst(a, b):
     w = 0.0
     for v, dist in a.items():
-        bv = b[var_map.get(v, v)] if var_map else b[v]
         for s, p in dist.items():
-            bs = (state_map.get(v, {}).get(s, s)) if state_map else s
-            w = max(w, abs(p - bv[bs]))
+            w = max(w, abs(p - b[v][s]))
     return w
 
 
@@ -128,12 +104,10 @@ def main():
         XDSLWriter(BIFReader(bif).get_model(), network_id=name).write(written)
         spec = os.path.join(tmp, name + "_pgmpy.mission")
         sortie("import", written, "-o", spec)
-        var_map, state_map = renames(open(spec).read())
         w2 = 0.0
         for case in cases:
-            ev = {var_map.get(k, k): state_map.get(k, {}).get(v, v) for k, v in case["evidence"].items()}
-            ours = sortie_posteriors(spec, ev)
-            w2 = max(w2, worst(case["marginals"], ours, var_map, state_map))
+            ours = sortie_posteriors(spec, case["evidence"])
+            w2 = max(w2, worst(case["marginals"], ours))
         ok = w1 <= TOL and w2 <= TOL
         failed |= not ok
         print(f"{name:<11} {len(cases)} cases | sortie's XDSL read by pgmpy vs sortie: {w1:.1e} | "
