@@ -445,7 +445,7 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
             let var = VarDecl {
                 kind: ident(kind),
                 name: ident(&name),
-                title,
+                title: title.map(Box::new),
                 states,
                 attributes,
                 reads: self.reads(n)?,

@@ -128,7 +128,17 @@ mod tests {
 
     fn var(name: String, states: Vec<String>) -> Var {
         let kind = VarKind::Chance;
-        Var { name, kind, states, reads: None, weight: None, utility: Vec::new(), above: None, derived: None }
+        Var {
+            name,
+            kind,
+            states,
+            reads: None,
+            weight: None,
+            utility: Vec::new(),
+            above: None,
+            derived: None,
+            meta: Default::default(),
+        }
     }
 
     /// The definition: per configuration, the first row whose pattern matches.

@@ -180,7 +180,7 @@ pub fn raise_network(net: &Network, reads: &dyn Fn(&Reads) -> Run) -> NetBlock {
         decls.push(Decl::Var(VarDecl {
             kind: id(v.kind.keyword()),
             name: id(&v.name),
-            title: v.meta.title.as_ref().map(|t| text(t)),
+            title: v.meta.title.as_ref().map(|t| Box::new(text(t))),
             states: v.states.iter().map(|s| id(s)).collect(),
             attributes: v
                 .meta

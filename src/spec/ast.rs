@@ -231,8 +231,9 @@ pub struct VarDecl {
     pub kind: Ident,
     /// The variable.
     pub name: Ident,
-    /// `"title"`: a display name (GeNIe's `<name>`), shown where titles are shown.
-    pub title: Option<Str>,
+    /// `"title"`: a display name (GeNIe's `<name>`), shown where titles are shown (boxed:
+    /// most variables have none, and `Decl` stays small).
+    pub title: Option<Box<Str>>,
     /// Its states in order.
     pub states: Vec<Ident>,
     /// `[KEY = "VALUE", STATE.KEY = "VALUE", ...]`: properties other tools give the variable

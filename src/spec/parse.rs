@@ -511,7 +511,7 @@ fn var_decl(i: In<'_>) -> PResult<'_, VarDecl> {
     let mut v = VarDecl {
         kind,
         name,
-        title,
+        title: title.map(Box::new),
         states,
         attributes,
         reads: None,

@@ -114,12 +114,12 @@ impl Printer<'_> {
             Item::DecisionCore(b) => self.fields("decision_core", b),
             Item::Signal(s) => {
                 let mut text = format!("signal {}", s.name.name);
-                push_title(&mut text, &s.title);
+                push_title(&mut text, s.title.as_ref());
                 self.line(s.span, &text);
             }
             Item::Camera(c) => {
                 let mut head = format!("camera {}", c.name.name);
-                push_title(&mut head, &c.title);
+                push_title(&mut head, c.title.as_ref());
                 self.open(c.span, &head);
                 for f in &c.fields.fields {
                     self.field(f);
@@ -128,7 +128,7 @@ impl Printer<'_> {
             }
             Item::Task(t) => {
                 let mut head = format!("task {}", t.name.name);
-                push_title(&mut head, &t.title);
+                push_title(&mut head, t.title.as_ref());
                 self.open(t.span, &head);
                 if let Some(k) = &t.kind {
                     self.line(k.span, &format!("kind {}", k.name));
@@ -144,7 +144,7 @@ impl Printer<'_> {
             }
             Item::Scenario(s) => {
                 let mut head = format!("scenario {}", s.id.name);
-                push_title(&mut head, &s.title);
+                push_title(&mut head, s.title.as_ref());
                 self.open(s.span, &head);
                 if let Some(first) = s.runs.first() {
                     let runs: Vec<String> = s.runs.iter().map(run_text).collect();
@@ -245,7 +245,7 @@ impl Printer<'_> {
     }
 }
 
-fn push_title(text: &mut String, title: &Option<Str>) {
+fn push_title(text: &mut String, title: Option<&Str>) {
     if let Some(t) = title {
         text.push(' ');
         text.push_str(&quoted(&t.value));
@@ -287,7 +287,7 @@ pub fn dist_text(d: &Dist) -> String {
 fn var_text(v: &VarDecl) -> String {
     let states: Vec<&str> = v.states.iter().map(|s| s.name.as_str()).collect();
     let mut text = format!("{} {}", v.kind.name, v.name.name);
-    push_title(&mut text, &v.title);
+    push_title(&mut text, v.title.as_deref());
     text.push_str(&format!(" {{{}}}", states.join(", ")));
     if !v.attributes.is_empty() {
         let attrs: Vec<String> = v
