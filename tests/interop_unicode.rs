@@ -216,7 +216,9 @@ fn a_name_the_language_cannot_hold_is_renamed_reported_and_mapped_back() {
     let by_file = infer(path, "12+=0-3_days");
     let by_spec = infer(path, "_12_=_0_3_days");
     assert_eq!(by_file["marginals"], by_spec["marginals"]);
-    // Back to BIF, the file's names return.
+    // `graph` draws the file's names; back to BIF, the file's names return.
+    let dot = ok(&["graph", bif, "--format", "dot"]);
+    assert!(dot.contains("[label=\"12+\\n2 states\"") && !dot.contains("_12_"), "{dot}");
     let again = ok(&["export", path, "--to", "bif"]);
     assert!(again.contains("variable 12+ {") && again.contains("{ 0-3_days, 4+_days }"), "{again}");
 }

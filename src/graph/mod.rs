@@ -11,7 +11,7 @@ use crate::model::{NetId, Network, VarKind};
 /// One variable to draw.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Node {
-    /// Its name.
+    /// Its name (as the file it came from has it, where it was renamed).
     pub name: String,
     /// Its title, when it has one.
     pub title: Option<String>,
@@ -68,7 +68,8 @@ impl Graph {
         let interface = n.interface();
         for (k, v) in n.vars.iter().enumerate() {
             self.nodes.push(Node {
-                name: v.name.clone(),
+                // A network read from BIF or XDSL is drawn under the file's names.
+                name: v.file_name().to_string(),
                 title: v.meta.title.clone(),
                 kind: v.kind,
                 net,
