@@ -1,7 +1,7 @@
 //! The front half in one call: source text -> parse -> lower -> well-formedness report.
 
 use crate::model::{Model, Networks, SpanTable, lower, lower_networks};
-use crate::obligations::{Options, Report, check_all};
+use crate::obligations::{Options, Report};
 use crate::spec::codes;
 use crate::spec::{Diagnostic, Parsed, parse};
 
@@ -73,13 +73,26 @@ pub fn lower_source(src: &str) -> Option<Model> {
 /// claims were checked, the backends' own (the FPGA core's `fixed_point_sound`, which
 /// needs z3 and the vector generator, hence the features).
 pub fn check_mission(model: &Model, spans: &SpanTable, opts: &Options) -> Report {
-    #[allow(unused_mut)]
-    let mut report = check_all(model, spans, opts);
-    #[cfg(all(feature = "fpga", feature = "verify"))]
-    if report.obligations.iter().any(|o| o.kind == crate::obligations::Kind::PlacementFits) {
-        report.obligations.extend(crate::fpga::sound::fixed_point_sound(model, spans));
+    #[cfg(feature = "fpga")]
+    {
+        use crate::obligations::{Kind, check_decisions_of, check_wellformed};
+        let wellformed = check_wellformed(model, spans);
+        if wellformed.refuted() || !opts.decisions {
+            return wellformed;
+        }
+        // The core's soundness reads only the model, so it runs beside the decision claims.
+        std::thread::scope(|s| {
+            let sound = s.spawn(|| crate::fpga::sound::fixed_point_sound(model, spans));
+            let mut report = check_decisions_of(wellformed, model, spans, opts);
+            let sound = sound.join().unwrap_or_else(|e| std::panic::resume_unwind(e));
+            if report.obligations.iter().any(|o| o.kind == Kind::PlacementFits) {
+                report.obligations.extend(sound);
+            }
+            report
+        })
     }
-    report
+    #[cfg(not(feature = "fpga"))]
+    crate::obligations::check_all(model, spans, opts)
 }
 
 /// What `sortie check` needs from a network file (`model::is_network_file`).

@@ -216,8 +216,9 @@ fn the_exact_schedule_accepts_what_lpt_rejects_and_says_so() {
 }
 
 /// fixed_point_sound: the case study's Q1.30 datapath needs 33-bit words (values at most 1,
-/// adjoints at most 6.8, `tests/fixed_point.rs`), and z3 finds no product or sum that wraps
-/// in them; every golden vector is proved at Q1.30 (some have P(e) near 1e-8).
+/// adjoints at most 6.8, `tests/fixed_point.rs`), and no product or sum wraps in them (exact:
+/// each is monotone in its operands; the unit tests check that against z3's bit-vectors);
+/// every golden vector is proved at Q1.30 (some have P(e) near 1e-8).
 #[test]
 fn the_case_study_fixed_point_core_is_proved_not_to_overflow() {
     let r = report(&read("spec/uav_case_study.mission"), &Options { robustness: false, ..Options::default() });
@@ -229,7 +230,7 @@ fn the_case_study_fixed_point_core_is_proved_not_to_overflow() {
         "{}",
         o[0].message
     );
-    assert_eq!(o[0].discharge.backend, Some(Backend::Z3));
+    assert_eq!(o[0].discharge.backend, Some(Backend::Exact));
     assert!(o[0].message.contains("33-bit words"), "{}", o[0].message);
     assert!(o[0].message.contains("proved equal to the exact one from Q1.30"), "{}", o[0].message);
 }

@@ -7,7 +7,6 @@
 
 pub mod hls;
 pub mod schedule;
-#[cfg(feature = "verify")]
 pub mod sound;
 pub mod synth;
 pub mod verilog;

@@ -3,10 +3,11 @@
 //!
 //! The argument: the range analysis (`compile::range`) gives, exactly, the largest node value
 //! V and adjoint T of both plans for every input in range, plus the global rounding error;
-//! the word is W = N + I bits with V, T and T x V below 2^I. z3 then checks, in bit-vector
-//! arithmetic as the datapath computes it, that no operation class wraps in W bits for any
-//! operands within those bounds: products of values, products of an adjoint and a value,
-//! and sums. The normalisation needs no query: the outputs sum exactly to P(e) (sums are
+//! the word is W = N + I bits with V, T and T x V below 2^I. Then no operation class wraps
+//! in W bits for any operands within those bounds: products of values, products of an
+//! adjoint and a value, and sums. Each is monotone in its operands, so the largest operands
+//! decide, in exact integer arithmetic; the tests check that verdict against z3's reading of
+//! the same operations as bit-vectors (a query per class took 0.2-0.3 s, most of `check`). The normalisation needs no query: the outputs sum exactly to P(e) (sums are
 //! exact), so out <= root, and with inv = round(2^2N / root) <= (2^2N + root / 2) / root,
 //! round(out * inv / 2^N) <= (2^2N + root / 2 + 2^(N-1)) / 2^N < 2^N + 2 for root <= 2^(N+1):
 //! a belief word is at most 1 + 1 ulp (checked exhaustively at N = 8 by the tests), and a
@@ -20,54 +21,32 @@ use crate::model::{Model, Site, SpanTable};
 use crate::obligations::{Backend, Discharge, Kind, Obligation, Status};
 use serde_json::json;
 use std::time::Instant;
-use z3::ast::BV;
-use z3::{SatResult, Solver};
 
 /// The format the obligation is about: the generators' default.
 pub const FRAC_BITS: u32 = 30;
 
-/// One bit-vector query: `None` when no operands within the bounds make the operation
-/// wrap, else the operands that do.
+/// One operation class: `None` when no operands within the bounds make it wrap, else the
+/// operands that do.
 struct Wrap {
     what: &'static str,
     witness: Option<(u64, u64)>,
 }
 
-fn bv(x: u64, w: u32) -> BV {
-    BV::from_u64(x, w)
-}
-
 /// Products `(a * b + half) >> N` with a <= `amax`, b <= `bmax`: do they fit `w` bits?
+/// The product, the rounding and the shift are monotone in each operand, so some operands
+/// within the bounds wrap exactly when the largest do (the tests check this against z3's
+/// bit-vector reading of the datapath).
 fn product_wraps(what: &'static str, amax: u64, bmax: u64, n: u32, w: u32) -> Wrap {
-    let wide = 2 * w + 2;
-    let solver = crate::obligations::smt::solver();
-    let (a, b) = (BV::new_const(format!("{what}_a"), w), BV::new_const(format!("{what}_b"), w));
-    solver.assert(a.bvule(bv(amax, w)));
-    solver.assert(b.bvule(bv(bmax, w)));
-    let p =
-        a.zero_ext(wide - w).bvmul(b.zero_ext(wide - w)).bvadd(bv(1 << (n - 1), wide)).bvlshr(bv(u64::from(n), wide));
-    solver.assert(p.bvuge(bv(1u64 << w, wide)));
-    Wrap { what, witness: witness(&solver, &a, &b) }
+    let p = (u128::from(amax) * u128::from(bmax) + (1u128 << (n - 1))) >> n;
+    Wrap { what, witness: (p >= 1u128 << w).then_some((amax, bmax)) }
 }
 
-/// Sums a + b with a + b <= `max` (a node's value or adjoint, or a partial sum of one):
-/// does the W-bit adder carry out?
+/// Sums a + b of two `w`-bit words with a + b <= `max` (a node's value or adjoint, or a
+/// partial sum of one): the adder carries out exactly when `max` reaches 2^w.
 fn sum_wraps(max: u64, w: u32) -> Wrap {
-    let solver = crate::obligations::smt::solver();
-    let (a, b) = (BV::new_const("sum_a", w), BV::new_const("sum_b", w));
-    let s = a.zero_ext(1).bvadd(b.zero_ext(1));
-    solver.assert(s.bvule(bv(max, w + 1)));
-    solver.assert(s.extract(w, w).eq(bv(1, 1)));
-    Wrap { what: "sum", witness: witness(&solver, &a, &b) }
-}
-
-fn witness(solver: &Solver, a: &BV, b: &BV) -> Option<(u64, u64)> {
-    if solver.check() != SatResult::Sat {
-        return None;
-    }
-    let m = solver.get_model()?;
-    let get = |x: &BV| m.eval(x, true).and_then(|v| v.as_u64()).unwrap_or(u64::MAX);
-    Some((get(a), get(b)))
+    let top = (1u64 << w) - 1;
+    let witness = (max > top).then(|| (top, (max - top).min(top)));
+    Wrap { what: "sum", witness }
 }
 
 /// Integer units of a bound in Q1.N, rounded up.
@@ -124,7 +103,7 @@ pub fn fixed_point_sound(model: &Model, spans: &SpanTable) -> Option<Obligation>
     ];
     let smallest = smallest_proving(model);
     let discharge =
-        Discharge { backend: Some(Backend::Z3), query_size: queries.len() as u64, ..Discharge::timed(start) };
+        Discharge { backend: Some(Backend::Exact), query_size: queries.len() as u64, ..Discharge::timed(start) };
     if let Some(q) = queries.iter().find(|q| q.witness.is_some()) {
         let (a, b) = q.witness.unwrap_or_default();
         return Some(Obligation {
@@ -149,7 +128,7 @@ pub fn fixed_point_sound(model: &Model, spans: &SpanTable) -> Option<Obligation>
         kind: Kind::FixedPointSound,
         status: Status::Proved,
         message: format!(
-            "in Q1.{n}, {w}-bit words hold every node value (at most {value:.4}) and adjoint (at most {adjoint:.4}) for every input in range; no product or sum wraps (z3, bit-vectors) and a normalised word is at most 1 + 1 ulp; {proving}"
+            "in Q1.{n}, {w}-bit words hold every node value (at most {value:.4}) and adjoint (at most {adjoint:.4}) for every input in range; no product or sum wraps (each is monotone in its operands, so the largest decide) and a normalised word is at most 1 + 1 ulp; {proving}"
         ),
         span,
         counterexample: None,
@@ -161,8 +140,83 @@ pub fn fixed_point_sound(model: &Model, spans: &SpanTable) -> Option<Obligation>
 mod tests {
     use super::*;
 
+    #[cfg(feature = "verify")]
+    use z3::ast::BV;
+    #[cfg(feature = "verify")]
+    use z3::{SatResult, Solver};
+
+    #[cfg(feature = "verify")]
+    fn bv(x: u64, w: u32) -> BV {
+        BV::from_u64(x, w)
+    }
+
+    #[cfg(feature = "verify")]
+    fn sat(solver: &Solver) -> bool {
+        solver.check() == SatResult::Sat
+    }
+
+    #[cfg(feature = "verify")]
+    /// z3's reading: do some `w`-bit operands within the bounds make the product wrap?
+    fn z3_product_wraps(amax: u64, bmax: u64, n: u32, w: u32) -> bool {
+        let wide = 2 * w + 2;
+        let solver = crate::obligations::smt::solver();
+        let (a, b) = (BV::new_const("a", w), BV::new_const("b", w));
+        solver.assert(a.bvule(bv(amax, w)));
+        solver.assert(b.bvule(bv(bmax, w)));
+        let p = a
+            .zero_ext(wide - w)
+            .bvmul(b.zero_ext(wide - w))
+            .bvadd(bv(1 << (n - 1), wide))
+            .bvlshr(bv(u64::from(n), wide));
+        solver.assert(p.bvuge(bv(1u64 << w, wide)));
+        sat(&solver)
+    }
+
+    #[cfg(feature = "verify")]
+    /// z3's reading of the adder: two `w`-bit words summing to at most `max` that carry out.
+    fn z3_sum_wraps(max: u64, w: u32) -> bool {
+        let solver = crate::obligations::smt::solver();
+        let (a, b) = (BV::new_const("a", w), BV::new_const("b", w));
+        let s = a.zero_ext(1).bvadd(b.zero_ext(1));
+        solver.assert(s.bvule(bv(max, w + 1)));
+        solver.assert(s.extract(w, w).eq(bv(1, 1)));
+        sat(&solver)
+    }
+
+    /// The monotone shortcut gives z3's verdict on a grid of small words, either side of
+    /// the boundary, and its witnesses do wrap.
     #[test]
-    fn the_bit_vector_queries_find_a_wrap_when_there_is_one() {
+    #[cfg(feature = "verify")]
+    fn the_exact_verdicts_agree_with_z3_bit_vectors() {
+        for w in [6u32, 9, 12] {
+            for n in [2u32, 4, w - 2] {
+                let top = (1u64 << w) - 1;
+                for amax in [1, top / 3, top / 2 + 1, top] {
+                    for bmax in [1, 1 << n, top / 2, top] {
+                        let exact = product_wraps("p", amax, bmax, n, w);
+                        assert_eq!(
+                            exact.witness.is_some(),
+                            z3_product_wraps(amax, bmax, n, w),
+                            "{amax} {bmax} {n} {w}"
+                        );
+                        if let Some((a, b)) = exact.witness {
+                            assert!((u128::from(a) * u128::from(b) + (1 << (n - 1))) >> n >= 1 << w);
+                        }
+                    }
+                }
+            }
+            for max in [0, 1 << (w - 1), (1 << w) - 1, 1 << w, (1 << (w + 1)) - 2] {
+                let exact = sum_wraps(max, w);
+                assert_eq!(exact.witness.is_some(), z3_sum_wraps(max, w), "sum {max} {w}");
+                if let Some((a, b)) = exact.witness {
+                    assert!(a + b >= 1 << w && a + b <= max && a < 1 << w && b < 1 << w, "{a} + {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_wrap_checks_find_a_wrap_when_there_is_one() {
         assert!(sum_wraps(7 << 30, 33).witness.is_none());
         assert!(sum_wraps(1 << 33, 33).witness.is_some());
         let one = 1u64 << 30;

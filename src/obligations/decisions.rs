@@ -162,15 +162,25 @@ fn z3(_: &Cx<'_>, _: &[Evidence], _: &mut Vec<SmtQuery>, _: &str, _: bool) -> Re
 }
 
 /// Discharges every decision claim of the model.
+/// `su_on_failure` (z3) and the reachability search (exact) do not depend on each other, so
+/// they run on two threads.
 pub fn check_decisions(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt: &mut Vec<SmtQuery>) -> Vec<Obligation> {
-    let mut out = Vec::new();
-    let su = su_on_failure(cx, spans, opts, smt);
+    let (su, reached) = std::thread::scope(|s| {
+        let su = s.spawn(|| {
+            let mut queries = Vec::new();
+            (su_on_failure(cx, spans, opts, &mut queries), queries)
+        });
+        let mut explorer = Explorer::new(cx);
+        let reached = super::reach::scenario_reachable(cx, spans, opts, &mut explorer);
+        (su.join().unwrap_or_else(|e| std::panic::resume_unwind(e)), reached)
+    });
+    let ((su, queries), mut out) = (su, Vec::new());
+    smt.extend(queries);
     let su_proved = su.status == Status::Proved;
     let su_eps = su.discharge.robustness.clone();
     out.push(su);
-    let mut explorer = Explorer::new(cx);
     out.push(su_reachable(cx, spans, su_proved, su_eps));
-    out.extend(super::reach::scenario_reachable(cx, spans, opts, &mut explorer));
+    out.extend(reached);
     out
 }
 

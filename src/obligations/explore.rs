@@ -79,14 +79,16 @@ impl<'c, 'm> Explorer<'c, 'm> {
         (joint, Some(next))
     }
 
-    /// The decision at a joint: the failure rule first when `failure_rule`, then the
-    /// network's (exact when f64 is too close to call; `None` if impossible).
-    fn decide(&self, trace: &[Evidence], joint: &Joint<f64>, failure_rule: bool) -> Option<u16> {
+    /// The decision at a joint of the slice with evidence `last` after `prefix`: the failure
+    /// rule first when `failure_rule`, then the network's (exact when f64 is too close to
+    /// call; `None` if impossible). The trace is passed in two parts so that the search need
+    /// not build it for every candidate step.
+    fn decide(&self, prefix: &[Evidence], last: &Evidence, joint: &Joint<f64>, failure_rule: bool) -> Option<u16> {
         let cx = self.cx;
         if joint.total <= 0.0 {
             return None;
         }
-        if failure_rule && trace.last().is_some_and(|ev| super::evidence::observed_failure(cx, ev).is_some()) {
+        if failure_rule && super::evidence::observed_failure(cx, last).is_some() {
             return Some(cx.emergency);
         }
         match cx.decide_f64(joint) {
@@ -94,7 +96,6 @@ impl<'c, 'm> Explorer<'c, 'm> {
             Verdict::Impossible => None,
             _ if !cx.exact_ok() => None,
             verdict => {
-                let (last, prefix) = trace.split_last()?;
                 let belief = replay_belief(cx, prefix)?;
                 cx.settle(verdict, belief.as_deref(), last)
             }
@@ -115,12 +116,11 @@ impl<'c, 'm> Explorer<'c, 'm> {
                 }
                 for ev in last {
                     let (joint, _) = self.step(node.belief.as_deref(), ev);
-                    let mut trace = node.trace.clone();
-                    trace.push(ev.clone());
-                    if let Some(d) = self.decide(&trace, &joint, false).filter(|&d| pred(d))
-                        && (!self.cx.exact_ok() || replay_exact(self.cx, &trace, false) == Some(d))
-                    {
-                        return Some(Trace { evidence: trace, decision: d });
+                    if let Some(d) = self.decide(&node.trace, ev, &joint, false).filter(|&d| pred(d)) {
+                        let trace = extended(&node.trace, ev);
+                        if !self.cx.exact_ok() || replay_exact(self.cx, &trace, false) == Some(d) {
+                            return Some(Trace { evidence: trace, decision: d });
+                        }
                     }
                 }
             }
@@ -148,18 +148,18 @@ impl<'c, 'm> Explorer<'c, 'm> {
                 }
                 for ev in alphabet {
                     let (joint, nb) = self.step(node.belief.as_deref(), ev);
-                    let mut trace = node.trace.clone();
-                    trace.push(ev.clone());
-                    if let Some(d) = self.decide(&trace, &joint, true)
+                    if let Some(d) = self.decide(&node.trace, ev, &joint, true)
                         && found[d as usize].is_none()
-                        && (!self.cx.exact_ok() || replay_exact(self.cx, &trace, true) == Some(d))
                     {
-                        found[d as usize] = Some(Trace { evidence: trace.clone(), decision: d });
+                        let trace = extended(&node.trace, ev);
+                        if !self.cx.exact_ok() || replay_exact(self.cx, &trace, true) == Some(d) {
+                            found[d as usize] = Some(Trace { evidence: trace, decision: d });
+                        }
                     }
                     if let Some(nb) = nb
                         && seen.insert(nb.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
                     {
-                        next.push(Node { belief: Some(nb), trace });
+                        next.push(Node { belief: Some(nb), trace: extended(&node.trace, ev) });
                     }
                 }
             }
@@ -221,6 +221,14 @@ impl<'c, 'm> Explorer<'c, 'm> {
 
 /// The transition alphabet of `find`: every completion of the observed variables and the
 /// empty evidence.
+/// `prefix` followed by `last`.
+fn extended(prefix: &[Evidence], last: &Evidence) -> Vec<Evidence> {
+    let mut trace = Vec::with_capacity(prefix.len() + 1);
+    trace.extend_from_slice(prefix);
+    trace.push(last.clone());
+    trace
+}
+
 fn transitions(cx: &Cx<'_>) -> Vec<Evidence> {
     let mut a = super::evidence::evidence_space(cx, false).unwrap_or_default();
     a.push(vec![None; cx.net.vars.len()]);

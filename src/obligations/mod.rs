@@ -269,7 +269,12 @@ pub struct Report {
 /// Every obligation: well-formedness, and when that holds, the decision and placement
 /// claims (which need a well-formed network to compile).
 pub fn check_all(model: &Model, spans: &SpanTable, opts: &Options) -> Report {
-    let mut report = check_wellformed(model, spans);
+    check_decisions_of(check_wellformed(model, spans), model, spans, opts)
+}
+
+/// The decision obligations after the well-formedness `report`: none when it refutes
+/// something (the networks are not what the claims are about) or `opts` leaves them out.
+pub fn check_decisions_of(mut report: Report, model: &Model, spans: &SpanTable, opts: &Options) -> Report {
     if report.refuted() || !opts.decisions {
         return report;
     }

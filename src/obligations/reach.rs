@@ -91,6 +91,40 @@ fn unreached(
     (Status::Unknown, msg, None)
 }
 
+/// The robustness of each witness's decision (`None` where no witness was found), the
+/// witnesses shared out over the machine's cores: each is independent, and together they
+/// are a third of the search's time.
+fn witness_robustness(cx: &Cx<'_>, found: &[Option<super::explore::Trace>]) -> Vec<Option<super::Robustness>> {
+    let with: Vec<usize> = (0..found.len()).filter(|&s| found[s].is_some()).collect();
+    if with.is_empty() {
+        return vec![None; found.len()];
+    }
+    let u = super::robust::Unfolded::new(cx);
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).min(with.len());
+    let mut out = vec![None; found.len()];
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|w| {
+                let (u, with) = (&u, &with);
+                scope.spawn(move || {
+                    let mine = with.iter().skip(w).step_by(workers);
+                    mine.map(|&s| {
+                        let trace = found[s].as_ref().expect("found");
+                        (s, super::robust::trace_decision(cx, u, &trace.evidence, s as u16))
+                    })
+                    .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        for h in handles {
+            for (s, r) in h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)) {
+                out[s] = Some(r);
+            }
+        }
+    });
+    out
+}
+
 /// One obligation per decision state.
 pub fn scenario_reachable(
     cx: &Cx<'_>,
@@ -108,7 +142,7 @@ pub fn scenario_reachable(
     let dead = structurally_dead(cx);
     let elapsed = start.elapsed().as_secs_f64() * 1e3 / cx.n_states().max(1) as f64;
     let states = &cx.net.vars[cx.decision].states;
-    let unfolded = std::cell::OnceCell::new();
+    let mut robustness = if opts.robustness { witness_robustness(cx, &found) } else { Vec::new() };
     (0..cx.n_states() as u16)
         .map(|s| {
             let name = &states[s as usize];
@@ -126,10 +160,7 @@ pub fn scenario_reachable(
             };
             let (status, message, counterexample) = match &found[s as usize] {
                 Some(trace) => {
-                    if opts.robustness {
-                        let u = unfolded.get_or_init(|| super::robust::Unfolded::new(cx));
-                        discharge.robustness = Some(super::robust::trace_decision(cx, u, &trace.evidence, s));
-                    }
+                    discharge.robustness = robustness.get_mut(s as usize).and_then(Option::take);
                     discharge
                         .witnesses
                         .push(Witness { name: format!("scenario_reachable.{name}"), trace: trace.evidence.clone() });
