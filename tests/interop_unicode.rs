@@ -222,3 +222,29 @@ fn a_name_the_language_cannot_hold_is_renamed_reported_and_mapped_back() {
     let again = ok(&["export", path, "--to", "bif"]);
     assert!(again.contains("variable 12+ {") && again.contains("{ 0-3_days, 4+_days }"), "{again}");
 }
+
+/// Text tables line names up by the columns a terminal draws (a CJK character takes two):
+/// `check`'s location column and `infer`'s state column start at the same column on every row.
+#[test]
+fn text_tables_align_names_by_drawn_width() {
+    let columns = sortie::graph::layout::columns;
+    let check = ok(&["check", "spec/examples/rescue_unicode.mission"]);
+    let starts: Vec<usize> = check
+        .lines()
+        .filter(|l| l.starts_with("proved"))
+        .map(|l| columns(&l[..l.find("spec/examples").expect("a location")]))
+        .collect();
+    assert!(starts.len() > 10 && starts.iter().all(|&c| c == starts[0]), "{starts:?}\n{check}");
+    let infer = ok(&["infer", FIXTURE]);
+    let state_col: Vec<usize> = infer
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let name_end = l.find(' ').unwrap();
+            let rest = &l[name_end..];
+            columns(&l[..name_end + rest.len() - rest.trim_start().len()])
+        })
+        .collect();
+    // Eight variables, each name padded to 24 columns and a space.
+    assert!(state_col.len() == 8 && state_col.iter().all(|&c| c == 25), "{state_col:?}\n{infer}");
+}

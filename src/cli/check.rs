@@ -297,7 +297,8 @@ pub(crate) fn print_text(name: &str, src: &str, checked: &Checked, quiet: bool, 
             ),
             None => String::new(),
         };
-        println!("{:<8} {:<44} {name}:{line}:{col}  {}{how}", o.status.name(), o.id, o.message);
+        let id = crate::report::padded(&o.id, 44);
+        println!("{:<8} {id} {name}:{line}:{col}  {}{how}", o.status.name(), o.message);
         if let Some(v) = verdict {
             println!("{:<8} {:<44} {}", "", format!("region: {}", v.status.name()), v.message);
         }

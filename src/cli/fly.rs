@@ -485,8 +485,8 @@ fn text_summary(out: &mut impl Write, s: &Summary) -> Result<()> {
         let opt = |v: Option<f64>, p: usize| v.map_or_else(|| "-".into(), |v| format!("{v:.p$}"));
         writeln!(
             out,
-            "  {:<22} {:<4} {:>6} {:>11.2} {:>12} {:>14}",
-            t.task,
+            "  {} {:<4} {:>6} {:>11.2} {:>12} {:>14}",
+            crate::report::padded(&t.task, 22),
             t.site,
             t.runs,
             t.median_ms,

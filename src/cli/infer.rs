@@ -90,10 +90,8 @@ fn shown_name(file: &str, spec: &str) -> String {
     padded(&if file == spec { file.to_string() } else { format!("{file} ({spec})") })
 }
 
-/// `text` padded to 24 columns as drawn (a CJK character takes two).
 fn padded(text: &str) -> String {
-    let pad = 24usize.saturating_sub(sortie::graph::layout::columns(text));
-    format!("{text}{}", " ".repeat(pad))
+    crate::report::padded(text, 24)
 }
 
 /// The largest `--evidence-file`.

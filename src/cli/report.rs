@@ -8,6 +8,13 @@ use sortie::engine::Step;
 use sortie::model::Model;
 use std::io::Write;
 
+/// `text` padded with spaces to `cols` columns as a terminal draws it (a CJK character
+/// takes two, a combining mark none), for the text tables that line names up.
+pub fn padded(text: &str, cols: usize) -> String {
+    let pad = cols.saturating_sub(sortie::graph::layout::columns(text));
+    format!("{text}{}", " ".repeat(pad))
+}
+
 /// The task -> site pairs of a placement, none without one.
 fn assignment_of(a: Option<&Alternative>) -> Vec<(&str, sortie::model::placement::Site)> {
     a.map(assignment).unwrap_or_default()
@@ -82,9 +89,9 @@ impl<'m> Report<'m> {
             step.prediction.iter().enumerate().fold((0, f64::MIN), |a, (k, &p)| if p > a.1 { (k, p) } else { a });
         write!(
             out,
-            "t={:<4} {:<4} [{}]  next {} {:.4}  loglik {:.6}  | {}",
+            "t={:<4} {} [{}]  next {} {:.4}  loglik {:.6}  | {}",
             step.t,
-            self.name(step.decision()),
+            padded(self.name(step.decision()), 4),
             top.join(", "),
             self.states[next.0],
             next.1,
