@@ -177,6 +177,14 @@ fn names_round_trip_byte_for_byte_through_xdsl_bif_and_fmt() {
         let back = ok(&["import", file.to_str().unwrap()]);
         assert_eq!(sorted(spec_names(&back)), sorted(want.clone()), "spec -> {to} -> spec keeps the names");
         assert!(!back.contains("renamed from"), "{back}");
+        // Titles and attributes too (XDSL as GeNIe has them, BIF as `property` clauses).
+        let decls = |t: &str| {
+            let mut v: Vec<String> =
+                t.lines().filter(|l| l.trim_start().starts_with("chance ")).map(String::from).collect();
+            v.sort();
+            v
+        };
+        assert_eq!(decls(&back), decls(&spec), "spec -> {to} -> spec keeps titles and attributes");
     }
 }
 
@@ -216,6 +224,16 @@ fn a_name_the_language_cannot_hold_is_renamed_reported_and_mapped_back() {
     let by_file = infer(path, "12+=0-3_days");
     let by_spec = infer(path, "_12_=_0_3_days");
     assert_eq!(by_file["marginals"], by_spec["marginals"]);
+    // A file name BIF cannot hold as a word travels as `property id`, and comes back.
+    let spaced = common::scratch(
+        "spaced.mission",
+        "network {\n  chance a_b {x, y} [id = \"a b\"]\n  a_b { x 0.25 y 0.75 }\n}\n",
+    );
+    let bif_text = ok(&["export", spaced.to_str().unwrap(), "--to", "bif"]);
+    assert!(bif_text.contains("variable a_b {") && bif_text.contains("property id = \"a b\" ;"), "{bif_text}");
+    let spaced_bif = common::scratch("spaced.bif", &bif_text);
+    let answer = infer(spaced_bif.to_str().unwrap(), "");
+    assert_eq!(answer["marginals"]["a b"]["x"], 0.25, "{answer}");
     // `graph` draws the file's names; back to BIF, the file's names return.
     let dot = ok(&["graph", bif, "--format", "dot"]);
     assert!(dot.contains("[label=\"12+\\n2 states\"") && !dot.contains("_12_"), "{dot}");

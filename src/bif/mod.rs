@@ -128,6 +128,21 @@ impl<'a> Lexer<'a> {
         }
     }
 
+    /// The text of a `property ... ;` clause (after `property`, before `;`), trimmed; the
+    /// lookahead is `property`.
+    fn property_text(&mut self) -> R<&'a str> {
+        let start = self.span().end as usize;
+        self.bump();
+        while let Some(t) = self.peek() {
+            let at = self.span().start as usize;
+            self.bump();
+            if t == Tok::Punct(';') {
+                return Ok(self.src[start..at].trim());
+            }
+        }
+        self.err("`;`")
+    }
+
     /// Skips a `property ... ;` clause.
     fn skip_to_semicolon(&mut self) -> R<()> {
         while let Some(t) = self.peek() {
@@ -213,13 +228,14 @@ fn variable(lx: &mut Lexer<'_>, vars: &[Var]) -> R<Var> {
     }
     lx.punct('{')?;
     let mut states = None;
+    let mut properties = Vec::new();
     while !lx.eat('}') {
         match lx.peek() {
             Some(Tok::Word("type")) => {
                 lx.bump();
                 states = Some(type_clause(lx, vname)?);
             }
-            Some(Tok::Word("property")) => lx.skip_to_semicolon()?,
+            Some(Tok::Word("property")) => properties.push(lx.property_text()?),
             _ => return lx.err("`type`, `property` or `}`"),
         }
     }
@@ -234,14 +250,47 @@ fn variable(lx: &mut Lexer<'_>, vars: &[Var]) -> R<Var> {
     Ok(Var {
         name: vname.to_string(),
         kind: VarKind::Chance,
-        states,
         reads: None,
         weight: None,
         utility: vec![],
         above: None,
         derived: None,
-        meta: Default::default(),
+        meta: var_meta(&properties, &states),
+        states,
     })
+}
+
+/// A variable's title and attributes from its `property` clauses, as `export --to bif`
+/// writes them (`property title = TEXT ;`, `property KEY = TEXT ;`, `property STATE.KEY = TEXT ;`,
+/// the text optionally quoted, as bnlearn's `property "position = (x, y)" ;` is). Others
+/// (no `=`, a key that is not an identifier, a state the variable lacks) are not kept.
+fn var_meta(properties: &[&str], states: &[String]) -> crate::model::VarMeta {
+    let unquote = |t: &str| -> String {
+        let t = t.trim();
+        t.strip_prefix('"').and_then(|x| x.strip_suffix('"')).unwrap_or(t).to_string()
+    };
+    let mut meta = crate::model::VarMeta::default();
+    for p in properties {
+        let Some((key, value)) = unquote(p).split_once('=').map(|(k, v)| (k.trim().to_string(), unquote(v))) else {
+            continue;
+        };
+        let (state, key) = match key.split_once('.') {
+            Some((s, k)) => match states.iter().position(|x| x == s) {
+                Some(i) => (Some(i), k),
+                None => continue,
+            },
+            None => (None, key.as_str()),
+        };
+        if !crate::spec::lex::is_identifier(key) || meta.get(state, key).is_some() {
+            continue;
+        }
+        if state.is_none() && key == "title" {
+            meta.title.get_or_insert(value);
+        } else {
+            meta.attributes.push((state, key.to_string(), value));
+        }
+    }
+    meta
 }
 
 /// `discrete [N] { s, .. };` after `type`: the states, each once, N of them.

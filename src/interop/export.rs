@@ -186,6 +186,19 @@ fn fits_xdsl(name: &str) -> bool {
     !name.is_empty() && !name.contains(char::is_whitespace)
 }
 
+/// A variable's title and attributes as BIF `property` clauses, which the BIF reader gives
+/// back (`bif::var_meta`); a value with `;` or a line break cannot be one and is left out.
+fn bif_properties(out: &mut String, v: &crate::model::Var) {
+    let fits = |x: &str| !x.contains([';', '\n', '\r']);
+    if let Some(t) = v.meta.title.as_deref().filter(|t| fits(t)) {
+        let _ = writeln!(out, "  property title = \"{t}\" ;");
+    }
+    for (s, k, x) in v.meta.attributes.iter().filter(|(_, _, x)| fits(x)) {
+        let key = s.map_or(k.clone(), |s| format!("{}.{k}", v.states[s]));
+        let _ = writeln!(out, "  property {key} = \"{x}\" ;");
+    }
+}
+
 /// A name BIF reads as one word.
 fn fits_bif(name: &str) -> bool {
     !name.is_empty() && !name.contains(|c: char| c.is_whitespace() || "{}()[],;|\"".contains(c))
@@ -485,6 +498,7 @@ pub fn to_bif(name: &str, net: &Network) -> Result<String, ExportError> {
     for v in &net.vars {
         let _ = writeln!(out, "variable {} {{", v.name);
         let _ = writeln!(out, "  type discrete [ {} ] {{ {} }};", v.states.len(), v.states.join(", "));
+        bif_properties(&mut out, v);
         let _ = writeln!(out, "}}");
     }
     for (k, v) in net.vars.iter().enumerate() {

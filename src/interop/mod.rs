@@ -93,13 +93,14 @@ pub fn spec_named(mut net: Network, renames: &mut Vec<Rename>) -> Network {
     let mut vars = names::Namespace::default();
     for v in &mut net.vars {
         let name = vars.assign("variable", &v.name, renames);
-        if name != v.name {
+        // A file that already says where its names came from (`property id`) keeps that.
+        if name != v.name && v.meta.get(None, ID_ATTRIBUTE).is_none() {
             v.meta.attributes.push((None, ID_ATTRIBUTE.to_string(), v.name.clone()));
         }
         let mut states = names::Namespace::default();
         for (k, s) in v.states.iter_mut().enumerate() {
             let id = states.assign(&format!("state of `{name}`"), s, renames);
-            if id != *s {
+            if id != *s && v.meta.get(Some(k), ID_ATTRIBUTE).is_none() {
                 v.meta.attributes.push((Some(k), ID_ATTRIBUTE.to_string(), std::mem::replace(s, id)));
             }
         }
