@@ -234,6 +234,21 @@ fn a_name_the_language_cannot_hold_is_renamed_reported_and_mapped_back() {
     let spaced_bif = common::scratch("spaced.bif", &bif_text);
     let answer = infer(spaced_bif.to_str().unwrap(), "");
     assert_eq!(answer["marginals"]["a b"]["x"], 0.25, "{answer}");
+    // A state name with dots keeps its attributes through BIF; a title holding `;` cannot be a
+    // BIF property and is left out there, while XDSL keeps it.
+    let dotted = common::scratch(
+        "dotted.mission",
+        "network {\n  chance v \"a; b\" {mid_high, low} [mid_high.id = \"mid.high\", mid_high.fault = \"true\"]\n  v { mid_high 0.5 low 0.5 }\n}\n",
+    );
+    let dotted_bif = ok(&["export", dotted.to_str().unwrap(), "--to", "bif"]);
+    assert!(
+        dotted_bif.contains("property mid.high.fault = \"true\" ;") && !dotted_bif.contains("a; b"),
+        "{dotted_bif}"
+    );
+    let back = ok(&["import", common::scratch("dotted.bif", &dotted_bif).to_str().unwrap()]);
+    assert!(back.contains("mid_high.fault = \"true\""), "the state's attribute comes back: {back}");
+    let dotted_xdsl = ok(&["export", dotted.to_str().unwrap(), "--to", "xdsl"]);
+    assert!(dotted_xdsl.contains("<name>a; b</name>"), "{dotted_xdsl}");
     // `graph` draws the file's names; back to BIF, the file's names return.
     let dot = ok(&["graph", bif, "--format", "dot"]);
     assert!(dot.contains("[label=\"12+\\n2 states\"") && !dot.contains("_12_"), "{dot}");

@@ -25,7 +25,8 @@ struct Lexer<'a> {
     end: usize,
 }
 
-const PUNCT: &str = "{}()[],;|";
+/// The characters that end a BIF word (`interop::export` keeps names within them).
+pub(crate) const PUNCT: &str = "{}()[],;|";
 
 fn lex(src: &str) -> Lexer<'_> {
     let mut lx = Lexer { src, at: 0, next: None, end: src.len() };
@@ -274,7 +275,8 @@ fn var_meta(properties: &[&str], states: &[String]) -> crate::model::VarMeta {
         let Some((key, value)) = unquote(p).split_once('=').map(|(k, v)| (k.trim().to_string(), unquote(v))) else {
             continue;
         };
-        let (state, key) = match key.split_once('.') {
+        // A key is an identifier (no `.`), a state name may hold dots: split at the last.
+        let (state, key) = match key.rsplit_once('.') {
             Some((s, k)) => match states.iter().position(|x| x == s) {
                 Some(i) => (Some(i), k),
                 None => continue,

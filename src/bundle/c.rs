@@ -28,7 +28,7 @@ fn defines<'a>(out: &mut String, prefix: &str, names: impl Iterator<Item = &'a s
     let mut taken: Vec<String> = Vec::new();
     for (k, name) in names.enumerate() {
         let mut id = ident(name);
-        if taken.contains(&id) {
+        while taken.contains(&id) {
             id = format!("{id}_{k}");
         }
         let note = if id == name { String::new() } else { format!(" /* {} */", crate::escape::c_comment(name)) };
@@ -129,4 +129,18 @@ pub fn header(bundle: &Bundle<'_>, net: &Network, origin: &str) -> String {
     }
     let _ = writeln!(out, "}};\n\n{API}\n#endif /* SORTIE_MISSION_H */");
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_that_escape_alike_get_distinct_macros() {
+        let mut out = String::new();
+        defines(&mut out, "X_", ["a健", "a_u5065", "a_u5065_1", "b"].into_iter());
+        let macros: Vec<&str> = out.lines().map(|l| l.split(' ').nth(1).unwrap()).collect();
+        assert_eq!(macros, ["X_a_u5065", "X_a_u5065_1", "X_a_u5065_1_2", "X_b"], "{out}");
+        assert!(out.contains("#define X_a_u5065 0 /* a健 */"), "{out}");
+    }
 }

@@ -201,7 +201,7 @@ fn bif_properties(out: &mut String, v: &crate::model::Var) {
 
 /// A name BIF reads as one word.
 fn fits_bif(name: &str) -> bool {
-    !name.is_empty() && !name.contains(|c: char| c.is_whitespace() || "{}()[],;|\"".contains(c))
+    !name.is_empty() && !name.contains(|c: char| c.is_whitespace() || c == '"' || crate::bif::PUNCT.contains(c))
 }
 
 /// A variable's (or state `state`'s) attributes as XML attributes, the `id` aside (it is
