@@ -8,6 +8,12 @@ The frames come from `sortie vision synth` (seed 1, jitter 3 px: the sequence th
 `benches/vision.rs` generates in process). sortie's figures are the criterion medians of
 `cargo bench --bench vision`; OpenCV's are medians over the same frames with
 cv2.setNumThreads(1). Ratio = OpenCV time / sortie time (above 1: sortie is faster).
+
+Then registration across a change of viewpoint on real images: the Oxford graffiti pair
+graf1 -> graf3 (tests/data/graffiti, 40 degrees), the mean error at the four image corners
+against the set's own homography, for `sortie vision homography` (several RANSAC seeds)
+beside OpenCV's ORB + BFMatcher ratio test + findHomography (RANSAC) in the same run.
+    python3 bench/opencv_compare.py --graffiti    # that part alone
 """
 
 import os
@@ -137,10 +143,61 @@ def sortie_times():
     return out
 
 
+GRAFFITI = os.path.join(ROOT, "tests", "data", "graffiti")
+# H1to3p of the Oxford set (tests/data/graffiti/README.md).
+GRAF_H = [[7.6285898e-01, -2.9922929e-01, 2.2567123e02],
+          [3.3443473e-01, 1.0143901e00, -7.6999973e01],
+          [3.4663091e-04, -1.4364524e-05, 1.0]]
+
+
+def graffiti(exe):
+    import cv2
+    import json
+    import numpy as np
+
+    cv2.setNumThreads(1)
+    a_path, b_path = os.path.join(GRAFFITI, "graf1.png"), os.path.join(GRAFFITI, "graf3.png")
+    a, b = cv2.imread(a_path, cv2.IMREAD_GRAYSCALE), cv2.imread(b_path, cv2.IMREAD_GRAYSCALE)
+    h, w = a.shape
+    corners = np.float32([[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1]]).reshape(-1, 1, 2)
+    truth = np.array(GRAF_H)
+
+    def corner_error(m):
+        return float(np.linalg.norm(cv2.perspectiveTransform(corners, m) - cv2.perspectiveTransform(corners, truth), axis=2).mean())
+
+    print("graf1 -> graf3 (Oxford graffiti, 40 degrees of viewpoint), mean corner error against H1to3p")
+    print("| method | matches | inliers | mean corner error | time |")
+    print("|---|---|---|---|---|")
+    for seed in range(4):
+        t0 = time.perf_counter()
+        out = subprocess.run([exe, "vision", "homography", a_path, b_path, "--format", "json", "--seed", str(seed)],
+                             check=True, capture_output=True, text=True).stdout
+        took = time.perf_counter() - t0
+        r = json.loads(out)
+        m = np.array(r["h"]).reshape(3, 3)
+        print(f"| sortie vision homography --seed {seed} ({r['features']}) | {r['matches']} | {r['inliers']} | {corner_error(m):.2f} px | {took * 1e3:.0f} ms (whole process) |")
+    bf = cv2.BFMatcher(cv2.NORM_HAMMING)
+    for nfeatures in [500, 1500, 3000]:
+        orb = cv2.ORB_create(nfeatures=nfeatures)
+        for threshold in [3.0, 5.0]:
+            t0 = time.perf_counter()
+            ka, da = orb.detectAndCompute(a, None)
+            kb, db = orb.detectAndCompute(b, None)
+            ms = [m for m, n in bf.knnMatch(da, db, k=2) if m.distance < 0.8 * n.distance]
+            p = np.float32([ka[m.queryIdx].pt for m in ms])
+            q = np.float32([kb[m.trainIdx].pt for m in ms])
+            m, mask = cv2.findHomography(p, q, cv2.RANSAC, threshold)
+            took = time.perf_counter() - t0
+            print(f"| OpenCV ORB({nfeatures}) + ratio 0.8 + findHomography RANSAC {threshold:g} px | {len(ms)} | {int(mask.sum())} | {corner_error(m):.2f} px | {took * 1e3:.0f} ms |")
+
+
 def main():
     venv_setup.ensure(__file__, ["opencv-python-headless", "numpy"])
     subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
     exe = os.path.join(ROOT, "target", "release", "sortie")
+    if "--graffiti" in sys.argv[1:]:
+        graffiti(exe)
+        return
     subprocess.run([exe, "vision", "synth", "--out", FRAMES, "--frames", "40", "--seed", "1", "--jitter", "3"],
                    check=True, capture_output=True)
     cv = opencv_times()
@@ -152,6 +209,8 @@ def main():
         row = f"{name:<24} {s * 1e3:>8.3f}ms"
         row += f" {c * 1e3:>8.3f}ms {c / s:>6.2f}x" if c else f" {'-':>10} {'-':>7}"
         print(row)
+    print()
+    graffiti(exe)
 
 
 if __name__ == "__main__":

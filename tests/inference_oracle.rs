@@ -44,20 +44,47 @@ fn spec_with(weight: u32) -> impl Strategy<Value = Spec> {
                 // Parents: earlier variables, at most 3.
                 let parents: Vec<Vec<usize>> =
                     (0..n).map(|v| (0..v).filter(|&u| adj[v][u]).take(3).collect()).collect();
-                let shapes: Vec<(usize, usize)> =
-                    (0..n).map(|v| (parents[v].iter().map(|&p| cards[p]).product::<usize>(), cards[v])).collect();
-                let weights = shapes
-                    .iter()
-                    .map(|&(rows, k)| prop::collection::vec(prop::collection::vec(0u32..weight, k), rows))
-                    .collect::<Vec<_>>();
-                let evidence = cards.iter().map(|&c| prop::option::weighted(0.4, 0..c)).collect::<Vec<_>>();
-                (Just(cards), Just(parents), weights, evidence).prop_map(|(cards, parents, weights, evidence)| Spec {
-                    cards,
-                    parents,
-                    weights,
-                    evidence,
-                })
+                tables_and_evidence(cards, parents, weight)
             })
+    })
+}
+
+/// A network of these cards and parents: CPT weights below `weight`, evidence on about
+/// 40% of the variables.
+fn tables_and_evidence(cards: Vec<usize>, parents: Vec<Vec<usize>>, weight: u32) -> impl Strategy<Value = Spec> {
+    let weights = (0..cards.len())
+        .map(|v| {
+            let rows = parents[v].iter().map(|&p| cards[p]).product::<usize>();
+            prop::collection::vec(prop::collection::vec(0u32..weight, cards[v]), rows)
+        })
+        .collect::<Vec<_>>();
+    let evidence = cards.iter().map(|&c| prop::option::weighted(0.4, 0..c)).collect::<Vec<_>>();
+    (Just(cards), Just(parents), weights, evidence).prop_map(|(cards, parents, weights, evidence)| Spec {
+        cards,
+        parents,
+        weights,
+        evidence,
+    })
+}
+
+/// Pathfinder's shape: variable 0 (up to 6 states) is a parent of every other variable,
+/// some of which have one more earlier parent. The leaves' messages share the hub's scope,
+/// so the factor plan multiplies them in steps of their own before the hub is summed out.
+fn star_with(weight: u32) -> impl Strategy<Value = Spec> {
+    (3usize..=9, 2usize..=6).prop_flat_map(move |(n, hub)| {
+        (prop::collection::vec(2usize..=3, n - 1), prop::collection::vec(any::<(bool, usize)>(), n)).prop_flat_map(
+            move |(cards, extra)| {
+                let cards: Vec<usize> = bounded(std::iter::once(hub).chain(cards).collect());
+                let parents: Vec<Vec<usize>> = (0..n)
+                    .map(|v| match (v, extra[v]) {
+                        (0, _) => vec![],
+                        (v, (true, u)) if v > 1 && u % v != 0 => vec![0, u % v],
+                        _ => vec![0],
+                    })
+                    .collect();
+                tables_and_evidence(cards, parents, weight)
+            },
+        )
     })
 }
 
@@ -191,6 +218,26 @@ proptest! {
             for ev in &queries {
                 agrees(&mut engine, &net, ev, form)?;
             }
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(150))]
+
+    /// A hub with many children, CPTs with zeros, a sequence of queries on one engine.
+    #[test]
+    fn a_hub_with_many_children_answers_every_query(
+        s in prop_oneof![star_with(3), star_with(100)],
+        more in prop::collection::vec(prop::collection::vec(prop::option::weighted(0.3, 0usize..6), 9), 3),
+    ) {
+        let net = network(&s);
+        let mut queries = vec![s.evidence.clone()];
+        queries.extend(more.iter().map(|ev| ev.iter().zip(&s.cards).map(|(e, &c)| e.map(|x| x % c)).collect()));
+        queries.push(vec![None; s.cards.len()]);
+        let mut engine = StaticEngine::with_form(&net, PlanForm::Factor, u128::MAX).unwrap();
+        for ev in &queries {
+            agrees(&mut engine, &net, ev, PlanForm::Factor)?;
         }
     }
 }

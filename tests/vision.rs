@@ -445,7 +445,7 @@ fn oriented_multiscale_features_register_any_rotation_and_scales_from_half_to_do
         // compensate(frame, h) shows frame(h x): the inverse warps A by `truth`.
         let b = compensate(&img, &truth.try_inverse().unwrap());
         let r = homography(&img, &b, 1).unwrap_or_else(|| panic!("{deg} deg, scale {s}: no homography"));
-        assert_eq!(r.features, Features::Orb, "{deg} deg, scale {s}: the fast path cannot register this");
+        assert_ne!(r.features, Features::Harris, "{deg} deg, scale {s}: the fast path cannot register this");
         let e = corner_error(&r.h, &truth, s, 720.0, 480.0);
         assert!(
             e <= 1.0,
@@ -453,6 +453,50 @@ fn oriented_multiscale_features_register_any_rotation_and_scales_from_half_to_do
             r.inliers,
             r.matches
         );
+    }
+}
+
+/// A change of viewpoint, not a turn: the Oxford graffiti pair's map from graf1 to graf3
+/// (40 degrees of viewpoint), on the texture. The oriented features match where the views
+/// differ least; the map they give is refined on the warped view over the whole overlap.
+#[test]
+fn a_strong_perspective_is_refined_on_the_warped_view() {
+    use sortie::vision::register::{Features, homography};
+    use sortie::vision::stabilize::compensate;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+    let img = sortie::vision::synth::texture(800, 640, &mut rng).to_gray();
+    #[rustfmt::skip]
+    let truth = nalgebra::Matrix3::new(
+        7.6285898e-01, -2.9922929e-01, 2.2567123e+02,
+        3.3443473e-01, 1.0143901e+00, -7.6999973e+01,
+        3.4663091e-04, -1.4364524e-05, 1.0,
+    );
+    let b = compensate(&img, &truth.try_inverse().unwrap());
+    let r = homography(&img, &b, 1).expect("a homography");
+    assert_eq!(r.features, Features::Warped);
+    let e = corner_error(&r.h, &truth, 1.0, 800.0, 640.0);
+    assert!(e <= 1.0, "mean corner error {e:.3} px ({} of {} matches agree)", r.inliers, r.matches);
+}
+
+/// The real pair: graf1 -> graf3 of the Oxford affine-covariant-regions set, with the
+/// set's own homography (`tests/data/graffiti/README.md`), under several RANSAC seeds.
+#[test]
+fn the_graffiti_pair_registers_within_3_px() {
+    use sortie::vision::register::{Features, homography};
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/graffiti");
+    let open = |n: &str| image::open(format!("{dir}/{n}.png")).unwrap().to_luma8();
+    let (a, b) = (open("graf1"), open("graf3"));
+    #[rustfmt::skip]
+    let truth = nalgebra::Matrix3::new(
+        7.6285898e-01, -2.9922929e-01, 2.2567123e+02,
+        3.3443473e-01, 1.0143901e+00, -7.6999973e+01,
+        3.4663091e-04, -1.4364524e-05, 1.0,
+    );
+    for seed in 0..4 {
+        let r = homography(&a, &b, seed).expect("a homography");
+        assert_eq!(r.features, Features::Warped, "seed {seed}");
+        let e = corner_error(&r.h, &truth, 1.0, 800.0, 640.0);
+        assert!(e <= 3.0, "seed {seed}: mean corner error {e:.3} px ({} of {} matches agree)", r.inliers, r.matches);
     }
 }
 

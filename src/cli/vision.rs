@@ -389,10 +389,14 @@ fn pose_cmd(
         None => ((ia.width() as f64 - 1.0) / 2.0, (ia.height() as f64 - 1.0) / 2.0),
     };
     // The rotation-invariant features when the fast ones do not register the views.
-    let features = register::homography(&ia, &ib, seed).map_or(register::Features::Orb, |r| r.features);
-    let (src, dst) = match features {
-        register::Features::Harris => register::harris_matches(&ia, &ib),
-        register::Features::Orb => register::orb_matches(&ia, &ib),
+    let found = register::homography(&ia, &ib, seed);
+    let features = found.as_ref().map_or(register::Features::Orb, |r| r.features);
+    let (src, dst) = match (features, &found) {
+        (register::Features::Harris, _) => register::harris_matches(&ia, &ib),
+        (register::Features::Warped, Some(r)) => {
+            register::warped_matches(&ia, &ib, &r.h).unwrap_or_else(|| register::orb_matches(&ia, &ib))
+        }
+        _ => register::orb_matches(&ia, &ib),
     };
     // Sampson distance in normalised units: about one pixel squared over the focal squared.
     let cfg = Ransac { iterations: 2000, threshold: (1.0 / focal).powi(2), seed };

@@ -230,7 +230,7 @@ impl FactorPlan {
     /// The plan with every entry live.
     fn unmarked(net: &Network, order: Order) -> FactorPlan {
         let cards: Vec<usize> = net.vars.iter().map(|v| v.states.len()).collect();
-        let mut scope_of: Vec<Vec<usize>> = scopes(net);
+        let scope_of: Vec<Vec<usize>> = scopes(net);
         let mut values = Vec::new();
         // Per factor id, where its table starts (`None` for an indicator, which has none).
         let mut table: Vec<Option<usize>> = Vec::with_capacity(scope_of.len() + order.steps.len());
@@ -247,25 +247,50 @@ impl FactorPlan {
         }
         table.resize(scope_of.len(), None);
         let messages_start = values.len();
-        let n_steps = order.steps.len();
-        let mut steps = Vec::with_capacity(n_steps);
+        let mut steps: Vec<Step> = Vec::with_capacity(order.steps.len());
         let (mut widest, mut deepest) = (0, 0);
-        for s in &order.steps {
+        let mut push_step = |s: &order::Step, values: &mut Vec<f64>, known: &Known| {
             let out = values.len();
             let out_len: usize = s.scope.iter().map(|&v| cards[v]).product();
             values.resize(out + out_len, 0.0);
             // Messages first: the reverse pass writes the adjoints of a prefix of the inputs.
-            let (mut msgs, cpts): (Vec<usize>, Vec<usize>) =
-                s.inputs.iter().copied().filter(|&k| table[k].is_some()).partition(|&k| k >= order.n_initial);
-            let n_messages = msgs.len();
-            msgs.extend(cpts);
-            let step = Step::new(s, (&msgs, n_messages, order.n_initial), &scope_of, &table, &cards, out);
-            table.push(Some(out));
-            scope_of.push(s.scope.clone());
+            let (mut inputs, cpts): (Vec<Input>, Vec<Input>) = s
+                .inputs
+                .iter()
+                .filter_map(|&k| {
+                    Some(Input { at: known.table[k]?, scope: &known.scope[k], producer: known.producer[k] })
+                })
+                .partition(|i| i.producer.is_some());
+            inputs.extend(cpts);
+            let step = Step::new(s, &inputs, &cards, out);
             widest = widest.max(step.factors.len());
             deepest = deepest.max(step.outer_vars.len());
             steps.push(step);
+            (out, steps.len() - 1)
+        };
+        // The order's ids (its steps' messages after the initial factors) stay as they are;
+        // the products of `same_scope_groups` take ids after them.
+        let n_ids = order.n_initial + order.steps.len();
+        let mut known = Known { producer: vec![None; n_ids], table, scope: scope_of };
+        known.table.resize(n_ids, None);
+        known.scope.resize(n_ids, Vec::new());
+        for (k, s) in order.steps.iter().enumerate() {
+            let mut s = s.clone();
+            for group in same_scope_groups(&s, &known) {
+                let scope = known.scope[group[0]].clone();
+                let product = order::Step { inputs: group.clone(), var: None, scope: scope.clone() };
+                let (out, made_by) = push_step(&product, &mut values, &known);
+                s.inputs.retain(|k| !group.contains(k));
+                s.inputs.push(known.table.len());
+                known.table.push(Some(out));
+                known.scope.push(scope);
+                known.producer.push(Some(made_by));
+            }
+            let (out, made_by) = push_step(&s, &mut values, &known);
+            let id = order.n_initial + k;
+            (known.table[id], known.scope[id], known.producer[id]) = (Some(out), s.scope, Some(made_by));
         }
+        let n_steps = steps.len();
         let mut marginal_offset = Vec::with_capacity(cards.len());
         let mut n = 0;
         for &c in &cards {
@@ -389,24 +414,57 @@ impl FactorPlan {
     }
 }
 
+/// The groups (two or more) of `s`'s tabled inputs over one same scope, smaller than the
+/// step's clique. Their product is made first, once per scope entry, by a step of its own
+/// (`var: None`): the clique then multiplies one input where it multiplied the group. On
+/// pathfinder, 45 of the 58 inputs of the step that sums out Fault (63 states) are messages
+/// over Fault alone.
+fn same_scope_groups(s: &order::Step, known: &Known) -> Vec<Vec<usize>> {
+    let sorted = |sc: &[usize]| {
+        let mut v = sc.to_vec();
+        v.sort_unstable();
+        v
+    };
+    let clique = s.scope.len() + usize::from(s.var.is_some());
+    let mut groups: Vec<(Vec<usize>, Vec<usize>)> = Vec::new();
+    for &k in s.inputs.iter().filter(|&&k| known.table[k].is_some() && known.scope[k].len() < clique) {
+        let key = sorted(&known.scope[k]);
+        match groups.iter_mut().find(|(g, _)| *g == key) {
+            Some((_, members)) => members.push(k),
+            None => groups.push((key, vec![k])),
+        }
+    }
+    groups.into_iter().map(|(_, members)| members).filter(|m| m.len() > 1).collect()
+}
+
+/// The factors known while a plan is built, by id: the order's (CPTs, indicators, then one
+/// message per order step), then the products of `same_scope_groups`.
+struct Known {
+    /// Where each one's table starts (`None` for an indicator, which has none).
+    table: Vec<Option<usize>>,
+    scope: Vec<Vec<usize>>,
+    /// The plan step that makes it (`None` for a CPT or an indicator).
+    producer: Vec<Option<usize>>,
+}
+
+/// One input of a step: where its table starts, its scope, and the step that makes it
+/// (`None` for a CPT, which has no adjoint).
+struct Input<'a> {
+    at: usize,
+    scope: &'a [usize],
+    producer: Option<usize>,
+}
+
 impl Step {
-    /// The step of `s` over `factors` (ids; the first `n_messages` are messages, the id of
-    /// step k's message being `n_initial + k`), its output at `out`.
-    fn new(
-        s: &order::Step,
-        (factors, n_messages, n_initial): (&[usize], usize, usize),
-        scope_of: &[Vec<usize>],
-        table: &[Option<usize>],
-        cards: &[usize],
-        out: usize,
-    ) -> Step {
+    /// The step of `s` over `inputs` (the messages first), its output at `out`.
+    fn new(s: &order::Step, inputs: &[Input], cards: &[usize], out: usize) -> Step {
         let dims: Vec<usize> = s.scope.iter().map(|&v| cards[v]).collect();
         let inner = s.var.map_or(1, |v| cards[v]);
         // Per input, its stride for each scope digit and for the summed variable.
-        let mut st: Vec<Vec<usize>> = Vec::with_capacity(factors.len());
-        let mut inner_st = Vec::with_capacity(factors.len());
-        for &k in factors {
-            let sc = &scope_of[k];
+        let mut st: Vec<Vec<usize>> = Vec::with_capacity(inputs.len());
+        let mut inner_st = Vec::with_capacity(inputs.len());
+        for input in inputs {
+            let sc = input.scope;
             let own = strides(sc, cards);
             let at = |v: usize| sc.iter().position(|&x| x == v).map_or(0, |p| own[p]);
             st.push(s.scope.iter().map(|&v| at(v)).collect());
@@ -420,8 +478,8 @@ impl Step {
             nb += 1;
         }
         let outer = nd - nb;
-        let mut offsets = Vec::with_capacity(factors.len() * block);
-        for j in 0..factors.len() {
+        let mut offsets = Vec::with_capacity(inputs.len() * block);
+        for j in 0..inputs.len() {
             let mut digit = vec![0; nb];
             for _ in 0..block / inner {
                 let base: usize = (0..nb).map(|d| digit[d] * st[j][outer + d]).sum();
@@ -439,11 +497,8 @@ impl Step {
         }
         let out_strides = strides(&s.scope, cards)[..outer].to_vec();
         let dstrides = (0..outer).flat_map(|d| st.iter().map(move |x| x[d])).collect();
-        let offset_of = |k: usize| table[k].unwrap_or(0);
-        let message_tables = factors[..n_messages]
-            .iter()
-            .map(|&k| (offset_of(k), scope_of[k].iter().map(|&v| cards[v]).product()))
-            .collect();
+        let messages = &inputs[..inputs.iter().take_while(|i| i.producer.is_some()).count()];
+        let message_tables = messages.iter().map(|i| (i.at, i.scope.iter().map(|&v| cards[v]).product())).collect();
         Step {
             out,
             inner,
@@ -452,10 +507,10 @@ impl Step {
             outer_dims: dims[..outer].to_vec(),
             out_strides,
             dstrides,
-            factors: factors.iter().map(|&k| offset_of(k)).collect(),
+            factors: inputs.iter().map(|i| i.at).collect(),
             out_len: dims.iter().product(),
             live: Vec::new(),
-            producers: factors[..n_messages].iter().map(|&k| k - n_initial).collect(),
+            producers: messages.iter().filter_map(|i| i.producer).collect(),
             message_tables,
             block,
             offsets,
@@ -635,8 +690,13 @@ fn backward_with<I: Inputs>(pass: Pass<'_>, w: &mut Window<'_>, inputs: impl Fn(
     loop {
         let at = inputs(w.bases);
         for o in 0..b / c {
+            // A 0 output is a sum of nonnegative products that are all 0: none reaches the
+            // marginals, and what it would add to an input's adjoint lands on an entry that
+            // is itself 0 (the factor that made the product 0), whose adjoint is only ever
+            // multiplied by that 0. Dead outputs are 0, and so are many live ones under
+            // evidence.
             let g = adjoint[w.out + o];
-            if g == 0.0 {
+            if g == 0.0 || values[w.out + o] == 0.0 {
                 continue;
             }
             for (x, mx) in (x0..x1).zip(&mut marg[x0..x1]) {

@@ -202,7 +202,7 @@ fn ransac<M>(
     a: &[Point],
     b: &[Point],
     cfg: &Ransac,
-    minimal: usize,
+    (minimal, local): (usize, bool),
     fit: impl Fn(&[Point], &[Point]) -> Option<M>,
     error: impl Fn(&M, Point, Point) -> f64,
 ) -> Option<(M, Vec<usize>)> {
@@ -215,14 +215,32 @@ fn ransac<M>(
     let mut best: Vec<usize> = Vec::new();
     let mut limit = cfg.iterations;
     let mut it = 0;
+    let inliers_of = |m: &M| -> Vec<usize> { (0..n).filter(|&i| error(m, a[i], b[i]) < cfg.threshold).collect() };
     while it < limit {
         it += 1;
         let (sa, sb) = pick(&mut sample(&mut rng, n, minimal).into_iter());
         let Some(m) = fit(&sa, &sb) else { continue };
-        let inliers: Vec<usize> = (0..n).filter(|&i| error(&m, a[i], b[i]) < cfg.threshold).collect();
+        let mut inliers = inliers_of(&m);
         if inliers.len() > best.len() {
+            // Local optimisation: a new best is refitted on its inliers while that gains
+            // some (a minimal sample's model carries its four points' noise).
+            if local {
+                loop {
+                    let (sa, sb) = pick(&mut inliers.iter().copied());
+                    let Some(refit) = fit(&sa, &sb) else { break };
+                    let more = inliers_of(&refit);
+                    if more.len() <= inliers.len() {
+                        break;
+                    }
+                    inliers = more;
+                }
+            }
             best = inliers;
-            limit = limit.min(needed(best.len(), n, minimal));
+            // The adaptive bound assumes one model: where two nearly agree (a strong
+            // perspective seen from a small patch) it stops on whichever came first.
+            if !local {
+                limit = limit.min(needed(best.len(), n, minimal));
+            }
         }
     }
     if best.len() < minimal {
@@ -236,10 +254,10 @@ fn ransac_2d(
     src: &[Point],
     dst: &[Point],
     cfg: &Ransac,
-    minimal: usize,
+    sample: (usize, bool),
     fit: fn(&[Point], &[Point]) -> Option<Matrix3<f64>>,
 ) -> Option<Fit<Matrix3<f64>>> {
-    let (model, _) = ransac(src, dst, cfg, minimal, fit, reprojection_error)?;
+    let (model, _) = ransac(src, dst, cfg, sample, fit, reprojection_error)?;
     // The inliers of the refitted model.
     let inliers = (0..src.len()).filter(|&i| reprojection_error(&model, src[i], dst[i]) < cfg.threshold).collect();
     Some(Fit { model, inliers })
@@ -247,12 +265,19 @@ fn ransac_2d(
 
 /// A homography by RANSAC over 4-point samples.
 pub fn ransac_homography(src: &[Point], dst: &[Point], cfg: &Ransac) -> Option<Fit<Matrix3<f64>>> {
-    ransac_2d(src, dst, cfg, 4, homography)
+    ransac_2d(src, dst, cfg, (4, false), homography)
+}
+
+/// `ransac_homography` with local optimisation (LO-RANSAC): each new best model is
+/// refitted on its inliers while that gains inliers, so the models compared are least
+/// squares fits, not four points' noise.
+pub fn lo_ransac_homography(src: &[Point], dst: &[Point], cfg: &Ransac) -> Option<Fit<Matrix3<f64>>> {
+    ransac_2d(src, dst, cfg, (4, true), homography)
 }
 
 /// An affine map by RANSAC over 3-point samples.
 pub fn ransac_affine(src: &[Point], dst: &[Point], cfg: &Ransac) -> Option<Fit<Matrix3<f64>>> {
-    ransac_2d(src, dst, cfg, 3, affine)
+    ransac_2d(src, dst, cfg, (3, false), affine)
 }
 
 /// The essential matrix from normalised correspondences (eight-point algorithm), with
@@ -350,7 +375,7 @@ pub fn ransac_motion(
 ) -> Option<(Motion, Vec<usize>)> {
     let norm = |p: &Point| ((p.0 - centre.0) / focal, (p.1 - centre.1) / focal);
     let (na, nb): (Vec<Point>, Vec<Point>) = (a.iter().map(norm).collect(), b.iter().map(norm).collect());
-    let (e, best) = ransac(&na, &nb, cfg, 8, essential, |e: &Matrix3<f64>, p, q| sampson(e, p, q))?;
+    let (e, best) = ransac(&na, &nb, cfg, (8, false), essential, |e: &Matrix3<f64>, p, q| sampson(e, p, q))?;
     let (sa, sb): (Vec<Point>, Vec<Point>) = best.iter().map(|&i| (na[i], nb[i])).unzip();
     let motion = motion_from_essential(&e, &sa, &sb)?;
     Some((motion, best))

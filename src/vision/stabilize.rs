@@ -42,12 +42,18 @@ impl Stabilizer {
 /// Warps `frame` so that it lines up with the reference: output(x) = frame(H x), where
 /// `h` maps reference pixels to frame pixels; bilinear, borders replicated.
 pub fn compensate(frame: &GrayImage, h: &Matrix3<f64>) -> GrayImage {
+    warp(frame, h, frame.width(), frame.height())
+}
+
+/// `compensate` onto a view of `width` x `height` pixels (output(x) = frame(H x)).
+pub fn warp(frame: &GrayImage, h: &Matrix3<f64>, width: u32, height: u32) -> GrayImage {
     let (w, hgt) = (frame.width() as usize, frame.height() as usize);
+    let (ow, oh) = (width as usize, height as usize);
     if w == 0 || hgt == 0 {
-        return frame.clone();
+        return GrayImage::new(width, height);
     }
     let src = frame.as_raw();
-    let mut out = vec![0u8; w * hgt];
+    let mut out = vec![0u8; ow * oh];
     let px = |x: usize, y: usize| src[y * w + x] as f32;
     let affine = h[(2, 0)] == 0.0 && h[(2, 1)] == 0.0 && h[(2, 2)] == 1.0;
     let (maxx, maxy) = ((w - 1) as f32, (hgt - 1) as f32);
@@ -59,7 +65,7 @@ pub fn compensate(frame: &GrayImage, h: &Matrix3<f64>) -> GrayImage {
         // conversion per pixel); the border, where a neighbour is missing, in f32.
         let fixed = |x: f32| (x as f64 * 65536.0).round() as i64;
         let (da, dc) = (fixed(a), fixed(c));
-        for (y, row) in out.chunks_exact_mut(w).enumerate() {
+        for (y, row) in out.chunks_exact_mut(ow).enumerate() {
             let (mut u, mut v) = (b * y as f32 + tx, d * y as f32 + ty);
             let (mut fu_fixed, mut fv_fixed) = (fixed(u), fixed(v));
             for o in row.iter_mut() {
@@ -91,9 +97,9 @@ pub fn compensate(frame: &GrayImage, h: &Matrix3<f64>) -> GrayImage {
                 fv_fixed = fv_fixed.saturating_add(dc);
             }
         }
-        return GrayImage::from_raw(w as u32, hgt as u32, out).expect("sizes");
+        return GrayImage::from_raw(width, height, out).expect("sizes");
     }
-    for (y, row) in out.chunks_exact_mut(w).enumerate() {
+    for (y, row) in out.chunks_exact_mut(ow).enumerate() {
         // Walk the row incrementally: H (x + 1, y, 1) = H (x, y, 1) + H's first column.
         let (mut u, mut v, mut z) =
             (h[(0, 1)] * y as f64 + h[(0, 2)], h[(1, 1)] * y as f64 + h[(1, 2)], h[(2, 1)] * y as f64 + h[(2, 2)]);
@@ -112,5 +118,5 @@ pub fn compensate(frame: &GrayImage, h: &Matrix3<f64>) -> GrayImage {
             z += h[(2, 0)];
         }
     }
-    GrayImage::from_raw(w as u32, hgt as u32, out).expect("sizes")
+    GrayImage::from_raw(width, height, out).expect("sizes")
 }
