@@ -101,6 +101,18 @@ fn tasks(c: &mut Criterion) {
     let orb = OrbParams::default();
     c.bench_function("orb_detect", |b| b.iter(|| black_box(orb::detect(black_box(img), &orb))));
     c.bench_function("orb_homography_pair", |b| b.iter(|| black_box(orb::homography(img, &turned, &orb, 0))));
+    // The whole registration of that pair: the oriented features, then the pass on the
+    // warped view (`register::homography`).
+    c.bench_function("register_large_viewpoint_pair", |b| {
+        b.iter(|| black_box(register::homography(img, black_box(&turned), 0)))
+    });
+    // The Oxford graffiti pair (800x640, 40 degrees of viewpoint; tests/data/graffiti).
+    let graffiti = |n: &str| {
+        let path = format!("{}/tests/data/graffiti/{n}.png", env!("CARGO_MANIFEST_DIR"));
+        image::open(path).expect("tests/data/graffiti").to_luma8()
+    };
+    let (g1, g3) = (graffiti("graf1"), graffiti("graf3"));
+    c.bench_function("register_graffiti_pair", |b| b.iter(|| black_box(register::homography(&g1, black_box(&g3), 0))));
     // The same registration on consecutive frames takes the fast path.
     c.bench_function("register_small_motion_pair", |b| {
         b.iter(|| black_box(register::homography(&seq[34].image, black_box(img), 0)))

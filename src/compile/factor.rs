@@ -247,49 +247,13 @@ impl FactorPlan {
         }
         table.resize(scope_of.len(), None);
         let messages_start = values.len();
-        let mut steps: Vec<Step> = Vec::with_capacity(order.steps.len());
-        let (mut widest, mut deepest) = (0, 0);
-        let mut push_step = |s: &order::Step, values: &mut Vec<f64>, known: &Known| {
-            let out = values.len();
-            let out_len: usize = s.scope.iter().map(|&v| cards[v]).product();
-            values.resize(out + out_len, 0.0);
-            // Messages first: the reverse pass writes the adjoints of a prefix of the inputs.
-            let (mut inputs, cpts): (Vec<Input>, Vec<Input>) = s
-                .inputs
-                .iter()
-                .filter_map(|&k| {
-                    Some(Input { at: known.table[k]?, scope: &known.scope[k], producer: known.producer[k] })
-                })
-                .partition(|i| i.producer.is_some());
-            inputs.extend(cpts);
-            let step = Step::new(s, &inputs, &cards, out);
-            widest = widest.max(step.factors.len());
-            deepest = deepest.max(step.outer_vars.len());
-            steps.push(step);
-            (out, steps.len() - 1)
-        };
-        // The order's ids (its steps' messages after the initial factors) stay as they are;
-        // the products of `same_scope_groups` take ids after them.
         let n_ids = order.n_initial + order.steps.len();
         let mut known = Known { producer: vec![None; n_ids], table, scope: scope_of };
         known.table.resize(n_ids, None);
         known.scope.resize(n_ids, Vec::new());
-        for (k, s) in order.steps.iter().enumerate() {
-            let mut s = s.clone();
-            for group in same_scope_groups(&s, &known) {
-                let scope = known.scope[group[0]].clone();
-                let product = order::Step { inputs: group.clone(), var: None, scope: scope.clone() };
-                let (out, made_by) = push_step(&product, &mut values, &known);
-                s.inputs.retain(|k| !group.contains(k));
-                s.inputs.push(known.table.len());
-                known.table.push(Some(out));
-                known.scope.push(scope);
-                known.producer.push(Some(made_by));
-            }
-            let (out, made_by) = push_step(&s, &mut values, &known);
-            let id = order.n_initial + k;
-            (known.table[id], known.scope[id], known.producer[id]) = (Some(out), s.scope, Some(made_by));
-        }
+        let steps = steps_of(&order, known, &cards, &mut values);
+        let widest = steps.iter().map(|s| s.factors.len()).max().unwrap_or(0);
+        let deepest = steps.iter().map(|s| s.outer_vars.len()).max().unwrap_or(0);
         let n_steps = steps.len();
         let mut marginal_offset = Vec::with_capacity(cards.len());
         let mut n = 0;
@@ -412,6 +376,45 @@ impl FactorPlan {
         let off = self.marginal_offset[v];
         &self.marginals[off..off + self.cards[v]]
     }
+}
+
+/// The plan's steps along `order`, their outputs appended to `values`: each order step,
+/// preceded by one step per group of its inputs over one same scope (`same_scope_groups`).
+/// `known` holds the order's ids (CPTs, indicators, then one message per order step, those
+/// unset); the groups' products take ids after them.
+fn steps_of(order: &Order, mut known: Known, cards: &[usize], values: &mut Vec<f64>) -> Vec<Step> {
+    let mut steps: Vec<Step> = Vec::with_capacity(order.steps.len());
+    let mut push_step = |s: &order::Step, values: &mut Vec<f64>, known: &Known| {
+        let out = values.len();
+        let out_len: usize = s.scope.iter().map(|&v| cards[v]).product();
+        values.resize(out + out_len, 0.0);
+        // Messages first: the reverse pass writes the adjoints of a prefix of the inputs.
+        let (mut inputs, cpts): (Vec<Input>, Vec<Input>) = s
+            .inputs
+            .iter()
+            .filter_map(|&k| Some(Input { at: known.table[k]?, scope: &known.scope[k], producer: known.producer[k] }))
+            .partition(|i| i.producer.is_some());
+        inputs.extend(cpts);
+        steps.push(Step::new(s, &inputs, cards, out));
+        (out, steps.len() - 1)
+    };
+    for (k, s) in order.steps.iter().enumerate() {
+        let mut s = s.clone();
+        for group in same_scope_groups(&s, &known) {
+            let scope = known.scope[group[0]].clone();
+            let product = order::Step { inputs: group.clone(), var: None, scope: scope.clone() };
+            let (out, made_by) = push_step(&product, values, &known);
+            s.inputs.retain(|k| !group.contains(k));
+            s.inputs.push(known.table.len());
+            known.table.push(Some(out));
+            known.scope.push(scope);
+            known.producer.push(Some(made_by));
+        }
+        let (out, made_by) = push_step(&s, values, &known);
+        let id = order.n_initial + k;
+        (known.table[id], known.scope[id], known.producer[id]) = (Some(out), s.scope, Some(made_by));
+    }
+    steps
 }
 
 /// The groups (two or more) of `s`'s tabled inputs over one same scope, smaller than the
