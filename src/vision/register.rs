@@ -114,12 +114,12 @@ pub fn warped_matches(a: &GrayImage, b: &GrayImage, h: &Matrix3<f64>) -> Option<
 const WARP_MARGIN: f64 = 8.0;
 
 /// The second pass after the oriented features: `h` refined on `warped_matches`, by
-/// LO-RANSAC at 2 px in B (every iteration run: a wrong map can explain nine tenths of the
-/// right one's inliers), then Gauss-Newton on the transfer error from `h`. On the Oxford graffiti
-/// pair (a 40-degree change of viewpoint) the oriented features' matches gather where
-/// the views differ least, and the map extrapolated to the image corners is off by 8 px;
-/// the warped view matches corners over the whole overlap. Kept when the fast path's test
-/// holds on the warped view (`FAST_PATH_INLIERS`, and half the matches), else `None`.
+/// LO-RANSAC at 2 px in B (every iteration run: a wrong map can explain nine tenths of
+/// the right one's inliers), then Gauss-Newton on the transfer error from its fit. On the
+/// Oxford graffiti pair (a 40-degree change of viewpoint) the oriented features' matches
+/// gather where the views differ least, and the map extrapolated to the image corners is
+/// off by 8 px; the warped view matches corners over the whole overlap. Kept when the fast
+/// path's test holds on the warped view (`FAST_PATH_INLIERS`, and half the matches).
 fn refined_on_warped(a: &GrayImage, b: &GrayImage, h: &Matrix3<f64>, seed: u64) -> Option<Registration> {
     let (src, dst) = warped_matches(a, b, h)?;
     let fit = lo_ransac_homography(&src, &dst, &Ransac { iterations: 1000, threshold: 2.0, seed })?;
@@ -127,6 +127,6 @@ fn refined_on_warped(a: &GrayImage, b: &GrayImage, h: &Matrix3<f64>, seed: u64) 
         return None;
     }
     let (s, d): (Vec<Point>, Vec<Point>) = fit.inliers.iter().map(|&i| (src[i], dst[i])).unzip();
-    let model = refine_homography(h, &s, &d, &vec![1.0; s.len()]);
+    let model = refine_homography(&fit.model, &s, &d, &vec![1.0; s.len()]);
     Some(Registration { h: model, inliers: s.len(), matches: src.len(), features: Features::Warped })
 }
