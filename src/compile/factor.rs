@@ -16,9 +16,11 @@
 //! clique entry with the evidence is its inputs' product times its output's adjoint, and
 //! P(X = s | e) is the sum of the joints of X's step at X = s, over P(e).
 //!
-//! Two savings are exact by construction: entries dead under every evidence (0 times their
-//! adjoint, from zeros in the CPTs; `find_live`) are never made, and a step whose output
-//! depends on neither this query's evidence nor the last one's keeps its output.
+//! Savings exact by construction: entries dead under every evidence (0 times their
+//! adjoint, from zeros in the CPTs; `find_live`) are never made, a step whose output
+//! depends on neither this query's evidence nor the last one's keeps its output, inputs
+//! over one same scope are multiplied once per scope entry before the clique that sums them
+//! (`same_scope_groups`), and the reverse pass skips outputs that are 0.
 
 use super::order::{self, Order};
 use crate::model::Network;
