@@ -12,7 +12,10 @@ use rand::{Rng, SeedableRng};
 /// one table (`width` entries each) so a draw reads one contiguous row.
 struct Table {
     parents: Vec<(usize, u32)>,
-    cards: Vec<usize>,
+    /// The parents in this slice and in the last, each with its stride in the row index
+    /// (the mixed radix of `parent_cards`, last fastest): the index is a sum of products.
+    now: Vec<(usize, usize)>,
+    before: Vec<(usize, usize)>,
     width: usize,
     cumulative: Vec<f64>,
 }
@@ -30,19 +33,26 @@ impl Table {
                 acc
             }));
         }
+        let cards = parent_cards(net, cpt);
+        let mut strides = vec![1; cards.len()];
+        for k in (0..cards.len().saturating_sub(1)).rev() {
+            strides[k] = strides[k + 1] * cards[k + 1];
+        }
+        let in_slice = |lag0: bool| {
+            cpt.parents.iter().zip(&strides).filter(|(p, _)| (p.lag == 0) == lag0).map(|(p, &s)| (p.var, s)).collect()
+        };
         Table {
             parents: cpt.parents.iter().map(|p| (p.var, p.lag)).collect(),
-            cards: parent_cards(net, cpt),
+            now: in_slice(true),
+            before: in_slice(false),
             width,
             cumulative,
         }
     }
 
     fn draw(&self, now: &[usize], before: &[usize], rng: &mut StdRng) -> usize {
-        let mut config = 0;
-        for (&(v, lag), &card) in self.parents.iter().zip(&self.cards) {
-            config = config * card + if lag == 0 { now[v] } else { before[v] };
-        }
+        let config: usize = self.now.iter().map(|&(v, s)| now[v] * s).sum::<usize>()
+            + self.before.iter().map(|&(v, s)| before[v] * s).sum::<usize>();
         let row = &self.cumulative[config * self.width..(config + 1) * self.width];
         // Scale by the row's own sum: 1 up to f64 rounding (tolerated rows are renormalised).
         let u = rng.random::<f64>() * row.last().copied().unwrap_or(1.0);
