@@ -249,11 +249,7 @@ impl FactorPlan {
         }
         table.resize(scope_of.len(), None);
         let messages_start = values.len();
-        let n_ids = order.n_initial + order.steps.len();
-        let mut known = Known { producer: vec![None; n_ids], table, scope: scope_of };
-        known.table.resize(n_ids, None);
-        known.scope.resize(n_ids, Vec::new());
-        let steps = steps_of(&order, known, &cards, &mut values);
+        let steps = steps_of(&order, (table, scope_of), &cards, &mut values);
         let widest = steps.iter().map(|s| s.factors.len()).max().unwrap_or(0);
         let deepest = steps.iter().map(|s| s.outer_vars.len()).max().unwrap_or(0);
         let n_steps = steps.len();
@@ -382,9 +378,18 @@ impl FactorPlan {
 
 /// The plan's steps along `order`, their outputs appended to `values`: each order step,
 /// preceded by one step per group of its inputs over one same scope (`same_scope_groups`).
-/// `known` holds the order's ids (CPTs, indicators, then one message per order step, those
-/// unset); the groups' products take ids after them.
-fn steps_of(order: &Order, mut known: Known, cards: &[usize], values: &mut Vec<f64>) -> Vec<Step> {
+/// `initial` is where each initial factor's table starts and its scope; the order's
+/// messages take the ids after them, and the groups' products the ids after those.
+fn steps_of(
+    order: &Order,
+    (table, scope): (Vec<Option<usize>>, Vec<Vec<usize>>),
+    cards: &[usize],
+    values: &mut Vec<f64>,
+) -> Vec<Step> {
+    let n_ids = order.n_initial + order.steps.len();
+    let mut known = Known { producer: vec![None; n_ids], table, scope };
+    known.table.resize(n_ids, None);
+    known.scope.resize(n_ids, Vec::new());
     let mut steps: Vec<Step> = Vec::with_capacity(order.steps.len());
     let mut push_step = |s: &order::Step, values: &mut Vec<f64>, known: &Known| {
         let out = values.len();
