@@ -15,6 +15,8 @@ command -v gcc >/dev/null 2>&1 || need+=(gcc)
 command -v iverilog >/dev/null 2>&1 || need+=(iverilog)
 # ... and synthesised by yosys (`sortie fpga --synth`, tests/verilog.rs).
 command -v yosys >/dev/null 2>&1 || need+=(yosys)
+# ... and linted by verilator (`--lint-only -Wall` prints nothing on every core the tests generate).
+command -v verilator >/dev/null 2>&1 || need+=(verilator)
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ]; then
     apt-get update && apt-get install -y "${need[@]}"

@@ -1,7 +1,8 @@
 //! The generated Verilog against the Rust fixed-point core: simulated with iverilog
 //! (`-g2005`), its testbench runs the golden vectors through the core's register map and
-//! must match every output word. On the case study (the checked-in
-//! `fpga/uav_case_study/verilog/` must be fresh) and on a few random missions.
+//! must match every output word, and `verilator --lint-only -Wall` must print nothing. On
+//! the case study (the checked-in `fpga/uav_case_study/verilog/` must be fresh) and on a few
+//! random missions.
 
 mod common;
 
@@ -30,6 +31,9 @@ pub fn simulate_on(model: &Model, frac_bits: u32, lanes: usize, dir: &Path) -> S
     {
         std::fs::write(dir.join(name), text).unwrap();
     }
+    // Every core the tests generate lints clean.
+    let lint = common::verilator_lint(dir);
+    assert!(lint.trim().is_empty(), "verilator --lint-only -Wall:\n{lint}");
     let build = Command::new("iverilog")
         .args(["-g2005", "-o", "sim", "tb.v", "decision_core.v"])
         .current_dir(dir)

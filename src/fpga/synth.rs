@@ -161,8 +161,7 @@ pub fn synthesise(dir: &Path) -> Result<(String, Resources), SynthError> {
 /// `synthesise`, telling `started` yosys's process id once it runs (so a caller that is
 /// interrupted can end it too).
 pub fn synthesise_watched(dir: &Path, started: impl FnOnce(u32)) -> Result<(String, Resources), SynthError> {
-    let script =
-        "read_verilog decision_core.v; synth_xilinx -family xc7 -top sortie_decision_core; tee -q -o stat.txt stat";
+    let script = "read_verilog decision_core.v; synth_xilinx -family xc7 -top decision_core; tee -q -o stat.txt stat";
     let child = Command::new("yosys")
         .args(["-q", "-p", script])
         .current_dir(dir)

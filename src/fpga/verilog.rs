@@ -162,10 +162,9 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
     let dec_off = off[sc.var as usize] as usize;
     let none16 = |x: u32| if x == ABSENT { 0xffff } else { u64::from(x) };
     let mut c = head.clone();
-    c.push_str(BANK);
     let _ = writeln!(
         c,
-        "module sortie_decision_core (\n  input  wire        clk,\n  input  wire        rst,\n  input  wire [11:0] reg_addr,\n  input  wire [31:0] reg_wdata,\n  input  wire        reg_we,\n  output reg  [31:0] reg_rdata\n);"
+        "module decision_core (\n  input  wire        clk,\n  input  wire        rst,\n  input  wire [11:0] reg_addr,\n  input  wire [31:0] reg_wdata,\n  input  wire        reg_we,\n  output reg  [31:0] reg_rdata\n);"
     );
     let _ = writeln!(
         c,
@@ -175,7 +174,17 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
         cycles.len() + 1,
         bits(cycles.len() + 2)
     );
-    let _ = writeln!(c, "  localparam NVARS = {n_vars}, NIND = {n_ind}, NIF = {n_if}, NSTATES = {n_states};");
+    let _ = writeln!(c, "  localparam NVARS = {n_vars}, NIND = {n_ind}, NSTATES = {n_states}, VW = {};", bits(n_vars));
+    // The rounding constants, as wide as the sums they are added in.
+    let _ = writeln!(
+        c,
+        "  localparam [FRAC+W-1:0] HALF = {}'h{:x};\n  localparam [W+QW-1:0] HALFW = {}'h{:x};\n  localparam [QW-1:0] DNUM0 = {qw}'h{:x};",
+        N + w,
+        1u128 << (N - 1),
+        w + qw,
+        1u128 << (N - 1),
+        1u128 << (2 * N)
+    );
     let _ = writeln!(c, "  localparam NFAIL = {}, NTHR = {};", sc.failures.len(), sc.thresholds.state.len());
     let _ = writeln!(
         c,
@@ -191,7 +200,7 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
         marks[0], marks[1], marks[2], marks[3], marks[4], marks[5], marks[6]
     );
     case_rom(&mut c, "prio", 32, &sc.priority.iter().map(|&x| u64::from(x)).collect::<Vec<_>>());
-    case_rom(&mut c, "fail_var", 16, &sc.failures.iter().map(|f| u64::from(f[0])).collect::<Vec<_>>());
+    case_rom(&mut c, "fail_var", bits(n_vars), &sc.failures.iter().map(|f| u64::from(f[0])).collect::<Vec<_>>());
     case_rom(&mut c, "fail_state", 16, &sc.failures.iter().map(|f| u64::from(f[1])).collect::<Vec<_>>());
     case_rom(&mut c, "thr_state", 16, &sc.thresholds.state.iter().map(|&x| u64::from(x)).collect::<Vec<_>>());
     case_rom(&mut c, "thr_at", 64, &sc.thresholds.at_least.iter().map(|q| q.0).collect::<Vec<_>>());
@@ -199,6 +208,7 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
     case_rom(&mut c, "choice0", 16, &choice0);
     c.push_str(CORE_HEAD);
     lanes_rtl(&mut c, &f);
+    c.push_str(&glue(&f, w, qw, n_vars));
     // The indicators of the evidence the plans run on, all at once.
     c.push_str("  always @(posedge clk) if (st == S_IND) begin\n");
     for (j, &v) in ind_var.iter().enumerate() {
@@ -244,31 +254,72 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
     }
 }
 
-/// The lanes: operand selection from the banks, the stage-3 registers, the results.
+/// The low `from` bits of signal `name` as `to` bits: zero-extended, or their low bits
+/// (the caller adds the dropped high bits to the core's `unused` bundle).
+fn fit(name: &str, from: u32, to: u32) -> String {
+    if from > to {
+        format!("{name}[{}:0]", to - 1)
+    } else if from == to {
+        format!("{name}[{}:0]", from - 1)
+    } else {
+        format!("{{{{{}{{1'b0}}}}, {name}[{}:0]}}", to - from, from - 1)
+    }
+}
+
+/// The high bits `from - 1 .. to` of `name` a `fit` down to `to` bits drops (none when it widens).
+fn dropped(name: &str, from: u32, to: u32) -> Option<String> {
+    (from > to).then(|| format!("{name}[{}:{to}]", from - 1))
+}
+
+/// The host port's words resized to the datapath's, and the controller's addresses and
+/// indices at the widths of what they address; `unused_bits` names what no logic reads
+/// (verilator's convention), so the core lints clean.
+fn glue(f: &Fields, w: u32, qw: u32, n_vars: usize) -> String {
+    let vw = bits(n_vars);
+    let aw = f.aw;
+    let mut unused: Vec<String> = [
+        dropped("reg_wdata", 32, w),
+        dropped("rd0_0", w, 32),
+        dropped("pe", w, 32),
+        dropped("k_off", 16, vw),
+        dropped("j", 16, aw),
+        dropped("thr_k", 16, aw),
+        Some("drem[W]".to_string()),
+        Some("wsum[FRAC-1:0]".to_string()),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    for l in 0..f.lanes {
+        unused.push(format!("prod_{l}[2*W-1:FRAC+W]"));
+        unused.push(format!("rsum_{l}[FRAC-1:0]"));
+    }
+    let in_map = if n_vars < 256 { format!("reg_addr[7:0] < 8'd{n_vars}") } else { "1'b1".to_string() };
+    let mut c = String::new();
+    let _ = writeln!(c, "  // The host's words and the controller's indices at the widths they address.");
+    let _ = writeln!(c, "  assign host_addr = BEL + {};", fit("reg_addr", 8, aw));
+    let _ = writeln!(c, "  assign host_data = {};", fit("reg_wdata", 32, w));
+    let _ =
+        writeln!(c, "  wire [31:0] rd_word = {};\n  wire [31:0] pe_word = {};", fit("rd0_0", w, 32), fit("pe", w, 32));
+    let _ = writeln!(c, "  wire [AW-1:0] reg_index = {};", fit("reg_addr", 8, aw));
+    let _ = writeln!(c, "  wire [15:0] thr_k = thr_state(k);");
+    let _ = writeln!(c, "  wire [AW-1:0] j_addr = {}, thr_addr = {};", fit("j", 16, aw), fit("thr_k", 16, aw));
+    let _ = writeln!(c, "  wire [VW-1:0] ev_wa = {};\n  wire ev_in_map = {in_map};", fit("reg_addr", 8, vw));
+    let _ = writeln!(c, "  wire [15:0] k_off = k - NFAIL16;\n  wire [VW-1:0] k_var = {};", fit("k_off", 16, vw));
+    let _ = writeln!(c, "  wire [QW-1:0] pe_half = {} >> 1;", fit("rd0_0", w, qw));
+    let _ = writeln!(c, "  wire unused_bits = &{{1'b0, {}, 1'b0}};", unused.join(", "));
+    c
+}
+
+/// The lanes: operand selection from the banks, the stage-3 registers, the results; then
+/// the banks (two block-RAM copies each: one write port and one read port a copy, so two
+/// operands read from a bank a cycle).
 fn lanes_rtl(c: &mut String, f: &Fields) {
     let k = f.lanes;
     let lw = f.lane_width();
     let (sb, ib, aw) = (f.sb, f.ib, f.aw);
     for b in 0..k {
-        let p0 = if b == 0 {
-            format!("running ? ins1[{} +: AW] : caddr", f.port(0, 0))
-        } else {
-            format!("ins1[{} +: AW]", f.port(b, 0))
-        };
-        let (we, wa, wdv) = if b == 0 {
-            (
-                "(v3 && op3_0 != 0) || host_we".to_string(),
-                "host_we ? host_addr : dst3_0".to_string(),
-                "host_we ? host_data : res_0".to_string(),
-            )
-        } else {
-            (format!("v3 && op3_{b} != 0"), format!("dst3_{b}"), format!("res_{b}"))
-        };
-        let _ = writeln!(
-            c,
-            "  wire [W-1:0] rd0_{b}, rd1_{b};\n  sortie_bank #(.W(W), .DEPTH(DEPTH), .AW(AW), .INIT(\"bank{b}.hex\")) bank{b} (.clk(clk), .we({we}), .wa({wa}), .wd({wdv}), .ra0({p0}), .ra1(ins1[{} +: AW]), .rd0(rd0_{b}), .rd1(rd1_{b}));",
-            f.port(b, 1)
-        );
+        let _ = writeln!(c, "  reg [W-1:0] rd0_{b}, rd1_{b};");
     }
     for l in 0..k {
         let at = f.lane(l);
@@ -299,50 +350,42 @@ fn lanes_rtl(c: &mut String, f: &Fields) {
             c,
             "  reg [2*W-1:0] prod_{l};\n  reg [W-1:0] sum_{l}, gate_{l};\n  reg [2:0] op3_{l};\n  reg [AW-1:0] dst3_{l};\n  always @(posedge clk) begin\n    prod_{l} <= a_{l} * b_{l};\n    sum_{l} <= a_{l} + b_{l};\n    gate_{l} <= ind_bits[ind2_{l}] ? a_{l} : {{W{{1'b0}}}};\n    op3_{l} <= op2_{l};\n    dst3_{l} <= dst2_{l};\n  end"
         );
-        let _ = writeln!(c, "  wire [2*W-1:0] rnd_{l} = (prod_{l} + HALF) >> FRAC;");
+        // Rounding keeps bits FRAC .. FRAC + W - 1 of product + half, which only the low
+        // FRAC + W bits of the product decide.
+        let _ = writeln!(
+            c,
+            "  wire [FRAC+W-1:0] rsum_{l} = prod_{l}[FRAC+W-1:0] + HALF;\n  wire [W-1:0] rnd_{l} = rsum_{l}[FRAC +: W];"
+        );
         if l == 0 {
             c.push_str(
-                "  // Lane 0 also scales by the reciprocal of P(e); a posterior is at most 1.\n  reg [W+QW-1:0] wprod;\n  always @(posedge clk) wprod <= a_0 * inv;\n  wire [W+QW-1:0] wrnd = (wprod + HALF) >> FRAC;\n  wire [W-1:0] res_0 = op3_0 == 1 ? sum_0 : op3_0 == 2 ? rnd_0[W-1:0] : op3_0 == 3 ? gate_0 :\n                       op3_0 == 4 || wrnd <= ONE ? wrnd[W-1:0] : ONE;\n",
+                "  // Lane 0 also scales by the reciprocal of P(e); a posterior is at most 1.\n  reg [W+QW-1:0] wprod;\n  always @(posedge clk) wprod <= a_0 * inv;\n  wire [W+QW-1:0] wsum = wprod + HALFW;\n  wire [W+QW-FRAC-1:0] wrnd = wsum[W+QW-1:FRAC];\n  wire [W+QW-FRAC-1:0] wrnd_one = {{(W+QW-FRAC-W){1'b0}}, ONE};\n  wire [W-1:0] res_0 = op3_0 == 1 ? sum_0 : op3_0 == 2 ? rnd_0 : op3_0 == 3 ? gate_0 :\n                       op3_0 == 4 || wrnd <= wrnd_one ? wrnd[W-1:0] : ONE;\n",
             );
         } else {
-            let _ = writeln!(
-                c,
-                "  wire [W-1:0] res_{l} = op3_{l} == 1 ? sum_{l} : op3_{l} == 2 ? rnd_{l}[W-1:0] : gate_{l};"
-            );
+            let _ = writeln!(c, "  wire [W-1:0] res_{l} = op3_{l} == 1 ? sum_{l} : op3_{l} == 2 ? rnd_{l} : gate_{l};");
         }
     }
+    for b in 0..k {
+        let ra0 = if b == 0 {
+            format!("running ? ins1[{} +: AW] : caddr", f.port(0, 0))
+        } else {
+            format!("ins1[{} +: AW]", f.port(b, 0))
+        };
+        let (we, wa, wdv) = if b == 0 {
+            (
+                "(v3 && op3_0 != 0) || host_we".to_string(),
+                "host_we ? host_addr : dst3_0".to_string(),
+                "host_we ? host_data : res_0".to_string(),
+            )
+        } else {
+            (format!("v3 && op3_{b} != 0"), format!("dst3_{b}"), format!("res_{b}"))
+        };
+        let _ = writeln!(
+            c,
+            "  // Bank {b}.\n  reg [W-1:0] m0_{b} [0:DEPTH-1];\n  reg [W-1:0] m1_{b} [0:DEPTH-1];\n  initial begin\n    $readmemh(\"bank{b}.hex\", m0_{b});\n    $readmemh(\"bank{b}.hex\", m1_{b});\n  end\n  wire we_{b} = {we};\n  wire [AW-1:0] wa_{b} = {wa};\n  wire [W-1:0] wd_{b} = {wdv};\n  wire [AW-1:0] ra0_{b} = {ra0}, ra1_{b} = ins1[{} +: AW];\n  always @(posedge clk) begin\n    if (we_{b}) m0_{b}[wa_{b}] <= wd_{b};\n    rd0_{b} <= m0_{b}[ra0_{b}];\n  end\n  always @(posedge clk) begin\n    if (we_{b}) m1_{b}[wa_{b}] <= wd_{b};\n    rd1_{b} <= m1_{b}[ra1_{b}];\n  end",
+            f.port(b, 1)
+        );
+    }
 }
-
-const BANK: &str = r#"
-// One bank: two copies of the same words (one write port, one read port each), so two
-// operands read from it a cycle.
-module sortie_bank #(parameter W = 34, parameter DEPTH = 512, parameter AW = 9, parameter INIT = "bank0.hex") (
-  input  wire          clk,
-  input  wire          we,
-  input  wire [AW-1:0] wa,
-  input  wire [W-1:0]  wd,
-  input  wire [AW-1:0] ra0,
-  input  wire [AW-1:0] ra1,
-  output reg  [W-1:0]  rd0,
-  output reg  [W-1:0]  rd1
-);
-  reg [W-1:0] m0 [0:DEPTH-1];
-  reg [W-1:0] m1 [0:DEPTH-1];
-  initial begin
-    $readmemh(INIT, m0);
-    $readmemh(INIT, m1);
-  end
-  always @(posedge clk) begin
-    if (we) m0[wa] <= wd;
-    rd0 <= m0[ra0];
-  end
-  always @(posedge clk) begin
-    if (we) m1[wa] <= wd;
-    rd1 <= m1[ra1];
-  end
-endmodule
-
-"#;
 
 const CORE_HEAD: &str = r#"
   localparam [W-1:0] ONE = {{(W-1){1'b0}}, 1'b1} << FRAC;
@@ -350,7 +393,7 @@ const CORE_HEAD: &str = r#"
   localparam S_IDLE = 0, S_IND = 1, S_RUN = 2, S_DRAIN = 3, S_ROOT = 4, S_ROOT2 = 5, S_FS_NEXT = 6,
              S_WAITDIV = 7, S_ARG = 8, S_FAIL = 9, S_THR = 10, S_THR2 = 11, S_FLY = 12;
   localparam G_FWD = 0, G_BWD = 1, G_NORM = 2;
-  wire [W+QW-1:0] HALF = {{(W+QW-1){1'b0}}, 1'b1} << (FRAC - 1);
+  localparam [15:0] NFAIL16 = NFAIL;
 
   reg [15:0] ev [0:NVARS-1];   // the slice's evidence, as written
   reg [15:0] cur [0:NVARS-1];  // the evidence the plans run on (the fail-safe's kept part)
@@ -359,7 +402,8 @@ const CORE_HEAD: &str = r#"
   reg [3:0]  st;
   reg [1:0]  seg;
   reg [PCW-1:0] pc, seg_end;
-  reg [15:0] j, k, probe;
+  reg [15:0] j, k;
+  reg [VW-1:0] probe;
   reg [W-1:0] pe, bestp;
   reg [15:0] best, chosen, decision, placement, fallback_from;
   reg [1:0]  rule;
@@ -375,7 +419,8 @@ const CORE_HEAD: &str = r#"
   reg v1, v2, v3;
 
   // The reciprocal of P(e): ((1 << 2 FRAC) + b / 2) / b, one quotient bit a cycle.
-  reg [QW-1:0] inv, dq, dnum;
+  reg [QW-1:0] inv, dnum;
+  reg [QW-2:0] dq;
   reg [W:0]    drem;
   reg [W-1:0]  dden;
   reg [7:0]    dcount;
@@ -386,22 +431,21 @@ const CORE_HEAD: &str = r#"
   // The controller's read port (bank 0, side 0) and the host's writes of the belief.
   reg  [AW-1:0] caddr;
   wire host_we = !busy && reg_we && reg_addr[11:8] == 4'h2;
-  wire [AW-1:0] host_addr = BEL + reg_addr[7:0];
-  wire [W-1:0]  host_data = reg_wdata;
+  wire [AW-1:0] host_addr;
+  wire [W-1:0]  host_data;
 
 "#;
 
 const CONTROLLER: &str = r#"
-  wire [63:0] rd_wide = rd0_0;
   always @(*) begin
     case (reg_addr[11:8])
       4'h0: reg_rdata = reg_addr[7:0] == 0 ? {30'b0, done, busy} : {31'b0, kind};
-      4'h2, 4'h3: reg_rdata = rd_wide[31:0];
+      4'h2, 4'h3: reg_rdata = rd_word;
       default: reg_rdata = 0;
     endcase
     if (reg_addr[11:8] == 4'h3 && reg_addr[7])
       case (reg_addr[6:0])
-        0: reg_rdata = fail_safe ? 32'd0 : pe;
+        0: reg_rdata = fail_safe ? 32'd0 : pe_word;
         1: reg_rdata = {{16{decision == NONE}}, decision};
         2: reg_rdata = {{16{placement == NONE}}, placement};
         3: reg_rdata = {31'b0, fail_safe};
@@ -413,11 +457,11 @@ const CONTROLLER: &str = r#"
 
   always @(*) begin
     if (!busy)
-      caddr = reg_addr[11:8] == 4'h2 ? BEL + reg_addr[7:0] : DEC + reg_addr[7:0];
+      caddr = reg_addr[11:8] == 4'h2 ? BEL + reg_index : DEC + reg_index;
     else case (st)
       S_ROOT:  caddr = ROOT;
-      S_ARG:   caddr = DEC + j;
-      S_THR:   caddr = DEC + thr_state(k);
+      S_ARG:   caddr = DEC + j_addr;
+      S_THR:   caddr = DEC + thr_addr;
       default: caddr = 0;
     endcase
   end
@@ -436,8 +480,8 @@ const CONTROLLER: &str = r#"
       if (div_busy) begin
         dnum <= dnum << 1;
         drem <= dfits ? dshift - {1'b0, dden} : dshift;
-        dq <= {dq[QW-2:0], dfits};
-        if (dcount == QW - 1) begin inv <= {dq[QW-2:0], dfits}; div_busy <= 0; end
+        dq <= {dq[QW-3:0], dfits};
+        if (dcount == QW - 1) begin inv <= {dq, dfits}; div_busy <= 0; end
         dcount <= dcount + 1;
       end
       case (st)
@@ -448,7 +492,7 @@ const CONTROLLER: &str = r#"
               for (x = 0; x < NVARS; x = x + 1) cur[x] <= ev[x];
               st <= S_IND;
             end else if (reg_addr[7:0] == 1) kind <= reg_wdata[0];
-            4'h1: ev[reg_addr[7:0]] <= reg_wdata[15:0];
+            4'h1: if (ev_in_map) ev[ev_wa] <= reg_wdata[15:0];
             default: ;
           endcase
         end
@@ -473,7 +517,7 @@ const CONTROLLER: &str = r#"
             for (x = 0; x < NVARS; x = x + 1) cur[x] <= NONE;
             k <= 0; st <= S_FS_NEXT;
           end else begin
-            dnum <= ({{(QW-1){1'b0}}, 1'b1} << (2 * FRAC)) + (rd0_0 >> 1);
+            dnum <= DNUM0 + pe_half;
             dden <= rd0_0; drem <= 0; dq <= 0; dcount <= 0; div_busy <= 1;
             pc <= kind ? B1 : B0; seg_end <= kind ? N1 : N0; seg <= G_BWD; st <= S_RUN;
           end
@@ -482,8 +526,8 @@ const CONTROLLER: &str = r#"
           if (k == NFAIL + NVARS) begin
             probing <= 0; st <= S_IND;
           end else begin : candidate
-            reg [15:0] cx;
-            cx = k < NFAIL ? fail_var(k) : k - NFAIL;
+            reg [VW-1:0] cx;
+            cx = k < NFAIL16 ? fail_var(k) : k_var;
             if (ev[cx] == NONE || cur[cx] != NONE || (k < NFAIL && ev[cx] != fail_state(k))) k <= k + 1;
             else begin
               cur[cx] <= ev[cx]; probe <= cx; probing <= 1; st <= S_IND;
@@ -545,7 +589,7 @@ const TESTBENCH: &str = r#"  localparam IN_W = 1 + NVARS + NIF, OUT_W = 1 + NIF 
   reg [31:0] wdata = 0;
   reg we = 0;
   wire [31:0] rdata;
-  sortie_decision_core dut (.clk(clk), .rst(rst), .reg_addr(addr), .reg_wdata(wdata), .reg_we(we), .reg_rdata(rdata));
+  decision_core dut (.clk(clk), .rst(rst), .reg_addr(addr), .reg_wdata(wdata), .reg_we(we), .reg_rdata(rdata));
   reg [31:0] inw [0:MAXV*IN_W-1];
   reg [31:0] outw [0:MAXV*OUT_W-1];
   integer n, i, w, t, worst;

@@ -4,6 +4,7 @@
 #![allow(dead_code)] // Each test binary uses its own subset.
 
 pub mod bounded;
+pub mod family;
 pub mod random;
 pub mod scenarios;
 
@@ -146,4 +147,15 @@ pub fn plain_var(name: &str, kind: sortie::model::VarKind, states: &[&str]) -> s
         derived: None,
         meta: Default::default(),
     }
+}
+
+/// `verilator --lint-only -Wall` on the generated core in `dir` (`decision_core.v`): every
+/// line it prints (none for a lint-clean core).
+pub fn verilator_lint(dir: &std::path::Path) -> String {
+    let o = std::process::Command::new("verilator")
+        .args(["--lint-only", "-Wall", "decision_core.v"])
+        .current_dir(dir)
+        .output()
+        .expect("verilator is missing: scripts/test.sh installs it (apt-get install verilator)");
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }

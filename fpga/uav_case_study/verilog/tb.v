@@ -9,7 +9,7 @@ module tb;
   reg [31:0] wdata = 0;
   reg we = 0;
   wire [31:0] rdata;
-  sortie_decision_core dut (.clk(clk), .rst(rst), .reg_addr(addr), .reg_wdata(wdata), .reg_we(we), .reg_rdata(rdata));
+  decision_core dut (.clk(clk), .rst(rst), .reg_addr(addr), .reg_wdata(wdata), .reg_we(we), .reg_rdata(rdata));
   reg [31:0] inw [0:MAXV*IN_W-1];
   reg [31:0] outw [0:MAXV*OUT_W-1];
   integer n, i, w, t, worst;
