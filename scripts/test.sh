@@ -17,12 +17,20 @@ command -v iverilog >/dev/null 2>&1 || need+=(iverilog)
 command -v yosys >/dev/null 2>&1 || need+=(yosys)
 # ... and linted by verilator (`--lint-only -Wall` prints nothing on every core the tests generate).
 command -v verilator >/dev/null 2>&1 || need+=(verilator)
+# ... and driven over its AXI4-Lite port by cocotb (tests/cocotb.rs), in a venv of its own.
+python3 -c 'import ensurepip' >/dev/null 2>&1 || need+=(python3-venv)
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ]; then
     apt-get update && apt-get install -y "${need[@]}"
   else
     sudo apt-get update && sudo apt-get install -y "${need[@]}"
   fi
+fi
+
+coco=target/cocotb-venv
+if ! "$coco/bin/python" -c 'import cocotb, cocotbext.axi' >/dev/null 2>&1; then
+  python3 -m venv "$coco"
+  "$coco/bin/pip" install --quiet "cocotb==2.1.0" "cocotbext-axi==0.1.28"
 fi
 
 cargo fmt --all -- --check

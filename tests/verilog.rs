@@ -131,3 +131,57 @@ fn synthesis_figures_match_the_checked_in_report() {
     assert!(figures["bram18"].as_u64().unwrap() < 72, "{figures}");
     assert!(figures["us_per_slice"].as_f64().unwrap() < 10.0, "{figures}");
 }
+
+/// The C header software includes gives the offsets `regmap.json` lists (the map the slave
+/// decodes, which the cocotb suite reads): compiled with `cc`, every register's macro
+/// printed and compared.
+#[test]
+fn the_c_header_and_regmap_json_give_the_same_offsets() {
+    let v = sortie::fpga::generate(&common::case_study(), 30, sortie::fpga::DEFAULT_LANES, "test")
+        .unwrap()
+        .unwrap()
+        .verilog;
+    let file = |name: &str| v.files.iter().find(|(n, _)| n == name).map(|(_, t)| t.clone()).unwrap();
+    let map: serde_json::Value = serde_json::from_str(&file("regmap.json")).unwrap();
+    assert_eq!(map["top"], "decision_core");
+    let registers = map["registers"].as_array().unwrap();
+    // The C expression for each register's offset, by its name in the map.
+    let count = |prefix: &str| registers.iter().filter(|r| r["name"].as_str().unwrap().starts_with(prefix)).count();
+    let mut exprs: Vec<String> = Vec::new();
+    for r in registers {
+        let name = r["name"].as_str().unwrap();
+        let index = |prefix: &str| {
+            registers.iter().filter(|x| x["name"].as_str().unwrap().starts_with(prefix)).position(|x| x == r)
+        };
+        exprs.push(if name.starts_with("evidence.") {
+            format!("SORTIE_REG_EVIDENCE({})", index("evidence.").unwrap())
+        } else if name.starts_with("belief[") {
+            format!("SORTIE_REG_BELIEF({})", index("belief[").unwrap())
+        } else if name.starts_with("posterior.") {
+            format!("SORTIE_REG_POSTERIOR({})", index("posterior.").unwrap())
+        } else {
+            format!("SORTIE_REG_{}", name.to_uppercase())
+        });
+    }
+    assert_eq!((count("evidence."), count("belief["), count("posterior.")), (15, 32, 8));
+    let dir = common::scratch_dir("regs-header");
+    std::fs::write(dir.join("decision_core_regs.h"), file("decision_core_regs.h")).unwrap();
+    let prints: String = exprs.iter().map(|e| format!("  printf(\"%u\\n\", (unsigned)({e}));\n")).collect();
+    std::fs::write(
+        dir.join("offsets.c"),
+        format!("#include <stdio.h>\n#include \"decision_core_regs.h\"\nint main(void) {{\n{prints}  return 0;\n}}\n"),
+    )
+    .unwrap();
+    let cc = Command::new("cc")
+        .args(["-std=c99", "-Wall", "-Werror", "-o", "offsets", "offsets.c"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(cc.status.success(), "{}", String::from_utf8_lossy(&cc.stderr));
+    let run = Command::new(dir.join("offsets")).output().unwrap();
+    let got: Vec<u64> = String::from_utf8_lossy(&run.stdout).lines().map(|l| l.parse().unwrap()).collect();
+    let want: Vec<u64> = registers.iter().map(|r| r["offset"].as_u64().unwrap()).collect();
+    assert_eq!(got, want);
+    // The control layout is the HLS kernel's.
+    assert_eq!(&want[..5], &[0x00, 0x04, 0x08, 0x0c, 0x10]);
+}

@@ -5,6 +5,7 @@
 
 #![deny(missing_docs)]
 
+pub mod axi;
 pub mod hls;
 pub mod schedule;
 pub mod sound;

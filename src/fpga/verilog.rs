@@ -8,20 +8,14 @@
 //! words are `compiled::fixed::Q`'s, W bits wide because the range analysis
 //! (`fixed_point_sound`) proves no value or adjoint reaches 2^(W-N).
 //!
-//! Files: `decision_core.v` (the core), `program.hex` (the microprogram, `$readmemh`),
-//! `bank<k>.hex` (bank k's initial contents: 0, 1 and the CPT parameters), `tb.v` (reads
-//! the golden vectors and prints one `TESTBENCH OK ...` or `FAILED ...` line).
-//!
-//! Register map (32-bit words at word addresses; a plain address/data/write-enable port in
-//! the style of AXI4-Lite, without its handshake; reads of the belief and the posterior
-//! come from block RAM, one cycle after the address):
-//! `0x000` control (write 1: start; read: bit 0 busy, bit 1 done), `0x001` slice kind (0:
-//! slice 0, 1: later), `0x100 + x` evidence of DBN variable x (`0xffffffff` unobserved),
-//! `0x200 + i` belief word i (written before start, the next belief after done),
-//! `0x300 + s` posterior of scenario s, `0x380` P(e_t | past), `0x381` decision, `0x382`
-//! placement, `0x383` fail-safe, `0x384` fallback-from, `0x385` cycles of the last slice
-//! (`0xffffffff` = none in the index registers).
+//! Files: `decision_core.v` (the core, one module `decision_core` with the ports of an HLS
+//! kernel: `ap_clk`, `ap_rst_n`, `s_axi_control_*`, `interrupt`; `fpga::axi` is its slave
+//! and register map), `program.hex` (the microprogram, `$readmemh`), `bank<k>.hex` (bank
+//! k's initial contents: 0, 1 and the CPT parameters), `regmap.json` and
+//! `decision_core_regs.h` (the register map for software), `tb.v` (replays the golden
+//! vectors over the AXI4-Lite bus and prints one `TESTBENCH OK ...` or `FAILED ...` line).
 
+use super::axi::{self, RegisterMap};
 use super::schedule::{Cycle, Layout, PlanProgram, plan_program};
 use crate::compiled::ABSENT;
 use crate::compiled::bundle::Bundle;
@@ -161,11 +155,13 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
     let ind_var: Vec<usize> = (0..n_ind).map(|j| off.partition_point(|&o| o as usize <= j) - 1).collect();
     let dec_off = off[sc.var as usize] as usize;
     let none16 = |x: u32| if x == ABSENT { 0xffff } else { u64::from(x) };
+    let names = bundle.names();
+    let var_names: Vec<&str> = (0..n_vars).map(|v| names.get(v)).collect();
+    let scenario_names: Vec<&str> = (0..n_states).map(|s| names.get(n_vars + dec_off + s)).collect();
+    let map = RegisterMap::new(&var_names, n_if, &scenario_names, N);
     let mut c = head.clone();
-    let _ = writeln!(
-        c,
-        "module decision_core (\n  input  wire        clk,\n  input  wire        rst,\n  input  wire [11:0] reg_addr,\n  input  wire [31:0] reg_wdata,\n  input  wire        reg_we,\n  output reg  [31:0] reg_rdata\n);"
-    );
+    c.push_str(&axi::ports(map.addr_bits));
+    c.push_str("  wire clk = ap_clk, rst = !ap_rst_n;\n");
     let _ = writeln!(
         c,
         "  localparam W = {w}, QW = {qw}, FRAC = {N}, AW = {}, DEPTH = {depth}, IW = {}, NPROG = {}, PCW = {};",
@@ -207,8 +203,9 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
     let choice0: Vec<u64> = (0..n_states).map(|s| none16(placement.choice[s * placement.n_codes as usize])).collect();
     case_rom(&mut c, "choice0", 16, &choice0);
     c.push_str(CORE_HEAD);
+    c.push_str(&axi::slave_rtl(&map, n_vars, n_if, n_states));
     lanes_rtl(&mut c, &f);
-    c.push_str(&glue(&f, w, qw, n_vars));
+    c.push_str(&glue(&f, w, qw, n_vars, map.index_bits));
     // The indicators of the evidence the plans run on, all at once.
     c.push_str("  always @(posedge clk) if (st == S_IND) begin\n");
     for (j, &v) in ind_var.iter().enumerate() {
@@ -216,18 +213,23 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
         let _ = writeln!(c, "    ind_bits[{j}] <= cur[{v}] == NONE || cur[{v}] == {s};");
     }
     c.push_str("  end\n");
+    c.push_str(axi::READ_RTL);
     c.push_str(CONTROLLER);
     let mut tb = head.clone();
     let _ = writeln!(
         tb,
-        "`timescale 1ns/1ps\nmodule tb;\n  localparam NVARS = {n_vars}, NIF = {n_if}, NSTATES = {n_states};"
+        "`timescale 1ns/1ps\nmodule tb;\n  localparam NVARS = {n_vars}, NIF = {n_if}, NSTATES = {n_states}, A = {};",
+        map.addr_bits
+    );
+    let region = |r: u32| r << (map.index_bits + 2);
+    let _ = writeln!(
+        tb,
+        "  localparam CTRL = 'h0, KIND = 'h10, CYCLES = 'h14, PE = 'h18, DECISION = 'h1c, PLACEMENT = 'h20, FAIL_SAFE = 'h24;\n  localparam EV = 'h{:x}, BEL = 'h{:x}, POST = 'h{:x};",
+        region(1),
+        region(2),
+        region(3)
     );
     tb.push_str(TESTBENCH);
-    let mut files =
-        vec![("decision_core.v".to_string(), c), ("program.hex".to_string(), program), ("tb.v".to_string(), tb)];
-    for b in 0..k {
-        files.push((format!("bank{b}.hex"), bank_hex.clone()));
-    }
     // The controller's cycles (see `CONTROLLER`): the indicators, each segment (its
     // instructions, one more cycle, then three while the pipeline drains), the root read,
     // the wait for the reciprocal, the argmax, the failure and threshold rules, the choice.
@@ -244,6 +246,17 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
         + (sc.failures.len() + 1)
         + (2 * sc.thresholds.state.len() + 1)
         + 1;
+    let regs_h = map.c_header(&format!("/* Generated by `{}`; do not edit. */\n", crate::escape::c_comment(command)));
+    let mut files = vec![
+        ("decision_core.v".to_string(), c),
+        ("program.hex".to_string(), program),
+        ("tb.v".to_string(), tb),
+        ("regmap.json".to_string(), map.json("decision_core", total)),
+        ("decision_core_regs.h".to_string(), regs_h),
+    ];
+    for b in 0..k {
+        files.push((format!("bank{b}.hex"), bank_hex.clone()));
+    }
     Verilog {
         files,
         instructions: cycles.len(),
@@ -274,11 +287,17 @@ fn dropped(name: &str, from: u32, to: u32) -> Option<String> {
 /// The host port's words resized to the datapath's, and the controller's addresses and
 /// indices at the widths of what they address; `unused_bits` names what no logic reads
 /// (verilator's convention), so the core lints clean.
-fn glue(f: &Fields, w: u32, qw: u32, n_vars: usize) -> String {
+fn glue(f: &Fields, w: u32, qw: u32, n_vars: usize, rb: u32) -> String {
     let vw = bits(n_vars);
     let aw = f.aw;
     let mut unused: Vec<String> = [
-        dropped("reg_wdata", 32, w),
+        dropped("w_data", 32, w),
+        dropped("wr_index", rb, aw),
+        dropped("wr_index", rb, vw),
+        dropped("rd_index", rb, aw),
+        dropped("rd_index", rb, vw),
+        Some("aw_addr[1:0]".to_string()),
+        Some("ar_addr[1:0]".to_string()),
         dropped("rd0_0", w, 32),
         dropped("pe", w, 32),
         dropped("k_off", 16, vw),
@@ -294,17 +313,18 @@ fn glue(f: &Fields, w: u32, qw: u32, n_vars: usize) -> String {
         unused.push(format!("prod_{l}[2*W-1:FRAC+W]"));
         unused.push(format!("rsum_{l}[FRAC-1:0]"));
     }
-    let in_map = if n_vars < 256 { format!("reg_addr[7:0] < 8'd{n_vars}") } else { "1'b1".to_string() };
     let mut c = String::new();
     let _ = writeln!(c, "  // The host's words and the controller's indices at the widths they address.");
-    let _ = writeln!(c, "  assign host_addr = BEL + {};", fit("reg_addr", 8, aw));
-    let _ = writeln!(c, "  assign host_data = {};", fit("reg_wdata", 32, w));
+    let _ = writeln!(c, "  assign host_we = wr_ok && wr_region == 3'd2;");
+    let _ = writeln!(c, "  assign host_addr = BEL + {};", fit("wr_index", rb, aw));
+    let _ = writeln!(c, "  assign host_data = {};", fit("w_data", 32, w));
     let _ =
         writeln!(c, "  wire [31:0] rd_word = {};\n  wire [31:0] pe_word = {};", fit("rd0_0", w, 32), fit("pe", w, 32));
-    let _ = writeln!(c, "  wire [AW-1:0] reg_index = {};", fit("reg_addr", 8, aw));
+    let _ = writeln!(c, "  wire [AW-1:0] rd_word_index = {};", fit("rd_index", rb, aw));
     let _ = writeln!(c, "  wire [15:0] thr_k = thr_state(k);");
     let _ = writeln!(c, "  wire [AW-1:0] j_addr = {}, thr_addr = {};", fit("j", 16, aw), fit("thr_k", 16, aw));
-    let _ = writeln!(c, "  wire [VW-1:0] ev_wa = {};\n  wire ev_in_map = {in_map};", fit("reg_addr", 8, vw));
+    let _ = writeln!(c, "  wire [VW-1:0] ev_wa = {}, ev_ra = {};", fit("wr_index", rb, vw), fit("rd_index", rb, vw));
+    let _ = writeln!(c, "  wire [15:0] ev_rd = ev[ev_ra], ev_wr_old = ev[ev_wa];");
     let _ = writeln!(c, "  wire [15:0] k_off = k - NFAIL16;\n  wire [VW-1:0] k_var = {};", fit("k_off", 16, vw));
     let _ = writeln!(c, "  wire [QW-1:0] pe_half = {} >> 1;", fit("rd0_0", w, qw));
     let _ = writeln!(c, "  wire unused_bits = &{{1'b0, {}, 1'b0}};", unused.join(", "));
@@ -399,6 +419,8 @@ const CORE_HEAD: &str = r#"
   reg [15:0] cur [0:NVARS-1];  // the evidence the plans run on (the fail-safe's kept part)
   reg [NIND-1:0] ind_bits;
   reg        kind, busy, done, fail_safe, probing;
+  reg        ap_start, ap_ready, auto_restart, gie;
+  reg [1:0]  ier, isr;
   reg [3:0]  st;
   reg [1:0]  seg;
   reg [PCW-1:0] pc, seg_end;
@@ -430,7 +452,7 @@ const CORE_HEAD: &str = r#"
 
   // The controller's read port (bank 0, side 0) and the host's writes of the belief.
   reg  [AW-1:0] caddr;
-  wire host_we = !busy && reg_we && reg_addr[11:8] == 4'h2;
+  wire host_we;
   wire [AW-1:0] host_addr;
   wire [W-1:0]  host_data;
 
@@ -438,26 +460,8 @@ const CORE_HEAD: &str = r#"
 
 const CONTROLLER: &str = r#"
   always @(*) begin
-    case (reg_addr[11:8])
-      4'h0: reg_rdata = reg_addr[7:0] == 0 ? {30'b0, done, busy} : {31'b0, kind};
-      4'h2, 4'h3: reg_rdata = rd_word;
-      default: reg_rdata = 0;
-    endcase
-    if (reg_addr[11:8] == 4'h3 && reg_addr[7])
-      case (reg_addr[6:0])
-        0: reg_rdata = fail_safe ? 32'd0 : pe_word;
-        1: reg_rdata = {{16{decision == NONE}}, decision};
-        2: reg_rdata = {{16{placement == NONE}}, placement};
-        3: reg_rdata = {31'b0, fail_safe};
-        4: reg_rdata = {{16{fallback_from == NONE}}, fallback_from};
-        5: reg_rdata = cycles;
-        default: reg_rdata = 0;
-      endcase
-  end
-
-  always @(*) begin
     if (!busy)
-      caddr = reg_addr[11:8] == 4'h2 ? BEL + reg_index : DEC + reg_index;
+      caddr = rd_region == 3'd2 ? BEL + rd_word_index : DEC + rd_word_index;
     else case (st)
       S_ROOT:  caddr = ROOT;
       S_ARG:   caddr = DEC + j_addr;
@@ -472,8 +476,24 @@ const CONTROLLER: &str = r#"
     if (rst) begin
       busy <= 0; done <= 0; st <= S_IDLE; kind <= 0; cycles <= 0; pc <= 0; seg_end <= 0;
       v1 <= 0; v2 <= 0; v3 <= 0; div_busy <= 0;
+      ap_start <= 0; ap_ready <= 0; auto_restart <= 0; gie <= 0; ier <= 0; isr <= 0;
       for (x = 0; x < NVARS; x = x + 1) ev[x] <= NONE;
     end else begin
+      // The host's writes the slave accepted, and the reads that clear.
+      if (wr_ok && wr_region == 3'd0 && w_strb[0]) case (wr_index)
+        0: begin
+          if (w_data[0] && !busy) ap_start <= 1;
+          auto_restart <= w_data[7];
+        end
+        1: gie <= w_data[0];
+        2: ier <= w_data[1:0];
+        3: isr <= isr ^ w_data[1:0];
+        4: kind <= w_data[0];
+        default: ;
+      endcase
+      if (wr_ok && wr_region == 3'd1)
+        ev[ev_wa] <= {w_strb[1] ? w_data[15:8] : ev_wr_old[15:8], w_strb[0] ? w_data[7:0] : ev_wr_old[7:0]};
+      if (rd_ctrl) begin done <= 0; ap_ready <= 0; end
       v1 <= issuing; v2 <= v1; v3 <= v2;
       if (issuing) pc <= pc + 1;
       if (busy) cycles <= cycles + 1;
@@ -485,16 +505,10 @@ const CONTROLLER: &str = r#"
         dcount <= dcount + 1;
       end
       case (st)
-        S_IDLE: if (reg_we) begin
-          case (reg_addr[11:8])
-            4'h0: if (reg_addr[7:0] == 0 && reg_wdata[0]) begin
-              busy <= 1; done <= 0; fail_safe <= 0; probing <= 0; cycles <= 0;
-              for (x = 0; x < NVARS; x = x + 1) cur[x] <= ev[x];
-              st <= S_IND;
-            end else if (reg_addr[7:0] == 1) kind <= reg_wdata[0];
-            4'h1: if (ev_in_map) ev[ev_wa] <= reg_wdata[15:0];
-            default: ;
-          endcase
+        S_IDLE: if (ap_start && can_start) begin
+          busy <= 1; fail_safe <= 0; probing <= 0; cycles <= 0;
+          for (x = 0; x < NVARS; x = x + 1) cur[x] <= ev[x];
+          st <= S_IND;
         end
         S_IND: begin
           pc <= kind ? F1 : F0; seg_end <= kind ? B1 : B0; seg <= G_FWD; st <= S_RUN;
@@ -573,7 +587,10 @@ const CONTROLLER: &str = r#"
               if (FALLB != NONE && FALLB != c) begin decision <= FALLB; placement <= choice0(FALLB); end
             end
           end
-          busy <= 0; done <= 1; st <= S_IDLE;
+          busy <= 0; done <= 1; ap_ready <= 1; st <= S_IDLE;
+          if (!auto_restart) ap_start <= 0;
+          if (ier[0]) isr[0] <= 1;
+          if (ier[1]) isr[1] <= 1;
         end
         default: st <= S_IDLE;
       endcase
@@ -583,31 +600,59 @@ endmodule
 "#;
 
 const TESTBENCH: &str = r#"  localparam IN_W = 1 + NVARS + NIF, OUT_W = 1 + NIF + NSTATES + 3, MAXV = 4096;
-  reg clk = 0, rst = 1;
+  reg clk = 0, rst_n = 0;
   always #5 clk = ~clk;
-  reg [11:0] addr = 0;
+  reg [A-1:0] awaddr = 0, araddr = 0;
   reg [31:0] wdata = 0;
-  reg we = 0;
+  reg awvalid = 0, wvalid = 0, arvalid = 0;
+  wire awready, wready, bvalid, arready, rvalid, irq;
+  wire [1:0] bresp, rresp;
   wire [31:0] rdata;
-  decision_core dut (.clk(clk), .rst(rst), .reg_addr(addr), .reg_wdata(wdata), .reg_we(we), .reg_rdata(rdata));
+  decision_core dut (.ap_clk(clk), .ap_rst_n(rst_n),
+    .s_axi_control_AWADDR(awaddr), .s_axi_control_AWVALID(awvalid), .s_axi_control_AWREADY(awready),
+    .s_axi_control_WDATA(wdata), .s_axi_control_WSTRB(4'hf), .s_axi_control_WVALID(wvalid), .s_axi_control_WREADY(wready),
+    .s_axi_control_BRESP(bresp), .s_axi_control_BVALID(bvalid), .s_axi_control_BREADY(1'b1),
+    .s_axi_control_ARADDR(araddr), .s_axi_control_ARVALID(arvalid), .s_axi_control_ARREADY(arready),
+    .s_axi_control_RDATA(rdata), .s_axi_control_RRESP(rresp), .s_axi_control_RVALID(rvalid), .s_axi_control_RREADY(1'b1),
+    .interrupt(irq));
   reg [31:0] inw [0:MAXV*IN_W-1];
   reg [31:0] outw [0:MAXV*OUT_W-1];
-  integer n, i, w, t, worst;
+  integer n, i, worst;
   reg [31:0] got;
+  reg hs_aw, hs_w;
 
-  task put(input [11:0] a, input [31:0] d);
+  // One AXI4-Lite write: address and data offered together, each dropped once taken.
+  task put(input [A-1:0] a, input [31:0] d);
     begin
-      @(negedge clk); addr = a; wdata = d; we = 1;
-      @(negedge clk); we = 0;
+      @(negedge clk); awaddr = a; awvalid = 1; wdata = d; wvalid = 1;
+      while (awvalid || wvalid) begin
+        hs_aw = awvalid && awready; hs_w = wvalid && wready;
+        @(negedge clk);
+        if (hs_aw) awvalid = 0;
+        if (hs_w) wvalid = 0;
+      end
+      while (!bvalid) @(negedge clk);
+      if (bresp !== 2'b00) begin $display("FAILED write of %h at %h: BRESP %b", d, a, bresp); $finish; end
+      @(negedge clk);
     end
   endtask
 
-  // Block-RAM registers answer one clock after the address.
-  task expect(input [11:0] a, input integer word);
+  // One AXI4-Lite read into `got`.
+  task get(input [A-1:0] a);
     begin
-      @(negedge clk); addr = a;
-      @(negedge clk);
+      @(negedge clk); araddr = a; arvalid = 1;
+      while (!arready) @(negedge clk);
+      @(negedge clk); arvalid = 0;
+      while (!rvalid) @(negedge clk);
       got = rdata;
+      if (rresp !== 2'b00) begin $display("FAILED read at %h: RRESP %b", a, rresp); $finish; end
+      @(negedge clk);
+    end
+  endtask
+
+  task expect(input [A-1:0] a, input integer word);
+    begin
+      get(a);
       if (got !== outw[n*OUT_W + word]) begin
         $display("FAILED vector %0d word %0d: got %h, expected %h", n, word, got, outw[n*OUT_W + word]);
         $finish;
@@ -620,28 +665,29 @@ const TESTBENCH: &str = r#"  localparam IN_W = 1 + NVARS + NIF, OUT_W = 1 + NIF 
     $readmemh("outputs.hex", outw);
     worst = 0;
     repeat (3) @(negedge clk);
-    rst = 0;
+    rst_n = 1;
     n = 0;
     while (n < MAXV && inw[n*IN_W] !== 32'bx) begin
-      put(12'h001, inw[n*IN_W]);
-      for (i = 0; i < NVARS; i = i + 1) put(12'h100 + i, inw[n*IN_W + 1 + i]);
-      for (i = 0; i < NIF; i = i + 1) put(12'h200 + i, inw[n*IN_W + 1 + NVARS + i]);
-      put(12'h000, 1);
-      t = 0;
-      addr = 12'h000;
-      #1;
-      while (rdata[1] !== 1'b1) begin
-        @(negedge clk); t = t + 1;
-        if (t > 2000000) begin $display("FAILED vector %0d: no done after %0d cycles", n, t); $finish; end
+      put(KIND, inw[n*IN_W]);
+      for (i = 0; i < NVARS; i = i + 1) put(EV + 4 * i, inw[n*IN_W + 1 + i]);
+      for (i = 0; i < NIF; i = i + 1) put(BEL + 4 * i, inw[n*IN_W + 1 + NVARS + i]);
+      put(CTRL, 1);
+      // Poll ap_done (its read clears it).
+      got = 0;
+      i = 0;
+      while (got[1] !== 1'b1) begin
+        get(CTRL);
+        i = i + 1;
+        if (i > 200000) begin $display("FAILED vector %0d: no ap_done", n); $finish; end
       end
-      expect(12'h380, 0);
-      for (i = 0; i < NIF; i = i + 1) expect(12'h200 + i, 1 + i);
-      for (i = 0; i < NSTATES; i = i + 1) expect(12'h300 + i, 1 + NIF + i);
-      expect(12'h381, 1 + NIF + NSTATES);
-      expect(12'h382, 2 + NIF + NSTATES);
-      expect(12'h383, 3 + NIF + NSTATES);
-      addr = 12'h385; #1;
-      if (rdata > worst) worst = rdata;
+      expect(PE, 0);
+      for (i = 0; i < NIF; i = i + 1) expect(BEL + 4 * i, 1 + i);
+      for (i = 0; i < NSTATES; i = i + 1) expect(POST + 4 * i, 1 + NIF + i);
+      expect(DECISION, 1 + NIF + NSTATES);
+      expect(PLACEMENT, 2 + NIF + NSTATES);
+      expect(FAIL_SAFE, 3 + NIF + NSTATES);
+      get(CYCLES);
+      if (got > worst) worst = got;
       n = n + 1;
     end
     $display("TESTBENCH OK %0d vectors, at most %0d cycles a slice", n, worst);

@@ -1,0 +1,100 @@
+//! The generated core driven by an independent AXI4-Lite master: `tests/cocotb/` (cocotb
+//! with cocotbext-axi's `AxiLiteMaster`, over iverilog) replays every golden vector over
+//! the bus and runs the protocol cases, on the case study and on specs of the family; a
+//! core whose handshake is mutated (ap_done not clearing on read, OKAY outside the map)
+//! fails it. `scripts/test.sh` installs cocotb into `target/cocotb-venv`
+//! (`SORTIE_COCOTB_PYTHON` names another interpreter).
+
+mod common;
+
+use common::family::{MEMBERS, spec};
+use sortie::model::Model;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn python() -> PathBuf {
+    std::env::var_os("SORTIE_COCOTB_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(ROOT).join("target/cocotb-venv/bin/python"))
+}
+
+/// The core of `model` and its golden vectors in `dir`, the core's text passed through `edit`.
+fn core_in(model: &Model, dir: &Path, edit: impl Fn(&str) -> String) {
+    let v = sortie::fpga::generate(model, 30, sortie::fpga::DEFAULT_LANES, "test").unwrap().unwrap().verilog;
+    let vectors = sortie::vectors::generate_bits(model, 30).unwrap();
+    for (name, text) in &v.files {
+        let text = if name == "decision_core.v" { edit(text) } else { text.clone() };
+        std::fs::write(dir.join(name), text).unwrap();
+    }
+    std::fs::write(dir.join("inputs.hex"), &vectors.inputs).unwrap();
+    std::fs::write(dir.join("outputs.hex"), &vectors.outputs).unwrap();
+}
+
+/// Runs the cocotb suite on the core in `dir`: (passed, its output).
+fn cocotb(dir: &Path) -> (bool, String) {
+    let py = python();
+    assert!(py.exists(), "{} is missing: scripts/test.sh creates it (pip install cocotb cocotbext-axi)", py.display());
+    let o = Command::new(&py)
+        .arg(Path::new(ROOT).join("tests/cocotb/run.py"))
+        .arg(dir)
+        .output()
+        .expect("cannot run the cocotb runner");
+    let out = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    (o.status.success(), out)
+}
+
+/// The suite's summary line and its failing tests, for assertion messages.
+fn summary(out: &str) -> String {
+    out.lines()
+        .filter(|l| l.contains("COCOTB") || l.contains(" FAIL ") || l.contains("Error"))
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn the_case_study_core_passes_the_cocotb_suite() {
+    let dir = common::scratch_dir("cocotb-case");
+    core_in(&common::case_study(), &dir, str::to_string);
+    let (ok, out) = cocotb(&dir);
+    assert!(ok && out.contains("COCOTB 10 of 10 passed"), "{}", summary(&out));
+}
+
+#[test]
+fn cores_of_the_family_pass_the_cocotb_suite() {
+    // The smallest member and one with MCDM externals and more scenarios.
+    for shape in [MEMBERS[0], MEMBERS[1]] {
+        let model = sortie::pipeline::load_model(&spec(shape)).unwrap().0;
+        let dir = common::scratch_dir(&format!("cocotb-family-{}", shape.vars));
+        core_in(&model, &dir, str::to_string);
+        let (ok, out) = cocotb(&dir);
+        assert!(ok && out.contains("COCOTB 10 of 10 passed"), "{shape:?}: {}", summary(&out));
+    }
+}
+
+/// The suite is not a rubber stamp: each mutation of the handshake fails it.
+#[test]
+fn a_mutated_handshake_fails_the_cocotb_suite() {
+    let model = sortie::pipeline::load_model(&spec(MEMBERS[0])).unwrap().0;
+    let mutations: [(&str, &str, &str, &str); 2] = [
+        (
+            "done-not-cleared",
+            "if (rd_ctrl) begin done <= 0; ap_ready <= 0; end",
+            "if (rd_ctrl) begin ap_ready <= 0; end",
+            "clear_on_read",
+        ),
+        ("okay-outside", "rresp <= !rd_in_map ? DECERR", "rresp <= !rd_in_map ? OKAY", "outside_the_map"),
+    ];
+    for (name, from, to, test) in mutations {
+        let dir = common::scratch_dir(&format!("cocotb-mutant-{name}"));
+        core_in(&model, &dir, |text| {
+            assert!(text.contains(from), "the core no longer has `{from}`: update the mutation");
+            text.replace(from, to)
+        });
+        let (ok, out) = cocotb(&dir);
+        assert!(!ok, "{name}: the suite passed a mutated core");
+        let failed: Vec<&str> = out.lines().filter(|l| l.contains(" FAIL ")).collect();
+        assert!(failed.iter().any(|l| l.contains(test)), "{name}: expected a `{test}` test to fail, got {failed:?}");
+    }
+}
