@@ -7,7 +7,9 @@
 //! from point masses on interface states, and from seeded random beliefs, each under each
 //! evidence; then seeded traces through whole missions, each slice starting from the
 //! fixed-point core's own belief. The evidence set: nothing observed, each observed
-//! variable in each state alone, and seeded random full observations.
+//! variable in each state alone, and seeded random full observations. The MCDM's external
+//! factors go round every combination (each unobserved or in a state), one a vector, so
+//! the placement lookup is tried on every evidence code.
 //! `FORMAT` (written as the folder's README.md) describes the files.
 
 use crate::bundle::{AlignedBytes, OwnedStorage, build_as};
@@ -58,6 +60,8 @@ to nearest.
                   index, or ffffffff when unobserved
   belief          one word per interface state (mixed radix over the interface variables,
                   last fastest): the belief the slice starts from
+  externals       one word per MCDM external factor, in declaration order: the observed
+                  state's index, or ffffffff when unobserved (none without an MCDM)
 
 `outputs.hex`, one vector per line:
   p_evidence      P(e_t | past) (0 when the evidence is impossible and the slice failed safe)
@@ -68,8 +72,8 @@ to nearest.
   fail_safe       1 when the evidence was impossible
 
 `vectors.json`: `frac_bits`, the counts, the names (`variables` with their states,
-`interface`, `scenarios`), and per vector (same order) `kind`, `source` (what it tests),
-`evidence` (by name), `belief` (the f64 values of the input words), `exact` (the f64 core
+`interface`, `scenarios`, `externals` with their states), and per vector (same order) `kind`,
+`source` (what it tests), `evidence` and `externals` (by name), `belief` (the f64 values of the input words), `exact` (the f64 core
 from the same belief: `p_evidence`, `posterior`, `decision`, `placement`, `fail_safe`),
 `fixed` (the same outputs of the fixed-point core, as f64), `bound` (the largest posterior
 error the analysis allows on this vector; null when P(e) is below its own bound) and
@@ -83,6 +87,8 @@ struct Input {
     source: String,
     evidence: Vec<Option<u16>>,
     belief: Vec<f64>,
+    /// One per MCDM external factor (`Placement::externals` order).
+    externals: Vec<Option<u16>>,
 }
 
 /// A bundle's mission in number type `T`, run one slice at a time from a given belief (what
@@ -99,15 +105,29 @@ impl<'a, T: Real + bytemuck::AnyBitPattern> Slices<'a, T> {
         Ok(Slices { own: OwnedStorage::new(&mission), mission })
     }
 
-    /// The slice (`t` = 0: slice 0, else a later slice from `belief`): the decision, the
-    /// posterior and the next belief.
-    pub fn slice(&mut self, t: u64, belief: &[T], ev: &[Option<u16>]) -> (Decision<T>, Vec<T>, Vec<T>) {
+    /// The slice (`t` = 0: slice 0, else a later slice from `belief`) with the MCDM's
+    /// `externals` observed (one per external factor): the decision, the posterior and the
+    /// next belief.
+    pub fn slice(
+        &mut self,
+        t: u64,
+        belief: &[T],
+        ev: &[Option<u16>],
+        externals: &[Option<u16>],
+    ) -> (Decision<T>, Vec<T>, Vec<T>) {
+        let mut mcdm = Vec::new();
+        if let Some(p) = self.mission.scenarios.and_then(|s| s.placement) {
+            mcdm = vec![None; p.n_mcdm_vars as usize];
+            for (&[v, _], &x) in p.externals.iter().zip(externals) {
+                mcdm[v as usize] = x;
+            }
+        }
         let mut storage = self.own.storage();
         if t > 0 {
             storage.belief.copy_from_slice(belief);
         }
         let mut state = State { t, log_likelihood: 0.0 };
-        let d = self.mission.step(&mut storage, &mut state, ev, &[]).expect("evidence in range");
+        let d = self.mission.step(&mut storage, &mut state, ev, &mcdm).expect("evidence in range");
         (d, self.mission.posterior(self.own.marginals()).to_vec(), self.own.belief().to_vec())
     }
 }
@@ -119,6 +139,19 @@ fn bytes_of<T: Real + bytemuck::NoUninit>(model: &Model) -> AlignedBytes {
 
 fn word(x: Option<usize>) -> u32 {
     x.map_or(ABSENT, |k| k as u32)
+}
+
+/// The external factors of evidence code `code` (mixed radix over `cards`, last fastest;
+/// digit 0 unobserved, s + 1 state s), the code taken modulo their number.
+fn externals_of(code: usize, cards: &[u32]) -> Vec<Option<u16>> {
+    let mut rest = code % cards.iter().map(|&c| c as usize + 1).product::<usize>();
+    let mut out = vec![None; cards.len()];
+    for (k, &c) in cards.iter().enumerate().rev() {
+        let digit = rest % (c as usize + 1);
+        rest /= c as usize + 1;
+        out[k] = digit.checked_sub(1).map(|s| s as u16);
+    }
+    out
 }
 
 /// The vectors of `model` in Q1.N.
@@ -135,6 +168,10 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
     let (be, bq, bt) = (bytes_of::<f64>(model), bytes_of::<Q<N>>(model), bytes_of::<Tracked<N>>(model));
     let mut cores = Cores::<N> {
         net,
+        mcdm: model
+            .mcdm
+            .as_ref()
+            .map(|m| (m, (0..m.vars.len()).filter(|&v| m.vars[v].kind == crate::model::VarKind::External).collect())),
         lean,
         exact: Slices::new(&be).expect("built here"),
         fixed: Slices::new(&bq).expect("built here"),
@@ -146,6 +183,12 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
     // The evidences draw from the generator first, then the beliefs: the order is the files'.
     let evidences = evidences(net, &observed, &mut rng);
     let beliefs = beliefs::<N>(n_interface, &mut rng);
+    let cards: Vec<u32> = cores
+        .exact
+        .mission
+        .scenarios
+        .and_then(|s| s.placement)
+        .map_or_else(Vec::new, |p| p.externals.iter().map(|&[_, c]| c).collect());
     let mut out = Vectors {
         inputs: String::new(),
         outputs: String::new(),
@@ -155,8 +198,9 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
         max_bound: 0.0,
         unproved: 0,
     };
-    for input in &inputs(&evidences, &beliefs, n_interface) {
-        cores.emit(input, &mut out);
+    for (n, mut input) in inputs(&evidences, &beliefs, n_interface).into_iter().enumerate() {
+        input.externals = externals_of(n, &cards);
+        cores.emit(&input, &mut out);
         if lean && out.unproved > 0 {
             return out;
         }
@@ -169,8 +213,13 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
             let mut ev = vec![None; n_vars];
             sampler.next_evidence(&observed, 0.1, &mut ev);
             let kind = if t == 0 { "initial" } else { "transition" };
-            let input =
-                Input { kind, source: format!("trace seed {seed} slice {t}"), evidence: ev, belief: belief.clone() };
+            let input = Input {
+                kind,
+                source: format!("trace seed {seed} slice {t}"),
+                evidence: ev,
+                belief: belief.clone(),
+                externals: externals_of(out.count, &cards),
+            };
             belief = cores.emit(&input, &mut out);
             if lean && out.unproved > 0 {
                 return out;
@@ -178,7 +227,7 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
         }
     }
     if !lean {
-        out.json = document::<N>(net, n_interface, cores.list);
+        out.json = document::<N>(model, n_interface, cores.list);
     }
     out
 }
@@ -229,6 +278,7 @@ fn inputs(evidences: &[(String, Vec<Option<u16>>)], beliefs: &[(String, Vec<f64>
         source: format!("slice 0, {what}"),
         evidence: ev.clone(),
         belief: vec![0.0; n_interface],
+        externals: Vec::new(),
     });
     let transitions = beliefs.iter().flat_map(|(bw, b)| {
         evidences.iter().map(move |(what, ev)| Input {
@@ -236,6 +286,7 @@ fn inputs(evidences: &[(String, Vec<Option<u16>>)], beliefs: &[(String, Vec<f64>
             source: format!("{bw}, {what}"),
             evidence: ev.clone(),
             belief: b.clone(),
+            externals: Vec::new(),
         })
     });
     initial.chain(transitions).collect()
@@ -245,6 +296,8 @@ fn inputs(evidences: &[(String, Vec<Option<u16>>)], beliefs: &[(String, Vec<f64>
 /// tracked) and the JSON records so far.
 struct Cores<'a, const N: u32> {
     net: &'a Network,
+    /// The MCDM and its external factors (MCDM variable indices, declaration order).
+    mcdm: Option<(&'a Network, Vec<usize>)>,
     /// Count and prove only; write nothing.
     lean: bool,
     exact: Slices<'a, f64>,
@@ -254,15 +307,27 @@ struct Cores<'a, const N: u32> {
 }
 
 impl<const N: u32> Cores<'_, N> {
+    /// The observed external factors by name: `{factor: state}`.
+    fn external_names(&self, externals: &[Option<u16>]) -> Value {
+        let Some((mcdm, vars)) = &self.mcdm else { return json!({}) };
+        Value::Object(
+            vars.iter()
+                .zip(externals)
+                .filter_map(|(&v, s)| s.map(|s| (mcdm.vars[v].name.clone(), json!(mcdm.vars[v].states[s as usize]))))
+                .collect(),
+        )
+    }
+
     /// Runs `input` on the three cores, adds its lines and record to `out`, and returns the
     /// fixed-point core's next belief.
     fn emit(&mut self, input: &Input, out: &mut Vectors) -> Vec<f64> {
         let t = u64::from(input.kind != "initial");
         let qb: Vec<Q<N>> = input.belief.iter().map(|&x| Q::<N>::from_f64(x)).collect();
         let tb: Vec<Tracked<N>> = input.belief.iter().map(|&x| Tracked { x, e: 0.0 }).collect();
-        let (de, pe, _) = self.exact.slice(t, &input.belief, &input.evidence);
-        let (dq, pq, bq) = self.fixed.slice(t, &qb, &input.evidence);
-        let (_, pt, _) = self.tracked.slice(t, &tb, &input.evidence);
+        let x = &input.externals;
+        let (de, pe, _) = self.exact.slice(t, &input.belief, &input.evidence, x);
+        let (dq, pq, bq) = self.fixed.slice(t, &qb, &input.evidence, x);
+        let (_, pt, _) = self.tracked.slice(t, &tb, &input.evidence, x);
         let bound = pt.iter().map(|x| x.e).fold(0.0, f64::max);
         let mut sorted = pe.clone();
         sorted.sort_by(|a, b| b.total_cmp(a));
@@ -283,6 +348,7 @@ impl<const N: u32> Cores<'_, N> {
         });
         self.list.push(json!({
             "kind": input.kind, "source": input.source, "evidence": names(self.net, &input.evidence),
+            "externals": self.external_names(&input.externals),
             "belief": input.belief, "exact": side(&de, &pe), "fixed": fixed_side,
             "bound": if bound.is_finite() { json!(bound) } else { Value::Null }, "margin": margin,
         }));
@@ -308,6 +374,9 @@ fn write_words<const N: u32>(
     for b in belief {
         let _ = write!(out.inputs, " {:08x}", b.0);
     }
+    for x in &input.externals {
+        let _ = write!(out.inputs, " {:08x}", x.map_or(ABSENT, u32::from));
+    }
     out.inputs.push('\n');
     let _ = write!(out.outputs, "{:08x}", d.p_evidence.0);
     for x in next.iter().chain(posterior) {
@@ -328,14 +397,22 @@ fn names(net: &Network, ev: &[Option<u16>]) -> Value {
 }
 
 /// `vectors.json`: the counts, the names and the vectors' records.
-fn document<const N: u32>(net: &Network, n_interface: usize, list: Vec<Value>) -> String {
+fn document<const N: u32>(model: &Model, n_interface: usize, list: Vec<Value>) -> String {
+    let net = &model.dbn;
+    let externals: Vec<Value> = model.mcdm.as_ref().map_or_else(Vec::new, |m| {
+        m.vars
+            .iter()
+            .filter(|v| v.kind == crate::model::VarKind::External)
+            .map(|v| json!({"name": v.name, "states": v.states}))
+            .collect()
+    });
     let interface: Vec<&str> = net.interface().iter().map(|&v| net.vars[v].name.as_str()).collect();
     let scenarios = net.decision().map_or_else(Vec::new, |d| net.vars[d].states.clone());
     let doc = json!({
         "frac_bits": N,
         "n_vars": net.vars.len(), "n_interface": n_interface, "n_states": scenarios.len(),
         "variables": net.vars.iter().map(|v| json!({"name": v.name, "states": v.states})).collect::<Vec<_>>(),
-        "interface": interface, "scenarios": scenarios,
+        "interface": interface, "scenarios": scenarios, "externals": externals,
         "vectors": list,
     });
     serde_json::to_string_pretty(&doc).expect("JSON") + "\n"

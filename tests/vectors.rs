@@ -95,3 +95,48 @@ fn generator_arguments_out_of_range_are_clear_errors() {
     assert!(err.contains("holds the input"), "{err}");
     assert!(!inside.join("inputs.hex").exists(), "no output is written when one would overwrite the spec");
 }
+
+/// The vectors observe the MCDM's external factors (every combination over the set), and
+/// every placement the fixed-point core chose is the one the host's decider (the MCDM
+/// evaluated from the model, not the bundle's table) chooses for that scenario under those
+/// factors: on the case study (whose placements the factors never move) and on the
+/// family's specs with externals, where they do.
+#[test]
+fn placements_under_observed_external_factors_are_the_host_deciders() {
+    let (combinations, _) = compare_placements(&common::case_study());
+    // 3^4 combinations of the case study's four binary factors (each unobserved or in a state).
+    assert_eq!(combinations, 81);
+    let mut moved = 0;
+    for shape in common::family::MEMBERS.into_iter().filter(|m| m.externals) {
+        let model = sortie::pipeline::load_model(&common::family::spec(shape)).unwrap().0;
+        let (combinations, m) = compare_placements(&model);
+        assert_eq!(combinations, 3, "{shape:?}");
+        moved += m;
+    }
+    assert!(moved > 0, "no vector's placement depends on the external factors");
+}
+
+/// Asserts the vectors' placements of `model` are its decider's; returns the number of
+/// distinct external observations and of vectors whose placement they moved.
+fn compare_placements(model: &sortie::model::Model) -> (usize, usize) {
+    let v = sortie::vectors::generate_bits(model, 30).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&v.json).unwrap();
+    let mcdm = model.mcdm.as_ref().unwrap();
+    let mut decider = sortie::decide::Decider::new(model);
+    let (mut combinations, mut moved) = (std::collections::BTreeSet::new(), 0);
+    for (k, x) in doc["vectors"].as_array().unwrap().iter().enumerate() {
+        let mut observed = vec![None; mcdm.vars.len()];
+        for (name, state) in x["externals"].as_object().unwrap() {
+            let var = mcdm.vars.iter().position(|w| w.name == *name).unwrap();
+            let s = mcdm.vars[var].states.iter().position(|s| s == state.as_str().unwrap()).unwrap();
+            observed[var] = Some(s as u16);
+        }
+        combinations.insert(observed.clone());
+        let Some(s) = x["fixed"]["decision"].as_u64() else { continue };
+        let want = decider.place(s as u16, &observed);
+        let got = x["fixed"]["placement"].as_u64().map(|p| p as usize);
+        assert_eq!(got, want, "{}: vector {k} ({})", model.mission.name, x["source"]);
+        moved += usize::from(want != decider.place(s as u16, &vec![None; mcdm.vars.len()]));
+    }
+    (combinations.len(), moved)
+}

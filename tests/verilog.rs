@@ -159,11 +159,13 @@ fn the_c_header_and_regmap_json_give_the_same_offsets() {
             format!("SORTIE_REG_BELIEF({})", index("belief[").unwrap())
         } else if name.starts_with("posterior.") {
             format!("SORTIE_REG_POSTERIOR({})", index("posterior.").unwrap())
+        } else if name.starts_with("external.") {
+            format!("SORTIE_REG_EXTERNAL({})", index("external.").unwrap())
         } else {
             format!("SORTIE_REG_{}", name.to_uppercase())
         });
     }
-    assert_eq!((count("evidence."), count("belief["), count("posterior.")), (15, 32, 8));
+    assert_eq!((count("evidence."), count("belief["), count("posterior."), count("external.")), (15, 32, 8, 4));
     let dir = common::scratch_dir("regs-header");
     std::fs::write(dir.join("decision_core_regs.h"), file("decision_core_regs.h")).unwrap();
     let prints: String = exprs.iter().map(|e| format!("  printf(\"%u\\n\", (unsigned)({e}));\n")).collect();

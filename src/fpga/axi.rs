@@ -5,8 +5,9 @@
 //!
 //! Byte addresses. Region 0 (from 0x00): control (bit 0 ap_start, 1 ap_done clear-on-read,
 //! 2 ap_idle, 3 ap_ready clear-on-read, 7 auto_restart), GIE, IER, ISR (toggle on write),
-//! then the slice kind and the results. Regions 1, 2, 3: the evidence per DBN variable, the
-//! belief words, the posterior per scenario, one word each, `4 << index_bits` bytes apart.
+//! then the slice kind and the results. Regions 1 to 4: the evidence per DBN variable, the
+//! belief words, the posterior per scenario and the MCDM's external factors, one word each,
+//! `4 << index_bits` bytes apart.
 //! An address outside the map answers DECERR; a write to a read-only register, a write of
 //! an input while the core runs, a belief write without all four byte strobes, and a read
 //! of the belief or the posterior while the core runs answer SLVERR and change nothing.
@@ -74,10 +75,10 @@ fn bits(n: usize) -> u32 {
 }
 
 impl RegisterMap {
-    /// The map of a core over `vars` (DBN variable names), `n_belief` belief words and
-    /// `scenarios` (names) in Q1.`frac_bits`.
-    pub fn new(vars: &[&str], n_belief: usize, scenarios: &[&str], frac_bits: u32) -> RegisterMap {
-        let most = vars.len().max(n_belief).max(scenarios.len()).max(N_CONTROL as usize);
+    /// The map of a core over `vars` (DBN variable names), `n_belief` belief words,
+    /// `scenarios` and the MCDM's `externals` (names) in Q1.`frac_bits`.
+    pub fn new(vars: &[&str], n_belief: usize, scenarios: &[&str], externals: &[&str], frac_bits: u32) -> RegisterMap {
+        let most = vars.len().max(n_belief).max(scenarios.len()).max(externals.len()).max(N_CONTROL as usize);
         // One more than the largest count fits the index, so a region's size is a sized literal.
         let index_bits = bits(most + 1);
         let at = |region: u32, i: usize| (region << (index_bits + 2)) + 4 * i as u32;
@@ -118,6 +119,17 @@ impl RegisterMap {
                 width: 32,
                 access: "r",
                 meaning: format!("posterior of scenario `{name}` in Q1.{frac_bits}"),
+            });
+        }
+        for (e, name) in externals.iter().enumerate() {
+            registers.push(Register {
+                name: format!("external.{name}"),
+                offset: at(4, e),
+                width: 16,
+                access: "rw",
+                meaning: format!(
+                    "the observed state of the MCDM's external factor `{name}` (its index), 0xffffffff unobserved: the placement is looked up under it"
+                ),
             });
         }
         RegisterMap { index_bits, addr_bits: index_bits + 5, registers }
@@ -163,7 +175,9 @@ impl RegisterMap {
         let _ = writeln!(h, "/* rw: belief word i (written before the start, the next belief once done). */");
         let _ = writeln!(h, "#define SORTIE_REG_BELIEF(i) (0x{:03x}u + 4u * (i))", region(2));
         let _ = writeln!(h, "/* r: posterior of scenario s. */");
-        let _ = writeln!(h, "#define SORTIE_REG_POSTERIOR(s) (0x{:03x}u + 4u * (s))\n", region(3));
+        let _ = writeln!(h, "#define SORTIE_REG_POSTERIOR(s) (0x{:03x}u + 4u * (s))", region(3));
+        let _ = writeln!(h, "/* rw: the MCDM's external factor e (its state's index, 0xffffffff unobserved). */");
+        let _ = writeln!(h, "#define SORTIE_REG_EXTERNAL(e) (0x{:03x}u + 4u * (e))\n", region(4));
         for r in self.registers.iter().filter(|r| r.name.contains(['.', '['])) {
             let _ = writeln!(h, "/* 0x{:03x}: {} */", r.offset, crate::escape::c_comment(&r.name));
         }
@@ -210,12 +224,13 @@ pub fn ports(addr_bits: u32) -> String {
 /// answers two cycles after its address (the belief and the posterior come from block
 /// RAM). The controller performs the writes' effects (`wr_ok`, `wr_region`, `wr_index`,
 /// `w_data`, `w_strb`) and the clear-on-read (`rd_ctrl`).
-pub fn slave_rtl(map: &RegisterMap, n_vars: usize, n_if: usize, n_states: usize) -> String {
+pub fn slave_rtl(map: &RegisterMap, n_vars: usize, n_if: usize, n_states: usize, n_ext: usize) -> String {
     let (rb, ax) = (map.index_bits, map.addr_bits);
     let lit = |n: usize| format!("{rb}'d{n}");
     let limit = |region: &str, idx: &str| {
+        let ext = if n_ext > 0 { format!("{region} == 3'd4 ? {idx} < {} : ", lit(n_ext)) } else { String::new() };
         format!(
-            "{region} == 3'd0 ? {idx} < {} : {region} == 3'd1 ? {idx} < {} : {region} == 3'd2 ? {idx} < {} : {region} == 3'd3 ? {idx} < {} : 1'b0",
+            "{region} == 3'd0 ? {idx} < {} : {region} == 3'd1 ? {idx} < {} : {region} == 3'd2 ? {idx} < {} : {region} == 3'd3 ? {idx} < {} : {ext}1'b0",
             lit(N_CONTROL as usize),
             lit(n_vars),
             lit(n_if),
@@ -250,7 +265,7 @@ pub fn slave_rtl(map: &RegisterMap, n_vars: usize, n_if: usize, n_states: usize)
     let _ = writeln!(c, "  wire wr_read_only = wr_region == 3'd3 || (wr_region == 3'd0 && wr_index >= {});", lit(5));
     let _ = writeln!(
         c,
-        "  wire wr_input = wr_region == 3'd1 || wr_region == 3'd2 || (wr_region == 3'd0 && wr_index == {});",
+        "  wire wr_input = wr_region == 3'd1 || wr_region == 3'd2 || wr_region == 3'd4 || (wr_region == 3'd0 && wr_index == {});",
         lit(4)
     );
     c.push_str("  wire wr_refused = wr_read_only || (busy && wr_input) || (wr_region == 3'd2 && w_strb != 4'hf);\n");
@@ -319,6 +334,7 @@ pub const READ_RTL: &str = r#"
       endcase
       3'd1: rd_value = {{16{ev_rd == NONE}}, ev_rd};
       3'd2, 3'd3: rd_value = rd_word;
+      3'd4: rd_value = {{16{ext_rd == NONE}}, ext_rd};
       default: rd_value = 32'd0;
     endcase
   end

@@ -2,7 +2,7 @@
 //! slice plans as straight-line forward and adjoint passes (one statement per node), the
 //! tables as `static const` arrays, and the rest of `Mission::step` (indicators, the
 //! fail-safe's consistent part, normalisation by one reciprocal, prediction, ranking, rules,
-//! placement lookup) as bounded loops. No allocation, fixed-width integers only, and the
+//! placement lookup by the MCDM's external factors) as bounded loops. No allocation, fixed-width integers only, and the
 //! arithmetic of `compiled::fixed::Q` exactly (128-bit products and quotients built from
 //! 64-bit halves, so no compiler extension is needed). Plus a testbench that runs the
 //! golden vectors (`sortie vectors`) and exits non-zero on the first mismatch.
@@ -119,8 +119,8 @@ static uint64_t evidence_mass(int t, const int32_t *ev, const uint64_t *belief, 
     return v[TRANSITION_ROOT];
 }
 
-int sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], uint64_t belief[SORTIE_INTERFACE],
-                      sortie_fpga_out *out) {
+int sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], const int32_t *ext,
+                      uint64_t belief[SORTIE_INTERFACE], sortie_fpga_out *out) {
     static uint64_t v[SORTIE_NODES], d[SORTIE_NODES], ind[SORTIE_INDICATORS], marg[SORTIE_INDICATORS];
     int32_t kept[SORTIE_VARS];
     for (int x = 0; x < SORTIE_VARS; x++)
@@ -179,12 +179,18 @@ int sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], uint64_t belief[SORT
     out->decision = chosen;
     out->placement = -1;
     if (chosen < 0) return 0;
-    uint32_t k = choice[chosen * SORTIE_CODES];
+    /* The external factors' evidence code: mixed radix, digit 0 unobserved, s + 1 state s. */
+    uint32_t code = 0;
+    for (int e = 0; e < SORTIE_EXTERNALS; e++) {
+        uint32_t digit = ext[e] >= 0 && ext[e] < (int32_t)external_card[e] ? (uint32_t)ext[e] + 1 : 0;
+        code = code * (external_card[e] + 1) + digit;
+    }
+    uint32_t k = choice[chosen * SORTIE_CODES + code];
     if (k != 0xffffffffu) { out->placement = (int32_t)k; return 0; }
     out->fallback_from = chosen;
     if (SORTIE_FALLBACK >= 0 && SORTIE_FALLBACK != chosen) {
         out->decision = SORTIE_FALLBACK;
-        k = choice[SORTIE_FALLBACK * SORTIE_CODES];
+        k = choice[SORTIE_FALLBACK * SORTIE_CODES + code];
         out->placement = k == 0xffffffffu ? -1 : (int32_t)k;
     }
     return 0;
@@ -210,8 +216,10 @@ int main(int argc, char **argv) {
         uint32_t w;
         for (int x = 0; x < SORTIE_VARS; x++) { if (!word(in, &w)) goto short_file; ev[x] = w == 0xffffffffu ? -1 : (int32_t)w; }
         for (int i = 0; i < SORTIE_INTERFACE; i++) { if (!word(in, &w)) goto short_file; belief[i] = w; }
+        int32_t ext[SORTIE_EXTERNALS + 1];
+        for (int e = 0; e < SORTIE_EXTERNALS; e++) { if (!word(in, &w)) goto short_file; ext[e] = w == 0xffffffffu ? -1 : (int32_t)w; }
         sortie_fpga_out out;
-        if (sortie_fpga_slice((int)kind, ev, belief, &out) != 0) { printf("FAILED vector %ld: the core refused it\n", n); return 1; }
+        if (sortie_fpga_slice((int)kind, ev, ext, belief, &out) != 0) { printf("FAILED vector %ld: the core refused it\n", n); return 1; }
         uint32_t got[1 + SORTIE_INTERFACE + SORTIE_STATES + 3];
         int m = 0;
         got[m++] = (uint32_t)out.p_evidence;
@@ -267,14 +275,19 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, command: &str) -> Hls {
         sc.failures.len(),
         sc.thresholds.state.len()
     );
-    let _ = writeln!(h, "#define SORTIE_CODES {}\n", placement.n_codes);
+    let _ = writeln!(
+        h,
+        "#define SORTIE_CODES {}\n#define SORTIE_EXTERNALS {}\n",
+        placement.n_codes,
+        placement.externals.len()
+    );
     let _ = writeln!(
         h,
         "/* One slice's outputs, in Q1.{N} words. */\ntypedef struct {{\n    uint64_t p_evidence;\n    uint64_t posterior[SORTIE_STATES];\n    uint64_t prediction[SORTIE_STATES];\n    int32_t decision, placement, fallback_from, fail_safe;\n}} sortie_fpga_out;\n"
     );
     let _ = writeln!(
         h,
-        "/* One slice: t = 0 is slice 0 (the initial plan; belief ignored), else a later slice\n   from `belief`, which is replaced by the next belief. ev[x] is the observed state of\n   variable x or -1; the MCDM's external factors are unobserved (evidence code 0).\n   Returns 0, or -1 for evidence out of range. */\nint sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], uint64_t belief[SORTIE_INTERFACE], sortie_fpga_out *out);\n\n#endif"
+        "/* One slice: t = 0 is slice 0 (the initial plan; belief ignored), else a later slice\n   from `belief`, which is replaced by the next belief. ev[x] is the observed state of\n   variable x or -1; ext[e] the state of the MCDM's external factor e or -1 (SORTIE_EXTERNALS\n   of them, in declaration order; a state out of range counts as unobserved).\n   Returns 0, or -1 for evidence out of range. */\nint sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], const int32_t *ext, uint64_t belief[SORTIE_INTERFACE], sortie_fpga_out *out);\n\n#endif"
     );
     let mut c = head.clone();
     let _ = writeln!(c, "#include \"decision_core.h\"\n{ARITHMETIC}");
@@ -288,6 +301,7 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, command: &str) -> Hls {
     array(&mut c, "uint64_t", "threshold_at", sc.thresholds.at_least.iter().map(|q| format!("0x{:x}u", q.0)));
     array(&mut c, "uint32_t", "failures", sc.failures.iter().flatten().map(|x| x.to_string()));
     array(&mut c, "uint32_t", "choice", placement.choice.iter().map(|&x| format!("0x{x:x}u")));
+    array(&mut c, "uint32_t", "external_card", placement.externals.iter().map(|&[_, card]| card.to_string()));
     c.push_str(STEP);
     Hls { header: h, source: c, testbench: format!("{head}{TESTBENCH}") }
 }

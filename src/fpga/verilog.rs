@@ -158,7 +158,14 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
     let names = bundle.names();
     let var_names: Vec<&str> = (0..n_vars).map(|v| names.get(v)).collect();
     let scenario_names: Vec<&str> = (0..n_states).map(|s| names.get(n_vars + dec_off + s)).collect();
-    let map = RegisterMap::new(&var_names, n_if, &scenario_names, N);
+    let n_alts = placement.alt_base[n_states] as usize;
+    let mut at = n_vars + n_ind + n_alts;
+    let mut external_names = Vec::new();
+    for &[_, card] in placement.externals {
+        external_names.push(names.get(at));
+        at += 1 + card as usize;
+    }
+    let map = RegisterMap::new(&var_names, n_if, &scenario_names, &external_names, N);
     let mut c = head.clone();
     c.push_str(&axi::ports(map.addr_bits));
     c.push_str("  wire clk = ap_clk, rst = !ap_rst_n;\n");
@@ -200,12 +207,12 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
     case_rom(&mut c, "fail_state", 16, &sc.failures.iter().map(|f| u64::from(f[1])).collect::<Vec<_>>());
     case_rom(&mut c, "thr_state", 16, &sc.thresholds.state.iter().map(|&x| u64::from(x)).collect::<Vec<_>>());
     case_rom(&mut c, "thr_at", 64, &sc.thresholds.at_least.iter().map(|q| q.0).collect::<Vec<_>>());
-    let choice0: Vec<u64> = (0..n_states).map(|s| none16(placement.choice[s * placement.n_codes as usize])).collect();
-    case_rom(&mut c, "choice0", 16, &choice0);
+    choice_rom(&mut c, n_states, placement.n_codes as usize, placement.choice);
     c.push_str(CORE_HEAD);
-    c.push_str(&axi::slave_rtl(&map, n_vars, n_if, n_states));
+    c.push_str(&axi::slave_rtl(&map, n_vars, n_if, n_states, placement.externals.len()));
     lanes_rtl(&mut c, &f);
     c.push_str(&glue(&f, w, qw, n_vars, map.index_bits));
+    c.push_str(&externals_rtl(placement.externals, map.index_bits, placement.n_codes as usize));
     // The indicators of the evidence the plans run on, all at once.
     c.push_str("  always @(posedge clk) if (st == S_IND) begin\n");
     for (j, &v) in ind_var.iter().enumerate() {
@@ -218,16 +225,18 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
     let mut tb = head.clone();
     let _ = writeln!(
         tb,
-        "`timescale 1ns/1ps\nmodule tb;\n  localparam NVARS = {n_vars}, NIF = {n_if}, NSTATES = {n_states}, A = {};",
+        "`timescale 1ns/1ps\nmodule tb;\n  localparam NVARS = {n_vars}, NIF = {n_if}, NSTATES = {n_states}, NEXT = {}, A = {};",
+        placement.externals.len(),
         map.addr_bits
     );
     let region = |r: u32| r << (map.index_bits + 2);
     let _ = writeln!(
         tb,
-        "  localparam CTRL = 'h0, KIND = 'h10, CYCLES = 'h14, PE = 'h18, DECISION = 'h1c, PLACEMENT = 'h20, FAIL_SAFE = 'h24;\n  localparam EV = 'h{:x}, BEL = 'h{:x}, POST = 'h{:x};",
+        "  localparam CTRL = 'h0, KIND = 'h10, CYCLES = 'h14, PE = 'h18, DECISION = 'h1c, PLACEMENT = 'h20, FAIL_SAFE = 'h24;\n  localparam EV = 'h{:x}, BEL = 'h{:x}, POST = 'h{:x}, EXT = 'h{:x};",
         region(1),
         region(2),
-        region(3)
+        region(3),
+        region(4)
     );
     tb.push_str(TESTBENCH);
     // The controller's cycles (see `CONTROLLER`): the indicators, each segment (its
@@ -282,6 +291,73 @@ fn fit(name: &str, from: u32, to: u32) -> String {
 /// The high bits `from - 1 .. to` of `name` a `fit` down to `to` bits drops (none when it widens).
 fn dropped(name: &str, from: u32, to: u32) -> Option<String> {
     (from > to).then(|| format!("{name}[{}:{to}]", from - 1))
+}
+
+/// The placement table as a ROM over (scenario, evidence code of the external factors):
+/// `choice(s, code)` is the alternative the bundle's table names, `0xffff` none.
+fn choice_rom(c: &mut String, n_states: usize, n_codes: usize, table: &[u32]) {
+    let (sw, cw) = (bits(n_states), bits(n_codes));
+    let _ = writeln!(c, "  localparam SW = {sw}, CW = {cw};");
+    let _ = writeln!(
+        c,
+        "  function [15:0] choice;\n    input [SW-1:0] s;\n    input [CW-1:0] code;\n    begin\n      case ({{s, code}})"
+    );
+    for s in 0..n_states {
+        for code in 0..n_codes {
+            let x = table[s * n_codes + code];
+            let x = if x == ABSENT { 0xffff } else { x };
+            let _ = writeln!(c, "        {}'h{:x}: choice = 16'h{x:x};", sw + cw, (s << cw) | code);
+        }
+    }
+    let _ = writeln!(c, "        default: choice = 16'hffff;\n      endcase\n    end\n  endfunction");
+}
+
+/// The MCDM's external factors: their registers (written by the host like the evidence)
+/// and the evidence code the placement table is indexed by (mixed radix over the factors,
+/// last fastest; digit 0 unobserved, s + 1 state s; a state out of range is unobserved).
+fn externals_rtl(externals: &[[u32; 2]], rb: u32, n_codes: usize) -> String {
+    let cw = bits(n_codes);
+    let n = externals.len();
+    let mut c = String::from("  // The MCDM's external factors and their evidence code.\n");
+    if n == 0 {
+        let _ = writeln!(c, "  wire [15:0] ext_rd = NONE;\n  wire [CW-1:0] code = {cw}'d0;");
+        return c;
+    }
+    let xw = bits(n);
+    let _ = writeln!(c, "  reg [15:0] ext [0:{}];", n - 1);
+    let _ = writeln!(
+        c,
+        "  wire [{}:0] ext_wa = {}, ext_ra = {};",
+        xw - 1,
+        fit("wr_index", rb, xw),
+        fit("rd_index", rb, xw)
+    );
+    let _ = writeln!(c, "  wire [15:0] ext_rd = ext[ext_ra], ext_wr_old = ext[ext_wa];");
+    if rb > xw {
+        let _ = writeln!(
+            c,
+            "  wire unused_ext_bits = &{{1'b0, wr_index[{}:{xw}], rd_index[{}:{xw}], 1'b0}};",
+            rb - 1,
+            rb - 1
+        );
+    }
+    let _ = writeln!(
+        c,
+        "  integer e;\n  always @(posedge clk) begin\n    if (rst) for (e = 0; e < {n}; e = e + 1) ext[e] <= NONE;\n    else if (wr_ok && wr_region == 3'd4)\n      ext[ext_wa] <= {{w_strb[1] ? w_data[15:8] : ext_wr_old[15:8], w_strb[0] ? w_data[7:0] : ext_wr_old[7:0]}};\n  end"
+    );
+    let mut stride = 1usize;
+    let mut terms = Vec::new();
+    for (k, &[_, card]) in externals.iter().enumerate().rev() {
+        let _ = writeln!(
+            c,
+            "  wire [15:0] ext_{k} = ext[{k}];\n  wire [CW-1:0] digit_{k} = (ext_{k} == NONE || ext_{k} >= 16'd{card}) ? {cw}'d0 : {} + {cw}'d1;",
+            fit(&format!("ext_{k}"), 16, cw)
+        );
+        terms.push(format!("digit_{k} * {cw}'d{stride}"));
+        stride *= card as usize + 1;
+    }
+    let _ = writeln!(c, "  wire [CW-1:0] code = {};", terms.join(" + "));
+    c
 }
 
 /// The host port's words resized to the datapath's, and the controller's addresses and
@@ -580,11 +656,11 @@ const CONTROLLER: &str = r#"
           decision <= c;
           placement <= NONE;
           if (c != NONE) begin
-            pl = choice0(c);
+            pl = choice(c[SW-1:0], code);
             if (pl != NONE) placement <= pl;
             else begin
               fallback_from <= c;
-              if (FALLB != NONE && FALLB != c) begin decision <= FALLB; placement <= choice0(FALLB); end
+              if (FALLB != NONE && FALLB != c) begin decision <= FALLB; placement <= choice(FALLB[SW-1:0], code); end
             end
           end
           busy <= 0; done <= 1; ap_ready <= 1; st <= S_IDLE;
@@ -599,7 +675,7 @@ const CONTROLLER: &str = r#"
 endmodule
 "#;
 
-const TESTBENCH: &str = r#"  localparam IN_W = 1 + NVARS + NIF, OUT_W = 1 + NIF + NSTATES + 3, MAXV = 4096;
+const TESTBENCH: &str = r#"  localparam IN_W = 1 + NVARS + NIF + NEXT, OUT_W = 1 + NIF + NSTATES + 3, MAXV = 4096;
   reg clk = 0, rst_n = 0;
   always #5 clk = ~clk;
   reg [A-1:0] awaddr = 0, araddr = 0;
@@ -671,6 +747,7 @@ const TESTBENCH: &str = r#"  localparam IN_W = 1 + NVARS + NIF, OUT_W = 1 + NIF 
       put(KIND, inw[n*IN_W]);
       for (i = 0; i < NVARS; i = i + 1) put(EV + 4 * i, inw[n*IN_W + 1 + i]);
       for (i = 0; i < NIF; i = i + 1) put(BEL + 4 * i, inw[n*IN_W + 1 + NVARS + i]);
+      for (i = 0; i < NEXT; i = i + 1) put(EXT + 4 * i, inw[n*IN_W + 1 + NVARS + NIF + i]);
       put(CTRL, 1);
       // Poll ap_done (its read clears it).
       got = 0;

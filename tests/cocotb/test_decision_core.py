@@ -22,6 +22,7 @@ N_STATES = sum(r["name"].startswith("posterior.") for r in REGMAP["registers"])
 EVIDENCE = [r["offset"] for r in REGMAP["registers"] if r["name"].startswith("evidence.")]
 BELIEF = [r["offset"] for r in REGMAP["registers"] if r["name"].startswith("belief[")]
 POSTERIOR = [r["offset"] for r in REGMAP["registers"] if r["name"].startswith("posterior.")]
+EXTERNAL = [r["offset"] for r in REGMAP["registers"] if r["name"].startswith("external.")]
 AP_START, AP_DONE, AP_IDLE, AP_READY = 1, 2, 4, 8
 
 
@@ -37,8 +38,8 @@ def words(path):
 
 INPUTS = words("inputs.hex")
 OUTPUTS = words("outputs.hex")
-# Region 4: past the map (regions 0 to 3 are control, evidence, belief and posterior).
-OUTSIDE = 4 << (REGMAP["addr_bits"] - 3)
+# Region 5: past the map (regions 0 to 4 are control, evidence, belief, posterior, externals).
+OUTSIDE = 5 << (REGMAP["addr_bits"] - 3)
 
 
 async def setup(dut):
@@ -68,6 +69,8 @@ async def load(bus, vector):
         await write(bus, EVIDENCE[x], vector[1 + x])
     for i in range(N_BELIEF):
         await write(bus, BELIEF[i], vector[1 + N_VARS + i])
+    for e, addr in enumerate(EXTERNAL):
+        await write(bus, addr, vector[1 + N_VARS + N_BELIEF + e])
 
 
 async def wait_done(bus, limit=100000):
@@ -133,7 +136,8 @@ async def the_interrupt_follows_gie_ier_and_isr_toggles_on_write(dut):
 @cocotb.test()
 async def addresses_outside_the_map_answer_decerr(dut):
     bus = await setup(dut)
-    for addr in (OUTSIDE, REG["fallback_from"] + 4, EVIDENCE[-1] + 4, BELIEF[-1] + 4, POSTERIOR[-1] + 4):
+    beyond = [EXTERNAL[-1] + 4] if EXTERNAL else []
+    for addr in (OUTSIDE, REG["fallback_from"] + 4, EVIDENCE[-1] + 4, BELIEF[-1] + 4, POSTERIOR[-1] + 4, *beyond):
         await read(bus, addr, AxiResp.DECERR)
         await write(bus, addr, 0, AxiResp.DECERR)
 
@@ -184,6 +188,7 @@ async def back_to_back_and_interleaved_transactions(dut):
     writes += [cocotb.start_soon(write(bus, EVIDENCE[x], vector[1 + x])) for x in range(N_VARS)]
     reads = [cocotb.start_soon(read(bus, REG["ctrl"])) for _ in range(4)]
     writes += [cocotb.start_soon(write(bus, BELIEF[i], vector[1 + N_VARS + i])) for i in range(N_BELIEF)]
+    writes += [cocotb.start_soon(write(bus, a, vector[1 + N_VARS + N_BELIEF + e])) for e, a in enumerate(EXTERNAL)]
     for t in writes + reads:
         await t
     await write(bus, REG["ctrl"], AP_START)

@@ -6,7 +6,9 @@
 //! Every member checks clean: a cue sensor with one state per flown scenario says which to
 //! fly (so each is reachable), the health monitor's alarm says when to land, the other
 //! variables are a persistent world, a chain of hidden variables under it and a few
-//! sensors on the chain (few enough that the evidence combinations stay small).
+//! sensors on the chain (few enough that the evidence combinations stay small). With
+//! externals, a loaded fabric (`load = high`) takes a hardware placement's speed-up away,
+//! so observing the factor moves placements (the core's lookup by it is exercised).
 
 /// The size of a member.
 #[derive(Clone, Copy, Debug)]
@@ -124,7 +126,7 @@ pub fn spec(shape: Shape) -> String {
     s += &tables;
     s += "\n  failure hm_alarm = on\n}\n\n";
     s += if externals {
-        "mcdm {\n  input scenario\n  external load {low, high}\n  subcriterion gain {high, low} from speedup {high 1.25}\n  criterion speedup {high, low} weight 0.5 utility {high 1 low 0}\n  criterion area {low, high} weight 0.5 utility {low 1 high 0} from area {high 0.35}\n  load { low 0.8 high 0.2 }\n  speedup | gain, load {\n    high, low: high 0.9 low 0.1\n    high, high: high 0.6 low 0.4\n    low, *: high 0.2 low 0.8\n  }\n}\n"
+        "mcdm {\n  input scenario\n  external load {low, high}\n  subcriterion gain {high, low} from speedup {high 1.25}\n  criterion speedup {high, low} weight 0.5 utility {high 1 low 0}\n  criterion area {low, high} weight 0.5 utility {low 1 high 0} from area {high 0.35}\n  load { low 0.8 high 0.2 }\n  speedup | gain, load {\n    high, low: high 0.9 low 0.1\n    high, high: high 0.1 low 0.9\n    low, *: high 0.2 low 0.8\n  }\n}\n"
     } else {
         "mcdm {\n  input scenario\n  criterion speedup {high, low} weight 0.5 utility {high 1 low 0} from speedup {high 1.25}\n  criterion area {low, high} weight 0.5 utility {low 1 high 0} from area {high 0.35}\n}\n"
     };

@@ -17,6 +17,7 @@
 #define SORTIE_FAILURES 2
 #define SORTIE_THRESHOLDS 0
 #define SORTIE_CODES 81
+#define SORTIE_EXTERNALS 4
 
 /* One slice's outputs, in Q1.30 words. */
 typedef struct {
@@ -28,8 +29,9 @@ typedef struct {
 
 /* One slice: t = 0 is slice 0 (the initial plan; belief ignored), else a later slice
    from `belief`, which is replaced by the next belief. ev[x] is the observed state of
-   variable x or -1; the MCDM's external factors are unobserved (evidence code 0).
+   variable x or -1; ext[e] the state of the MCDM's external factor e or -1 (SORTIE_EXTERNALS
+   of them, in declaration order; a state out of range counts as unobserved).
    Returns 0, or -1 for evidence out of range. */
-int sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], uint64_t belief[SORTIE_INTERFACE], sortie_fpga_out *out);
+int sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], const int32_t *ext, uint64_t belief[SORTIE_INTERFACE], sortie_fpga_out *out);
 
 #endif

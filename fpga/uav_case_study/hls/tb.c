@@ -18,8 +18,10 @@ int main(int argc, char **argv) {
         uint32_t w;
         for (int x = 0; x < SORTIE_VARS; x++) { if (!word(in, &w)) goto short_file; ev[x] = w == 0xffffffffu ? -1 : (int32_t)w; }
         for (int i = 0; i < SORTIE_INTERFACE; i++) { if (!word(in, &w)) goto short_file; belief[i] = w; }
+        int32_t ext[SORTIE_EXTERNALS + 1];
+        for (int e = 0; e < SORTIE_EXTERNALS; e++) { if (!word(in, &w)) goto short_file; ext[e] = w == 0xffffffffu ? -1 : (int32_t)w; }
         sortie_fpga_out out;
-        if (sortie_fpga_slice((int)kind, ev, belief, &out) != 0) { printf("FAILED vector %ld: the core refused it\n", n); return 1; }
+        if (sortie_fpga_slice((int)kind, ev, ext, belief, &out) != 0) { printf("FAILED vector %ld: the core refused it\n", n); return 1; }
         uint32_t got[1 + SORTIE_INTERFACE + SORTIE_STATES + 3];
         int m = 0;
         got[m++] = (uint32_t)out.p_evidence;

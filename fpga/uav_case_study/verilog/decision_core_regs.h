@@ -37,6 +37,8 @@
 #define SORTIE_REG_BELIEF(i) (0x200u + 4u * (i))
 /* r: posterior of scenario s. */
 #define SORTIE_REG_POSTERIOR(s) (0x300u + 4u * (s))
+/* rw: the MCDM's external factor e (its state's index, 0xffffffff unobserved). */
+#define SORTIE_REG_EXTERNAL(e) (0x400u + 4u * (e))
 
 /* 0x100: evidence.health */
 /* 0x104: evidence.obstacle */
@@ -93,5 +95,9 @@
 /* 0x314: posterior.S5 */
 /* 0x318: posterior.S6 */
 /* 0x31c: posterior.Su */
+/* 0x400: external.fpga_load */
+/* 0x404: external.imu */
+/* 0x408: external.imaging */
+/* 0x40c: external.flight_time */
 
 #endif
