@@ -17,6 +17,9 @@ command -v iverilog >/dev/null 2>&1 || need+=(iverilog)
 command -v yosys >/dev/null 2>&1 || need+=(yosys)
 # ... and linted by verilator (`--lint-only -Wall` prints nothing on every core the tests generate).
 command -v verilator >/dev/null 2>&1 || need+=(verilator)
+# ... whose C++ model, built with g++ and make, runs the generated C driver (tests/cosim.rs).
+command -v g++ >/dev/null 2>&1 || need+=(g++)
+command -v make >/dev/null 2>&1 || need+=(make)
 # ... and driven over its AXI4-Lite port by cocotb (tests/cocotb.rs), in a venv of its own.
 python3 -c 'import ensurepip' >/dev/null 2>&1 || need+=(python3-venv)
 if [ ${#need[@]} -gt 0 ]; then

@@ -270,24 +270,7 @@ pub fn slave_rtl(map: &RegisterMap, n_vars: usize, n_if: usize, n_states: usize,
     );
     c.push_str("  wire wr_refused = wr_read_only || (busy && wr_input) || (wr_region == 3'd2 && w_strb != 4'hf);\n");
     c.push_str("  wire wr_ok = wr_go && wr_in_map && !wr_refused;\n");
-    c.push_str(
-        "  always @(posedge clk) begin
-    if (rst) begin
-      aw_have <= 0; w_have <= 0; bvalid <= 0; bresp <= OKAY;
-    end else begin
-      if (s_axi_control_AWVALID && !aw_have && !bvalid) begin aw_have <= 1; aw_addr <= s_axi_control_AWADDR; end
-      if (s_axi_control_WVALID && !w_have && !bvalid) begin
-        w_have <= 1; w_data <= s_axi_control_WDATA; w_strb <= s_axi_control_WSTRB;
-      end
-      if (wr_go) begin
-        aw_have <= 0; w_have <= 0; bvalid <= 1;
-        bresp <= !wr_in_map ? DECERR : wr_refused ? SLVERR : OKAY;
-      end
-      if (bvalid && s_axi_control_BREADY) bvalid <= 0;
-    end
-  end
-",
-    );
+    c.push_str(WRITE_CHANNEL);
     let _ = writeln!(
         c,
         "  localparam [1:0] R_IDLE = 0, R_ADDR = 1, R_DATA = 2, R_RESP = 3;\n  reg [1:0] rs;\n  reg [{}:0] ar_addr;\n  reg [31:0] rdata;\n  reg [1:0] rresp;",
@@ -311,6 +294,25 @@ pub fn slave_rtl(map: &RegisterMap, n_vars: usize, n_if: usize, n_states: usize,
     c.push_str("  reg [31:0] rd_value;\n");
     c
 }
+
+/// The write channel's handshakes: an address and a data beat are each taken once, the
+/// write is done when both are held, and its response waits for BREADY.
+const WRITE_CHANNEL: &str = "  always @(posedge clk) begin
+    if (rst) begin
+      aw_have <= 0; w_have <= 0; bvalid <= 0; bresp <= OKAY;
+    end else begin
+      if (s_axi_control_AWVALID && !aw_have && !bvalid) begin aw_have <= 1; aw_addr <= s_axi_control_AWADDR; end
+      if (s_axi_control_WVALID && !w_have && !bvalid) begin
+        w_have <= 1; w_data <= s_axi_control_WDATA; w_strb <= s_axi_control_WSTRB;
+      end
+      if (wr_go) begin
+        aw_have <= 0; w_have <= 0; bvalid <= 1;
+        bresp <= !wr_in_map ? DECERR : wr_refused ? SLVERR : OKAY;
+      end
+      if (bvalid && s_axi_control_BREADY) bvalid <= 0;
+    end
+  end
+";
 
 /// The slave's read channel: the value mux and the handshakes (after the controller's
 /// registers are declared).

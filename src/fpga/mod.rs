@@ -6,6 +6,7 @@
 #![deny(missing_docs)]
 
 pub mod axi;
+pub mod driver;
 pub mod hls;
 pub mod schedule;
 pub mod sound;
