@@ -126,8 +126,9 @@ fn synthesis_figures_match_the_checked_in_report() {
         body(&checked_in),
         "fpga/uav_case_study/synth_report.txt is stale: run `{COMMAND} --synth`"
     );
-    // The goals: under 10% of the paper's 32,172 LUTs, under 10 us a decision.
+    // The goals: under 10% of the paper's 32,172 LUTs, at most 300 cycles (3 us at 100 MHz).
     assert!(figures["lut"].as_u64().unwrap() < 3_217 && figures["dsp"].as_u64().unwrap() < 73, "{figures}");
+    assert!(figures["cycles"].as_u64().unwrap() <= 300, "{figures}");
     assert!(figures["bram18"].as_u64().unwrap() < 72, "{figures}");
     assert!(figures["us_per_slice"].as_f64().unwrap() < 10.0, "{figures}");
 }

@@ -1,5 +1,6 @@
 //! The Verilog core's microprogram: each slice plan as single-assignment operations (the
-//! forward pass; the adjoint pass pruned to the nodes the marginals read; the
+//! forward pass; the adjoint pass pruned to the nodes the posterior reads, the decision
+//! variable's marginals being the only ones the core reports or decides by; the
 //! normalisation), list-scheduled onto K lanes. Each lane adds, multiplies or gates one
 //! pair of words a cycle and writes its own memory bank; each bank has two read ports, one
 //! per operand side, so a cycle reads at most two addresses from a bank. A result can be
@@ -98,8 +99,11 @@ pub struct Layout {
     pub root: usize,
     /// The belief (bank 0), written by the host and by the normalisation.
     pub belief: usize,
-    /// The marginals, one per indicator (bank 0).
+    /// The marginals, one per indicator (bank 0); only `posterior`'s are computed.
     pub marginals: usize,
+    /// The decision variable's indicators, `posterior.0..posterior.1`: the marginals the
+    /// core reads (the posterior the host reads, the argmax and the threshold rules).
+    pub posterior: (usize, usize),
     /// 0, then 1, then slice 0's and the transition's parameters (every bank).
     pub consts: usize,
     /// The first address of the single-assignment values.
@@ -167,10 +171,10 @@ pub fn plan_program<T>(p: &PlanRef<'_, T>, params: usize, l: &Layout, lanes: usi
     let mut src = b.leaves(p, params, l, (zero, one));
     let outputs = b.forward(p, l, &mut src, (zero, one));
     let forward_end = b.instrs.len();
-    let adjoint = b.adjoint(p, &src, (zero, one));
+    let adjoint = b.adjoint(p, &src, l.posterior, (zero, one));
     let backward_end = b.instrs.len();
     // The normalisation: marginal k = min(1, adjoint * indicator / P(e)), belief = output / P(e).
-    for (k, &node) in p.indicator_node.iter().enumerate() {
+    for (k, &node) in p.indicator_node.iter().enumerate().filter(|&(k, _)| (l.posterior.0..l.posterior.1).contains(&k)) {
         let x = match node {
             ABSENT => zero,
             nd => {
@@ -269,13 +273,19 @@ impl Builder {
             .collect()
     }
 
-    /// The adjoint pass over the nodes an indicator lies under: each node's adjoint.
-    fn adjoint<T>(&mut self, p: &PlanRef<'_, T>, src: &[Src], (zero, one): (usize, usize)) -> Vec<usize> {
+    /// The adjoint pass over the nodes one of `seeds`' indicators lies under: each node's adjoint.
+    fn adjoint<T>(
+        &mut self,
+        p: &PlanRef<'_, T>,
+        src: &[Src],
+        seeds: (usize, usize),
+        (zero, one): (usize, usize),
+    ) -> Vec<usize> {
         let (n, root) = (p.nodes.len(), p.root as usize);
         let mut need = vec![false; n];
         for k in 0..n {
             need[k] = match p.nodes[k] {
-                Node::Indicator(_) => true,
+                Node::Indicator(i) => (seeds.0..seeds.1).contains(&(i as usize)),
                 Node::Add(x, y) | Node::Mul(x, y) => need[x as usize] || need[y as usize],
                 _ => false,
             };

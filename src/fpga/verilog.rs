@@ -125,7 +125,9 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
     let p0 = consts + 2;
     let p1 = p0 + m.initial.params.len();
     let free = p1 + m.transition.params.len();
-    let l = Layout { root: 0, belief: 1, marginals: 1 + n_if, consts, free };
+    let dec_at = m.transition.indicator_offset[sc.var as usize] as usize;
+    let posterior = (dec_at, dec_at + n_states);
+    let l = Layout { root: 0, belief: 1, marginals: 1 + n_if, posterior, consts, free };
     let prog0: PlanProgram = plan_program(&m.initial, p0, &l, k);
     let prog1: PlanProgram = plan_program(&m.transition, p1, &l, k);
     let depth = prog0.depth.max(prog1.depth).max(free);

@@ -25,7 +25,7 @@ module decision_core (
   /* verilator lint_on SYMRSVDWORD */
 );
   wire clk = ap_clk, rst = !ap_rst_n;
-  localparam W = 33, QW = 61, FRAC = 30, AW = 10, DEPTH = 557, IW = 172, NPROG = 757, PCW = 10;
+  localparam W = 33, QW = 61, FRAC = 30, AW = 9, DEPTH = 339, IW = 160, NPROG = 402, PCW = 9;
   localparam NVARS = 15, NIND = 36, NSTATES = 8, VW = 4;
   localparam [FRAC+W-1:0] HALF = 63'h20000000;
   localparam [W+QW-1:0] HALFW = 94'h20000000;
@@ -33,7 +33,7 @@ module decision_core (
   localparam NFAIL = 2, NTHR = 0;
   localparam [15:0] EMERG = 16'h7, FALLB = 16'h7;
   localparam [AW-1:0] ROOT = 0, BEL = 1, DEC = 61;
-  localparam [PCW-1:0] F0 = 0, B0 = 59, N0 = 169, F1 = 245, B1 = 403, N1 = 680, END = 756;
+  localparam [PCW-1:0] F0 = 0, B0 = 59, N0 = 96, F1 = 137, B1 = 295, N1 = 361, END = 401;
   function [31:0] prio;
     input [15:0] k;
     begin
@@ -849,12 +849,12 @@ module decision_core (
   reg [W-1:0] rd0_2, rd1_2;
   reg [W-1:0] rd0_3, rd1_3;
   // Lane 0.
-  reg [22:0] f2_0;
-  always @(posedge clk) f2_0 <= ins1[80 +: 23];
+  reg [21:0] f2_0;
+  always @(posedge clk) f2_0 <= ins1[72 +: 22];
   wire [2:0] op2_0 = v2 ? f2_0[2:0] : 3'd0;
   wire [1:0] sa2_0 = f2_0[3 +: 2], sb2_0 = f2_0[5 +: 2];
   wire [5:0] ind2_0 = f2_0[7 +: 6];
-  wire [AW-1:0] dst2_0 = f2_0[13 +: 10];
+  wire [AW-1:0] dst2_0 = f2_0[13 +: 9];
   reg [W-1:0] a_0, b_0;
   always @(*) begin
     case (sa2_0)
@@ -894,12 +894,12 @@ module decision_core (
   wire [W-1:0] res_0 = op3_0 == 1 ? sum_0 : op3_0 == 2 ? rnd_0 : op3_0 == 3 ? gate_0 :
                        op3_0 == 4 || wrnd <= wrnd_one ? wrnd[W-1:0] : ONE;
   // Lane 1.
-  reg [22:0] f2_1;
-  always @(posedge clk) f2_1 <= ins1[103 +: 23];
+  reg [21:0] f2_1;
+  always @(posedge clk) f2_1 <= ins1[94 +: 22];
   wire [2:0] op2_1 = v2 ? f2_1[2:0] : 3'd0;
   wire [1:0] sa2_1 = f2_1[3 +: 2], sb2_1 = f2_1[5 +: 2];
   wire [5:0] ind2_1 = f2_1[7 +: 6];
-  wire [AW-1:0] dst2_1 = f2_1[13 +: 10];
+  wire [AW-1:0] dst2_1 = f2_1[13 +: 9];
   reg [W-1:0] a_1, b_1;
   always @(*) begin
     case (sa2_1)
@@ -932,12 +932,12 @@ module decision_core (
   wire [W-1:0] rnd_1 = rsum_1[FRAC +: W];
   wire [W-1:0] res_1 = op3_1 == 1 ? sum_1 : op3_1 == 2 ? rnd_1 : gate_1;
   // Lane 2.
-  reg [22:0] f2_2;
-  always @(posedge clk) f2_2 <= ins1[126 +: 23];
+  reg [21:0] f2_2;
+  always @(posedge clk) f2_2 <= ins1[116 +: 22];
   wire [2:0] op2_2 = v2 ? f2_2[2:0] : 3'd0;
   wire [1:0] sa2_2 = f2_2[3 +: 2], sb2_2 = f2_2[5 +: 2];
   wire [5:0] ind2_2 = f2_2[7 +: 6];
-  wire [AW-1:0] dst2_2 = f2_2[13 +: 10];
+  wire [AW-1:0] dst2_2 = f2_2[13 +: 9];
   reg [W-1:0] a_2, b_2;
   always @(*) begin
     case (sa2_2)
@@ -970,12 +970,12 @@ module decision_core (
   wire [W-1:0] rnd_2 = rsum_2[FRAC +: W];
   wire [W-1:0] res_2 = op3_2 == 1 ? sum_2 : op3_2 == 2 ? rnd_2 : gate_2;
   // Lane 3.
-  reg [22:0] f2_3;
-  always @(posedge clk) f2_3 <= ins1[149 +: 23];
+  reg [21:0] f2_3;
+  always @(posedge clk) f2_3 <= ins1[138 +: 22];
   wire [2:0] op2_3 = v2 ? f2_3[2:0] : 3'd0;
   wire [1:0] sa2_3 = f2_3[3 +: 2], sb2_3 = f2_3[5 +: 2];
   wire [5:0] ind2_3 = f2_3[7 +: 6];
-  wire [AW-1:0] dst2_3 = f2_3[13 +: 10];
+  wire [AW-1:0] dst2_3 = f2_3[13 +: 9];
   reg [W-1:0] a_3, b_3;
   always @(*) begin
     case (sa2_3)
@@ -1017,7 +1017,7 @@ module decision_core (
   wire we_0 = (v3 && op3_0 != 0) || host_we;
   wire [AW-1:0] wa_0 = host_we ? host_addr : dst3_0;
   wire [W-1:0] wd_0 = host_we ? host_data : res_0;
-  wire [AW-1:0] ra0_0 = running ? ins1[0 +: AW] : caddr, ra1_0 = ins1[10 +: AW];
+  wire [AW-1:0] ra0_0 = running ? ins1[0 +: AW] : caddr, ra1_0 = ins1[9 +: AW];
   always @(posedge clk) begin
     if (we_0) m0_0[wa_0] <= wd_0;
     rd0_0 <= m0_0[ra0_0];
@@ -1036,7 +1036,7 @@ module decision_core (
   wire we_1 = v3 && op3_1 != 0;
   wire [AW-1:0] wa_1 = dst3_1;
   wire [W-1:0] wd_1 = res_1;
-  wire [AW-1:0] ra0_1 = ins1[20 +: AW], ra1_1 = ins1[30 +: AW];
+  wire [AW-1:0] ra0_1 = ins1[18 +: AW], ra1_1 = ins1[27 +: AW];
   always @(posedge clk) begin
     if (we_1) m0_1[wa_1] <= wd_1;
     rd0_1 <= m0_1[ra0_1];
@@ -1055,7 +1055,7 @@ module decision_core (
   wire we_2 = v3 && op3_2 != 0;
   wire [AW-1:0] wa_2 = dst3_2;
   wire [W-1:0] wd_2 = res_2;
-  wire [AW-1:0] ra0_2 = ins1[40 +: AW], ra1_2 = ins1[50 +: AW];
+  wire [AW-1:0] ra0_2 = ins1[36 +: AW], ra1_2 = ins1[45 +: AW];
   always @(posedge clk) begin
     if (we_2) m0_2[wa_2] <= wd_2;
     rd0_2 <= m0_2[ra0_2];
@@ -1074,7 +1074,7 @@ module decision_core (
   wire we_3 = v3 && op3_3 != 0;
   wire [AW-1:0] wa_3 = dst3_3;
   wire [W-1:0] wd_3 = res_3;
-  wire [AW-1:0] ra0_3 = ins1[60 +: AW], ra1_3 = ins1[70 +: AW];
+  wire [AW-1:0] ra0_3 = ins1[54 +: AW], ra1_3 = ins1[63 +: AW];
   always @(posedge clk) begin
     if (we_3) m0_3[wa_3] <= wd_3;
     rd0_3 <= m0_3[ra0_3];
@@ -1085,19 +1085,19 @@ module decision_core (
   end
   // The host's words and the controller's indices at the widths they address.
   assign host_we = wr_ok && wr_region == 3'd2;
-  assign host_addr = BEL + {{4{1'b0}}, wr_index[5:0]};
+  assign host_addr = BEL + {{3{1'b0}}, wr_index[5:0]};
   assign host_data = {{1{1'b0}}, w_data[31:0]};
   wire [31:0] rd_word = rd0_0[31:0];
   wire [31:0] pe_word = pe[31:0];
-  wire [AW-1:0] rd_word_index = {{4{1'b0}}, rd_index[5:0]};
+  wire [AW-1:0] rd_word_index = {{3{1'b0}}, rd_index[5:0]};
   wire [15:0] thr_k = thr_state(k);
-  wire [AW-1:0] j_addr = j[9:0], thr_addr = thr_k[9:0];
+  wire [AW-1:0] j_addr = j[8:0], thr_addr = thr_k[8:0];
   wire [VW-1:0] ev_wa = wr_index[3:0], ev_ra = rd_index[3:0];
   wire [15:0] ev_rd = ev[ev_ra], ev_wr_old = ev[ev_wa];
   wire [15:0] k_off = k - NFAIL16;
   wire [VW-1:0] k_var = k_off[3:0];
   wire [QW-1:0] pe_half = {{28{1'b0}}, rd0_0[32:0]} >> 1;
-  wire unused_bits = &{1'b0, wr_index[5:4], rd_index[5:4], aw_addr[1:0], ar_addr[1:0], rd0_0[32:32], pe[32:32], k_off[15:4], j[15:10], thr_k[15:10], drem[W], wsum[FRAC-1:0], prod_0[2*W-1:FRAC+W], rsum_0[FRAC-1:0], prod_1[2*W-1:FRAC+W], rsum_1[FRAC-1:0], prod_2[2*W-1:FRAC+W], rsum_2[FRAC-1:0], prod_3[2*W-1:FRAC+W], rsum_3[FRAC-1:0], 1'b0};
+  wire unused_bits = &{1'b0, wr_index[5:4], rd_index[5:4], aw_addr[1:0], ar_addr[1:0], rd0_0[32:32], pe[32:32], k_off[15:4], j[15:9], thr_k[15:9], drem[W], wsum[FRAC-1:0], prod_0[2*W-1:FRAC+W], rsum_0[FRAC-1:0], prod_1[2*W-1:FRAC+W], rsum_1[FRAC-1:0], prod_2[2*W-1:FRAC+W], rsum_2[FRAC-1:0], prod_3[2*W-1:FRAC+W], rsum_3[FRAC-1:0], 1'b0};
   // The MCDM's external factors and their evidence code.
   reg [15:0] ext [0:3];
   wire [1:0] ext_wa = wr_index[1:0], ext_ra = rd_index[1:0];

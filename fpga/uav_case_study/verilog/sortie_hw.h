@@ -16,7 +16,7 @@ extern "C" {
 /* Bytes of the register window, and the cycles of a nominal decision (a fail-safe slice
    takes more: one forward pass per candidate observation). */
 #define SORTIE_HW_WINDOW 0x800u
-#define SORTIE_HW_MAX_CYCLES 541u
+#define SORTIE_HW_MAX_CYCLES 294u
 
 /* A core: its bus (register reads and writes at byte offsets) and, when opened on a
    device, its mapping. */
