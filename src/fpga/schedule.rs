@@ -174,7 +174,8 @@ pub fn plan_program<T>(p: &PlanRef<'_, T>, params: usize, l: &Layout, lanes: usi
     let adjoint = b.adjoint(p, &src, l.posterior, (zero, one));
     let backward_end = b.instrs.len();
     // The normalisation: marginal k = min(1, adjoint * indicator / P(e)), belief = output / P(e).
-    for (k, &node) in p.indicator_node.iter().enumerate().filter(|&(k, _)| (l.posterior.0..l.posterior.1).contains(&k)) {
+    for (k, &node) in p.indicator_node.iter().enumerate().filter(|&(k, _)| (l.posterior.0..l.posterior.1).contains(&k))
+    {
         let x = match node {
             ABSENT => zero,
             nd => {
