@@ -1,6 +1,7 @@
 //! The generated core driven by an independent AXI4-Lite master: `tests/cocotb/` (cocotb
 //! with cocotbext-axi's `AxiLiteMaster`, over iverilog) replays every golden vector over
-//! the bus and runs the protocol cases, on the case study and on specs of the family; a
+//! the bus and runs the protocol cases, on the case study, on specs of the family and on
+//! random missions; a
 //! core whose handshake is mutated (ap_done not clearing on read, OKAY outside the map)
 //! fails it. `scripts/test.sh` installs cocotb into `target/cocotb-venv`
 //! (`SORTIE_COCOTB_PYTHON` names another interpreter).
@@ -70,6 +71,20 @@ fn cores_of_the_family_pass_the_cocotb_suite() {
         core_in(&model, &dir, str::to_string);
         let (ok, out) = cocotb(&dir);
         assert!(ok && out.contains("COCOTB 10 of 10 passed"), "{shape:?}: {}", summary(&out));
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 2, ..Default::default() })]
+
+    /// Random missions (zeros make some evidence impossible, so fail-safe slices are on the bus too).
+    #[test]
+    fn cores_of_random_missions_pass_the_cocotb_suite(src in common::small_missions()) {
+        let model = sortie::pipeline::load_model(&src).unwrap().0;
+        let dir = common::scratch_dir("cocotb-random");
+        core_in(&model, &dir, str::to_string);
+        let (ok, out) = cocotb(&dir);
+        proptest::prop_assert!(ok && out.contains("COCOTB 10 of 10 passed"), "{}", summary(&out));
     }
 }
 
