@@ -67,3 +67,21 @@ fn every_member_of_the_family_synthesises_simulates_and_lints_clean() {
         assert!(f["bram18"].as_u64().unwrap() <= 280, "{shape:?}: {f}");
     }
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 16, ..Default::default() })]
+
+    /// The slower sweep outside CI (`cargo test --release --test fpga_family -- --ignored`):
+    /// members of random shapes synthesise, simulate and lint clean like the six above.
+    #[test]
+    #[ignore]
+    fn members_of_random_shapes_synthesise_simulate_and_lint_clean(
+        vars in 3usize..=15,
+        states in 2usize..=6,
+        scenarios in 2usize..=10,
+        externals: bool,
+    ) {
+        let scenarios = if vars == 3 { 2 } else { scenarios };
+        synthesise(Shape { vars, states, scenarios, externals });
+    }
+}
