@@ -33,6 +33,13 @@ fn core_in(model: &Model, dir: &Path, edit: impl Fn(&str) -> String) {
     std::fs::write(dir.join("outputs.hex"), &vectors.outputs).unwrap();
 }
 
+/// `core_in` unedited, and lint-clean like every core the tests generate.
+fn clean_core_in(model: &Model, dir: &Path) {
+    core_in(model, dir, str::to_string);
+    let lint = common::verilator_lint(dir);
+    assert!(lint.trim().is_empty(), "verilator --lint-only -Wall:\n{lint}");
+}
+
 /// Runs the cocotb suite on the core in `dir`: (passed, its output).
 fn cocotb(dir: &Path) -> (bool, String) {
     let py = python();
@@ -57,7 +64,7 @@ fn summary(out: &str) -> String {
 #[test]
 fn the_case_study_core_passes_the_cocotb_suite() {
     let dir = common::scratch_dir("cocotb-case");
-    core_in(&common::case_study(), &dir, str::to_string);
+    clean_core_in(&common::case_study(), &dir);
     let (ok, out) = cocotb(&dir);
     assert!(ok && out.contains("COCOTB 10 of 10 passed"), "{}", summary(&out));
 }
@@ -68,7 +75,7 @@ fn cores_of_the_family_pass_the_cocotb_suite() {
     for shape in [MEMBERS[0], MEMBERS[1]] {
         let model = sortie::pipeline::load_model(&spec(shape)).unwrap().0;
         let dir = common::scratch_dir(&format!("cocotb-family-{}", shape.vars));
-        core_in(&model, &dir, str::to_string);
+        clean_core_in(&model, &dir);
         let (ok, out) = cocotb(&dir);
         assert!(ok && out.contains("COCOTB 10 of 10 passed"), "{shape:?}: {}", summary(&out));
     }
@@ -82,7 +89,7 @@ proptest::proptest! {
     fn cores_of_random_missions_pass_the_cocotb_suite(src in common::small_missions()) {
         let model = sortie::pipeline::load_model(&src).unwrap().0;
         let dir = common::scratch_dir("cocotb-random");
-        core_in(&model, &dir, str::to_string);
+        clean_core_in(&model, &dir);
         let (ok, out) = cocotb(&dir);
         proptest::prop_assert!(ok && out.contains("COCOTB 10 of 10 passed"), "{}", summary(&out));
     }

@@ -31,6 +31,8 @@ fn cosim(model: &Model, dir: &Path, corrupt_outputs: bool) -> String {
     }
     std::fs::write(dir.join("inputs.hex"), &vectors.inputs).unwrap();
     std::fs::write(dir.join("outputs.hex"), outputs).unwrap();
+    let lint = common::verilator_lint(dir);
+    assert!(lint.trim().is_empty(), "verilator --lint-only -Wall:\n{lint}");
     let build = Command::new("verilator")
         .args(["--cc", "--exe", "--build", "-j", "2", "decision_core.v", "sortie_hw.c", "-o", "cosim"])
         .arg(Path::new(ROOT).join("tests/cosim/harness.cpp"))
