@@ -67,12 +67,23 @@ const CONTROL: [(u32, &str, u32, &str, &str); 11] = [
     ),
 ];
 
-/// Number of region-0 registers (the first index past them is outside the map).
-pub const N_CONTROL: u32 = CONTROL.len() as u32;
-
-fn bits(n: usize) -> u32 {
+/// Bits of an index below `n` (at least 1).
+pub(super) fn bits(n: usize) -> u32 {
     (usize::BITS - n.saturating_sub(1).leading_zeros()).max(1)
 }
+
+/// Region `r`'s first byte when a region holds `1 << index_bits` words.
+fn region_base(index_bits: u32, r: u32) -> u32 {
+    r << (index_bits + 2)
+}
+
+/// The index of the first of region 0's registers that `pick` accepts.
+fn control_index(pick: impl Fn(&(u32, &str, u32, &str, &str)) -> bool) -> usize {
+    CONTROL.iter().position(pick).expect("the control table has it")
+}
+
+/// Number of region-0 registers (the first index past them is outside the map).
+pub const N_CONTROL: u32 = CONTROL.len() as u32;
 
 impl RegisterMap {
     /// The map of a core over `vars` (DBN variable names), `n_belief` belief words,
@@ -81,7 +92,7 @@ impl RegisterMap {
         let most = vars.len().max(n_belief).max(scenarios.len()).max(externals.len()).max(N_CONTROL as usize);
         // One more than the largest count fits the index, so a region's size is a sized literal.
         let index_bits = bits(most + 1);
-        let at = |region: u32, i: usize| (region << (index_bits + 2)) + 4 * i as u32;
+        let at = |region: u32, i: usize| region_base(index_bits, region) + 4 * i as u32;
         let mut registers: Vec<Register> = CONTROL
             .iter()
             .map(|&(i, name, width, access, meaning)| Register {
@@ -135,6 +146,11 @@ impl RegisterMap {
         RegisterMap { index_bits, addr_bits: index_bits + 5, registers }
     }
 
+    /// The byte offset of region `r` (0 control, 1 evidence, 2 belief, 3 posterior, 4 externals).
+    pub fn region(&self, r: u32) -> u32 {
+        region_base(self.index_bits, r)
+    }
+
     /// `verilog/regmap.json`: `{"top", "max_cycles", "addr_bits", "registers": [...]}`.
     pub fn json(&self, top: &str, max_cycles: usize) -> String {
         let registers: Vec<serde_json::Value> = self
@@ -155,7 +171,7 @@ impl RegisterMap {
     /// `verilog/decision_core_regs.h`: the offsets as C macros (arrays by index; each
     /// element's name in a comment, since spec names need not be C identifiers).
     pub fn c_header(&self, head: &str) -> String {
-        let region = |r: u32| r << (self.index_bits + 2);
+        let region = |r: u32| self.region(r);
         let mut h = format!("{head}#ifndef DECISION_CORE_REGS_H\n#define DECISION_CORE_REGS_H\n\n");
         for (i, name, _, access, meaning) in CONTROL {
             let _ = writeln!(
@@ -262,11 +278,15 @@ pub fn slave_rtl(map: &RegisterMap, n_vars: usize, n_if: usize, n_states: usize,
         rb + 1
     );
     let _ = writeln!(c, "  wire wr_in_map = {};", limit("wr_region", "wr_index"));
-    let _ = writeln!(c, "  wire wr_read_only = wr_region == 3'd3 || (wr_region == 3'd0 && wr_index >= {});", lit(5));
+    let _ = writeln!(
+        c,
+        "  wire wr_read_only = wr_region == 3'd3 || (wr_region == 3'd0 && wr_index >= {});",
+        lit(control_index(|r| r.3 == "r"))
+    );
     let _ = writeln!(
         c,
         "  wire wr_input = wr_region == 3'd1 || wr_region == 3'd2 || wr_region == 3'd4 || (wr_region == 3'd0 && wr_index == {});",
-        lit(4)
+        lit(control_index(|r| r.1 == "kind"))
     );
     c.push_str("  wire wr_refused = wr_read_only || (busy && wr_input) || (wr_region == 3'd2 && w_strb != 4'hf);\n");
     c.push_str("  wire wr_ok = wr_go && wr_in_map && !wr_refused;\n");

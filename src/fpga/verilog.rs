@@ -16,7 +16,7 @@
 //! (the C driver, `fpga::driver`), `tb.v` (replays the golden
 //! vectors over the AXI4-Lite bus and prints one `TESTBENCH OK ...` or `FAILED ...` line).
 
-use super::axi::{self, RegisterMap};
+use super::axi::{self, RegisterMap, bits};
 use super::schedule::{Cycle, Layout, PlanProgram, plan_program};
 use crate::compiled::ABSENT;
 use crate::compiled::bundle::Bundle;
@@ -39,10 +39,6 @@ pub struct Verilog {
     /// the longest slice but the fail-safe's (each candidate observation there adds one
     /// indicator load and forward pass).
     pub cycles: usize,
-}
-
-fn bits(n: usize) -> u32 {
-    (usize::BITS - n.saturating_sub(1).leading_zeros()).max(1)
 }
 
 fn case_rom(out: &mut String, name: &str, width: u32, xs: &[u64]) {
@@ -232,7 +228,7 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, lanes: usize, word_bits
         placement.externals.len(),
         map.addr_bits
     );
-    let region = |r: u32| r << (map.index_bits + 2);
+    let region = |r: u32| map.region(r);
     let _ = writeln!(
         tb,
         "  localparam CTRL = 'h0, KIND = 'h10, CYCLES = 'h14, PE = 'h18, DECISION = 'h1c, PLACEMENT = 'h20, FAIL_SAFE = 'h24;\n  localparam EV = 'h{:x}, BEL = 'h{:x}, POST = 'h{:x}, EXT = 'h{:x};",
