@@ -126,7 +126,7 @@ impl<'a, T: Real + bytemuck::AnyBitPattern> Slices<'a, T> {
         if t > 0 {
             storage.belief.copy_from_slice(belief);
         }
-        let mut state = State { t, log_likelihood: 0.0 };
+        let mut state = State { t, log_likelihood: 0.0, ..State::default() };
         let d = self.mission.step(&mut storage, &mut state, ev, &mcdm).expect("evidence in range");
         (d, self.mission.posterior(self.own.marginals()).to_vec(), self.own.belief().to_vec())
     }

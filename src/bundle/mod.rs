@@ -315,6 +315,9 @@ fn network_sections<T: Real + bytemuck::NoUninit>(
         set(&mut scalars, Scalar::States, states.len() as u32);
         s.numbers::<T>(Prediction, tabulate(&compile_prediction(net, d)));
         s.words(Priority, states.iter().map(|st| priority(st)));
+        // Nothing waits in a bare network; a mission's holds replace these.
+        s.numbers::<T>(HoldMargin, states.iter().map(|_| 0.0));
+        s.words(HoldDwell, states.iter().map(|_| 0));
     }
     Ok((s, scalars))
 }
@@ -358,9 +361,7 @@ pub fn build_as<T: Real + bytemuck::NoUninit>(
         scalars[Scalar::Flags as usize] |= flags::PLACEMENT;
         scalars[Scalar::Emergency as usize] = decider.emergency().map_or(ABSENT, u32::from);
         scalars[Scalar::Fallback as usize] = decider.fallback().map_or(ABSENT, u32::from);
-        s.words(Section::ThresholdState, net.thresholds.iter().map(|t| t.state as u32));
-        s.numbers::<T>(Section::ThresholdAt, net.thresholds.iter().map(|t| to_f64(&t.at_least)));
-        s.words(Section::Failures, net.failures.iter().flat_map(|&(v, st)| [v as u32, st as u32]));
+        rule_sections::<T>(&mut s, model, n_states);
         let mcdm = model.mcdm.as_ref();
         let externals: Vec<[u32; 2]> = mcdm.map_or_else(Vec::new, |m| {
             (0..m.vars.len())
@@ -418,6 +419,20 @@ pub fn build_as<T: Real + bytemuck::NoUninit>(
         s.data[Section::Source as usize] = src.as_bytes().to_vec();
     }
     s.finish::<T>(hash)
+}
+
+/// The decision rules: threshold rules, hysteresis and dwell per scenario, failures.
+fn rule_sections<T: Real + bytemuck::NoUninit>(s: &mut Sections, model: &Model, n_states: usize) {
+    let net = &model.dbn;
+    s.words(Section::ThresholdState, net.thresholds.iter().map(|t| t.state as u32));
+    s.numbers::<T>(Section::ThresholdAt, net.thresholds.iter().map(|t| to_f64(&t.at_least)));
+    s.words(Section::ThresholdImmediate, net.thresholds.iter().map(|t| u32::from(t.immediate)));
+    let holds: Vec<_> = (0..n_states).map(|st| model.hold_of(st)).collect();
+    s.data[Section::HoldMargin as usize].clear();
+    s.data[Section::HoldDwell as usize].clear();
+    s.numbers::<T>(Section::HoldMargin, holds.iter().map(|h| h.margin.as_ref().map_or(0.0, to_f64)));
+    s.words(Section::HoldDwell, holds.iter().map(|h| h.dwell.unwrap_or(0)));
+    s.words(Section::Failures, net.failures.iter().flat_map(|&(v, st)| [v as u32, st as u32]));
 }
 
 /// The MCDM evidence of external evidence `code` (the inverse of `decide::evidence_code`).

@@ -1,7 +1,7 @@
 //! How `sortie run` shows a slice: one text line, an `--explain` block, a JSON object or a
 //! CSV row. All four read the same `Step`; none computes anything the engine did not.
 
-use crate::step_json::{AlternativeJson, Entries, Fallback, Level, Marginals, Pairs, StepJson};
+use crate::step_json::{AlternativeJson, Entries, Fallback, Level, Marginals, Pairs, StepJson, Waiting};
 use anyhow::Result;
 use sortie::decide::{Alternative, assignment, describe};
 use sortie::engine::Step;
@@ -63,10 +63,31 @@ impl<'m> Report<'m> {
         }
     }
 
+    /// The proposal hysteresis or dwell held back this slice, with what it had and needed.
+    fn waiting(&self, step: &Step<'_>) -> Option<Waiting<'_>> {
+        let (p, h) = (step.choice.waiting?, step.held.scenario?);
+        let hold = self.model.hold_of(p as usize);
+        let margin = hold.margin.as_ref().map(sortie::model::num::to_f64).filter(|m| *m > 0.0);
+        let dwell = hold.dwell.filter(|&d| d > 1);
+        let lead = step.posterior.get(p as usize)? - step.posterior.get(h as usize)?;
+        let streak = if step.held.challenger == Some(p) { step.held.streak } else { 0 };
+        Some(Waiting { scenario: self.name(Some(p)), held: self.name(Some(h)), lead, margin, streak, dwell })
+    }
+
     fn notes(&self, step: &Step<'_>, fallback: Option<&str>) -> Vec<String> {
         let mut notes = Vec::new();
         if let Some(rule) = step.choice.rule {
             notes.push(format!("rule: {}", sortie::decide::describe_rule(&self.model.dbn, rule)));
+        }
+        if let Some(w) = self.waiting(step) {
+            let mut why = vec![format!("lead {:.4}", w.lead)];
+            if let Some(m) = w.margin {
+                why.push(format!("needs {m}"));
+            }
+            if let Some(d) = w.dwell {
+                why.push(format!("{} of {d} slices", w.streak));
+            }
+            notes.push(format!("held: {} waits behind {} ({})", w.scenario, w.held, why.join(", ")));
         }
         if let Some(reason) = step.fail_safe {
             notes.push(format!("FAIL-SAFE: {reason}"));
@@ -110,6 +131,8 @@ impl<'m> Report<'m> {
     pub fn explain(&self, out: &mut impl Write, step: &Step<'_>, fallback: Option<&str>) -> Result<()> {
         let how = if step.choice.rule.is_some() {
             "by rule"
+        } else if step.choice.waiting.is_some() {
+            "held"
         } else if step.fail_safe.is_some() {
             "fail-safe"
         } else if step.choice.fallback_from.is_some() {
@@ -240,6 +263,7 @@ impl<'m> Report<'m> {
                 (Some(from), Some(reason)) => Some(Fallback { from: self.name(Some(from)), reason }),
                 _ => None,
             },
+            waiting: self.waiting(step),
             marginals,
         }
     }
@@ -263,7 +287,7 @@ impl<'m> Report<'m> {
         if let Some(r) = step.fail_safe {
             write!(out, "{r:?}")?;
         }
-        writeln!(out)?;
+        writeln!(out, ",{}", self.name(step.choice.waiting).trim_start_matches('-'))?;
         Ok(())
     }
 
@@ -277,7 +301,7 @@ impl<'m> Report<'m> {
                 let tasks: Vec<String> = self.model.tasks.iter().map(|t| format!("place_{}", t.name)).collect();
                 writeln!(
                     out,
-                    "t,decision,log_likelihood,{},{},{},fallback_from,fail_safe",
+                    "t,decision,log_likelihood,{},{},{},fallback_from,fail_safe,waiting",
                     p.join(","),
                     n.join(","),
                     tasks.join(",")

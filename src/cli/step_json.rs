@@ -85,6 +85,20 @@ pub struct Fallback<'a> {
     pub reason: &'a str,
 }
 
+/// `"waiting": {"scenario", "held", "lead", "margin", "streak", "dwell"}`: the proposal
+/// hysteresis or dwell held back.
+#[derive(Serialize)]
+pub struct Waiting<'a> {
+    pub scenario: &'a str,
+    pub held: &'a str,
+    pub lead: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub margin: Option<f64>,
+    pub streak: u32,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub dwell: Option<u32>,
+}
+
 /// One slice, in the documented key order.
 #[derive(Serialize)]
 pub struct StepJson<'a> {
@@ -108,6 +122,8 @@ pub struct StepJson<'a> {
     pub fail_safe: Option<String>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub fallback: Option<Fallback<'a>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub waiting: Option<Waiting<'a>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub marginals: Option<Marginals<'a>>,
 }

@@ -32,7 +32,7 @@
 //! failure indices, the placement table, the names. Every error carries the byte offset of
 //! what was wrong. After it, nothing a `step` reads can be out of range.
 
-use super::decide::Thresholds;
+use super::decide::{Holds, Thresholds};
 use super::filter::{PlanRef, Prediction};
 use super::mission::{Mission, Placement, Scenarios};
 use super::{ABSENT, Node, Real};
@@ -41,7 +41,7 @@ use bytemuck::AnyBitPattern;
 /// The bundle's first bytes.
 pub const MAGIC: &[u8; 8] = b"SRTMISN\0";
 /// The layout version this reader accepts.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 /// Bytes before the directory.
 pub const HEADER: usize = 64;
 /// The largest bundle (offsets are u32).
@@ -79,6 +79,12 @@ pub enum Section {
     ThresholdState,
     /// Per threshold rule, its threshold (`T`).
     ThresholdAt,
+    /// Per threshold rule, 1 when it is `immediate` (u32).
+    ThresholdImmediate,
+    /// Per scenario, the hysteresis margin it needs (`T`; 0: none).
+    HoldMargin,
+    /// Per scenario, the dwell it needs in slices (u32; 0 or 1: none).
+    HoldDwell,
     /// Declared failures ([u32; 2]: variable, state).
     Failures,
     /// MCDM externals ([u32; 2]: MCDM variable, states).
@@ -96,7 +102,7 @@ pub enum Section {
 }
 
 /// Number of sections.
-pub const N_SECTIONS: usize = 21;
+pub const N_SECTIONS: usize = 24;
 
 const SECTION_NAMES: [&str; N_SECTIONS] = [
     "scalars",
@@ -113,6 +119,9 @@ const SECTION_NAMES: [&str; N_SECTIONS] = [
     "priority",
     "threshold states",
     "thresholds",
+    "immediate rules",
+    "hysteresis margins",
+    "dwells",
     "failures",
     "externals",
     "alternative bases",
@@ -604,6 +613,11 @@ impl<'a, T: Real + AnyBitPattern> Bundle<'a, T> {
         indices(ts_off, state, n_states, false, Section::ThresholdState)?;
         let (ta_off, at_least) = r.exact::<T>(Section::ThresholdAt, state.len())?;
         probabilities(ta_off, at_least, Section::ThresholdAt)?;
+        let (im_off, immediate) = r.exact::<u32>(Section::ThresholdImmediate, state.len())?;
+        indices(im_off, immediate, 2, false, Section::ThresholdImmediate)?;
+        let (hm_off, margin) = r.exact::<T>(Section::HoldMargin, n_states)?;
+        probabilities(hm_off, margin, Section::HoldMargin)?;
+        let (_, dwell) = r.exact::<u32>(Section::HoldDwell, n_states)?;
         let (f_off, failures) = r.array::<[u32; 2]>(Section::Failures)?;
         for (k, &[v, s]) in failures.iter().enumerate() {
             if v as usize >= n_vars || s as usize >= card(v as usize) {
@@ -619,10 +633,11 @@ impl<'a, T: Real + AnyBitPattern> Bundle<'a, T> {
         Ok(Scenarios {
             var,
             priority,
-            thresholds: Thresholds { state, at_least },
+            thresholds: Thresholds { state, at_least, immediate },
             failures,
             emergency: sc(Scalar::Emergency),
             fallback: sc(Scalar::Fallback),
+            holds: Holds { margin, dwell },
             placement,
         })
     }
@@ -805,6 +820,9 @@ pub const SECTIONS: [Section; N_SECTIONS] = [
     Section::Priority,
     Section::ThresholdState,
     Section::ThresholdAt,
+    Section::ThresholdImmediate,
+    Section::HoldMargin,
+    Section::HoldDwell,
     Section::Failures,
     Section::Externals,
     Section::AltBase,

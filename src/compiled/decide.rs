@@ -43,6 +43,11 @@ pub trait Rules<T> {
     fn count(&self) -> usize;
     /// Rule `k` (`k < count()`): the state it chooses and its threshold.
     fn rule(&self, k: usize) -> Option<(u16, &T)>;
+    /// Rule `k` is `immediate`: its scenario is flown past hysteresis and dwell.
+    fn immediate(&self, k: usize) -> bool {
+        let _ = k;
+        false
+    }
 }
 
 impl<T> Rules<T> for [(u16, T)] {
@@ -61,6 +66,8 @@ pub struct Thresholds<'a, T> {
     pub state: &'a [u32],
     /// Per rule, the posterior it needs.
     pub at_least: &'a [T],
+    /// Per rule, 1 when it is `immediate` (empty: none is).
+    pub immediate: &'a [u32],
 }
 
 impl<T> Rules<T> for Thresholds<'_, T> {
@@ -69,6 +76,9 @@ impl<T> Rules<T> for Thresholds<'_, T> {
     }
     fn rule(&self, k: usize) -> Option<(u16, &T)> {
         Some((u16::try_from(*self.state.get(k)?).ok()?, self.at_least.get(k)?))
+    }
+    fn immediate(&self, k: usize) -> bool {
+        self.immediate.get(k).is_some_and(|&i| i != 0)
     }
 }
 
@@ -157,6 +167,136 @@ pub fn network_decision<T: PartialOrd, R: Rules<T> + ?Sized>(
     })
 }
 
+/// What the decision carries from one slice to the next (`hysteresis` and `dwell`): the
+/// scenario decided last and the challenger waiting to replace it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Held {
+    /// The scenario the last slice decided, before any fallback (`None` before slice 0).
+    pub scenario: Option<u16>,
+    /// The scenario that led the held one by its margin in each of the last `streak` slices.
+    pub challenger: Option<u16>,
+    /// Slices in a row the challenger has led (0 without a challenger).
+    pub streak: u32,
+}
+
+/// Per scenario, what it needs to replace the held one: a lead in posterior (`margin`; 0:
+/// none) and a number of slices in a row with that lead (`dwell`; 0 or 1: none). Indexed by
+/// scenario; empty tables hold nothing.
+#[derive(Clone, Copy, Debug)]
+pub struct Holds<'a, T> {
+    /// Per scenario, the lead it needs.
+    pub margin: &'a [T],
+    /// Per scenario, the slices in a row.
+    pub dwell: &'a [u32],
+}
+
+impl<T> Default for Holds<'_, T> {
+    fn default() -> Self {
+        Holds { margin: &[], dwell: &[] }
+    }
+}
+
+/// The arithmetic the hold rules need: whether a margin is positive, and a sum, exact in
+/// fixed point and in rationals (`a >= b + m` rather than `a - b >= m`: no sign needed).
+pub trait Lead: PartialOrd + Clone {
+    /// Above zero.
+    fn positive(&self) -> bool;
+    /// `self + other`.
+    fn plus(&self, other: &Self) -> Self;
+}
+
+impl<T: super::Num + PartialOrd> Lead for T {
+    fn positive(&self) -> bool {
+        *self > T::zero()
+    }
+    fn plus(&self, other: &Self) -> Self {
+        self.add(*other)
+    }
+}
+
+impl<T: Lead> Holds<'_, T> {
+    /// Scenario `s`'s margin (if positive) and dwell (if above one slice).
+    fn of(&self, s: u16) -> (Option<&T>, u32) {
+        let margin = self.margin.get(s as usize).filter(|m| m.positive());
+        (margin, self.dwell.get(s as usize).copied().unwrap_or(0))
+    }
+
+    /// Whether any scenario waits.
+    pub fn any(&self) -> bool {
+        (0..self.margin.len().max(self.dwell.len())).any(|s| {
+            let (m, d) = self.of(s as u16);
+            m.is_some() || d > 1
+        })
+    }
+
+    /// Hysteresis and dwell. `proposed` is the slice's decision before them; `bypass` says
+    /// the rule that chose it is never held (the failure rule, the fail-safe, an `immediate`
+    /// threshold), and neither is the `emergency` scenario. A challenger replaces the held
+    /// scenario when its posterior has led the held one's by its margin in each of its last
+    /// `dwell` slices. Returns the scenario decided and, when the held one stays, the
+    /// proposal it held back (`held.challenger` is set when that one leads); updates `held`.
+    pub fn apply(
+        &self,
+        held: &mut Held,
+        proposed: Option<u16>,
+        bypass: bool,
+        emergency: Option<u16>,
+        posterior: &[T],
+    ) -> (Option<u16>, Option<u16>) {
+        let Some(p) = proposed else { return (None, None) };
+        let (margin, dwell) = self.of(p);
+        let current = held.scenario.filter(|&h| (h as usize) < posterior.len() && (p as usize) < posterior.len());
+        let Some(h) =
+            current.filter(|&h| !(bypass || h == p || Some(p) == emergency || (margin.is_none() && dwell <= 1)))
+        else {
+            *held = Held { scenario: Some(p), challenger: None, streak: 0 };
+            return (Some(p), None);
+        };
+        let leads = margin.is_none_or(|m| posterior[p as usize] >= posterior[h as usize].plus(m));
+        if !leads {
+            *held = Held { scenario: Some(h), challenger: None, streak: 0 };
+            return (Some(h), Some(p));
+        }
+        let streak = if held.challenger == Some(p) { held.streak.saturating_add(1) } else { 1 };
+        if streak >= dwell {
+            *held = Held { scenario: Some(p), challenger: None, streak: 0 };
+            return (Some(p), None);
+        }
+        *held = Held { scenario: Some(h), challenger: Some(p), streak };
+        (Some(h), Some(p))
+    }
+}
+
+/// The scenario decision after hysteresis and dwell: `decided` is `decide_scenario`'s. A
+/// slice that failed safe proposes the emergency scenario. The failure rule, the fail-safe,
+/// `immediate` threshold rules and the emergency scenario pass at once; any other proposal
+/// waits as `Holds::apply` says, and while it waits the held scenario is decided with no
+/// rule. Returns the decision, its rule, and the challenger that waits.
+pub fn hold_scenario<T: Lead, R: Rules<T> + ?Sized>(
+    (chosen, rule): (Option<u16>, Option<Rule>),
+    fail_safe: bool,
+    emergency: Option<u16>,
+    rules: &R,
+    holds: &Holds<'_, T>,
+    held: &mut Held,
+    posterior: &[T],
+) -> ((Option<u16>, Option<Rule>), Option<u16>) {
+    let (chosen, rule) = match rule {
+        None | Some(Rule::Threshold(_)) if fail_safe => (emergency, None),
+        _ => (chosen, rule),
+    };
+    let bypass = fail_safe
+        || match rule {
+            Some(Rule::Failure(_)) => true,
+            Some(Rule::Threshold(k)) => rules.immediate(k),
+            None => false,
+        };
+    match holds.apply(held, chosen, bypass, emergency, posterior) {
+        (s, None) => ((s, rule), None),
+        (s, waiting) => ((s, None), waiting),
+    }
+}
+
 /// One slice's decision. Plain data, so deciding allocates nothing.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Choice {
@@ -164,6 +304,9 @@ pub struct Choice {
     pub scenario: Option<u16>,
     /// The rule that chose it, if one fired.
     pub rule: Option<Rule>,
+    /// The scenario the rules or the argmax chose but hysteresis or dwell held back: the
+    /// held scenario is flown instead (`Held` says how long the challenger has led).
+    pub waiting: Option<u16>,
     /// The scenario the posterior (or a rule) chose, when it had no eligible placement and
     /// `scenario` is the fallback instead.
     pub fallback_from: Option<u16>,
@@ -187,14 +330,14 @@ pub fn fly(
         _ => (chosen, rule),
     };
     let Some(s) = chosen else {
-        return Choice { scenario: None, rule, fallback_from: None, placement: None };
+        return Choice { scenario: None, rule, fallback_from: None, placement: None, waiting: None };
     };
     if let Some(k) = place(s) {
-        return Choice { scenario: Some(s), rule, fallback_from: None, placement: Some(k) };
+        return Choice { scenario: Some(s), rule, fallback_from: None, placement: Some(k), waiting: None };
     }
     let to = fallback.filter(|&f| f != s);
     let placement = to.and_then(&mut place);
-    Choice { scenario: to.or(Some(s)), rule, fallback_from: Some(s), placement }
+    Choice { scenario: to.or(Some(s)), rule, fallback_from: Some(s), placement, waiting: None }
 }
 
 /// The code of the MCDM's external evidence: mixed radix over the externals

@@ -9,7 +9,7 @@
 //! evidence (`decide::evidence_code`), the best eligible alternative, so onboard the
 //! placement is one lookup. The host engine (`engine::Engine`) runs this same `step`.
 
-use super::decide::{Choice, Thresholds, decide_scenario, evidence_code, fly, rank};
+use super::decide::{Choice, Held, Holds, Thresholds, decide_scenario, evidence_code, fly, hold_scenario, rank};
 use super::filter::{Filter, Memory, PlanRef, Prediction, SliceSummary, StepError};
 use super::{ABSENT, EvalError, Real};
 
@@ -28,6 +28,8 @@ pub struct Scenarios<'a, T = f64> {
     pub emergency: u32,
     /// The scenario flown when the chosen one has no eligible placement, or `ABSENT`.
     pub fallback: u32,
+    /// Per scenario, the hysteresis margin and dwell it needs to replace the held one.
+    pub holds: Holds<'a, T>,
     /// The placement table, absent for a bare network (no tasks, no placements).
     pub placement: Option<Placement<'a>>,
 }
@@ -144,6 +146,8 @@ pub struct State {
     pub t: u64,
     /// ln P(e_0..t-1); -inf once a slice failed safe.
     pub log_likelihood: f64,
+    /// The held scenario and its challenger (hysteresis and dwell).
+    pub held: Held,
 }
 
 /// One slice's decision. Plain data; the posterior, prediction and ranking stay in the storage.
@@ -248,24 +252,28 @@ impl<'a, T: Real> Mission<'a, T> {
         fail_safe: bool,
     ) -> Decision<T> {
         let log_likelihood = if fail_safe { f64::NEG_INFINITY } else { summary.log_likelihood };
-        *state = State { t: summary.t + 1, log_likelihood };
+        let mut held = state.held;
         let (argmax, choice) = match self.scenarios {
             Some(sc) => {
                 let post = self.posterior(marginals);
                 let argmax = rank(post, sc.priority, ranking);
-                let decided = decide_scenario(evidence, sc.failures, opt(sc.emergency), post, &sc.thresholds, argmax);
+                let emergency = opt(sc.emergency);
+                let decided = decide_scenario(evidence, sc.failures, emergency, post, &sc.thresholds, argmax);
+                let (decided, waiting) =
+                    hold_scenario(decided, fail_safe, emergency, &sc.thresholds, &sc.holds, &mut held, post);
                 let choice = match sc.placement {
                     Some(p) => {
                         let code = evidence_code(p.externals, mcdm_evidence);
-                        fly(decided, fail_safe, opt(sc.emergency), opt(sc.fallback), |s| p.best(s, code))
+                        fly(decided, fail_safe, emergency, opt(sc.fallback), |s| p.best(s, code))
                     }
                     // A bare network: the decision is the argmax, nothing is placed.
                     None => Choice { scenario: decided.0, rule: decided.1, ..Choice::default() },
                 };
-                (argmax, choice)
+                (argmax, Choice { waiting, ..choice })
             }
             None => (None, Choice::default()),
         };
+        *state = State { t: summary.t + 1, log_likelihood, held };
         Decision { t: summary.t, p_evidence: summary.p_evidence, log_likelihood, argmax, choice, fail_safe }
     }
 

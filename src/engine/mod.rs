@@ -20,6 +20,7 @@ pub mod trace;
 
 use crate::bundle::{AlignedBytes, BuildError, OwnedStorage};
 use crate::compiled::bundle::{Bundle, BundleError};
+use crate::compiled::decide::Held;
 use crate::compiled::filter::StepError;
 use crate::compiled::mission::{Decision, Mission, State};
 use crate::decide::{Alternative, Choice, Decider};
@@ -98,6 +99,8 @@ pub struct Step<'e> {
     pub alternatives: &'e [Alternative],
     /// Set when the slice did not follow its evidence.
     pub fail_safe: Option<FailSafe>,
+    /// The decision state after the slice: the held scenario and its challenger.
+    pub held: Held,
 }
 
 impl Step<'_> {
@@ -294,6 +297,7 @@ impl Engine {
             choice: d.choice,
             alternatives,
             fail_safe: d.fail_safe.then_some(FailSafe::ImpossibleEvidence),
+            held: self.state.held,
         }
     }
 }

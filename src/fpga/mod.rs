@@ -44,6 +44,8 @@ pub enum GenerateError {
         /// The evaluations it would take.
         work: u64,
     },
+    /// The spec declares hysteresis or dwell, whose decision state the core does not carry.
+    DecisionState,
 }
 
 impl std::fmt::Display for GenerateError {
@@ -54,6 +56,11 @@ impl std::fmt::Display for GenerateError {
                 f,
                 "the plans are too large for a fixed-point core: sizing its words takes {work} node evaluations (the limit is {})",
                 crate::compile::range::MAX_WORK
+            ),
+            GenerateError::DecisionState => write!(
+                f,
+                "the spec declares `hysteresis` or `dwell`, and the fixed-point core does not carry the decision state yet; \
+                 the Rust core (`build`, the C API) does"
             ),
         }
     }
@@ -75,6 +82,9 @@ pub fn generate(
     lanes: usize,
     command: &str,
 ) -> Result<Option<Generated>, GenerateError> {
+    if model.holds_anything() {
+        return Err(GenerateError::DecisionState);
+    }
     struct Gen<'a>(&'a Model, usize, &'a str);
     impl AtFracBits for Gen<'_> {
         type Out = Result<Generated, GenerateError>;

@@ -339,8 +339,19 @@ fn dbn_properties(
                 dbn.thresholds.iter().map(|t| format!("{} {}", var.states[t.state], show(&t.at_least))).collect();
             props.push(("sortie_threshold", ts.join(" ")));
         }
+        let immediate: Vec<String> =
+            (0..dbn.thresholds.len()).filter(|&k| dbn.thresholds[k].immediate).map(|k| k.to_string()).collect();
+        if !immediate.is_empty() {
+            props.push(("sortie_immediate", immediate.join(" ")));
+        }
         if let Some(s) = dbn.fallback {
             props.push(("sortie_fallback", var.states[s].clone()));
+        }
+        if let Some(m) = &dbn.hold.margin {
+            props.push(("sortie_hysteresis", show(m)));
+        }
+        if let Some(d) = dbn.hold.dwell {
+            props.push(("sortie_dwell", d.to_string()));
         }
     }
     props

@@ -644,16 +644,33 @@ impl<'a, 'i> Builder<'_, 'a, 'i> {
         }
         let ts: Vec<&str> =
             n.props.get("sortie_threshold").map(|t| t.split_ascii_whitespace().collect()).unwrap_or_default();
-        for c in ts.chunks(2) {
+        let immediate: Vec<&str> =
+            n.props.get("sortie_immediate").map(|t| t.split_ascii_whitespace().collect()).unwrap_or_default();
+        if let Some(k) = immediate.iter().find(|k| k.parse::<usize>().map_or(true, |k| 2 * k >= ts.len())) {
+            return err(
+                codes::X0009,
+                n.elem,
+                format!("`sortie_immediate` `{k}` is not a threshold rule's index"),
+                "here",
+            );
+        }
+        for (k, c) in ts.chunks(2).enumerate() {
             let [s, p] = c else { return err(codes::X0009, n.elem, "`sortie_threshold` is STATE P ...", "here") };
             out.push(Decl::Threshold(ThresholdDecl {
                 state: ident(&self.prop_state(n, s)?),
                 at_least: number(p, n.elem)?,
+                immediate: immediate.contains(&k.to_string().as_str()).then(Span::default),
                 span: Span::default(),
             }));
         }
         if let Some(s) = n.props.get("sortie_fallback") {
             out.push(Decl::Fallback(ident(&self.prop_state(n, s)?), Span::default()));
+        }
+        if let Some(m) = n.props.get("sortie_hysteresis") {
+            out.push(Decl::Hysteresis(number(m, n.elem)?, Span::default()));
+        }
+        if let Some(d) = n.props.get("sortie_dwell") {
+            out.push(Decl::Dwell(number(d, n.elem)?, Span::default()));
         }
         Ok(())
     }

@@ -155,6 +155,8 @@ impl Range {
     }
 }
 
+/// The longest `dwell`, in slices.
+pub const MAX_DWELL: u64 = 10_000;
 /// The longest horizon a bounded check explores.
 pub const MAX_HORIZON: u64 = 10_000;
 /// The most CPU cores (the scheduler keeps one load per core).
@@ -247,6 +249,21 @@ impl Cx {
             );
         }
         v
+    }
+
+    /// `hysteresis P` (a probability) and `dwell N` (1 to `MAX_DWELL` slices), as declared
+    /// in the network or in a scenario.
+    pub(super) fn hold(&mut self, margin: Option<&ast::Number>, dwell: Option<&ast::Number>) -> Hold {
+        let margin = margin.and_then(|n| {
+            let q = self.number(n)?;
+            self.in_range(&q, Range::Count(0, 1), "`hysteresis` (a lead in posterior)", n.span).then_some(q)
+        });
+        let dwell = dwell.and_then(|n| {
+            let d = self.whole(n, "`dwell`")?;
+            self.in_range(&Q::from_integer(d.into()), Range::Count(1, MAX_DWELL), "`dwell` (slices)", n.span)
+                .then_some(d as u32)
+        });
+        Hold { margin, dwell }
     }
 
     fn model(&mut self, ast: &ast::Ast) -> Option<Model> {
@@ -809,16 +826,37 @@ impl Cx {
             if let Some(sp) = s.emergency {
                 emergencies.push(sp);
             }
+            let hold = self.scenario_hold(s, out.len());
             out.push(Scenario {
                 id: s.id.name.clone(),
                 title: s.title.as_ref().map(|t| t.value.clone()),
                 runs,
                 priority: u32::try_from(priority).unwrap_or(u32::MAX),
                 emergency: s.emergency.is_some(),
+                hold,
             });
         }
         self.check_emergencies(items, &emergencies);
         out
+    }
+
+    /// A scenario's own `hysteresis` and `dwell`. The emergency scenario has none: the
+    /// emergency is never delayed.
+    fn scenario_hold(&mut self, s: &ast::Scenario, k: usize) -> Hold {
+        let clauses = [s.hysteresis.as_ref(), s.dwell.as_ref()];
+        if let (Some(_), Some(n)) = (s.emergency, clauses.iter().flatten().next()) {
+            self.error(
+                codes::E0172,
+                format!("the emergency scenario `{}` cannot wait: it is flown the slice it is decided", s.id.name),
+                n.span,
+                "hysteresis or dwell on the emergency scenario",
+            );
+            return Hold::default();
+        }
+        if let Some(n) = clauses.iter().flatten().next() {
+            self.spans.0.insert(Site::ScenarioHold(k), n.span);
+        }
+        self.hold(s.hysteresis.as_ref(), s.dwell.as_ref())
     }
 
     /// A scenario's task runs: known tasks on known cameras, each once, pinned where the

@@ -85,6 +85,10 @@ impl Cx {
                 Decl::Failure(f) => self.failure(net, f, &mut network),
                 Decl::Threshold(t) => self.threshold(net, t, &mut network),
                 Decl::Fallback(s, span) => self.fallback(net, s, *span, &mut network),
+                Decl::Hysteresis(p, span) => {
+                    self.network_hold(net, Site::Hysteresis, (Some(p), None), *span, &mut network)
+                }
+                Decl::Dwell(n, span) => self.network_hold(net, Site::Dwell, (None, Some(n)), *span, &mut network),
                 _ => {}
             }
         }
@@ -924,7 +928,45 @@ impl Cx {
             return;
         }
         self.spans.0.insert(Site::Threshold(network.thresholds.len()), t.span);
-        network.thresholds.push(Threshold { state, at_least });
+        network.thresholds.push(Threshold { state, at_least, immediate: t.immediate.is_some() });
+    }
+
+    /// The network's `hysteresis` or `dwell`: once, in the DBN, which has a decision variable.
+    fn network_hold(
+        &mut self,
+        net: NetId,
+        site: Site,
+        (margin, dwell): (Option<&ast::Number>, Option<&ast::Number>),
+        span: Span,
+        network: &mut Network,
+    ) {
+        let what = if site == Site::Dwell { "dwell" } else { "hysteresis" };
+        if net == NetId::Mcdm {
+            self.error(
+                codes::E0153,
+                format!("`{what}` is declared in the `network` block"),
+                span,
+                "not allowed in `mcdm`",
+            );
+            return;
+        }
+        if network.decision().is_none() {
+            self.error(
+                codes::E0154,
+                format!("`{what}` needs the network's `decision` variable"),
+                span,
+                "no decision variable",
+            );
+            return;
+        }
+        if self.spans.0.contains_key(&site) {
+            self.error(codes::E0156, format!("a second `{what}`"), span, "duplicate");
+            return;
+        }
+        self.spans.0.insert(site, span);
+        let Hold { margin, dwell } = self.hold(margin, dwell);
+        network.hold.margin = margin.or(network.hold.margin.take());
+        network.hold.dwell = dwell.or(network.hold.dwell);
     }
 
     fn fallback(&mut self, net: NetId, state: &ast::Ident, span: Span, network: &mut Network) {

@@ -82,6 +82,24 @@ pub struct CoreSynthesis {
 }
 
 impl Model {
+    /// Whether some scenario waits (`Hold::holds`): the decision carries state.
+    pub fn holds_anything(&self) -> bool {
+        self.dbn.decision().is_some_and(|d| (0..self.dbn.vars[d].states.len()).any(|s| self.hold_of(s).holds()))
+    }
+
+    /// What scenario `state` (a state of the decision variable) needs to replace the held
+    /// one: its own `hysteresis`/`dwell`, else the network's. The emergency scenario needs
+    /// nothing: it is never delayed.
+    pub fn hold_of(&self, state: usize) -> Hold {
+        let Some(d) = self.dbn.decision() else { return Hold::default() };
+        let name = self.dbn.vars[d].states.get(state);
+        match self.scenarios.iter().find(|s| Some(&s.id) == name) {
+            Some(s) if s.emergency => Hold::default(),
+            Some(s) => s.hold.or(&self.dbn.hold),
+            None => self.dbn.hold.clone(),
+        }
+    }
+
     /// What `r` names, as the spec writes a `reads`: `motion_detection(front)`, `health_monitor`.
     pub fn reads_name(&self, r: &Reads) -> String {
         match r {
@@ -380,6 +398,30 @@ pub struct Scenario {
     pub priority: u32,
     /// The emergency landing.
     pub emergency: bool,
+    /// Its own `hysteresis` and `dwell`, over the network's.
+    pub hold: Hold,
+}
+
+/// What a scenario needs to replace the held one (`hysteresis P`, `dwell N`): declared in
+/// the `network` block for every scenario, or in a scenario for itself.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Hold {
+    /// The lead its posterior needs over the held scenario's, in [0, 1].
+    pub margin: Option<Q>,
+    /// The slices in a row it must have that lead, at least 1.
+    pub dwell: Option<u32>,
+}
+
+impl Hold {
+    /// `self`, with `base`'s values where `self` declares none.
+    pub fn or(&self, base: &Hold) -> Hold {
+        Hold { margin: self.margin.clone().or(base.margin.clone()), dwell: self.dwell.or(base.dwell) }
+    }
+
+    /// Whether it holds anything back (a positive margin or a dwell above one slice).
+    pub fn holds(&self) -> bool {
+        self.margin.as_ref().is_some_and(num_traits::Signed::is_positive) || self.dwell.is_some_and(|d| d > 1)
+    }
 }
 
 /// Which network a variable belongs to.
@@ -624,6 +666,8 @@ pub struct Network {
     /// The decision variable's state flown when no placement of the chosen scenario is
     /// feasible (`None`: the emergency scenario).
     pub fallback: Option<usize>,
+    /// `hysteresis` and `dwell` for every scenario (a scenario's own override them).
+    pub hold: Hold,
 }
 
 /// `threshold STATE >= P`.
@@ -633,6 +677,8 @@ pub struct Threshold {
     pub state: usize,
     /// The posterior at which it is decided, in [0, 1].
     pub at_least: Q,
+    /// `immediate`: flown at once, past hysteresis and dwell.
+    pub immediate: bool,
 }
 
 impl Network {
@@ -777,6 +823,12 @@ pub enum Site {
     Threshold(usize),
     /// The fallback declaration.
     Fallback,
+    /// The network's `hysteresis` declaration.
+    Hysteresis,
+    /// The network's `dwell` declaration.
+    Dwell,
+    /// A scenario's own `hysteresis` or `dwell` (by scenario index).
+    ScenarioHold(usize),
 }
 
 /// Spans of model parts, so obligations can point at spec lines.

@@ -132,6 +132,8 @@ fn scenario(model: &Model, s: &super::Scenario) -> crate::spec::ast::Scenario {
                 })
             })
             .collect(),
+        hysteresis: s.hold.margin.as_ref().map(num),
+        dwell: s.hold.dwell.map(|d| num(&count(d.into()))),
         span: Span::default(),
     }
 }
@@ -224,11 +226,18 @@ pub fn raise_network(net: &Network, reads: &dyn Fn(&Reads) -> Run) -> NetBlock {
         decls.push(Decl::Threshold(ThresholdDecl {
             state: state_name(t.state),
             at_least: Number { text: show(&t.at_least), span: Span::default() },
+            immediate: t.immediate.then(Span::default),
             span: Span::default(),
         }));
     }
     if let Some(s) = net.fallback {
         decls.push(Decl::Fallback(state_name(s), Span::default()));
+    }
+    if let Some(m) = &net.hold.margin {
+        decls.push(Decl::Hysteresis(num(m), Span::default()));
+    }
+    if let Some(d) = net.hold.dwell {
+        decls.push(Decl::Dwell(num(&count(d.into())), Span::default()));
     }
     NetBlock { decls, span: Span::default() }
 }

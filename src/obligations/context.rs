@@ -8,7 +8,7 @@
 //! more "vertex" with no belief at all (`Vertex::Initial`).
 
 use crate::compile::{Plan, SliceKind, compile};
-use crate::compiled::decide::network_decision;
+use crate::compiled::decide::{Held, Holds, Lead, first_rule, network_decision, observed_failure};
 use crate::compiled::{Inputs, Node, Num, backward, forward};
 use crate::model::num::to_f64;
 use crate::model::{Model, Network, Q};
@@ -109,6 +109,33 @@ pub struct Cx<'m> {
     pub failures: Vec<(usize, u16)>,
     /// Interface states that can carry mass at some slice t >= 0.
     pub support: Vec<u32>,
+    /// Per decision state, the hysteresis margin and dwell it needs (`Model::hold_of`),
+    /// f64 and exact; per threshold rule, 1 when `immediate`.
+    pub holds: HoldTables,
+}
+
+/// The hold rules as the core reads them, in f64 and in exact rationals.
+#[derive(Clone, Debug, Default)]
+pub struct HoldTables {
+    /// Per decision state, its margin.
+    pub margin: Vec<f64>,
+    /// Per decision state, its margin, exact.
+    pub margin_q: Vec<Q>,
+    /// Per decision state, its dwell.
+    pub dwell: Vec<u32>,
+    /// Per threshold rule, 1 when `immediate`.
+    pub immediate: Vec<u32>,
+    /// Some scenario waits (a positive margin or a dwell above one slice).
+    pub any: bool,
+}
+
+impl Lead for Q {
+    fn positive(&self) -> bool {
+        num_traits::Signed::is_positive(self)
+    }
+    fn plus(&self, other: &Q) -> Q {
+        self + other
+    }
 }
 
 /// One evaluation: P(s, e) per decision state and P(e).
@@ -165,6 +192,14 @@ impl<'m> Cx<'m> {
         let emergency =
             states.iter().position(|s| scenario(s).is_some_and(|sc| sc.emergency)).ok_or(CxError::NoEmergency)?;
         let priority = states.iter().map(|s| scenario(s).map_or(u32::MAX, |sc| sc.priority)).collect();
+        let hold: Vec<_> = (0..states.len()).map(|s| model.hold_of(s)).collect();
+        let holds = HoldTables {
+            margin_q: hold.iter().map(|h| h.margin.clone().unwrap_or_else(Q::zero)).collect(),
+            margin: hold.iter().map(|h| h.margin.as_ref().map_or(0.0, to_f64)).collect(),
+            dwell: hold.iter().map(|h| h.dwell.unwrap_or(0)).collect(),
+            immediate: net.thresholds.iter().map(|t| u32::from(t.immediate)).collect(),
+            any: hold.iter().any(|h| h.holds()),
+        };
         let mut cx = Cx {
             model,
             net,
@@ -178,6 +213,7 @@ impl<'m> Cx<'m> {
             observed: net.observed(),
             failures: net.failures.iter().map(|&(v, s)| (v, s as u16)).collect(),
             support: Vec::new(),
+            holds,
         };
         cx.support = cx.reachable_support();
         Ok(cx)
@@ -334,6 +370,35 @@ impl<'m> Cx<'m> {
             return None;
         }
         Some(plan.outputs.iter().map(|&k| &values[k as usize] / total).collect())
+    }
+
+    /// The decision flown after hysteresis and dwell, from `held` (updated): `proposed` is
+    /// the slice's decision before them (failure rule included) at `posterior`, which
+    /// `rules` and `margin` are in (f64 or exact).
+    fn hold<T: Lead>(
+        &self,
+        held: &mut Held,
+        proposed: u16,
+        ev: &[Option<u16>],
+        posterior: &[T],
+        tables: (&[(u16, T)], &[T]),
+    ) -> u16 {
+        let (rules, margin) = tables;
+        let failure = observed_failure(ev, &self.failures[..]).is_some();
+        let fired = if failure { None } else { first_rule(posterior, rules) };
+        let bypass = failure || fired.is_some_and(|k| self.holds.immediate.get(k).is_some_and(|&i| i != 0));
+        let holds = Holds { margin, dwell: &self.holds.dwell };
+        holds.apply(held, Some(proposed), bypass, Some(self.emergency), posterior).0.unwrap_or(proposed)
+    }
+
+    /// `hold` in f64.
+    pub fn hold_f64(&self, held: &mut Held, proposed: u16, ev: &[Option<u16>], posterior: &[f64]) -> u16 {
+        self.hold(held, proposed, ev, posterior, (&self.thresholds, &self.holds.margin))
+    }
+
+    /// `hold` in exact rationals.
+    pub fn hold_exact(&self, held: &mut Held, proposed: u16, ev: &[Option<u16>], posterior: &[Q]) -> u16 {
+        self.hold(held, proposed, ev, posterior, (&self.thresholds_q, &self.holds.margin_q))
     }
 
     /// The network's decision (rules, then argmax with ties to priority) on an f64 joint.

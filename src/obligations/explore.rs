@@ -9,7 +9,9 @@
 //! arithmetic, its f64 decision had a wide margin instead; see `Cx::exact_ok`).
 
 use super::context::{Cx, Evidence, Joint, Verdict};
+use crate::compiled::decide::Held;
 use crate::model::Q;
+use num_traits::Zero;
 use std::collections::HashSet;
 
 /// Beliefs per level before the search becomes a beam.
@@ -30,6 +32,8 @@ pub struct Trace {
 struct Node {
     belief: Option<Vec<f64>>,
     trace: Vec<Evidence>,
+    /// The decision state after `trace` (hysteresis and dwell).
+    held: Held,
 }
 
 /// The search's state, for its report.
@@ -107,7 +111,7 @@ impl<'c, 'm> Explorer<'c, 'm> {
     /// and the empty evidence.
     pub fn find(&mut self, horizon: u32, last: &[Evidence], pred: impl Fn(u16) -> bool) -> Option<Trace> {
         let alphabet = transitions(self.cx);
-        let mut frontier = vec![Node { belief: None, trace: Vec::new() }];
+        let mut frontier = vec![Node { belief: None, trace: Vec::new(), held: Held::default() }];
         for depth in 0..horizon.max(1) {
             self.depth = depth;
             for node in &frontier {
@@ -132,12 +136,13 @@ impl<'c, 'm> Explorer<'c, 'm> {
         None
     }
 
-    /// For every decision state, a trace within `horizon` that decides it (failure rule
-    /// included), over `alphabet`; whether the search stayed exhaustive.
+    /// For every decision state, a trace within `horizon` that decides it (failure rule,
+    /// hysteresis and dwell included), over `alphabet`. A node is a belief and the decision
+    /// state it was reached with; equal nodes are merged.
     pub fn reach(&mut self, horizon: u32, alphabet: &[Evidence]) -> Vec<Option<Trace>> {
         let n = self.cx.n_states();
         let mut found: Vec<Option<Trace>> = vec![None; n];
-        let mut frontier = vec![Node { belief: None, trace: Vec::new() }];
+        let mut frontier = vec![Node { belief: None, trace: Vec::new(), held: Held::default() }];
         for depth in 0..horizon.max(1) {
             self.depth = depth;
             let mut next = Vec::new();
@@ -148,7 +153,10 @@ impl<'c, 'm> Explorer<'c, 'm> {
                 }
                 for ev in alphabet {
                     let (joint, nb) = self.step(node.belief.as_deref(), ev);
-                    if let Some(d) = self.decide(&node.trace, ev, &joint, true)
+                    let mut held = node.held;
+                    let flown =
+                        self.decide(&node.trace, ev, &joint, true).map(|d| self.flown(&mut held, d, ev, &joint));
+                    if let Some(d) = flown
                         && found[d as usize].is_none()
                     {
                         let trace = extended(&node.trace, ev);
@@ -156,10 +164,14 @@ impl<'c, 'm> Explorer<'c, 'm> {
                             found[d as usize] = Some(Trace { evidence: trace, decision: d });
                         }
                     }
-                    if let Some(nb) = nb
-                        && seen.insert(nb.iter().map(|x| x.to_bits()).collect::<Vec<_>>())
-                    {
-                        next.push(Node { belief: Some(nb), trace: extended(&node.trace, ev) });
+                    let Some(nb) = nb else { continue };
+                    if flown.is_none() && self.cx.holds.any {
+                        // The decision state past an undecided slice is unknown: not exhaustive.
+                        self.beam = true;
+                        continue;
+                    }
+                    if seen.insert((nb.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), held)) {
+                        next.push(Node { belief: Some(nb), trace: extended(&node.trace, ev), held });
                     }
                 }
             }
@@ -170,6 +182,14 @@ impl<'c, 'm> Explorer<'c, 'm> {
             frontier = self.cut(next, &wanted);
         }
         found
+    }
+
+    /// The decision flown after `proposed`, with hysteresis and dwell when the spec has them.
+    fn flown(&self, held: &mut Held, proposed: u16, ev: &[Option<u16>], joint: &Joint<f64>) -> u16 {
+        if !self.cx.holds.any {
+            return proposed;
+        }
+        self.cx.hold_f64(held, proposed, ev, &joint.posterior())
     }
 
     fn expand(&mut self, frontier: &[Node], alphabet: &[Evidence]) -> Vec<Node> {
@@ -186,7 +206,7 @@ impl<'c, 'm> Explorer<'c, 'm> {
                 {
                     let mut trace = node.trace.clone();
                     trace.push(ev.clone());
-                    next.push(Node { belief: Some(nb), trace });
+                    next.push(Node { belief: Some(nb), trace, held: node.held });
                 }
             }
         }
@@ -210,7 +230,9 @@ impl<'c, 'm> Explorer<'c, 'm> {
         let mut keep = vec![false; next.len()];
         for &s in wanted {
             let mut order: Vec<usize> = (0..next.len()).collect();
-            order.sort_by(|&a, &b| predicted[b][s as usize].total_cmp(&predicted[a][s as usize]).then(a.cmp(&b)));
+            // A node whose challenger is `s` is closer to deciding it than its prediction says.
+            let score = |k: usize| predicted[k][s as usize] + f64::from(u8::from(next[k].held.challenger == Some(s)));
+            order.sort_by(|&a, &b| score(b).total_cmp(&score(a)).then(a.cmp(&b)));
             for &k in order.iter().take(BEAM) {
                 keep[k] = true;
             }
@@ -245,9 +267,13 @@ fn replay_belief(cx: &Cx<'_>, prefix: &[Evidence]) -> Option<Option<Vec<Q>>> {
     Some(belief)
 }
 
-/// Replays `trace` in exact rationals; the decision at its last slice (failure rule first
-/// when `failure_rule`), `None` when some slice's evidence is impossible.
+/// Replays `trace` in exact rationals; the decision at its last slice (failure rule first,
+/// then hysteresis and dwell from slice 0, when `failure_rule`), `None` when some slice's
+/// evidence is impossible.
 pub fn replay_exact(cx: &Cx<'_>, trace: &[Evidence], failure_rule: bool) -> Option<u16> {
+    if failure_rule && cx.holds.any {
+        return replay_held(cx, trace);
+    }
     let (last, prefix) = trace.split_last()?;
     let belief = replay_belief(cx, prefix)?;
     let joint = cx.joint_exact(belief.as_deref(), last);
@@ -256,4 +282,19 @@ pub fn replay_exact(cx: &Cx<'_>, trace: &[Evidence], failure_rule: bool) -> Opti
         return Some(cx.emergency);
     }
     Some(d)
+}
+
+/// The flown decision at the last slice of `trace`, replayed exactly with the decision state.
+fn replay_held(cx: &Cx<'_>, trace: &[Evidence]) -> Option<u16> {
+    let (mut belief, mut held, mut flown) = (None::<Vec<Q>>, Held::default(), None);
+    for ev in trace {
+        let joint = cx.joint_exact(belief.as_deref(), ev);
+        let proposed = match super::evidence::observed_failure(cx, ev) {
+            Some(_) if !joint.total.is_zero() => cx.emergency,
+            _ => cx.decide_exact(&joint)?,
+        };
+        flown = Some(cx.hold_exact(&mut held, proposed, ev, &joint.posterior()));
+        belief = Some(cx.next_belief_exact(belief.as_deref(), ev)?);
+    }
+    flown
 }

@@ -1,5 +1,6 @@
 //! scenario_reachable: every scenario is the decision at some slice of some evidence trace
-//! within the mission's horizon (the failure rule included, placement fallback not).
+//! within the mission's horizon (the failure rule, hysteresis and dwell included,
+//! placement fallback not).
 //!
 //! Proved by a witness trace from belief exploration (replayed exactly). Refuted when the
 //! exploration stayed exhaustive up to the horizon without deciding the scenario, or
@@ -96,7 +97,9 @@ fn unreached(
 /// are a third of the search's time.
 fn witness_robustness(cx: &Cx<'_>, found: &[Option<super::explore::Trace>]) -> Vec<Option<super::Robustness>> {
     let with: Vec<usize> = (0..found.len()).filter(|&s| found[s].is_some()).collect();
-    if with.is_empty() {
+    // Under hysteresis or dwell a witness's decision rests on its whole trace's decision
+    // state, which the interval filter does not carry: no figure rather than a wrong one.
+    if with.is_empty() || cx.holds.any {
         return vec![None; found.len()];
     }
     let u = super::robust::Unfolded::new(cx);

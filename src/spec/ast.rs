@@ -159,6 +159,10 @@ pub struct Scenario {
     pub emergency: Option<Span>,
     /// `pin task=hw, ...`: the sites some of its tasks are held to.
     pub pins: Vec<Pin>,
+    /// `hysteresis P`: this scenario replaces the held one only when it beats it by P.
+    pub hysteresis: Option<Number>,
+    /// `dwell N`: this scenario replaces the held one only after N slices in a row.
+    pub dwell: Option<Number>,
     /// Where.
     pub span: Span,
 }
@@ -209,6 +213,11 @@ pub enum Decl {
     Threshold(ThresholdDecl),
     /// `fallback STATE`: the scenario flown when no placement is feasible.
     Fallback(Ident, Span),
+    /// `hysteresis P`: a scenario replaces the held one only when its posterior beats the
+    /// held one's by P.
+    Hysteresis(Number, Span),
+    /// `dwell N`: a scenario replaces the held one only after N slices in a row.
+    Dwell(Number, Span),
 }
 
 impl Decl {
@@ -218,7 +227,7 @@ impl Decl {
             Decl::Var(v) => v.span,
             Decl::Cpt(c) => c.span,
             Decl::Failure(f) => f.span,
-            Decl::Input(_, s) | Decl::Fallback(_, s) => *s,
+            Decl::Input(_, s) | Decl::Fallback(_, s) | Decl::Hysteresis(_, s) | Decl::Dwell(_, s) => *s,
             Decl::Threshold(t) => t.span,
         }
     }
@@ -370,6 +379,8 @@ pub struct ThresholdDecl {
     pub state: Ident,
     /// The posterior at which it is chosen.
     pub at_least: Number,
+    /// `immediate`: the rule's scenario is flown at once, past hysteresis and dwell.
+    pub immediate: Option<Span>,
     /// Where.
     pub span: Span,
 }

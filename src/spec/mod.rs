@@ -10,7 +10,7 @@ pub mod render;
 pub mod span;
 
 /// The version of the `.mission` language this parser reads (`spec/LANGUAGE.md`).
-pub const LANGUAGE_VERSION: u32 = 1;
+pub const LANGUAGE_VERSION: u32 = 2;
 
 pub use diag::{Diagnostic, Label, Severity};
 pub use parse::{Parsed, parse};

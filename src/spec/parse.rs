@@ -19,7 +19,7 @@ pub const ITEM_KEYWORDS: &[&str] =
 
 /// The clauses a `scenario` block accepts (`spec/LANGUAGE.md` documents each; `tests/docs.rs`
 /// checks the table lists them).
-pub const SCENARIO_CLAUSES: &[&str] = &["run", "priority", "emergency", "pin"];
+pub const SCENARIO_CLAUSES: &[&str] = &["run", "priority", "emergency", "pin", "hysteresis", "dwell"];
 
 /// The clauses a variable declaration accepts after its states, in this order.
 pub const VARIABLE_CLAUSES: &[&str] = &["reads", "above", "weight", "utility", "from"];
@@ -302,6 +302,8 @@ fn scenario(i: In<'_>) -> PResult<'_, Item> {
         priority: None,
         emergency: None,
         pins: Vec::new(),
+        hysteresis: None,
+        dwell: None,
         span: Span::default(),
     };
     loop {
@@ -332,6 +334,11 @@ fn scenario(i: In<'_>) -> PResult<'_, Item> {
             let (rest, id) = ident(i)?;
             sc.emergency = Some(id.span);
             i = rest;
+        } else if let Some(k @ ("hysteresis" | "dwell")) = clause {
+            let (rest, _) = ident(i)?;
+            let (rest, n) = cut(number(rest))?;
+            *(if k == "dwell" { &mut sc.dwell } else { &mut sc.hysteresis }) = Some(n);
+            i = rest;
         } else if clause == Some("pin") {
             let (mut rest, _) = ident(i)?;
             loop {
@@ -348,7 +355,10 @@ fn scenario(i: In<'_>) -> PResult<'_, Item> {
             }
             i = rest;
         } else {
-            return Err(expect_err(i, &["`run`", "`priority`", "`emergency`", "`pin`", "`}`"]));
+            return Err(expect_err(
+                i,
+                &["`run`", "`priority`", "`emergency`", "`pin`", "`hysteresis`", "`dwell`", "`}`"],
+            ));
         }
     }
 }
@@ -438,12 +448,27 @@ fn decl(i: In<'_>) -> PResult<'_, Decl> {
         let (i, _) = cut(sym('>', "`>=`")(i))?;
         let (i, _) = cut(sym('=', "`>=`")(i))?;
         let (i, at_least) = cut(number(i))?;
-        return Ok((i, Decl::Threshold(ThresholdDecl { state, at_least, span: Span::new(start, end_of(i)) })));
+        let (i, immediate) = if peek_kw(i, "immediate") {
+            let (i, kw) = ident(i)?;
+            (i, Some(kw.span))
+        } else {
+            (i, None)
+        };
+        let span = Span::new(start, end_of(i));
+        return Ok((i, Decl::Threshold(ThresholdDecl { state, at_least, immediate, span })));
     }
     if peek_kw(i, "fallback") {
         let (i, _) = ident(i)?;
         let (i, state) = cut(ident(i))?;
         return Ok((i, Decl::Fallback(state, Span::new(start, end_of(i)))));
+    }
+    for k in ["hysteresis", "dwell"] {
+        if peek_kw(i, k) {
+            let (i, _) = ident(i)?;
+            let (i, n) = cut(number(i))?;
+            let span = Span::new(start, end_of(i));
+            return Ok((i, if k == "dwell" { Decl::Dwell(n, span) } else { Decl::Hysteresis(n, span) }));
+        }
     }
     if peek_kw(i, "input") {
         let (i, _) = ident(i)?;
@@ -459,6 +484,8 @@ fn decl(i: In<'_>) -> PResult<'_, Decl> {
             "`failure`",
             "`threshold`",
             "`fallback`",
+            "`hysteresis`",
+            "`dwell`",
             "`input`",
             "a CPT (`VAR | PARENTS { .. }`)",
             "`}`",

@@ -162,6 +162,11 @@ impl Printer<'_> {
                     let span = first.span.to(s.pins[s.pins.len() - 1].span);
                     self.line(span, &format!("pin {}", pins.join(", ")));
                 }
+                for (k, n) in [("hysteresis", &s.hysteresis), ("dwell", &s.dwell)] {
+                    if let Some(n) = n {
+                        self.line(n.span, &format!("{k} {}", n.text));
+                    }
+                }
                 self.close(s.span);
             }
             Item::Network(n) => self.net("network", n),
@@ -202,7 +207,12 @@ impl Printer<'_> {
                 Decl::Var(v) => self.line(v.span, &var_text(v)),
                 Decl::Failure(f) => self.line(f.span, &format!("failure {} = {}", f.var.name, f.state.name)),
                 Decl::Input(v, span) => self.line(*span, &format!("input {}", v.name)),
-                Decl::Threshold(t) => self.line(t.span, &format!("threshold {} >= {}", t.state.name, t.at_least.text)),
+                Decl::Threshold(t) => {
+                    let immediate = if t.immediate.is_some() { " immediate" } else { "" };
+                    self.line(t.span, &format!("threshold {} >= {}{immediate}", t.state.name, t.at_least.text))
+                }
+                Decl::Hysteresis(p, span) => self.line(*span, &format!("hysteresis {}", p.text)),
+                Decl::Dwell(n, span) => self.line(*span, &format!("dwell {}", n.text)),
                 Decl::Fallback(v, span) => self.line(*span, &format!("fallback {}", v.name)),
                 Decl::Cpt(c) => self.cpt(c),
             }

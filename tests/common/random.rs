@@ -96,9 +96,17 @@ pub fn random_model(seed: u64) -> Model {
             },
             priority: 2 + k as u32,
             emergency: false,
+            hold: Default::default(),
         })
         .collect();
-    scenarios.push(Scenario { id: "Su".into(), title: None, runs: vec![], priority: 1, emergency: true });
+    scenarios.push(Scenario {
+        id: "Su".into(),
+        title: None,
+        runs: vec![],
+        priority: 1,
+        emergency: true,
+        hold: Default::default(),
+    });
     let signals = vec![Signal { name: "hm".into(), title: None }];
     // DBN: hidden/observed variables, then the decision.
     let n_vars = 2 + g.below(4) as usize;
@@ -166,10 +174,11 @@ pub fn random_model(seed: u64) -> Model {
         .map(|_| Threshold {
             state: g.below(n_scenarios as u64) as usize,
             at_least: Q::new(g.below(101).into(), 100.into()),
+            immediate: false,
         })
         .collect();
     let fallback = g.chance(50).then(|| g.below(n_scenarios as u64) as usize);
-    let dbn = Network { vars, cpt, initial, failures, thresholds, fallback };
+    let mut dbn = Network { vars, cpt, initial, failures, thresholds, fallback, hold: Default::default() };
     let slice = 1 + g.below(2000);
     // Two cameras either way, so a run's `CameraId(0 | 1)` names one.
     let cameras = if g.chance(30) {
@@ -185,11 +194,15 @@ pub fn random_model(seed: u64) -> Model {
     } else {
         Camera::paper_pair(&q(slice))
     };
+    let horizon = 1 + g.below(50) as u32;
+    // Hysteresis, dwell and immediate rules, drawn last so that the rest of a seed's model
+    // is what it was before they existed.
+    random_holds(&mut g, &mut dbn, &mut scenarios);
     Model {
         mission: Mission {
             name: "random".into(),
             slice_ms: q(slice),
-            horizon: 1 + g.below(50) as u32,
+            horizon,
             tolerance: g.chance(30).then(|| Q::new(1.into(), 1_000_000.into())),
             interface_limit: g.chance(30).then_some(1 << 16),
         },
@@ -208,6 +221,26 @@ pub fn random_model(seed: u64) -> Model {
         scenarios,
         dbn,
         mcdm: None,
+    }
+}
+
+/// Hysteresis and dwell for the network and some scenarios (never the emergency one), and
+/// `immediate` on some threshold rules.
+fn random_holds(g: &mut Gen, dbn: &mut model::Network, scenarios: &mut [model::Scenario]) {
+    let hold = |g: &mut Gen| sortie::model::Hold {
+        margin: g.chance(50).then(|| Q::new(g.below(51).into(), 100.into())),
+        dwell: g.chance(50).then(|| 1 + g.below(4) as u32),
+    };
+    if g.chance(30) {
+        dbn.hold = hold(g);
+    }
+    for sc in scenarios.iter_mut().filter(|s| !s.emergency) {
+        if g.chance(20) {
+            sc.hold = hold(g);
+        }
+    }
+    for t in &mut dbn.thresholds {
+        t.immediate = g.chance(50);
     }
 }
 

@@ -1,0 +1,227 @@
+//! Decisions over time: hysteresis and dwell hold the flown scenario against a chattering
+//! posterior, and never hold back the emergency. Through `sortie run` on the case study, the
+//! core's hold function against a restatement of LANGUAGE.md's rule, and `check`.
+
+mod common;
+
+use common::{scratch, sortie};
+use proptest::prelude::*;
+use serde_json::Value;
+use sortie::compiled::decide::{Held, Holds};
+
+const CASE_STUDY: &str = "spec/uav_case_study.mission";
+const HEADER: &str =
+    "t,front_motion,obstacle_region,ground_motion,target_match,track_ok,far_object,hm_alarm,front_camera";
+
+/// The case study with `line` added after `anchor` (the first line that starts with it).
+fn case_study_with(name: &str, anchor: &str, line: &str) -> String {
+    let src = std::fs::read_to_string(CASE_STUDY).unwrap();
+    let at = src.find(anchor).unwrap_or_else(|| panic!("no `{anchor}` in the case study"));
+    let end = at + src[at..].find('\n').unwrap() + 1;
+    let text = format!("{}{line}\n{}", &src[..end], &src[end..]);
+    scratch(name, &text).to_str().unwrap().to_string()
+}
+
+/// An obstacle that both front detectors see every other slice; `alarm_at` raises the HM alarm.
+fn chatter_trace(name: &str, slices: u64, alarm_at: Option<u64>) -> String {
+    let mut csv = format!("{HEADER}\n");
+    for t in 0..slices {
+        let seen = if t % 2 == 1 { "yes" } else { "no" };
+        let alarm = if Some(t) == alarm_at { "on" } else { "off" };
+        csv.push_str(&format!("{t},{seen},{seen},no,no,no,no,{alarm},ok\n"));
+    }
+    scratch(name, &csv).to_str().unwrap().to_string()
+}
+
+fn steps(spec: &str, trace: &str) -> Vec<Value> {
+    let o = sortie(&["run", spec, "--trace", trace, "--format", "json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    v["steps"].as_array().unwrap().clone()
+}
+
+fn decisions(steps: &[Value]) -> Vec<String> {
+    steps.iter().map(|s| s["decision"].as_str().unwrap().to_string()).collect()
+}
+
+fn switches(d: &[String]) -> usize {
+    d.windows(2).filter(|w| w[0] != w[1]).count()
+}
+
+#[test]
+fn the_case_study_chatters_without_a_hold_and_stays_with_a_dwell() {
+    let trace = chatter_trace("chatter.csv", 12, None);
+    let plain = decisions(&steps(CASE_STUDY, &trace));
+    assert!(switches(&plain) >= (plain.len() - 1) / 2, "no chatter to hold: {plain:?}");
+    // Going back to nominal flight takes two slices in a row.
+    let spec = case_study_with("s0_dwell.mission", "  priority 8", "  dwell 2");
+    let held = steps(&spec, &trace);
+    let d = decisions(&held);
+    assert!(switches(&d) <= 1, "{d:?}");
+    assert_eq!(d[0], plain[0]);
+    assert!(d[1..].iter().all(|s| s == "S1"), "{d:?}");
+    // Each slice where S0 was the argmax, it waited with one slice of its two.
+    for s in held.iter().filter(|s| s["argmax"] == "S0" && s["t"] != 0) {
+        let w = &s["waiting"];
+        assert_eq!((w["scenario"].as_str(), w["held"].as_str()), (Some("S0"), Some("S1")), "{s}");
+        assert_eq!((w["streak"].as_u64(), w["dwell"].as_u64()), (Some(1), Some(2)), "{s}");
+    }
+}
+
+#[test]
+fn a_failure_at_the_middle_slice_decides_su_at_that_slice_whatever_waits() {
+    for (name, anchor, line) in [
+        ("s0_dwell_fail.mission", "  priority 8", "  dwell 2"),
+        ("all_dwell_fail.mission", "  failure hm_alarm = on", "  dwell 3"),
+        ("margin_fail.mission", "  failure hm_alarm = on", "  hysteresis 0.9"),
+    ] {
+        let spec = case_study_with(name, anchor, line);
+        let trace = chatter_trace(&format!("{name}.csv"), 12, Some(6));
+        let all = steps(&spec, &trace);
+        let d = decisions(&all);
+        assert_eq!(d[6], "Su", "{line}: {d:?}");
+        assert_eq!(all[6]["rule"], "failure hm_alarm=on", "{line}");
+        assert!(all[6].get("waiting").is_none(), "{line}: {}", all[6]);
+    }
+}
+
+/// LANGUAGE.md's rule, restated over a whole sequence: a challenger replaces the held
+/// scenario at slice t when in each of the slices t - dwell + 1 ..= t it was proposed and led
+/// the held one by its margin; the emergency, a bypassing proposal and slice 0 pass at once.
+fn documented(margin: &[f64], dwell: &[u32], proposals: &[(u16, bool, Vec<f64>)], emergency: u16) -> Vec<u16> {
+    let mut flown: Vec<u16> = Vec::new();
+    for t in 0..proposals.len() {
+        let (p, bypass, _) = &proposals[t];
+        let Some(&held) = flown.last() else {
+            flown.push(*p);
+            continue;
+        };
+        let need = dwell[*p as usize].max(1) as usize;
+        let qualifies = |k: usize| {
+            let (q, bypass_k, post) = &proposals[k];
+            let lead = margin[*p as usize] <= 0.0 || post[*q as usize] >= post[held as usize] + margin[*p as usize];
+            q == p && !bypass_k && lead && flown.get(k - 1).is_none_or(|&h| h == held) && k >= 1
+        };
+        let free = *bypass || *p == held || *p == emergency || (margin[*p as usize] <= 0.0 && need <= 1);
+        let waited =
+            t + 1 >= need && (t + 1 - need..=t).all(|k| k >= 1 && qualifies(k) && (k == t || flown[k] == held));
+        flown.push(if free || waited { *p } else { held });
+    }
+    flown
+}
+
+fn posterior(n: usize) -> impl Strategy<Value = Vec<f64>> {
+    proptest::collection::vec(0u32..100, n).prop_map(|w| {
+        let total = w.iter().sum::<u32>().max(1) as f64;
+        w.iter().map(|&x| f64::from(x) / total).collect()
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+
+    #[test]
+    fn the_core_holds_as_the_language_reference_says(
+        margin in proptest::collection::vec(prop_oneof![Just(0.0), 0.0f64..0.5], 4),
+        dwell in proptest::collection::vec(0u32..4, 4),
+        seq in proptest::collection::vec((0u16..4, proptest::bool::weighted(0.1), posterior(4)), 1..30),
+    ) {
+        let emergency = 3;
+        let holds = Holds { margin: &margin, dwell: &dwell };
+        let mut held = Held::default();
+        let core: Vec<u16> = seq
+            .iter()
+            .map(|(p, bypass, post)| holds.apply(&mut held, Some(*p), *bypass, Some(emergency), post).0.unwrap())
+            .collect();
+        prop_assert_eq!(core, documented(&margin, &dwell, &seq, emergency));
+    }
+
+    #[test]
+    fn the_emergency_is_never_held(
+        margin in proptest::collection::vec(0.0f64..1.0, 4),
+        dwell in proptest::collection::vec(0u32..10_000, 4),
+        scenario in proptest::option::of(0u16..4),
+        challenger in proptest::option::of(0u16..4),
+        streak in 0u32..10,
+        post in posterior(4),
+    ) {
+        let holds = Holds { margin: &margin, dwell: &dwell };
+        let mut held = Held { scenario, challenger, streak };
+        let (decided, waiting) = holds.apply(&mut held, Some(2), false, Some(2), &post);
+        prop_assert_eq!((decided, waiting), (Some(2), None));
+        prop_assert_eq!(held, Held { scenario: Some(2), challenger: None, streak: 0 });
+    }
+}
+
+#[test]
+fn a_dwell_never_delays_su_on_random_flights_of_the_example() {
+    let spec = "spec/examples/hysteresis.mission";
+    let mut g = common::random::Gen(34);
+    for flight in 0..20 {
+        let failure_at = g.below(10);
+        let mut csv = String::from("t,target_seen,obstacle_seen,hm_alarm\n");
+        for t in 0..10 {
+            let pick = |g: &mut common::random::Gen| ["", "no", "yes"][g.below(3) as usize];
+            let (a, b) = (pick(&mut g), pick(&mut g));
+            let alarm = if t == failure_at { "on" } else { "off" };
+            csv.push_str(&format!("{t},{a},{b},{alarm}\n"));
+        }
+        let trace = scratch(&format!("hold_flight_{flight}.csv"), &csv);
+        let d = decisions(&steps(spec, trace.to_str().unwrap()));
+        assert_eq!(d[failure_at as usize], "Su", "flight {flight}: {csv}\n{d:?}");
+    }
+}
+
+#[test]
+fn su_on_failure_is_proved_with_dwell_and_a_waiting_emergency_is_refused() {
+    let spec = case_study_with("dwell_check.mission", "  failure hm_alarm = on", "  dwell 3");
+    let o = sortie(&["check", &spec, "--format", "json"]);
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let su = v["obligations"].as_array().unwrap().iter().find(|o| o["kind"] == "su_on_failure").unwrap().clone();
+    assert_eq!(su["status"], "proved", "{su}");
+    let o = sortie(&["check", "spec/err/emergency_waits.mission"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("error[E0172]"), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn a_dwell_that_keeps_a_scenario_from_being_flown_refutes_its_reachability() {
+    let path = "spec/refuted/dwell_never_flown.mission";
+    let o = sortie(&["check", path, "--format", "json"]);
+    assert_eq!(o.status.code(), Some(1));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let refuted: Vec<&Value> =
+        v["obligations"].as_array().unwrap().iter().filter(|o| o["status"] != "proved").collect();
+    assert_eq!(refuted.len(), 1, "{refuted:?}");
+    assert_eq!(refuted[0]["id"], "scenario_reachable:S1");
+    assert_eq!(refuted[0]["status"], "refuted");
+    // Without the dwell, the same network flies S1.
+    let src = std::fs::read_to_string(path).unwrap().replace("  dwell 2\n", "");
+    let plain = scratch("dwell_never_flown_plain.mission", &src);
+    assert_eq!(sortie(&["check", plain.to_str().unwrap(), "--quiet"]).status.code(), Some(0));
+}
+
+#[test]
+fn every_witness_of_the_example_replays_through_run_to_its_scenario() {
+    let spec = "spec/examples/hysteresis.mission";
+    let dir = std::env::temp_dir().join(format!("sortie-hold-witness-{}", std::process::id()));
+    let o = sortie(&["check", spec, "--quiet", "--witness", dir.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    for s in ["S0", "S1", "Sa", "Su"] {
+        let trace = dir.join(format!("scenario_reachable.{s}.csv"));
+        let all = steps(spec, trace.to_str().unwrap());
+        assert_eq!(all.last().unwrap()["decision"], s, "{}", trace.display());
+    }
+}
+
+#[test]
+fn the_fpga_generators_refuse_a_spec_whose_decision_carries_state() {
+    for cmd in ["fpga", "vectors"] {
+        let out = std::env::temp_dir().join(format!("sortie-hold-{cmd}-{}", std::process::id()));
+        let o = sortie(&[cmd, "spec/examples/hysteresis.mission", "--out", out.to_str().unwrap()]);
+        assert_ne!(o.status.code(), Some(0), "{cmd}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("does not carry the decision state"), "{cmd}: {err}");
+        assert!(!out.exists(), "{cmd} wrote {}", out.display());
+    }
+}
