@@ -126,6 +126,24 @@ fn the_c_replay_of_the_bundle_agrees_with_sortie_run_on_every_slice() {
     assert_same("golden vectors/case_study_decisions.csv (UPDATE_EXPECT=1 cargo test --test c_replay)", &golden, &want);
 }
 
+/// Hysteresis and dwell run in the C core too: the flickering target of
+/// `spec/examples/hysteresis.mission` is held the same slices, with the same waiting scenario.
+#[test]
+fn the_c_replay_holds_the_scenarios_sortie_run_holds() {
+    let dir = std::env::temp_dir().join(format!("sortie-c-replay-hold-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (bin, header) = (dir.join("mission.bin"), dir.join("mission.h"));
+    let (spec, trace) = ("spec/examples/hysteresis.mission", "spec/traces/flicker.csv");
+    sortie_ok(&["build", spec, "-o", bin.to_str().unwrap(), "--emit-c", header.to_str().unwrap()]);
+    let replay = replay_binary(&dir, None, "cc", &[]);
+    let from_spec = sortie_ok(&["run", spec, "--trace", trace, "--format", "csv"]);
+    let from_c = run(Command::new(&replay).arg(Path::new(ROOT).join(trace)));
+    let from_c = per_task(&from_c, from_spec.lines().next().unwrap_or_default());
+    assert_same("hysteresis: C replay vs sortie run", &from_c, &from_spec);
+    let held = from_spec.lines().filter(|l| l.ends_with(",S0")).count();
+    assert!(held >= 3, "the flicker holds S1 against S0 in several slices:\n{from_spec}");
+}
+
 /// A mission named in five scripts (`spec/examples/rescue_unicode.mission`): the header's
 /// `#define`s escape the names into portable C (compiled with `-Wall -Wextra -Werror`, so a
 /// macro defined twice fails), and the replay prints the bundle's UTF-8 names as `run` does.

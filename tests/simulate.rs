@@ -44,6 +44,39 @@ fn the_latency_and_false_emergency_rate_match_the_closed_form() {
     assert!(s.never <= 2, "{}", s.never);
 }
 
+/// A scenario that follows an iid sensor (on with p = 0.3) switches on 2p(1 - p) of the
+/// slices after the first, and loads its fabric task on the p(1 - p) that switch to it; the
+/// per-mission means' 95% intervals hold those values, and those of the same flights with
+/// S1 held for two slices (`dwell 2`).
+#[test]
+fn switches_and_loads_per_mission_match_the_closed_form() {
+    let src = std::fs::read_to_string("tests/simulate/switching.mission").unwrap();
+    let model = sortie::pipeline::load_model(&src).unwrap().0;
+    let study = Study { spec: &model, world: &model, slices: 50, seed: 11, missing: 0.0, failure: None };
+    let runner = Runner::new(&study, &SpanTable::default()).unwrap();
+    let s = fly_parallel(&runner, 0..4000, 2).unwrap();
+    let p = 0.3f64;
+    for (what, (mean, half), want) in [
+        ("switches", s.per_mission(s.switches, s.switches_sq), 49.0 * 2.0 * p * (1.0 - p)),
+        ("loads", s.per_mission(s.loads, s.loads_sq), 49.0 * p * (1.0 - p)),
+    ] {
+        assert!((mean - want).abs() <= half && half < 0.05 * want, "{what}: {mean} +/- {half} against {want}");
+    }
+    let held = src.replace("  priority 2\n", "  priority 2\n  dwell 2\n");
+    let held = sortie::pipeline::load_model(&held).unwrap().0;
+    let study = Study { spec: &held, ..study };
+    let h = fly_parallel(&Runner::new(&study, &SpanTable::default()).unwrap(), 0..4000, 2).unwrap();
+    // S1 (dwell 2) is flown at t exactly when `seen` is on at t and at t - 1 (or t = 0, where
+    // nothing is held): f_t = x_t & x_t-1. It switches at t = 1 when x0 & !x1, and at t >= 2
+    // when x_t-1 & (x_t != x_t-2); it loads when x_t & x_t-1 & !x_t-2.
+    for (what, (mean, half), want) in [
+        ("held switches", h.per_mission(h.switches, h.switches_sq), p * (1.0 - p) + 48.0 * 2.0 * p * p * (1.0 - p)),
+        ("held loads", h.per_mission(h.loads, h.loads_sq), 48.0 * p * p * (1.0 - p)),
+    ] {
+        assert!((mean - want).abs() <= half && half < 0.05 * want, "{what}: {mean} +/- {half} against {want}");
+    }
+}
+
 /// The same seed gives the same counts on 1 and 2 threads, and two halves merge to the whole.
 #[test]
 fn the_summary_does_not_depend_on_threads_or_shards() {

@@ -58,7 +58,7 @@ typedef struct sortie_decision {
     int32_t rule_kind;     /* 0 argmax, 1 failure rule, 2 threshold rule */
     int32_t rule_index;    /* the rule's index in declared order */
     int32_t fail_safe;     /* 1: impossible evidence, the slice failed safe */
-    int32_t reserved;
+    int32_t waiting;       /* the scenario hysteresis or dwell held back */
     double p_evidence;     /* P(e_t | e_0..t-1) */
     double log_likelihood; /* ln P(e_0..t) */
 } sortie_decision;

@@ -158,6 +158,7 @@ pub fn simulate(a: &SimulateArgs, cache: bool) -> Result<ExitCode> {
         "spec": spec_path.display().to_string(),
         "truth": a.truth.as_ref().map(|p| p.display().to_string()),
         "missions": a.missions, "slices": a.slices, "seed": a.seed, "missing": a.missing,
+        "slice_ms": sortie::model::num::to_f64(&spec.mission.slice_ms),
         "shard": a.shard, "range": [range.start, range.end], "scenarios": states, "alternatives": alternatives, "failure": a.failure,
     });
     report(&study_json, &summary, a.format == crate::Format::Json);
@@ -286,6 +287,8 @@ fn report(study: &Value, s: &Summary, json_out: bool) {
         "placements": placements,
         "infeasible_slices": s.infeasible,
         "mean_expected_utility": eu,
+        "switches_per_hour": per_hour(study, s, s.switches, s.switches_sq),
+        "loads_per_hour": per_hour(study, s, s.loads, s.loads_sq),
     });
     if json_out {
         println!("{}", json!({"study": study, "figures": figures, "summary": s.to_json()}));
@@ -321,6 +324,24 @@ fn report(study: &Value, s: &Summary, json_out: bool) {
     if let Some(eu) = eu {
         println!("mean expected utility of the chosen placements {eu:.5}; infeasible slices {}", s.infeasible);
     }
+    for (what, key) in [("scenario switches", "switches_per_hour"), ("hardware loads", "loads_per_hour")] {
+        let f = &figures[key];
+        println!(
+            "{what:<18} {:.2} +/- {:.2} per hour ({} in all)",
+            f["mean"].as_f64().unwrap_or(0.0),
+            f["ci95_half_width"].as_f64().unwrap_or(0.0),
+            f["count"]
+        );
+    }
+}
+
+/// Events per hour of flight: the per-mission mean scaled by the missions' length, with its
+/// 95% half-width (missions are independent, so the interval is over them).
+fn per_hour(study: &Value, s: &Summary, sum: u64, sq: u128) -> Value {
+    let hours = study["slices"].as_f64().unwrap_or(0.0) * study["slice_ms"].as_f64().unwrap_or(0.0) / 3.6e6;
+    let (mean, half) = s.per_mission(sum, sq);
+    let scale = if hours > 0.0 { 1.0 / hours } else { 0.0 };
+    json!({"mean": mean * scale, "ci95_half_width": half * scale, "count": sum})
 }
 
 /// The confusion matrix (left) and the latency histogram (right) on `root`.

@@ -52,8 +52,8 @@ pub struct SortieDecision {
     pub rule_index: i32,
     /// 1 when the slice's evidence was impossible and it failed safe.
     pub fail_safe: i32,
-    /// Padding, zero.
-    pub reserved: i32,
+    /// The scenario hysteresis or dwell held back (the held one is `scenario`), or -1.
+    pub waiting: i32,
     /// P(e_t | e_0..t-1).
     pub p_evidence: f64,
     /// ln P(e_0..t).
@@ -306,7 +306,7 @@ pub unsafe extern "C" fn sortie_step(
         rule_kind,
         rule_index,
         fail_safe: i32::from(d.fail_safe),
-        reserved: 0,
+        waiting: index(d.choice.waiting),
         p_evidence: d.p_evidence,
         log_likelihood: d.log_likelihood,
     };

@@ -78,6 +78,15 @@ pub struct Summary {
     pub eu_units: i128,
     /// Slices with an expected utility.
     pub eu_slices: u64,
+    /// Scenario switches: slices that decided another scenario than the slice before.
+    pub switches: u64,
+    /// The sum over missions of each mission's switches squared (for the interval).
+    pub switches_sq: u128,
+    /// Hardware loads: tasks placed in fabric that the slice before did not have there (a
+    /// partial bitstream to load; slice 0's configuration is the boot bitstream's).
+    pub loads: u64,
+    /// The sum over missions of each mission's loads squared.
+    pub loads_sq: u128,
 }
 
 /// Why a study cannot run.
@@ -171,6 +180,8 @@ fn mission_seed(seed: u64, index: u64) -> u64 {
 pub struct Runner<'m> {
     study: &'m Study<'m>,
     map: Vec<(usize, usize)>,
+    /// Per scenario and alternative, the tasks (spec indices) it places in fabric, sorted.
+    in_fabric: Vec<Vec<Vec<usize>>>,
     world_decision: usize,
     world_emergency: usize,
     n_states: usize,
@@ -197,7 +208,12 @@ impl<'m> Runner<'m> {
                 world_spans.0.get(&crate::model::Site::Var(crate::model::NetId::Dbn, wd)).copied().unwrap_or_default();
             return Err(mismatch(span, "the world's scenarios differ from the spec's".into()));
         }
-        Ok(Runner { study, map, world_decision: wd, world_emergency, n_states: sn.vars[d].states.len(), emergency })
+        let n_states = sn.vars[d].states.len();
+        let decider = crate::decide::Decider::new(study.spec);
+        let in_fabric = (0..n_states as u16)
+            .map(|s| decider.alternatives(s).iter().map(|a| fabric_tasks(study.spec, a)).collect())
+            .collect();
+        Ok(Runner { study, map, in_fabric, world_decision: wd, world_emergency, n_states, emergency })
     }
 
     /// Per scenario, the names of its placement alternatives, in `Summary::placements` order.
@@ -275,6 +291,19 @@ impl<'m> Runner<'m> {
     }
 }
 
+/// The tasks `a` places in fabric, as spec task indices, sorted.
+fn fabric_tasks(model: &Model, a: &crate::decide::Alternative) -> Vec<usize> {
+    let mut out: Vec<usize> = a
+        .tasks
+        .iter()
+        .zip(&a.sites)
+        .filter(|(_, site)| **site == crate::model::placement::Site::Hw)
+        .filter_map(|(name, _)| model.tasks.iter().position(|t| t.name == *name))
+        .collect();
+    out.sort_unstable();
+    out
+}
+
 /// One mission's running figures between slices.
 #[derive(Clone, Copy, Default)]
 struct Tally {
@@ -282,6 +311,10 @@ struct Tally {
     landed_after: bool,
     /// The scenario decided in a row, and for how many slices.
     run: Option<(u16, usize)>,
+    /// The last slice's placement (scenario, alternative), for the loads.
+    placed: Option<(u16, usize)>,
+    switches: u64,
+    loads: u64,
 }
 
 impl Tally {
@@ -318,6 +351,16 @@ impl Tally {
             }
             None => out.infeasible += u64::from(decided.is_some()),
         }
+        let placed = chosen.map(|(d, i, _, _)| (d, i));
+        if t > 0 {
+            self.switches += u64::from(decided != self.run.map(|(s, _)| s));
+            let fabric = |p: Option<(u16, usize)>| {
+                p.and_then(|(d, i)| runner.in_fabric.get(d as usize)?.get(i)).map_or(&[][..], Vec::as_slice)
+            };
+            let before = fabric(self.placed);
+            self.loads += fabric(placed).iter().filter(|t| before.binary_search(t).is_err()).count() as u64;
+        }
+        self.placed = placed;
         let emergency = decided == Some(runner.emergency);
         match self.failed_at {
             None => {
@@ -347,6 +390,10 @@ impl Tally {
             out.dwell[s as usize][k - 1] += 1;
         }
         out.missions += 1;
+        out.switches += self.switches;
+        out.switches_sq += u128::from(self.switches) * u128::from(self.switches);
+        out.loads += self.loads;
+        out.loads_sq += u128::from(self.loads) * u128::from(self.loads);
         if self.failed_at.is_some() {
             out.failures += 1;
             if !self.landed_after {
@@ -404,6 +451,10 @@ impl Summary {
         self.infeasible += other.infeasible;
         self.eu_units += other.eu_units;
         self.eu_slices += other.eu_slices;
+        self.switches += other.switches;
+        self.switches_sq += other.switches_sq;
+        self.loads += other.loads;
+        self.loads_sq += other.loads_sq;
     }
 
     /// The mergeable counts as JSON (`from_json` reads them back).
@@ -414,6 +465,8 @@ impl Summary {
             "healthy_slices": self.healthy_slices, "false_emergency": self.false_emergency,
             "dwell": self.dwell, "placements": self.placements, "infeasible": self.infeasible,
             "eu_units": self.eu_units.to_string(), "eu_slices": self.eu_slices,
+            "switches": self.switches, "switches_sq": self.switches_sq.to_string(),
+            "loads": self.loads, "loads_sq": self.loads_sq.to_string(),
         })
     }
 
@@ -425,7 +478,12 @@ impl Summary {
             self.failures.checked_add(other.failures),
             self.healthy_slices.checked_add(other.healthy_slices),
         ];
-        if probe.iter().any(Option::is_none) || self.eu_units.checked_add(other.eu_units).is_none() {
+        let wide = [self.switches_sq.checked_add(other.switches_sq), self.loads_sq.checked_add(other.loads_sq)];
+        let more = [self.switches.checked_add(other.switches), self.loads.checked_add(other.loads)];
+        if probe.iter().chain(&more).any(Option::is_none)
+            || wide.iter().any(Option::is_none)
+            || self.eu_units.checked_add(other.eu_units).is_none()
+        {
             return Err(SummaryError::Overflow);
         }
         self.merge(other);
@@ -483,7 +541,22 @@ impl Summary {
         {
             return fail("more placed slices than slices");
         }
+        if self.switches > self.slices.saturating_sub(self.missions)
+            || u128::from(self.switches) > self.switches_sq
+            || u128::from(self.loads) > self.loads_sq
+        {
+            return fail("more switches than slices after the first, or squares below their sums");
+        }
         Ok(())
+    }
+
+    /// Events per mission (`sum` of per-mission counts whose squares add to `sq`): the mean
+    /// and its 95% half-width (normal approximation over the missions).
+    pub fn per_mission(&self, sum: u64, sq: u128) -> (f64, f64) {
+        let n = self.missions.max(1) as f64;
+        let mean = sum as f64 / n;
+        let var = ((sq as f64) - n * mean * mean).max(0.0) / (self.missions.max(2) - 1) as f64;
+        (mean, 1.96 * (var / n).sqrt())
     }
 
     /// The counts `to_json` wrote; `None` when a key is missing or of the wrong type.
@@ -505,6 +578,10 @@ impl Summary {
             infeasible: n("infeasible")?,
             eu_units: v.get("eu_units")?.as_str()?.parse().ok()?,
             eu_slices: n("eu_slices")?,
+            switches: n("switches")?,
+            switches_sq: v.get("switches_sq")?.as_str()?.parse().ok()?,
+            loads: n("loads")?,
+            loads_sq: v.get("loads_sq")?.as_str()?.parse().ok()?,
         })
     }
 

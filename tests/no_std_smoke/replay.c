@@ -3,7 +3,7 @@
    Prints the rows of `sortie run --format csv` (numbers with 17 significant digits), with
    the placement as the bundle names it (`task=site ...`) in one column where `run` has one
    column per task:
-   t,decision,log_likelihood,p_<scenario>...,next_<scenario>...,placement,fallback_from,fail_safe
+   t,decision,log_likelihood,p_<scenario>...,next_<scenario>...,placement,fallback_from,fail_safe,waiting
    Usage: replay TRACE.csv   (exit 0 on success, 1 on any error, with a message on stderr) */
 #include <math.h>
 #include <stdio.h>
@@ -83,7 +83,7 @@ int main(int argc, char **argv) {
             printf(",%s", pass == 0 ? "p_" : "next_");
             print_scenario((int32_t)s);
         }
-    printf(",placement,fallback_from,fail_safe\n");
+    printf(",placement,fallback_from,fail_safe,waiting\n");
     int32_t evidence[SORTIE_N_VARS];
     while (fgets(line, sizeof line, f) != NULL) {
         line[strcspn(line, "\r\n")] = 0;
@@ -126,7 +126,9 @@ int main(int argc, char **argv) {
             print_name(sortie_alternative_name_index(engine, (size_t)d.scenario, (size_t)d.placement));
         printf(",");
         print_scenario(d.fallback_from);
-        printf(",%s\n", d.fail_safe ? "ImpossibleEvidence" : "");
+        printf(",%s,", d.fail_safe ? "ImpossibleEvidence" : "");
+        print_scenario(d.waiting);
+        printf("\n");
     }
     fclose(f);
     return 0;
