@@ -68,6 +68,17 @@ fn the_case_study_chatters_without_a_hold_and_stays_with_a_dwell() {
     }
 }
 
+/// The text and `--explain` forms LANGUAGE.md quotes, on the shipped example and trace.
+#[test]
+fn run_and_explain_say_which_scenario_waits_and_why() {
+    let args = ["run", "spec/examples/hysteresis.mission", "--trace", "spec/traces/flicker.csv"];
+    let text = String::from_utf8(sortie(&args).stdout).unwrap();
+    let t4 = text.lines().find(|l| l.starts_with("t=4 ")).unwrap();
+    assert!(t4.contains("held: S0 waits behind S1 (lead 0.2839, needs 0.2, 1 of 3 slices)"), "{t4}");
+    let explain = String::from_utf8(sortie(&[&args[..], &["--explain"]].concat()).stdout).unwrap();
+    assert!(explain.contains("t=4  decision S1 (held)"), "{explain}");
+}
+
 #[test]
 fn a_failure_at_the_middle_slice_decides_su_at_that_slice_whatever_waits() {
     for (name, anchor, line) in [

@@ -190,12 +190,6 @@ pub struct Holds<'a, T> {
     pub dwell: &'a [u32],
 }
 
-impl<T> Default for Holds<'_, T> {
-    fn default() -> Self {
-        Holds { margin: &[], dwell: &[] }
-    }
-}
-
 /// The arithmetic the hold rules need: whether a margin is positive, and a sum, exact in
 /// fixed point and in rationals (`a >= b + m` rather than `a - b >= m`: no sign needed).
 pub trait Lead: PartialOrd + Clone {
@@ -219,14 +213,6 @@ impl<T: Lead> Holds<'_, T> {
     fn of(&self, s: u16) -> (Option<&T>, u32) {
         let margin = self.margin.get(s as usize).filter(|m| m.positive());
         (margin, self.dwell.get(s as usize).copied().unwrap_or(0))
-    }
-
-    /// Whether any scenario waits.
-    pub fn any(&self) -> bool {
-        (0..self.margin.len().max(self.dwell.len())).any(|s| {
-            let (m, d) = self.of(s as u16);
-            m.is_some() || d > 1
-        })
     }
 
     /// Hysteresis and dwell. `proposed` is the slice's decision before them; `bypass` says
