@@ -13,7 +13,7 @@ use sortie::flight::render::{Options as RenderOptions, render};
 use sortie::flight::timeline::Timeline;
 use sortie::flight::{Flight, SliceReport, WallClock};
 use sortie::model::num::to_f64;
-use sortie::model::{CameraId, Model};
+use sortie::model::{CameraId, Model, Reads, VarKind};
 use sortie::spec::render::render_with;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -64,8 +64,9 @@ fn directories(model: &Model, args: &[String]) -> Result<Vec<Option<FrameDir>>> 
 /// One sources row: (DBN evidence, MCDM evidence).
 type SourceRow = (Vec<Option<u16>>, Vec<Option<u16>>);
 
-/// The sources trace's rows, checked whole before the flight.
-fn sources(model: &Model, flight: &Flight<'_>, path: &Path) -> Result<Vec<SourceRow>> {
+/// The sources trace's rows, checked whole before the flight, and the DBN variables it has
+/// a column for.
+fn sources(model: &Model, flight: &Flight<'_>, path: &Path) -> Result<(Vec<SourceRow>, Vec<usize>)> {
     let src = crate::files::read_text(path, MAX_SOURCES)?;
     let name = path.display().to_string();
     let render = |d| crate::rendered(render_with(&name, &src, &[d], crate::color()));
@@ -82,6 +83,7 @@ fn sources(model: &Model, flight: &Flight<'_>, path: &Path) -> Result<Vec<Source
             );
         }
     }
+    let given = reader.columns().iter().filter_map(|c| if let Column::Dbn(v) = *c { Some(v) } else { None }).collect();
     let mut rows = Vec::new();
     let mut ev = vec![None; net.vars.len()];
     let mut mcdm_ev = vec![None; mcdm.map_or(0, |m| m.vars.len())];
@@ -89,7 +91,26 @@ fn sources(model: &Model, flight: &Flight<'_>, path: &Path) -> Result<Vec<Source
         row.map_err(render)?;
         rows.push((ev.clone(), mcdm_ev.clone()));
     }
-    Ok(rows)
+    Ok((rows, given))
+}
+
+/// A warning per sensor on a detector of the user's own (a task without a kind) that the
+/// sources do not give: nothing else can, so it stays unobserved.
+fn warn_outside(model: &Model, given: &[usize]) {
+    for (v, var) in model.dbn.vars.iter().enumerate() {
+        if let Some(r @ Reads::Task(..)) = &var.reads
+            && var.kind == VarKind::Sensor
+            && !model.from_vision(v)
+            && !given.contains(&v)
+        {
+            eprintln!(
+                "warning: `{}` reads {}, a task without a vision kind: its state comes from --sources, which has no `{}` column, so it stays unobserved",
+                var.name,
+                model.reads_name(r),
+                var.name
+            );
+        }
+    }
 }
 
 /// Per task and site, over the flight: for the closing table.
@@ -202,6 +223,9 @@ fn text_tasks(out: &mut impl Write, model: &Model, r: &SliceReport) -> Result<()
         let declared = t.declared_ms.map_or_else(String::new, |d| format!(", declared {d} ms {}", t.run.site.name()));
         let seen = match (&t.problem, t.measure) {
             (Some(p), _) => format!("no frames ({p}): its sensors are unobserved"),
+            (None, None) if model.tasks[t.run.task].kind.is_none() => {
+                "its measure comes from outside (--sources)".into()
+            }
             (None, None) => "no measure".into(),
             (None, Some(m)) => {
                 let ev: Vec<String> = t
@@ -235,11 +259,12 @@ pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
         check_plot(spec, opts, plot, &dirs)?;
     }
     let mut flight = Flight::new(&model).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
-    let rows = match &opts.sources {
-        Some(p) => Some(sources(&model, &flight, p)?),
-        None => None,
+    let (rows, given) = match &opts.sources {
+        Some(p) => sources(&model, &flight, p).map(|(r, g)| (Some(r), g))?,
+        None => (None, Vec::new()),
     };
     warn_unwatched(&model, &dirs);
+    warn_outside(&model, &given);
     let slices = flight_length(&model, opts, rows.as_ref().map(Vec::len), &dirs)?;
     let d = model.dbn.decision().ok_or_else(|| anyhow!("the network has no decision variable"))?;
     let report = Report::new(&model, d);
@@ -298,7 +323,11 @@ fn check_plot(spec: &Path, opts: &FlyOptions, plot: &Path, dirs: &[Option<FrameD
 /// A camera some task watches but no `--camera` names: its tasks' sensors stay unobserved.
 fn warn_unwatched(model: &Model, dirs: &[Option<FrameDir>]) {
     for (c, cam) in model.cameras.iter().enumerate() {
-        if dirs[c].is_none() && model.scenarios.iter().any(|s| s.runs.iter().any(|r| r.camera == Some(CameraId(c)))) {
+        // Only a task of a vision kind reads frames; a detector of the user's own does not.
+        let watched = |r: &sortie::model::TaskRun| {
+            r.camera == Some(CameraId(c)) && model.tasks[r.task].kind.and_then(|k| k.measure()).is_some()
+        };
+        if dirs[c].is_none() && model.scenarios.iter().any(|s| s.runs.iter().any(watched)) {
             eprintln!(
                 "warning: no --camera {}=DIR: the tasks on it see no frames and their sensors stay unobserved",
                 cam.name

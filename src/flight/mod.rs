@@ -20,7 +20,7 @@ pub mod timeline;
 use crate::engine::{Engine, EngineError, Step};
 use crate::model::num::to_f64;
 use crate::model::placement::{Site, lpt_makespan};
-use crate::model::{CameraId, Model, Q, Reads, TaskKind, VarKind};
+use crate::model::{CameraId, Model, Q, TaskKind};
 use crate::vision::GrayImage;
 use crate::vision::evidence::{Measure, evidence_of};
 use crate::vision::tasks::{Runner, TaskError};
@@ -203,12 +203,7 @@ impl<'m> Flight<'m> {
         let first = engine.last();
         let (flown, schedule) = (first.decision(), schedule(model, &first));
         engine.reset();
-        let from_vision = model
-            .dbn
-            .vars
-            .iter()
-            .map(|v| v.kind == VarKind::Sensor && matches!(v.reads, Some(Reads::Task(..))))
-            .collect();
+        let from_vision = (0..n).map(|v| model.from_vision(v)).collect();
         Ok(Flight { model, engine, t: 0, flown, schedule, runners: Vec::new(), from_vision, evidence: none })
     }
 

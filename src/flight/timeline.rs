@@ -15,7 +15,7 @@
 //! frames), `observe VAR=STATE` (a non-vision source of the spec reads STATE; outside its
 //! events it reads its first state, the nominal one).
 
-use crate::model::{CameraId, Model, Reads, VarKind};
+use crate::model::{CameraId, Model, VarKind};
 
 /// What happens.
 #[derive(Clone, Debug, PartialEq)]
@@ -192,7 +192,7 @@ fn observe(model: &Model, what: &str) -> Result<Event, String> {
     if !matches!(v.kind, VarKind::Sensor | VarKind::Source) {
         return Err(format!("`{name}` is not observed (a {} variable)", v.kind.keyword()));
     }
-    if v.kind == VarKind::Sensor && matches!(v.reads, Some(Reads::Task(..))) {
+    if model.from_vision(var) {
         return Err(format!("`{name}` reads a vision task, so the frames give it; render the event that it sees"));
     }
     let state = v

@@ -276,11 +276,10 @@ impl Cx {
             (Some(_), None) if self.network_file && v.reads.is_some() => None,
             (Some(x), Some(Reads::Task(t, _))) if kind == VarKind::Sensor => {
                 let task = &names.tasks[*t];
-                if task.kind.and_then(TaskKind::measure).is_none() {
-                    let why = match task.kind {
-                        Some(k) => format!("a task of kind `{}` has no measure", k.name()),
-                        None => format!("task `{}` declares no `kind`, so it has no measure", task.name),
-                    };
+                // A task without a kind is the user's own detector: its measure comes from
+                // outside, so the threshold stands. A kind without a measure has none to give.
+                if let Some(k) = task.kind.filter(|k| k.measure().is_none()) {
+                    let why = format!("a task of kind `{}` has no measure", k.name());
                     self.diags.push(
                         Diagnostic::error(
                             codes::E0118,
@@ -288,7 +287,9 @@ impl Cx {
                             x.span,
                             "nothing to compare with this threshold",
                         )
-                        .with_note("give the task a `kind` with a measure (spec/LANGUAGE.md, \"Task kinds\")"),
+                        .with_note(
+                            "give the task a `kind` with a measure, or no `kind` for a detector of your own (spec/LANGUAGE.md, \"Task kinds\")",
+                        ),
                     );
                     // The variable stays, so its CPT is not reported as unknown.
                     None

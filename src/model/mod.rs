@@ -82,6 +82,19 @@ pub struct CoreSynthesis {
 }
 
 impl Model {
+    /// Whether DBN variable `v` is a sensor the vision pipeline computes: it reads a task
+    /// whose kind has a measure. A sensor on a task without a kind has its measure, hence
+    /// its state, from outside (`fly --sources`, a timeline's `observe`).
+    pub fn from_vision(&self, v: usize) -> bool {
+        let var = &self.dbn.vars[v];
+        match var.reads {
+            Some(Reads::Task(t, _)) if var.kind == VarKind::Sensor => {
+                self.tasks[t].kind.and_then(TaskKind::measure).is_some()
+            }
+            _ => false,
+        }
+    }
+
     /// Whether some scenario waits (`Hold::holds`): the decision carries state.
     pub fn holds_anything(&self) -> bool {
         self.dbn.decision().is_some_and(|d| (0..self.dbn.vars[d].states.len()).any(|s| self.hold_of(s).holds()))
