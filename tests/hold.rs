@@ -225,6 +225,23 @@ fn every_witness_of_the_example_replays_through_run_to_its_scenario() {
     }
 }
 
+/// The bundle carries the hold rules: `run` from it holds the slices `run` from the spec does.
+#[test]
+fn the_bundle_holds_what_the_spec_holds() {
+    let spec = "spec/examples/hysteresis.mission";
+    let bin = std::env::temp_dir().join(format!("sortie-hold-{}.bin", std::process::id()));
+    let o = sortie(&["build", spec, "-o", bin.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = |what: &str| {
+        let o = sortie(&["run", what, "--trace", "spec/traces/flicker.csv", "--format", "csv"]);
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let from_spec = run(spec);
+    assert_eq!(run(bin.to_str().unwrap()), from_spec);
+    assert!(from_spec.lines().filter(|l| l.ends_with(",S0")).count() >= 3, "{from_spec}");
+}
+
 #[test]
 fn the_fpga_generators_refuse_a_spec_whose_decision_carries_state() {
     for cmd in ["fpga", "vectors"] {
