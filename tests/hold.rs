@@ -190,6 +190,7 @@ fn su_on_failure_is_proved_with_dwell_and_a_waiting_emergency_is_refused() {
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     let su = v["obligations"].as_array().unwrap().iter().find(|o| o["kind"] == "su_on_failure").unwrap().clone();
     assert_eq!(su["status"], "proved", "{su}");
+    assert!(su["message"].as_str().unwrap().ends_with("hysteresis and dwell never hold it back"), "{su}");
     let o = sortie(&["check", "spec/err/emergency_waits.mission"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("error[E0172]"), "{}", String::from_utf8_lossy(&o.stderr));
@@ -251,5 +252,32 @@ fn the_fpga_generators_refuse_a_spec_whose_decision_carries_state() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains("does not carry the decision state"), "{cmd}: {err}");
         assert!(!out.exists(), "{cmd} wrote {}", out.display());
+    }
+}
+
+/// A bundle whose hold tables are forged (a margin above 1 or NaN, an `immediate` flag that
+/// is not 0 or 1), with a recomputed checksum, is refused at the forged word's offset.
+#[test]
+fn forged_hold_tables_are_refused_at_their_offset() {
+    use sortie::compiled::bundle::{Bundle, Problem, Section, checksum};
+    let src = std::fs::read_to_string("spec/examples/hysteresis.mission").unwrap();
+    let model = sortie::pipeline::load_model(&src).unwrap().0;
+    let good = sortie::bundle::build(&model, None, [0; 32]).unwrap().as_bytes().to_vec();
+    let at = |s: Section| {
+        Bundle::<f64>::from_bytes(sortie::bundle::AlignedBytes::new(&good).as_bytes()).unwrap().section(s).0
+    };
+    for (s, bytes, problem) in [
+        (Section::HoldMargin, 2.0f64.to_le_bytes().to_vec(), Problem::Number(Section::HoldMargin)),
+        (Section::HoldMargin, f64::NAN.to_le_bytes().to_vec(), Problem::Number(Section::HoldMargin)),
+        (Section::ThresholdImmediate, 2u32.to_le_bytes().to_vec(), Problem::Index(Section::ThresholdImmediate)),
+    ] {
+        let mut b = good.clone();
+        let off = at(s);
+        b[off..off + bytes.len()].copy_from_slice(&bytes);
+        let crc = checksum(&b);
+        b[20..24].copy_from_slice(&crc.to_le_bytes());
+        let aligned = sortie::bundle::AlignedBytes::new(&b);
+        let e = Bundle::<f64>::from_bytes(aligned.as_bytes()).unwrap_err();
+        assert_eq!((e.offset, e.problem), (off, problem), "{s:?}: {e}");
     }
 }

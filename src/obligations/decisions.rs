@@ -253,7 +253,15 @@ pub(super) fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt:
             _ => format!("{} belief vertices x {} evidence combinations", cx.vertices().len(), evidence.len()),
         };
         let d = Discharge { backend: Some(backend), query_size: size, robustness, ..Discharge::timed(start) };
-        return mk(Status::Proved, format!("an observed failure makes the network decide {su} ({what})"), None, d);
+        // Hysteresis and dwell never hold the emergency back (`compiled::decide::Holds`),
+        // so the network's decision is the flown one whatever the decision state.
+        let held = if cx.holds.any { "; hysteresis and dwell never hold it back" } else { "" };
+        return mk(
+            Status::Proved,
+            format!("an observed failure makes the network decide {su} ({what}){held}"),
+            None,
+            d,
+        );
     };
     let base = || Discharge { backend: Some(backend), query_size: size, ..Discharge::timed(start) };
     su_counterexample(cx, &counter, rules, &id, &base, &mk)
