@@ -3,9 +3,11 @@
 //! The core's forward and adjoint passes run once over `LANES`-wide numbers (lane l is
 //! mission l), so each node's dispatch and operand loads serve every mission and the
 //! arithmetic vectorises; then every lane finishes its slice with the core's own
-//! `Filter::conclude` and `Mission::conclude`. A lane's arithmetic is the IEEE operations
-//! the scalar core performs, in the same order, so its marginals and decisions are the
-//! bits a scalar `Engine` computes (tested). A lane whose evidence the model rules out is
+//! `Filter::conclude` and `Mission::conclude`. The adjoint pass is pruned to the decision
+//! variable's indicators (`Pruned`): a study reads no other marginal. A lane's arithmetic is
+//! the IEEE operations the scalar core performs, in the same order, so its posterior, belief
+//! and decisions are the bits a scalar `Engine` computes (tested); the other variables'
+//! marginals are left at zero. A lane whose evidence the model rules out is
 //! stepped again by the scalar core, whose fail-safe search is per mission. The batch skips
 //! the one-step prediction, which is reported but read by no rule.
 
@@ -13,7 +15,7 @@ use super::Engine;
 use crate::bundle::OwnedStorage;
 use crate::compiled::filter::{Memory, PlanRef, StepError};
 use crate::compiled::mission::{Decision, Mission, Storage};
-use crate::compiled::{EvalError, Inputs, Num, backward, forward};
+use crate::compiled::{Inputs, Node, Num, forward};
 
 /// Missions per batch: 32 measured fastest on the case study (8: 0.96, 16: 1.0, 32: 1.04, 64:
 /// 0.89 million slices/s per thread; the lanes of a node still fit in cache).
@@ -40,15 +42,100 @@ impl Num for Lanes {
     }
 }
 
-/// The forward and the adjoint pass over every lane.
-fn passes(
-    plan: PlanRef<'_>,
-    inputs: Inputs<'_, Lanes>,
-    values: &mut [Lanes],
-    adjoint: &mut [Lanes],
-) -> Result<(), EvalError> {
-    forward(plan.nodes, inputs, values)?;
-    backward(plan.nodes, plan.root, values, adjoint)
+/// One step of a pruned adjoint pass: node `k` (an addition or a product of `a` and `b`)
+/// gives its adjoint to the operands that lead to the decision.
+#[derive(Clone, Copy, Debug)]
+struct Give {
+    k: u32,
+    a: u32,
+    b: u32,
+    mul: bool,
+    to_a: bool,
+    to_b: bool,
+}
+
+/// The adjoint pass restricted to the nodes above the decision variable's indicators, the
+/// only adjoints a study reads (its posterior decides; no other marginal is reported). Every
+/// operation that reaches such a node runs, in the order `compiled::backward` runs it: a
+/// node above the indicators has only such nodes as parents, so its adjoint gets the same
+/// contributions in the same order, and the posterior has the scalar core's bits.
+#[derive(Clone, Debug, Default)]
+struct Pruned {
+    /// The root's adjoint is 1 (false when no decision indicator is in the plan).
+    seeded: bool,
+    /// Nodes whose adjoints the pass writes (cleared before it).
+    written: Vec<u32>,
+    /// The steps, from the root down.
+    steps: Vec<Give>,
+}
+
+impl Pruned {
+    fn new(plan: &PlanRef<'_>, decision: Option<(usize, usize)>) -> Pruned {
+        let n = plan.nodes.len();
+        let mut above = vec![false; n];
+        if let Some((first, len)) = decision {
+            for &node in plan.indicator_node.get(first..first + len).unwrap_or(&[]) {
+                if let Some(x) = above.get_mut(node as usize) {
+                    *x = true;
+                }
+            }
+        }
+        for k in 0..n {
+            if let Node::Add(a, b) | Node::Mul(a, b) = plan.nodes[k] {
+                above[k] |= above[a as usize] || above[b as usize];
+            }
+        }
+        let steps = (0..n)
+            .rev()
+            .filter(|&k| above[k])
+            .filter_map(|k| match plan.nodes[k] {
+                Node::Add(a, b) | Node::Mul(a, b) => Some(Give {
+                    k: k as u32,
+                    a,
+                    b,
+                    mul: matches!(plan.nodes[k], Node::Mul(..)),
+                    to_a: above[a as usize],
+                    to_b: above[b as usize],
+                }),
+                _ => None,
+            })
+            .collect();
+        let written = (0..n as u32).filter(|&k| above[k as usize]).collect();
+        Pruned { seeded: above.get(plan.root as usize).copied().unwrap_or(false), written, steps }
+    }
+
+    /// The initial and the transition plan's passes. They share the adjoint storage, so each
+    /// clears what either writes: the other adjoints stay zero, and so do the marginals of
+    /// the variables that do not decide.
+    fn pair(mission: &Mission<'_>, decision: Option<(usize, usize)>) -> [Pruned; 2] {
+        let mut pair = [Pruned::new(&mission.initial, decision), Pruned::new(&mission.transition, decision)];
+        let mut both: Vec<u32> = pair.iter().flat_map(|p| p.written.iter().copied()).collect();
+        both.sort_unstable();
+        both.dedup();
+        pair.iter_mut().for_each(|p| p.written.clone_from(&both));
+        pair
+    }
+
+    /// The pass over every lane.
+    fn run(&self, root: u32, values: &[Lanes], adjoint: &mut [Lanes]) {
+        for &k in &self.written {
+            adjoint[k as usize] = Lanes::zero();
+        }
+        if !self.seeded {
+            return;
+        }
+        adjoint[root as usize] = Lanes::one();
+        for g in &self.steps {
+            let d = adjoint[g.k as usize];
+            let (da, db) = if g.mul { (d.mul(values[g.b as usize]), d.mul(values[g.a as usize])) } else { (d, d) };
+            if g.to_a {
+                adjoint[g.a as usize] = adjoint[g.a as usize].add(da);
+            }
+            if g.to_b {
+                adjoint[g.b as usize] = adjoint[g.b as usize].add(db);
+            }
+        }
+    }
 }
 
 /// One mission's storage and state, as a scalar engine would hold them.
@@ -68,6 +155,8 @@ pub struct Batch<'e> {
     adjoint: Vec<Lanes>,
     indicators: Vec<Lanes>,
     belief: Vec<Lanes>,
+    /// The initial and the transition plan's adjoint passes, pruned to the decision.
+    pruned: [Pruned; 2],
 }
 
 fn broadcast(plan: &PlanRef<'_>) -> Vec<Lanes> {
@@ -93,6 +182,10 @@ impl<'e> Batch<'e> {
         // The one-step prediction is a report no rule reads; a study has no use for it.
         mission.prediction = None;
         let ram = mission.ram();
+        let decision = mission.scenarios.map(|sc| {
+            let first = mission.transition.indicator_offset.get(sc.var as usize).map_or(0, |&o| o as usize);
+            (first, sc.priority.len())
+        });
         let lane = || Lane { storage: OwnedStorage::new(&mission), state: Default::default() };
         Batch {
             lanes: (0..LANES).map(|_| lane()).collect(),
@@ -102,6 +195,7 @@ impl<'e> Batch<'e> {
             adjoint: vec![Lanes::zero(); ram.nodes],
             indicators: vec![Lanes::one(); ram.indicators],
             belief: vec![Lanes::zero(); ram.belief],
+            pruned: Pruned::pair(&mission, decision),
             mission,
         }
     }
@@ -134,7 +228,11 @@ impl<'e> Batch<'e> {
             indicators: &self.indicators,
             belief: &self.belief[..n_belief],
         };
-        passes(plan, inputs, &mut self.values, &mut self.adjoint)?;
+        forward(plan.nodes, inputs, &mut self.values)?;
+        if self.adjoint.len() < plan.nodes.len() || plan.root as usize >= plan.nodes.len() {
+            return Err(StepError::Eval(crate::compiled::EvalError::MalformedPlan));
+        }
+        self.pruned[usize::from(t > 0)].run(plan.root, &self.values, &mut self.adjoint);
         self.decisions.clear();
         for (l, lane) in self.lanes.iter_mut().enumerate() {
             let p_e = self.values.get(plan.root as usize).map_or(f64::NAN, |x| x.0[l]);
@@ -216,7 +314,9 @@ mod tests {
                 assert_eq!(got.p_evidence.to_bits(), want.p_evidence.to_bits(), "slice {t} lane {l}");
                 assert_eq!(got.log_likelihood.to_bits(), want.log_likelihood.to_bits(), "slice {t} lane {l}");
                 let bits = |xs: &[f64]| xs.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-                assert_eq!(bits(batch.lanes[l].storage.marginals()), bits(e.marginals()), "slice {t} lane {l}");
+                let posterior = batch.mission.posterior(batch.lanes[l].storage.marginals());
+                assert_eq!(bits(posterior), bits(want.posterior), "slice {t} lane {l}");
+                assert_eq!(bits(batch.lanes[l].storage.belief()), bits(e.belief()), "slice {t} lane {l}");
             }
         }
         fail_safes
