@@ -253,18 +253,17 @@ pub(super) fn su_on_failure(cx: &Cx<'_>, spans: &SpanTable, opts: &Options, smt:
             _ => format!("{} belief vertices x {} evidence combinations", cx.vertices().len(), evidence.len()),
         };
         let d = Discharge { backend: Some(backend), query_size: size, robustness, ..Discharge::timed(start) };
-        // Hysteresis and dwell never hold the emergency back (`compiled::decide::Holds`),
-        // so the network's decision is the flown one whatever the decision state.
-        let held = if cx.holds.any { "; hysteresis and dwell never hold it back" } else { "" };
-        return mk(
-            Status::Proved,
-            format!("an observed failure makes the network decide {su} ({what}){held}"),
-            None,
-            d,
-        );
+        return mk(Status::Proved, proved_message(cx, &su, &what), None, d);
     };
     let base = || Discharge { backend: Some(backend), query_size: size, ..Discharge::timed(start) };
     su_counterexample(cx, &counter, rules, &id, &base, &mk)
+}
+
+/// su_on_failure's message when proved. Hysteresis and dwell never hold the emergency back
+/// (`compiled::decide::Holds`), so the network's decision is flown whatever the decision state.
+fn proved_message(cx: &Cx<'_>, su: &str, what: &str) -> String {
+    let held = if cx.holds.any { "; hysteresis and dwell never hold it back" } else { "" };
+    format!("an observed failure makes the network decide {su} ({what}){held}")
 }
 
 /// Why su_on_failure is unknown when its passes exceed the work budget.
