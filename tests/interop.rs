@@ -195,8 +195,11 @@ fn same_networks(a: &Network, b: &Network) -> Result<(), String> {
     if fa != fb {
         return Err(format!("failures {fa:?} vs {fb:?}"));
     }
-    if a.thresholds != b.thresholds || a.fallback != b.fallback {
-        return Err(format!("rules {:?} {:?} vs {:?} {:?}", a.thresholds, a.fallback, b.thresholds, b.fallback));
+    if a.thresholds != b.thresholds || a.fallback != b.fallback || a.hold != b.hold {
+        return Err(format!(
+            "rules {:?} {:?} {:?} vs {:?} {:?} {:?}",
+            a.thresholds, a.fallback, a.hold, b.thresholds, b.fallback, b.hold
+        ));
     }
     Ok(())
 }

@@ -315,9 +315,6 @@ fn network_sections<T: Real + bytemuck::NoUninit>(
         set(&mut scalars, Scalar::States, states.len() as u32);
         s.numbers::<T>(Prediction, tabulate(&compile_prediction(net, d)));
         s.words(Priority, states.iter().map(|st| priority(st)));
-        // Nothing waits in a bare network; a mission's holds replace these.
-        s.numbers::<T>(HoldMargin, states.iter().map(|_| 0.0));
-        s.words(HoldDwell, states.iter().map(|_| 0));
     }
     Ok((s, scalars))
 }
@@ -331,6 +328,10 @@ fn names_of(net: &Network) -> Vec<String> {
 /// rules, no placement. For tests and `infer`-style runs of a DBN without a mission.
 pub fn build_network(net: &Network, interface_limit: u64) -> Result<AlignedBytes, BuildError> {
     let (mut s, scalars) = network_sections::<f64>(net, interface_limit, |_| 0)?;
+    // Nothing waits in a bare network.
+    let n_states = net.decision().map_or(0, |d| net.vars[d].states.len());
+    s.numbers::<f64>(Section::HoldMargin, (0..n_states).map(|_| 0.0));
+    s.words(Section::HoldDwell, (0..n_states).map(|_| 0));
     s.words(Section::Scalars, scalars);
     s.names(&names_of(net));
     s.finish::<f64>([0; 32])
@@ -428,8 +429,6 @@ fn rule_sections<T: Real + bytemuck::NoUninit>(s: &mut Sections, model: &Model, 
     s.numbers::<T>(Section::ThresholdAt, net.thresholds.iter().map(|t| to_f64(&t.at_least)));
     s.words(Section::ThresholdImmediate, net.thresholds.iter().map(|t| u32::from(t.immediate)));
     let holds: Vec<_> = (0..n_states).map(|st| model.hold_of(st)).collect();
-    s.data[Section::HoldMargin as usize].clear();
-    s.data[Section::HoldDwell as usize].clear();
     s.numbers::<T>(Section::HoldMargin, holds.iter().map(|h| h.margin.as_ref().map_or(0.0, to_f64)));
     s.words(Section::HoldDwell, holds.iter().map(|h| h.dwell.unwrap_or(0)));
     s.words(Section::Failures, net.failures.iter().flat_map(|&(v, st)| [v as u32, st as u32]));

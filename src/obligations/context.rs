@@ -8,7 +8,9 @@
 //! more "vertex" with no belief at all (`Vertex::Initial`).
 
 use crate::compile::{Plan, SliceKind, compile};
-use crate::compiled::decide::{Held, Holds, Lead, first_rule, network_decision, observed_failure};
+use crate::compiled::decide::{
+    Held, Holds, Lead, Rule, Rules, first_rule, hold_scenario, network_decision, observed_failure,
+};
 use crate::compiled::{Inputs, Node, Num, backward, forward};
 use crate::model::num::to_f64;
 use crate::model::{Model, Network, Q};
@@ -127,6 +129,24 @@ pub struct HoldTables {
     pub immediate: Vec<u32>,
     /// Some scenario waits (a positive margin or a dwell above one slice).
     pub any: bool,
+}
+
+/// Threshold rules as `Cx` keeps them, with their `immediate` flags.
+struct Immediate<'a, T> {
+    rules: &'a [(u16, T)],
+    immediate: &'a [u32],
+}
+
+impl<T> Rules<T> for Immediate<'_, T> {
+    fn count(&self) -> usize {
+        self.rules.len()
+    }
+    fn rule(&self, k: usize) -> Option<(u16, &T)> {
+        self.rules.rule(k)
+    }
+    fn immediate(&self, k: usize) -> bool {
+        self.immediate.get(k).is_some_and(|&i| i != 0)
+    }
 }
 
 impl Lead for Q {
@@ -374,21 +394,25 @@ impl<'m> Cx<'m> {
 
     /// The decision flown after hysteresis and dwell, from `held` (updated): `proposed` is
     /// the slice's decision before them (failure rule included) at `posterior`, which
-    /// `rules` and `margin` are in (f64 or exact).
+    /// `rules` and `margin` are in (f64 or exact). The core's `hold_scenario` decides, given
+    /// the rule that proposed.
     fn hold<T: Lead>(
         &self,
         held: &mut Held,
         proposed: u16,
         ev: &[Option<u16>],
         posterior: &[T],
-        tables: (&[(u16, T)], &[T]),
+        (rules, margin): (&[(u16, T)], &[T]),
     ) -> u16 {
-        let (rules, margin) = tables;
-        let failure = observed_failure(ev, &self.failures[..]).is_some();
-        let fired = if failure { None } else { first_rule(posterior, rules) };
-        let bypass = failure || fired.is_some_and(|k| self.holds.immediate.get(k).is_some_and(|&i| i != 0));
+        let rule = match observed_failure(ev, &self.failures[..]) {
+            Some(k) => Some(Rule::Failure(k)),
+            None => first_rule(posterior, rules).map(Rule::Threshold),
+        };
+        let rules = Immediate { rules, immediate: &self.holds.immediate };
         let holds = Holds { margin, dwell: &self.holds.dwell };
-        holds.apply(held, Some(proposed), bypass, Some(self.emergency), posterior).0.unwrap_or(proposed)
+        let ((flown, _), _) =
+            hold_scenario((Some(proposed), rule), false, Some(self.emergency), &rules, &holds, held, posterior);
+        flown.unwrap_or(proposed)
     }
 
     /// `hold` in f64.
