@@ -384,25 +384,8 @@ pub fn build_as<T: Real + bytemuck::NoUninit>(
         for n in &alt_counts {
             base.push(base.last().copied().unwrap_or(0) + *n as u32);
         }
-        let n_alts = *base.last().unwrap_or(&0) as usize;
-        let mut choice = vec![ABSENT; n_states * codes];
-        let mut eu = vec![f64::NAN; n_alts * codes];
         let n_mcdm = mcdm.map_or(0, |m| m.vars.len());
-        let mut observed = vec![None; n_mcdm];
-        for code in 0..codes {
-            decode(code, &externals, &mut observed);
-            for st in 0..n_states {
-                if let Some(k) = decider.place(st as u16, &observed) {
-                    choice[st * codes + code] = k as u32;
-                }
-                for (k, alt) in decider.alternatives(st as u16).iter().enumerate() {
-                    eu[(base[st] as usize + k) * codes + code] = alt.eu.unwrap_or(f64::NAN);
-                }
-            }
-        }
-        s.words(Section::AltBase, base.iter().copied());
-        s.words(Section::Choice, choice);
-        s.data[Section::Eu as usize] = eu.iter().flat_map(|x| x.to_le_bytes()).collect();
+        placement_table(&mut s, &mut scalars, &mut decider, (&externals, codes, n_mcdm), &base)?;
         for st in 0..n_states {
             names.extend(decider.alternatives(st as u16).iter().map(|a| a.name.clone()));
         }
@@ -420,6 +403,52 @@ pub fn build_as<T: Real + bytemuck::NoUninit>(
         s.data[Section::Source as usize] = src.as_bytes().to_vec();
     }
     s.finish::<T>(hash)
+}
+
+/// The placement table and what goes with it, per configuration of the regions: the best
+/// alternative per (configuration, scenario, external code), the EUs, each alternative's
+/// next configuration and load time.
+fn placement_table(
+    s: &mut Sections,
+    scalars: &mut [u32],
+    decider: &mut Decider,
+    (externals, codes, n_mcdm): (&[[u32; 2]], usize, usize),
+    base: &[u32],
+) -> Result<(), BuildError> {
+    let n_states = base.len() - 1;
+    let n_alts = *base.last().unwrap_or(&0) as usize;
+    let configs = decider.n_configs();
+    if configs.saturating_mul(n_states).saturating_mul(codes) > MAX_CHOICES {
+        return Err(BuildError::PlacementTableTooLarge { entries: configs * n_states * codes });
+    }
+    scalars[Scalar::Configs as usize] = configs as u32;
+    let mut choice = vec![ABSENT; configs * n_states * codes];
+    let mut eu = vec![f64::NAN; configs * n_alts * codes];
+    let (mut next, mut load_ms) = (vec![0u32; configs * n_alts], vec![0f64; configs * n_alts]);
+    let mut observed = vec![None; n_mcdm];
+    for c in 0..configs {
+        decider.set_config(c);
+        for code in 0..codes {
+            decode(code, externals, &mut observed);
+            for st in 0..n_states {
+                if let Some(k) = decider.place(st as u16, &observed) {
+                    choice[(c * n_states + st) * codes + code] = k as u32;
+                }
+                for (k, alt) in decider.alternatives(st as u16).iter().enumerate() {
+                    let slot = c * n_alts + base[st] as usize + k;
+                    eu[slot * codes + code] = alt.eu.unwrap_or(f64::NAN);
+                    (next[slot], load_ms[slot]) = (alt.next as u32, to_f64(&alt.fit.load_ms));
+                }
+            }
+        }
+    }
+    decider.set_config(0);
+    s.words(Section::AltBase, base.iter().copied());
+    s.words(Section::Choice, choice);
+    s.data[Section::Eu as usize] = eu.iter().flat_map(|x| x.to_le_bytes()).collect();
+    s.words(Section::NextConfig, next);
+    s.data[Section::LoadMs as usize] = load_ms.iter().flat_map(|x| x.to_le_bytes()).collect();
+    Ok(())
 }
 
 /// The decision rules: threshold rules, hysteresis and dwell per scenario, failures.

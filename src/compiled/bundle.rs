@@ -41,7 +41,7 @@ use bytemuck::AnyBitPattern;
 /// The bundle's first bytes.
 pub const MAGIC: &[u8; 8] = b"SRTMISN\0";
 /// The layout version this reader accepts.
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 /// Bytes before the directory.
 pub const HEADER: usize = 64;
 /// The largest bundle (offsets are u32).
@@ -95,6 +95,10 @@ pub enum Section {
     Choice,
     /// Expected utilities (f64; see `mission::Placement`).
     Eu,
+    /// Per configuration of the regions and alternative, the configuration after it (u32).
+    NextConfig,
+    /// Per configuration of the regions and alternative, its load time in ms (f64).
+    LoadMs,
     /// The string table.
     Names,
     /// The spec's text.
@@ -102,7 +106,7 @@ pub enum Section {
 }
 
 /// Number of sections.
-pub const N_SECTIONS: usize = 24;
+pub const N_SECTIONS: usize = 26;
 
 const SECTION_NAMES: [&str; N_SECTIONS] = [
     "scalars",
@@ -127,6 +131,8 @@ const SECTION_NAMES: [&str; N_SECTIONS] = [
     "alternative bases",
     "placement table",
     "expected utilities",
+    "next configurations",
+    "load times",
     "names",
     "source",
 ];
@@ -161,10 +167,12 @@ pub enum Scalar {
     Codes,
     /// MCDM variables.
     McdmVars,
+    /// Configurations of the reconfigurable regions (1 without regions).
+    Configs,
 }
 
 /// Number of scalars.
-pub const N_SCALARS: usize = 13;
+pub const N_SCALARS: usize = 14;
 
 /// `Scalar::Flags` bits.
 pub mod flags {
@@ -729,9 +737,15 @@ impl<'a, T: Real + AnyBitPattern> Bundle<'a, T> {
                 return err(e_off + 8 * k, Problem::Index(Section::Externals));
             }
         }
-        if codes != n_codes as usize || codes.saturating_mul(n_states) > MAX_CHOICES {
+        let n_configs = scalars[Scalar::Configs as usize];
+        if codes != n_codes as usize || codes.saturating_mul(n_states).saturating_mul(n_configs as usize) > MAX_CHOICES
+        {
             return err(scalar_off + 4 * Scalar::Codes as usize, Problem::Shape);
         }
+        if n_configs == 0 {
+            return err(scalar_off + 4 * Scalar::Configs as usize, Problem::Shape);
+        }
+        let configs = n_configs as usize;
         let (b_off, alt_base) = r.exact::<u32>(Section::AltBase, n_states + 1)?;
         for (k, pair) in alt_base.windows(2).enumerate() {
             if pair[1] < pair[0] || (k == 0 && pair[0] != 0) {
@@ -739,15 +753,21 @@ impl<'a, T: Real + AnyBitPattern> Bundle<'a, T> {
             }
         }
         let n_alts = alt_base[n_states] as usize;
-        let (c_off, choice) = r.exact::<u32>(Section::Choice, n_states * codes)?;
+        let (c_off, choice) = r.exact::<u32>(Section::Choice, configs * n_states * codes)?;
         for (slot, &k) in choice.iter().enumerate() {
-            let s = slot / codes;
+            let s = slot / codes % n_states;
             if k != ABSENT && k >= alt_base[s + 1] - alt_base[s] {
                 return err(c_off + 4 * slot, Problem::Index(Section::Choice));
             }
         }
-        let (_, eu) = r.exact::<f64>(Section::Eu, n_alts * codes)?;
-        Ok(Placement { externals, n_mcdm_vars, n_codes, alt_base, choice, eu })
+        let (_, eu) = r.exact::<f64>(Section::Eu, configs * n_alts * codes)?;
+        let (n_off, next_config) = r.exact::<u32>(Section::NextConfig, configs * n_alts)?;
+        indices(n_off, next_config, configs, false, Section::NextConfig)?;
+        let (l_off, load_ms) = r.exact::<f64>(Section::LoadMs, configs * n_alts)?;
+        if let Some(k) = load_ms.iter().position(|x| !x.is_finite() || *x < 0.0) {
+            return err(l_off + 8 * k, Problem::Index(Section::LoadMs));
+        }
+        Ok(Placement { externals, n_mcdm_vars, n_codes, n_configs, alt_base, choice, eu, next_config, load_ms })
     }
 
     fn string_table(r: &Reader<'a>, n: usize) -> Result<Names<'a>, BundleError> {
@@ -828,6 +848,8 @@ pub const SECTIONS: [Section; N_SECTIONS] = [
     Section::AltBase,
     Section::Choice,
     Section::Eu,
+    Section::NextConfig,
+    Section::LoadMs,
     Section::Names,
     Section::Source,
 ];

@@ -34,7 +34,8 @@ pub struct Scenarios<'a, T = f64> {
     pub placement: Option<Placement<'a>>,
 }
 
-/// Placements decided on the host, per scenario and MCDM external evidence.
+/// Placements decided on the host, per configuration of the reconfigurable regions,
+/// scenario and MCDM external evidence.
 #[derive(Clone, Copy, Debug)]
 pub struct Placement<'a> {
     /// The MCDM's external variables: (MCDM variable, number of states).
@@ -43,14 +44,24 @@ pub struct Placement<'a> {
     pub n_mcdm_vars: u32,
     /// Number of external evidence codes: the product of (states + 1).
     pub n_codes: u32,
+    /// Number of configurations of the regions (`model::regions`; 1 without regions).
+    pub n_configs: u32,
     /// Scenario `s`'s alternatives are `alt_base[s]..alt_base[s + 1]`.
     pub alt_base: &'a [u32],
-    /// `choice[s * n_codes + code]`: the best eligible alternative of scenario `s` (index
-    /// among its alternatives), or `ABSENT` when none is eligible.
+    /// `choice[(c * n_states + s) * n_codes + code]`: the best eligible alternative of
+    /// scenario `s` (index among its alternatives) when the regions hold configuration `c`,
+    /// or `ABSENT` when none is eligible.
     pub choice: &'a [u32],
-    /// `eu[(alt_base[s] + k) * n_codes + code]`: alternative k's expected utility (NaN when
-    /// there is no MCDM or it ruled the evidence out). For reports; the decision reads `choice`.
+    /// `eu[(c * n_alts + alt_base[s] + k) * n_codes + code]`: alternative k's expected
+    /// utility (NaN when there is no MCDM or it ruled the evidence out). For reports; the
+    /// decision reads `choice`.
     pub eu: &'a [f64],
+    /// `next_config[c * n_alts + alt_base[s] + k]`: what the regions hold after alternative
+    /// k of scenario `s` ran from configuration `c`.
+    pub next_config: &'a [u32],
+    /// `load_ms[c * n_alts + alt_base[s] + k]`: the time that alternative spends loading
+    /// partial bitstreams from configuration `c` (ms). For reports; the fit already paid it.
+    pub load_ms: &'a [f64],
 }
 
 impl Placement<'_> {
@@ -63,20 +74,48 @@ impl Placement<'_> {
         }
     }
 
-    /// The best eligible alternative of scenario `s` under external evidence `code`.
-    pub fn best(&self, s: u16, code: usize) -> Option<usize> {
-        let slot = (s as usize).checked_mul(self.n_codes as usize)?.checked_add(code)?;
+    fn n_states(&self) -> usize {
+        self.alt_base.len().saturating_sub(1)
+    }
+
+    fn n_alts(&self) -> usize {
+        self.alt_base.last().copied().unwrap_or(0) as usize
+    }
+
+    /// Alternative k of scenario `s` in configuration `c`, as an index into the
+    /// per-configuration tables.
+    fn slot(&self, c: u32, s: u16, k: usize) -> Option<usize> {
+        let base = *self.alt_base.get(s as usize)? as usize;
+        (c as usize).checked_mul(self.n_alts())?.checked_add(base)?.checked_add(k)
+    }
+
+    /// The best eligible alternative of scenario `s` under external evidence `code` when
+    /// the regions hold configuration `c`.
+    pub fn best(&self, c: u32, s: u16, code: usize) -> Option<usize> {
+        let row = (c as usize).checked_mul(self.n_states())?.checked_add(s as usize)?;
+        let slot = row.checked_mul(self.n_codes as usize)?.checked_add(code)?;
         match *self.choice.get(slot)? {
             ABSENT => None,
             k => Some(k as usize),
         }
     }
 
-    /// Expected utility of alternative `k` of scenario `s` under external evidence `code`.
-    pub fn expected_utility(&self, s: u16, k: usize, code: usize) -> Option<f64> {
-        let base = *self.alt_base.get(s as usize)? as usize;
-        let slot = base.checked_add(k)?.checked_mul(self.n_codes as usize)?.checked_add(code)?;
+    /// Expected utility of alternative `k` of scenario `s` under external evidence `code`
+    /// in configuration `c`.
+    pub fn expected_utility(&self, c: u32, s: u16, k: usize, code: usize) -> Option<f64> {
+        let slot = self.slot(c, s, k)?.checked_mul(self.n_codes as usize)?.checked_add(code)?;
         self.eu.get(slot).copied().filter(|eu| !eu.is_nan())
+    }
+
+    /// The configuration after alternative `k` of scenario `s` ran from configuration `c`
+    /// (`c` itself for an alternative out of range).
+    pub fn next(&self, c: u32, s: u16, k: usize) -> u32 {
+        self.slot(c, s, k).and_then(|i| self.next_config.get(i).copied()).unwrap_or(c)
+    }
+
+    /// The time alternative `k` of scenario `s` spends loading from configuration `c` (ms).
+    pub fn load_ms(&self, c: u32, s: u16, k: usize) -> f64 {
+        self.slot(c, s, k).and_then(|i| self.load_ms.get(i).copied()).unwrap_or(0.0)
     }
 }
 
@@ -148,6 +187,9 @@ pub struct State {
     pub log_likelihood: f64,
     /// The held scenario and its challenger (hysteresis and dwell).
     pub held: Held,
+    /// What the reconfigurable regions hold (a `model::regions` configuration number; 0:
+    /// every region empty).
+    pub config: u32,
 }
 
 /// One slice's decision. Plain data; the posterior, prediction and ranking stay in the storage.
@@ -166,6 +208,11 @@ pub struct Decision<T = f64> {
     /// The slice's evidence was impossible: it kept its largest consistent part (failures
     /// first) and flies the emergency scenario.
     pub fail_safe: bool,
+    /// What the regions held when the placement was chosen (the configuration before it).
+    pub config: u32,
+    /// The time the chosen placement spends loading partial bitstreams (ms; 0 when it
+    /// keeps what is loaded).
+    pub load_ms: f64,
 }
 
 fn opt(k: u32) -> Option<u16> {
@@ -253,6 +300,7 @@ impl<'a, T: Real> Mission<'a, T> {
     ) -> Decision<T> {
         let log_likelihood = if fail_safe { f64::NEG_INFINITY } else { summary.log_likelihood };
         let mut held = state.held;
+        let (config, mut next, mut load_ms) = (state.config, state.config, 0.0);
         let (argmax, choice) = match self.scenarios {
             Some(sc) => {
                 let post = self.posterior(marginals);
@@ -264,7 +312,11 @@ impl<'a, T: Real> Mission<'a, T> {
                 let choice = match sc.placement {
                     Some(p) => {
                         let code = evidence_code(p.externals, mcdm_evidence);
-                        fly(decided, fail_safe, emergency, opt(sc.fallback), |s| p.best(s, code))
+                        let c = fly(decided, fail_safe, emergency, opt(sc.fallback), |s| p.best(config, s, code));
+                        if let (Some(s), Some(k)) = (c.scenario, c.placement) {
+                            (next, load_ms) = (p.next(config, s, k), p.load_ms(config, s, k));
+                        }
+                        c
                     }
                     // A bare network: the decision is the argmax, nothing is placed.
                     None => Choice { scenario: decided.0, rule: decided.1, ..Choice::default() },
@@ -273,8 +325,9 @@ impl<'a, T: Real> Mission<'a, T> {
             }
             None => (None, Choice::default()),
         };
-        *state = State { t: summary.t + 1, log_likelihood, held };
-        Decision { t: summary.t, p_evidence: summary.p_evidence, log_likelihood, argmax, choice, fail_safe }
+        *state = State { t: summary.t + 1, log_likelihood, held, config: next };
+        let (t, p_evidence) = (summary.t, summary.p_evidence);
+        Decision { t, p_evidence, log_likelihood, argmax, choice, fail_safe, config, load_ms }
     }
 
     /// The largest consistent part of an impossible slice's evidence, into `kept`: the

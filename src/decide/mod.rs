@@ -24,7 +24,8 @@ pub mod mcdm;
 pub use crate::compiled::decide::{Choice, Rule};
 use crate::model::num::Q;
 use crate::model::num::to_f64;
-use crate::model::placement::{Fit, Site, figure, fit, parse_pattern, show_amount};
+use crate::model::placement::{Fit, Site, figure, fit_loaded, parse_pattern, show_amount};
+use crate::model::regions::{Configurations, loads};
 use crate::model::{Model, Network};
 use mcdm::Mcdm;
 
@@ -49,6 +50,10 @@ pub struct Alternative {
     /// The MCDM variables derived from its figures: (variable, figure value, state). A
     /// figure that is undefined for this placement leaves it out (and its EU unknown).
     pub derived: Vec<(usize, Q, usize)>,
+    /// The regions it loads from the configuration it was evaluated in: (region, task).
+    pub loads: Vec<(usize, usize)>,
+    /// The configuration (`regions::Configurations` number) the regions hold after it.
+    pub next: usize,
     /// Expected utility in the current slice; `None` without an MCDM (the first eligible
     /// alternative in declared order is chosen) or when the MCDM ruled the slice's external
     /// evidence out (then the alternative is not eligible).
@@ -111,9 +116,45 @@ fn implemented(model: &Model, scenario: &crate::model::Scenario) -> Vec<String> 
     if scenario.runs.is_empty() { Vec::new() } else { out }
 }
 
+/// The alternatives of one scenario whose placements are `patterns`, evaluated when the
+/// regions hold configuration `config`.
+fn alternatives_of(
+    model: &Model,
+    scenario: &crate::model::Scenario,
+    patterns: &[String],
+    (configs, config): (&Configurations, usize),
+    decision_vals: &[String],
+) -> Vec<Alternative> {
+    let tasks: Vec<String> = scenario.runs.iter().map(|r| model.tasks[r.task].name.clone()).collect();
+    let loaded = configs.decode(config);
+    // A `pin` holds a task to one site: the alternatives that move it are not offered.
+    let pinned = |sites: &[Site]| scenario.runs.iter().zip(sites).all(|(r, s)| r.pin.is_none_or(|p| p == *s));
+    patterns
+        .iter()
+        .map(|pattern| (parse_pattern(pattern).unwrap_or_default(), pattern))
+        .filter(|(sites, _)| pinned(sites))
+        .map(|(sites, pattern)| {
+            let fit = fit_loaded(model, scenario, &sites, Some(&loaded));
+            let f = &fit.fabric;
+            let usage = [&f.lut, &f.ff, &f.dsp, &f.bram18, &fit.latency_ms].map(to_f64);
+            let mcdm_state = decision_vals.iter().position(|p| p == pattern);
+            let name = named(&tasks, &sites);
+            let derived = derived_levels(model, scenario, &sites, &fit);
+            let loads = loads(model, scenario, &sites, &loaded);
+            let next = configs.index(&configs.after(model, scenario, &sites, &loaded));
+            let tasks = tasks.clone();
+            let pattern = pattern.clone();
+            Alternative { name, pattern, sites, tasks, mcdm_state, fit, usage, derived, loads, next, eu: None }
+        })
+        .collect()
+}
+
 /// The decision function of a model.
 pub struct Decider {
-    alternatives: Vec<Vec<Alternative>>,
+    /// Per configuration of the regions, per scenario, its alternatives.
+    by_config: Vec<Vec<Vec<Alternative>>>,
+    /// The configuration `alternatives` and `place` read.
+    config: usize,
     /// How many MCDM variables are derived from figures.
     n_derived: usize,
     /// The MCDM has no decision: the alternatives are generated from the tasks.
@@ -140,37 +181,28 @@ impl Decider {
         };
         // An MCDM without a decision scores generated placements by derived criteria.
         let generated = mcdm.as_ref().is_some_and(|m| m.input_and_decision().1.is_none());
-        let alternatives = states
+        let configs = Configurations::of(model);
+        let patterns: Vec<Option<(&crate::model::Scenario, Vec<String>)>> = states
             .iter()
             .map(|id| {
-                let Some(scenario) = model.scenarios.iter().find(|s| s.id == *id) else {
-                    return Vec::new();
-                };
+                let scenario = model.scenarios.iter().find(|s| s.id == *id)?;
                 let n = scenario.runs.len();
-                let tasks: Vec<String> = scenario.runs.iter().map(|r| model.tasks[r.task].name.clone()).collect();
-                let patterns: Vec<String> = if generated {
+                let patterns: Vec<String> = if generated || mcdm.is_none() {
                     implemented(model, scenario)
-                } else if mcdm.is_some() {
-                    decision_vals.iter().filter(|p| parse_pattern(p).is_some_and(|s| s.len() == n)).cloned().collect()
                 } else {
-                    implemented(model, scenario)
+                    decision_vals.iter().filter(|p| parse_pattern(p).is_some_and(|s| s.len() == n)).cloned().collect()
                 };
-                // A `pin` holds a task to one site: the alternatives that move it are not offered.
-                let pinned =
-                    |sites: &[Site]| scenario.runs.iter().zip(sites).all(|(r, s)| r.pin.is_none_or(|p| p == *s));
+                Some((scenario, patterns))
+            })
+            .collect();
+        let by_config = (0..configs.count())
+            .map(|c| {
                 patterns
-                    .into_iter()
-                    .map(|pattern| (parse_pattern(&pattern).unwrap_or_default(), pattern))
-                    .filter(|(sites, _)| pinned(sites))
-                    .map(|(sites, pattern)| {
-                        let fit = fit(model, scenario, &sites);
-                        let f = &fit.fabric;
-                        let usage = [&f.lut, &f.ff, &f.dsp, &f.bram18, &fit.latency_ms].map(to_f64);
-                        let mcdm_state = decision_vals.iter().position(|p| *p == pattern);
-                        let name = named(&tasks, &sites);
-                        let derived = derived_levels(model, scenario, &sites, &fit);
-                        let tasks = tasks.clone();
-                        Alternative { name, pattern, sites, tasks, mcdm_state, fit, usage, derived, eu: None }
+                    .iter()
+                    .map(|p| {
+                        p.as_ref().map_or_else(Vec::new, |(scenario, patterns)| {
+                            alternatives_of(model, scenario, patterns, (&configs, c), &decision_vals)
+                        })
                     })
                     .collect()
             })
@@ -180,7 +212,8 @@ impl Decider {
             states.iter().position(|s| model.scenarios.iter().any(|sc| sc.id == *s && sc.emergency)).map(|k| k as u16);
         let n_derived = mcdm_net.map_or(0, |n| n.vars.iter().filter(|v| v.derived.is_some()).count());
         Decider {
-            alternatives,
+            by_config,
+            config: 0,
             n_derived,
             generated,
             mcdm,
@@ -190,15 +223,36 @@ impl Decider {
         }
     }
 
-    /// The alternatives of `scenario`, with the EUs of the last `decide`.
+    /// The alternatives of `scenario` in the current configuration, with the EUs of the last `place`.
     pub fn alternatives(&self, scenario: u16) -> &[Alternative] {
-        self.alternatives.get(scenario as usize).map_or(&[], Vec::as_slice)
+        self.by_config[self.config].get(scenario as usize).map_or(&[], Vec::as_slice)
+    }
+
+    /// The alternatives of `scenario` when the regions hold configuration `config`.
+    pub fn alternatives_in(&self, config: usize, scenario: u16) -> &[Alternative] {
+        self.by_config.get(config).and_then(|c| c.get(scenario as usize)).map_or(&[], Vec::as_slice)
+    }
+
+    /// How many configurations the regions have (1 without regions).
+    pub fn n_configs(&self) -> usize {
+        self.by_config.len()
+    }
+
+    /// The configuration `alternatives` and `place` read.
+    pub fn config(&self) -> usize {
+        self.config
+    }
+
+    /// Evaluates the alternatives as the regions holding configuration `config` (clamped to
+    /// the last one).
+    pub fn set_config(&mut self, config: usize) {
+        self.config = config.min(self.by_config.len() - 1);
     }
 
     /// Scores `scenario`'s alternatives and returns the best eligible one.
     pub fn place(&mut self, scenario: u16, observed: &[Option<u16>]) -> Option<usize> {
         let input = self.input_state.get(scenario as usize).copied().flatten();
-        let alts = self.alternatives.get_mut(scenario as usize)?;
+        let alts = self.by_config[self.config].get_mut(scenario as usize)?;
         let scored = self.mcdm.is_some();
         let mut best: Option<(usize, f64)> = None;
         for (k, alt) in alts.iter_mut().enumerate() {
@@ -263,7 +317,7 @@ impl Decider {
     /// Sets the expected utilities of `scenario`'s alternatives for display (`eu(k)` for
     /// alternative k), as the bundle's table gives them for a slice's evidence.
     pub fn show_eu(&mut self, scenario: u16, eu: impl Fn(usize) -> Option<f64>) {
-        if let Some(alts) = self.alternatives.get_mut(scenario as usize) {
+        if let Some(alts) = self.by_config[self.config].get_mut(scenario as usize) {
             alts.iter_mut().enumerate().for_each(|(k, a)| a.eu = eu(k));
         }
     }

@@ -101,6 +101,10 @@ pub struct Step<'e> {
     pub fail_safe: Option<FailSafe>,
     /// The decision state after the slice: the held scenario and its challenger.
     pub held: Held,
+    /// What the regions held when the placement was chosen (`model::regions` number).
+    pub config: u32,
+    /// The chosen placement's time loading partial bitstreams (ms).
+    pub load_ms: f64,
 }
 
 impl Step<'_> {
@@ -196,6 +200,8 @@ impl Engine {
                 argmax: None,
                 choice: Choice::default(),
                 fail_safe: false,
+                config: 0,
+                load_ms: 0.0,
             },
             loaded,
         })
@@ -241,6 +247,11 @@ impl Engine {
         self.storage.belief()
     }
 
+    /// What the reconfigurable regions hold for the next slice (`model::regions` number).
+    pub fn config(&self) -> u32 {
+        self.state.config
+    }
+
     /// The decision function's alternatives and fits (absent for a bare network).
     pub fn decider(&self) -> Option<&Decider> {
         self.decider.as_ref()
@@ -272,7 +283,8 @@ impl Engine {
         let placement = mission.scenarios.and_then(|s| s.placement);
         if let (Some(dec), Some(s), Some(p)) = (&mut self.decider, decision.choice.scenario, placement) {
             let code = mission.evidence_code(mcdm_evidence);
-            dec.show_eu(s, |k| p.expected_utility(s, k, code));
+            dec.set_config(decision.config as usize);
+            dec.show_eu(s, |k| p.expected_utility(decision.config, s, k, code));
         }
         self.last = decision;
         Ok(())
@@ -298,6 +310,8 @@ impl Engine {
             alternatives,
             fail_safe: d.fail_safe.then_some(FailSafe::ImpossibleEvidence),
             held: self.state.held,
+            config: d.config,
+            load_ms: d.load_ms,
         }
     }
 }

@@ -277,8 +277,9 @@ impl<'m> Runner<'m> {
                 for l in 0..active {
                     let choice = decisions[l].choice;
                     let chosen = choice.scenario.zip(choice.placement).map(|(s, i)| {
-                        let fits = decider.alternatives(s).get(i).is_some_and(|a| a.feasible());
-                        (s, i, fits, placement.and_then(|p| p.expected_utility(s, i, code)))
+                        let c = decisions[l].config;
+                        let fits = decider.alternatives_in(c as usize, s).get(i).is_some_and(|a| a.feasible());
+                        (s, i, fits, placement.and_then(|p| p.expected_utility(c, s, i, code)))
                     });
                     let (truth, failing) = truths[l];
                     tallies[l].slice(self, out, t, truth, failing, choice.scenario, chosen);

@@ -222,7 +222,8 @@ impl<'m> Flight<'m> {
     /// command, and how a benchmark times one scenario's slice.
     pub fn force(&mut self, scenario: u16) {
         let mission = self.engine.mission();
-        let best = mission.scenarios.and_then(|s| s.placement).and_then(|p| p.best(scenario, 0));
+        let config = self.engine.config();
+        let best = mission.scenarios.and_then(|s| s.placement).and_then(|p| p.best(config, scenario, 0));
         let sites = match (self.engine.decider(), best) {
             (Some(dec), Some(k)) => dec.alternatives(scenario).get(k).map(|a| a.sites.clone()),
             _ => None,

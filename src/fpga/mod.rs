@@ -44,7 +44,8 @@ pub enum GenerateError {
         /// The evaluations it would take.
         work: u64,
     },
-    /// The spec declares hysteresis or dwell, whose decision state the core does not carry.
+    /// The spec declares hysteresis, dwell or regions, whose decision state the core does
+    /// not carry.
     DecisionState,
 }
 
@@ -59,8 +60,8 @@ impl std::fmt::Display for GenerateError {
             ),
             GenerateError::DecisionState => write!(
                 f,
-                "the spec declares `hysteresis` or `dwell`, and the fixed-point core does not carry the decision state yet; \
-                 the Rust core (`build`, the C API) does"
+                "the spec declares `hysteresis`, `dwell` or reconfigurable regions, and the fixed-point core does not carry \
+                 the decision state (the held scenario, what the regions hold) yet; the Rust core (`build`, the C API) does"
             ),
         }
     }
@@ -82,7 +83,7 @@ pub fn generate(
     lanes: usize,
     command: &str,
 ) -> Result<Option<Generated>, GenerateError> {
-    if model.holds_anything() {
+    if model.carries_state() {
         return Err(GenerateError::DecisionState);
     }
     struct Gen<'a>(&'a Model, usize, &'a str);

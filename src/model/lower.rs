@@ -10,8 +10,10 @@ use num_traits::Zero;
 
 /// The fields of a `mission` block.
 pub const MISSION_FIELDS: &[&str] = &["slice", "horizon", "tolerance", "interface_limit"];
-/// The fields of a `platform` block (all required).
-pub const PLATFORM_FIELDS: &[&str] = &["lut", "ff", "dsp", "bram18", "cpu_cores", "clock", "deadline"];
+/// The fields of a `platform` block.
+pub const PLATFORM_FIELDS: &[&str] = &["lut", "ff", "dsp", "bram18", "cpu_cores", "clock", "deadline", "config_port"];
+/// The platform fields every spec gives (`config_port` only a spec with regions needs).
+const PLATFORM_REQUIRED: &[&str] = &["lut", "ff", "dsp", "bram18", "cpu_cores", "clock", "deadline"];
 /// The fields of a task's `sw` block.
 pub const SW_FIELDS: &[&str] = &["latency", "energy"];
 /// Fields of a task itself, beside its `sw`/`hw` blocks (`kind` takes a word, which the
@@ -19,8 +21,12 @@ pub const SW_FIELDS: &[&str] = &["latency", "energy"];
 pub const TASK_FIELDS: &[&str] = &["kind", "period"];
 /// The fields of a `camera` item.
 pub const CAMERA_FIELDS: &[&str] = &["rate"];
-/// The fields of a task's `hw` block and of the `decision_core` block.
+/// The fields of the `decision_core` block.
 pub const FABRIC_FIELDS: &[&str] = &["latency", "energy", "lut", "ff", "dsp", "bram18"];
+/// The fields of a task's `hw` block (`region` takes a name, which the parser reads).
+pub const HW_FIELDS: &[&str] = &["latency", "energy", "lut", "ff", "dsp", "bram18", "bitstream", "region"];
+/// The fields of a `region` item.
+pub const REGION_FIELDS: &[&str] = &["lut", "ff", "dsp", "bram18"];
 
 /// Every block's fields, as `spec/LANGUAGE.md` names the blocks in its field tables
 /// (`tests/docs.rs` checks each table lists every field lowering accepts).
@@ -29,9 +35,10 @@ pub const FIELDS: &[(&str, &[&str])] = &[
     ("platform", PLATFORM_FIELDS),
     ("decision_core", FABRIC_FIELDS),
     ("camera", CAMERA_FIELDS),
+    ("region", REGION_FIELDS),
     ("task", TASK_FIELDS),
     ("task sw", SW_FIELDS),
-    ("task hw", FABRIC_FIELDS),
+    ("task hw", HW_FIELDS),
 ];
 
 /// The outcome of lowering: a model when there were no errors, and all diagnostics.
@@ -274,6 +281,7 @@ impl Cx {
             signals,
             tasks: task_items,
             cameras: camera_items,
+            regions: region_items,
             scenarios: scenario_items,
             nets,
             mcdms,
@@ -289,11 +297,16 @@ impl Cx {
         let decision_core = match core {
             Some(b) => {
                 self.spans.0.insert(Site::DecisionCore, b.span);
-                self.implementation(b, true, "decision_core")
+                self.implementation(b, FABRIC_FIELDS, "decision_core")
             }
             None => Implementation::default(),
         };
-        let tasks = self.tasks(&task_items);
+        let regions = self.regions(&region_items);
+        let tasks = self.tasks(&task_items, &regions);
+        let platform = platform.map(|p| Platform { regions, ..p });
+        if let Some(p) = &platform {
+            self.check_regions(p, &task_items, &tasks);
+        }
         let signals_list = signals;
         let cameras = self.cameras(&camera_items, mission.as_ref());
         let scenarios = self.scenarios(&scenario_items, &task_items, &cameras);
@@ -369,6 +382,7 @@ impl Cx {
                 }
                 Item::Task(t) => it.tasks.push(t),
                 Item::Camera(c) => it.cameras.push(c),
+                Item::Region(r) => it.regions.push(r),
                 Item::Scenario(s) => it.scenarios.push(s),
                 Item::Network(n) => it.nets.push(n),
                 Item::Mcdm(n) => it.mcdms.push(n),
@@ -487,7 +501,7 @@ impl Cx {
     }
 
     /// Reads the fields of `b`, each allowed key once; unknown keys are errors.
-    fn fields<'a>(&mut self, b: &'a ast::Block, allowed: &[&str], what: &str) -> Vec<&'a ast::Field> {
+    pub(super) fn fields<'a>(&mut self, b: &'a ast::Block, allowed: &[&str], what: &str) -> Vec<&'a ast::Field> {
         let mut seen: Vec<(&str, Span)> = Vec::new();
         let mut out = Vec::new();
         for f in &b.fields {
@@ -511,6 +525,13 @@ impl Cx {
             }
             seen.push((&f.key.name, f.key.span));
             out.push(f);
+        }
+        if let Some((k, _)) = b.region.as_ref().filter(|_| !allowed.contains(&"region")) {
+            let list = allowed.iter().map(|k| format!("`{k}`")).collect::<Vec<_>>().join(", ");
+            self.diags.push(
+                Diagnostic::error(codes::E0105, format!("unknown field `region` in {what}"), k.span, "unknown field")
+                    .with_note(format!("expected one of {list}; only an `hw` block loads into a region")),
+            );
         }
         out
     }
@@ -550,6 +571,19 @@ impl Cx {
             (UnitKind::Energy, Some("uJ")) => Some(1e-3),
             (UnitKind::Energy, Some("mJ")) => Some(1.0),
             (UnitKind::Energy, Some("J")) => Some(1e3),
+            (UnitKind::Size, Some(u)) | (UnitKind::Rate, Some(u)) => {
+                let per_second = u.ends_with("/s");
+                let bytes = match u.trim_end_matches("/s") {
+                    "B" => Some(1.0),
+                    "kB" => Some(1e3),
+                    "KiB" => Some(1024.0),
+                    "MB" => Some(1e6),
+                    "MiB" => Some(1_048_576.0),
+                    "GB" => Some(1e9),
+                    _ => None,
+                };
+                bytes.filter(|_| per_second == (kind == UnitKind::Rate))
+            }
             _ => None,
         };
         let Some(scale) = scale else {
@@ -565,7 +599,7 @@ impl Cx {
             );
             return None;
         };
-        // The scales are powers of ten; build them exactly.
+        // The scales are powers of ten or of two, exact in `{:e}`; build them exactly.
         let factor = parse_decimal(&format!("{scale:e}")).ok()?;
         Some(v * factor)
     }
@@ -634,13 +668,15 @@ impl Cx {
     fn platform(&mut self, b: &ast::Block) -> Option<Platform> {
         self.spans.0.insert(Site::Platform, b.span);
         let got = self.fields(b, PLATFORM_FIELDS, "platform");
-        let ok = self.require(b, &got, PLATFORM_FIELDS, "platform");
+        let ok = self.require(b, &got, PLATFORM_REQUIRED, "platform");
         let mut p = Platform {
             name: b.name.as_ref()?.name.clone(),
             capacity: Resources::default(),
             cpu_cores: 0,
             clock_hz: Q::default(),
             deadline_ms: Q::default(),
+            config_port_bps: None,
+            regions: Vec::new(),
         };
         let mut good = ok;
         for f in got {
@@ -648,6 +684,7 @@ impl Cx {
             let v = match f.key.name.as_str() {
                 "clock" => self.ranged(f, UnitKind::Freq, Range::Positive).map(|q| p.clock_hz = q),
                 "deadline" => self.ranged(f, UnitKind::Time, Range::Positive).map(|q| p.deadline_ms = q),
+                "config_port" => self.ranged(f, UnitKind::Rate, Range::Positive).map(|q| p.config_port_bps = Some(q)),
                 "cpu_cores" => self.ranged_count(f, Range::Count(1, MAX_CORES)).map(|n| p.cpu_cores = n as u32),
                 key => self.ranged_count(f, Range::Count(0, MAX_FABRIC)).map(|n| match key {
                     "lut" => p.capacity.lut = n,
@@ -661,33 +698,42 @@ impl Cx {
         good.then_some(p)
     }
 
-    /// A task's `sw`/`hw` block or the decision core. `fabric` allows resource fields.
-    fn implementation(&mut self, b: &ast::Block, fabric: bool, what: &str) -> Implementation {
-        let keys = if fabric { FABRIC_FIELDS } else { SW_FIELDS };
+    /// A fabric field (`lut 13%`, `bram18 79`): a count or a share of the device.
+    pub(super) fn fabric_amount(&mut self, f: &ast::Field) -> Option<Figure<Amount>> {
+        let v = self.number(&f.value)?;
+        let what = format!("`{}`", f.key.name);
+        let amount = match f.unit.as_ref().map(|u| u.name.as_str()) {
+            Some("%") if self.in_range(&v, Range::Percent, &what, f.value.span) => Amount::Percent(v),
+            None if self.in_range(&v, Range::Count(0, MAX_FABRIC), &what, f.value.span) => Amount::Count(v),
+            Some("%") | None => return None,
+            Some(_) => {
+                self.error(
+                    codes::E0107,
+                    format!("`{}` is a count or a percentage", f.key.name),
+                    f.span,
+                    "expected a count or `N%`",
+                );
+                return None;
+            }
+        };
+        Some(Figure { value: amount, assumed: f.assumed })
+    }
+
+    /// A task's `sw`/`hw` block or the decision core, with the fields `keys` allows.
+    fn implementation(&mut self, b: &ast::Block, keys: &[&str], what: &str) -> Implementation {
         let got = self.fields(b, keys, what);
         let mut imp = Implementation::default();
         for f in got {
             match f.key.name.as_str() {
                 "latency" => imp.latency_ms = self.figure_q(f, UnitKind::Time),
                 "energy" => imp.energy_mj = self.figure_q(f, UnitKind::Energy),
+                "bitstream" => {
+                    imp.bitstream_bytes = self
+                        .ranged(f, UnitKind::Size, Range::Positive)
+                        .map(|value| Figure { value, assumed: f.assumed });
+                }
                 key => {
-                    let Some(v) = self.number(&f.value) else { continue };
-                    let what = format!("`{key}`");
-                    let amount = match f.unit.as_ref().map(|u| u.name.as_str()) {
-                        Some("%") if self.in_range(&v, Range::Percent, &what, f.value.span) => Amount::Percent(v),
-                        None if self.in_range(&v, Range::Count(0, MAX_FABRIC), &what, f.value.span) => Amount::Count(v),
-                        Some("%") | None => continue,
-                        Some(_) => {
-                            self.error(
-                                codes::E0107,
-                                format!("`{key}` is a count or a percentage"),
-                                f.span,
-                                "expected a count or `N%`",
-                            );
-                            continue;
-                        }
-                    };
-                    let fig = Some(Figure { value: amount, assumed: f.assumed });
+                    let fig = self.fabric_amount(f);
                     match key {
                         "lut" => imp.fabric.lut = fig,
                         "ff" => imp.fabric.ff = fig,
@@ -709,7 +755,7 @@ impl Cx {
         imp
     }
 
-    fn tasks(&mut self, items: &[&ast::Task]) -> Vec<Task> {
+    fn tasks(&mut self, items: &[&ast::Task], regions: &[Region]) -> Vec<Task> {
         let mut out: Vec<Task> = Vec::new();
         let mut first: std::collections::HashMap<&str, Span> = std::collections::HashMap::new();
         for t in items {
@@ -719,9 +765,13 @@ impl Cx {
             }
             first.insert(t.name.name.as_str(), t.name.span);
             self.spans.0.insert(Site::Task(out.len()), t.name.span);
-            let sw =
-                t.sw.as_ref().map(|b| self.implementation(b, false, &format!("the sw block of `{}`", t.name.name)));
-            let hw = t.hw.as_ref().map(|b| self.implementation(b, true, &format!("the hw block of `{}`", t.name.name)));
+            let sw = t.sw.as_ref().map(|b| self.implementation(b, SW_FIELDS, &format!("the sw block of `{}`", t.name.name)));
+            let hw = t.hw.as_ref().map(|b| {
+                let what = format!("the hw block of `{}`", t.name.name);
+                let mut imp = self.implementation(b, HW_FIELDS, &what);
+                self.hw_region(&mut imp, b, regions, &what);
+                imp
+            });
             if sw.is_none() && hw.is_none() {
                 self.error(
                     codes::E0110,
@@ -730,7 +780,7 @@ impl Cx {
                     "it cannot run anywhere",
                 );
             }
-            let own = ast::Block { name: None, fields: t.fields.clone(), span: t.span };
+            let own = ast::Block { name: None, fields: t.fields.clone(), region: None, span: t.span };
             let mut period_ms = None;
             for f in self.fields(&own, TASK_FIELDS, &format!("task `{}`", t.name.name)) {
                 // "period": the only task-level field.
@@ -1085,6 +1135,7 @@ struct Items<'a> {
     signals: Vec<Signal>,
     tasks: Vec<&'a ast::Task>,
     cameras: Vec<&'a ast::Camera>,
+    regions: Vec<&'a ast::Region>,
     scenarios: Vec<&'a ast::Scenario>,
     nets: Vec<&'a ast::NetBlock>,
     mcdms: Vec<&'a ast::NetBlock>,
@@ -1113,12 +1164,16 @@ fn edit_distance(a: &str, b: &str) -> usize {
     prev[b.len()]
 }
 
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, PartialEq, Eq)]
 enum UnitKind {
     Count,
     Time,
     Freq,
     Energy,
+    /// Bytes.
+    Size,
+    /// Bytes per second.
+    Rate,
 }
 
 impl UnitKind {
@@ -1128,6 +1183,8 @@ impl UnitKind {
             UnitKind::Time => "a time unit (`ns`, `us`, `ms` or `s`)",
             UnitKind::Freq => "a frequency unit (`Hz`, `kHz`, `MHz` or `GHz`)",
             UnitKind::Energy => "an energy unit (`uJ`, `mJ` or `J`)",
+            UnitKind::Size => "a size unit (`B`, `kB`, `KiB`, `MB`, `MiB` or `GB`)",
+            UnitKind::Rate => "a rate unit (`B/s`, `kB/s`, `KiB/s`, `MB/s`, `MiB/s` or `GB/s`)",
         }
     }
 }

@@ -6,12 +6,14 @@
 pub mod acyclic;
 pub mod expand;
 mod lower;
+mod lower_fabric;
 pub mod lower_net;
 pub use lower::FIELDS;
 pub use lower_net::{MAX_CPT_ENTRIES, patterns};
 pub mod num;
 pub mod placement;
 pub mod raise;
+pub mod regions;
 
 pub use lower::{Lowered, LoweredNetworks, Networks, is_network_file, lower, lower_networks};
 pub use num::Q;
@@ -100,6 +102,12 @@ impl Model {
         self.dbn.decision().is_some_and(|d| (0..self.dbn.vars[d].states.len()).any(|s| self.hold_of(s).holds()))
     }
 
+    /// Whether the decision carries state between slices: a scenario waits, or a task loads
+    /// into a reconfigurable region (what the regions hold is state).
+    pub fn carries_state(&self) -> bool {
+        self.holds_anything() || self.tasks.iter().any(|t| t.hw.as_ref().is_some_and(|h| h.region.is_some()))
+    }
+
     /// What scenario `state` (a state of the decision variable) needs to replace the held
     /// one: its own `hysteresis`/`dwell`, else the network's. The emergency scenario needs
     /// nothing: it is never delayed.
@@ -174,6 +182,23 @@ pub struct Platform {
     pub clock_hz: Q,
     /// Per-slice deadline in milliseconds.
     pub deadline_ms: Q,
+    /// The configuration port's bandwidth (PCAP), bytes per second: how fast a region
+    /// loads a partial bitstream. Required when the spec declares a region.
+    pub config_port_bps: Option<Q>,
+    /// The reconfigurable regions, in declared order.
+    pub regions: Vec<Region>,
+}
+
+/// A reconfigurable region: fabric reserved in every placement that holds one task's
+/// partial bitstream at a time (`region NAME { .. }`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Region {
+    /// Its name.
+    pub name: String,
+    /// Its description.
+    pub title: Option<String>,
+    /// Its fabric, as written (counts or shares of the device).
+    pub fabric: Resources<Option<Figure<Amount>>>,
 }
 
 /// Fabric resources.
@@ -228,6 +253,11 @@ pub struct Implementation {
     pub fabric: Resources<Option<Figure<Amount>>>,
     /// Energy per run, in millijoules.
     pub energy_mj: Option<Figure<Q>>,
+    /// The reconfigurable region it loads into (index into `Platform::regions`); `None`:
+    /// static fabric, always there.
+    pub region: Option<usize>,
+    /// Its partial bitstream's size in bytes (with a region).
+    pub bitstream_bytes: Option<Figure<Q>>,
 }
 
 /// A health-management signal.
@@ -576,17 +606,21 @@ pub enum FigureKind {
     /// How many times over the slowest task keeps up with its input: the least, over the
     /// tasks, of the task's period (else the slice) over its latency where it runs.
     Headroom,
+    /// The time the slice spends loading partial bitstreams into regions (ms): zero for a
+    /// placement that keeps what is loaded.
+    Reconfiguration,
 }
 
 impl FigureKind {
     /// Every figure, in documentation order.
-    pub const ALL: [FigureKind; 6] = [
+    pub const ALL: [FigureKind; 7] = [
         FigureKind::Latency,
         FigureKind::Speedup,
         FigureKind::Area,
         FigureKind::Energy,
         FigureKind::Efficiency,
         FigureKind::Headroom,
+        FigureKind::Reconfiguration,
     ];
 
     /// The name in specs.
@@ -598,6 +632,7 @@ impl FigureKind {
             FigureKind::Energy => "energy",
             FigureKind::Efficiency => "efficiency",
             FigureKind::Headroom => "headroom",
+            FigureKind::Reconfiguration => "reconfiguration",
         }
     }
 }
@@ -818,6 +853,8 @@ pub enum Site {
     DecisionCore,
     /// A task.
     Task(usize),
+    /// A reconfigurable region.
+    Region(usize),
     /// A scenario.
     Scenario(usize),
     /// A network block.

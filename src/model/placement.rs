@@ -8,14 +8,19 @@
 //! side by side in fabric; the slice takes the longer of the two, plus the decision core's
 //! latency.
 //!
+//! Reconfigurable regions (`model::regions`) are reserved in every placement; a task that
+//! loads into one runs in the region's fabric, one task per region at a time. When the
+//! region holds another bitstream the slice first loads the task's through the
+//! configuration port: the fabric side then takes the loads plus the longest HW task.
+//!
 //! The SW schedule is decided exactly. Longest-processing-time first (each task to the
 //! least-loaded core) is the fast path; it is a heuristic, so when it misses the deadline
 //! the optimal makespan is computed by exhaustive search (few tasks per scenario), and the
 //! fit says when the two differ. This is the one feasibility check: the engine's decision
-//! and the `placement_fits` obligation both call `fit`.
+//! and the `placement_fits` obligation both call `fit_loaded`.
 
 use super::num::{Q, show};
-use super::{Amount, Figure, FigureKind, Implementation, Model, Resources, Scenario};
+use super::{Amount, Figure, FigureKind, Implementation, Model, Region, Resources, Scenario};
 use num_traits::Zero;
 use std::fmt;
 
@@ -122,6 +127,13 @@ pub enum Infeasible {
         /// What the device has.
         capacity: u64,
     },
+    /// Two tasks in fabric load into the same region, which holds one bitstream at a time.
+    SharedRegion {
+        /// The region.
+        region: String,
+        /// The two tasks.
+        tasks: [String; 2],
+    },
     /// The slice latency is above the deadline.
     Deadline {
         /// Slice latency (ms).
@@ -136,6 +148,8 @@ pub enum Infeasible {
         hw_ms: Q,
         /// The decision core's latency (ms).
         core_ms: Q,
+        /// The time loading partial bitstreams before the HW tasks run (ms).
+        load_ms: Q,
     },
 }
 
@@ -150,15 +164,22 @@ impl fmt::Display for Infeasible {
             Infeasible::Overrun { resource, used, capacity } => {
                 write!(f, "{} {} exceeds the device's {capacity}", resource.name(), show_amount(used))
             }
-            Infeasible::Deadline { latency_ms, deadline_ms, sw_ms, cores, hw_ms, core_ms } => write!(
-                f,
-                "latency {} ms exceeds the {} ms deadline (SW {} ms on {cores} core(s), HW {} ms, decision core {} ms)",
-                show(latency_ms),
-                show(deadline_ms),
-                show(sw_ms),
-                show(hw_ms),
-                show(core_ms)
-            ),
+            Infeasible::SharedRegion { region, tasks: [a, b] } => {
+                write!(f, "`{a}` and `{b}` both load into region `{region}`, which holds one at a time")
+            }
+            Infeasible::Deadline { latency_ms, deadline_ms, sw_ms, cores, hw_ms, core_ms, load_ms } => {
+                let load =
+                    if load_ms.is_zero() { String::new() } else { format!(" after {} ms of loads", show(load_ms)) };
+                write!(
+                    f,
+                    "latency {} ms exceeds the {} ms deadline (SW {} ms on {cores} core(s), HW {} ms{load}, decision core {} ms)",
+                    show(latency_ms),
+                    show(deadline_ms),
+                    show(sw_ms),
+                    show(hw_ms),
+                    show(core_ms)
+                )
+            }
         }
     }
 }
@@ -172,6 +193,8 @@ pub struct Fit {
     pub latency_ms: Q,
     /// The LPT makespan, when the exact schedule is shorter and was used instead.
     pub lpt_ms: Option<Q>,
+    /// Time spent loading partial bitstreams into regions before the HW tasks run (ms).
+    pub load_ms: Q,
     /// Why the placement is not eligible (empty when it fits).
     pub reasons: Vec<Infeasible>,
 }
@@ -255,13 +278,20 @@ fn amount(f: &Option<Figure<Amount>>, capacity: u64) -> Q {
     f.as_ref().map_or_else(Q::zero, |f| f.value.resolve(capacity))
 }
 
-fn fabric_of(imp: &Implementation, cap: &Resources<u64>) -> Resources<Q> {
+/// An implementation's fabric in whole units of the device `cap`.
+pub fn fabric_of(imp: &Implementation, cap: &Resources<u64>) -> Resources<Q> {
     Resources {
         lut: amount(&imp.fabric.lut, cap.lut),
         ff: amount(&imp.fabric.ff, cap.ff),
         dsp: amount(&imp.fabric.dsp, cap.dsp),
         bram18: amount(&imp.fabric.bram18, cap.bram18),
     }
+}
+
+/// A region's fabric in whole units of the device `cap`.
+pub fn region_fabric(r: &Region, cap: &Resources<u64>) -> Resources<Q> {
+    let imp = Implementation { fabric: r.fabric.clone(), ..Implementation::default() };
+    fabric_of(&imp, cap)
 }
 
 /// Shows a rational count as a decimal with at most two places (e.g. `201.2`).
@@ -271,12 +301,48 @@ pub fn show_amount(q: &Q) -> String {
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
-/// Evaluates `sites` (one per task of `scenario`, in `run` order) on the model's platform.
+/// Evaluates `sites` (one per task of `scenario`, in `run` order) on the model's platform,
+/// as if every region held what the placement needs (no load time).
 pub fn fit(model: &Model, scenario: &Scenario, sites: &[Site]) -> Fit {
+    fit_loaded(model, scenario, sites, None)
+}
+
+/// The fabric reserved in every placement: the decision core and every region.
+fn reserved(model: &Model) -> Resources<Q> {
+    let cap = &model.platform.capacity;
+    let mut fabric = fabric_of(&model.decision_core, cap);
+    for r in &model.platform.regions {
+        add(&mut fabric, &region_fabric(r, cap));
+    }
+    fabric
+}
+
+fn add(to: &mut Resources<Q>, f: &Resources<Q>) {
+    to.lut += &f.lut;
+    to.ff += &f.ff;
+    to.dsp += &f.dsp;
+    to.bram18 += &f.bram18;
+}
+
+/// Two fabric tasks of the placement that share a region, if any.
+fn shared_region(model: &Model, scenario: &Scenario, sites: &[Site]) -> Option<Infeasible> {
+    let placed: Vec<(usize, usize)> = super::regions::in_regions(model, scenario, sites).collect();
+    let (k, &(r, b)) = placed.iter().enumerate().find(|(k, (r, _))| placed[..*k].iter().any(|(q, _)| q == r))?;
+    let a = placed[..k].iter().find(|(q, _)| *q == r)?.1;
+    let tasks = [model.tasks[a].name.clone(), model.tasks[b].name.clone()];
+    Some(Infeasible::SharedRegion { region: model.platform.regions[r].name.clone(), tasks })
+}
+
+/// Evaluates `sites` of `scenario` when the regions hold `loaded` (`None`: whatever the
+/// placement needs): the fabric tasks of a region that holds another wait for its load.
+pub fn fit_loaded(model: &Model, scenario: &Scenario, sites: &[Site], loaded: Option<&[Option<usize>]>) -> Fit {
     let cap = &model.platform.capacity;
     let core = &model.decision_core;
     let mut reasons = Vec::new();
-    let mut fabric = fabric_of(core, cap);
+    let mut fabric = reserved(model);
+    let load_ms: Q = loaded.map_or_else(Q::zero, |l| {
+        super::regions::loads(model, scenario, sites, l).iter().map(|&(_, t)| super::regions::load_ms(model, t)).sum()
+    });
     let mut sw = Vec::new();
     let mut hw = Q::zero();
     if sites.len() != scenario.runs.len() {
@@ -294,16 +360,16 @@ pub fn fit(model: &Model, scenario: &Scenario, sites: &[Site]) -> Fit {
         };
         match site {
             Site::Hw => {
-                let f = fabric_of(imp, cap);
-                fabric.lut += f.lut;
-                fabric.ff += f.ff;
-                fabric.dsp += f.dsp;
-                fabric.bram18 += f.bram18;
+                // A region's task runs in the region's reserved fabric.
+                if imp.region.is_none() {
+                    add(&mut fabric, &fabric_of(imp, cap));
+                }
                 hw = hw.max(latency);
             }
             Site::Sw => sw.push(latency),
         }
     }
+    reasons.extend(shared_region(model, scenario, sites));
     for resource in Resource::ALL {
         let (used, have) = (resource.of(&fabric), *resource.of(cap));
         if *used > Q::from_integer(have.into()) {
@@ -313,7 +379,8 @@ pub fn fit(model: &Model, scenario: &Scenario, sites: &[Site]) -> Fit {
     let cores = model.platform.cpu_cores;
     let core_ms = core.latency_ms.as_ref().map_or_else(Q::zero, |f| f.value.clone());
     let deadline = &model.platform.deadline_ms;
-    let slice = |sw_ms: &Q| sw_ms.clone().max(hw.clone()) + core_ms.clone();
+    // Loads go through the one port before the fabric runs; the cores run meanwhile.
+    let slice = |sw_ms: &Q| sw_ms.clone().max(&load_ms + &hw) + core_ms.clone();
     let mut sw_ms = lpt_makespan(&sw, cores);
     let mut lpt_ms = None;
     if slice(&sw_ms) > *deadline
@@ -330,9 +397,10 @@ pub fn fit(model: &Model, scenario: &Scenario, sites: &[Site]) -> Fit {
             cores,
             hw_ms: hw,
             core_ms,
+            load_ms: load_ms.clone(),
         });
     }
-    Fit { fabric, latency_ms, lpt_ms, reasons }
+    Fit { fabric, latency_ms, lpt_ms, load_ms, reasons }
 }
 
 /// A placement's figure, exact (LANGUAGE.md, "Derived criteria"); `None` where it is
@@ -349,6 +417,7 @@ pub fn fit(model: &Model, scenario: &Scenario, sites: &[Site]) -> Fit {
 pub fn figure(model: &Model, scenario: &Scenario, sites: &[Site], placed: &Fit, kind: FigureKind) -> Option<Q> {
     match kind {
         FigureKind::Latency => Some(placed.latency_ms.clone()),
+        FigureKind::Reconfiguration => Some(placed.load_ms.clone()),
         FigureKind::Speedup => {
             let base: Vec<Site> = scenario
                 .runs

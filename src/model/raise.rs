@@ -25,7 +25,7 @@ fn field(key: &str, q: &Q, unit: Option<&str>, assumed: bool) -> Field {
 }
 
 fn block(name: Option<&str>, fields: Vec<Field>) -> Block {
-    Block { name: name.map(id), fields, span: Span::default() }
+    Block { name: name.map(id), fields, region: None, span: Span::default() }
 }
 
 fn title(t: &Option<String>) -> Option<Str> {
@@ -61,8 +61,19 @@ pub fn raise(model: &Model) -> Ast {
             field("cpu_cores", &count(p.cpu_cores.into()), None, false),
             field("clock", &p.clock_hz, Some("Hz"), false),
             field("deadline", &p.deadline_ms, Some("ms"), false),
-        ],
+        ]
+        .into_iter()
+        .chain(p.config_port_bps.iter().map(|b| field("config_port", b, Some("B/s"), false)))
+        .collect(),
     )));
+    for r in &p.regions {
+        items.push(Item::Region(crate::spec::ast::Region {
+            name: id(&r.name),
+            title: title(&r.title),
+            fields: block(None, fabric_fields(&r.fabric)),
+            span: Span::default(),
+        }));
+    }
     if model.decision_core != Implementation::default() {
         items.push(Item::DecisionCore(block(None, implementation(&model.decision_core))));
     }
@@ -92,7 +103,10 @@ pub fn raise(model: &Model) -> Ast {
             kind: t.kind.map(|k| id(k.name())),
             fields: t.period_ms.iter().map(|p| field("period", &p.value, Some("ms"), p.assumed)).collect(),
             sw: t.sw.as_ref().map(|i| block(Some("sw"), implementation(i))),
-            hw: t.hw.as_ref().map(|i| block(Some("hw"), implementation(i))),
+            hw: t.hw.as_ref().map(|i| Block {
+                region: i.region.map(|r| (id("region"), id(&model.platform.regions[r].name))),
+                ..block(Some("hw"), implementation(i))
+            }),
             span: Span::default(),
         }));
     }
@@ -143,7 +157,18 @@ fn implementation(i: &Implementation) -> Vec<Field> {
     if let Some(l) = &i.latency_ms {
         fs.push(field("latency", &l.value, Some("ms"), l.assumed));
     }
-    let f = &i.fabric;
+    fs.extend(fabric_fields(&i.fabric));
+    if let Some(e) = &i.energy_mj {
+        fs.push(field("energy", &e.value, Some("mJ"), e.assumed));
+    }
+    if let Some(b) = &i.bitstream_bytes {
+        fs.push(field("bitstream", &b.value, Some("B"), b.assumed));
+    }
+    fs
+}
+
+fn fabric_fields(f: &Resources<Option<Figure<Amount>>>) -> Vec<Field> {
+    let mut fs = Vec::new();
     for (key, fig) in [("lut", &f.lut), ("ff", &f.ff), ("dsp", &f.dsp), ("bram18", &f.bram18)] {
         if let Some(fig) = fig {
             fs.push(match &fig.value {
@@ -151,9 +176,6 @@ fn implementation(i: &Implementation) -> Vec<Field> {
                 Amount::Percent(q) => field(key, q, Some("%"), fig.assumed),
             });
         }
-    }
-    if let Some(e) = &i.energy_mj {
-        fs.push(field("energy", &e.value, Some("mJ"), e.assumed));
     }
     fs
 }

@@ -2,13 +2,18 @@
 //! scenario has a feasible placement for every combination of the MCDM's external factors
 //! (each observed in one of its states or unobserved), and the engine's choice is one.
 //!
-//! Feasibility is `model::placement::fit` (exact resources; the SW schedule exact behind
-//! LPT), the same function the engine decides with; the choice is the engine's `Decider`.
+//! Feasibility is `model::placement::fit_loaded` (exact resources; the SW schedule exact
+//! behind LPT), the same function the engine decides with; the choice is the engine's
+//! `Decider`. With reconfigurable regions the check runs in every configuration of the
+//! regions reachable from take-off by the chosen placements (any checked scenario may
+//! follow any other), so a placement that fits except for a load is refuted with the
+//! (loaded, chosen) transition and the choices that loaded it.
 
 use super::{Backend, Discharge, Kind, Obligation, Status};
 use crate::decide::Decider;
 use crate::model::num::show;
 use crate::model::placement::Infeasible;
+use crate::model::regions::{Configurations, describe as describe_loaded};
 use crate::model::{Model, Site, SpanTable, VarKind};
 use serde_json::{Value, json};
 use std::time::Instant;
@@ -38,15 +43,21 @@ fn reason_json(r: &Infeasible) -> Value {
         Infeasible::Overrun { resource, used, capacity } => {
             json!({"resource": resource.name(), "used": show(used), "capacity": capacity, "overrun": show(&(used - crate::model::Q::from_integer((*capacity).into())))})
         }
-        Infeasible::Deadline { latency_ms, deadline_ms, .. } => {
-            json!({"resource": "latency_ms", "used": show(latency_ms), "capacity": show(deadline_ms), "overrun": show(&(latency_ms - deadline_ms))})
+        Infeasible::Deadline { latency_ms, deadline_ms, load_ms, .. } => {
+            json!({"resource": "latency_ms", "used": show(latency_ms), "capacity": show(deadline_ms), "overrun": show(&(latency_ms - deadline_ms)), "load_ms": show(load_ms)})
         }
         other => json!({"reason": other.to_string()}),
     }
 }
 
+/// How the regions came to hold a configuration: the choices from take-off, each
+/// (scenario, placement name).
+type Path = Vec<(String, String)>;
+
 /// The refutation: scenario `name` (index `s`) has no feasible placement under the
-/// external evidence `ev`; why each alternative fails.
+/// external evidence `ev` when the regions hold the decider's configuration (reached by
+/// `path`); why each alternative fails.
+#[allow(clippy::too_many_arguments)]
 fn no_placement(
     model: &Model,
     spans: &SpanTable,
@@ -54,6 +65,7 @@ fn no_placement(
     (name, s): (&str, u16),
     emergency: Option<usize>,
     ev: &[Option<u16>],
+    path: &Path,
     discharge: Discharge,
 ) -> Obligation {
     let dbn = &model.dbn;
@@ -86,18 +98,30 @@ fn no_placement(
         ""
     };
     let site = model.scenarios.iter().position(|sc| sc.id == *name).map_or(Site::Platform, Site::Scenario);
+    let mut counterexample = json!({"scenario": name, "factors": factors, "alternatives": alternatives});
+    let configs = Configurations::of(model);
+    let loaded = describe_loaded(model, &configs.decode(dec.config()));
+    let (held, after) = if model.platform.regions.is_empty() {
+        (String::new(), String::new())
+    } else {
+        let flown: Vec<String> = path.iter().map(|(s, p)| format!("{s} ({p})")).collect();
+        let after = if flown.is_empty() { "at take-off".to_string() } else { format!("after {}", flown.join(", then ")) };
+        counterexample["loaded"] = json!(loaded);
+        counterexample["path"] = path.iter().map(|(s, p)| json!({"scenario": s, "placement": p})).collect();
+        (format!(" while the regions hold {loaded}"), format!(" ({after})"))
+    };
     Obligation {
         id: "placement_fits:mission".into(),
         kind: Kind::PlacementFits,
         status: Status::Refuted,
         message: format!(
-            "`{name}`{role} has no feasible placement{}: {} (the decision core's reservation is {})",
+            "`{name}`{role} has no feasible placement{held}{after}{}: {} (the decision core's reservation is {})",
             if factors.is_empty() { String::new() } else { " with the factors observed as given".into() },
             if why.is_empty() { "it has no placement alternatives".into() } else { why.join("; ") },
             model.decision_core_source
         ),
         span: spans.get(site),
-        counterexample: Some(json!({"scenario": name, "factors": factors, "alternatives": alternatives})),
+        counterexample: Some(counterexample),
         discharge,
     }
 }
@@ -116,21 +140,44 @@ pub fn placement_fits(model: &Model, spans: &SpanTable, decidable: &[u16]) -> Ob
     let combos = external_space(model);
     let mut checked = 0u64;
     let mut lpt_differs = Vec::new();
-    for &s in &targets {
-        for alt in dec.alternatives(s) {
-            if alt.fit.lpt_ms.is_some() {
-                lpt_differs.push(format!("{} {}", states[s as usize], alt.name));
+    // Breadth first over the configurations the chosen placements reach from take-off.
+    let mut paths: Vec<Option<Path>> = vec![None; dec.n_configs()];
+    paths[0] = Some(Vec::new());
+    let mut queue = std::collections::VecDeque::from([0usize]);
+    while let Some(c) = queue.pop_front() {
+        dec.set_config(c);
+        let path = paths[c].clone().unwrap_or_default();
+        for &s in &targets {
+            for alt in dec.alternatives(s) {
+                let entry = format!("{} {}", states[s as usize], alt.name);
+                if alt.fit.lpt_ms.is_some() && !lpt_differs.contains(&entry) {
+                    lpt_differs.push(entry);
+                }
             }
-        }
-        for ev in &combos {
-            checked += 1;
-            if dec.place(s, ev).is_some() {
-                continue;
+            for ev in &combos {
+                checked += 1;
+                let Some(k) = dec.place(s, ev) else {
+                    let discharge =
+                        Discharge { backend: Some(Backend::Exact), query_size: checked, ..Discharge::timed(start) };
+                    let scenario = (states[s as usize].as_str(), s);
+                    return no_placement(model, spans, &dec, scenario, emergency, ev, &path, discharge);
+                };
+                let alt = &dec.alternatives(s)[k];
+                if paths[alt.next].is_none() {
+                    let mut longer = path.clone();
+                    longer.push((states[s as usize].clone(), alt.name.clone()));
+                    paths[alt.next] = Some(longer);
+                    queue.push_back(alt.next);
+                }
             }
-            let discharge = Discharge { backend: Some(Backend::Exact), query_size: checked, ..Discharge::timed(start) };
-            return no_placement(model, spans, &dec, (&states[s as usize], s), emergency, ev, discharge);
         }
     }
+    let reached = paths.iter().filter(|p| p.is_some()).count();
+    let regions = if model.platform.regions.is_empty() {
+        String::new()
+    } else {
+        format!(" x {reached} reachable configuration(s) of the regions (of {})", dec.n_configs())
+    };
     let note = if lpt_differs.is_empty() {
         String::new()
     } else {
@@ -141,7 +188,7 @@ pub fn placement_fits(model: &Model, spans: &SpanTable, decidable: &[u16]) -> Ob
         kind: Kind::PlacementFits,
         status: Status::Proved,
         message: format!(
-            "{} scenario(s) x {} external-factor combination(s): a feasible placement exists and is the one chosen{note}; the decision core's reservation is {}",
+            "{} scenario(s) x {} external-factor combination(s){regions}: a feasible placement exists and is the one chosen{note}; the decision core's reservation is {}",
             targets.len(),
             combos.len(),
             model.decision_core_source

@@ -51,6 +51,8 @@ pub enum Item {
     Signal(Signal),
     /// `camera NAME ["title"] { rate .. }`
     Camera(Camera),
+    /// `region NAME ["title"] { lut .. }`: a reconfigurable region of the fabric.
+    Region(Region),
     /// `task NAME ["title"] { sw {..} hw {..} }`
     Task(Task),
     /// `scenario ID "title" { run .. priority N [emergency] }`
@@ -68,6 +70,7 @@ impl Item {
             Item::Mission(b) | Item::Platform(b) | Item::DecisionCore(b) => b.span,
             Item::Signal(s) => s.span,
             Item::Camera(c) => c.span,
+            Item::Region(r) => r.span,
             Item::Task(t) => t.span,
             Item::Scenario(s) => s.span,
             Item::Network(n) | Item::Mcdm(n) => n.span,
@@ -82,6 +85,9 @@ pub struct Block {
     pub name: Option<Ident>,
     /// The fields in order.
     pub fields: Vec<Field>,
+    /// `region NAME`: the reconfigurable region an `hw` block loads into (lowering refuses
+    /// it elsewhere).
+    pub region: Option<(Ident, Ident)>,
     /// The whole block.
     pub span: Span,
 }
@@ -120,6 +126,21 @@ pub struct Camera {
     /// Optional description.
     pub title: Option<Str>,
     /// Its fields (`rate`).
+    pub fields: Block,
+    /// Where.
+    pub span: Span,
+}
+
+/// `region NAME ["title"] { lut 20% ff 10% dsp 0 bram18 35% }`: a reconfigurable
+/// partition of the fabric, reserved in every placement, that holds one task's partial
+/// bitstream at a time.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Region {
+    /// Its name, as `hw` blocks write it (`region rp0`).
+    pub name: Ident,
+    /// Optional description.
+    pub title: Option<Str>,
+    /// Its fabric shares.
     pub fields: Block,
     /// Where.
     pub span: Span,

@@ -162,6 +162,14 @@ fn item<'a>(i: In<'a>, errors: &mut Vec<PErr>) -> PResult<'a, Item> {
         let span = Span::new(start, end_of(i));
         return Ok((i, Item::Camera(Camera { name, title, fields, span })));
     }
+    if peek_kw(i, "region") {
+        let (i, _) = ident(i)?;
+        let (i, name) = cut(ident(i))?;
+        let (i, title) = opt_string(i)?;
+        let (i, fields) = cut(fields_block(i))?;
+        let span = Span::new(start, end_of(i));
+        return Ok((i, Item::Region(Region { name, title, fields, span })));
+    }
     if peek_kw(i, "task") {
         return task(i);
     }
@@ -183,6 +191,7 @@ const ITEM_EXPECTED: &[&str] = &[
     "`decision_core`",
     "`signal`",
     "`camera`",
+    "`region`",
     "`task`",
     "`scenario`",
     "`network`",
@@ -206,13 +215,20 @@ fn opt_string(i: In<'_>) -> PResult<'_, Option<Str>> {
 /// `{ field* }`
 fn fields_block(i: In<'_>) -> PResult<'_, Block> {
     let (mut i, open) = sym('{', "`{`")(i)?;
-    let mut fields = Vec::new();
+    let (mut fields, mut region) = (Vec::new(), None);
     loop {
         if peek_sym(i, '}') {
             let (rest, close) = sym('}', "`}`")(i)?;
-            return Ok((rest, Block { name: None, fields, span: open.to(close) }));
+            return Ok((rest, Block { name: None, fields, region, span: open.to(close) }));
         }
         let (rest, key) = ident(i).map_err(|_| expect_err(i, &["a field name", "`}`"]))?;
+        // `region NAME` names a region; every other field takes a number.
+        if key.name == "region" && region.is_none() && ident(rest).is_ok() {
+            let (rest, name) = ident(rest)?;
+            region = Some((key, name));
+            i = rest;
+            continue;
+        }
         let (rest, f) = field_value(rest, key)?;
         fields.push(f);
         i = rest;

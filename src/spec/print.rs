@@ -117,15 +117,8 @@ impl Printer<'_> {
                 push_title(&mut text, s.title.as_ref());
                 self.line(s.span, &text);
             }
-            Item::Camera(c) => {
-                let mut head = format!("camera {}", c.name.name);
-                push_title(&mut head, c.title.as_ref());
-                self.open(c.span, &head);
-                for f in &c.fields.fields {
-                    self.field(f);
-                }
-                self.close(c.span);
-            }
+            Item::Camera(c) => self.named("camera", &c.name, c.title.as_ref(), &c.fields, c.span),
+            Item::Region(r) => self.named("region", &r.name, r.title.as_ref(), &r.fields, r.span),
             Item::Task(t) => {
                 let mut head = format!("task {}", t.name.name);
                 push_title(&mut head, t.title.as_ref());
@@ -180,10 +173,33 @@ impl Printer<'_> {
             _ => keyword.to_string(),
         };
         self.open(b.span, &head);
+        self.body(b);
+        self.close(b.span);
+    }
+
+    /// `KEYWORD NAME ["title"] { fields }`: a camera or a region.
+    fn named(&mut self, keyword: &str, name: &Ident, title: Option<&Str>, b: &Block, span: Span) {
+        let mut head = format!("{keyword} {}", name.name);
+        push_title(&mut head, title);
+        self.open(span, &head);
+        self.body(b);
+        self.close(span);
+    }
+
+    /// A block's fields and its `region` clause, in source order (so comments stay put).
+    fn body(&mut self, b: &Block) {
+        let region_at = b.region.as_ref().map_or(u32::MAX, |(k, _)| k.span.start);
+        let mut region = b.region.as_ref();
         for f in &b.fields {
+            if let Some((k, n)) = region.filter(|_| f.span.start > region_at) {
+                self.line(k.span.to(n.span), &format!("region {}", n.name));
+                region = None;
+            }
             self.field(f);
         }
-        self.close(b.span);
+        if let Some((k, n)) = region {
+            self.line(k.span.to(n.span), &format!("region {}", n.name));
+        }
     }
 
     fn field(&mut self, f: &Field) {

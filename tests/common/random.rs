@@ -62,6 +62,7 @@ pub fn random_model(seed: u64) -> Model {
                     }),
                 },
                 energy_mj: g.chance(50).then(|| fig(q(g.below(50)), true)),
+                ..Default::default()
             });
             Task {
                 name: format!("task{k}"),
@@ -78,6 +79,22 @@ pub fn random_model(seed: u64) -> Model {
             }
         })
         .collect();
+    // Sometimes a reconfigurable region that some HW tasks load into.
+    let regions: Vec<Region> = if g.chance(30) {
+        let share = |p: u64| Some(Figure { value: Amount::Percent(q(p)), assumed: false });
+        let ff = Some(Figure { value: Amount::Count(q(5000)), assumed: false });
+        vec![Region { name: "rp0".into(), title: None, fabric: Resources { lut: share(30), ff, dsp: None, bram18: share(30) } }]
+    } else {
+        Vec::new()
+    };
+    let mut tasks = tasks;
+    for t in tasks.iter_mut().filter_map(|t| t.hw.as_mut()) {
+        if !regions.is_empty() && g.chance(60) {
+            t.region = Some(0);
+            t.bitstream_bytes = Some(fig(q(1000 * (1 + g.below(2000))), g.chance(50)));
+        }
+    }
+    let config_port_bps = (!regions.is_empty()).then(|| q(1_000_000 * (50 + g.below(400))));
     let n_sc = 1 + g.below(3) as usize;
     let mut scenarios: Vec<Scenario> = (0..n_sc)
         .map(|k| Scenario {
@@ -212,6 +229,8 @@ pub fn random_model(seed: u64) -> Model {
             cpu_cores: 2,
             clock_hz: q(100_000_000),
             deadline_ms: q(1000),
+            config_port_bps,
+            regions,
         },
         decision_core: Implementation { latency_ms: Some(fig(q(42), false)), ..Default::default() },
         decision_core_source: sortie::model::CoreSource::Spec,
