@@ -259,7 +259,7 @@ fn the_fpga_generators_refuse_a_spec_whose_decision_carries_state() {
 /// is not 0 or 1), with a recomputed checksum, is refused at the forged word's offset.
 #[test]
 fn forged_hold_tables_are_refused_at_their_offset() {
-    use sortie::compiled::bundle::{Bundle, Problem, Section, checksum};
+    use sortie::compiled::bundle::{Bundle, Problem, Section};
     let src = std::fs::read_to_string("spec/examples/hysteresis.mission").unwrap();
     let model = sortie::pipeline::load_model(&src).unwrap().0;
     let good = sortie::bundle::build(&model, None, [0; 32]).unwrap().as_bytes().to_vec();
@@ -271,13 +271,8 @@ fn forged_hold_tables_are_refused_at_their_offset() {
         (Section::HoldMargin, f64::NAN.to_le_bytes().to_vec(), Problem::Number(Section::HoldMargin)),
         (Section::ThresholdImmediate, 2u32.to_le_bytes().to_vec(), Problem::Index(Section::ThresholdImmediate)),
     ] {
-        let mut b = good.clone();
         let off = at(s);
-        b[off..off + bytes.len()].copy_from_slice(&bytes);
-        let crc = checksum(&b);
-        b[20..24].copy_from_slice(&crc.to_le_bytes());
-        let aligned = sortie::bundle::AlignedBytes::new(&b);
-        let e = Bundle::<f64>::from_bytes(aligned.as_bytes()).unwrap_err();
+        let e = common::forged_bundle_error(&good, off, &bytes);
         assert_eq!((e.offset, e.problem), (off, problem), "{s:?}: {e}");
     }
 }

@@ -1,7 +1,7 @@
 //! How `sortie run` shows a slice: one text line, an `--explain` block, a JSON object or a
 //! CSV row. All four read the same `Step`; none computes anything the engine did not.
 
-use crate::step_json::{AlternativeJson, Entries, Fallback, Level, Marginals, Pairs, StepJson, Waiting};
+use crate::step_json::{AlternativeJson, Entries, Fallback, Level, Load, Marginals, Pairs, Regions, StepJson, Waiting};
 use anyhow::Result;
 use sortie::decide::{Alternative, assignment, describe};
 use sortie::engine::Step;
@@ -74,6 +74,28 @@ impl<'m> Report<'m> {
         Some(Waiting { scenario: self.name(Some(p)), held: self.name(Some(h)), lead, margin, streak, dwell })
     }
 
+    /// What the regions held and what the chosen placement loads; `None` without regions.
+    fn regions(&self, step: &Step<'_>) -> Option<Regions<'_>> {
+        let p = &self.model.platform;
+        if p.regions.is_empty() {
+            return None;
+        }
+        let loaded = sortie::model::regions::Configurations::of(self.model).decode(step.config as usize);
+        let task = |t: Option<usize>| t.map_or("-", |t| self.model.tasks[t].name.as_str());
+        let held = Entries(p.regions.iter().zip(&loaded).map(|(r, &t)| (r.name.as_str(), task(t))).collect());
+        let loads = step.placement().map_or_else(Vec::new, |a| {
+            a.loads
+                .iter()
+                .map(|&(r, t)| Load {
+                    region: p.regions[r].name.as_str(),
+                    task: task(Some(t)),
+                    ms: sortie::model::num::to_f64(&sortie::model::placement::load_ms(self.model, t)),
+                })
+                .collect()
+        });
+        Some(Regions { held, loads, load_ms: step.load_ms })
+    }
+
     fn notes(&self, step: &Step<'_>, fallback: Option<&str>) -> Vec<String> {
         let mut notes = Vec::new();
         if let Some(rule) = step.choice.rule {
@@ -88,6 +110,10 @@ impl<'m> Report<'m> {
                 why.push(format!("{} of {d} slices", w.streak));
             }
             notes.push(format!("held: {} waits behind {} ({})", w.scenario, w.held, why.join(", ")));
+        }
+        if let Some(r) = self.regions(step).filter(|r| !r.loads.is_empty()) {
+            let each: Vec<String> = r.loads.iter().map(|l| format!("{} <- {}", l.region, l.task)).collect();
+            notes.push(format!("loads: {} ({:.3} ms)", each.join(", "), r.load_ms));
         }
         if let Some(reason) = step.fail_safe {
             notes.push(format!("FAIL-SAFE: {reason}"));
@@ -156,6 +182,10 @@ impl<'m> Report<'m> {
         writeln!(out, "  ranking     {}", ranking.join("  "))?;
         let next: Vec<String> = self.states.iter().zip(step.prediction).map(|(s, p)| format!("{s} {p:.4}")).collect();
         writeln!(out, "  prediction  {}", next.join("  "))?;
+        if let Some(r) = self.regions(step) {
+            let held: Vec<String> = r.held.0.iter().map(|(k, v)| format!("{k}={v}")).collect();
+            writeln!(out, "  regions     hold {} before the slice", held.join(" "))?;
+        }
         for n in self.notes(step, fallback) {
             writeln!(out, "  {n}")?;
         }
@@ -264,6 +294,7 @@ impl<'m> Report<'m> {
                 _ => None,
             },
             waiting: self.waiting(step),
+            regions: self.regions(step),
             marginals,
         }
     }
@@ -287,7 +318,12 @@ impl<'m> Report<'m> {
         if let Some(r) = step.fail_safe {
             write!(out, "{r:?}")?;
         }
-        writeln!(out, ",{}", self.name(step.choice.waiting).trim_start_matches('-'))?;
+        write!(out, ",{}", self.name(step.choice.waiting).trim_start_matches('-'))?;
+        // With regions, the slice's load time (ms).
+        if !self.model.platform.regions.is_empty() {
+            write!(out, ",{}", step.load_ms)?;
+        }
+        writeln!(out)?;
         Ok(())
     }
 
@@ -299,13 +335,14 @@ impl<'m> Report<'m> {
                 let p: Vec<String> = self.states.iter().map(|s| format!("p_{s}")).collect();
                 let n: Vec<String> = self.states.iter().map(|s| format!("next_{s}")).collect();
                 let tasks: Vec<String> = self.model.tasks.iter().map(|t| format!("place_{}", t.name)).collect();
-                writeln!(
+                write!(
                     out,
                     "t,decision,log_likelihood,{},{},{},fallback_from,fail_safe,waiting",
                     p.join(","),
                     n.join(","),
                     tasks.join(",")
                 )?;
+                writeln!(out, "{}", if self.model.platform.regions.is_empty() { "" } else { ",load_ms" })?;
             }
             super::run::RunFormat::Text => {}
         }

@@ -289,6 +289,8 @@ fn report(study: &Value, s: &Summary, json_out: bool) {
         "mean_expected_utility": eu,
         "switches_per_hour": per_hour(study, s, s.switches, s.switches_sq),
         "loads_per_hour": per_hour(study, s, s.loads, s.loads_sq),
+        "reconfigurations_per_hour": per_hour(study, s, s.reconfigurations, s.reconfigurations_sq),
+        "load_us_per_hour": per_hour(study, s, s.load_us, s.load_us_sq),
     });
     if json_out {
         println!("{}", json!({"study": study, "figures": figures, "summary": s.to_json()}));
@@ -324,6 +326,11 @@ fn report(study: &Value, s: &Summary, json_out: bool) {
     if let Some(eu) = eu {
         println!("mean expected utility of the chosen placements {eu:.5}; infeasible slices {}", s.infeasible);
     }
+    print_rates(&figures, s);
+}
+
+/// Switches, loads and reconfigurations per hour, with their intervals.
+fn print_rates(figures: &Value, s: &Summary) {
     for (what, key) in [("scenario switches", "switches_per_hour"), ("hardware loads", "loads_per_hour")] {
         let f = &figures[key];
         println!(
@@ -331,6 +338,19 @@ fn report(study: &Value, s: &Summary, json_out: bool) {
             f["mean"].as_f64().unwrap_or(0.0),
             f["ci95_half_width"].as_f64().unwrap_or(0.0),
             f["count"]
+        );
+    }
+    if s.reconfigurations > 0 {
+        let (r, l) = (&figures["reconfigurations_per_hour"], &figures["load_us_per_hour"]);
+        let f = |v: &Value, k: &str| v[k].as_f64().unwrap_or(0.0);
+        println!(
+            "{:<18} {:.2} +/- {:.2} per hour ({} in all), {:.3} +/- {:.3} ms of loads per hour",
+            "reconfigurations",
+            f(r, "mean"),
+            f(r, "ci95_half_width"),
+            r["count"],
+            f(l, "mean") / 1000.0,
+            f(l, "ci95_half_width") / 1000.0
         );
     }
 }

@@ -99,6 +99,23 @@ pub struct Waiting<'a> {
     pub dwell: Option<u32>,
 }
 
+/// `"regions": {"held": {REGION: TASK}, "loads": [{"region", "task", "ms"}], "load_ms"}`:
+/// what the reconfigurable regions held when the placement was chosen, and what it loads.
+#[derive(Serialize)]
+pub struct Regions<'a> {
+    pub held: Entries<&'a str, &'a str>,
+    pub loads: Vec<Load<'a>>,
+    pub load_ms: f64,
+}
+
+/// One partial bitstream a placement loads.
+#[derive(Serialize)]
+pub struct Load<'a> {
+    pub region: &'a str,
+    pub task: &'a str,
+    pub ms: f64,
+}
+
 /// One slice, in the documented key order.
 #[derive(Serialize)]
 pub struct StepJson<'a> {
@@ -124,6 +141,8 @@ pub struct StepJson<'a> {
     pub fallback: Option<Fallback<'a>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub waiting: Option<Waiting<'a>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub regions: Option<Regions<'a>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub marginals: Option<Marginals<'a>>,
 }

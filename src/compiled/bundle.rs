@@ -765,7 +765,7 @@ impl<'a, T: Real + AnyBitPattern> Bundle<'a, T> {
         indices(n_off, next_config, configs, false, Section::NextConfig)?;
         let (l_off, load_ms) = r.exact::<f64>(Section::LoadMs, configs * n_alts)?;
         if let Some(k) = load_ms.iter().position(|x| !x.is_finite() || *x < 0.0) {
-            return err(l_off + 8 * k, Problem::Index(Section::LoadMs));
+            return err(l_off + 8 * k, Problem::Number(Section::LoadMs));
         }
         Ok(Placement { externals, n_mcdm_vars, n_codes, n_configs, alt_base, choice, eu, next_config, load_ms })
     }

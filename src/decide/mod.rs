@@ -24,8 +24,9 @@ pub mod mcdm;
 pub use crate::compiled::decide::{Choice, Rule};
 use crate::model::num::Q;
 use crate::model::num::to_f64;
+use crate::model::placement::loads;
 use crate::model::placement::{Fit, Site, figure, fit_loaded, parse_pattern, show_amount};
-use crate::model::regions::{Configurations, loads};
+use crate::model::regions::Configurations;
 use crate::model::{Model, Network};
 use mcdm::Mcdm;
 

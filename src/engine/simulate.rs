@@ -87,6 +87,14 @@ pub struct Summary {
     pub loads: u64,
     /// The sum over missions of each mission's loads squared.
     pub loads_sq: u128,
+    /// Partial bitstreams loaded into reconfigurable regions.
+    pub reconfigurations: u64,
+    /// The sum over missions of each mission's reconfigurations squared.
+    pub reconfigurations_sq: u128,
+    /// Time spent loading them, in whole microseconds (each slice's rounded).
+    pub load_us: u64,
+    /// The sum over missions of each mission's load time squared (us^2).
+    pub load_us_sq: u128,
 }
 
 /// Why a study cannot run.
@@ -283,6 +291,11 @@ impl<'m> Runner<'m> {
                     });
                     let (truth, failing) = truths[l];
                     tallies[l].slice(self, out, t, truth, failing, choice.scenario, chosen);
+                    if let Some((s, i)) = choice.scenario.zip(choice.placement) {
+                        let loads = decider.alternatives_in(decisions[l].config as usize, s).get(i);
+                        tallies[l].reconfigurations += loads.map_or(0, |a| a.loads.len() as u64);
+                        tallies[l].load_us += (decisions[l].load_ms * 1000.0).round() as u64;
+                    }
                 }
             }
             tallies[..active].iter().for_each(|tally| tally.finish(out));
@@ -316,6 +329,8 @@ struct Tally {
     placed: Option<(u16, usize)>,
     switches: u64,
     loads: u64,
+    reconfigurations: u64,
+    load_us: u64,
 }
 
 impl Tally {
@@ -395,6 +410,10 @@ impl Tally {
         out.switches_sq += u128::from(self.switches) * u128::from(self.switches);
         out.loads += self.loads;
         out.loads_sq += u128::from(self.loads) * u128::from(self.loads);
+        out.reconfigurations += self.reconfigurations;
+        out.reconfigurations_sq += u128::from(self.reconfigurations) * u128::from(self.reconfigurations);
+        out.load_us += self.load_us;
+        out.load_us_sq += u128::from(self.load_us) * u128::from(self.load_us);
         if self.failed_at.is_some() {
             out.failures += 1;
             if !self.landed_after {
@@ -456,6 +475,10 @@ impl Summary {
         self.switches_sq += other.switches_sq;
         self.loads += other.loads;
         self.loads_sq += other.loads_sq;
+        self.reconfigurations += other.reconfigurations;
+        self.reconfigurations_sq += other.reconfigurations_sq;
+        self.load_us += other.load_us;
+        self.load_us_sq += other.load_us_sq;
     }
 
     /// The mergeable counts as JSON (`from_json` reads them back).
@@ -468,6 +491,8 @@ impl Summary {
             "eu_units": self.eu_units.to_string(), "eu_slices": self.eu_slices,
             "switches": self.switches, "switches_sq": self.switches_sq.to_string(),
             "loads": self.loads, "loads_sq": self.loads_sq.to_string(),
+            "reconfigurations": self.reconfigurations, "reconfigurations_sq": self.reconfigurations_sq.to_string(),
+            "load_us": self.load_us, "load_us_sq": self.load_us_sq.to_string(),
         })
     }
 
@@ -479,8 +504,18 @@ impl Summary {
             self.failures.checked_add(other.failures),
             self.healthy_slices.checked_add(other.healthy_slices),
         ];
-        let wide = [self.switches_sq.checked_add(other.switches_sq), self.loads_sq.checked_add(other.loads_sq)];
-        let more = [self.switches.checked_add(other.switches), self.loads.checked_add(other.loads)];
+        let wide = [
+            self.switches_sq.checked_add(other.switches_sq),
+            self.loads_sq.checked_add(other.loads_sq),
+            self.reconfigurations_sq.checked_add(other.reconfigurations_sq),
+            self.load_us_sq.checked_add(other.load_us_sq),
+        ];
+        let more = [
+            self.switches.checked_add(other.switches),
+            self.loads.checked_add(other.loads),
+            self.reconfigurations.checked_add(other.reconfigurations),
+            self.load_us.checked_add(other.load_us),
+        ];
         if probe.iter().chain(&more).any(Option::is_none)
             || wide.iter().any(Option::is_none)
             || self.eu_units.checked_add(other.eu_units).is_none()
@@ -545,6 +580,8 @@ impl Summary {
         if self.switches > self.slices.saturating_sub(self.missions)
             || u128::from(self.switches) > self.switches_sq
             || u128::from(self.loads) > self.loads_sq
+            || u128::from(self.reconfigurations) > self.reconfigurations_sq
+            || u128::from(self.load_us) > self.load_us_sq
         {
             return fail("more switches than slices after the first, or squares below their sums");
         }
@@ -583,6 +620,11 @@ impl Summary {
             switches_sq: v.get("switches_sq")?.as_str()?.parse().ok()?,
             loads: n("loads")?,
             loads_sq: v.get("loads_sq")?.as_str()?.parse().ok()?,
+            // Absent from a summary written before regions existed: none happened.
+            reconfigurations: v.get("reconfigurations").map_or(Some(0), Value::as_u64)?,
+            reconfigurations_sq: v.get("reconfigurations_sq").map_or(Some(0), |x| x.as_str()?.parse().ok())?,
+            load_us: v.get("load_us").map_or(Some(0), Value::as_u64)?,
+            load_us_sq: v.get("load_us_sq").map_or(Some(0), |x| x.as_str()?.parse().ok())?,
         })
     }
 

@@ -765,7 +765,8 @@ impl Cx {
             }
             first.insert(t.name.name.as_str(), t.name.span);
             self.spans.0.insert(Site::Task(out.len()), t.name.span);
-            let sw = t.sw.as_ref().map(|b| self.implementation(b, SW_FIELDS, &format!("the sw block of `{}`", t.name.name)));
+            let sw =
+                t.sw.as_ref().map(|b| self.implementation(b, SW_FIELDS, &format!("the sw block of `{}`", t.name.name)));
             let hw = t.hw.as_ref().map(|b| {
                 let what = format!("the hw block of `{}`", t.name.name);
                 let mut imp = self.implementation(b, HW_FIELDS, &what);

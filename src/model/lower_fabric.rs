@@ -89,7 +89,11 @@ impl Cx {
             let (need, has) = (fabric_of(hw, cap), region_fabric(r, cap));
             for res in Resource::ALL {
                 if res.of(&need) > res.of(&has) {
-                    let span = item.hw.as_ref().and_then(|b| b.region.as_ref()).map_or(item.name.span, |(k, n)| k.span.to(n.span));
+                    let span = item
+                        .hw
+                        .as_ref()
+                        .and_then(|b| b.region.as_ref())
+                        .map_or(item.name.span, |(k, n)| k.span.to(n.span));
                     self.error(
                         codes::E0174,
                         format!(

@@ -288,6 +288,32 @@ pub fn fabric_of(imp: &Implementation, cap: &Resources<u64>) -> Resources<Q> {
     }
 }
 
+/// The placement's fabric tasks that load into a region: (region, task).
+pub fn in_regions<'a>(
+    model: &'a Model,
+    scenario: &'a Scenario,
+    sites: &'a [Site],
+) -> impl Iterator<Item = (usize, usize)> + 'a {
+    scenario.runs.iter().zip(sites).filter(|&(_, &s)| s == Site::Hw).filter_map(|(run, _)| {
+        let region = model.tasks[run.task].hw.as_ref()?.region?;
+        Some((region, run.task))
+    })
+}
+
+/// The regions the placement `sites` of `scenario` loads from `loaded`: (region, task).
+pub fn loads(model: &Model, scenario: &Scenario, sites: &[Site], loaded: &[Option<usize>]) -> Vec<(usize, usize)> {
+    in_regions(model, scenario, sites).filter(|&(r, t)| loaded.get(r).copied().flatten() != Some(t)).collect()
+}
+
+/// Milliseconds to load task `task`'s partial bitstream through the configuration port.
+pub fn load_ms(model: &Model, task: usize) -> Q {
+    let bytes = model.tasks[task].hw.as_ref().and_then(|h| h.bitstream_bytes.as_ref()).map(|b| &b.value);
+    match (bytes, &model.platform.config_port_bps) {
+        (Some(b), Some(bps)) if !bps.is_zero() => b * Q::from_integer(1000.into()) / bps,
+        _ => Q::zero(),
+    }
+}
+
 /// A region's fabric in whole units of the device `cap`.
 pub fn region_fabric(r: &Region, cap: &Resources<u64>) -> Resources<Q> {
     let imp = Implementation { fabric: r.fabric.clone(), ..Implementation::default() };
@@ -326,7 +352,7 @@ fn add(to: &mut Resources<Q>, f: &Resources<Q>) {
 
 /// Two fabric tasks of the placement that share a region, if any.
 fn shared_region(model: &Model, scenario: &Scenario, sites: &[Site]) -> Option<Infeasible> {
-    let placed: Vec<(usize, usize)> = super::regions::in_regions(model, scenario, sites).collect();
+    let placed: Vec<(usize, usize)> = in_regions(model, scenario, sites).collect();
     let (k, &(r, b)) = placed.iter().enumerate().find(|(k, (r, _))| placed[..*k].iter().any(|(q, _)| q == r))?;
     let a = placed[..k].iter().find(|(q, _)| *q == r)?.1;
     let tasks = [model.tasks[a].name.clone(), model.tasks[b].name.clone()];
@@ -340,9 +366,8 @@ pub fn fit_loaded(model: &Model, scenario: &Scenario, sites: &[Site], loaded: Op
     let core = &model.decision_core;
     let mut reasons = Vec::new();
     let mut fabric = reserved(model);
-    let load_ms: Q = loaded.map_or_else(Q::zero, |l| {
-        super::regions::loads(model, scenario, sites, l).iter().map(|&(_, t)| super::regions::load_ms(model, t)).sum()
-    });
+    let load_ms: Q =
+        loaded.map_or_else(Q::zero, |l| loads(model, scenario, sites, l).iter().map(|&(_, t)| load_ms(model, t)).sum());
     let mut sw = Vec::new();
     let mut hw = Q::zero();
     if sites.len() != scenario.runs.len() {

@@ -49,31 +49,7 @@ pub fn raise(model: &Model) -> Ast {
         fs.push(field("interface_limit", &count(l), None, false));
     }
     items.push(Item::Mission(block(Some(&m.name), fs)));
-    let p = &model.platform;
-    let c = &p.capacity;
-    items.push(Item::Platform(block(
-        Some(&p.name),
-        vec![
-            field("lut", &count(c.lut), None, false),
-            field("ff", &count(c.ff), None, false),
-            field("dsp", &count(c.dsp), None, false),
-            field("bram18", &count(c.bram18), None, false),
-            field("cpu_cores", &count(p.cpu_cores.into()), None, false),
-            field("clock", &p.clock_hz, Some("Hz"), false),
-            field("deadline", &p.deadline_ms, Some("ms"), false),
-        ]
-        .into_iter()
-        .chain(p.config_port_bps.iter().map(|b| field("config_port", b, Some("B/s"), false)))
-        .collect(),
-    )));
-    for r in &p.regions {
-        items.push(Item::Region(crate::spec::ast::Region {
-            name: id(&r.name),
-            title: title(&r.title),
-            fields: block(None, fabric_fields(&r.fabric)),
-            span: Span::default(),
-        }));
-    }
+    platform_items(&model.platform, &mut items);
     if model.decision_core != Implementation::default() {
         items.push(Item::DecisionCore(block(None, implementation(&model.decision_core))));
     }
@@ -116,6 +92,34 @@ pub fn raise(model: &Model) -> Ast {
         items.push(Item::Mcdm(network(model, mcdm)));
     }
     Ast { items }
+}
+
+/// The `platform` block and the `region` items.
+fn platform_items(p: &Platform, items: &mut Vec<Item>) {
+    let c = &p.capacity;
+    items.push(Item::Platform(block(
+        Some(&p.name),
+        vec![
+            field("lut", &count(c.lut), None, false),
+            field("ff", &count(c.ff), None, false),
+            field("dsp", &count(c.dsp), None, false),
+            field("bram18", &count(c.bram18), None, false),
+            field("cpu_cores", &count(p.cpu_cores.into()), None, false),
+            field("clock", &p.clock_hz, Some("Hz"), false),
+            field("deadline", &p.deadline_ms, Some("ms"), false),
+        ]
+        .into_iter()
+        .chain(p.config_port_bps.iter().map(|b| field("config_port", b, Some("B/s"), false)))
+        .collect(),
+    )));
+    for r in &p.regions {
+        items.push(Item::Region(crate::spec::ast::Region {
+            name: id(&r.name),
+            title: title(&r.title),
+            fields: block(None, fabric_fields(&r.fabric)),
+            span: Span::default(),
+        }));
+    }
 }
 
 /// A scenario as the spec writes it: its runs, priority, emergency flag and pins.

@@ -9,10 +9,8 @@
 //! mixed radix over the regions (digit k = the region's k-th task), so the engine's state
 //! is one number, take-off is configuration 0, and a spec without regions has only it.
 
-use super::num::Q;
-use super::placement::Site;
+use super::placement::{Site, in_regions};
 use super::{Model, Scenario};
-use num_traits::Zero;
 
 /// Per region, the task it holds (an index into `Model::tasks`).
 pub type Loaded = Vec<Option<usize>>;
@@ -71,32 +69,6 @@ impl Configurations {
             next[r] = Some(t);
         }
         next
-    }
-}
-
-/// The placement's fabric tasks that load into a region: (region, task).
-pub fn in_regions<'a>(
-    model: &'a Model,
-    scenario: &'a Scenario,
-    sites: &'a [Site],
-) -> impl Iterator<Item = (usize, usize)> + 'a {
-    scenario.runs.iter().zip(sites).filter(|&(_, &s)| s == Site::Hw).filter_map(|(run, _)| {
-        let region = model.tasks[run.task].hw.as_ref()?.region?;
-        Some((region, run.task))
-    })
-}
-
-/// The regions the placement `sites` of `scenario` loads from `loaded`: (region, task).
-pub fn loads(model: &Model, scenario: &Scenario, sites: &[Site], loaded: &[Option<usize>]) -> Vec<(usize, usize)> {
-    in_regions(model, scenario, sites).filter(|&(r, t)| loaded.get(r).copied().flatten() != Some(t)).collect()
-}
-
-/// Milliseconds to load task `task`'s partial bitstream through the configuration port.
-pub fn load_ms(model: &Model, task: usize) -> Q {
-    let bytes = model.tasks[task].hw.as_ref().and_then(|h| h.bitstream_bytes.as_ref()).map(|b| &b.value);
-    match (bytes, &model.platform.config_port_bps) {
-        (Some(b), Some(bps)) if !bps.is_zero() => b * Q::from_integer(1000.into()) / bps,
-        _ => Q::zero(),
     }
 }
 

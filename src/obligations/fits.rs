@@ -44,7 +44,11 @@ fn reason_json(r: &Infeasible) -> Value {
             json!({"resource": resource.name(), "used": show(used), "capacity": capacity, "overrun": show(&(used - crate::model::Q::from_integer((*capacity).into())))})
         }
         Infeasible::Deadline { latency_ms, deadline_ms, load_ms, .. } => {
-            json!({"resource": "latency_ms", "used": show(latency_ms), "capacity": show(deadline_ms), "overrun": show(&(latency_ms - deadline_ms)), "load_ms": show(load_ms)})
+            let mut v = json!({"resource": "latency_ms", "used": show(latency_ms), "capacity": show(deadline_ms), "overrun": show(&(latency_ms - deadline_ms))});
+            if !num_traits::Zero::is_zero(load_ms) {
+                v["load_ms"] = json!(show(load_ms));
+            }
+            v
         }
         other => json!({"reason": other.to_string()}),
     }
@@ -105,7 +109,8 @@ fn no_placement(
         (String::new(), String::new())
     } else {
         let flown: Vec<String> = path.iter().map(|(s, p)| format!("{s} ({p})")).collect();
-        let after = if flown.is_empty() { "at take-off".to_string() } else { format!("after {}", flown.join(", then ")) };
+        let after =
+            if flown.is_empty() { "at take-off".to_string() } else { format!("after {}", flown.join(", then ")) };
         counterexample["loaded"] = json!(loaded);
         counterexample["path"] = path.iter().map(|(s, p)| json!({"scenario": s, "placement": p})).collect();
         (format!(" while the regions hold {loaded}"), format!(" ({after})"))

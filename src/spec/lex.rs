@@ -224,8 +224,9 @@ pub fn number(i: In<'_>) -> PResult<'_, Number> {
 }
 
 /// Unit words a field value may carry. `%` is handled separately.
-pub const UNITS: &[&str] =
-    &["ns", "us", "ms", "s", "Hz", "kHz", "MHz", "GHz", "uJ", "mJ", "J", "mW", "W", "B", "kB", "KiB", "MB", "MiB", "GB"];
+pub const UNITS: &[&str] = &[
+    "ns", "us", "ms", "s", "Hz", "kHz", "MHz", "GHz", "uJ", "mJ", "J", "mW", "W", "B", "kB", "KiB", "MB", "MiB", "GB",
+];
 
 /// Size units that may be followed by `/s` to make a rate (`400 MB/s`).
 const PER_SECOND: &[&str] = &["B", "kB", "KiB", "MB", "MiB", "GB"];
@@ -244,7 +245,8 @@ pub fn unit(i: In<'_>) -> PResult<'_, Option<Ident>> {
     }
     if starts_unit(s) {
         let (rest, id) = ident(j)?;
-        if PER_SECOND.contains(&id.name.as_str()) && rest.fragment().starts_with("/s")
+        if PER_SECOND.contains(&id.name.as_str())
+            && rest.fragment().starts_with("/s")
             && !rest.fragment()[2..].starts_with(is_ident_char)
         {
             let n = id.name.len() + 2;

@@ -159,3 +159,15 @@ pub fn verilator_lint(dir: &std::path::Path) -> String {
         .expect("verilator is missing: scripts/test.sh installs it (apt-get install verilator)");
     format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
+
+/// Reads `good` (a bundle) with `bytes` written at `offset` and the checksum recomputed, so
+/// only the table validation can refuse it: its error.
+pub fn forged_bundle_error(good: &[u8], offset: usize, bytes: &[u8]) -> sortie::compiled::bundle::BundleError {
+    use sortie::compiled::bundle::{Bundle, checksum};
+    let mut b = good.to_vec();
+    b[offset..offset + bytes.len()].copy_from_slice(bytes);
+    let crc = checksum(&b);
+    b[20..24].copy_from_slice(&crc.to_le_bytes());
+    let aligned = sortie::bundle::AlignedBytes::new(&b);
+    Bundle::<f64>::from_bytes(aligned.as_bytes()).expect_err("a forged table is refused")
+}

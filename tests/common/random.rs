@@ -83,7 +83,11 @@ pub fn random_model(seed: u64) -> Model {
     let regions: Vec<Region> = if g.chance(30) {
         let share = |p: u64| Some(Figure { value: Amount::Percent(q(p)), assumed: false });
         let ff = Some(Figure { value: Amount::Count(q(5000)), assumed: false });
-        vec![Region { name: "rp0".into(), title: None, fabric: Resources { lut: share(30), ff, dsp: None, bram18: share(30) } }]
+        vec![Region {
+            name: "rp0".into(),
+            title: None,
+            fabric: Resources { lut: share(30), ff, dsp: None, bram18: share(30) },
+        }]
     } else {
         Vec::new()
     };
