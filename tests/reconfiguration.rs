@@ -188,3 +188,25 @@ fn the_fixed_point_core_refuses_regions() {
         assert!(err.contains("reconfigurable regions"), "{cmd}: {err}");
     }
 }
+
+/// A load's declared energy adds to the `energy` figure of the placement that loads, and
+/// only to it.
+#[test]
+fn a_load_costs_its_declared_energy() {
+    use sortie::model::FigureKind;
+    use sortie::model::placement::{Site, figure, fit_loaded};
+    let src = std::fs::read_to_string(REFUTED)
+        .unwrap()
+        .replace("    bitstream 2 MB\n", "    bitstream 2 MB\n    energy 10 mJ\n    load_energy 3 mJ\n");
+    let model = sortie::pipeline::load_model(&src).unwrap().0;
+    let s1 = model.scenarios.iter().find(|s| s.id == "S1").unwrap();
+    let (detect, classify) = (0, 1);
+    assert_eq!((model.tasks[detect].name.as_str(), model.tasks[classify].name.as_str()), ("detect", "classify"));
+    let energy = |held: usize| {
+        let fit = fit_loaded(&model, s1, &[Site::Hw], Some(&[Some(held)]));
+        figure(&model, s1, &[Site::Hw], &fit, FigureKind::Energy).unwrap()
+    };
+    let mj = |n: i64| sortie::model::Q::from_integer(n.into());
+    assert_eq!(energy(detect), mj(13), "classify loads over detect: 10 + 3 mJ");
+    assert_eq!(energy(classify), mj(10), "classify already loaded: no load energy");
+}

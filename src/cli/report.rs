@@ -84,7 +84,8 @@ impl<'m> Report<'m> {
         let task = |t: Option<usize>| t.map_or("-", |t| self.model.tasks[t].name.as_str());
         let held = Entries(p.regions.iter().zip(&loaded).map(|(r, &t)| (r.name.as_str(), task(t))).collect());
         let loads = step.placement().map_or_else(Vec::new, |a| {
-            a.loads
+            a.fit
+                .loads
                 .iter()
                 .map(|&(r, t)| Load {
                     region: p.regions[r].name.as_str(),

@@ -24,7 +24,6 @@ pub mod mcdm;
 pub use crate::compiled::decide::{Choice, Rule};
 use crate::model::num::Q;
 use crate::model::num::to_f64;
-use crate::model::placement::loads;
 use crate::model::placement::{Fit, Site, figure, fit_loaded, parse_pattern, show_amount};
 use crate::model::regions::Configurations;
 use crate::model::{Model, Network};
@@ -51,8 +50,6 @@ pub struct Alternative {
     /// The MCDM variables derived from its figures: (variable, figure value, state). A
     /// figure that is undefined for this placement leaves it out (and its EU unknown).
     pub derived: Vec<(usize, Q, usize)>,
-    /// The regions it loads from the configuration it was evaluated in: (region, task).
-    pub loads: Vec<(usize, usize)>,
     /// The configuration (`regions::Configurations` number) the regions hold after it.
     pub next: usize,
     /// Expected utility in the current slice; `None` without an MCDM (the first eligible
@@ -141,11 +138,10 @@ fn alternatives_of(
             let mcdm_state = decision_vals.iter().position(|p| p == pattern);
             let name = named(&tasks, &sites);
             let derived = derived_levels(model, scenario, &sites, &fit);
-            let loads = loads(model, scenario, &sites, &loaded);
             let next = configs.index(&configs.after(model, scenario, &sites, &loaded));
             let tasks = tasks.clone();
             let pattern = pattern.clone();
-            Alternative { name, pattern, sites, tasks, mcdm_state, fit, usage, derived, loads, next, eu: None }
+            Alternative { name, pattern, sites, tasks, mcdm_state, fit, usage, derived, next, eu: None }
         })
         .collect()
 }

@@ -293,7 +293,7 @@ impl<'m> Runner<'m> {
                     tallies[l].slice(self, out, t, truth, failing, choice.scenario, chosen);
                     if let Some((s, i)) = choice.scenario.zip(choice.placement) {
                         let loads = decider.alternatives_in(decisions[l].config as usize, s).get(i);
-                        tallies[l].reconfigurations += loads.map_or(0, |a| a.loads.len() as u64);
+                        tallies[l].reconfigurations += loads.map_or(0, |a| a.fit.loads.len() as u64);
                         tallies[l].load_us += (decisions[l].load_ms * 1000.0).round() as u64;
                     }
                 }

@@ -24,7 +24,8 @@ pub const CAMERA_FIELDS: &[&str] = &["rate"];
 /// The fields of the `decision_core` block.
 pub const FABRIC_FIELDS: &[&str] = &["latency", "energy", "lut", "ff", "dsp", "bram18"];
 /// The fields of a task's `hw` block (`region` takes a name, which the parser reads).
-pub const HW_FIELDS: &[&str] = &["latency", "energy", "lut", "ff", "dsp", "bram18", "bitstream", "region"];
+pub const HW_FIELDS: &[&str] =
+    &["latency", "energy", "lut", "ff", "dsp", "bram18", "bitstream", "load_energy", "region"];
 /// The fields of a `region` item.
 pub const REGION_FIELDS: &[&str] = &["lut", "ff", "dsp", "bram18"];
 
@@ -398,7 +399,9 @@ impl Cx {
         let derived_from = |k: FigureKind| {
             mcdm.is_some_and(|m| m.vars.iter().any(|v| v.derived.as_ref().is_some_and(|d| d.figure == k)))
         };
-        for (key, figure) in [("energy", FigureKind::Energy), ("period", FigureKind::Headroom)] {
+        for (key, figure) in
+            [("energy", FigureKind::Energy), ("load_energy", FigureKind::Energy), ("period", FigureKind::Headroom)]
+        {
             if derived_from(figure) {
                 continue;
             }
@@ -727,6 +730,7 @@ impl Cx {
             match f.key.name.as_str() {
                 "latency" => imp.latency_ms = self.figure_q(f, UnitKind::Time),
                 "energy" => imp.energy_mj = self.figure_q(f, UnitKind::Energy),
+                "load_energy" => imp.load_energy_mj = self.figure_q(f, UnitKind::Energy),
                 "bitstream" => {
                     imp.bitstream_bytes = self
                         .ranged(f, UnitKind::Size, Range::Positive)

@@ -49,6 +49,14 @@ impl Cx {
             }
         }
         let bitstream = b.fields.iter().find(|f| f.key.name == "bitstream");
+        if let Some(f) = b.fields.iter().find(|f| f.key.name == "load_energy").filter(|_| b.region.is_none()) {
+            self.error(
+                codes::E0173,
+                format!("{what} declares a `load_energy` but no `region`"),
+                f.span,
+                "static fabric loads no bitstream",
+            );
+        }
         match (&b.region, bitstream) {
             (Some((key, _)), None) => self.error(
                 codes::E0106,

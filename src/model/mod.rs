@@ -258,6 +258,8 @@ pub struct Implementation {
     pub region: Option<usize>,
     /// Its partial bitstream's size in bytes (with a region).
     pub bitstream_bytes: Option<Figure<Q>>,
+    /// The energy one load of that bitstream takes, in millijoules (with a region).
+    pub load_energy_mj: Option<Figure<Q>>,
 }
 
 /// A health-management signal.

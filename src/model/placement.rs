@@ -195,6 +195,8 @@ pub struct Fit {
     pub lpt_ms: Option<Q>,
     /// Time spent loading partial bitstreams into regions before the HW tasks run (ms).
     pub load_ms: Q,
+    /// The bitstreams it loads from what the regions held: (region, task).
+    pub loads: Vec<(usize, usize)>,
     /// Why the placement is not eligible (empty when it fits).
     pub reasons: Vec<Infeasible>,
 }
@@ -366,8 +368,8 @@ pub fn fit_loaded(model: &Model, scenario: &Scenario, sites: &[Site], loaded: Op
     let core = &model.decision_core;
     let mut reasons = Vec::new();
     let mut fabric = reserved(model);
-    let load_ms: Q =
-        loaded.map_or_else(Q::zero, |l| loads(model, scenario, sites, l).iter().map(|&(_, t)| load_ms(model, t)).sum());
+    let loads = loaded.map_or_else(Vec::new, |l| loads(model, scenario, sites, l));
+    let load_ms: Q = loads.iter().map(|&(_, t)| load_ms(model, t)).sum();
     let mut sw = Vec::new();
     let mut hw = Q::zero();
     if sites.len() != scenario.runs.len() {
@@ -425,7 +427,7 @@ pub fn fit_loaded(model: &Model, scenario: &Scenario, sites: &[Site], loaded: Op
             load_ms: load_ms.clone(),
         });
     }
-    Fit { fabric, latency_ms, lpt_ms, load_ms, reasons }
+    Fit { fabric, latency_ms, lpt_ms, load_ms, loads, reasons }
 }
 
 /// A placement's figure, exact (LANGUAGE.md, "Derived criteria"); `None` where it is
@@ -472,6 +474,14 @@ pub fn figure(model: &Model, scenario: &Scenario, sites: &[Site], placed: &Fit, 
         FigureKind::Energy => {
             // The decision core runs in every slice; its energy, when declared, counts too.
             let mut sum = model.decision_core.energy_mj.as_ref().map_or_else(Q::zero, |e| e.value.clone());
+            // A load costs its declared energy too.
+            for &(_, t) in &placed.loads {
+                sum += model.tasks[t]
+                    .hw
+                    .as_ref()
+                    .and_then(|h| h.load_energy_mj.as_ref())
+                    .map_or_else(Q::zero, |e| e.value.clone());
+            }
             for (run, &site) in scenario.runs.iter().zip(sites) {
                 let task = &model.tasks[run.task];
                 let imp = task.implementation(site)?;

@@ -168,6 +168,9 @@ fn implementation(i: &Implementation) -> Vec<Field> {
     if let Some(b) = &i.bitstream_bytes {
         fs.push(field("bitstream", &b.value, Some("B"), b.assumed));
     }
+    if let Some(e) = &i.load_energy_mj {
+        fs.push(field("load_energy", &e.value, Some("mJ"), e.assumed));
+    }
     fs
 }
 

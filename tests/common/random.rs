@@ -96,6 +96,7 @@ pub fn random_model(seed: u64) -> Model {
         if !regions.is_empty() && g.chance(60) {
             t.region = Some(0);
             t.bitstream_bytes = Some(fig(q(1000 * (1 + g.below(2000))), g.chance(50)));
+            t.load_energy_mj = g.chance(30).then(|| fig(q(g.below(20)), true));
         }
     }
     let config_port_bps = (!regions.is_empty()).then(|| q(1_000_000 * (50 + g.below(400))));
