@@ -77,6 +77,30 @@ fn switches_and_loads_per_mission_match_the_closed_form() {
     }
 }
 
+/// With `watcher` and `tracker` taking turns in one region (watcher's at take-off), each
+/// switch between S0 and S1 loads a bitstream, and so does slice 0 when it flies S1:
+/// p + 49 x 2p(1 - p) reconfigurations per mission, each 1 MB through a 100 MB/s port (10 ms).
+#[test]
+fn reconfigurations_per_mission_match_the_closed_form() {
+    let src = std::fs::read_to_string("tests/simulate/switching.mission").unwrap();
+    let with_regions = src
+        .replace("  deadline 1000 ms\n", "  deadline 1000 ms\n  config_port 100 MB/s\n")
+        .replace("signal health_monitor", "region rp0 {\n  lut 2000\n}\n\nsignal health_monitor")
+        .replace("task watcher {\n  sw {\n    latency 20 ms\n  }", "task watcher {\n  hw {\n    latency 20 ms\n    lut 1000\n    bitstream 1 MB\n    region rp0\n  }")
+        .replace("    latency 5 ms\n    lut 1000\n", "    latency 5 ms\n    lut 1000\n    bitstream 1 MB\n    region rp0\n");
+    assert_eq!(with_regions.matches("region rp0\n").count(), 2, "{with_regions}");
+    let model = sortie::pipeline::load_model(&with_regions).unwrap().0;
+    let study = Study { spec: &model, world: &model, slices: 50, seed: 11, missing: 0.0, failure: None };
+    let s = fly_parallel(&Runner::new(&study, &SpanTable::default()).unwrap(), 0..4000, 2).unwrap();
+    let p = 0.3f64;
+    let want = p + 49.0 * 2.0 * p * (1.0 - p);
+    let (mean, half) = s.per_mission(s.reconfigurations, s.reconfigurations_sq);
+    assert!((mean - want).abs() <= half && half < 0.05 * want, "reconfigurations: {mean} +/- {half} against {want}");
+    assert_eq!(s.load_us, 10_000 * s.reconfigurations, "every load takes 10 ms");
+    // Every switch loads, and at most one more load per mission (slice 0).
+    assert!(s.reconfigurations >= s.switches && s.reconfigurations - s.switches <= s.missions);
+}
+
 /// The same seed gives the same counts on 1 and 2 threads, and two halves merge to the whole.
 #[test]
 fn the_summary_does_not_depend_on_threads_or_shards() {
