@@ -276,3 +276,73 @@ fn forged_hold_tables_are_refused_at_their_offset() {
         assert_eq!((e.offset, e.problem), (off, problem), "{s:?}: {e}");
     }
 }
+
+/// `spec/examples/reconfiguration.mission` with `lines` added before its failure rule.
+fn reconfiguration_with(name: &str, lines: &str) -> String {
+    let src = std::fs::read_to_string("spec/examples/reconfiguration.mission").unwrap();
+    let text = src.replacen("  failure hm_alarm = on", &format!("{lines}\n  failure hm_alarm = on"), 1);
+    assert_ne!(text, src);
+    scratch(name, &text).to_str().unwrap().to_string()
+}
+
+fn switches_bounded(spec: &str, witness: Option<&str>) -> Value {
+    let mut args = vec!["check", spec, "--format", "json"];
+    if let Some(dir) = witness {
+        args.extend(["--witness", dir]);
+    }
+    let o = sortie(&args);
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    v["obligations"].as_array().unwrap().iter().find(|o| o["id"] == "switches_bounded:dbn").unwrap().clone()
+}
+
+/// Most switches in any `window` consecutive slices of `d`.
+fn most_in_window(d: &[String], window: usize) -> usize {
+    let flags: Vec<bool> = d.windows(2).map(|w| w[0] != w[1]).collect();
+    flags.windows((window - 1).min(flags.len()).max(1)).map(|w| w.iter().filter(|&&s| s).count()).max().unwrap_or(0)
+}
+
+/// A chattering bound the spec asks for is refuted with a trace that `sortie run` flies as
+/// the refutation says: more than K switches in W slices.
+#[test]
+fn a_chattering_bound_is_refuted_with_a_trace_run_replays() {
+    let spec = reconfiguration_with("chatter.mission", "  switches 2 in 10");
+    let dir = std::env::temp_dir().join(format!("sortie-chatter-{}", std::process::id()));
+    let o = switches_bounded(&spec, Some(dir.to_str().unwrap()));
+    assert_eq!(o["status"], "refuted", "{o}");
+    let trace = dir.join("switches_bounded.csv");
+    let run = sortie(&["run", &spec, "--trace", trace.to_str().unwrap(), "--format", "json", "--allow-refuted"]);
+    assert_eq!(run.status.code(), Some(0), "{}", String::from_utf8_lossy(&run.stderr));
+    let v: Value = serde_json::from_slice(&run.stdout).unwrap();
+    let flown = decisions(v["steps"].as_array().unwrap());
+    assert_eq!(serde_json::json!(flown), o["counterexample"]["flown"], "{o}");
+    assert!(most_in_window(&flown, 10) > 2, "{flown:?}");
+}
+
+/// With `dwell 4` the dwells alone allow at most 4 switches in 10 slices (switch, the
+/// emergency, then 4 slices before the next): proved structurally. The engine on a long
+/// random trace never exceeds it, and asking for 3 is not proved.
+#[test]
+fn a_dwell_bounds_chattering_structurally() {
+    let spec = reconfiguration_with("bounded.mission", "  switches 4 in 10\n  dwell 4");
+    let o = switches_bounded(&spec, None);
+    assert_eq!(o["status"], "proved", "{o}");
+    assert!(o["message"].as_str().unwrap().contains("the dwells allow no more"), "{o}");
+    let tight = reconfiguration_with("tight.mission", "  switches 3 in 10\n  dwell 4");
+    assert_ne!(switches_bounded(&tight, None)["status"], "proved");
+    let mut g = common::random::Gen(4);
+    let mut csv = String::from("t,target_seen,hm_alarm\n");
+    // Runs of 1 to 6 equal detections: the dwell lets the long ones through.
+    let (mut t, mut seen) = (0, "yes");
+    while t < 400 {
+        seen = if seen == "yes" { "no" } else { "yes" };
+        for _ in 0..1 + g.below(6) {
+            let alarm = if t == 399 { "on" } else { "off" };
+            csv.push_str(&format!("{t},{seen},{alarm}\n"));
+            t += 1;
+        }
+    }
+    let trace = scratch("bounded.csv", &csv);
+    let flown = decisions(&steps(&spec, trace.to_str().unwrap()));
+    assert!(switches(&flown) > 20, "the trace should switch: {flown:?}");
+    assert!(most_in_window(&flown, 10) <= 4, "{flown:?}");
+}

@@ -86,8 +86,14 @@ fn reconfigurations_per_mission_match_the_closed_form() {
     let with_regions = src
         .replace("  deadline 1000 ms\n", "  deadline 1000 ms\n  config_port 100 MB/s\n")
         .replace("signal health_monitor", "region rp0 {\n  lut 2000\n}\n\nsignal health_monitor")
-        .replace("task watcher {\n  sw {\n    latency 20 ms\n  }", "task watcher {\n  hw {\n    latency 20 ms\n    lut 1000\n    bitstream 1 MB\n    region rp0\n  }")
-        .replace("    latency 5 ms\n    lut 1000\n", "    latency 5 ms\n    lut 1000\n    bitstream 1 MB\n    region rp0\n");
+        .replace(
+            "task watcher {\n  sw {\n    latency 20 ms\n  }",
+            "task watcher {\n  hw {\n    latency 20 ms\n    lut 1000\n    bitstream 1 MB\n    region rp0\n  }",
+        )
+        .replace(
+            "    latency 5 ms\n    lut 1000\n",
+            "    latency 5 ms\n    lut 1000\n    bitstream 1 MB\n    region rp0\n",
+        );
     assert_eq!(with_regions.matches("region rp0\n").count(), 2, "{with_regions}");
     let model = sortie::pipeline::load_model(&with_regions).unwrap().0;
     let study = Study { spec: &model, world: &model, slices: 50, seed: 11, missing: 0.0, failure: None };

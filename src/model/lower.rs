@@ -245,7 +245,7 @@ impl Cx {
         true
     }
 
-    fn whole(&mut self, n: &ast::Number, what: &str) -> Option<u64> {
+    pub(super) fn whole(&mut self, n: &ast::Number, what: &str) -> Option<u64> {
         let q = self.number(n)?;
         let v = to_u64(&q);
         if v.is_none() {

@@ -89,6 +89,7 @@ impl Cx {
                     self.network_hold(net, Site::Hysteresis, (Some(p), None), *span, &mut network)
                 }
                 Decl::Dwell(n, span) => self.network_hold(net, Site::Dwell, (None, Some(n)), *span, &mut network),
+                Decl::Switches(k, w, span) => self.switch_limit(net, (k, w), *span, &mut network),
                 _ => {}
             }
         }
@@ -942,6 +943,17 @@ impl Cx {
         network: &mut Network,
     ) {
         let what = if site == Site::Dwell { "dwell" } else { "hysteresis" };
+        if !self.network_rule(net, what, site, span, network) {
+            return;
+        }
+        let Hold { margin, dwell } = self.hold(margin, dwell);
+        network.hold.margin = margin.or(network.hold.margin.take());
+        network.hold.dwell = dwell.or(network.hold.dwell);
+    }
+
+    /// A decision rule of the network block (`hysteresis`, `dwell`, `switches`): in the DBN,
+    /// which has a decision variable, once. False (reported) otherwise.
+    fn network_rule(&mut self, net: NetId, what: &str, site: Site, span: Span, network: &Network) -> bool {
         if net == NetId::Mcdm {
             self.error(
                 codes::E0153,
@@ -949,7 +961,7 @@ impl Cx {
                 span,
                 "not allowed in `mcdm`",
             );
-            return;
+            return false;
         }
         if network.decision().is_none() {
             self.error(
@@ -958,16 +970,32 @@ impl Cx {
                 span,
                 "no decision variable",
             );
-            return;
+            return false;
         }
         if self.spans.0.contains_key(&site) {
             self.error(codes::E0156, format!("a second `{what}`"), span, "duplicate");
-            return;
+            return false;
         }
         self.spans.0.insert(site, span);
-        let Hold { margin, dwell } = self.hold(margin, dwell);
-        network.hold.margin = margin.or(network.hold.margin.take());
-        network.hold.dwell = dwell.or(network.hold.dwell);
+        true
+    }
+
+    /// `switches K in W`: once, in the DBN; W from 2 to `MAX_SWITCH_WINDOW`, K below W.
+    fn switch_limit(&mut self, net: NetId, (k, w): (&ast::Number, &ast::Number), span: Span, network: &mut Network) {
+        if !self.network_rule(net, "switches", Site::Switches, span, network) {
+            return;
+        }
+        let in_range = |cx: &mut Cx, n: &ast::Number, range: Range, what: &str| {
+            let v = cx.whole(n, what)?;
+            cx.in_range(&Q::from_integer(v.into()), range, what, n.span).then_some(v)
+        };
+        let window_range = Range::Count(2, MAX_SWITCH_WINDOW.into());
+        let Some(window) = in_range(self, w, window_range, "the window of `switches` (slices)") else { return };
+        let Some(at_most) = in_range(self, k, Range::Count(0, window - 1), "`switches` (a count below its window)")
+        else {
+            return;
+        };
+        network.switch_limit = Some(SwitchLimit { at_most: at_most as u32, window: window as u32 });
     }
 
     fn fallback(&mut self, net: NetId, state: &ast::Ident, span: Span, network: &mut Network) {

@@ -718,7 +718,21 @@ pub struct Network {
     pub fallback: Option<usize>,
     /// `hysteresis` and `dwell` for every scenario (a scenario's own override them).
     pub hold: Hold,
+    /// `switches K in W`: the chattering bound the `switches_bounded` obligation checks.
+    pub switch_limit: Option<SwitchLimit>,
 }
+
+/// At most `at_most` scenario switches in any `window` consecutive slices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SwitchLimit {
+    /// Switches allowed (K).
+    pub at_most: u32,
+    /// Slices (W), 2 to `MAX_SWITCH_WINDOW`.
+    pub window: u32,
+}
+
+/// The longest window `switches K in W` may name.
+pub const MAX_SWITCH_WINDOW: u32 = 64;
 
 /// `threshold STATE >= P`.
 #[derive(Clone, Debug, PartialEq)]
@@ -879,6 +893,8 @@ pub enum Site {
     Hysteresis,
     /// The network's `dwell` declaration.
     Dwell,
+    /// The network's `switches K in W` declaration.
+    Switches,
     /// A scenario's own `hysteresis` or `dwell` (by scenario index).
     ScenarioHold(usize),
 }

@@ -430,6 +430,27 @@ pub fn fit_loaded(model: &Model, scenario: &Scenario, sites: &[Site], loaded: Op
     Fit { fabric, latency_ms, lpt_ms, load_ms, loads, reasons }
 }
 
+/// The `energy` figure: the tasks' energies where they run, the decision core's, and the
+/// declared energy of each load.
+fn energy(model: &Model, scenario: &Scenario, sites: &[Site], placed: &Fit) -> Option<Q> {
+    // The decision core runs in every slice; its energy, when declared, counts too.
+    let mut sum = model.decision_core.energy_mj.as_ref().map_or_else(Q::zero, |e| e.value.clone());
+    // A load costs its declared energy too.
+    for &(_, t) in &placed.loads {
+        sum += model.tasks[t]
+            .hw
+            .as_ref()
+            .and_then(|h| h.load_energy_mj.as_ref())
+            .map_or_else(Q::zero, |e| e.value.clone());
+    }
+    for (run, &site) in scenario.runs.iter().zip(sites) {
+        let task = &model.tasks[run.task];
+        let imp = task.implementation(site)?;
+        sum += &imp.energy_mj.as_ref()?.value;
+    }
+    Some(sum)
+}
+
 /// A placement's figure, exact (LANGUAGE.md, "Derived criteria"); `None` where it is
 /// undefined (an implementation without the figure, or fabric used where none is free).
 ///
@@ -471,24 +492,7 @@ pub fn figure(model: &Model, scenario: &Scenario, sites: &[Site], placed: &Fit, 
             }
             Some(share)
         }
-        FigureKind::Energy => {
-            // The decision core runs in every slice; its energy, when declared, counts too.
-            let mut sum = model.decision_core.energy_mj.as_ref().map_or_else(Q::zero, |e| e.value.clone());
-            // A load costs its declared energy too.
-            for &(_, t) in &placed.loads {
-                sum += model.tasks[t]
-                    .hw
-                    .as_ref()
-                    .and_then(|h| h.load_energy_mj.as_ref())
-                    .map_or_else(Q::zero, |e| e.value.clone());
-            }
-            for (run, &site) in scenario.runs.iter().zip(sites) {
-                let task = &model.tasks[run.task];
-                let imp = task.implementation(site)?;
-                sum += &imp.energy_mj.as_ref()?.value;
-            }
-            Some(sum)
-        }
+        FigureKind::Energy => energy(model, scenario, sites, placed),
         FigureKind::Efficiency => {
             let speedup = figure(model, scenario, sites, placed, FigureKind::Speedup)?;
             let area = figure(model, scenario, sites, placed, FigureKind::Area)?;

@@ -268,6 +268,9 @@ pub fn raise_network(net: &Network, reads: &dyn Fn(&Reads) -> Run) -> NetBlock {
     if let Some(d) = net.hold.dwell {
         decls.push(Decl::Dwell(num(&count(d.into())), Span::default()));
     }
+    if let Some(l) = net.switch_limit {
+        decls.push(Decl::Switches(num(&count(l.at_most.into())), num(&count(l.window.into())), Span::default()));
+    }
     NetBlock { decls, span: Span::default() }
 }
 

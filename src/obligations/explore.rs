@@ -184,6 +184,64 @@ impl<'c, 'm> Explorer<'c, 'm> {
         found
     }
 
+    /// A trace within `horizon` on which the flown scenario switches more than `at_most`
+    /// times within some `window` consecutive slices (the failure rule, hysteresis and dwell
+    /// included), over `alphabet`, replayed exactly. A node is a belief, the decision state,
+    /// the scenario flown last and which of the last slices switched; equal nodes are merged.
+    /// `None` with `self.beam` unset: no such trace exists.
+    pub fn chatter(&mut self, horizon: u32, alphabet: &[Evidence], (at_most, window): (u32, u32)) -> Option<Trace> {
+        // W slices hold W - 1 switches: the flags of the last W - 1 slices.
+        let mask = (1u64 << (window.clamp(2, 64) - 1)) - 1;
+        let start = Node { belief: None, trace: Vec::new(), held: Held::default() };
+        let mut frontier: Vec<(Node, Option<u16>, u64)> = vec![(start, None, 0)];
+        for depth in 0..horizon.max(1) {
+            self.depth = depth;
+            let (mut next, mut seen) = (Vec::new(), HashSet::new());
+            for (node, last, recent) in &frontier {
+                if self.spent() {
+                    return None;
+                }
+                for ev in alphabet {
+                    let (joint, nb) = self.step(node.belief.as_deref(), ev);
+                    let mut held = node.held;
+                    let Some(flown) =
+                        self.decide(&node.trace, ev, &joint, true).map(|d| self.flown(&mut held, d, ev, &joint))
+                    else {
+                        // A possible slice the search could not decide: the count past it is unknown.
+                        self.beam |= nb.is_some();
+                        continue;
+                    };
+                    let recent = ((recent << 1) | u64::from(last.is_some_and(|l| l != flown))) & mask;
+                    if recent.count_ones() > at_most {
+                        let trace = extended(&node.trace, ev);
+                        if !self.cx.exact_ok() || exceeds(&replay_flown(self.cx, &trace)?, at_most, window) {
+                            return Some(Trace { evidence: trace, decision: flown });
+                        }
+                    }
+                    let Some(nb) = nb else { continue };
+                    if seen.insert((nb.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), held, flown, recent)) {
+                        next.push((
+                            Node { belief: Some(nb), trace: extended(&node.trace, ev), held },
+                            Some(flown),
+                            recent,
+                        ));
+                    }
+                }
+            }
+            if depth + 1 >= horizon || next.is_empty() {
+                break;
+            }
+            if next.len() > MAX_FRONTIER {
+                // Past the frontier's size, the nodes that switched most lately go on.
+                self.beam = true;
+                next.sort_by_key(|(_, _, recent)| std::cmp::Reverse(recent.count_ones()));
+                next.truncate(MAX_FRONTIER / 16);
+            }
+            frontier = next;
+        }
+        None
+    }
+
     /// The decision flown after `proposed`, with hysteresis and dwell when the spec has them.
     fn flown(&self, held: &mut Held, proposed: u16, ev: &[Option<u16>], joint: &Joint<f64>) -> u16 {
         if !self.cx.holds.any {
@@ -251,7 +309,7 @@ fn extended(prefix: &[Evidence], last: &Evidence) -> Vec<Evidence> {
     trace
 }
 
-fn transitions(cx: &Cx<'_>) -> Vec<Evidence> {
+pub(super) fn transitions(cx: &Cx<'_>) -> Vec<Evidence> {
     let mut a = super::evidence::evidence_space(cx, false).unwrap_or_default();
     a.push(vec![None; cx.net.vars.len()]);
     a
@@ -286,15 +344,29 @@ pub fn replay_exact(cx: &Cx<'_>, trace: &[Evidence], failure_rule: bool) -> Opti
 
 /// The flown decision at the last slice of `trace`, replayed exactly with the decision state.
 fn replay_held(cx: &Cx<'_>, trace: &[Evidence]) -> Option<u16> {
-    let (mut belief, mut held, mut flown) = (None::<Vec<Q>>, Held::default(), None);
+    replay_flown(cx, trace)?.last().copied()
+}
+
+/// The scenario flown at every slice of `trace`, replayed exactly (the failure rule, then
+/// hysteresis and dwell from slice 0); `None` when some slice's evidence is impossible.
+pub fn replay_flown(cx: &Cx<'_>, trace: &[Evidence]) -> Option<Vec<u16>> {
+    let (mut belief, mut held, mut flown) = (None::<Vec<Q>>, Held::default(), Vec::new());
     for ev in trace {
         let joint = cx.joint_exact(belief.as_deref(), ev);
         let proposed = match super::evidence::observed_failure(cx, ev) {
             Some(_) if !joint.total.is_zero() => cx.emergency,
             _ => cx.decide_exact(&joint)?,
         };
-        flown = Some(cx.hold_exact(&mut held, proposed, ev, &joint.posterior()));
+        flown.push(if cx.holds.any { cx.hold_exact(&mut held, proposed, ev, &joint.posterior()) } else { proposed });
         belief = Some(cx.next_belief_exact(belief.as_deref(), ev)?);
     }
-    flown
+    Some(flown)
+}
+
+/// Whether `flown` switches more than `at_most` times within some `window` consecutive slices.
+pub fn exceeds(flown: &[u16], at_most: u32, window: u32) -> bool {
+    let switched: Vec<bool> = flown.windows(2).map(|w| w[0] != w[1]).collect();
+    // Slices t - window + 1 ..= t hold the switches into slices t - window + 2 ..= t.
+    let span = (window as usize).saturating_sub(1).max(1);
+    switched.windows(span.min(switched.len()).max(1)).any(|w| w.iter().filter(|&&s| s).count() > at_most as usize)
 }

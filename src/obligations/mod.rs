@@ -9,6 +9,7 @@
 //! the exact feasibility the engine uses. `Discharge` records which backend answered, how
 //! long it took, how large the query was, the robustness figure and witness traces.
 
+mod chatter;
 pub mod context;
 pub mod decisions;
 pub mod evidence;
@@ -55,6 +56,8 @@ pub enum Kind {
     ScenarioReachable,
     /// Every decidable scenario has a feasible placement, and it is the one chosen.
     PlacementFits,
+    /// The flown scenario switches at most K times in any W slices (`switches K in W`).
+    SwitchesBounded,
     /// The FPGA core's fixed-point words never overflow (so it computes what the Rust
     /// fixed-point core computes), with the smallest width that proves every golden vector.
     FixedPointSound,
@@ -82,6 +85,7 @@ impl Kind {
             Kind::SuReachable => "su_reachable",
             Kind::ScenarioReachable => "scenario_reachable",
             Kind::PlacementFits => "placement_fits",
+            Kind::SwitchesBounded => "switches_bounded",
             Kind::FixedPointSound => "fixed_point_sound",
         }
     }
@@ -291,6 +295,7 @@ pub fn check_decisions_of(mut report: Report, model: &Model, spans: &SpanTable, 
         .map(|s| s as u16)
         .collect();
     report.obligations.extend(decisions);
+    report.obligations.extend(chatter::switches_bounded(&cx, spans));
     report.obligations.push(fits::placement_fits(model, spans, &decidable));
     report.smt = smt;
     report

@@ -19,11 +19,12 @@ use std::time::Instant;
 /// and the empty evidence only.
 const MAX_ALPHABET: usize = 8192;
 
-/// The alphabet: every partial evidence when small enough, else every completion plus
-/// the empty evidence and each single observation (then the search is not exhaustive).
-fn alphabet(cx: &Cx<'_>) -> Vec<super::context::Evidence> {
+/// The alphabet: every partial evidence when small enough (then `true`: it is every
+/// evidence), else every completion plus the empty evidence and each single observation
+/// (then a search over it is not exhaustive).
+pub(super) fn alphabet(cx: &Cx<'_>) -> (Vec<super::context::Evidence>, bool) {
     if let Some(a) = evidence_space(cx, true).filter(|a| a.len() <= MAX_ALPHABET) {
-        return a;
+        return (a, true);
     }
     let mut a = evidence_space(cx, false).filter(|a| a.len() <= MAX_ALPHABET).unwrap_or_default();
     let none = vec![None; cx.net.vars.len()];
@@ -35,7 +36,7 @@ fn alphabet(cx: &Cx<'_>) -> Vec<super::context::Evidence> {
         }
     }
     a.push(none);
-    a
+    (a, false)
 }
 
 /// Per decision state, true when it has probability 0 at every vertex with no evidence
@@ -137,10 +138,9 @@ pub fn scenario_reachable(
 ) -> Vec<Obligation> {
     let start = Instant::now();
     let horizon = cx.model.mission.horizon;
-    let alphabet = alphabet(cx);
+    let (alphabet, full) = alphabet(cx);
     let found = explorer.reach(horizon, &alphabet);
     // A reduced alphabet leaves evidence unexplored: not finding a witness proves nothing.
-    let full = evidence_space(cx, true).is_some_and(|a| a.len() <= MAX_ALPHABET);
     explorer.beam |= !full;
     let dead = structurally_dead(cx);
     let elapsed = start.elapsed().as_secs_f64() * 1e3 / cx.n_states().max(1) as f64;

@@ -239,6 +239,8 @@ pub enum Decl {
     Hysteresis(Number, Span),
     /// `dwell N`: a scenario replaces the held one only after N slices in a row.
     Dwell(Number, Span),
+    /// `switches K in W`: at most K scenario switches in any W slices (an obligation).
+    Switches(Number, Number, Span),
 }
 
 impl Decl {
@@ -249,6 +251,7 @@ impl Decl {
             Decl::Cpt(c) => c.span,
             Decl::Failure(f) => f.span,
             Decl::Input(_, s) | Decl::Fallback(_, s) | Decl::Hysteresis(_, s) | Decl::Dwell(_, s) => *s,
+            Decl::Switches(_, _, s) => *s,
             Decl::Threshold(t) => t.span,
         }
     }

@@ -486,6 +486,13 @@ fn decl(i: In<'_>) -> PResult<'_, Decl> {
             return Ok((i, if k == "dwell" { Decl::Dwell(n, span) } else { Decl::Hysteresis(n, span) }));
         }
     }
+    if peek_kw(i, "switches") {
+        let (i, _) = ident(i)?;
+        let (i, at_most) = cut(number(i))?;
+        let (i, _) = cut(kw("in", "`in`")(i))?;
+        let (i, window) = cut(number(i))?;
+        return Ok((i, Decl::Switches(at_most, window, Span::new(start, end_of(i)))));
+    }
     if peek_kw(i, "input") {
         let (i, _) = ident(i)?;
         let (i, var) = cut(ident(i))?;

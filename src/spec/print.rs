@@ -229,6 +229,7 @@ impl Printer<'_> {
                 }
                 Decl::Hysteresis(p, span) => self.line(*span, &format!("hysteresis {}", p.text)),
                 Decl::Dwell(n, span) => self.line(*span, &format!("dwell {}", n.text)),
+                Decl::Switches(k, w, span) => self.line(*span, &format!("switches {} in {}", k.text, w.text)),
                 Decl::Fallback(v, span) => self.line(*span, &format!("fallback {}", v.name)),
                 Decl::Cpt(c) => self.cpt(c),
             }

@@ -200,7 +200,7 @@ pub fn random_model(seed: u64) -> Model {
         })
         .collect();
     let fallback = g.chance(50).then(|| g.below(n_scenarios as u64) as usize);
-    let mut dbn = Network { vars, cpt, initial, failures, thresholds, fallback, hold: Default::default() };
+    let mut dbn = Network { vars, cpt, initial, failures, thresholds, fallback, ..Default::default() };
     let slice = 1 + g.below(2000);
     // Two cameras either way, so a run's `CameraId(0 | 1)` names one.
     let cameras = if g.chance(30) {
@@ -265,6 +265,10 @@ fn random_holds(g: &mut Gen, dbn: &mut model::Network, scenarios: &mut [model::S
     }
     for t in &mut dbn.thresholds {
         t.immediate = g.chance(50);
+    }
+    if g.chance(20) {
+        let window = 2 + g.below(10) as u32;
+        dbn.switch_limit = Some(sortie::model::SwitchLimit { at_most: g.below(window.into()) as u32, window });
     }
 }
 
