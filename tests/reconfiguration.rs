@@ -210,3 +210,29 @@ fn a_load_costs_its_declared_energy() {
     assert_eq!(energy(detect), mj(13), "classify loads over detect: 10 + 3 mJ");
     assert_eq!(energy(classify), mj(10), "classify already loaded: no load energy");
 }
+
+/// The text line, `--explain` and CSV say what LANGUAGE.md says they do.
+#[test]
+fn text_explain_and_csv_show_the_loads() {
+    let trace = scratch("rc_text.csv", "t,target_seen,hm_alarm\n0,yes,off\n1,no,off\n2,no,off\n");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["run", EXAMPLE, "--trace", trace.to_str().unwrap()];
+        args.extend(extra);
+        let o = sortie(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let text = run(&[]);
+    let loading: Vec<&str> = text.lines().filter(|l| l.contains("loads: ")).collect();
+    assert_eq!(loading.len(), 1, "{text}");
+    assert!(loading[0].starts_with("t=1") && loading[0].ends_with("loads: rp0 <- pose_estimation (10.345 ms)"), "{text}");
+    let explain = run(&["--explain"]);
+    assert!(explain.contains("  regions     hold rp0=video_tracking before the slice"), "{explain}");
+    assert!(explain.contains("  regions     hold rp0=pose_estimation before the slice"), "{explain}");
+    let csv = run(&["--format", "csv"]);
+    let rows: Vec<&str> = csv.lines().collect();
+    assert!(rows[0].ends_with(",waiting,load_ms"), "{}", rows[0]);
+    let load: Vec<f64> = rows[1..].iter().map(|r| r.rsplit(',').next().unwrap().parse().unwrap()).collect();
+    assert_eq!(load.len(), 3);
+    assert!(load[0] == 0.0 && (load[1] - 1.5e6 / 145e6 * 1e3).abs() < 1e-9 && load[2] == 0.0, "{load:?}");
+}
