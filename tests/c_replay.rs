@@ -144,6 +144,27 @@ fn the_c_replay_holds_the_scenarios_sortie_run_holds() {
     assert!(held >= 3, "the flicker holds S1 against S0 in several slices:\n{from_spec}");
 }
 
+/// What the regions hold is core state in C too: the reconfiguration example loads the
+/// same bitstreams the same slices, with the same load times.
+#[test]
+fn the_c_replay_loads_what_sortie_run_loads() {
+    let dir = std::env::temp_dir().join(format!("sortie-c-replay-regions-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (bin, header) = (dir.join("mission.bin"), dir.join("mission.h"));
+    let spec = "spec/examples/reconfiguration.mission";
+    let csv = "t,target_seen,hm_alarm\n0,yes,off\n1,no,off\n2,no,off\n3,yes,off\n4,yes,off\n5,no,on\n";
+    let trace = dir.join("switching.csv");
+    std::fs::write(&trace, csv).unwrap();
+    sortie_ok(&["build", spec, "-o", bin.to_str().unwrap(), "--emit-c", header.to_str().unwrap()]);
+    let replay = replay_binary(&dir, None, "cc", &[]);
+    let from_spec = sortie_ok(&["run", spec, "--trace", trace.to_str().unwrap(), "--format", "csv"]);
+    let from_c = run(Command::new(&replay).arg(&trace));
+    let from_c = per_task(&from_c, from_spec.lines().next().unwrap_or_default());
+    assert_same("regions: C replay vs sortie run", &from_c, &from_spec);
+    let loading = from_spec.lines().skip(1).filter(|l| !l.ends_with(",0")).count();
+    assert!(loading >= 2, "the trace switches the region: \n{from_spec}");
+}
+
 /// A mission named in five scripts (`spec/examples/rescue_unicode.mission`): the header's
 /// `#define`s escape the names into portable C (compiled with `-Wall -Wextra -Werror`, so a
 /// macro defined twice fails), and the replay prints the bundle's UTF-8 names as `run` does.

@@ -225,7 +225,10 @@ fn text_explain_and_csv_show_the_loads() {
     let text = run(&[]);
     let loading: Vec<&str> = text.lines().filter(|l| l.contains("loads: ")).collect();
     assert_eq!(loading.len(), 1, "{text}");
-    assert!(loading[0].starts_with("t=1") && loading[0].ends_with("loads: rp0 <- pose_estimation (10.345 ms)"), "{text}");
+    assert!(
+        loading[0].starts_with("t=1") && loading[0].ends_with("loads: rp0 <- pose_estimation (10.345 ms)"),
+        "{text}"
+    );
     let explain = run(&["--explain"]);
     assert!(explain.contains("  regions     hold rp0=video_tracking before the slice"), "{explain}");
     assert!(explain.contains("  regions     hold rp0=pose_estimation before the slice"), "{explain}");

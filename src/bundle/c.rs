@@ -61,6 +61,9 @@ typedef struct sortie_decision {
     int32_t waiting;       /* the scenario hysteresis or dwell held back */
     double p_evidence;     /* P(e_t | e_0..t-1) */
     double log_likelihood; /* ln P(e_0..t) */
+    double load_ms;        /* the placement's partial bitstream loads (ms) */
+    int32_t config;        /* what the regions held when it was chosen */
+    int32_t reserved;      /* zero */
 } sortie_decision;
 
 /* Bytes of RAM sortie_open needs (0: the bundle does not validate). */
@@ -117,6 +120,8 @@ pub fn header(bundle: &Bundle<'_>, net: &Network, origin: &str) -> String {
     let _ = writeln!(out, "#define SORTIE_MISSION_BYTES {}", bytes.len());
     let _ = writeln!(out, "#define SORTIE_N_VARS {}", net.vars.len());
     let _ = writeln!(out, "#define SORTIE_N_SCENARIOS {}", ram.states);
+    let configs = mission.scenarios.and_then(|s| s.placement).map_or(1, |p| p.n_configs);
+    let _ = writeln!(out, "#define SORTIE_N_CONFIGS {configs}");
     if let Some(d) = net.decision() {
         let _ = writeln!(out, "#define SORTIE_DECISION_VAR {d}");
         defines(&mut out, "SORTIE_SCENARIO_", net.vars[d].states.iter().map(String::as_str));

@@ -58,6 +58,12 @@ pub struct SortieDecision {
     pub p_evidence: f64,
     /// ln P(e_0..t).
     pub log_likelihood: f64,
+    /// The time the placement spends loading partial bitstreams into regions (ms).
+    pub load_ms: f64,
+    /// What the regions held when it was chosen (the configuration number; 0 without regions).
+    pub config: i32,
+    /// Zero (keeps the struct a multiple of 8 bytes).
+    pub reserved: i32,
 }
 
 /// The engine as it lives at the start of the caller's RAM block.
@@ -309,6 +315,9 @@ pub unsafe extern "C" fn sortie_step(
         waiting: index(d.choice.waiting),
         p_evidence: d.p_evidence,
         log_likelihood: d.log_likelihood,
+        load_ms: d.load_ms,
+        config: i32::try_from(d.config).unwrap_or(-1),
+        reserved: 0,
     };
     // SAFETY: checked non-null; the caller promises it is writable.
     unsafe { out.write(decision) };

@@ -4,6 +4,7 @@
    the placement as the bundle names it (`task=site ...`) in one column where `run` has one
    column per task:
    t,decision,log_likelihood,p_<scenario>...,next_<scenario>...,placement,fallback_from,fail_safe,waiting
+   (and load_ms for a mission with reconfigurable regions)
    Usage: replay TRACE.csv   (exit 0 on success, 1 on any error, with a message on stderr) */
 #include <math.h>
 #include <stdio.h>
@@ -83,7 +84,7 @@ int main(int argc, char **argv) {
             printf(",%s", pass == 0 ? "p_" : "next_");
             print_scenario((int32_t)s);
         }
-    printf(",placement,fallback_from,fail_safe,waiting\n");
+    printf(",placement,fallback_from,fail_safe,waiting%s\n", SORTIE_N_CONFIGS > 1 ? ",load_ms" : "");
     int32_t evidence[SORTIE_N_VARS];
     while (fgets(line, sizeof line, f) != NULL) {
         line[strcspn(line, "\r\n")] = 0;
@@ -128,6 +129,7 @@ int main(int argc, char **argv) {
         print_scenario(d.fallback_from);
         printf(",%s,", d.fail_safe ? "ImpossibleEvidence" : "");
         print_scenario(d.waiting);
+        if (SORTIE_N_CONFIGS > 1) printf(",%.17g", d.load_ms);
         printf("\n");
     }
     fclose(f);
