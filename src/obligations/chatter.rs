@@ -41,9 +41,8 @@ pub fn structural_bound(cx: &Cx<'_>, window: u32) -> u32 {
     best[d][0] = 0;
     for _ in 0..slots {
         let mut next = vec![[NONE; 2]; d + 1];
-        for gap in 0..=d {
-            for kind in 0..2 {
-                let b = best[gap][kind];
+        for (gap, row) in best.iter().enumerate() {
+            for (kind, &b) in row.iter().enumerate() {
                 if b == NONE {
                     continue;
                 }
@@ -52,7 +51,8 @@ pub fn structural_bound(cx: &Cx<'_>, window: u32) -> u32 {
                 if gap + 1 >= d {
                     next[0][0] = next[0][0].max(b + 1);
                 }
-                if !bypass.is_empty() && !(lone_bypass && kind == 1 && b > 0) {
+                // Two switches into the one bypass scenario in a row are one stay.
+                if !(bypass.is_empty() || (lone_bypass && kind == 1)) {
                     next[0][1] = next[0][1].max(b + 1);
                 }
             }
