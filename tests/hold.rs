@@ -346,3 +346,32 @@ fn a_dwell_bounds_chattering_structurally() {
     assert!(switches(&flown) > 20, "the trace should switch: {flown:?}");
     assert!(most_in_window(&flown, 10) <= 4, "{flown:?}");
 }
+
+/// The dwells' structural bound against brute force over the core's hold function: every
+/// proposal sequence (scenario 0 the emergency, 1 and 2 with a dwell, a warm-up before the
+/// window) flies at most the bound's switches in the window, and some sequence flies that many.
+#[test]
+fn the_structural_chatter_bound_is_the_hold_functions_worst_case() {
+    use sortie::obligations::chatter::max_switches;
+    for dwell in 1..=3u32 {
+        for window in 2..=6u32 {
+            let margin = [0.0f64; 3];
+            let dwells = [1, dwell, dwell];
+            let holds = Holds { margin: &margin, dwell: &dwells };
+            let len = (window + dwell + 1) as usize;
+            let mut worst = 0;
+            for code in 0..3usize.pow(len as u32) {
+                let mut held = Held::default();
+                let (mut c, mut flown) = (code, Vec::new());
+                for _ in 0..len {
+                    let p = (c % 3) as u16;
+                    c /= 3;
+                    flown.push(holds.apply(&mut held, Some(p), false, Some(0), &[1.0, 1.0, 1.0]).0.unwrap());
+                }
+                let tail = &flown[len - window as usize..];
+                worst = worst.max(tail.windows(2).filter(|w| w[0] != w[1]).count() as u32);
+            }
+            assert_eq!(worst, max_switches(window, dwell, 1), "dwell {dwell}, window {window}");
+        }
+    }
+}

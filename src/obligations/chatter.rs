@@ -26,14 +26,21 @@ pub fn structural_bound(cx: &Cx<'_>, window: u32) -> u32 {
     let bypass: Vec<u16> = (0..n)
         .filter(|&s| s == cx.emergency || cx.net.thresholds.iter().any(|t| t.immediate && t.state == s as usize))
         .collect();
-    let d = (0..n)
+    let dwell = (0..n)
         .filter(|s| !bypass.contains(s))
         .map(|s| cx.model.hold_of(s as usize).dwell.unwrap_or(1).max(1))
         .min()
-        .unwrap_or(u32::MAX)
-        .min(window) as usize;
+        .unwrap_or(u32::MAX);
+    max_switches(window, dwell, bypass.len())
+}
+
+/// The most switches `window` consecutive slices can hold when every scenario but
+/// `bypasses` of them waits at least `dwell` slices in a row to be entered (the dwell DP of
+/// `structural_bound`; one bypass scenario is never entered twice in a row).
+pub fn max_switches(window: u32, dwell: u32, bypasses: usize) -> u32 {
+    let d = dwell.clamp(1, window.max(1)) as usize;
     let slots = window.saturating_sub(1) as usize;
-    let lone_bypass = bypass.len() <= 1;
+    let lone_bypass = bypasses <= 1;
     // best[gap][kind]: most switches so far, `gap` boundaries since the last one (capped at
     // d; d for none yet), the last one a bypass (1) or not (0).
     const NONE: i64 = i64::MIN / 2;
@@ -52,7 +59,7 @@ pub fn structural_bound(cx: &Cx<'_>, window: u32) -> u32 {
                     next[0][0] = next[0][0].max(b + 1);
                 }
                 // Two switches into the one bypass scenario in a row are one stay.
-                if !(bypass.is_empty() || (lone_bypass && kind == 1)) {
+                if !(bypasses == 0 || (lone_bypass && kind == 1)) {
                     next[0][1] = next[0][1].max(b + 1);
                 }
             }

@@ -9,7 +9,7 @@
 //! the exact feasibility the engine uses. `Discharge` records which backend answered, how
 //! long it took, how large the query was, the robustness figure and witness traces.
 
-mod chatter;
+pub mod chatter;
 pub mod context;
 pub mod decisions;
 pub mod evidence;
