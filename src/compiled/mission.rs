@@ -188,7 +188,7 @@ pub struct State {
     /// The held scenario and its challenger (hysteresis and dwell).
     pub held: Held,
     /// What the reconfigurable regions hold (a `model::regions` configuration number; 0:
-    /// every region empty).
+    /// take-off, each region holding the first task declared to load into it).
     pub config: u32,
 }
 

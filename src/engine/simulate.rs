@@ -284,18 +284,17 @@ impl<'m> Runner<'m> {
                 let decisions = batch.step(&ev).map_err(StudyError::Step)?;
                 for l in 0..active {
                     let choice = decisions[l].choice;
+                    let c = decisions[l].config;
                     let chosen = choice.scenario.zip(choice.placement).map(|(s, i)| {
-                        let c = decisions[l].config;
-                        let fits = decider.alternatives_in(c as usize, s).get(i).is_some_and(|a| a.feasible());
+                        // The alternative as the regions held them when it was chosen.
+                        let alt = decider.alternatives_in(c as usize, s).get(i);
+                        tallies[l].reconfigurations += alt.map_or(0, |a| a.fit.loads.len() as u64);
+                        tallies[l].load_us += (decisions[l].load_ms * 1000.0).round() as u64;
+                        let fits = alt.is_some_and(|a| a.feasible());
                         (s, i, fits, placement.and_then(|p| p.expected_utility(c, s, i, code)))
                     });
                     let (truth, failing) = truths[l];
                     tallies[l].slice(self, out, t, truth, failing, choice.scenario, chosen);
-                    if let Some((s, i)) = choice.scenario.zip(choice.placement) {
-                        let loads = decider.alternatives_in(decisions[l].config as usize, s).get(i);
-                        tallies[l].reconfigurations += loads.map_or(0, |a| a.fit.loads.len() as u64);
-                        tallies[l].load_us += (decisions[l].load_ms * 1000.0).round() as u64;
-                    }
                 }
             }
             tallies[..active].iter().for_each(|tally| tally.finish(out));
