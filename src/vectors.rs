@@ -14,6 +14,7 @@
 
 use crate::bundle::{AlignedBytes, OwnedStorage, build_as};
 use crate::compiled::bundle::Bundle;
+use crate::compiled::decide::Held;
 use crate::compiled::fixed::{Q, Tracked};
 use crate::compiled::mission::{Decision, Mission, State};
 use crate::compiled::{ABSENT, Real};
@@ -62,6 +63,11 @@ to nearest.
                   last fastest): the belief the slice starts from
   externals       one word per MCDM external factor, in declaration order: the observed
                   state's index, or ffffffff when unobserved (none without an MCDM)
+  state           only when the decision carries state (`hysteresis`, `dwell`, regions
+                  with more than one configuration), four words: the held scenario, the
+                  challenger (each ffffffff: none), the challenger's streak (slices in a
+                  row), the configuration of the regions (`model::regions` number; 0 is
+                  take-off)
 
 `outputs.hex`, one vector per line:
   p_evidence      P(e_t | past) (0 when the evidence is impossible and the slice failed safe)
@@ -70,6 +76,8 @@ to nearest.
   decision        the scenario flown next (ffffffff: none)
   placement       its placement, the index among the scenario's alternatives (ffffffff: none)
   fail_safe       1 when the evidence was impossible
+  state           only with the input's state words: the state after the slice, the same
+                  four words
 
 `vectors.json`: `frac_bits`, the counts, the names (`variables` with their states,
 `interface`, `scenarios`, `externals` with their states), and per vector (same order) `kind`,
@@ -77,8 +85,10 @@ to nearest.
 from the same belief: `p_evidence`, `posterior`, `decision`, `placement`, `fail_safe`),
 `fixed` (the same outputs of the fixed-point core, as f64), `bound` (the largest posterior
 error the analysis allows on this vector; null when P(e) is below its own bound) and
-`margin` (the exact posterior's top-two gap). Wherever `margin > 2 * bound`, `fixed`
-decides as `exact`.
+`margin` (the exact posterior's top-two gap and, when the slice may compare a challenger
+with the held scenario, that comparison's gap too: the smaller). With state words, `state`
+(`held`, `challenger`, `streak`, `config`) and each side's `next_state`. Wherever
+`margin > 2 * bound`, `fixed` decides as `exact`.
 "#;
 
 /// One vector's input.
@@ -89,6 +99,10 @@ struct Input {
     belief: Vec<f64>,
     /// One per MCDM external factor (`Placement::externals` order).
     externals: Vec<Option<u16>>,
+    /// The decision state the slice starts from (written only when the mission carries it).
+    held: Held,
+    /// What the regions hold before the slice.
+    config: u32,
 }
 
 /// A bundle's mission in number type `T`, run one slice at a time from a given belief (what
@@ -106,15 +120,16 @@ impl<'a, T: Real + bytemuck::AnyBitPattern> Slices<'a, T> {
     }
 
     /// The slice (`t` = 0: slice 0, else a later slice from `belief`) with the MCDM's
-    /// `externals` observed (one per external factor): the decision, the posterior and the
-    /// next belief.
+    /// `externals` observed (one per external factor), from the decision state `from`
+    /// (`State::held` and `State::config`): the decision, the posterior, the next belief and
+    /// the next state.
     pub fn slice(
         &mut self,
         t: u64,
         belief: &[T],
-        ev: &[Option<u16>],
-        externals: &[Option<u16>],
-    ) -> (Decision<T>, Vec<T>, Vec<T>) {
+        (ev, externals): (&[Option<u16>], &[Option<u16>]),
+        from: (Held, u32),
+    ) -> (Decision<T>, Vec<T>, Vec<T>, (Held, u32)) {
         let mut mcdm = Vec::new();
         if let Some(p) = self.mission.scenarios.and_then(|s| s.placement) {
             mcdm = vec![None; p.n_mcdm_vars as usize];
@@ -126,9 +141,10 @@ impl<'a, T: Real + bytemuck::AnyBitPattern> Slices<'a, T> {
         if t > 0 {
             storage.belief.copy_from_slice(belief);
         }
-        let mut state = State { t, log_likelihood: 0.0, ..State::default() };
+        let mut state = State { t, log_likelihood: 0.0, held: from.0, config: from.1 };
         let d = self.mission.step(&mut storage, &mut state, ev, &mcdm).expect("evidence in range");
-        (d, self.mission.posterior(self.own.marginals()).to_vec(), self.own.belief().to_vec())
+        let next = (state.held, state.config);
+        (d, self.mission.posterior(self.own.marginals()).to_vec(), self.own.belief().to_vec(), next)
     }
 }
 
@@ -164,7 +180,6 @@ pub fn generate<const N: u32>(model: &Model) -> Vectors {
 fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
     let net = &model.dbn;
     let observed = net.observed();
-    let n_vars = net.vars.len();
     let (be, bq, bt) = (bytes_of::<f64>(model), bytes_of::<Q<N>>(model), bytes_of::<Tracked<N>>(model));
     let mut cores = Cores::<N> {
         net,
@@ -177,7 +192,10 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
         fixed: Slices::new(&bq).expect("built here"),
         tracked: Slices::new(&bt).expect("built here"),
         list: Vec::new(),
+        stateful: false,
     };
+    cores.stateful = cores.exact.mission.carries_state();
+    let grid = StateGrid::of(&cores.exact.mission);
     let n_interface = cores.exact.mission.ram().belief;
     let mut rng = rand::rngs::StdRng::seed_from_u64(2026);
     // The evidences draw from the generator first, then the beliefs: the order is the files'.
@@ -200,36 +218,57 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
     };
     for (n, mut input) in inputs(&evidences, &beliefs, n_interface).into_iter().enumerate() {
         input.externals = externals_of(n, &cards);
+        if cores.stateful {
+            (input.held, input.config) = grid.state(n);
+        }
         cores.emit(&input, &mut out);
         if lean && out.unproved > 0 {
             return out;
         }
     }
-    // Whole missions: sampled traces, each slice from the fixed-point core's own belief.
     for seed in [1u64, 2] {
-        let mut sampler = Sampler::new(net, seed);
-        let mut belief = vec![0.0; n_interface];
-        for t in 0..24 {
-            let mut ev = vec![None; n_vars];
-            sampler.next_evidence(&observed, 0.1, &mut ev);
-            let kind = if t == 0 { "initial" } else { "transition" };
-            let input = Input {
-                kind,
-                source: format!("trace seed {seed} slice {t}"),
-                evidence: ev,
-                belief: belief.clone(),
-                externals: externals_of(out.count, &cards),
-            };
-            belief = cores.emit(&input, &mut out);
-            if lean && out.unproved > 0 {
-                return out;
-            }
+        if !cores.trace(seed, (&observed, &cards), n_interface, &mut out) {
+            return out;
         }
     }
     if !lean {
         out.json = document::<N>(model, n_interface, cores.list);
     }
     out
+}
+
+/// The decision states the vectors from given beliefs start from: every held scenario
+/// (and none), challengers, streaks below the longest dwell and every configuration of
+/// the regions, in turns that do not repeat together.
+struct StateGrid {
+    n_states: usize,
+    max_dwell: u32,
+    n_configs: u32,
+}
+
+impl StateGrid {
+    fn of(mission: &Mission<'_, f64>) -> StateGrid {
+        let sc = mission.scenarios;
+        StateGrid {
+            n_states: sc.map_or(0, |s| s.priority.len()),
+            max_dwell: sc.and_then(|s| s.holds.dwell.iter().copied().max()).unwrap_or(0),
+            n_configs: sc.and_then(|s| s.placement).map_or(1, |p| p.n_configs.max(1)),
+        }
+    }
+
+    /// Vector `n`'s state.
+    fn state(&self, n: usize) -> (Held, u32) {
+        let m = self.n_states + 1;
+        let scenario = |k: usize| (k % m < self.n_states).then_some((k % m) as u16);
+        let (scenario, challenger) = (scenario(n), scenario(n / m + 1));
+        // A challenger has led at least one slice and fewer than the longest dwell.
+        let streak = match challenger {
+            Some(_) if self.max_dwell > 1 => 1 + (n / 3) as u32 % (self.max_dwell - 1),
+            _ => 0,
+        };
+        let config = (n / 2) as u32 % self.n_configs;
+        (Held { scenario, challenger, streak }, config)
+    }
 }
 
 /// The evidence set: none, each single observation, seeded full observations.
@@ -279,6 +318,8 @@ fn inputs(evidences: &[(String, Vec<Option<u16>>)], beliefs: &[(String, Vec<f64>
         evidence: ev.clone(),
         belief: vec![0.0; n_interface],
         externals: Vec::new(),
+        held: Held::default(),
+        config: 0,
     });
     let transitions = beliefs.iter().flat_map(|(bw, b)| {
         evidences.iter().map(move |(what, ev)| Input {
@@ -287,6 +328,8 @@ fn inputs(evidences: &[(String, Vec<Option<u16>>)], beliefs: &[(String, Vec<f64>
             evidence: ev.clone(),
             belief: b.clone(),
             externals: Vec::new(),
+            held: Held::default(),
+            config: 0,
         })
     });
     initial.chain(transitions).collect()
@@ -304,9 +347,44 @@ struct Cores<'a, const N: u32> {
     fixed: Slices<'a, Q<N>>,
     tracked: Slices<'a, Tracked<N>>,
     list: Vec<Value>,
+    /// The mission carries decision state: the vectors carry its words.
+    stateful: bool,
 }
 
 impl<const N: u32> Cores<'_, N> {
+    /// A whole mission: a sampled trace over the `observed` variables (external factors of
+    /// `cards` states), each slice from the fixed-point core's own belief and decision
+    /// state. False when a lean run met an unproved vector.
+    fn trace(
+        &mut self,
+        seed: u64,
+        (observed, cards): (&[usize], &[u32]),
+        n_interface: usize,
+        out: &mut Vectors,
+    ) -> bool {
+        let mut sampler = Sampler::new(self.net, seed);
+        let mut belief = vec![0.0; n_interface];
+        let mut state = (Held::default(), 0);
+        for t in 0..24 {
+            let mut ev = vec![None; self.net.vars.len()];
+            sampler.next_evidence(observed, 0.1, &mut ev);
+            let input = Input {
+                kind: if t == 0 { "initial" } else { "transition" },
+                source: format!("trace seed {seed} slice {t}"),
+                evidence: ev,
+                belief: belief.clone(),
+                externals: externals_of(out.count, cards),
+                held: state.0,
+                config: state.1,
+            };
+            (belief, state) = self.emit(&input, out);
+            if self.lean && out.unproved > 0 {
+                return false;
+            }
+        }
+        true
+    }
+
     /// The observed external factors by name: `{factor: state}`.
     fn external_names(&self, externals: &[Option<u16>]) -> Value {
         let Some((mcdm, vars)) = &self.mcdm else { return json!({}) };
@@ -319,44 +397,72 @@ impl<const N: u32> Cores<'_, N> {
     }
 
     /// Runs `input` on the three cores, adds its lines and record to `out`, and returns the
-    /// fixed-point core's next belief.
-    fn emit(&mut self, input: &Input, out: &mut Vectors) -> Vec<f64> {
+    /// fixed-point core's next belief and decision state.
+    fn emit(&mut self, input: &Input, out: &mut Vectors) -> (Vec<f64>, (Held, u32)) {
         let t = u64::from(input.kind != "initial");
         let qb: Vec<Q<N>> = input.belief.iter().map(|&x| Q::<N>::from_f64(x)).collect();
         let tb: Vec<Tracked<N>> = input.belief.iter().map(|&x| Tracked { x, e: 0.0 }).collect();
-        let x = &input.externals;
-        let (de, pe, _) = self.exact.slice(t, &input.belief, &input.evidence, x);
-        let (dq, pq, bq) = self.fixed.slice(t, &qb, &input.evidence, x);
-        let (_, pt, _) = self.tracked.slice(t, &tb, &input.evidence, x);
+        let obs = (&input.evidence[..], &input.externals[..]);
+        let from = (input.held, input.config);
+        let (de, pe, _, se) = self.exact.slice(t, &input.belief, obs, from);
+        let (dq, pq, bq, sq) = self.fixed.slice(t, &qb, obs, from);
+        let (_, pt, _, _) = self.tracked.slice(t, &tb, obs, from);
         let bound = pt.iter().map(|x| x.e).fold(0.0, f64::max);
         let mut sorted = pe.clone();
         sorted.sort_by(|a, b| b.total_cmp(a));
-        let margin = sorted.first().copied().unwrap_or(0.0) - sorted.get(1).copied().unwrap_or(0.0);
+        let top_two = sorted.first().copied().unwrap_or(0.0) - sorted.get(1).copied().unwrap_or(0.0);
+        let margin = self.hold_gap(&de, &pe, input.held).map_or(top_two, |g| g.min(top_two));
         // An infinite or NaN bound proves nothing either.
         let proved = margin.partial_cmp(&(2.0 * bound)) == Some(std::cmp::Ordering::Greater);
         out.count += 1;
         out.unproved += usize::from(!proved);
         let next = bq.iter().map(|x| x.to_f64()).collect();
         if self.lean {
-            return next;
+            return (next, sq);
         }
-        write_words(out, t, input, &qb, (&dq, &pq, &bq));
+        write_words(out, t, input, &qb, (&dq, &pq, &bq), self.stateful.then_some(sq));
         let side = |d: &Decision<f64>, post: &[f64]| json!({"p_evidence": d.p_evidence, "posterior": post, "decision": d.choice.scenario, "placement": d.choice.placement, "fail_safe": d.fail_safe});
-        let fixed_side = json!({
+        let mut exact_side = side(&de, &pe);
+        let mut fixed_side = json!({
             "p_evidence": dq.p_evidence.to_f64(), "posterior": pq.iter().map(|x| x.to_f64()).collect::<Vec<_>>(),
             "decision": dq.choice.scenario, "placement": dq.choice.placement, "fail_safe": dq.fail_safe,
         });
-        self.list.push(json!({
+        let mut record = json!({
             "kind": input.kind, "source": input.source, "evidence": names(self.net, &input.evidence),
             "externals": self.external_names(&input.externals),
-            "belief": input.belief, "exact": side(&de, &pe), "fixed": fixed_side,
+            "belief": input.belief,
             "bound": if bound.is_finite() { json!(bound) } else { Value::Null }, "margin": margin,
-        }));
+        });
+        if self.stateful {
+            record["state"] = state_json(from);
+            exact_side["next_state"] = state_json(se);
+            fixed_side["next_state"] = state_json(sq);
+        }
+        record["exact"] = exact_side;
+        record["fixed"] = fixed_side;
+        self.list.push(record);
         if bound.is_finite() {
             out.max_bound = out.max_bound.max(bound);
         }
-        next
+        (next, sq)
     }
+
+    /// The gap of the comparison that may decide whether the exact decision's proposal
+    /// replaces the held scenario (`posterior[p] >= posterior[h] + margin`), when the slice
+    /// may make it: a held scenario, a different proposal with a margin. Counted even where
+    /// a rule bypasses the hold, so a vector is proved only when it is.
+    fn hold_gap(&self, d: &Decision<f64>, post: &[f64], held: Held) -> Option<f64> {
+        let sc = self.exact.mission.scenarios?;
+        let h = held.scenario.filter(|&h| (h as usize) < post.len())?;
+        let p = d.choice.waiting.or(d.choice.fallback_from).or(d.choice.scenario).filter(|&p| p != h)?;
+        let m = sc.holds.margin.get(p as usize).copied().filter(|&m| m > 0.0)?;
+        Some((post.get(p as usize)? - post[h as usize] - m).abs())
+    }
+}
+
+/// A decision state as JSON: `{held, challenger, streak, config}`.
+fn state_json((held, config): (Held, u32)) -> Value {
+    json!({"held": held.scenario, "challenger": held.challenger, "streak": held.streak, "config": config})
 }
 
 /// One vector's `inputs.hex` and `outputs.hex` lines.
@@ -366,6 +472,7 @@ fn write_words<const N: u32>(
     input: &Input,
     belief: &[Q<N>],
     (d, posterior, next): (&Decision<Q<N>>, &[Q<N>], &[Q<N>]),
+    next_state: Option<(Held, u32)>,
 ) {
     let _ = write!(out.inputs, "{:08x}", t);
     for e in &input.evidence {
@@ -377,13 +484,26 @@ fn write_words<const N: u32>(
     for x in &input.externals {
         let _ = write!(out.inputs, " {:08x}", x.map_or(ABSENT, u32::from));
     }
+    if next_state.is_some() {
+        out.inputs.push_str(&state_words((input.held, input.config)));
+    }
     out.inputs.push('\n');
     let _ = write!(out.outputs, "{:08x}", d.p_evidence.0);
     for x in next.iter().chain(posterior) {
         let _ = write!(out.outputs, " {:08x}", x.0);
     }
     let (dec, pl) = (d.choice.scenario.map(usize::from), d.choice.placement);
-    let _ = writeln!(out.outputs, " {:08x} {:08x} {:08x}", word(dec), word(pl), u32::from(d.fail_safe));
+    let _ = write!(out.outputs, " {:08x} {:08x} {:08x}", word(dec), word(pl), u32::from(d.fail_safe));
+    if let Some(s) = next_state {
+        out.outputs.push_str(&state_words(s));
+    }
+    out.outputs.push('\n');
+}
+
+/// A decision state's four words, each after a space.
+fn state_words((held, config): (Held, u32)) -> String {
+    let s = |x: Option<u16>| x.map_or(ABSENT, u32::from);
+    format!(" {:08x} {:08x} {:08x} {:08x}", s(held.scenario), s(held.challenger), held.streak, config)
 }
 
 /// Evidence by name: `{variable: state}` for the observed ones.

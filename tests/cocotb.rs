@@ -66,7 +66,7 @@ fn the_case_study_core_passes_the_cocotb_suite() {
     let dir = common::scratch_dir("cocotb-case");
     clean_core_in(&common::case_study(), &dir);
     let (ok, out) = cocotb(&dir);
-    assert!(ok && out.contains("COCOTB 10 of 10 passed"), "{}", summary(&out));
+    assert!(ok && out.contains("COCOTB 11 of 11 passed"), "{}", summary(&out));
 }
 
 #[test]
@@ -77,7 +77,21 @@ fn cores_of_the_family_pass_the_cocotb_suite() {
         let dir = common::scratch_dir(&format!("cocotb-family-{}", shape.vars));
         clean_core_in(&model, &dir);
         let (ok, out) = cocotb(&dir);
-        assert!(ok && out.contains("COCOTB 10 of 10 passed"), "{shape:?}: {}", summary(&out));
+        assert!(ok && out.contains("COCOTB 11 of 11 passed"), "{shape:?}: {}", summary(&out));
+    }
+}
+
+/// Cores that carry decision state (region 5): the vectors with their state words over
+/// the bus, the state words' range checks, and a core that keeps its state between decisions.
+#[test]
+fn cores_that_carry_decision_state_pass_the_cocotb_suite() {
+    for name in ["hysteresis", "reconfiguration"] {
+        let src = std::fs::read_to_string(Path::new(ROOT).join(format!("spec/examples/{name}.mission"))).unwrap();
+        let model = sortie::pipeline::load_model(&src).unwrap().0;
+        let dir = common::scratch_dir(&format!("cocotb-state-{name}"));
+        clean_core_in(&model, &dir);
+        let (ok, out) = cocotb(&dir);
+        assert!(ok && out.contains("COCOTB 11 of 11 passed"), "{name}: {}", summary(&out));
     }
 }
 
@@ -91,7 +105,7 @@ proptest::proptest! {
         let dir = common::scratch_dir("cocotb-random");
         clean_core_in(&model, &dir);
         let (ok, out) = cocotb(&dir);
-        proptest::prop_assert!(ok && out.contains("COCOTB 10 of 10 passed"), "{}", summary(&out));
+        proptest::prop_assert!(ok && out.contains("COCOTB 11 of 11 passed"), "{}", summary(&out));
     }
 }
 

@@ -55,6 +55,17 @@ fn the_c_driver_through_verilators_model_gives_the_rust_cores_words_on_every_vec
     assert!(out.starts_with("COSIM OK"), "{out}");
 }
 
+/// A core that carries decision state: the driver writes each vector's state words
+/// (`sortie_hw_set_state`, which reads them back) and reads the state after the decision.
+#[test]
+fn the_driver_sets_and_reads_the_decision_state_of_a_stateful_core() {
+    let src = std::fs::read_to_string(Path::new(ROOT).join("spec/examples/reconfiguration.mission")).unwrap();
+    let model = sortie::pipeline::load_model(&src).unwrap().0;
+    let count = sortie::vectors::generate_bits(&model, 30).unwrap().count;
+    let out = cosim(&model, &common::scratch_dir("cosim-state"), false);
+    assert_eq!(out.trim(), format!("COSIM OK {count} vectors"));
+}
+
 /// The comparison is real: one expected word changed, and the co-simulation says where.
 #[test]
 fn a_wrong_expected_word_fails_the_cosimulation() {

@@ -65,9 +65,9 @@ fn check<const N: u32>(model: &Model, trace: &Trace) -> (f64, usize) {
         let as_f64: Vec<f64> = start.iter().map(|q| q.to_f64()).collect();
         let as_tracked: Vec<Tracked<N>> = as_f64.iter().map(|&x| Tracked { x, e: 0.0 }).collect();
         let t = u64::from(t > 0);
-        let e = exact.slice(t, &as_f64, ev, &[]);
-        let q = fixed.slice(t, &start, ev, &[]);
-        let b = tracked.slice(t, &as_tracked, ev, &[]);
+        let e = exact.slice(t, &as_f64, (ev, &[]), Default::default());
+        let q = fixed.slice(t, &start, (ev, &[]), Default::default());
+        let b = tracked.slice(t, &as_tracked, (ev, &[]), Default::default());
         start = q.2.clone();
         let bound = b.1.iter().map(|x| x.e).fold(0.0, f64::max);
         if bound.is_finite() {

@@ -243,18 +243,6 @@ fn the_bundle_holds_what_the_spec_holds() {
     assert!(from_spec.lines().filter(|l| l.ends_with(",S0")).count() >= 3, "{from_spec}");
 }
 
-#[test]
-fn the_fpga_generators_refuse_a_spec_whose_decision_carries_state() {
-    for cmd in ["fpga", "vectors"] {
-        let out = std::env::temp_dir().join(format!("sortie-hold-{cmd}-{}", std::process::id()));
-        let o = sortie(&[cmd, "spec/examples/hysteresis.mission", "--out", out.to_str().unwrap()]);
-        assert_ne!(o.status.code(), Some(0), "{cmd}");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains("does not carry the decision state"), "{cmd}: {err}");
-        assert!(!out.exists(), "{cmd} wrote {}", out.display());
-    }
-}
-
 /// A bundle whose hold tables are forged (a margin above 1 or NaN, an `immediate` flag that
 /// is not 0 or 1), with a recomputed checksum, is refused at the forged word's offset.
 #[test]

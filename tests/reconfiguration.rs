@@ -177,18 +177,6 @@ fn forged_region_tables_are_refused_at_their_offset() {
     }
 }
 
-/// The FPGA generators refuse what they cannot carry yet, naming it.
-#[test]
-fn the_fixed_point_core_refuses_regions() {
-    for cmd in ["fpga", "vectors"] {
-        let out = std::env::temp_dir().join(format!("sortie-rc-{cmd}-{}", std::process::id()));
-        let o = sortie(&[cmd, EXAMPLE, "--out", out.to_str().unwrap()]);
-        assert_ne!(o.status.code(), Some(0), "{cmd}");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains("reconfigurable regions"), "{cmd}: {err}");
-    }
-}
-
 /// A load's declared energy adds to the `energy` figure of the placement that loads, and
 /// only to it.
 #[test]

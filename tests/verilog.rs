@@ -31,17 +31,7 @@ pub fn simulate_on(model: &Model, frac_bits: u32, lanes: usize, dir: &Path) -> S
     {
         std::fs::write(dir.join(name), text).unwrap();
     }
-    // Every core the tests generate lints clean.
-    let lint = common::verilator_lint(dir);
-    assert!(lint.trim().is_empty(), "verilator --lint-only -Wall:\n{lint}");
-    let build = Command::new("iverilog")
-        .args(["-g2005", "-o", "sim", "tb.v", "decision_core.v"])
-        .current_dir(dir)
-        .output()
-        .expect("iverilog is missing: scripts/test.sh installs it (apt-get install iverilog)");
-    assert!(build.status.success(), "iverilog: {}", String::from_utf8_lossy(&build.stderr));
-    let run = Command::new("vvp").args(["-n", "sim"]).current_dir(dir).output().unwrap();
-    String::from_utf8_lossy(&run.stdout).to_string()
+    common::lint_and_simulate(dir)
 }
 
 #[test]

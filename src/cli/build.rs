@@ -68,9 +68,6 @@ fn generator_input(spec: &Path, out: &Path, frac_bits: u32) -> Result<Model> {
     crate::files::OutputDir::check(out, &[spec])?;
     let model = crate::load_checked(spec)?;
     anyhow::ensure!(model.dbn.decision().is_some(), "{}: the network has no decision variable", spec.display());
-    if model.carries_state() {
-        anyhow::bail!("{}: {}", spec.display(), sortie::fpga::GenerateError::DecisionState);
-    }
     Ok(model)
 }
 

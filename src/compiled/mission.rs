@@ -231,6 +231,17 @@ impl<'a, T: Real> Mission<'a, T> {
         }
     }
 
+    /// Whether a slice's decision depends on more than the belief: some scenario waits
+    /// (a positive margin, a dwell above one slice) or the regions have more than one
+    /// configuration. A core for such a mission carries `State::held` and `State::config`.
+    pub fn carries_state(&self) -> bool {
+        self.scenarios.is_some_and(|sc| {
+            sc.holds.margin.iter().any(|m| *m > T::zero())
+                || sc.holds.dwell.iter().any(|&d| d > 1)
+                || sc.placement.is_some_and(|p| p.n_configs > 1)
+        })
+    }
+
     /// The decision variable's filtered posterior after the last step (empty without one).
     pub fn posterior<'s>(&self, marginals: &'s [T]) -> &'s [T] {
         let Some(sc) = self.scenarios else { return &[] };

@@ -7,7 +7,9 @@
 //! 2 ap_idle, 3 ap_ready clear-on-read, 7 auto_restart), GIE, IER, ISR (toggle on write),
 //! then the slice kind and the results. Regions 1 to 4: the evidence per DBN variable, the
 //! belief words, the posterior per scenario and the MCDM's external factors, one word each,
-//! `4 << index_bits` bytes apart.
+//! `4 << index_bits` bytes apart. Region 5, only in a core whose decision carries state:
+//! the held scenario, the challenger, its streak and the configuration of the regions
+//! (`STATE`), written before a start and replaced by the state after the decision.
 //! An address outside the map answers DECERR; a write to a read-only register, a write of
 //! an input while the core runs, a belief write without all four byte strobes, and a read
 //! of the belief or the posterior while the core runs answer SLVERR and change nothing.
@@ -38,6 +40,8 @@ pub struct RegisterMap {
     pub addr_bits: u32,
     /// Every register, by offset.
     pub registers: Vec<Register>,
+    /// Region 5 holds the decision state (`STATE`).
+    pub stateful: bool,
 }
 
 /// Region 0's registers: word index, name, width, access, meaning.
@@ -67,6 +71,16 @@ const CONTROL: [(u32, &str, u32, &str, &str); 11] = [
     ),
 ];
 
+/// Region 5's registers (a core that carries decision state): word index, name, width,
+/// meaning. Each is rw, full-word writes only; a held scenario or challenger beyond the
+/// scenarios (but 0xffffffff, none) or a configuration beyond the regions' answers SLVERR.
+pub const STATE: [(u32, &str, u32, &str); 4] = [
+    (0, "held", 16, "the held scenario (0xffffffff: none): written before the start, the one decided once done"),
+    (1, "challenger", 16, "the scenario waiting to replace the held one (0xffffffff: none)"),
+    (2, "streak", 32, "slices in a row the challenger has led the held scenario by its margin"),
+    (3, "config", 16, "what the reconfigurable regions hold (configuration number; 0: take-off)"),
+];
+
 /// Bits of an index below `n` (at least 1).
 pub(super) fn bits(n: usize) -> u32 {
     (usize::BITS - n.saturating_sub(1).leading_zeros()).max(1)
@@ -88,7 +102,14 @@ pub const N_CONTROL: u32 = CONTROL.len() as u32;
 impl RegisterMap {
     /// The map of a core over `vars` (DBN variable names), `n_belief` belief words,
     /// `scenarios` and the MCDM's `externals` (names) in Q1.`frac_bits`.
-    pub fn new(vars: &[&str], n_belief: usize, scenarios: &[&str], externals: &[&str], frac_bits: u32) -> RegisterMap {
+    /// With `stateful`, region 5 holds the decision state.
+    pub fn new(
+        vars: &[&str],
+        n_belief: usize,
+        (scenarios, externals): (&[&str], &[&str]),
+        frac_bits: u32,
+        stateful: bool,
+    ) -> RegisterMap {
         let most = vars.len().max(n_belief).max(scenarios.len()).max(externals.len()).max(N_CONTROL as usize);
         // One more than the largest count fits the index, so a region's size is a sized literal.
         let index_bits = bits(most + 1);
@@ -143,10 +164,20 @@ impl RegisterMap {
                 ),
             });
         }
-        RegisterMap { index_bits, addr_bits: index_bits + 5, registers }
+        for (i, name, width, meaning) in STATE.iter().filter(|_| stateful) {
+            registers.push(Register {
+                name: format!("state.{name}"),
+                offset: at(5, *i as usize),
+                width: *width,
+                access: "rw",
+                meaning: meaning.to_string(),
+            });
+        }
+        RegisterMap { index_bits, addr_bits: index_bits + 5, registers, stateful }
     }
 
-    /// The byte offset of region `r` (0 control, 1 evidence, 2 belief, 3 posterior, 4 externals).
+    /// The byte offset of region `r` (0 control, 1 evidence, 2 belief, 3 posterior, 4
+    /// externals, 5 the decision state).
     pub fn region(&self, r: u32) -> u32 {
         region_base(self.index_bits, r)
     }
@@ -194,6 +225,15 @@ impl RegisterMap {
         let _ = writeln!(h, "#define SORTIE_REG_POSTERIOR(s) (0x{:03x}u + 4u * (s))", region(3));
         let _ = writeln!(h, "/* rw: the MCDM's external factor e (its state's index, 0xffffffff unobserved). */");
         let _ = writeln!(h, "#define SORTIE_REG_EXTERNAL(e) (0x{:03x}u + 4u * (e))\n", region(4));
+        for (i, name, _, meaning) in STATE.iter().filter(|_| self.stateful) {
+            let _ = writeln!(
+                h,
+                "/* rw: {} */\n#define SORTIE_REG_STATE_{} 0x{:03x}u",
+                crate::escape::c_comment(meaning),
+                name.to_uppercase(),
+                region(5) + 4 * i
+            );
+        }
         for r in self.registers.iter().filter(|r| r.name.contains(['.', '['])) {
             let _ = writeln!(h, "/* 0x{:03x}: {} */", r.offset, crate::escape::c_comment(&r.name));
         }
@@ -244,7 +284,10 @@ pub fn slave_rtl(map: &RegisterMap, n_vars: usize, n_if: usize, n_states: usize,
     let (rb, ax) = (map.index_bits, map.addr_bits);
     let lit = |n: usize| format!("{rb}'d{n}");
     let limit = |region: &str, idx: &str| {
-        let ext = if n_ext > 0 { format!("{region} == 3'd4 ? {idx} < {} : ", lit(n_ext)) } else { String::new() };
+        let mut ext = if n_ext > 0 { format!("{region} == 3'd4 ? {idx} < {} : ", lit(n_ext)) } else { String::new() };
+        if map.stateful {
+            let _ = write!(ext, "{region} == 3'd5 ? {idx} < {} : ", lit(STATE.len()));
+        }
         format!(
             "{region} == 3'd0 ? {idx} < {} : {region} == 3'd1 ? {idx} < {} : {region} == 3'd2 ? {idx} < {} : {region} == 3'd3 ? {idx} < {} : {ext}1'b0",
             lit(N_CONTROL as usize),
@@ -278,17 +321,7 @@ pub fn slave_rtl(map: &RegisterMap, n_vars: usize, n_if: usize, n_states: usize,
         rb + 1
     );
     let _ = writeln!(c, "  wire wr_in_map = {};", limit("wr_region", "wr_index"));
-    let _ = writeln!(
-        c,
-        "  wire wr_read_only = wr_region == 3'd3 || (wr_region == 3'd0 && wr_index >= {});",
-        lit(control_index(|r| r.3 == "r"))
-    );
-    let _ = writeln!(
-        c,
-        "  wire wr_input = wr_region == 3'd1 || wr_region == 3'd2 || wr_region == 3'd4 || (wr_region == 3'd0 && wr_index == {});",
-        lit(control_index(|r| r.1 == "kind"))
-    );
-    c.push_str("  wire wr_refused = wr_read_only || (busy && wr_input) || (wr_region == 3'd2 && w_strb != 4'hf);\n");
+    c.push_str(&write_refusals(map.stateful, &lit));
     c.push_str("  wire wr_ok = wr_go && wr_in_map && !wr_refused;\n");
     c.push_str(WRITE_CHANNEL);
     let _ = writeln!(
@@ -315,6 +348,39 @@ pub fn slave_rtl(map: &RegisterMap, n_vars: usize, n_if: usize, n_states: usize,
     c
 }
 
+/// Which accepted writes are refused (SLVERR): a read-only register, an input while the
+/// core runs, a partial belief write and, with `stateful`, a state word out of range.
+fn write_refusals(stateful: bool, lit: &dyn Fn(usize) -> String) -> String {
+    let mut c = String::new();
+    let _ = writeln!(
+        c,
+        "  wire wr_read_only = wr_region == 3'd3 || (wr_region == 3'd0 && wr_index >= {});",
+        lit(control_index(|r| r.3 == "r"))
+    );
+    let state = if stateful { " || wr_region == 3'd5" } else { "" };
+    let _ = writeln!(
+        c,
+        "  wire wr_input = wr_region == 3'd1 || wr_region == 3'd2 || wr_region == 3'd4{state} || (wr_region == 3'd0 && wr_index == {});",
+        lit(control_index(|r| r.1 == "kind"))
+    );
+    if stateful {
+        // A state word the core could not hold is refused, not truncated.
+        let _ = writeln!(
+            c,
+            "  wire wr_state_bad = wr_region == 3'd5 && (w_strb != 4'hf ||\n    ((wr_index == {} || wr_index == {}) && w_data != 32'hffffffff && w_data >= NSTATES32) ||\n    (wr_index == {} && w_data >= NCONFIGS32));",
+            lit(0),
+            lit(1),
+            lit(3)
+        );
+        c.push_str("  wire wr_refused = wr_read_only || (busy && wr_input) || (wr_region == 3'd2 && w_strb != 4'hf) || wr_state_bad;\n");
+    } else {
+        c.push_str(
+            "  wire wr_refused = wr_read_only || (busy && wr_input) || (wr_region == 3'd2 && w_strb != 4'hf);\n",
+        );
+    }
+    c
+}
+
 /// The write channel's handshakes: an address and a data beat are each taken once, the
 /// write is done when both are held, and its response waits for BREADY.
 const WRITE_CHANNEL: &str = "  always @(posedge clk) begin
@@ -335,8 +401,23 @@ const WRITE_CHANNEL: &str = "  always @(posedge clk) begin
 ";
 
 /// The slave's read channel: the value mux and the handshakes (after the controller's
-/// registers are declared).
-pub const READ_RTL: &str = r#"
+/// registers are declared); with `stateful`, region 5 reads the decision state.
+pub fn read_rtl(stateful: bool) -> String {
+    let state = if stateful { STATE_READ } else { "" };
+    READ_RTL.replace("{STATE_READ}", state)
+}
+
+/// Region 5's read values.
+const STATE_READ: &str = "      3'd5: case (rd_index)
+        0: rd_value = {{16{held == NONE}}, held};
+        1: rd_value = {{16{chall == NONE}}, chall};
+        2: rd_value = streak;
+        3: rd_value = {{(32-CFW){1'b0}}, cfg};
+        default: rd_value = 32'd0;
+      endcase
+";
+
+const READ_RTL: &str = r#"
   always @(*) begin
     rd_value = 32'd0;
     case (rd_region)
@@ -357,7 +438,7 @@ pub const READ_RTL: &str = r#"
       3'd1: rd_value = {{16{ev_rd == NONE}}, ev_rd};
       3'd2, 3'd3: rd_value = rd_word;
       3'd4: rd_value = {{16{ext_rd == NONE}}, ext_rd};
-      default: rd_value = 32'd0;
+{STATE_READ}      default: rd_value = 32'd0;
     endcase
   end
   always @(posedge clk) begin

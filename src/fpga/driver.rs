@@ -10,12 +10,15 @@ use std::fmt::Write;
 
 /// `(sortie_hw.h, sortie_hw.c)` for a core over `n_vars` DBN variables, `n_belief` belief
 /// words, `n_states` scenarios and `n_ext` external factors, `window` bytes of registers,
-/// at most `max_cycles` a nominal decision; `head` is the generated-file comment.
+/// at most `max_cycles` a nominal decision; `head` is the generated-file comment. With
+/// `stateful` (the core carries decision state in region 5), `sortie_hw_set_state` and
+/// `sortie_hw_get_state` too.
 pub fn generate(
     head: &str,
     (n_vars, n_belief, n_states, n_ext): (usize, usize, usize, usize),
     window: u32,
     max_cycles: usize,
+    stateful: bool,
 ) -> (String, String) {
     let mut h = format!(
         "{head}#ifndef SORTIE_HW_H\n#define SORTIE_HW_H\n\n#include <stdint.h>\n#include \"decision_core_regs.h\"\n\n#ifdef __cplusplus\nextern \"C\" {{\n#endif\n\n"
@@ -28,8 +31,14 @@ pub fn generate(
         h,
         "/* Bytes of the register window, and the cycles of a nominal decision (a fail-safe slice\n   takes more: one forward pass per candidate observation). */\n#define SORTIE_HW_WINDOW 0x{window:x}u\n#define SORTIE_HW_MAX_CYCLES {max_cycles}u\n"
     );
-    h.push_str(HEADER);
-    let c = format!("{head}{SOURCE}");
+    if stateful {
+        h.push_str("#define SORTIE_HW_STATEFUL 1\n\n");
+    }
+    h.push_str(&HEADER.replace("{STATE_API}", if stateful { STATE_API } else { "" }));
+    let mut c = format!("{head}{SOURCE}");
+    if stateful {
+        c.push_str(STATE_SOURCE);
+    }
     (h, c)
 }
 
@@ -70,12 +79,53 @@ int sortie_hw_step(sortie_hw *hw, int kind, const int32_t *ev, const int32_t *ex
                    long polls);
 /* The results of the last decision. */
 void sortie_hw_read(sortie_hw *hw, sortie_hw_result *out);
-
+{STATE_API}
 #ifdef __cplusplus
 }
 #endif
 
 #endif
+"#;
+
+/// The decision state's part of the header.
+const STATE_API: &str = r#"
+/* What the decision carries between slices: the held scenario and its challenger (-1:
+   none), the challenger's streak, the configuration of the reconfigurable regions. The
+   core keeps it in its registers from one decision to the next (reset: none, 0, take-off);
+   write it only to start elsewhere (a replay, a restart from a log). */
+typedef struct {
+    int32_t held, challenger;
+    uint32_t streak, config;
+} sortie_hw_state;
+
+/* Writes the state the next decision starts from. 0, or -1 when the core refused a word
+   (out of range; the read back differs). */
+int sortie_hw_set_state(sortie_hw *hw, const sortie_hw_state *state);
+/* The state after the last decision. */
+void sortie_hw_get_state(sortie_hw *hw, sortie_hw_state *state);
+"#;
+
+/// The decision state's functions.
+const STATE_SOURCE: &str = r#"
+int sortie_hw_set_state(sortie_hw *hw, const sortie_hw_state *state) {
+    sortie_hw_state back;
+    hw->write32(hw->ctx, SORTIE_REG_STATE_HELD, (uint32_t)state->held);
+    hw->write32(hw->ctx, SORTIE_REG_STATE_CHALLENGER, (uint32_t)state->challenger);
+    hw->write32(hw->ctx, SORTIE_REG_STATE_STREAK, state->streak);
+    hw->write32(hw->ctx, SORTIE_REG_STATE_CONFIG, state->config);
+    sortie_hw_get_state(hw, &back);
+    return back.held == state->held && back.challenger == state->challenger && back.streak == state->streak
+                   && back.config == state->config
+               ? 0
+               : -1;
+}
+
+void sortie_hw_get_state(sortie_hw *hw, sortie_hw_state *state) {
+    state->held = (int32_t)hw->read32(hw->ctx, SORTIE_REG_STATE_HELD);
+    state->challenger = (int32_t)hw->read32(hw->ctx, SORTIE_REG_STATE_CHALLENGER);
+    state->streak = hw->read32(hw->ctx, SORTIE_REG_STATE_STREAK);
+    state->config = hw->read32(hw->ctx, SORTIE_REG_STATE_CONFIG);
+}
 "#;
 
 const SOURCE: &str = r#"#define _POSIX_C_SOURCE 200809L

@@ -7,9 +7,11 @@
 //! 64-bit halves, so no compiler extension is needed). Plus a testbench that runs the
 //! golden vectors (`sortie vectors`) and exits non-zero on the first mismatch.
 
+use super::fill;
 use crate::compiled::bundle::Bundle;
 use crate::compiled::filter::PlanRef;
 use crate::compiled::fixed::Q;
+use crate::compiled::mission::{Mission, Placement, Scenarios};
 use crate::compiled::{ABSENT, Node};
 use std::fmt::Write;
 
@@ -120,10 +122,10 @@ static uint64_t evidence_mass(int t, const int32_t *ev, const uint64_t *belief, 
 }
 
 int sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], const int32_t *ext,
-                      uint64_t belief[SORTIE_INTERFACE], sortie_fpga_out *out) {
+                      uint64_t belief[SORTIE_INTERFACE], {STATE_PARAM}sortie_fpga_out *out) {
     static uint64_t v[SORTIE_NODES], d[SORTIE_NODES], ind[SORTIE_INDICATORS], marg[SORTIE_INDICATORS];
     int32_t kept[SORTIE_VARS];
-    for (int x = 0; x < SORTIE_VARS; x++)
+{STATE_CHECK}    for (int x = 0; x < SORTIE_VARS; x++)
         if (ev[x] < -1 || (ev[x] >= 0 && ev[x] >= (int)((x + 1 < SORTIE_VARS ? indicator_offset[x + 1] : SORTIE_INDICATORS) - indicator_offset[x])))
             return -1;
     uint64_t pe = evidence_mass(t, ev, belief, ind, v);
@@ -169,13 +171,13 @@ int sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], const int32_t *ext,
     int best = 0;
     for (int s = 1; s < SORTIE_STATES; s++)
         if (post[s] > post[best] || (post[s] == post[best] && priority[s] < priority[best])) best = s;
-    int chosen = best, rule = 0;
+    int chosen = best, rule = 0{THR_DECL};
     for (int k = 0; k < SORTIE_FAILURES && SORTIE_EMERGENCY >= 0; k++)
         if (ev[failures[2 * k]] == (int32_t)failures[2 * k + 1]) { chosen = SORTIE_EMERGENCY; rule = 1; break; }
     for (int k = 0; k < SORTIE_THRESHOLDS && rule == 0; k++)
-        if (post[threshold_state[k]] >= threshold_at[k]) { chosen = (int)threshold_state[k]; rule = 2; }
+        if (post[threshold_state[k]] >= threshold_at[k]) { chosen = (int)threshold_state[k]; rule = 2;{THR_SET} }
     if (out->fail_safe && rule != 1) chosen = SORTIE_EMERGENCY;
-    out->fallback_from = -1;
+{HOLD}    out->fallback_from = -1;
     out->decision = chosen;
     out->placement = -1;
     if (chosen < 0) return 0;
@@ -185,17 +187,61 @@ int sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], const int32_t *ext,
         uint32_t digit = ext[e] >= 0 && ext[e] < (int32_t)external_card[e] ? (uint32_t)ext[e] + 1 : 0;
         code = code * (external_card[e] + 1) + digit;
     }
-    uint32_t k = choice[chosen * SORTIE_CODES + code];
-    if (k != 0xffffffffu) { out->placement = (int32_t)k; return 0; }
-    out->fallback_from = chosen;
-    if (SORTIE_FALLBACK >= 0 && SORTIE_FALLBACK != chosen) {
-        out->decision = SORTIE_FALLBACK;
-        k = choice[SORTIE_FALLBACK * SORTIE_CODES + code];
-        out->placement = k == 0xffffffffu ? -1 : (int32_t)k;
+    uint32_t k = choice[{ROW_CHOSEN}SORTIE_CODES + code];
+    if (k == 0xffffffffu) {
+        out->fallback_from = chosen;
+        if (SORTIE_FALLBACK >= 0 && SORTIE_FALLBACK != chosen) {
+            out->decision = SORTIE_FALLBACK;
+            k = choice[{ROW_FALLBACK}SORTIE_CODES + code];
+        }
     }
-    return 0;
+    out->placement = k == 0xffffffffu ? -1 : (int32_t)k;
+{NEXT_CONFIG}    return 0;
 }
 "#;
+
+/// The hold stage (`decide::Holds::apply`), after the failure and threshold rules.
+const HOLD: &str = r#"    /* Hysteresis and dwell: the failure rule, the fail-safe, an immediate threshold rule
+       and the emergency scenario pass at once; any other proposal replaces the held
+       scenario only once it has led it by its margin in each of its last `dwell` slices. */
+    if (chosen >= 0) {
+        int h = state->held;
+        int bypass = out->fail_safe || rule == 1 || (rule == 2 && threshold_immediate[thr]);
+        if (h < 0 || h >= SORTIE_STATES || bypass || h == chosen || chosen == SORTIE_EMERGENCY
+            || (hold_margin[chosen] == 0 && hold_dwell[chosen] <= 1)) {
+            state->held = chosen; state->challenger = -1; state->streak = 0;
+        } else {
+            uint64_t bar = post[h] + hold_margin[chosen];
+            if (bar < post[h]) bar = UINT64_MAX;
+            if (hold_margin[chosen] != 0 && post[chosen] < bar) {
+                state->challenger = -1; state->streak = 0; chosen = h;
+            } else {
+                uint32_t streak = state->challenger == chosen ? (state->streak == UINT32_MAX ? UINT32_MAX : state->streak + 1) : 1;
+                if (streak >= hold_dwell[chosen]) { state->held = chosen; state->challenger = -1; state->streak = 0; }
+                else { state->challenger = chosen; state->streak = streak; chosen = h; }
+            }
+        }
+    }
+"#;
+
+/// What the regions hold after the placement ran.
+const NEXT_CONFIG: &str = "    if (out->placement >= 0)
+        state->config = next_config[state->config * SORTIE_ALTS + alt_base[out->decision] + (uint32_t)out->placement];
+";
+
+/// The testbench reads the state words after the externals...
+const TB_READ_STATE: &str = "        sortie_fpga_state state;
+        uint32_t sw[4];
+        for (int j = 0; j < 4; j++) { if (!word(in, &sw[j])) goto short_file; }
+        state.held = (int32_t)sw[0]; state.challenger = (int32_t)sw[1]; state.streak = sw[2]; state.config = sw[3];
+";
+
+/// ... and compares the state after the slice after the fail-safe flag.
+const TB_PUT_STATE: &str = "        got[m++] = (uint32_t)state.held;
+        got[m++] = (uint32_t)state.challenger;
+        got[m++] = state.streak;
+        got[m++] = state.config;
+";
 
 const TESTBENCH: &str = r#"/* Runs the golden vectors through the generated core; exits non-zero on the first
    mismatch. Usage: tb inputs.hex outputs.hex */
@@ -218,9 +264,9 @@ int main(int argc, char **argv) {
         for (int i = 0; i < SORTIE_INTERFACE; i++) { if (!word(in, &w)) goto short_file; belief[i] = w; }
         int32_t ext[SORTIE_EXTERNALS + 1];
         for (int e = 0; e < SORTIE_EXTERNALS; e++) { if (!word(in, &w)) goto short_file; ext[e] = w == 0xffffffffu ? -1 : (int32_t)w; }
-        sortie_fpga_out out;
-        if (sortie_fpga_slice((int)kind, ev, ext, belief, &out) != 0) { printf("FAILED vector %ld: the core refused it\n", n); return 1; }
-        uint32_t got[1 + SORTIE_INTERFACE + SORTIE_STATES + 3];
+{TB_READ_STATE}        sortie_fpga_out out;
+        if (sortie_fpga_slice((int)kind, ev, ext, belief, {TB_STATE_ARG}&out) != 0) { printf("FAILED vector %ld: the core refused it\n", n); return 1; }
+        uint32_t got[1 + SORTIE_INTERFACE + SORTIE_STATES + 3{TB_STATE_WORDS}];
         int m = 0;
         got[m++] = (uint32_t)out.p_evidence;
         for (int i = 0; i < SORTIE_INTERFACE; i++) got[m++] = (uint32_t)belief[i];
@@ -228,7 +274,7 @@ int main(int argc, char **argv) {
         got[m++] = (uint32_t)out.decision;
         got[m++] = (uint32_t)out.placement;
         got[m++] = (uint32_t)out.fail_safe;
-        for (int j = 0; j < m; j++) {
+{TB_PUT_STATE}        for (int j = 0; j < m; j++) {
             if (!word(want, &w)) goto short_file;
             if (w != got[j]) { printf("FAILED vector %ld word %d: got %08x, expected %08x\n", n, j, got[j], w); return 1; }
         }
@@ -245,11 +291,78 @@ short_file:
 /// The C of `bundle` (a mission in Q1.N); `command` regenerates it (quoted in every file).
 pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, command: &str) -> Hls {
     let m = bundle.mission();
+    let sc = m.scenarios.expect("the generator runs on missions with scenarios");
+    let placement = sc.placement.expect("missions have placement tables");
+    let stateful = m.carries_state();
+    let head = format!("/* Generated by `{}`; do not edit. */\n", crate::escape::c_comment(command));
+    let h = header(&head, &m, stateful);
+    let mut c = head.clone();
+    let _ = writeln!(c, "#include \"decision_core.h\"\n{ARITHMETIC}");
+    array(&mut c, "uint32_t", "indicator_offset", m.transition.indicator_offset.iter().map(|x| x.to_string()));
+    plan_functions(&mut c, "initial", &m.initial);
+    plan_functions(&mut c, "transition", &m.transition);
+    let pred = m.prediction.map_or(&[][..], |p| p.matrix);
+    array(&mut c, "uint64_t", "prediction", pred.iter().map(|q| format!("0x{:x}u", q.0)));
+    array(&mut c, "uint32_t", "priority", sc.priority.iter().map(|x| x.to_string()));
+    array(&mut c, "uint32_t", "threshold_state", sc.thresholds.state.iter().map(|x| x.to_string()));
+    array(&mut c, "uint64_t", "threshold_at", sc.thresholds.at_least.iter().map(|q| format!("0x{:x}u", q.0)));
+    array(&mut c, "uint32_t", "failures", sc.failures.iter().flatten().map(|x| x.to_string()));
+    array(&mut c, "uint32_t", "choice", placement.choice.iter().map(|&x| format!("0x{x:x}u")));
+    array(&mut c, "uint32_t", "external_card", placement.externals.iter().map(|&[_, card]| card.to_string()));
+    if stateful {
+        state_tables(&mut c, &sc, &placement);
+    }
+    let step = fill(
+        STEP,
+        stateful,
+        &[
+            ("{STATE_PARAM}", "", "sortie_fpga_state *state, "),
+            ("{STATE_CHECK}", "", "    if (state->config >= SORTIE_CONFIGS) return -1;\n"),
+            ("{THR_DECL}", "", ", thr = 0"),
+            ("{THR_SET}", "", " thr = k;"),
+            ("{HOLD}", "", HOLD),
+            ("{ROW_CHOSEN}", "chosen * ", "(state->config * SORTIE_STATES + (uint32_t)chosen) * "),
+            ("{ROW_FALLBACK}", "SORTIE_FALLBACK * ", "(state->config * SORTIE_STATES + SORTIE_FALLBACK) * "),
+            ("{NEXT_CONFIG}", "", NEXT_CONFIG),
+        ],
+    );
+    c.push_str(&step);
+    let testbench = fill(
+        TESTBENCH,
+        stateful,
+        &[
+            ("{TB_READ_STATE}", "", TB_READ_STATE),
+            ("{TB_STATE_ARG}", "", "&state, "),
+            ("{TB_STATE_WORDS}", "", " + 4"),
+            ("{TB_PUT_STATE}", "", TB_PUT_STATE),
+        ],
+    );
+    Hls { header: h, source: c, testbench: format!("{head}{testbench}") }
+}
+
+/// The hold stage's tables (per scenario its margin and dwell, per threshold rule whether
+/// it is `immediate`) and the regions' (each scenario's first alternative, and the
+/// configuration after each alternative from each configuration).
+fn state_tables<const N: u32>(c: &mut String, sc: &Scenarios<'_, Q<N>>, placement: &Placement<'_>) {
+    let n = sc.priority.len();
+    let per_state = |xs: &[u32]| (0..n).map(|s| xs.get(s).copied().unwrap_or(0).to_string()).collect::<Vec<_>>();
+    let rules = sc.thresholds.state.len();
+    let immediate = (0..rules).map(|k| sc.thresholds.immediate.get(k).copied().unwrap_or(0).to_string());
+    array(c, "uint32_t", "threshold_immediate", immediate);
+    let margins = (0..n).map(|s| format!("0x{:x}u", sc.holds.margin.get(s).map_or(0, |q| q.0)));
+    array(c, "uint64_t", "hold_margin", margins);
+    array(c, "uint32_t", "hold_dwell", per_state(sc.holds.dwell));
+    array(c, "uint32_t", "alt_base", placement.alt_base.iter().map(|x| x.to_string()));
+    array(c, "uint32_t", "next_config", placement.next_config.iter().map(|x| x.to_string()));
+}
+
+/// `decision_core.h`: the sizes, the output (and, with `stateful`, the state) structs and
+/// `sortie_fpga_slice`.
+fn header<const N: u32>(head: &str, m: &Mission<'_, Q<N>>, stateful: bool) -> String {
     let ram = m.ram();
     let sc = m.scenarios.expect("the generator runs on missions with scenarios");
     let placement = sc.placement.expect("missions have placement tables");
-    let head = format!("/* Generated by `{}`; do not edit. */\n", crate::escape::c_comment(command));
-    let mut h = head.clone();
+    let mut h = head.to_string();
     let _ = writeln!(h, "#ifndef SORTIE_DECISION_CORE_H\n#define SORTIE_DECISION_CORE_H\n#include <stdint.h>\n");
     let _ = writeln!(
         h,
@@ -285,23 +398,25 @@ pub fn generate<const N: u32>(bundle: &Bundle<'_, Q<N>>, command: &str) -> Hls {
         h,
         "/* One slice's outputs, in Q1.{N} words. */\ntypedef struct {{\n    uint64_t p_evidence;\n    uint64_t posterior[SORTIE_STATES];\n    uint64_t prediction[SORTIE_STATES];\n    int32_t decision, placement, fallback_from, fail_safe;\n}} sortie_fpga_out;\n"
     );
+    if stateful {
+        let _ = writeln!(
+            h,
+            "#define SORTIE_CONFIGS {}\n#define SORTIE_ALTS {}\n\n/* What the decision carries from one slice to the next: the held scenario and the\n   challenger waiting to replace it (-1: none), the slices in a row the challenger has led,\n   and the configuration of the reconfigurable regions (0: take-off). */\ntypedef struct {{\n    int32_t held, challenger;\n    uint32_t streak, config;\n}} sortie_fpga_state;\n",
+            placement.n_configs,
+            placement.alt_base.last().copied().unwrap_or(0)
+        );
+    }
+    let (state_param, state_doc) = if stateful {
+        (
+            "sortie_fpga_state *state, ",
+            "\n   `state` is the decision state before the slice, replaced by the state after it.\n   Returns 0, or -1 for evidence or a configuration out of range. */",
+        )
+    } else {
+        ("", "\n   Returns 0, or -1 for evidence out of range. */")
+    };
     let _ = writeln!(
         h,
-        "/* One slice: t = 0 is slice 0 (the initial plan; belief ignored), else a later slice\n   from `belief`, which is replaced by the next belief. ev[x] is the observed state of\n   variable x or -1; ext[e] the state of the MCDM's external factor e or -1 (SORTIE_EXTERNALS\n   of them, in declaration order; a state out of range counts as unobserved).\n   Returns 0, or -1 for evidence out of range. */\nint sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], const int32_t *ext, uint64_t belief[SORTIE_INTERFACE], sortie_fpga_out *out);\n\n#endif"
+        "/* One slice: t = 0 is slice 0 (the initial plan; belief ignored), else a later slice\n   from `belief`, which is replaced by the next belief. ev[x] is the observed state of\n   variable x or -1; ext[e] the state of the MCDM's external factor e or -1 (SORTIE_EXTERNALS\n   of them, in declaration order; a state out of range counts as unobserved).{state_doc}\nint sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], const int32_t *ext, uint64_t belief[SORTIE_INTERFACE], {state_param}sortie_fpga_out *out);\n\n#endif"
     );
-    let mut c = head.clone();
-    let _ = writeln!(c, "#include \"decision_core.h\"\n{ARITHMETIC}");
-    array(&mut c, "uint32_t", "indicator_offset", m.transition.indicator_offset.iter().map(|x| x.to_string()));
-    plan_functions(&mut c, "initial", &m.initial);
-    plan_functions(&mut c, "transition", &m.transition);
-    let pred = m.prediction.map_or(&[][..], |p| p.matrix);
-    array(&mut c, "uint64_t", "prediction", pred.iter().map(|q| format!("0x{:x}u", q.0)));
-    array(&mut c, "uint32_t", "priority", sc.priority.iter().map(|x| x.to_string()));
-    array(&mut c, "uint32_t", "threshold_state", sc.thresholds.state.iter().map(|x| x.to_string()));
-    array(&mut c, "uint64_t", "threshold_at", sc.thresholds.at_least.iter().map(|q| format!("0x{:x}u", q.0)));
-    array(&mut c, "uint32_t", "failures", sc.failures.iter().flatten().map(|x| x.to_string()));
-    array(&mut c, "uint32_t", "choice", placement.choice.iter().map(|&x| format!("0x{x:x}u")));
-    array(&mut c, "uint32_t", "external_card", placement.externals.iter().map(|&[_, card]| card.to_string()));
-    c.push_str(STEP);
-    Hls { header: h, source: c, testbench: format!("{head}{TESTBENCH}") }
+    h
 }

@@ -44,9 +44,6 @@ pub enum GenerateError {
         /// The evaluations it would take.
         work: u64,
     },
-    /// The spec declares hysteresis, dwell or regions, whose decision state the core does
-    /// not carry.
-    DecisionState,
 }
 
 impl std::fmt::Display for GenerateError {
@@ -57,11 +54,6 @@ impl std::fmt::Display for GenerateError {
                 f,
                 "the plans are too large for a fixed-point core: sizing its words takes {work} node evaluations (the limit is {})",
                 crate::compile::range::MAX_WORK
-            ),
-            GenerateError::DecisionState => write!(
-                f,
-                "the spec declares `hysteresis`, `dwell` or reconfigurable regions, and the fixed-point core does not carry \
-                 the decision state (the held scenario, what the regions hold) yet; the Rust core (`build`, the C API) does"
             ),
         }
     }
@@ -83,9 +75,6 @@ pub fn generate(
     lanes: usize,
     command: &str,
 ) -> Result<Option<Generated>, GenerateError> {
-    if model.carries_state() {
-        return Err(GenerateError::DecisionState);
-    }
     struct Gen<'a>(&'a Model, usize, &'a str);
     impl AtFracBits for Gen<'_> {
         type Out = Result<Generated, GenerateError>;
@@ -108,4 +97,12 @@ pub fn generate(
         }
     }
     at_frac_bits(frac_bits, Gen(model, lanes, command)).transpose()
+}
+
+/// `template` with each `(token, stateless, stateful)` replaced by its text for a core
+/// that does or does not carry decision state.
+fn fill(template: &str, stateful: bool, tokens: &[(&str, &str, &str)]) -> String {
+    tokens
+        .iter()
+        .fold(template.to_string(), |t, (token, without, with)| t.replace(token, if stateful { with } else { without }))
 }

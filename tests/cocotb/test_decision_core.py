@@ -23,6 +23,8 @@ EVIDENCE = [r["offset"] for r in REGMAP["registers"] if r["name"].startswith("ev
 BELIEF = [r["offset"] for r in REGMAP["registers"] if r["name"].startswith("belief[")]
 POSTERIOR = [r["offset"] for r in REGMAP["registers"] if r["name"].startswith("posterior.")]
 EXTERNAL = [r["offset"] for r in REGMAP["registers"] if r["name"].startswith("external.")]
+# The decision state (region 5, only in a core that carries it): held, challenger, streak, config.
+STATE = [r["offset"] for r in REGMAP["registers"] if r["name"].startswith("state.")]
 AP_START, AP_DONE, AP_IDLE, AP_READY = 1, 2, 4, 8
 
 
@@ -38,8 +40,10 @@ def words(path):
 
 INPUTS = words("inputs.hex")
 OUTPUTS = words("outputs.hex")
-# Region 5: past the map (regions 0 to 4 are control, evidence, belief, posterior, externals).
-OUTSIDE = 5 << (REGMAP["addr_bits"] - 3)
+# Past the map: regions 0 to 4 are control, evidence, belief, posterior, externals, and 5
+# the decision state when the core carries it.
+OUTSIDE = (6 if STATE else 5) << (REGMAP["addr_bits"] - 3)
+STATE_AT = 1 + N_VARS + N_BELIEF + len(EXTERNAL)
 
 
 async def setup(dut):
@@ -71,6 +75,8 @@ async def load(bus, vector):
         await write(bus, BELIEF[i], vector[1 + N_VARS + i])
     for e, addr in enumerate(EXTERNAL):
         await write(bus, addr, vector[1 + N_VARS + N_BELIEF + e])
+    for k, addr in enumerate(STATE):
+        await write(bus, addr, vector[STATE_AT + k])
 
 
 async def wait_done(bus, limit=100000):
@@ -86,6 +92,7 @@ async def results(bus):
     out += [await read(bus, a) for a in BELIEF]
     out += [await read(bus, a) for a in POSTERIOR]
     out += [await read(bus, REG[k]) for k in ("decision", "placement", "fail_safe")]
+    out += [await read(bus, a) for a in STATE]
     return out
 
 
@@ -137,6 +144,7 @@ async def the_interrupt_follows_gie_ier_and_isr_toggles_on_write(dut):
 async def addresses_outside_the_map_answer_decerr(dut):
     bus = await setup(dut)
     beyond = [EXTERNAL[-1] + 4] if EXTERNAL else []
+    beyond += [STATE[-1] + 4] if STATE else []
     for addr in (OUTSIDE, REG["fallback_from"] + 4, EVIDENCE[-1] + 4, BELIEF[-1] + 4, POSTERIOR[-1] + 4, *beyond):
         await read(bus, addr, AxiResp.DECERR)
         await write(bus, addr, 0, AxiResp.DECERR)
@@ -164,6 +172,8 @@ async def while_busy_inputs_refuse_writes_and_ram_reads_answer_slverr(dut):
     await write(bus, EVIDENCE[0], 0, AxiResp.SLVERR)
     await write(bus, BELIEF[0], 0, AxiResp.SLVERR)
     await write(bus, REG["kind"], 1 - INPUTS[3][0], AxiResp.SLVERR)
+    for addr in STATE:
+        await write(bus, addr, 0, AxiResp.SLVERR)
     await wait_done(bus)
     assert await results(bus) == OUTPUTS[3], "a refused write while busy changed the decision"
 
@@ -189,6 +199,7 @@ async def back_to_back_and_interleaved_transactions(dut):
     reads = [cocotb.start_soon(read(bus, REG["ctrl"])) for _ in range(4)]
     writes += [cocotb.start_soon(write(bus, BELIEF[i], vector[1 + N_VARS + i])) for i in range(N_BELIEF)]
     writes += [cocotb.start_soon(write(bus, a, vector[1 + N_VARS + N_BELIEF + e])) for e, a in enumerate(EXTERNAL)]
+    writes += [cocotb.start_soon(write(bus, a, vector[STATE_AT + k])) for k, a in enumerate(STATE)]
     for t in writes + reads:
         await t
     await write(bus, REG["ctrl"], AP_START)
@@ -221,3 +232,39 @@ async def auto_restart_decides_again_on_the_belief_it_wrote(dut):
     assert ctrl & AP_START, f"auto_restart: ap_start cleared ({ctrl:#x})"
     await write(bus, REG["ctrl"], 0)
     await wait_done(bus)
+
+
+@cocotb.test()
+async def state_words_out_of_range_are_refused_and_the_core_carries_its_state(dut):
+    """Without state registers there is nothing to refuse; with them, a held scenario or a
+    challenger beyond the scenarios, a configuration beyond the regions' and a partial
+    write answer SLVERR and change nothing, and a core left alone starts each decision from
+    the state the last one left (what a driver that never writes the state relies on)."""
+    bus = await setup(dut)
+    if not STATE:
+        return
+    held, challenger, streak, config = STATE
+    for addr, bad in ((held, N_STATES), (challenger, N_STATES), (held, 0x1_0000), (config, 0xFFFF)):
+        before = await read(bus, addr)
+        await write(bus, addr, bad, AxiResp.SLVERR)
+        assert await read(bus, addr) == before, f"a refused write of {bad:#x} at {addr:#x} changed it"
+    resp = await bus.write(streak, bytes([0x01]))
+    assert resp.resp == AxiResp.SLVERR, f"a partial state write answered {resp.resp}"
+    await write(bus, held, 0xFFFFFFFF)
+    assert await read(bus, held) == 0xFFFFFFFF
+    # The trace vectors follow each other: each starts from the state the previous one left.
+    for n in range(1, len(INPUTS)):
+        if INPUTS[n][0] == 1 and INPUTS[n][STATE_AT:] == OUTPUTS[n - 1][-4:] and INPUTS[n][STATE_AT:] != [0xFFFFFFFF, 0xFFFFFFFF, 0, 0]:
+            await decide(bus, INPUTS[n - 1])
+            await write(bus, REG["kind"], INPUTS[n][0])
+            for x in range(N_VARS):
+                await write(bus, EVIDENCE[x], INPUTS[n][1 + x])
+            for i in range(N_BELIEF):
+                await write(bus, BELIEF[i], INPUTS[n][1 + N_VARS + i])
+            for e, addr in enumerate(EXTERNAL):
+                await write(bus, addr, INPUTS[n][1 + N_VARS + N_BELIEF + e])
+            await write(bus, REG["ctrl"], AP_START)
+            await wait_done(bus)
+            assert await results(bus) == OUTPUTS[n], f"vector {n} from the state the core kept"
+            return
+    raise AssertionError("no trace vector starts from a state another left")

@@ -171,3 +171,19 @@ pub fn forged_bundle_error(good: &[u8], offset: usize, bytes: &[u8]) -> sortie::
     let aligned = sortie::bundle::AlignedBytes::new(&b);
     Bundle::<f64>::from_bytes(aligned.as_bytes()).expect_err("a forged table is refused")
 }
+
+/// The Verilog testbench's stdout on the core and vectors in `dir` (`tb.v`, `decision_core.v`
+/// and the `.hex` files), simulated with iverilog after a clean `verilator --lint-only -Wall`
+/// (every core the tests generate lints clean).
+pub fn lint_and_simulate(dir: &std::path::Path) -> String {
+    let lint = verilator_lint(dir);
+    assert!(lint.trim().is_empty(), "verilator --lint-only -Wall:\n{lint}");
+    let build = std::process::Command::new("iverilog")
+        .args(["-g2005", "-o", "sim", "tb.v", "decision_core.v"])
+        .current_dir(dir)
+        .output()
+        .expect("iverilog is missing: scripts/test.sh installs it (apt-get install iverilog)");
+    assert!(build.status.success(), "iverilog: {}", String::from_utf8_lossy(&build.stderr));
+    let run = std::process::Command::new("vvp").args(["-n", "sim"]).current_dir(dir).output().unwrap();
+    String::from_utf8_lossy(&run.stdout).to_string()
+}

@@ -98,8 +98,14 @@ int main(int argc, char **argv) {
         std::printf("FAILED cannot open the vector files\n");
         return 1;
     }
-    const size_t n_in = 1 + SORTIE_HW_VARS + SORTIE_HW_BELIEF + SORTIE_HW_EXTERNALS;
-    const size_t n_out = 1 + SORTIE_HW_BELIEF + SORTIE_HW_STATES + 3;
+#ifdef SORTIE_HW_STATEFUL
+    // The decision state's four words follow the inputs and the outputs.
+    const size_t n_state = 4;
+#else
+    const size_t n_state = 0;
+#endif
+    const size_t n_in = 1 + SORTIE_HW_VARS + SORTIE_HW_BELIEF + SORTIE_HW_EXTERNALS + n_state;
+    const size_t n_out = 1 + SORTIE_HW_BELIEF + SORTIE_HW_STATES + 3 + n_state;
     std::vector<uint32_t> v, w;
     long n = 0;
     while (words(in, v, n_in)) {
@@ -110,6 +116,14 @@ int main(int argc, char **argv) {
         int32_t ev[SORTIE_HW_VARS + 1], ext[SORTIE_HW_EXTERNALS + 1];
         for (int x = 0; x < SORTIE_HW_VARS; x++) ev[x] = (int32_t)v[1 + x];
         for (int e = 0; e < SORTIE_HW_EXTERNALS; e++) ext[e] = (int32_t)v[1 + SORTIE_HW_VARS + SORTIE_HW_BELIEF + e];
+#ifdef SORTIE_HW_STATEFUL
+        const uint32_t *sv = &v[1 + SORTIE_HW_VARS + SORTIE_HW_BELIEF + SORTIE_HW_EXTERNALS];
+        sortie_hw_state from = {(int32_t)sv[0], (int32_t)sv[1], sv[2], sv[3]};
+        if (sortie_hw_set_state(&hw, &from) != 0) {
+            std::printf("FAILED vector %ld: the core did not take the state\n", n);
+            return 1;
+        }
+#endif
         if (sortie_hw_step(&hw, (int)v[0], ev, ext, &v[1 + SORTIE_HW_VARS], 100000) != 0) {
             std::printf("FAILED vector %ld: no ap_done\n", n);
             return 1;
@@ -122,6 +136,11 @@ int main(int argc, char **argv) {
         got.push_back((uint32_t)r.decision);
         got.push_back((uint32_t)r.placement);
         got.push_back((uint32_t)r.fail_safe);
+#ifdef SORTIE_HW_STATEFUL
+        sortie_hw_state after;
+        sortie_hw_get_state(&hw, &after);
+        for (uint32_t x : {(uint32_t)after.held, (uint32_t)after.challenger, after.streak, after.config}) got.push_back(x);
+#endif
         for (size_t k = 0; k < n_out; k++)
             if (got[k] != w[k]) {
                 std::printf("FAILED vector %ld word %zu: got %08x, expected %08x\n", n, k, got[k], w[k]);

@@ -2691,12 +2691,13 @@ int sortie_fpga_slice(int t, const int32_t ev[SORTIE_VARS], const int32_t *ext,
         code = code * (external_card[e] + 1) + digit;
     }
     uint32_t k = choice[chosen * SORTIE_CODES + code];
-    if (k != 0xffffffffu) { out->placement = (int32_t)k; return 0; }
-    out->fallback_from = chosen;
-    if (SORTIE_FALLBACK >= 0 && SORTIE_FALLBACK != chosen) {
-        out->decision = SORTIE_FALLBACK;
-        k = choice[SORTIE_FALLBACK * SORTIE_CODES + code];
-        out->placement = k == 0xffffffffu ? -1 : (int32_t)k;
+    if (k == 0xffffffffu) {
+        out->fallback_from = chosen;
+        if (SORTIE_FALLBACK >= 0 && SORTIE_FALLBACK != chosen) {
+            out->decision = SORTIE_FALLBACK;
+            k = choice[SORTIE_FALLBACK * SORTIE_CODES + code];
+        }
     }
+    out->placement = k == 0xffffffffu ? -1 : (int32_t)k;
     return 0;
 }

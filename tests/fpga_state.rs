@@ -1,0 +1,158 @@
+//! The decision state in the fixed-point cores: on the shipped examples whose decision
+//! carries state (`spec/examples/hysteresis.mission`: margins and a dwell;
+//! `spec/examples/reconfiguration.mission`: two tasks taking turns in one region), the
+//! golden vectors carry the held scenario, the challenger, its streak and what the regions
+//! hold, in and out; the Rust fixed-point core decides as the exact one on every vector
+//! (each proved by its margins, the hold comparison's included), and the generated HLS C
+//! and Verilog replay every vector bit for bit, state words included.
+
+mod common;
+
+use sortie::model::Model;
+use std::path::Path;
+use std::process::Command;
+
+const EXAMPLES: [&str; 2] = ["hysteresis", "reconfiguration"];
+
+fn example(name: &str) -> Model {
+    let src = std::fs::read_to_string(format!("{}/spec/examples/{name}.mission", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    sortie::pipeline::load_model(&src).unwrap().0
+}
+
+/// The core's files and the vectors of `model` in `dir`, the expected outputs passed through `edit`.
+fn write_all(model: &Model, dir: &Path, edit: impl Fn(&str) -> String) -> sortie::fpga::Generated {
+    let g = sortie::fpga::generate(model, 30, sortie::fpga::DEFAULT_LANES, "test").unwrap().unwrap();
+    let v = sortie::vectors::generate_bits(model, 30).unwrap();
+    let hls = [("decision_core.h", &g.hls.header), ("decision_core.c", &g.hls.source), ("tb.c", &g.hls.testbench)];
+    for (name, text) in g.verilog.files.iter().map(|(n, t)| (n.as_str(), t)).chain(hls) {
+        std::fs::write(dir.join(name), text).unwrap();
+    }
+    std::fs::write(dir.join("inputs.hex"), &v.inputs).unwrap();
+    std::fs::write(dir.join("outputs.hex"), edit(&v.outputs)).unwrap();
+    g
+}
+
+/// The C testbench's output on the files in `dir`.
+fn run_c(dir: &Path) -> String {
+    let cc = Command::new("cc")
+        .args(["-std=c99", "-O1", "-Wall", "-Wextra", "-Werror", "-o", "tb", "tb.c", "decision_core.c"])
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(cc.status.success(), "cc: {}", String::from_utf8_lossy(&cc.stderr));
+    let run = Command::new(dir.join("tb")).args(["inputs.hex", "outputs.hex"]).current_dir(dir).output().unwrap();
+    String::from_utf8_lossy(&run.stdout).to_string()
+}
+
+fn words(line: &str) -> Vec<u32> {
+    line.split_whitespace().map(|w| u32::from_str_radix(w, 16).unwrap()).collect()
+}
+
+/// The state words follow the inputs and the outputs, the fixed-point core decides as the
+/// exact one everywhere (state after the slice included), and the vectors exercise the
+/// state: challengers held back, challengers that win after their dwell, placements that
+/// load a region, vectors from every configuration.
+#[test]
+fn the_vectors_carry_the_decision_state_and_the_cores_agree_on_it() {
+    for name in EXAMPLES {
+        let model = example(name);
+        let v = sortie::vectors::generate_bits(&model, 30).unwrap();
+        assert_eq!(v.unproved, 0, "{name}: a fixed-point decision is not proved equal to the exact one");
+        let doc: serde_json::Value = serde_json::from_str(&v.json).unwrap();
+        let (n_vars, n_if, n_states) =
+            (doc["n_vars"].as_u64().unwrap(), doc["n_interface"].as_u64().unwrap(), doc["n_states"].as_u64().unwrap());
+        let n_ext = doc["externals"].as_array().unwrap().len() as u64;
+        let (inputs, outputs): (Vec<_>, Vec<_>) = (v.inputs.lines().collect(), v.outputs.lines().collect());
+        let (mut held_back, mut won, mut loaded, mut configs) = (0, 0, 0, std::collections::BTreeSet::new());
+        for (k, x) in doc["vectors"].as_array().unwrap().iter().enumerate() {
+            let (input, output) = (words(inputs[k]), words(outputs[k]));
+            assert_eq!(input.len() as u64, 1 + n_vars + n_if + n_ext + 4, "{name}: vector {k}'s inputs");
+            assert_eq!(output.len() as u64, 1 + n_if + n_states + 3 + 4, "{name}: vector {k}'s outputs");
+            let state = &x["state"];
+            let word = |v: &serde_json::Value| v.as_u64().map_or(u32::MAX, |s| s as u32);
+            let fields = ["held", "challenger", "streak", "config"];
+            let start: Vec<u32> = fields.iter().map(|f| word(&state[f])).collect();
+            assert_eq!(input[input.len() - 4..], start[..], "{name}: vector {k}'s state words");
+            let next = &x["fixed"]["next_state"];
+            let after: Vec<u32> = fields.iter().map(|f| word(&next[f])).collect();
+            assert_eq!(output[output.len() - 4..], after[..], "{name}: vector {k}'s next state words");
+            for key in ["decision", "placement", "next_state", "fail_safe"] {
+                assert_eq!(x["exact"][key], x["fixed"][key], "{name}: vector {k} ({}): {key}", x["source"]);
+            }
+            held_back += usize::from(!next["challenger"].is_null());
+            won += usize::from(!state["challenger"].is_null() && next["held"] == state["challenger"]);
+            loaded += usize::from(next["config"] != state["config"]);
+            configs.insert(state["config"].as_u64().unwrap());
+        }
+        eprintln!("{name}: {} vectors, {held_back} held back, {won} won after waiting, {loaded} loads", v.count);
+        if name == "hysteresis" {
+            assert!(held_back >= 10 && won >= 3, "{name}: {held_back} held back, {won} won");
+        } else {
+            assert!(loaded >= 10 && configs.len() >= 2, "{name}: {loaded} loads, configurations {configs:?}");
+        }
+    }
+}
+
+#[test]
+fn the_hls_c_replays_every_stateful_vector_and_a_wrong_state_word_fails_it() {
+    for name in EXAMPLES {
+        let model = example(name);
+        let dir = common::scratch_dir(&format!("state-hls-{name}"));
+        let v = sortie::vectors::generate_bits(&model, 30).unwrap();
+        write_all(&model, &dir, str::to_string);
+        let out = run_c(&dir);
+        assert_eq!(out.trim(), format!("TESTBENCH OK {} vectors", v.count), "{name}");
+        // The first vector's expected configuration after the slice, off by one.
+        let n_words = words(v.outputs.lines().next().unwrap()).len();
+        write_all(&model, &dir, |o| {
+            let (first, rest) = o.split_once('\n').unwrap();
+            let mut w = words(first);
+            *w.last_mut().unwrap() ^= 1;
+            let line: Vec<String> = w.iter().map(|x| format!("{x:08x}")).collect();
+            format!("{}\n{rest}", line.join(" "))
+        });
+        let out = run_c(&dir);
+        assert!(out.starts_with(&format!("FAILED vector 0 word {}", n_words - 1)), "{name}: {out}");
+    }
+}
+
+#[test]
+fn the_verilog_replays_every_stateful_vector_over_the_bus() {
+    for name in EXAMPLES {
+        let model = example(name);
+        let dir = common::scratch_dir(&format!("state-verilog-{name}"));
+        let v = sortie::vectors::generate_bits(&model, 30).unwrap();
+        let g = write_all(&model, &dir, str::to_string);
+        let out = common::lint_and_simulate(&dir);
+        let line = out.lines().find(|l| l.starts_with("TESTBENCH OK") || l.starts_with("FAILED")).unwrap_or(&out);
+        assert!(line.starts_with(&format!("TESTBENCH OK {} vectors", v.count)), "{name}: {out}");
+        // The longest slice the bus saw is within the generator's count, hold stage included
+        // (no example vector fails safe).
+        let worst: usize = line.rsplit(" cycles").nth(1).and_then(|s| s.rsplit(' ').next()).unwrap().parse().unwrap();
+        assert!(worst <= g.verilog.cycles, "{name}: {worst} cycles, the generator counts {}", g.verilog.cycles);
+        let map: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("regmap.json")).unwrap()).unwrap();
+        let state: Vec<&str> = map["registers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|r| r["name"].as_str().filter(|n| n.starts_with("state.")))
+            .collect();
+        assert_eq!(state, ["state.held", "state.challenger", "state.streak", "state.config"], "{name}");
+    }
+}
+
+/// `sortie fpga --simulate` and `sortie vectors` take a spec whose decision carries state.
+#[test]
+fn the_generator_commands_take_a_stateful_spec() {
+    let dir = common::scratch_dir("state-cli");
+    let (fpga, vectors) = (dir.join("fpga"), dir.join("vectors"));
+    let spec = "spec/examples/reconfiguration.mission";
+    let o = common::sortie(&["fpga", spec, "--out", fpga.to_str().unwrap(), "--simulate"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = common::sortie(&["vectors", spec, "--out", vectors.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let header = std::fs::read_to_string(fpga.join("hls/decision_core.h")).unwrap();
+    assert!(header.contains("sortie_fpga_state *state"), "{header}");
+    assert!(std::fs::read_to_string(vectors.join("README.md")).unwrap().contains("the challenger's streak"));
+}
