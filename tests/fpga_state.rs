@@ -4,19 +4,31 @@
 //! golden vectors carry the held scenario, the challenger, its streak and what the regions
 //! hold, in and out; the Rust fixed-point core decides as the exact one on every vector
 //! (each proved by its margins, the hold comparison's included), and the generated HLS C
-//! and Verilog replay every vector bit for bit, state words included.
+//! and Verilog replay every vector bit for bit, state words included. Also on
+//! `spec/refuted/reload_misses_deadline.mission` (one region, two hardware-only tasks taking
+//! turns) and on random small missions with a dwell and a margin.
 
 mod common;
 
+use proptest::prelude::*;
 use sortie::model::Model;
 use std::path::Path;
 use std::process::Command;
 
-const EXAMPLES: [&str; 2] = ["hysteresis", "reconfiguration"];
+const EXAMPLES: [&str; 3] = ["examples/hysteresis", "examples/reconfiguration", "refuted/reload_misses_deadline"];
 
 fn example(name: &str) -> Model {
-    let src = std::fs::read_to_string(format!("{}/spec/examples/{name}.mission", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let src = std::fs::read_to_string(format!("{}/spec/{name}.mission", env!("CARGO_MANIFEST_DIR"))).unwrap();
     sortie::pipeline::load_model(&src).unwrap().0
+}
+
+/// A random small mission (`common::small_missions`) whose S0 waits: a dwell of 2 to 4
+/// slices and a margin of 0.01 to 0.3 before it replaces the held emergency scenario.
+fn small_stateful_missions() -> impl Strategy<Value = String> {
+    (common::small_missions(), 2u32..=4, 1u32..=30).prop_map(|(src, dwell, margin)| {
+        let held = src.replacen("  priority 2\n}", &format!("  priority 2\n  dwell {dwell}\n}}"), 1);
+        held.replacen("  failure alarm = on\n", &format!("  failure alarm = on\n  hysteresis 0.{margin:02}\n"), 1)
+    })
 }
 
 /// The core's files and the vectors of `model` in `dir`, the expected outputs passed through `edit`.
@@ -85,10 +97,14 @@ fn the_vectors_carry_the_decision_state_and_the_cores_agree_on_it() {
             configs.insert(state["config"].as_u64().unwrap());
         }
         eprintln!("{name}: {} vectors, {held_back} held back, {won} won after waiting, {loaded} loads", v.count);
-        if name == "hysteresis" {
-            assert!(held_back >= 10 && won >= 3, "{name}: {held_back} held back, {won} won");
-        } else {
-            assert!(loaded >= 10 && configs.len() >= 2, "{name}: {loaded} loads, configurations {configs:?}");
+        match name {
+            "examples/hysteresis" => assert!(held_back >= 10 && won >= 3, "{name}: {held_back} held back, {won} won"),
+            "examples/reconfiguration" => {
+                assert!(loaded >= 10 && configs.len() >= 2, "{name}: {loaded} loads, configurations {configs:?}")
+            }
+            // Every placement that loads misses the deadline, so none is eligible: the core
+            // falls back in the configuration it holds, from either one.
+            _ => assert!(loaded == 0 && configs.len() == 2, "{name}: {loaded} loads, configurations {configs:?}"),
         }
     }
 }
@@ -139,6 +155,31 @@ fn the_verilog_replays_every_stateful_vector_over_the_bus() {
             .filter_map(|r| r["name"].as_str().filter(|n| n.starts_with("state.")))
             .collect();
         assert_eq!(state, ["state.held", "state.challenger", "state.streak", "state.config"], "{name}");
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 4, ..ProptestConfig::default() })]
+
+    /// The C and the Verilog of random missions that hold replay their vectors bit for bit.
+    #[test]
+    fn random_missions_that_hold_replay_in_c_and_verilog(src in small_stateful_missions(), lanes in 1usize..=4) {
+        let (model, _) = sortie::pipeline::load_model(&src).map_err(|d| TestCaseError::fail(format!("{d:?}")))?;
+        prop_assert!(model.holds_anything(), "{}", src);
+        let dir = common::scratch_dir(&format!("state-random-{lanes}"));
+        let v = sortie::vectors::generate_bits(&model, 30).unwrap();
+        let g = sortie::fpga::generate(&model, 30, lanes, "test").unwrap().unwrap();
+        let hls = [("decision_core.h", &g.hls.header), ("decision_core.c", &g.hls.source), ("tb.c", &g.hls.testbench)];
+        for (name, text) in g.verilog.files.iter().map(|(n, t)| (n.as_str(), t)).chain(hls) {
+            std::fs::write(dir.join(name), text).unwrap();
+        }
+        std::fs::write(dir.join("inputs.hex"), &v.inputs).unwrap();
+        std::fs::write(dir.join("outputs.hex"), &v.outputs).unwrap();
+        let want = format!("TESTBENCH OK {} vectors", v.count);
+        let c = run_c(&dir);
+        prop_assert!(c.starts_with(&want), "C: {}", c);
+        let verilog = common::lint_and_simulate(&dir);
+        prop_assert!(verilog.lines().any(|l| l.starts_with(&want)), "Verilog: {}", verilog);
     }
 }
 
