@@ -197,3 +197,14 @@ fn the_generator_commands_take_a_stateful_spec() {
     assert!(header.contains("sortie_fpga_state *state"), "{header}");
     assert!(std::fs::read_to_string(vectors.join("README.md")).unwrap().contains("the challenger's streak"));
 }
+
+/// The stateful core synthesises for the XC7 family (yosys) and stays small beside the
+/// tasks: under a tenth of the XC7Z020's LUTs and flip-flops.
+#[test]
+fn the_stateful_core_synthesises_within_a_tenth_of_the_device() {
+    let dir = common::scratch_dir("state-synth");
+    write_all(&example("examples/reconfiguration"), &dir, str::to_string);
+    let (_, r) = sortie::fpga::synth::synthesise(&dir).expect("yosys is missing: scripts/test.sh installs it");
+    assert!(r.dsp > 0 && r.bram18 > 0, "{r:?}");
+    assert!(r.lut < 5_320 && r.ff < 10_640, "{r:?}");
+}
