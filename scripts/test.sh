@@ -22,6 +22,8 @@ command -v g++ >/dev/null 2>&1 || need+=(g++)
 command -v make >/dev/null 2>&1 || need+=(make)
 # ... and driven over its AXI4-Lite port by cocotb (tests/cocotb.rs), in a venv of its own.
 python3 -c 'import ensurepip' >/dev/null 2>&1 || need+=(python3-venv)
+# `sortie fly` decodes video cameras with ffmpeg (tests/video.rs).
+command -v ffmpeg >/dev/null 2>&1 || need+=(ffmpeg)
 if [ ${#need[@]} -gt 0 ]; then
   if [ "$(id -u)" = 0 ]; then
     apt-get update && apt-get install -y "${need[@]}"

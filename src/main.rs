@@ -275,9 +275,11 @@ enum Command {
     Fly {
         /// The `.mission` file (it must check clean).
         spec: PathBuf,
-        /// A camera's frames: `NAME=DIR`, DIR holding numbered images (frame000000.png, ...);
-        /// slice t reads frames t*n .. t*n+n-1, n = the camera's rate x the slice.
-        #[arg(long = "camera", value_name = "NAME=DIR")]
+        /// A camera's frames: `NAME=DIR`, DIR holding numbered images (frame000000.png, ...),
+        /// or `NAME=VIDEO` (a file) or `NAME=URL` (`udp://`, `rtsp://`, ...) that ffmpeg
+        /// decodes at the camera's rate; slice t reads frames t*n .. t*n+n-1, n = the camera's
+        /// rate x the slice.
+        #[arg(long = "camera", value_name = "NAME=SRC")]
         cameras: Vec<String>,
         /// The non-vision sources (health monitor, camera link, MCDM external factors): a
         /// trace as `run` reads, without the sensors the frames give.

@@ -8,9 +8,10 @@ use anyhow::{Context, Result, anyhow, bail};
 use serde::Serialize;
 use sortie::engine::Step;
 use sortie::engine::trace::{Column, TraceReader};
-use sortie::flight::frames::{Directories, FrameDir};
+use sortie::flight::frames::FrameDir;
 use sortie::flight::render::{Options as RenderOptions, render};
 use sortie::flight::timeline::Timeline;
+use sortie::flight::video::{Cameras, Source, Video};
 use sortie::flight::{Flight, SliceReport, WallClock};
 use sortie::model::num::to_f64;
 use sortie::model::{CameraId, Model, Reads, VarKind};
@@ -21,7 +22,7 @@ use std::process::ExitCode;
 
 /// What `fly` reads and prints.
 pub struct FlyOptions {
-    /// `NAME=DIR` per camera.
+    /// `NAME=DIR`, `NAME=VIDEO` or `NAME=URL` per camera.
     pub cameras: Vec<String>,
     /// The non-vision sources, a trace.
     pub sources: Option<PathBuf>,
@@ -40,14 +41,18 @@ pub struct FlyOptions {
 /// Sources files are traces; the same limit as `run`'s.
 const MAX_SOURCES: u64 = 1 << 30;
 
-/// The camera directories, in the model's camera order.
-fn directories(model: &Model, args: &[String]) -> Result<Vec<Option<FrameDir>>> {
-    let mut dirs: Vec<Option<FrameDir>> = vec![None; model.cameras.len()];
+/// How long a video camera may give no frame before its frames count as missing.
+const STALL: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// The cameras' sources, in the model's camera order: a folder of numbered frames, or a
+/// video file or stream URL that ffmpeg decodes at the camera's rate.
+fn cameras(model: &Model, args: &[String]) -> Result<Cameras> {
+    let mut dirs: Vec<Option<Source>> = (0..model.cameras.len()).map(|_| None).collect();
     let names = || model.cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ");
     for arg in args {
-        let (name, dir) = arg
-            .split_once('=')
-            .ok_or_else(|| anyhow!("--camera {arg}: expected NAME=DIR (the spec's cameras: {})", names()))?;
+        let (name, dir) = arg.split_once('=').ok_or_else(|| {
+            anyhow!("--camera {arg}: expected NAME=DIR, NAME=VIDEO or NAME=URL (the spec's cameras: {})", names())
+        })?;
         let c = model
             .cameras
             .iter()
@@ -56,9 +61,20 @@ fn directories(model: &Model, args: &[String]) -> Result<Vec<Option<FrameDir>>> 
         if dirs[c].is_some() {
             bail!("--camera {name} is given twice");
         }
-        dirs[c] = Some(FrameDir::open(Path::new(dir)).map_err(|e| anyhow!("--camera {name}: {e}"))?);
+        let path = Path::new(dir);
+        dirs[c] = Some(if dir.contains("://") || path.is_file() {
+            let rate = model.cameras[c].rate_hz.to_string();
+            Source::Video(Video::open(dir, &rate, STALL).map_err(|e| anyhow!("--camera {name}: {e}"))?)
+        } else {
+            Source::Dir(FrameDir::open(path).map_err(|e| anyhow!("--camera {name}: {e}"))?)
+        });
     }
-    Ok(dirs)
+    Ok(Cameras(dirs))
+}
+
+/// The frame folders among the cameras' sources (`None` for a camera without one).
+fn folders(cams: &Cameras) -> Vec<Option<&FrameDir>> {
+    cams.0.iter().map(|s| if let Some(Source::Dir(d)) = s { Some(d) } else { None }).collect()
 }
 
 /// One sources row: (DBN evidence, MCDM evidence).
@@ -251,36 +267,41 @@ fn text_tasks(out: &mut impl Write, model: &Model, r: &SliceReport) -> Result<()
 /// number only when at least one frame in this many is present.
 const FRAMES_PER_PRESENT: u64 = 100;
 
-/// `sortie fly SPEC --camera NAME=DIR ... [--sources FILE]`.
+/// `sortie fly SPEC --camera NAME=SRC ... [--sources FILE]`.
 pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
     let model = crate::load(spec, opts.gate)?;
-    let dirs = directories(&model, &opts.cameras)?;
+    let mut frames = cameras(&model, &opts.cameras)?;
     if let Some(plot) = &opts.plot {
-        check_plot(spec, opts, plot, &dirs)?;
+        check_plot(spec, opts, plot, &frames)?;
     }
     let mut flight = Flight::new(&model).map_err(|e| anyhow!("{}: {e}", spec.display()))?;
     let (rows, given) = match &opts.sources {
         Some(p) => sources(&model, &flight, p).map(|(r, g)| (Some(r), g))?,
         None => (None, Vec::new()),
     };
-    warn_unwatched(&model, &dirs);
+    warn_unwatched(&model, &frames);
     warn_outside(&model, &given);
-    let slices = flight_length(&model, opts, rows.as_ref().map(Vec::len), &dirs)?;
+    let slices = flight_length(&model, opts, rows.as_ref().map(Vec::len), &frames)?;
     let d = model.dbn.decision().ok_or_else(|| anyhow!("the network has no decision variable"))?;
     let report = Report::new(&model, d);
     let states = &model.dbn.vars[d].states;
-    let mut frames = Directories(dirs);
     let mut clock = WallClock::default();
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let (n_dbn, n_mcdm) = (model.dbn.vars.len(), model.mcdm.as_ref().map_or(0, |m| m.vars.len()));
     let (none, mcdm_none) = (vec![None; n_dbn], vec![None; n_mcdm]);
-    let mut summary = Summary::new(slices);
+    let mut summary = Summary::new(slices.unwrap_or(0));
     let mut history = Vec::new();
     write_head(&mut out, &report, opts.format)?;
-    if rows.as_ref().is_some_and(|r| (r.len() as u64) < slices) {
-        eprintln!("warning: the sources end before slice {slices}: later slices observe no source");
+    if let (Some(r), Some(n)) = (&rows, slices)
+        && (r.len() as u64) < n
+    {
+        eprintln!("warning: the sources end before slice {n}: later slices observe no source");
     }
-    for t in 0..slices {
+    // Without a length, a flight on videos goes on until every stream has ended.
+    for t in 0.. {
+        if slices.map_or_else(|| frames.all_ended(), |n| t >= n) {
+            break;
+        }
         let (ev, mcdm_ev) = rows.as_ref().and_then(|r| r.get(t as usize)).map_or((&none, &mcdm_none), |(a, b)| (a, b));
         let r = flight.slice(&mut frames, ev, mcdm_ev, &mut clock).map_err(|e| anyhow!("t={t}: {e}"))?;
         summary.tally(&model, t, &r);
@@ -292,6 +313,7 @@ pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
         let flown = r.flown.map(|k| states[k as usize].as_str());
         let slice = Slice { t, report: &r, step: &step, fallback: fallback.as_deref(), flown };
         write_slice(&mut out, &model, &report, opts, &slice)?;
+        summary.slices = summary.slices.max(t + 1);
     }
     summary.finish();
     match opts.format {
@@ -312,22 +334,27 @@ pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
 
 /// The plot is not written over the spec, the sources or any frame: a plot inside a camera
 /// folder would replace a frame.
-fn check_plot(spec: &Path, opts: &FlyOptions, plot: &Path, dirs: &[Option<FrameDir>]) -> Result<()> {
+fn check_plot(spec: &Path, opts: &FlyOptions, plot: &Path, cams: &Cameras) -> Result<()> {
     crate::plot::check_extension(plot)?;
     let mut inputs: Vec<&Path> = vec![spec];
     inputs.extend(opts.sources.as_deref());
-    inputs.extend(dirs.iter().flatten().map(|d| d.dir()));
+    for s in cams.0.iter().flatten() {
+        inputs.push(match s {
+            Source::Dir(d) => d.dir(),
+            Source::Video(v) => Path::new(v.source()),
+        });
+    }
     crate::files::check_output(plot, &inputs)
 }
 
 /// A camera some task watches but no `--camera` names: its tasks' sensors stay unobserved.
-fn warn_unwatched(model: &Model, dirs: &[Option<FrameDir>]) {
+fn warn_unwatched(model: &Model, cams: &Cameras) {
     for (c, cam) in model.cameras.iter().enumerate() {
         // Only a task of a vision kind reads frames; a detector of the user's own does not.
         let watched = |r: &sortie::model::TaskRun| {
             r.camera == Some(CameraId(c)) && model.tasks[r.task].kind.and_then(|k| k.measure()).is_some()
         };
-        if dirs[c].is_none() && model.scenarios.iter().any(|s| s.runs.iter().any(watched)) {
+        if cams.0[c].is_none() && model.scenarios.iter().any(|s| s.runs.iter().any(watched)) {
             eprintln!(
                 "warning: no --camera {}=DIR: the tasks on it see no frames and their sensors stay unobserved",
                 cam.name
@@ -336,8 +363,10 @@ fn warn_unwatched(model: &Model, dirs: &[Option<FrameDir>]) {
     }
 }
 
-/// The number of slices: `--slices`, else the sources' rows, else the frames'.
-fn flight_length(model: &Model, opts: &FlyOptions, rows: Option<usize>, dirs: &[Option<FrameDir>]) -> Result<u64> {
+/// The number of slices: `--slices`, else the sources' rows, else the frame folders';
+/// `None` (fly until the streams end) when only videos could tell.
+fn flight_length(model: &Model, opts: &FlyOptions, rows: Option<usize>, cams: &Cameras) -> Result<Option<u64>> {
+    let dirs = folders(cams);
     // The frames give the length only where they are dense enough to mean it: one stray
     // `frame999999999999999999.png` must not set a flight of 10^17 slices.
     let mut from_frames = None;
@@ -354,10 +383,13 @@ fn flight_length(model: &Model, opts: &FlyOptions, rows: Option<usize>, dirs: &[
         }
         from_frames = from_frames.max(Some(d.last / cam.frames_per_slice as u64 + 1));
     }
-    opts.slices
-        .or(rows.map(|r| r as u64))
-        .or(from_frames)
-        .ok_or_else(|| anyhow!("nothing gives the flight's length: pass --camera, --sources or --slices"))
+    let length = opts.slices.or(rows.map(|r| r as u64)).or(from_frames);
+    let videos = cams.0.iter().flatten().any(|s| matches!(s, Source::Video(_)));
+    match length {
+        Some(n) => Ok(Some(n)),
+        None if videos => Ok(None),
+        None => bail!("nothing gives the flight's length: pass --camera, --sources or --slices"),
+    }
 }
 
 /// What comes before the first slice: JSON's opening, CSV's header.

@@ -121,17 +121,14 @@ impl FrameDir {
 /// Every camera's directory (`None`: the camera was not given, so its tasks see nothing).
 pub struct Directories(pub Vec<Option<FrameDir>>);
 
-impl Frames for Directories {
-    fn frames(
-        &mut self,
-        camera: CameraId,
+impl Directories {
+    /// Feeds `dir`'s frames `first .. first + count` to `each`.
+    pub fn read(
+        dir: &FrameDir,
         first: u64,
         count: u32,
         each: &mut dyn FnMut(&crate::vision::GrayImage) -> Result<(), TaskError>,
     ) -> Result<(), FrameProblem> {
-        let Some(Some(dir)) = self.0.get(camera.0) else {
-            return Err(FrameProblem::Missing { first, count });
-        };
         // Every file of the slice must exist before any is decoded: a gap is reported whole.
         let absent: Vec<u64> = (first..first + count as u64).filter(|&i| !dir.path(i).is_file()).collect();
         if let Some(&a) = absent.first() {
@@ -142,5 +139,20 @@ impl Frames for Directories {
             each(&img).map_err(FrameProblem::Task)?;
         }
         Ok(())
+    }
+}
+
+impl Frames for Directories {
+    fn frames(
+        &mut self,
+        camera: CameraId,
+        first: u64,
+        count: u32,
+        each: &mut dyn FnMut(&crate::vision::GrayImage) -> Result<(), TaskError>,
+    ) -> Result<(), FrameProblem> {
+        match self.0.get(camera.0) {
+            Some(Some(dir)) => Directories::read(dir, first, count, each),
+            _ => Err(FrameProblem::Missing { first, count }),
+        }
     }
 }

@@ -16,6 +16,7 @@
 pub mod frames;
 pub mod render;
 pub mod timeline;
+pub mod video;
 
 use crate::engine::{Engine, EngineError, Step};
 use crate::model::num::to_f64;
@@ -90,6 +91,8 @@ impl std::fmt::Display for FrameProblem {
         }
     }
 }
+
+impl std::error::Error for FrameProblem {}
 
 /// Where the loop gets a slice's frames.
 pub trait Frames {
