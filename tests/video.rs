@@ -2,7 +2,8 @@
 //! lossless H.264 in MP4 by ffmpeg flies to the frame folders' decisions, placements and
 //! posteriors (with and without a length from elsewhere); an ffmpeg UDP stream on loopback
 //! is read live, and killing it mid-flight leaves missing frames while the flight goes on to
-//! its end; a source that is neither a folder, a video nor a URL is a clear error.
+//! its end; a source that is neither a folder, a video nor a URL is a clear error, and a
+//! file ffmpeg cannot decode leaves the camera's frames missing with ffmpeg's reason, once.
 
 mod common;
 
@@ -176,4 +177,11 @@ fn a_camera_source_that_is_nothing_is_a_clear_error() {
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("--camera front") && err.contains("/nonexistent/front.mp4"), "{err}");
+    // A file that is no video flies with the camera's frames missing, and says why once.
+    let o = common::sortie(&["fly", "spec/uav_case_study.mission", "--camera", "front=README.md", "--slices", "3"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let said: Vec<&str> = err.lines().filter(|l| l.contains("camera front: the stream ended")).collect();
+    assert_eq!(said.len(), 1, "{err}");
+    assert!(said[0].contains("after 0 frame(s): ffmpeg: README.md:"), "{err}");
 }

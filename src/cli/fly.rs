@@ -314,6 +314,10 @@ pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
         let slice = Slice { t, report: &r, step: &step, fallback: fallback.as_deref(), flown };
         write_slice(&mut out, &model, &report, opts, &slice)?;
         summary.slices = summary.slices.max(t + 1);
+        for (c, given, why) in frames.newly_ended() {
+            let why = if why.is_empty() { String::new() } else { format!(": {why}") };
+            eprintln!("warning: t={t}: camera {}: the stream ended after {given} frame(s){why}", model.cameras[c].name);
+        }
     }
     summary.finish();
     match opts.format {

@@ -55,6 +55,10 @@ pub struct Video {
     ended: Option<String>,
     /// An item received to see whether the stream goes on, not yet taken.
     pending: Option<Item>,
+    /// Frames the stream gave.
+    delivered: u64,
+    /// Its end was reported (`Cameras::newly_ended`).
+    announced: bool,
     /// The last frame did not come within the stall timeout: until one comes, a frame the
     /// queue does not hold is missing at once (a dead stream must not cost a timeout a frame).
     stalled: bool,
@@ -91,6 +95,8 @@ impl Video {
             next: 0,
             ended: None,
             pending: None,
+            delivered: 0,
+            announced: false,
             stalled: false,
             stall,
         })
@@ -146,6 +152,7 @@ impl Video {
         match item {
             Item::Frame(img) => {
                 self.stalled = false;
+                self.delivered += 1;
                 Some(img)
             }
             Item::End(why) => {
@@ -190,8 +197,8 @@ impl Drop for Video {
 }
 
 /// Parses PGM frames (`P5 W H 255` and W x H bytes) from `pipe` into `tx` until the pipe
-/// ends or the receiver is gone; the last item says why the stream ended (ffmpeg's own
-/// message when it printed one).
+/// ends or the receiver is gone; the last item says what went wrong, if anything did
+/// (ffmpeg's own message when it printed one; empty at a clean end).
 fn read_frames(mut pipe: impl BufRead, stderr: impl Read + Send + 'static, tx: SyncSender<Item>) {
     let complaint = std::thread::spawn(move || {
         let mut text = String::new();
@@ -205,13 +212,13 @@ fn read_frames(mut pipe: impl BufRead, stderr: impl Read + Send + 'static, tx: S
                     return;
                 }
             }
-            Ok(None) => break "the stream ended".to_string(),
-            Err(e) => break format!("the decoder's output is not a gray frame ({e})"),
+            Ok(None) => break None,
+            Err(e) => break Some(format!("the decoder's output is not a gray frame ({e})")),
         }
     };
     let said = complaint.join().unwrap_or_default();
-    let said = said.lines().next().map_or(String::new(), |l| format!(": {}", l.trim()));
-    let _ = tx.send(Item::End(format!("{why}{said}")));
+    let said = said.lines().next().map(|l| format!("ffmpeg: {}", l.trim()));
+    let _ = tx.send(Item::End(why.into_iter().chain(said).collect::<Vec<_>>().join("; ")));
 }
 
 /// One PGM image, `None` at the end of the pipe.
@@ -272,6 +279,22 @@ pub enum Source {
 pub struct Cameras(pub Vec<Option<Source>>);
 
 impl Cameras {
+    /// The videos that ended since the last call: (camera index, frames it gave, what went
+    /// wrong or empty), each once, so the caller can say why a camera's frames stopped.
+    pub fn newly_ended(&mut self) -> Vec<(usize, u64, String)> {
+        let mut out = Vec::new();
+        for (c, s) in self.0.iter_mut().enumerate() {
+            if let Some(Source::Video(v)) = s
+                && !v.announced
+                && let Some(why) = v.ended.clone()
+            {
+                v.announced = true;
+                out.push((c, v.delivered, why));
+            }
+        }
+        out
+    }
+
     /// Whether some camera is a video and every video has no frame left (a flight without
     /// another length flies until then).
     pub fn all_ended(&mut self) -> bool {
