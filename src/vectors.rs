@@ -85,8 +85,10 @@ to nearest.
 from the same belief: `p_evidence`, `posterior`, `decision`, `placement`, `fail_safe`),
 `fixed` (the same outputs of the fixed-point core, as f64), `bound` (the largest posterior
 error the analysis allows on this vector; null when P(e) is below its own bound) and
-`margin` (the exact posterior's top-two gap and, when the slice may compare a challenger
-with the held scenario, that comparison's gap too: the smaller). With state words, `state`
+`margin` (the exact posterior's top-two gap, or less where another comparison the decision
+makes is closer: twice a threshold rule's gap to its threshold, less the threshold's
+rounding, for the rules up to the first that fires; and, when the slice may compare a
+challenger with the held scenario, that comparison's gap less the margin's rounding). With state words, `state`
 (`held`, `challenger`, `streak`, `config`) and each side's `next_state`. Wherever
 `margin > 2 * bound`, `fixed` decides as `exact`.
 "#;
@@ -411,7 +413,15 @@ impl<const N: u32> Cores<'_, N> {
         let mut sorted = pe.clone();
         sorted.sort_by(|a, b| b.total_cmp(a));
         let top_two = sorted.first().copied().unwrap_or(0.0) - sorted.get(1).copied().unwrap_or(0.0);
-        let margin = self.hold_gap(&de, &pe, input.held).map_or(top_two, |g| g.min(top_two));
+        // Each comparison the decision makes, on the scale of a top-two gap (which two
+        // posteriors' errors can close): a threshold's gap counts twice, and the rounding of
+        // a threshold or a hold margin to Q1.N comes off first.
+        let half = Q::<N>::half_ulp();
+        let margin =
+            [self.threshold_gap(&pe).map(|g| 2.0 * (g - half)), self.hold_gap(&de, &pe, input.held).map(|g| g - half)]
+                .into_iter()
+                .flatten()
+                .fold(top_two, f64::min);
         // An infinite or NaN bound proves nothing either.
         let proved = margin.partial_cmp(&(2.0 * bound)) == Some(std::cmp::Ordering::Greater);
         out.count += 1;
@@ -445,6 +455,21 @@ impl<const N: u32> Cores<'_, N> {
             out.max_bound = out.max_bound.max(bound);
         }
         (next, sq)
+    }
+
+    /// The smallest gap between a threshold rule's posterior and its threshold, over the
+    /// rules tried in order up to the first that fires on the exact posterior.
+    fn threshold_gap(&self, post: &[f64]) -> Option<f64> {
+        let t = self.exact.mission.scenarios?.thresholds;
+        let mut gap: Option<f64> = None;
+        for (&s, &at) in t.state.iter().zip(t.at_least) {
+            let p = *post.get(s as usize)?;
+            gap = Some(gap.map_or((p - at).abs(), |g| g.min((p - at).abs())));
+            if p >= at {
+                break;
+            }
+        }
+        gap
     }
 
     /// The gap of the comparison that may decide whether the exact decision's proposal

@@ -140,3 +140,23 @@ fn compare_placements(model: &sortie::model::Model) -> (usize, usize) {
     }
     (combinations.len(), moved)
 }
+
+/// A threshold rule's comparison bounds the margin too: on a small mission with `threshold
+/// Su >= 0.5`, every vector's margin is at most twice the gap between its exact posterior
+/// of Su and the threshold (less the threshold's rounding), so a vector whose posterior
+/// sits at the threshold is never counted as proved. (With two scenarios the top-two gap
+/// alone is exactly twice that gap, rounding not taken off.)
+#[test]
+fn the_margin_counts_the_threshold_comparison() {
+    let src = common::small_mission(90, [80, 30], [90, 20], [90, 60, 10, 5], Some(50));
+    let model = sortie::pipeline::load_model(&src).unwrap().0;
+    let v = sortie::vectors::generate_bits(&model, 16).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&v.json).unwrap();
+    let su = doc["scenarios"].as_array().unwrap().iter().position(|s| s == "Su").unwrap();
+    let half = 2f64.powi(-17);
+    for x in doc["vectors"].as_array().unwrap() {
+        let p = x["exact"]["posterior"][su].as_f64().unwrap();
+        let margin = x["margin"].as_f64().unwrap();
+        assert!(margin <= 2.0 * ((p - 0.5).abs() - half) + 1e-15, "{}: margin {margin}, P(Su) {p}", x["source"]);
+    }
+}
