@@ -102,12 +102,6 @@ impl Model {
         self.dbn.decision().is_some_and(|d| (0..self.dbn.vars[d].states.len()).any(|s| self.hold_of(s).holds()))
     }
 
-    /// Whether the decision carries state between slices: a scenario waits, or a task loads
-    /// into a reconfigurable region (what the regions hold is state).
-    pub fn carries_state(&self) -> bool {
-        self.holds_anything() || self.tasks.iter().any(|t| t.hw.as_ref().is_some_and(|h| h.region.is_some()))
-    }
-
     /// What scenario `state` (a state of the decision variable) needs to replace the held
     /// one: its own `hysteresis`/`dwell`, else the network's. The emergency scenario needs
     /// nothing: it is never delayed.
