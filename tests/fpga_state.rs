@@ -208,3 +208,35 @@ fn the_stateful_core_synthesises_within_a_tenth_of_the_device() {
     assert!(r.dsp > 0 && r.bram18 > 0, "{r:?}");
     assert!(r.lut < 5_320 && r.ff < 10_640, "{r:?}");
 }
+
+/// The HLS C refuses a configuration beyond the regions' (returns -1, state untouched) and
+/// takes the last one.
+#[test]
+fn the_hls_c_refuses_a_configuration_out_of_range() {
+    let dir = common::scratch_dir("state-hls-range");
+    write_all(&example("examples/reconfiguration"), &dir, str::to_string);
+    let main = r#"#include <stdio.h>
+#include "decision_core.h"
+int main(void) {
+    int32_t ev[SORTIE_VARS], ext[SORTIE_EXTERNALS + 1];
+    uint64_t belief[SORTIE_INTERFACE] = {0};
+    for (int x = 0; x < SORTIE_VARS; x++) ev[x] = -1;
+    for (int e = 0; e < SORTIE_EXTERNALS; e++) ext[e] = -1;
+    sortie_fpga_out out;
+    sortie_fpga_state bad = {-1, -1, 0, SORTIE_CONFIGS}, last = {-1, -1, 0, SORTIE_CONFIGS - 1};
+    int refused = sortie_fpga_slice(0, ev, ext, belief, &bad, &out);
+    int taken = sortie_fpga_slice(0, ev, ext, belief, &last, &out);
+    printf("%d %d %u\n", refused, taken, bad.config == SORTIE_CONFIGS);
+    return 0;
+}
+"#;
+    std::fs::write(dir.join("range.c"), main).unwrap();
+    let cc = Command::new("cc")
+        .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-o", "range", "range.c", "decision_core.c"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(cc.status.success(), "cc: {}", String::from_utf8_lossy(&cc.stderr));
+    let run = Command::new(dir.join("range")).output().unwrap();
+    assert_eq!(String::from_utf8_lossy(&run.stdout).trim(), "-1 0 1");
+}
