@@ -183,6 +183,7 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
     let net = &model.dbn;
     let observed = net.observed();
     let (be, bq, bt) = (bytes_of::<f64>(model), bytes_of::<Q<N>>(model), bytes_of::<Tracked<N>>(model));
+    let exact = Slices::new(&be).expect("built here");
     let mut cores = Cores::<N> {
         net,
         mcdm: model
@@ -190,13 +191,12 @@ fn generate_with<const N: u32>(model: &Model, lean: bool) -> Vectors {
             .as_ref()
             .map(|m| (m, (0..m.vars.len()).filter(|&v| m.vars[v].kind == crate::model::VarKind::External).collect())),
         lean,
-        exact: Slices::new(&be).expect("built here"),
+        stateful: exact.mission.carries_state(),
+        exact,
         fixed: Slices::new(&bq).expect("built here"),
         tracked: Slices::new(&bt).expect("built here"),
         list: Vec::new(),
-        stateful: false,
     };
-    cores.stateful = cores.exact.mission.carries_state();
     let grid = StateGrid::of(&cores.exact.mission);
     let n_interface = cores.exact.mission.ram().belief;
     let mut rng = rand::rngs::StdRng::seed_from_u64(2026);

@@ -289,7 +289,7 @@ pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     let (n_dbn, n_mcdm) = (model.dbn.vars.len(), model.mcdm.as_ref().map_or(0, |m| m.vars.len()));
     let (none, mcdm_none) = (vec![None; n_dbn], vec![None; n_mcdm]);
-    let mut summary = Summary::new(slices.unwrap_or(0));
+    let mut summary = Summary::new();
     let mut history = Vec::new();
     write_head(&mut out, &report, opts.format)?;
     if let (Some(r), Some(n)) = (&rows, slices)
@@ -313,7 +313,7 @@ pub fn fly(spec: &Path, opts: &FlyOptions) -> Result<ExitCode> {
         let flown = r.flown.map(|k| states[k as usize].as_str());
         let slice = Slice { t, report: &r, step: &step, fallback: fallback.as_deref(), flown };
         write_slice(&mut out, &model, &report, opts, &slice)?;
-        summary.slices = summary.slices.max(t + 1);
+        summary.slices = t + 1;
         for (c, given, why) in frames.newly_ended() {
             let why = if why.is_empty() { String::new() } else { format!(": {why}") };
             eprintln!("warning: t={t}: camera {}: the stream ended after {given} frame(s){why}", model.cameras[c].name);
@@ -466,9 +466,9 @@ fn write_slice(out: &mut impl Write, model: &Model, report: &Report, opts: &FlyO
 }
 
 impl Summary {
-    fn new(slices: u64) -> Self {
+    fn new() -> Self {
         Summary {
-            slices,
+            slices: 0,
             frame_problems: 0,
             overruns: 0,
             vision_ms: 0.0,

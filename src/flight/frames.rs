@@ -121,21 +121,21 @@ impl FrameDir {
 /// Every camera's directory (`None`: the camera was not given, so its tasks see nothing).
 pub struct Directories(pub Vec<Option<FrameDir>>);
 
-impl Directories {
-    /// Feeds `dir`'s frames `first .. first + count` to `each`.
+impl FrameDir {
+    /// Feeds frames `first .. first + count` to `each`.
     pub fn read(
-        dir: &FrameDir,
+        &self,
         first: u64,
         count: u32,
         each: &mut dyn FnMut(&crate::vision::GrayImage) -> Result<(), TaskError>,
     ) -> Result<(), FrameProblem> {
         // Every file of the slice must exist before any is decoded: a gap is reported whole.
-        let absent: Vec<u64> = (first..first + count as u64).filter(|&i| !dir.path(i).is_file()).collect();
+        let absent: Vec<u64> = (first..first + count as u64).filter(|&i| !self.path(i).is_file()).collect();
         if let Some(&a) = absent.first() {
             return Err(FrameProblem::Missing { first: a, count: absent.len() as u32 });
         }
         for i in first..first + count as u64 {
-            let img = read_gray(&dir.path(i)).map_err(|e| FrameProblem::Unreadable(e.to_string()))?;
+            let img = read_gray(&self.path(i)).map_err(|e| FrameProblem::Unreadable(e.to_string()))?;
             each(&img).map_err(FrameProblem::Task)?;
         }
         Ok(())
@@ -151,7 +151,7 @@ impl Frames for Directories {
         each: &mut dyn FnMut(&crate::vision::GrayImage) -> Result<(), TaskError>,
     ) -> Result<(), FrameProblem> {
         match self.0.get(camera.0) {
-            Some(Some(dir)) => Directories::read(dir, first, count, each),
+            Some(Some(dir)) => dir.read(first, count, each),
             _ => Err(FrameProblem::Missing { first, count }),
         }
     }

@@ -107,23 +107,24 @@ impl Video {
         &self.source
     }
 
-    /// Why the stream ended, if it has (every later frame is missing).
-    pub fn ended(&self) -> Option<&str> {
-        self.ended.as_deref()
+    /// The item held back by `at_end`, else the queue's next within `wait` (`None`: none
+    /// came; a decoder thread that is gone is the end).
+    fn receive(&mut self, wait: Duration) -> Option<Item> {
+        self.pending.take().or_else(|| match self.frames.recv_timeout(wait) {
+            Ok(item) => Some(item),
+            Err(RecvTimeoutError::Timeout) => None,
+            Err(RecvTimeoutError::Disconnected) => Some(Item::End("the decoder stopped".into())),
+        })
     }
 
     /// Whether the stream has no frame left: it ended, or its next item is the end (waits
     /// for that item up to the stall timeout; a stream that is only late goes on).
     pub fn at_end(&mut self) -> bool {
-        if self.ended.is_none() && self.pending.is_none() {
-            match self.frames.recv_timeout(self.stall) {
-                Ok(item) => self.pending = Some(item),
-                Err(RecvTimeoutError::Timeout) => return false,
-                Err(RecvTimeoutError::Disconnected) => self.pending = Some(Item::End("the decoder stopped".into())),
+        if self.ended.is_none() {
+            self.pending = self.receive(self.stall);
+            if let Some(Item::End(why)) = &self.pending {
+                self.ended = Some(why.clone());
             }
-        }
-        if let Some(Item::End(why)) = &self.pending {
-            self.ended = Some(why.clone());
         }
         self.ended.is_some()
     }
@@ -134,21 +135,13 @@ impl Video {
             return None;
         }
         let wait = if self.stalled { Duration::ZERO } else { self.stall };
-        let received = match self.pending.take() {
-            Some(item) => Ok(item),
-            None => self.frames.recv_timeout(wait),
-        };
-        let item = match received {
-            Ok(item) => item,
-            Err(RecvTimeoutError::Timeout) => {
-                // A stall: this frame is missing, the stream may resume.
-                self.stalled = true;
-                self.next += 1;
-                return None;
-            }
-            Err(RecvTimeoutError::Disconnected) => Item::End("the decoder stopped".into()),
-        };
+        let item = self.receive(wait);
         self.next += 1;
+        let Some(item) = item else {
+            // A stall: this frame is missing, the stream may resume.
+            self.stalled = true;
+            return None;
+        };
         match item {
             Item::Frame(img) => {
                 self.stalled = false;
@@ -321,7 +314,7 @@ impl Frames for Cameras {
     ) -> Result<(), FrameProblem> {
         match self.0.get_mut(camera.0) {
             Some(Some(Source::Video(v))) => v.feed(first, count, each),
-            Some(Some(Source::Dir(d))) => super::frames::Directories::read(d, first, count, each),
+            Some(Some(Source::Dir(d))) => d.read(first, count, each),
             _ => Err(FrameProblem::Missing { first, count }),
         }
     }

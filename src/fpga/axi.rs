@@ -403,8 +403,7 @@ const WRITE_CHANNEL: &str = "  always @(posedge clk) begin
 /// The slave's read channel: the value mux and the handshakes (after the controller's
 /// registers are declared); with `stateful`, region 5 reads the decision state.
 pub fn read_rtl(stateful: bool) -> String {
-    let state = if stateful { STATE_READ } else { "" };
-    READ_RTL.replace("{STATE_READ}", state)
+    super::fill(READ_RTL, stateful, &[("{STATE_READ}", "", STATE_READ)])
 }
 
 /// Region 5's read values.

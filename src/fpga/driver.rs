@@ -34,7 +34,7 @@ pub fn generate(
     if stateful {
         h.push_str("#define SORTIE_HW_STATEFUL 1\n\n");
     }
-    h.push_str(&HEADER.replace("{STATE_API}", if stateful { STATE_API } else { "" }));
+    h.push_str(&super::fill(HEADER, stateful, &[("{STATE_API}", "", STATE_API)]));
     let mut c = format!("{head}{SOURCE}");
     if stateful {
         c.push_str(STATE_SOURCE);

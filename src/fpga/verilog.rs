@@ -318,7 +318,7 @@ fn choice_rom(c: &mut String, (n_states, n_codes): (usize, usize), configs: Opti
     let (sw, cw) = (bits(n_states), bits(n_codes));
     let _ = writeln!(c, "  localparam SW = {sw}, CW = {cw};");
     let (cfw, cfg_in, cfg_key) = match configs {
-        Some(_) => (bits(configs.unwrap_or(1) as usize), "    input [CFW-1:0] cfg;\n", "cfg, "),
+        Some(n) => (bits(n as usize), "    input [CFW-1:0] cfg;\n", "cfg, "),
         None => (0, "", ""),
     };
     let _ = writeln!(
@@ -359,6 +359,7 @@ fn state_roms<const N: u32>(c: &mut String, sc: &Scenarios<'_, Q<N>>, placement:
     case_rom(c, "thr_imm", 1, &immediate);
     case_rom(c, "alt_base", 16, &placement.alt_base.iter().map(|&x| u64::from(x)).collect::<Vec<_>>());
     let n_alts = placement.alt_base.last().copied().unwrap_or(0) as usize;
+    // The alternative is the function's whole 16-bit input, so the keys are too.
     let aw = 16;
     let _ = writeln!(
         c,
@@ -834,18 +835,15 @@ const FINISH: &str = "          busy <= 0; done <= 1; ap_ready <= 1; st <= S_IDL
 /// The testbench; with `stateful` it writes the state words at `state` (region 5) before
 /// each start and compares the state after the decision.
 fn testbench(stateful: bool, state: u32) -> String {
-    let (words, put, expect) = if stateful {
-        (
-            " + 4",
-            format!(
-                "      for (i = 0; i < 4; i = i + 1) put('h{state:x} + 4 * i, inw[n*IN_W + 1 + NVARS + NIF + NEXT + i]);\n"
-            ),
-            format!("      for (i = 0; i < 4; i = i + 1) expect('h{state:x} + 4 * i, 4 + NIF + NSTATES + i);\n"),
-        )
-    } else {
-        ("", String::new(), String::new())
-    };
-    TESTBENCH.replace("{WORDS}", words).replace("{PUT_STATE}", &put).replace("{EXPECT_STATE}", &expect)
+    let put = format!(
+        "      for (i = 0; i < 4; i = i + 1) put('h{state:x} + 4 * i, inw[n*IN_W + 1 + NVARS + NIF + NEXT + i]);\n"
+    );
+    let expect = format!("      for (i = 0; i < 4; i = i + 1) expect('h{state:x} + 4 * i, 4 + NIF + NSTATES + i);\n");
+    super::fill(
+        TESTBENCH,
+        stateful,
+        &[("{WORDS}", "", " + 4"), ("{PUT_STATE}", "", &put), ("{EXPECT_STATE}", "", &expect)],
+    )
 }
 
 const TESTBENCH: &str = r#"  localparam IN_W = 1 + NVARS + NIF + NEXT{WORDS}, OUT_W = 1 + NIF + NSTATES + 3{WORDS}, MAXV = 4096;
