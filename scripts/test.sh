@@ -38,6 +38,13 @@ if ! "$coco/bin/python" -c 'import cocotb, cocotbext.axi' >/dev/null 2>&1; then
   "$coco/bin/pip" install --quiet "cocotb==2.1.0" "cocotbext-axi==0.1.28"
 fi
 
+# pymavlink plays the autopilot for `sortie onboard` (tests/onboard.rs), in a venv of its own.
+mav=target/mavlink-venv
+if ! "$mav/bin/python" -c 'import pymavlink' >/dev/null 2>&1; then
+  python3 -m venv "$mav"
+  "$mav/bin/pip" install --quiet "pymavlink==2.4.50"
+fi
+
 cargo fmt --all -- --check
 cargo clippy --workspace --all-targets -- -D warnings
 cargo test --workspace

@@ -30,6 +30,8 @@ pub mod learn;
 pub mod model;
 #[cfg(feature = "std")]
 pub mod obligations;
+#[cfg(feature = "onboard")]
+pub mod onboard;
 #[cfg(feature = "std")]
 pub mod pipeline;
 #[cfg(feature = "std")]

@@ -14,6 +14,8 @@ mod infer;
 mod interop;
 #[path = "cli/learn.rs"]
 mod learn;
+#[path = "cli/onboard.rs"]
+mod onboard;
 #[path = "cli/plot.rs"]
 mod plot;
 #[path = "cli/report.rs"]
@@ -306,6 +308,41 @@ enum Command {
         #[arg(long)]
         allow_unknown: bool,
     },
+    /// Fly a mission bundle in real time on the autopilot's MAVLink telemetry: per slice,
+    /// the spec's `telemetry` rules turn what arrived into evidence, the bundle decides, the
+    /// decision is published (NAMED_VALUE_INT, STATUSTEXT) and an entered scenario's
+    /// `command` is sent (with --command) until its COMMAND_ACK.
+    #[command(
+        after_help = "Examples:\n  sortie build spec/uav_case_study.mission -o mission.bin\n  sortie onboard mission.bin --mavlink udpin:0.0.0.0:14550 --log flight.csv\n  sortie onboard mission.bin --mavlink udpout:127.0.0.1:14550 --command --slices 600\n(replay the log: sortie run mission.bin --trace flight.csv)\n"
+    )]
+    Onboard {
+        /// The mission bundle (`sortie build`), the artifact `check` proved.
+        bundle: PathBuf,
+        /// The autopilot: udpin:HOST:PORT, udpout:HOST:PORT, tcpout:HOST:PORT or serial:PATH:BAUD.
+        #[arg(long, value_name = "URL")]
+        mavlink: String,
+        /// Send the scenarios' commands (COMMAND_LONG); without it they are announced and logged.
+        #[arg(long)]
+        command: bool,
+        /// A detector's measure: `TASK=udp:PORT` (a number per line), for a task without a vision kind.
+        #[arg(long = "measure", value_name = "TASK=SRC")]
+        measures: Vec<String>,
+        /// Write the flight log here: a trace `run --trace` replays, with `@` note columns.
+        #[arg(long)]
+        log: Option<PathBuf>,
+        /// Stop after this many slices, 1 to 10^8 (default: on SIGINT/SIGTERM, after the slice).
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+        slices: Option<u64>,
+        /// The slice length in ms, 0.1 to 3,600,000, instead of the spec's (a fast clock for tests).
+        #[arg(long)]
+        slice_ms: Option<f64>,
+        /// Resends of a command without its COMMAND_ACK (one per slice) before it is logged as failed, 0 to 10.
+        #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(0..=10))]
+        retries: u32,
+        /// The MAVLink system id sortie sends as (the vehicle's, usually).
+        #[arg(long, default_value_t = 1)]
+        system_id: u8,
+    },
     /// Sample a seeded evidence trace from the spec's own DBN (CSV on stdout).
     #[command(
         after_help = "Examples:\n  sortie trace spec/uav_case_study.mission --slices 100 --seed 7 > sampled.csv\n"
@@ -590,6 +627,10 @@ fn main() -> ExitCode {
         Command::Fly { spec, cameras, sources, slices, format, explain, plot, allow_refuted, allow_unknown } => {
             let gate = Gate { refuted: allow_refuted, unknown: allow_unknown, cache };
             fly::fly(&spec, &fly::FlyOptions { cameras, sources, slices, format, explain, plot, gate })
+        }
+        Command::Onboard { bundle, mavlink, command, measures, log, slices, slice_ms, retries, system_id } => {
+            let args = onboard::OnboardArgs { mavlink, command, measures, log, slices, slice_ms, retries, system_id };
+            onboard::run(&bundle, args)
         }
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "sortie", &mut std::io::stdout());

@@ -28,7 +28,7 @@ const LAYERS: &[&[&str]] = &[
     &["fpga"],
     &["pipeline"],
     &["vision"],
-    &["flight"],
+    &["flight", "onboard"],
 ];
 
 /// Functions allowed over `MAX_LINES`, each clearer whole (a table, or a match over a

@@ -5,6 +5,7 @@
 //! into place whole (`files`).
 
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, Once};
 
 #[derive(Default)]
@@ -15,6 +16,9 @@ struct Pending {
 
 static PENDING: Mutex<Pending> = Mutex::new(Pending { paths: Vec::new(), children: Vec::new() });
 static INSTALL: Once = Once::new();
+/// Set by `stop_on_signal`: a signal asks the run to stop (`STOP`) rather than ending it.
+static GRACEFUL: AtomicBool = AtomicBool::new(false);
+static STOP: AtomicBool = AtomicBool::new(false);
 
 /// Starts the thread that waits for the signals (once per process).
 fn install() {
@@ -22,7 +26,12 @@ fn install() {
         use signal_hook::consts::{SIGHUP, SIGINT, SIGTERM};
         let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM, SIGHUP]) else { return };
         std::thread::spawn(move || {
-            if let Some(sig) = signals.forever().next() {
+            let mut signals = signals.forever();
+            // A graceful run finishes its slice on the first signal; a second one ends it.
+            if GRACEFUL.load(Ordering::SeqCst) && signals.next().is_some() {
+                STOP.store(true, Ordering::SeqCst);
+            }
+            if let Some(sig) = signals.next() {
                 let pending = PENDING.lock().unwrap_or_else(|e| e.into_inner());
                 for &pid in &pending.children {
                     // Safety: kill(2) with a pid we spawned; failure (already gone) is fine.
@@ -42,6 +51,15 @@ fn install() {
             }
         });
     });
+}
+
+/// From now on the first SIGINT/SIGTERM/SIGHUP only sets the returned flag, for a loop
+/// that finishes what it is doing (`onboard`'s slice and log) and stops; a second ends
+/// the run as before.
+pub fn stop_on_signal() -> &'static AtomicBool {
+    GRACEFUL.store(true, Ordering::SeqCst);
+    install();
+    &STOP
 }
 
 /// Removes `path` (a file or a folder) if the run is interrupted before `forget(path)`.

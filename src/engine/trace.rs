@@ -2,6 +2,9 @@
 //! cell holds a state name; an empty cell means unobserved. Rows are read one at a time,
 //! so a trace of any length runs in constant memory.
 //!
+//! A column whose header starts with `@` is a note (the flight log's decision, commands and
+//! timing): its cells are free text without commas, and skipped.
+//!
 //! Strict by design, since a skipped or misread cell would silently change the flight's
 //! decisions: the first column is `t` and counts slices from 0 without gaps, every row has
 //! one cell per header column, names are exact (no quoting: variable and state names are
@@ -41,6 +44,9 @@ pub enum Column {
     Dbn(usize),
     /// Index into the MCDM's variables.
     Mcdm(usize),
+    /// A note (a header starting with `@`, as `onboard`'s flight log writes them): read
+    /// past, never evidence.
+    Note,
 }
 
 /// A trace being read, row by row.
@@ -111,6 +117,10 @@ impl<'s> TraceReader<'s> {
         }
         let mut columns = Vec::new();
         for &(name, s, e) in &cols[1..] {
+            if name.starts_with('@') {
+                columns.push(Column::Note);
+                continue;
+            }
             let external = mcdm.and_then(|m| m.var_index(name).filter(|&v| m.vars[v].kind == VarKind::External));
             let column = match (net.var_index(name), external) {
                 (Some(v), _) => {
@@ -229,7 +239,7 @@ impl<'s> TraceReader<'s> {
             let (var, slot) = match (col, mcdm) {
                 (Column::Dbn(v), _) => (&net.vars[v], ev.get_mut(v)),
                 (Column::Mcdm(v), Some(m)) => (&m.vars[v], mcdm_ev.get_mut(v)),
-                (Column::Mcdm(_), None) => continue,
+                (Column::Mcdm(_), None) | (Column::Note, _) => continue,
             };
             let Some(k) = var.states.iter().position(|x| x == cell) else {
                 return Err(err(s, e, format!("`{cell}` is not a state of `{}`", var.name), "unknown state")

@@ -286,6 +286,7 @@ impl Cx {
             scenarios: scenario_items,
             nets,
             mcdms,
+            telemetry,
         } = self.items(ast);
         let mission = match mission {
             Some(b) => self.mission(b),
@@ -331,6 +332,8 @@ impl Cx {
         }
         self.unread_fields(&task_items, core, mcdm.as_ref());
         let (mut dbn, mut mcdm) = (dbn?, mcdm);
+        let telemetry = self.telemetry(&telemetry, &dbn, &tasks);
+        self.check_commands(&scenario_items, &scenarios, !telemetry.is_empty());
         if let Some(tol) = mission.as_ref().and_then(|m: &Mission| m.tolerance.clone()) {
             self.renormalise(NetId::Dbn, &mut dbn, &tol);
             if let Some(m) = &mut mcdm {
@@ -348,6 +351,7 @@ impl Cx {
             scenarios,
             dbn,
             mcdm,
+            telemetry,
         })
     }
 
@@ -387,6 +391,7 @@ impl Cx {
                 Item::Scenario(s) => it.scenarios.push(s),
                 Item::Network(n) => it.nets.push(n),
                 Item::Mcdm(n) => it.mcdms.push(n),
+                Item::Telemetry(t) => it.telemetry.push(t),
             }
         }
         it
@@ -889,6 +894,7 @@ impl Cx {
                 priority: u32::try_from(priority).unwrap_or(u32::MAX),
                 emergency: s.emergency.is_some(),
                 hold,
+                command: s.command.as_ref().and_then(|c| self.command(c)),
             });
         }
         self.check_emergencies(items, &emergencies);
@@ -1144,6 +1150,7 @@ struct Items<'a> {
     scenarios: Vec<&'a ast::Scenario>,
     nets: Vec<&'a ast::NetBlock>,
     mcdms: Vec<&'a ast::NetBlock>,
+    telemetry: Vec<&'a ast::Telemetry>,
 }
 
 fn closest<'a>(name: &str, candidates: &[&'a str]) -> Option<&'a str> {

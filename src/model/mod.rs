@@ -8,12 +8,14 @@ pub mod expand;
 mod lower;
 mod lower_fabric;
 pub mod lower_net;
+mod lower_telemetry;
 pub use lower::FIELDS;
 pub use lower_net::{MAX_CPT_ENTRIES, patterns};
 pub mod num;
 pub mod placement;
 pub mod raise;
 pub mod regions;
+pub mod telemetry;
 
 pub use lower::{Lowered, LoweredNetworks, Networks, is_network_file, lower, lower_networks};
 pub use num::Q;
@@ -45,6 +47,8 @@ pub struct Model {
     pub dbn: Network,
     /// The placement network, if the spec has one.
     pub mcdm: Option<Network>,
+    /// What the autopilot's telemetry sets onboard (`telemetry { .. }`).
+    pub telemetry: telemetry::Telemetry,
 }
 
 /// Where the decision core's reservation comes from.
@@ -439,6 +443,8 @@ pub struct Scenario {
     pub emergency: bool,
     /// Its own `hysteresis` and `dwell`, over the network's.
     pub hold: Hold,
+    /// What it asks the autopilot when entered (`command ..`); `None` when not written.
+    pub command: Option<telemetry::Command>,
 }
 
 /// What a scenario needs to replace the held one (`hysteresis P`, `dwell N`): declared in
@@ -546,6 +552,15 @@ pub struct Var {
     pub derived: Option<Derived>,
     /// Its title and attributes: what other tools know it by.
     pub meta: VarMeta,
+}
+
+impl Var {
+    /// A sensor's state for its task's `measure`: its last state when the measure is above
+    /// its `above` threshold, its first otherwise; `None` without a threshold.
+    pub fn state_for(&self, measure: f64) -> Option<u16> {
+        let above = num::to_f64(self.above.as_ref()?);
+        Some(if measure > above { self.states.len().saturating_sub(1) as u16 } else { 0 })
+    }
 }
 
 /// What a variable is called outside the spec: a display title and other tools'

@@ -91,7 +91,56 @@ pub fn raise(model: &Model) -> Ast {
     if let Some(mcdm) = &model.mcdm {
         items.push(Item::Mcdm(network(model, mcdm)));
     }
+    if let Some(t) = telemetry(model) {
+        items.push(Item::Telemetry(t));
+    }
     Ast { items }
+}
+
+/// The `telemetry` block: its rules and the measures whose names are not the default.
+fn telemetry(model: &Model) -> Option<crate::spec::ast::Telemetry> {
+    use super::telemetry::{Condition as C, bit_names};
+    let t = &model.telemetry;
+    let mut rules: Vec<TelemetryRule> = Vec::new();
+    for r in &t.rules {
+        let var = &model.dbn.vars[r.var];
+        let condition = match &r.condition {
+            C::HeartbeatMissing(n) => {
+                Condition::HeartbeatMissing { slices: num(&count((*n).into())), span: Span::default() }
+            }
+            C::Unhealthy(mask) => Condition::Unhealthy {
+                message: id("sys_status"),
+                bits: bit_names(*mask).into_iter().map(id).collect(),
+                span: Span::default(),
+            },
+            C::Compare { field, above, value } => {
+                let name = field.name();
+                let (m, f) = name.split_once('.').unwrap_or((&name, ""));
+                Condition::Compare {
+                    message: id(m),
+                    field: id(f),
+                    above: *above,
+                    value: num(value),
+                    span: Span::default(),
+                }
+            }
+        };
+        rules.push(TelemetryRule::State {
+            var: id(&var.name),
+            state: id(&var.states[r.state as usize]),
+            condition,
+            otherwise: r.explicit_else.then(|| id(&var.states[r.otherwise as usize])),
+            span: Span::default(),
+        });
+    }
+    for (task, name) in &t.measures {
+        rules.push(TelemetryRule::Measure {
+            task: id(&model.tasks[*task].name),
+            name: text(name),
+            span: Span::default(),
+        });
+    }
+    (!rules.is_empty()).then_some(crate::spec::ast::Telemetry { rules, span: Span::default() })
 }
 
 /// The `platform` block and the `region` items.
@@ -152,6 +201,16 @@ fn scenario(model: &Model, s: &super::Scenario) -> crate::spec::ast::Scenario {
             .collect(),
         hysteresis: s.hold.margin.as_ref().map(num),
         dwell: s.hold.dwell.map(|d| num(&count(d.into()))),
+        command: s.command.map(|c| {
+            let spelt = c.spelling();
+            let mut words = spelt.split(' ');
+            let action = id(words.next().unwrap_or("none"));
+            let mode = words.next().map(|m| match m.parse::<u32>() {
+                Ok(_) => ModeArg::Number(Number { text: m.to_string(), span: Span::default() }),
+                Err(_) => ModeArg::Name(id(m)),
+            });
+            CommandClause { action, mode, span: Span::default() }
+        }),
         span: Span::default(),
     }
 }

@@ -61,6 +61,8 @@ pub enum Item {
     Network(NetBlock),
     /// `mcdm { decls }`
     Mcdm(NetBlock),
+    /// `telemetry { rules }`: what the autopilot's MAVLink messages say to the DBN onboard.
+    Telemetry(Telemetry),
 }
 
 impl Item {
@@ -74,6 +76,7 @@ impl Item {
             Item::Task(t) => t.span,
             Item::Scenario(s) => s.span,
             Item::Network(n) | Item::Mcdm(n) => n.span,
+            Item::Telemetry(t) => t.span,
         }
     }
 }
@@ -184,8 +187,102 @@ pub struct Scenario {
     pub hysteresis: Option<Number>,
     /// `dwell N`: this scenario replaces the held one only after N slices in a row.
     pub dwell: Option<Number>,
+    /// `command land`: what `sortie onboard` asks the autopilot when the scenario is entered.
+    pub command: Option<CommandClause>,
     /// Where.
     pub span: Span,
+}
+
+/// `command ACTION [MODE]` in a scenario: `land`, `return_to_launch`, `loiter`, `hold`,
+/// `mode NAME|NUMBER` or `none`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CommandClause {
+    /// The action word.
+    pub action: Ident,
+    /// `mode`'s argument: an ArduPilot mode name or a custom mode number.
+    pub mode: Option<ModeArg>,
+    /// Where.
+    pub span: Span,
+}
+
+/// The argument of `command mode`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ModeArg {
+    /// A mode name (`guided`, `brake`).
+    Name(Ident),
+    /// The autopilot's custom mode number.
+    Number(Number),
+}
+
+/// `telemetry { rule* }`
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Telemetry {
+    /// The rules in order.
+    pub rules: Vec<TelemetryRule>,
+    /// Where.
+    pub span: Span,
+}
+
+/// One line of a `telemetry` block.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum TelemetryRule {
+    /// `VAR STATE when CONDITION [else STATE]`: an observed variable read from telemetry.
+    State {
+        /// The sensor or source.
+        var: Ident,
+        /// The state it reads while the condition holds.
+        state: Ident,
+        /// The condition.
+        condition: Condition,
+        /// The state it reads otherwise (a two-state variable's other state when absent).
+        otherwise: Option<Ident>,
+        /// Where.
+        span: Span,
+    },
+    /// `measure TASK named "NAME"`: the `NAMED_VALUE_FLOAT` that carries a task's measure.
+    Measure {
+        /// The task (one without a vision kind).
+        task: Ident,
+        /// The MAVLink name (at most 10 bytes).
+        name: Str,
+        /// Where.
+        span: Span,
+    },
+}
+
+/// What a telemetry rule tests.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Condition {
+    /// `sys_status unhealthy [{BIT, ...}]`: a present, enabled sensor (of those listed, or
+    /// any) reports unhealthy.
+    Unhealthy {
+        /// The message (`sys_status`).
+        message: Ident,
+        /// The sensor bits, empty for any.
+        bits: Vec<Ident>,
+        /// Where.
+        span: Span,
+    },
+    /// `MESSAGE.FIELD below|above VALUE`.
+    Compare {
+        /// The message.
+        message: Ident,
+        /// The field.
+        field: Ident,
+        /// `above` (else `below`).
+        above: bool,
+        /// The threshold.
+        value: Number,
+        /// Where.
+        span: Span,
+    },
+    /// `heartbeat missing N`: no autopilot HEARTBEAT for N slices.
+    HeartbeatMissing {
+        /// The slices.
+        slices: Number,
+        /// Where.
+        span: Span,
+    },
 }
 
 /// `task=site` in a scenario's `pin` clause.

@@ -15,11 +15,11 @@ pub const MAX_FILE: usize = 4 << 20;
 
 /// Keywords that start a top-level item; recovery resynchronises on them.
 pub const ITEM_KEYWORDS: &[&str] =
-    &["mission", "platform", "decision_core", "signal", "camera", "task", "scenario", "network", "mcdm"];
+    &["mission", "platform", "decision_core", "signal", "camera", "task", "scenario", "network", "mcdm", "telemetry"];
 
 /// The clauses a `scenario` block accepts (`spec/LANGUAGE.md` documents each; `tests/docs.rs`
 /// checks the table lists them).
-pub const SCENARIO_CLAUSES: &[&str] = &["run", "priority", "emergency", "pin", "hysteresis", "dwell"];
+pub const SCENARIO_CLAUSES: &[&str] = &["run", "priority", "emergency", "pin", "hysteresis", "dwell", "command"];
 
 /// The clauses a variable declaration accepts after its states, in this order.
 pub const VARIABLE_CLAUSES: &[&str] = &["reads", "above", "weight", "utility", "from"];
@@ -182,6 +182,9 @@ fn item<'a>(i: In<'a>, errors: &mut Vec<PErr>) -> PResult<'a, Item> {
         let (i, block) = cut(net_block(i, start, errors))?;
         return Ok((i, if is_net { Item::Network(block) } else { Item::Mcdm(block) }));
     }
+    if peek_kw(i, "telemetry") {
+        return telemetry(i);
+    }
     Err(nom::Err::Error(PErr { offset: start, expected: ITEM_EXPECTED.to_vec(), message: None }))
 }
 
@@ -196,6 +199,7 @@ const ITEM_EXPECTED: &[&str] = &[
     "`scenario`",
     "`network`",
     "`mcdm`",
+    "`telemetry`",
 ];
 
 /// End offset of everything consumed so far (trailing trivia excluded).
@@ -320,6 +324,7 @@ fn scenario(i: In<'_>) -> PResult<'_, Item> {
         pins: Vec::new(),
         hysteresis: None,
         dwell: None,
+        command: None,
         span: Span::default(),
     };
     loop {
@@ -370,13 +375,109 @@ fn scenario(i: In<'_>) -> PResult<'_, Item> {
                 }
             }
             i = rest;
+        } else if clause == Some("command") {
+            let (rest, c) = command(i)?;
+            sc.command = Some(c);
+            i = rest;
         } else {
             return Err(expect_err(
                 i,
-                &["`run`", "`priority`", "`emergency`", "`pin`", "`hysteresis`", "`dwell`", "`}`"],
+                &["`run`", "`priority`", "`emergency`", "`pin`", "`hysteresis`", "`dwell`", "`command`", "`}`"],
             ));
         }
     }
+}
+
+/// `command ACTION [NAME|NUMBER]`; lowering says which actions it knows.
+fn command(i: In<'_>) -> PResult<'_, CommandClause> {
+    let (i, key) = ident(i)?;
+    let (i, action) = cut(ident(i)
+        .map_err(|_| expect_err(i, &["a command (`land`, `return_to_launch`, `loiter`, `hold`, `mode`, `none`)"])))?;
+    let (i, mode) = if action.name != "mode" {
+        (i, None)
+    } else if let Ok((r, n)) = number(i) {
+        (r, Some(ModeArg::Number(n)))
+    } else {
+        let (r, n) = ident(i).map_err(|_| expect_err(i, &["a mode name", "a custom mode number"]))?;
+        (r, Some(ModeArg::Name(n)))
+    };
+    let span = Span::new(key.span.start as usize, end_of(i));
+    Ok((i, CommandClause { action, mode, span }))
+}
+
+/// `telemetry { rule* }`, a rule being `VAR STATE when CONDITION [else STATE]` or
+/// `measure TASK named "NAME"`.
+fn telemetry(i: In<'_>) -> PResult<'_, Item> {
+    let start = skip(i).location_offset();
+    let (i, _) = ident(i)?;
+    let (mut i, _) = cut(sym('{', "`{`")(i))?;
+    let mut rules = Vec::new();
+    loop {
+        if peek_sym(i, '}') {
+            let (rest, _) = sym('}', "`}`")(i)?;
+            return Ok((rest, Item::Telemetry(Telemetry { rules, span: Span::new(start, end_of(rest)) })));
+        }
+        let (rest, first) = ident(i).map_err(|_| expect_err(i, &["a sensor or source", "`measure`", "`}`"]))?;
+        if first.name == "measure" {
+            let (rest, task) = cut(ident(rest))?;
+            let (rest, _) = cut(kw("named", "`named`")(rest))?;
+            let (rest, name) = cut(string(rest))?;
+            let span = Span::new(first.span.start as usize, end_of(rest));
+            rules.push(TelemetryRule::Measure { task, name, span });
+            i = rest;
+            continue;
+        }
+        let (rest, state) = cut(ident(rest).map_err(|_| expect_err(rest, &["a state"])))?;
+        let (rest, _) = cut(kw("when", "`when`")(rest))?;
+        let (rest, condition) = cut(condition(rest))?;
+        let (rest, otherwise) = match kw("else", "`else`")(rest) {
+            Ok((r, _)) => {
+                let (r, s) = cut(ident(r).map_err(|_| expect_err(r, &["a state"])))?;
+                (r, Some(s))
+            }
+            Err(_) => (rest, None),
+        };
+        let span = Span::new(first.span.start as usize, end_of(rest));
+        rules.push(TelemetryRule::State { var: first, state, condition, otherwise, span });
+        i = rest;
+    }
+}
+
+/// `heartbeat missing N`, `MESSAGE unhealthy [{BIT, ...}]` or `MESSAGE.FIELD below|above X`.
+fn condition(i: In<'_>) -> PResult<'_, Condition> {
+    let (i, message) = ident(i).map_err(|_| expect_err(i, &["`heartbeat`", "a MAVLink message"]))?;
+    let from = message.span.start as usize;
+    if message.name == "heartbeat" && peek_kw(i, "missing") {
+        let (i, _) = ident(i)?;
+        let (i, slices) = cut(number(i))?;
+        return Ok((i, Condition::HeartbeatMissing { slices, span: Span::new(from, end_of(i)) }));
+    }
+    if peek_kw(i, "unhealthy") {
+        let (mut i, _) = ident(i)?;
+        let mut bits = Vec::new();
+        if peek_sym(i, '{') {
+            let (mut r, _) = sym('{', "`{`")(i)?;
+            loop {
+                let (rr, bit) = cut(ident(r).map_err(|_| expect_err(r, &["a sensor bit"])))?;
+                bits.push(bit);
+                match sym(',', "`,`")(rr) {
+                    Ok((rr, _)) => r = rr,
+                    Err(_) => {
+                        let (rr, _) = cut(sym('}', "`,` or `}`")(rr))?;
+                        i = rr;
+                        break;
+                    }
+                }
+            }
+        }
+        return Ok((i, Condition::Unhealthy { message, bits, span: Span::new(from, end_of(i)) }));
+    }
+    let (i, _) = sym('.', "`.`")(i).map_err(|_| expect_err(i, &["`.FIELD`", "`unhealthy`", "`missing`"]))?;
+    let (i, field) = cut(ident(i))?;
+    let above = peek_kw(i, "above");
+    let (i, _) = if above { kw("above", "`above`")(i) } else { cut(kw("below", "`below` or `above`")(i)) }?;
+    let (i, value) = cut(number(i))?;
+    Ok((i, Condition::Compare { message, field, above, value, span: Span::new(from, end_of(i)) }))
 }
 
 /// `task` or `task(camera)`

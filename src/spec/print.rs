@@ -160,10 +160,31 @@ impl Printer<'_> {
                         self.line(n.span, &format!("{k} {}", n.text));
                     }
                 }
+                if let Some(c) = &s.command {
+                    self.line(c.span, &command_text(c));
+                }
                 self.close(s.span);
             }
             Item::Network(n) => self.net("network", n),
             Item::Mcdm(n) => self.net("mcdm", n),
+            Item::Telemetry(t) => {
+                self.open(t.span, "telemetry");
+                for r in &t.rules {
+                    match r {
+                        TelemetryRule::Measure { task, name, span } => {
+                            self.line(*span, &format!("measure {} named {}", task.name, quoted(&name.value)))
+                        }
+                        TelemetryRule::State { var, state, condition, otherwise, span } => {
+                            let mut text = format!("{} {} when {}", var.name, state.name, condition_text(condition));
+                            if let Some(o) = otherwise {
+                                text.push_str(&format!(" else {}", o.name));
+                            }
+                            self.line(*span, &text);
+                        }
+                    }
+                }
+                self.close(t.span);
+            }
         }
     }
 
@@ -268,6 +289,28 @@ impl Printer<'_> {
                 }
                 self.close(c.span);
             }
+        }
+    }
+}
+
+fn command_text(c: &CommandClause) -> String {
+    match &c.mode {
+        None => format!("command {}", c.action.name),
+        Some(ModeArg::Name(n)) => format!("command {} {}", c.action.name, n.name),
+        Some(ModeArg::Number(n)) => format!("command {} {}", c.action.name, n.text),
+    }
+}
+
+fn condition_text(c: &Condition) -> String {
+    match c {
+        Condition::HeartbeatMissing { slices, .. } => format!("heartbeat missing {}", slices.text),
+        Condition::Unhealthy { message, bits, .. } if bits.is_empty() => format!("{} unhealthy", message.name),
+        Condition::Unhealthy { message, bits, .. } => {
+            let names: Vec<&str> = bits.iter().map(|b| b.name.as_str()).collect();
+            format!("{} unhealthy {{{}}}", message.name, names.join(", "))
+        }
+        Condition::Compare { message, field, above, value, .. } => {
+            format!("{}.{} {} {}", message.name, field.name, if *above { "above" } else { "below" }, value.text)
         }
     }
 }

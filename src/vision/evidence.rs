@@ -7,7 +7,6 @@
 use super::dnf::Track;
 use super::labeling::Labels;
 use super::motion::Detection;
-use crate::model::num::to_f64;
 use crate::model::{CameraId, Model, Reads, VarKind};
 
 /// A task's result, reduced to what its sensors read.
@@ -81,11 +80,8 @@ pub fn evidence_of(
 ) -> impl Iterator<Item = (usize, u16)> + '_ {
     model.dbn.vars.iter().enumerate().filter_map(move |(v, var)| {
         let Some(Reads::Task(rt, rcam)) = var.reads else { return None };
-        let above = var.above.as_ref()?;
         let same_camera = rcam.is_none() || camera.is_none() || rcam == camera;
-        (var.kind == VarKind::Sensor && rt == task && same_camera).then(|| {
-            let state = if measure.value() > to_f64(above) { var.states.len() - 1 } else { 0 };
-            (v, state as u16)
-        })
+        let state = var.state_for(measure.value())?;
+        (var.kind == VarKind::Sensor && rt == task && same_camera).then_some((v, state))
     })
 }

@@ -119,6 +119,7 @@ pub fn random_model(seed: u64) -> Model {
             priority: 2 + k as u32,
             emergency: false,
             hold: Default::default(),
+            command: None,
         })
         .collect();
     scenarios.push(Scenario {
@@ -128,6 +129,7 @@ pub fn random_model(seed: u64) -> Model {
         priority: 1,
         emergency: true,
         hold: Default::default(),
+        command: None,
     });
     let signals = vec![Signal { name: "hm".into(), title: None }];
     // DBN: hidden/observed variables, then the decision.
@@ -220,6 +222,7 @@ pub fn random_model(seed: u64) -> Model {
     // Hysteresis, dwell and immediate rules, drawn last so that the rest of a seed's model
     // is what it was before they existed.
     random_holds(&mut g, &mut dbn, &mut scenarios);
+    let telemetry = random_onboard(&mut g, &dbn, &tasks, &mut scenarios);
     Model {
         mission: Mission {
             name: "random".into(),
@@ -245,7 +248,62 @@ pub fn random_model(seed: u64) -> Model {
         scenarios,
         dbn,
         mcdm: None,
+        telemetry,
     }
+}
+
+/// Telemetry rules on the observed variables that no frames give, `measure` names for some
+/// tasks of one's own and commands on some scenarios, drawn after everything else.
+fn random_onboard(
+    g: &mut Gen,
+    dbn: &model::Network,
+    tasks: &[model::Task],
+    scenarios: &mut [model::Scenario],
+) -> sortie::model::telemetry::Telemetry {
+    use sortie::model::telemetry::{Command, Condition, FIELDS, Rule, SENSOR_BITS, Telemetry};
+    let mut t = Telemetry::default();
+    for (v, x) in dbn.vars.iter().enumerate() {
+        let framed = matches!(x.reads, Some(model::Reads::Task(k, _)) if tasks[k].kind.is_some());
+        if !matches!(x.kind, model::VarKind::Sensor | model::VarKind::Source) || framed || !g.chance(40) {
+            continue;
+        }
+        let condition = match g.below(3) {
+            0 => Condition::HeartbeatMissing(1 + g.below(10) as u32),
+            1 => Condition::Unhealthy(
+                (0..2).map(|_| SENSOR_BITS[g.below(SENSOR_BITS.len() as u64) as usize].1).fold(0, |a, b| a | b),
+            ),
+            _ => Condition::Compare {
+                field: FIELDS[g.below(FIELDS.len() as u64) as usize].0,
+                above: g.chance(50),
+                value: Q::new(g.below(2000).into(), 10.into()),
+            },
+        };
+        let n = x.states.len() as u64;
+        let state = g.below(n) as u16;
+        let explicit_else = n > 2 || g.chance(50);
+        let otherwise = if n == 2 { 1 - state } else { ((state as u64 + 1 + g.below(n - 1)) % n) as u16 };
+        t.rules.push(Rule { var: v, state, otherwise, explicit_else, condition });
+    }
+    for (k, task) in tasks.iter().enumerate() {
+        if task.kind.is_none() && g.chance(30) {
+            t.measures.push((k, format!("m{k}")));
+        }
+    }
+    let commands = [
+        Command::Land,
+        Command::ReturnToLaunch,
+        Command::Loiter,
+        Command::Hold,
+        Command::Mode(4),
+        Command::Mode(99),
+        Command::Nothing,
+    ];
+    for sc in scenarios.iter_mut() {
+        if g.chance(30) {
+            sc.command = Some(commands[g.below(commands.len() as u64) as usize]);
+        }
+    }
+    t
 }
 
 /// Hysteresis and dwell for the network and some scenarios (never the emergency one), and
