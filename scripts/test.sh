@@ -52,6 +52,8 @@ cargo build --lib --no-default-features --features capi
 # The onboard library: the engine and bundle with std but no z3, CLI, plotting, vision or XML
 # crates (tests/architecture.rs checks its dependency tree; this checks that it compiles).
 cargo build --lib --no-default-features --features std
+# ... and the onboard program's library: MAVLink, no vision (tests/architecture.rs checks its tree).
+cargo build --lib --no-default-features --features onboard
 # Every Kani driver in proofs/ type-checks with `--cfg kani` against a stub of Kani's API
 # (only the proofs crate gets the cfg; dependencies have Kani code of their own).
 cargo rustc --quiet -p proofs --lib --profile=check --features kani-stub --target-dir target/kani -- --cfg kani -D warnings

@@ -324,6 +324,10 @@ enum Command {
         /// Send the scenarios' commands (COMMAND_LONG); without it they are announced and logged.
         #[arg(long)]
         command: bool,
+        /// A camera, as for `fly`: `NAME=DIR`, `NAME=VIDEO` or `NAME=URL`; the scenarios' vision
+        /// tasks run on its frames each slice.
+        #[arg(long = "camera", value_name = "NAME=SRC")]
+        cameras: Vec<String>,
         /// A detector's measure: `TASK=udp:PORT` (a number per line), for a task without a vision kind.
         #[arg(long = "measure", value_name = "TASK=SRC")]
         measures: Vec<String>,
@@ -628,8 +632,9 @@ fn main() -> ExitCode {
             let gate = Gate { refuted: allow_refuted, unknown: allow_unknown, cache };
             fly::fly(&spec, &fly::FlyOptions { cameras, sources, slices, format, explain, plot, gate })
         }
-        Command::Onboard { bundle, mavlink, command, measures, log, slices, slice_ms, retries, system_id } => {
-            let args = onboard::OnboardArgs { mavlink, command, measures, log, slices, slice_ms, retries, system_id };
+        Command::Onboard { bundle, mavlink, command, cameras, measures, log, slices, slice_ms, retries, system_id } => {
+            let args =
+                onboard::OnboardArgs { mavlink, command, cameras, measures, log, slices, slice_ms, retries, system_id };
             onboard::run(&bundle, args)
         }
         Command::Completions { shell } => {

@@ -28,7 +28,8 @@ const LAYERS: &[&[&str]] = &[
     &["fpga"],
     &["pipeline"],
     &["vision"],
-    &["flight", "onboard"],
+    &["flight"],
+    &["onboard"],
 ];
 
 /// Functions allowed over `MAX_LINES`, each clearer whole (a table, or a match over a
@@ -393,33 +394,27 @@ fn the_cycle_search_finds_a_circle() {
     assert_eq!(p.0, vec![vec!["crate", "model", "Model"], vec!["super", "evidence", "describe"]]);
 }
 
-/// The `std` library alone (what an onboard computer links) pulls in none of the heavy
-/// crates: no z3, no CLI, plotting or progress crates, no image or XML readers.
+/// The `std` library alone (what an onboard computer links), and with `onboard` (the
+/// MAVLink program's), pulls in none of the heavy crates: no z3, no CLI, plotting or
+/// progress crates, no image or XML readers.
 #[test]
 fn the_lean_build_has_no_heavy_crates() {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    let out = std::process::Command::new(cargo)
-        .args([
-            "tree",
-            "-e",
-            "normal",
-            "--no-default-features",
-            "--features",
-            "std",
-            "--prefix",
-            "none",
-            "-p",
-            "sortie",
-        ])
-        .current_dir(root())
-        .output()
-        .expect("cargo tree runs");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let tree = String::from_utf8_lossy(&out.stdout);
-    let names: BTreeSet<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
-    assert!(names.contains("nom") && names.contains("serde"), "the tree lists the std crates:\n{tree}");
-    for heavy in ["z3", "z3-sys", "clap", "plotters", "indicatif", "image", "nalgebra", "roxmltree", "anyhow"] {
-        assert!(!names.contains(heavy), "the lean build pulls {heavy}:\n{tree}");
+    for features in ["std", "onboard"] {
+        let out = std::process::Command::new(&cargo)
+            .args(["tree", "-e", "normal", "--no-default-features", "--features", features])
+            .args(["--prefix", "none", "-p", "sortie"])
+            .current_dir(root())
+            .output()
+            .expect("cargo tree runs");
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let tree = String::from_utf8_lossy(&out.stdout);
+        let names: BTreeSet<&str> = tree.lines().filter_map(|l| l.split_whitespace().next()).collect();
+        assert!(names.contains("nom") && names.contains("serde"), "the tree lists the std crates:\n{tree}");
+        assert_eq!(names.contains("mavlink"), features == "onboard", "{features}:\n{tree}");
+        for heavy in ["z3", "z3-sys", "clap", "plotters", "indicatif", "image", "nalgebra", "roxmltree", "anyhow"] {
+            assert!(!names.contains(heavy), "the {features} build pulls {heavy}:\n{tree}");
+        }
     }
 }
 

@@ -114,7 +114,9 @@ fn the_landing_goes_out_within_a_slice_of_the_failing_gyro_and_stops_on_its_ack(
     assert_eq!(sent.len(), 1, "one COMMAND_LONG, no resend after the ACK: {heard}");
     assert_eq!((sent[0].1, sent[0].2), (21, 0), "MAV_CMD_NAV_LAND, first transmission");
     let fail = heard["fail_sent_at"].as_f64().unwrap();
-    assert!(sent[0].0 - fail < 0.2, "the landing {:.3} s after the failing SYS_STATUS", sent[0].0 - fail);
+    let latency = sent[0].0 - fail;
+    eprintln!("command latency: COMMAND_LONG heard {:.1} ms after the failing SYS_STATUS went out", latency * 1e3);
+    assert!(latency < 0.2, "the landing {latency:.3} s after the failing SYS_STATUS");
     let rows = rows(&log);
     let first_alarm = rows.iter().position(|r| r["hm_alarm"] == "on").expect("the alarm is logged");
     assert!(rows[first_alarm]["@command"].contains("land sent (attempt 1)"), "{:?}", rows[first_alarm]);
@@ -201,4 +203,32 @@ fn an_autopilot_that_stops_heartbeating_is_a_lost_link_after_three_slices() {
     assert!((21..=24).contains(&lost), "lost at slice {lost}");
     assert_eq!(rows[lost]["@scenario"], "Su");
     assert!(rows[lost]["@command"].contains("land not sent"), "{:?}", rows[lost]);
+}
+
+/// Deadlines count from the start, so a late slice does not push the next ones: over 3,600
+/// slices of 1 ms (a fast clock), the last slices begin within 1 ms of their schedule.
+#[test]
+fn the_slice_clock_does_not_drift_over_3600_slices() {
+    let (bin, log) = (bundle(SPEC, "clock"), scratch("clock.csv"));
+    let url = format!("udpin:127.0.0.1:{}", free_port());
+    let o = common::sortie(&[
+        "onboard",
+        bin.to_str().unwrap(),
+        "--mavlink",
+        &url,
+        "--slice-ms",
+        "1",
+        "--slices",
+        "3600",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = rows(&log);
+    assert_eq!(rows.len(), 3600);
+    let mut late: Vec<u64> = rows[3500..].iter().map(|r| r["@late_us"].parse().unwrap()).collect();
+    late.sort_unstable();
+    let (median, worst) = (late[late.len() / 2], late[late.len() - 1]);
+    eprintln!("clock: the last 100 of 3,600 slices began {median} us late (median), {worst} us at worst");
+    assert!(median < 1000, "the schedule drifted: the last slices begin {median} us late (median)");
 }

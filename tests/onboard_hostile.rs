@@ -82,7 +82,7 @@ fn a_flood_of_hostile_mavlink_is_counted_and_dropped_and_every_slice_is_on_time(
             }
         }
         k += 1;
-        if k % 2000 == 0 {
+        if k.is_multiple_of(2000) {
             peak = peak.max(rss_kib(pid).unwrap_or(0));
         }
         // Paced to 10^5 datagrams a second at most.

@@ -185,3 +185,34 @@ fn a_camera_source_that_is_nothing_is_a_clear_error() {
     assert_eq!(said.len(), 1, "{err}");
     assert!(said[0].contains("after 0 frame(s): ffmpeg: README.md:"), "{err}");
 }
+
+/// `sortie onboard` with the same videos as cameras (and no autopilot on its MAVLink port,
+/// so only the frames give evidence) decides what `fly` decides on the frame folders, and
+/// its log replays through `run` to the same decisions.
+#[test]
+fn onboard_flies_the_videos_to_the_frame_folders_decisions() {
+    let dir = rendered();
+    let flown: Vec<Value> = fly(&path(dir.join("front")), &path(dir.join("bottom")), &["--slices", "10"])
+        .iter()
+        .map(|s| s["decision"].clone())
+        .collect();
+    let bin = dir.join("case.bin");
+    ok(&common::sortie(&["build", "spec/uav_case_study.mission", "-o", &path(bin.clone())]));
+    let log = dir.join("onboard.csv");
+    let url = format!("udpin:127.0.0.1:{}", free_port());
+    let (front, bottom) =
+        (format!("front={}", path(dir.join("front.mp4"))), format!("bottom={}", path(dir.join("bottom.mp4"))));
+    let args = ["onboard", &path(bin.clone()), "--mavlink", &url, "--camera", &front, "--camera", &bottom];
+    ok(&common::sortie(&[&args[..], &["--slice-ms", "100", "--slices", "10", "--log", &path(log.clone())]].concat()));
+    let text = std::fs::read_to_string(&log).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "@scenario").unwrap();
+    let onboard: Vec<Value> = text.lines().skip(1).map(|l| Value::from(l.split(',').nth(col).unwrap())).collect();
+    assert_eq!(onboard, flown, "onboard on the videos decides as fly on the folders");
+    assert!(flown.iter().any(|d| d != "S0"), "the frames moved the decision: {flown:?}");
+    let replay: Value =
+        serde_json::from_str(&ok(&common::sortie(&["run", &path(bin), "--trace", &path(log), "--format", "json"])))
+            .unwrap();
+    let replayed: Vec<Value> = replay["steps"].as_array().unwrap().iter().map(|s| s["decision"].clone()).collect();
+    assert_eq!(replayed, flown, "the log holds the frames' evidence");
+}

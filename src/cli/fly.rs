@@ -46,7 +46,7 @@ const STALL: std::time::Duration = std::time::Duration::from_secs(5);
 
 /// The cameras' sources, in the model's camera order: a folder of numbered frames, or a
 /// video file or stream URL that ffmpeg decodes at the camera's rate.
-fn cameras(model: &Model, args: &[String]) -> Result<Cameras> {
+pub fn cameras(model: &Model, args: &[String]) -> Result<Cameras> {
     let mut dirs: Vec<Option<Source>> = (0..model.cameras.len()).map(|_| None).collect();
     let names = || model.cameras.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ");
     for arg in args {

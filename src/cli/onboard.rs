@@ -14,6 +14,7 @@ use std::time::Duration;
 pub struct OnboardArgs {
     pub mavlink: String,
     pub command: bool,
+    pub cameras: Vec<String>,
     pub measures: Vec<String>,
     pub log: Option<PathBuf>,
     pub slices: Option<u64>,
@@ -61,6 +62,10 @@ pub fn run(bundle: &Path, args: OnboardArgs) -> Result<ExitCode> {
     };
     let opts = Options { live: args.command, attempts: args.retries + 1, slice, slices: args.slices };
     let mut flight = Flight::new(&model, engine, link, measures, opts);
+    if !args.cameras.is_empty() {
+        let cameras = crate::fly::cameras(&model, &args.cameras)?;
+        flight = flight.with_frames(Box::new(cameras))?;
+    }
     let stop = crate::signals::stop_on_signal();
     let summary = flight.fly(stop, |r| {
         report(r);

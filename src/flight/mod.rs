@@ -196,7 +196,11 @@ pub struct Flight<'m> {
 impl<'m> Flight<'m> {
     /// Builds the engine and decides slice 0's tasks.
     pub fn new(model: &'m Model) -> Result<Flight<'m>, FlyError> {
-        let mut engine = Engine::new(model).map_err(FlyError::Engine)?;
+        Flight::with_engine(model, Engine::new(model).map_err(FlyError::Engine)?)
+    }
+
+    /// As `new`, flying `engine` (built from `model`'s bundle, e.g. the file `onboard` read).
+    pub fn with_engine(model: &'m Model, mut engine: Engine) -> Result<Flight<'m>, FlyError> {
         engine.decision_var().ok_or(FlyError::NoDecision)?;
         let n = model.dbn.vars.len();
         // Slice 0 flies what the engine decides with nothing observed; then it starts over.

@@ -110,10 +110,48 @@ impl std::fmt::Display for FlightError {
 
 impl std::error::Error for FlightError {}
 
+/// What steps the bundle: its engine alone, or `fly`'s loop, which runs the vision tasks on
+/// the cameras' frames first.
+enum Driver<'m> {
+    /// The model's lifetime is the vision loop's; without `vision` nothing holds it.
+    Engine(Box<Engine>, std::marker::PhantomData<&'m Model>),
+    #[cfg(feature = "vision")]
+    Vision(Box<crate::flight::Flight<'m>>, Box<dyn crate::flight::Frames + 'm>),
+}
+
+impl Driver<'_> {
+    /// Steps one slice on `evidence` (the vision loop adds its sensors' states to it).
+    fn advance(&mut self, evidence: &mut [Option<u16>], mcdm: &[Option<u16>]) -> Result<(), FlightError> {
+        let step = |e: crate::compiled::filter::StepError| FlightError::Step(e.to_string());
+        match self {
+            Driver::Engine(engine, _) => engine.advance(evidence, mcdm).map_err(step),
+            #[cfg(feature = "vision")]
+            Driver::Vision(flight, frames) => {
+                let mut clock = crate::flight::WallClock::default();
+                let report = flight
+                    .slice(frames.as_mut(), evidence, mcdm, &mut clock)
+                    .map_err(|e| FlightError::Step(e.to_string()))?;
+                for (v, s) in report.tasks.iter().flat_map(|t| &t.evidence) {
+                    evidence[*v] = Some(*s);
+                }
+                Ok(())
+            }
+        }
+    }
+
+    fn engine(&self) -> &Engine {
+        match self {
+            Driver::Engine(engine, _) => engine,
+            #[cfg(feature = "vision")]
+            Driver::Vision(flight, _) => flight.engine(),
+        }
+    }
+}
+
 /// A flight in progress: the bundle's engine, the link and what is between slices.
 pub struct Flight<'m> {
     model: &'m Model,
-    engine: Engine,
+    driver: Driver<'m>,
     link: Link,
     opts: Options,
     listener: Listener,
@@ -138,7 +176,7 @@ impl<'m> Flight<'m> {
             value_names: model.telemetry.value_names(&model.tasks),
             sensors: listen::measured_sensors(model),
             model,
-            engine,
+            driver: Driver::Engine(Box::new(engine), std::marker::PhantomData),
             link,
             opts,
             listener: Listener::default(),
@@ -149,6 +187,17 @@ impl<'m> Flight<'m> {
             pending_events: Vec::new(),
             started: Instant::now(),
         }
+    }
+
+    /// Runs the scenarios' vision tasks on `frames` (the cameras) each slice, as `fly` does:
+    /// their sensors then come from the frames, the rest from telemetry.
+    #[cfg(feature = "vision")]
+    pub fn with_frames(mut self, frames: Box<dyn crate::flight::Frames + 'm>) -> Result<Self, FlightError> {
+        let Driver::Engine(engine, _) = self.driver else { return Ok(self) };
+        let flight =
+            crate::flight::Flight::with_engine(self.model, *engine).map_err(|e| FlightError::Step(e.to_string()))?;
+        self.driver = Driver::Vision(Box::new(flight), frames);
+        Ok(self)
     }
 
     /// The link's counters (frames, drops).
@@ -170,7 +219,7 @@ impl<'m> Flight<'m> {
             let deadline = start + Duration::from_nanos((slice_ns * u128::from(t + 1)) as u64);
             self.gather(deadline);
             let began = Instant::now();
-            let mut record = self.slice(t)?;
+            let mut record = self.conclude(t)?;
             record.late_us = began.saturating_duration_since(deadline).as_micros() as u64;
             let next = start + Duration::from_nanos((slice_ns * u128::from(t + 2)) as u64);
             record.overrun = Instant::now() > next;
@@ -207,7 +256,9 @@ impl<'m> Flight<'m> {
         }
     }
 
-    fn take(&mut self, r: link::Received) {
+    /// Takes one received message into the slice in progress (the reader's queue does this
+    /// in `fly`; a benchmark feeds it directly).
+    pub fn take(&mut self, r: link::Received) {
         if let MavMessage::COMMAND_ACK(a) = &r.msg {
             let mut events = Vec::new();
             self.commander.ack(a.command as u16, a.result as u8, &mut events);

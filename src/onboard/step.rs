@@ -11,15 +11,17 @@ use mavlink::ardupilotmega::{
 use std::time::{Duration, Instant};
 
 impl Flight<'_> {
-    /// Concludes slice `t`: decides, commands, publishes.
-    pub(super) fn slice(&mut self, t: u64) -> Result<SliceRecord, FlightError> {
+    /// Concludes slice `t` with what was taken since the last: evidence, the decision, the
+    /// command it implies, what is published. `fly` calls it at each deadline.
+    pub fn conclude(&mut self, t: u64) -> Result<SliceRecord, FlightError> {
         let began = Instant::now();
-        let (evidence, changed_at) = self.evidence();
+        let (mut evidence, changed_at) = self.evidence();
         let n_mcdm = self.model.mcdm.as_ref().map_or(0, |m| m.vars.len());
-        self.engine.advance(&evidence, &vec![None; n_mcdm]).map_err(|e| FlightError::Step(e.to_string()))?;
-        let step = self.engine.last();
+        self.driver.advance(&mut evidence, &vec![None; n_mcdm])?;
+        let engine = self.driver.engine();
+        let step = engine.last();
         let decision = step.decision();
-        let dvar = self.engine.decision_var();
+        let dvar = engine.decision_var();
         let name = |s: u16| dvar.map(|d| self.model.dbn.vars[d].states[s as usize].clone());
         let scenario = decision.and_then(name);
         let placement = step.placement().map(|a| a.name.clone());
