@@ -157,6 +157,10 @@ fn without_command_the_landing_is_announced_and_nothing_is_sent() {
     let rows = rows(&log);
     assert!(rows.iter().any(|r| r["@command"] == "land not sent (no --command)" && r["@scenario"] == "Su"));
     assert!(out.contains("0 transmission(s)"), "{out}");
+    // `learn` reads the log as flight data: the notes are skipped, the evidence counted.
+    let learned = scratch("dry_learned.mission");
+    let o = common::sortie(&["learn", SPEC, "--data", log.to_str().unwrap(), "-o", learned.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 #[test]
@@ -231,4 +235,20 @@ fn the_slice_clock_does_not_drift_over_3600_slices() {
     let (median, worst) = (late[late.len() / 2], late[late.len() - 1]);
     eprintln!("clock: the last 100 of 3,600 slices began {median} us late (median), {worst} us at worst");
     assert!(median < 1000, "the schedule drifted: the last slices begin {median} us late (median)");
+}
+
+/// SIGTERM ends the flight after the slice in progress: the log's rows are whole, the
+/// summary is printed and the exit is clean.
+#[test]
+fn sigterm_finishes_the_slice_and_the_log() {
+    let (bin, port, log) = (bundle(SPEC, "sigterm"), free_port(), scratch("sigterm.csv"));
+    let child = onboard(&bin, port, &["--log", log.to_str().unwrap()]);
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let killed = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let out = finish(child);
+    let rows = rows(&log);
+    assert!(rows.len() >= 5, "{} rows", rows.len());
+    assert!(rows.iter().all(|r| r.len() == rows[0].len() && r["@scenario"] == "S0"), "{rows:?}");
+    assert!(out.contains(&format!("onboard: {} slices", rows.len())), "{out}");
 }

@@ -43,6 +43,7 @@ pub fn run(bundle: &Path, args: OnboardArgs) -> Result<ExitCode> {
         Some(ms) => bail!("--slice-ms must be 0.1 to 3,600,000, found {ms}"),
         None => Duration::from_secs_f64(sortie::model::num::to_f64(&model.mission.slice_ms) / 1000.0),
     };
+    warn_unfed(&model, &args);
     let link = Link::open(&endpoint, args.system_id, COMPONENT_ID).map_err(|e| anyhow!("--mavlink: {e}"))?;
     let hex: String = hash.iter().map(|b| format!("{b:02x}")).collect();
     eprintln!(
@@ -76,6 +77,24 @@ pub fn run(bundle: &Path, args: OnboardArgs) -> Result<ExitCode> {
     })?;
     print_summary(&summary, &flight.counts());
     Ok(ExitCode::SUCCESS)
+}
+
+/// Says which observed variables nothing onboard can give: they stay unobserved all flight.
+fn warn_unfed(model: &sortie::model::Model, args: &OnboardArgs) {
+    if model.telemetry.rules.is_empty() {
+        eprintln!("warning: the spec has no `telemetry` rules: no sensor or source reads the autopilot's messages");
+    }
+    let names = model.telemetry.value_names(&model.tasks);
+    for (t, v) in sortie::onboard::listen::measured_sensors(model) {
+        let task = &model.tasks[t].name;
+        let by_udp = args.measures.iter().any(|m| m.split_once('=').is_some_and(|(k, _)| k == task));
+        if !by_udp && !names.iter().any(|(u, _)| *u == t) {
+            eprintln!(
+                "warning: `{}` reads {task}, whose measure has no NAMED_VALUE_FLOAT name (give one with `measure {task} named \"...\"`) and no --measure: it stays unobserved",
+                model.dbn.vars[v].name
+            );
+        }
+    }
 }
 
 /// The `--measure TASK=SRC` listeners, each for a task without a vision kind.

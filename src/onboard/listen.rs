@@ -53,6 +53,8 @@ impl Listener {
                     self.heartbeat = true;
                 }
             }
+            // Once the autopilot is known, telemetry from another vehicle is not ours.
+            _ if self.autopilot.is_some_and(|(sys, _)| sys != from.0) => {}
             MavMessage::SYS_STATUS(s) => self.sys_status = Some((s.clone(), at)),
             MavMessage::BATTERY_STATUS(b) => self.battery = Some((b.clone(), at)),
             MavMessage::GPS_RAW_INT(g) => self.gps = Some((g.clone(), at)),
