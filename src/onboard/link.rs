@@ -93,7 +93,7 @@ enum Writer {
     Serial(Arc<mavlink::Connection<MavMessage>>),
 }
 
-/// An open connection: what arrived is queued for `drain`, sends go out at once.
+/// An open connection: what arrived is queued for `recv_until`, sends go out at once.
 pub struct Link {
     writer: Writer,
     queue: Receiver<Received>,
@@ -174,11 +174,6 @@ impl Link {
         };
         let header = Mutex::new(MavHeader { system_id, component_id, sequence: 0 });
         Ok(Link { writer, queue, counts, header })
-    }
-
-    /// Everything that arrived since the last call, oldest first.
-    pub fn drain(&self) -> impl Iterator<Item = Received> + '_ {
-        self.queue.try_iter()
     }
 
     /// Waits until `deadline` for a message; `None` when none came.

@@ -244,15 +244,14 @@ impl<'m> Flight<'m> {
         Ok(summary)
     }
 
-    /// Takes what arrives until `deadline`.
+    /// Takes what arrives until `deadline`, and stops at it even when messages keep
+    /// coming (they are the next slice's).
     fn gather(&mut self, deadline: Instant) {
-        while let Some(r) = self.link.recv_until(deadline) {
-            self.take(r);
-        }
-        // What came in while the last slice was processed, or at the deadline itself.
-        let late: Vec<link::Received> = self.link.drain().collect();
-        for r in late {
-            self.take(r);
+        while Instant::now() < deadline {
+            match self.link.recv_until(deadline) {
+                Some(r) => self.take(r),
+                None => break,
+            }
         }
     }
 
