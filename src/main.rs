@@ -313,7 +313,7 @@ enum Command {
     /// decision is published (NAMED_VALUE_INT, STATUSTEXT) and an entered scenario's
     /// `command` is sent (with --command) until its COMMAND_ACK.
     #[command(
-        after_help = "Examples:\n  sortie build spec/uav_case_study.mission -o mission.bin\n  sortie onboard mission.bin --mavlink udpin:0.0.0.0:14550 --log flight.csv\n  sortie onboard mission.bin --mavlink udpout:127.0.0.1:14550 --command --slices 600\n(replay the log: sortie run mission.bin --trace flight.csv)\n"
+        after_help = "Examples:\n  sortie onboard mission.bin --mavlink udpin:0.0.0.0:14550 --log flight.csv\n  sortie onboard mission.bin --mavlink udpout:127.0.0.1:14550 --command --slices 600\n  sortie onboard mission.bin --mavlink serial:/dev/ttyAMA0:921600 --command --camera front=udp://127.0.0.1:5000\n(the bundle: sortie build spec/uav_case_study.mission -o mission.bin; replay the log: sortie run mission.bin --trace flight.csv)\n"
     )]
     Onboard {
         /// The mission bundle (`sortie build`), the artifact `check` proved.
