@@ -252,3 +252,23 @@ fn sigterm_finishes_the_slice_and_the_log() {
     assert!(rows.iter().all(|r| r.len() == rows[0].len() && r["@scenario"] == "S0"), "{rows:?}");
     assert!(out.contains(&format!("onboard: {} slices", rows.len())), "{out}");
 }
+
+/// What a user can get wrong before the flight starts is a clear error, not a flight.
+#[test]
+fn bad_arguments_are_clear_errors() {
+    let bin = bundle(SPEC, "bad_args");
+    let b = bin.to_str().unwrap();
+    let cases: [(&[&str], &str); 5] = [
+        (&["onboard", SPEC, "--mavlink", "udpin:127.0.0.1:0"], "onboard flies a mission bundle"),
+        (&["onboard", b, "--mavlink", "mavlink://autopilot"], "is not a MAVLink connection"),
+        (&["onboard", b, "--mavlink", "udpin:nowhere"], "expected HOST:PORT"),
+        (&["onboard", b, "--mavlink", "udpin:127.0.0.1:0", "--measure", "motion_detection=udp:9"], "comes from frames"),
+        (&["onboard", b, "--mavlink", "udpin:127.0.0.1:0", "--slice-ms", "0"], "--slice-ms must be"),
+    ];
+    for (args, said) in cases {
+        let o = common::sortie(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(said), "{args:?}: {err}");
+    }
+}
