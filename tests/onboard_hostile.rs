@@ -120,3 +120,72 @@ fn a_flood_of_hostile_mavlink_is_counted_and_dropped_and_every_slice_is_on_time(
     assert!(peak < 64 * 1024, "peak RSS {peak} KiB under the flood");
     assert!(rate > 20_000.0, "the flood reached only {rate:.0} datagrams/s");
 }
+
+/// `tcpout:` connects to the autopilot and frames its byte stream across reads: a landing
+/// on the failing gyro comes back over the same connection.
+#[test]
+fn over_tcp_the_landing_is_commanded_on_the_failing_gyro() {
+    use std::io::{Read, Write};
+    let bin = scratch("tcp.bin");
+    let o = common::sortie(&["build", "spec/uav_case_study.mission", "-o", bin.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("tcpout:{}", listener.local_addr().unwrap());
+    let child = Command::new(env!("CARGO_BIN_EXE_sortie"))
+        .args(["onboard", bin.to_str().unwrap(), "--mavlink", &url, "--slice-ms", "100", "--slices", "20"])
+        .args(["--command", "--log", scratch("tcp.csv").to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (mut stream, _) = listener.accept().unwrap();
+    stream.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
+    let (start, mut heard, mut k) = (Instant::now(), Vec::new(), 0u64);
+    while start.elapsed() < Duration::from_millis(1800) {
+        let [status, beat] = [&round(k)[0], &round(k)[1]];
+        let mut bytes = if start.elapsed() > Duration::from_millis(800) {
+            // The same SYS_STATUS with the gyro's health bit cleared.
+            let h = MavHeader { system_id: 1, component_id: 1, sequence: k as u8 };
+            let gyro = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO;
+            encode(
+                MavlinkVersion::V2,
+                h,
+                &MavMessage::SYS_STATUS(SYS_STATUS_DATA {
+                    onboard_control_sensors_present: gyro,
+                    onboard_control_sensors_enabled: gyro,
+                    // (The crate's default bitmap is the first flag, the gyro's.)
+                    onboard_control_sensors_health: MavSysStatusSensor::empty(),
+                    ..Default::default()
+                }),
+            )
+        } else {
+            status.clone()
+        };
+        bytes.extend(beat);
+        // Split across writes, so frames straddle the reader's reads.
+        let (a, b) = bytes.split_at(bytes.len() / 3);
+        stream.write_all(a).unwrap();
+        stream.flush().unwrap();
+        std::thread::sleep(Duration::from_millis(10));
+        stream.write_all(b).unwrap();
+        let mut buf = [0u8; 4096];
+        if let Ok(n) = stream.read(&mut buf) {
+            heard.extend_from_slice(&buf[..n]);
+        }
+        k += 1;
+        std::thread::sleep(Duration::from_millis(40));
+    }
+    let mut counts = sortie::onboard::frame::Counts::default();
+    let mut lands = 0;
+    sortie::onboard::frame::frames(&heard, &mut counts, |_, m| {
+        if let MavMessage::COMMAND_LONG(c) = m {
+            lands += usize::from(c.command as u16 == 21);
+        }
+    });
+    let o = child.wait_with_output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    let log = std::fs::read_to_string(scratch("tcp.csv")).unwrap();
+    assert!(lands >= 1, "no MAV_CMD_NAV_LAND came back over TCP: {counts:?}\n{out}\n{log}");
+    assert!(out.contains("dropped 0:"), "a byte stream split across reads loses no frame: {out}");
+}

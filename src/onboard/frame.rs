@@ -152,3 +152,25 @@ mod tests {
         assert_eq!((seen, counts.unknown_id), (1, 1));
     }
 }
+
+#[cfg(test)]
+mod truncation {
+    use super::*;
+    use mavlink::ardupilotmega::{MavSysStatusSensor, SYS_STATUS_DATA};
+
+    #[test]
+    fn a_mavlink2_payload_with_trailing_zeros_parses_whole() {
+        let gyro = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO;
+        let msg = MavMessage::SYS_STATUS(SYS_STATUS_DATA {
+            onboard_control_sensors_present: gyro,
+            onboard_control_sensors_enabled: gyro,
+            onboard_control_sensors_health: MavSysStatusSensor::empty(),
+            ..Default::default()
+        });
+        let bytes = encode(MavlinkVersion::V2, MavHeader::default(), &msg);
+        let mut counts = Counts::default();
+        let mut got = None;
+        datagram(&bytes, &mut counts, |_, m| got = Some(m));
+        assert_eq!(got, Some(msg), "{counts:?} {bytes:?}");
+    }
+}
