@@ -216,3 +216,54 @@ fn onboard_flies_the_videos_to_the_frame_folders_decisions() {
     let replayed: Vec<Value> = replay["steps"].as_array().unwrap().iter().map(|s| s["decision"].clone()).collect();
     assert_eq!(replayed, flown, "the log holds the frames' evidence");
 }
+
+/// `onboard` reads a live camera stream on its slice clock; killing the stream leaves the
+/// front camera's sensors unobserved and the flight goes on to its end.
+#[test]
+fn onboard_reads_a_live_stream_and_flies_on_when_it_dies() {
+    let dir = rendered();
+    let bin = dir.join("live.bin");
+    ok(&common::sortie(&["build", "spec/uav_case_study.mission", "-o", &path(bin.clone())]));
+    let (port, log) = (free_port(), dir.join("live.csv"));
+    let url = format!("udp://127.0.0.1:{port}");
+    let mavlink = format!("udpin:127.0.0.1:{}", free_port());
+    let (front, bottom) = (format!("front={url}"), format!("bottom={}", path(dir.join("bottom"))));
+    let onboard = Command::new(env!("CARGO_BIN_EXE_sortie"))
+        .args(["onboard", &path(bin), "--mavlink", &mavlink, "--camera", &front, "--camera", &bottom])
+        .args(["--slices", "10", "--log", &path(log.clone())])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(800));
+    let mut sender = Command::new("ffmpeg")
+        .args(["-loglevel", "error", "-re", "-i"])
+        .arg(dir.join("front.mp4"))
+        .args(["-c:v", "libx264", "-preset", "ultrafast", "-crf", "18", "-g", "10", "-f", "mpegts"])
+        .arg(format!("{url}?pkt_size=1316"))
+        .stdin(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(5));
+    sender.kill().unwrap();
+    let _ = sender.wait();
+    ok(&wait_bounded(onboard, Duration::from_secs(60)));
+    let text = std::fs::read_to_string(&log).unwrap();
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let front_cols: Vec<usize> = ["front_motion", "obstacle_region", "far_object"]
+        .iter()
+        .map(|c| header.iter().position(|h| h == c).unwrap())
+        .collect();
+    let seen: Vec<bool> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            front_cols.iter().any(|&c| !cells[c].is_empty())
+        })
+        .collect();
+    assert_eq!(seen.len(), 10, "the flight flew on to its end");
+    assert!(seen.iter().any(|&s| s), "no slice saw the live stream: {seen:?}");
+    assert!(!seen[9], "after the stream died the front camera gives nothing: {seen:?}");
+}
