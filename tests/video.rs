@@ -100,6 +100,19 @@ fn free_port() -> u16 {
     std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
 }
 
+/// The front camera's video, compressed and streamed to `url` in real time by ffmpeg, as a
+/// camera would send it.
+fn stream(dir: &std::path::Path, url: &str) -> std::process::Child {
+    Command::new("ffmpeg")
+        .args(["-loglevel", "error", "-re", "-i"])
+        .arg(dir.join("front.mp4"))
+        .args(["-c:v", "libx264", "-preset", "ultrafast", "-crf", "18", "-g", "10", "-f", "mpegts"])
+        .arg(format!("{url}?pkt_size=1316"))
+        .stdin(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
 #[test]
 fn a_live_udp_stream_is_read_and_killing_it_leaves_missing_frames() {
     let dir = rendered();
@@ -115,15 +128,7 @@ fn a_live_udp_stream_is_read_and_killing_it_leaves_missing_frames() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(800));
-    // A compressed copy streamed in real time, as a camera would send it.
-    let mut sender = Command::new("ffmpeg")
-        .args(["-loglevel", "error", "-re", "-i"])
-        .arg(dir.join("front.mp4"))
-        .args(["-c:v", "libx264", "-preset", "ultrafast", "-crf", "18", "-g", "10", "-f", "mpegts"])
-        .arg(format!("{url}?pkt_size=1316"))
-        .stdin(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut sender = stream(&dir, &url);
     std::thread::sleep(Duration::from_secs(6));
     sender.kill().unwrap();
     let _ = sender.wait();
@@ -237,14 +242,7 @@ fn onboard_reads_a_live_stream_and_flies_on_when_it_dies() {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(800));
-    let mut sender = Command::new("ffmpeg")
-        .args(["-loglevel", "error", "-re", "-i"])
-        .arg(dir.join("front.mp4"))
-        .args(["-c:v", "libx264", "-preset", "ultrafast", "-crf", "18", "-g", "10", "-f", "mpegts"])
-        .arg(format!("{url}?pkt_size=1316"))
-        .stdin(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut sender = stream(&dir, &url);
     std::thread::sleep(Duration::from_secs(5));
     sender.kill().unwrap();
     let _ = sender.wait();
