@@ -188,7 +188,8 @@ fn a_detectors_measure_arrives_by_named_value_float_and_by_udp() {
     });
     autopilot(port, "thermal_udp", &["--duration", "2.1"]);
     sender.join().unwrap();
-    finish(child);
+    let out = finish(child);
+    assert!(out.contains("line(s) that were not a number, ignored"), "{out}");
     let rows_udp = rows(&log);
     assert!(rows_udp[5..15].iter().all(|r| r["warm"] == "no"), "{rows_udp:?}");
     assert_replays(&bin, &log);

@@ -136,6 +136,9 @@ fn print_summary(summary: &sortie::onboard::Summary, c: &sortie::onboard::frame:
         "commands: {} transmission(s), {} accepted, {} refused, {} failed",
         summary.sent, summary.accepted, summary.refused, summary.failed
     );
+    if summary.malformed_measures > 0 {
+        println!("measures: {} line(s) that were not a number, ignored", summary.malformed_measures);
+    }
 }
 
 /// A line per slice that changed the decision or touched a command.

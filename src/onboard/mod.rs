@@ -88,6 +88,8 @@ pub struct Summary {
     pub refused: u64,
     /// Given up without an answer.
     pub failed: u64,
+    /// `--measure` lines that were not a finite number.
+    pub malformed_measures: u64,
 }
 
 /// Why a flight stopped early.
@@ -240,6 +242,7 @@ impl<'m> Flight<'m> {
             t += 1;
         }
         summary.slices = t;
+        summary.malformed_measures = self.measures.malformed();
         summary.costs_us.sort_unstable();
         Ok(summary)
     }
