@@ -273,3 +273,19 @@ fn bad_arguments_are_clear_errors() {
         assert!(err.contains(said), "{args:?}: {err}");
     }
 }
+
+/// The flight log never overwrites its bundle, and a measure is given once.
+#[test]
+fn the_log_is_not_written_over_the_bundle_and_a_measure_is_given_once() {
+    let bin = bundle(THERMAL, "log_over");
+    let b = bin.to_str().unwrap();
+    let before = std::fs::read(&bin).unwrap();
+    let o = common::sortie(&["onboard", b, "--mavlink", "udpin:127.0.0.1:0", "--log", b]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("is the input"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(&bin).unwrap(), before, "the bundle is untouched");
+    let twice = ["--measure", "thermal_detection=udp:0", "--measure", "thermal_detection=udp:0"];
+    let o = common::sortie(&[&["onboard", b, "--mavlink", "udpin:127.0.0.1:0"][..], &twice].concat());
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("given twice"), "{}", String::from_utf8_lossy(&o.stderr));
+}

@@ -54,8 +54,14 @@ pub fn run(bundle: &Path, args: OnboardArgs) -> Result<ExitCode> {
         args.mavlink,
         if args.command { "on" } else { "off (announced and logged, not sent)" }
     );
+    // The cameras open before the log, so a bad one leaves no log behind.
+    let cameras = if args.cameras.is_empty() { None } else { Some(crate::fly::cameras(&model, &args.cameras)?) };
     let mut log = match &args.log {
         Some(p) => {
+            // Written through, not renamed into place: a crash keeps the slices flown.
+            let camera_paths: Vec<&Path> =
+                args.cameras.iter().filter_map(|c| c.split_once('=')).map(|(_, src)| Path::new(src)).collect();
+            crate::files::check_output(p, &[&[bundle][..], &camera_paths].concat())?;
             let f = std::fs::File::create(p).with_context(|| format!("cannot write {}", p.display()))?;
             Some(FlightLog::new(std::io::BufWriter::new(f), &model.dbn).map_err(FlightError::Log)?)
         }
@@ -63,8 +69,7 @@ pub fn run(bundle: &Path, args: OnboardArgs) -> Result<ExitCode> {
     };
     let opts = Options { live: args.command, attempts: args.retries + 1, slice, slices: args.slices };
     let mut flight = Flight::new(&model, engine, link, measures, opts);
-    if !args.cameras.is_empty() {
-        let cameras = crate::fly::cameras(&model, &args.cameras)?;
+    if let Some(cameras) = cameras {
         flight = flight.with_frames(Box::new(cameras))?;
     }
     let stop = crate::signals::stop_on_signal();
@@ -107,6 +112,9 @@ fn open_measures(model: &sortie::model::Model, specs: &[String]) -> Result<Measu
         };
         if let Some(kind) = model.tasks[t].kind {
             bail!("--measure `{m}`: `{task}` is a {} task; its measure comes from frames", kind.name());
+        }
+        if specs.iter().filter(|o| o.split_once('=').is_some_and(|(k, _)| k == task)).count() > 1 {
+            bail!("--measure {task} is given twice");
         }
         measures.listen(t, src).map_err(|e| anyhow!("--measure `{m}`: {e}"))?;
     }

@@ -58,6 +58,17 @@ fn address(s: &str) -> Result<SocketAddr, LinkError> {
     s.to_socket_addrs().ok().and_then(|mut a| a.next()).ok_or_else(|| LinkError::Address(s.to_string()))
 }
 
+impl std::fmt::Display for Endpoint {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Endpoint::UdpIn(a) => write!(f, "udpin:{a}"),
+            Endpoint::UdpOut(a) => write!(f, "udpout:{a}"),
+            Endpoint::TcpOut(a) => write!(f, "tcpout:{a}"),
+            Endpoint::Serial(p, b) => write!(f, "serial:{p}:{b}"),
+        }
+    }
+}
+
 impl std::str::FromStr for Endpoint {
     type Err = LinkError;
     fn from_str(s: &str) -> Result<Endpoint, LinkError> {
@@ -140,7 +151,7 @@ impl Link {
         let (queue_in, queue) = sync_channel(QUEUE);
         let counts = Arc::new(Mutex::new(Counts::default()));
         let sink = Sink { queue: queue_in, counts: counts.clone() };
-        let open_err = |e| LinkError::Open(format!("{endpoint:?}"), e);
+        let open_err = |e| LinkError::Open(endpoint.to_string(), e);
         let writer = match endpoint {
             Endpoint::UdpIn(addr) | Endpoint::UdpOut(addr) => {
                 let listen = matches!(endpoint, Endpoint::UdpIn(_));

@@ -152,3 +152,87 @@ pub fn measured_sensors(model: &Model) -> Vec<(usize, usize)> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::telemetry::Rule;
+    use mavlink::ardupilotmega::{GpsFixType, HEARTBEAT_DATA, MavSysStatusSensor};
+
+    fn rule(condition: Condition) -> Rule {
+        Rule { var: 0, state: 1, otherwise: 0, explicit_else: false, condition }
+    }
+
+    fn states(l: &mut Listener, rules: Vec<Rule>) -> Vec<Option<u16>> {
+        let t = Telemetry { rules, measures: vec![] };
+        let got = l.conclude(&t);
+        (0..t.rules.len()).map(|k| got.iter().find(|r| r.var == k).map(|r| r.state)).collect()
+    }
+
+    fn q(x: i64) -> crate::model::Q {
+        crate::model::Q::from_integer(x.into())
+    }
+
+    #[test]
+    fn fields_read_in_their_units_and_unknown_values_are_no_reading() {
+        let now = Instant::now();
+        let cmp = |field, above, x| rule(Condition::Compare { field, above, value: q(x) });
+        let mut rules = vec![
+            cmp(Field::BatteryRemaining, false, 20),
+            cmp(Field::GpsFixType, false, 3),
+            cmp(Field::GpsSatellites, true, 5),
+            cmp(Field::SysVoltageBattery, false, 11000),
+        ];
+        rules.iter_mut().enumerate().for_each(|(k, r)| r.var = k);
+        let mut l = Listener::default();
+        let battery = BATTERY_STATUS_DATA { battery_remaining: 15, ..Default::default() };
+        let gps = GPS_RAW_INT_DATA {
+            fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
+            satellites_visible: 255,
+            ..Default::default()
+        };
+        let sys = SYS_STATUS_DATA { voltage_battery: 65535, ..Default::default() };
+        for m in [MavMessage::BATTERY_STATUS(battery), MavMessage::GPS_RAW_INT(gps), MavMessage::SYS_STATUS(sys)] {
+            l.take((1, 1), &m, now);
+        }
+        assert_eq!(states(&mut l, rules.clone()), [Some(1), Some(0), None, None]);
+        // A slice without the messages reads nothing.
+        assert_eq!(states(&mut l, rules), [None, None, None, None]);
+    }
+
+    #[test]
+    fn health_bits_count_only_present_and_enabled_sensors_of_the_mask() {
+        let (gyro, mag) =
+            (MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_GYRO, MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_3D_MAG);
+        let sys = SYS_STATUS_DATA {
+            onboard_control_sensors_present: gyro | mag,
+            onboard_control_sensors_enabled: gyro,
+            onboard_control_sensors_health: MavSysStatusSensor::empty(),
+            ..Default::default()
+        };
+        let mut l = Listener::default();
+        let cases = [(0, Some(1)), (gyro.bits(), Some(1)), (mag.bits(), Some(0))];
+        for (mask, want) in cases {
+            l.take((1, 1), &MavMessage::SYS_STATUS(sys.clone()), Instant::now());
+            assert_eq!(states(&mut l, vec![rule(Condition::Unhealthy(mask))]), [want], "mask {mask}");
+        }
+    }
+
+    #[test]
+    fn a_heartbeat_missing_for_n_slices_is_a_lost_link_and_another_vehicle_is_ignored() {
+        let beat = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            mavtype: MavType::MAV_TYPE_QUADROTOR,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+            ..Default::default()
+        });
+        let mut l = Listener::default();
+        let lost = || vec![rule(Condition::HeartbeatMissing(2))];
+        l.take((1, 1), &beat, Instant::now());
+        assert_eq!(states(&mut l, lost()), [Some(0)]);
+        l.take((2, 1), &beat, Instant::now());
+        assert_eq!(states(&mut l, lost()), [Some(0)], "one slice without our autopilot's");
+        assert_eq!(states(&mut l, lost()), [Some(1)], "two slices");
+        l.take((1, 1), &beat, Instant::now());
+        assert_eq!(states(&mut l, lost()), [Some(0)]);
+    }
+}

@@ -167,6 +167,8 @@ pub struct Flight<'m> {
     last_heartbeat: Option<Instant>,
     /// What ACKs did between slices, for the next slice's record.
     pending_events: Vec<Event>,
+    /// The MCDM's external factors, never observed onboard.
+    unobserved_mcdm: Vec<Option<u16>>,
     started: Instant,
 }
 
@@ -187,6 +189,7 @@ impl<'m> Flight<'m> {
             last_evidence: vec![None; model.dbn.vars.len()],
             last_heartbeat: None,
             pending_events: Vec::new(),
+            unobserved_mcdm: vec![None; model.mcdm.as_ref().map_or(0, |m| m.vars.len())],
             started: Instant::now(),
         }
     }

@@ -16,8 +16,7 @@ impl Flight<'_> {
     pub fn conclude(&mut self, t: u64) -> Result<SliceRecord, FlightError> {
         let began = Instant::now();
         let (mut evidence, changed_at) = self.evidence();
-        let n_mcdm = self.model.mcdm.as_ref().map_or(0, |m| m.vars.len());
-        self.driver.advance(&mut evidence, &vec![None; n_mcdm])?;
+        self.driver.advance(&mut evidence, &self.unobserved_mcdm)?;
         let engine = self.driver.engine();
         let step = engine.last();
         let decision = step.decision();
@@ -80,8 +79,8 @@ impl Flight<'_> {
             let value = match values.iter().find(|(u, _)| *u == task) {
                 Some(&(_, x)) => x,
                 None => {
-                    let named = self.value_names.iter().find(|(u, _)| *u == task).map(|(_, n)| n.clone());
-                    let x = self.measures.take(task).or_else(|| named.and_then(|n| self.listener.take_value(&n)));
+                    let named = self.value_names.iter().find(|(u, _)| *u == task).map(|(_, n)| n.as_str());
+                    let x = self.measures.take(task).or_else(|| named.and_then(|n| self.listener.take_value(n)));
                     values.push((task, x));
                     x
                 }
